@@ -1,0 +1,216 @@
+"""The obstacle interface every convex primitive implements.
+
+An obstacle is an immutable value: a convex set in R^n (n = 2 or 3) with an
+optional constant velocity. Everything the reshaper, the modulation and the QP
+need is a vectorised query on it:
+
+* :meth:`Obstacle.signed_distance` / :meth:`Obstacle.normal` -- Euclidean signed
+  distance (negative inside) and its gradient, the outward unit normal;
+* :meth:`Obstacle.support` -- the support function h(u) = max_{y in O} u.y, from
+  which conservative polytopes of convex hulls are built (DESIGN 3.2);
+* :meth:`Obstacle.ray_hits` -- whether a ray meets the set, which is the exact
+  shadow test of the admissible kernel (DESIGN 3.1);
+* :meth:`Obstacle.radial` / :meth:`Obstacle.gamma` -- the star-shaped view from the
+  reference point (the centre) used by the modulation;
+* :meth:`Obstacle.segment_distance` -- distance to a segment, for link capsules.
+
+Shapes must be *conservative* wherever they are not exact: a reported distance
+is never larger than the true Euclidean distance outside the set.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from swqp._validation import as_points, as_vector
+
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+@dataclass(frozen=True)
+class SegmentDistance:
+    """Distances between ``m`` segments and one set.
+
+    Attributes:
+        distance: (m,) signed distance, m; negative when the segment penetrates.
+        t: (m,) parameter in [0, 1] of the witness point p0 + t (p1 - p0).
+        normal: (m, n) unit normal at the witness point, pointing away from the set:
+            moving the segment along it increases the distance at unit rate.
+    """
+
+    distance: np.ndarray
+    t: np.ndarray
+    normal: np.ndarray
+
+
+class Obstacle(abc.ABC):
+    """A convex obstacle in 2-D or 3-D. Subclasses are immutable values."""
+
+    #: (n,) centre, m. It is the reference point of the shape seen as a star.
+    center: np.ndarray
+    #: (n,) constant linear velocity, m/s (zeros when static).
+    velocity: np.ndarray
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def dim(self) -> int:
+        """Dimension n of the space (2 or 3)."""
+        return int(self.center.shape[0])
+
+    @property
+    def reference_point(self) -> np.ndarray:
+        """(n,) point the set is star-shaped about (the centre, for convex sets)."""
+        return self.center
+
+    @property
+    def is_moving(self) -> bool:
+        """True when the velocity is non-zero."""
+        return bool(np.any(self.velocity != 0.0))
+
+    @property
+    @abc.abstractmethod
+    def bounding_radius(self) -> float:
+        """Radius of a ball about :attr:`center` that contains the set, m."""
+
+    @abc.abstractmethod
+    def inflated(self, margin: float) -> Obstacle:
+        """The same type of shape grown by ``margin`` metres (conservatively)."""
+
+    @abc.abstractmethod
+    def moved_to(self, center: np.ndarray, velocity: np.ndarray | None = None) -> Obstacle:
+        """A copy with another centre (and velocity, if given)."""
+
+    def translated(self, offset: np.ndarray) -> Obstacle:
+        """A copy moved by ``offset`` (n,), m."""
+        return self.moved_to(self.center + np.asarray(offset, dtype=float))
+
+    def predicted(self, dt: float) -> Obstacle:
+        """Where the obstacle is after ``dt`` seconds at constant velocity."""
+        return self.moved_to(self.center + self.velocity * dt)
+
+    # --------------------------------------------------------------- geometry
+    @abc.abstractmethod
+    def _signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance of validated (m, n) points."""
+
+    @abc.abstractmethod
+    def _normal(self, points: np.ndarray) -> np.ndarray:
+        """Outward unit normals at validated (m, n) points."""
+
+    @abc.abstractmethod
+    def _support(self, directions: np.ndarray) -> np.ndarray:
+        """Support function of validated (m, n) directions (any length)."""
+
+    @abc.abstractmethod
+    def _ray_hits(self, origin: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """Whether rays ``origin + t d, t >= 0`` meet the closed set."""
+
+    @abc.abstractmethod
+    def _radial(self, directions: np.ndarray) -> np.ndarray:
+        """Distance from the centre to the boundary along unit ``directions``."""
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed Euclidean distance, m, of (m, n) points; negative inside."""
+        return self._signed_distance(as_points(points, "points", self.dim))
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Alias of :meth:`signed_distance` (the star-shaped protocol's name)."""
+        return self.signed_distance(points)
+
+    def normal(self, points: np.ndarray) -> np.ndarray:
+        """(m, n) outward unit normal: gradient of the signed distance."""
+        return self._normal(as_points(points, "points", self.dim))
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """(m,) True for points in the closed set."""
+        return self.signed_distance(points) <= 0.0
+
+    def support(self, directions: np.ndarray) -> np.ndarray:
+        """Support function h(u) = max_{y in O} u.y for (m, n) directions ``u``."""
+        return self._support(as_points(directions, "directions", self.dim))
+
+    def support_point(self, directions: np.ndarray) -> np.ndarray:
+        """(m, n) a point of the set attaining :meth:`support` (unit directions)."""
+        return self._support_point(as_points(directions, "directions", self.dim))
+
+    def _support_point(self, directions: np.ndarray) -> np.ndarray:
+        raise NotImplementedError(f"{type(self).__name__} has no support_point")
+
+    def ray_hits(self, origin: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """(m,) whether the rays from ``origin`` (n,) along (m, n) ``directions`` meet the set.
+
+        This is the exact shadow test of DESIGN 3.1: a kernel point k is forbidden
+        for the excluded point x iff ``ray_hits(x, x - k)``.
+        """
+        o = as_vector(origin, "origin", self.dim)
+        return self._ray_hits(o, as_points(directions, "directions", self.dim))
+
+    def radial(self, directions: np.ndarray) -> np.ndarray:
+        """(m,) distance from the centre to the boundary along unit (m, n) directions."""
+        d = as_points(directions, "directions", self.dim)
+        d = d / np.linalg.norm(d, axis=1, keepdims=True)
+        return self._radial(d)
+
+    def gamma(self, points: np.ndarray) -> np.ndarray:
+        r"""Huber's distance function :math:`\Gamma(x) = \|x - x_r\| / \rho(u)`.
+
+        Γ = 1 on the boundary, < 1 inside, > 1 outside; x_r is the centre and ρ the
+        radial function. Points at the centre give Γ = 0.
+        """
+        p = as_points(points, "points", self.dim)
+        rel = p - self.center
+        norm = np.linalg.norm(rel, axis=1)
+        safe = np.where(norm > 0.0, norm, 1.0)
+        rho = self._radial(rel / safe[:, None])
+        return np.where(norm > 0.0, norm / rho, 0.0)
+
+    def segment_distance(self, p0: np.ndarray, p1: np.ndarray) -> SegmentDistance:
+        """Signed distance from each of m segments [p0, p1] (m, n) to the set.
+
+        The generic version minimises the convex function t -> sd(p0 + t (p1 - p0))
+        by golden-section search (40 iterations, precision 1e-8 of the length).
+        """
+        a = as_points(p0, "p0", self.dim)
+        b = as_points(p1, "p1", self.dim)
+        return self._segment_distance(a, b)
+
+    def _segment_distance(self, a: np.ndarray, b: np.ndarray) -> SegmentDistance:
+        seg = b - a
+        lo = np.zeros(a.shape[0])
+        hi = np.ones(a.shape[0])
+        x1 = hi - _GOLDEN * (hi - lo)
+        x2 = lo + _GOLDEN * (hi - lo)
+        f1 = self._signed_distance(a + x1[:, None] * seg)
+        f2 = self._signed_distance(a + x2[:, None] * seg)
+        for _ in range(40):
+            left = f1 < f2  # the minimum lies in [lo, x2]
+            hi = np.where(left, x2, hi)
+            lo = np.where(left, lo, x1)
+            keep = np.where(left, x1, x2)  # interior point carried over
+            f_keep = np.where(left, f1, f2)
+            new = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
+            f_new = self._signed_distance(a + new[:, None] * seg)
+            x1 = np.where(left, new, keep)
+            f1 = np.where(left, f_new, f_keep)
+            x2 = np.where(left, keep, new)
+            f2 = np.where(left, f_keep, f_new)
+        t = 0.5 * (lo + hi)
+        # the end points may be better than the interior minimum found
+        cand_t = np.stack([np.zeros_like(t), t, np.ones_like(t)], axis=1)
+        cand_d = np.stack(
+            [
+                self._signed_distance(a),
+                self._signed_distance(a + t[:, None] * seg),
+                self._signed_distance(b),
+            ],
+            axis=1,
+        )
+        best = np.argmin(cand_d, axis=1)
+        rows = np.arange(a.shape[0])
+        t = cand_t[rows, best]
+        witness = a + t[:, None] * seg
+        return SegmentDistance(cand_d[rows, best], t, self._normal(witness))

@@ -1,0 +1,86 @@
+"""What the controller needs from a robot: kinematics of an end-effector point and
+of link collision capsules, and the limits of the joints.
+
+Two back-ends implement :class:`RobotModel`: :class:`swqp.Panda` (the MuJoCo
+model in ``robots/panda``) and robots loaded from a URDF with Pinocchio.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Capsule:
+    """A link collision capsule: the segment [p0, p1] swept by a ball of ``radius``.
+
+    Attributes:
+        name: unique name, e.g. ``"panda_link3"`` or ``"panda_link5_b"``.
+        body: name of the link body the capsule is fixed to.
+        p0, p1: (3,) segment end points in the body frame, m (equal for a sphere).
+        radius: m.
+    """
+
+    name: str
+    body: str
+    p0: np.ndarray
+    p1: np.ndarray
+    radius: float
+
+
+@runtime_checkable
+class RobotModel(Protocol):
+    """Kinematic model of a serial arm as the controller sees it.
+
+    Call :meth:`forward` with a configuration, then read the quantities of that
+    configuration. All arrays are in the world frame, SI units.
+    """
+
+    name: str
+    #: number of actuated joints (7 for the Panda)
+    nv: int
+    joint_names: tuple[str, ...]
+    #: (nv,) joint position limits, rad
+    q_min: np.ndarray
+    q_max: np.ndarray
+    #: (nv,) joint velocity limits, rad/s (symmetric)
+    v_max: np.ndarray
+    #: (nv,) joint acceleration limits, rad/s^2 (symmetric)
+    a_max: np.ndarray
+    #: (nv,) a comfortable elbow-up posture inside the limits, rad
+    q_nominal: np.ndarray
+    #: collision capsules of every link
+    capsules: tuple[Capsule, ...]
+    #: (c,) capsule radii, m, in the order of :attr:`capsules`
+    capsule_radii: np.ndarray
+    #: (c,) True for capsules that can move (a base capsule cannot)
+    capsule_movable: np.ndarray
+
+    def forward(self, q: np.ndarray) -> None:
+        """Compute the kinematics of configuration ``q`` (nv,)."""
+        ...
+
+    def ee_position(self) -> np.ndarray:
+        """(3,) position of the end-effector point (tool centre point), m."""
+        ...
+
+    def ee_rotation(self) -> np.ndarray:
+        """(3, 3) orientation of the end-effector frame."""
+        ...
+
+    def ee_jacobian(self) -> np.ndarray:
+        """(6, nv) Jacobian of the end-effector: rows 0-2 linear velocity of the
+        point, rows 3-5 angular velocity, world frame."""
+        ...
+
+    def capsule_segments(self) -> tuple[np.ndarray, np.ndarray]:
+        """World end points (c, 3), (c, 3) of every capsule's segment."""
+        ...
+
+    def point_jacobian(self, capsule_index: int, point: np.ndarray) -> np.ndarray:
+        """(3, nv) translational Jacobian of the world ``point`` (3,) moving rigidly
+        with the body of capsule ``capsule_index``."""
+        ...
