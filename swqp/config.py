@@ -1,0 +1,121 @@
+"""All tunables of the controller in one documented value.
+
+Defaults work for every scenario shipped with swqp; nothing is tuned per scenario.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from swqp.errors import InvalidInputError
+
+#: Franka Panda joint acceleration limits used by default, rad/s^2 (DESIGN 3.4)
+PANDA_A_MAX = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Parameters of :class:`swqp.Controller`.
+
+    Attributes:
+        margin_m: safety inflation of every obstacle before reshaping and
+            modulation, m (paper: 0.10).
+        control_rate_hz: rate at which :meth:`Controller.step` is called in
+            simulation, Hz.
+        reshape_rate_hz: rate of star-world rebuilds, Hz; ``None`` = every step.
+        max_ee_speed_mps: cap on the modulated end-effector speed, m/s.
+        attractor_gain: gain k of the nominal DS v = k (x_g - x), 1/s, before
+            the speed cap.
+        goal_tolerance_m: distance at which the goal counts as reached, m.
+        link_clearance_m: hard minimum distance between any link capsule and
+            any *uninflated* obstacle, m. Enforced as
+            ``dist(capsule, inflated obstacle or proxy) >= link_clearance_m - margin_m``.
+        influence_distance_m: a (capsule, obstacle) pair enters the QP once it
+            is closer than this beyond the safety distance, m.
+        damper_gain: velocity damper gain xi of DESIGN 3.4, m/s:
+            ddot >= -xi (d - d_s) / (d_i - d_s).
+        joint_margin_rad: joint limits are kept this far inside, rad.
+        joint_limit_gain: fraction of the remaining distance to a joint limit
+            that may be closed in one step, in (0, 1].
+        tracking_weight: weight of the EE linear velocity tracking, (s/m)^2.
+        orientation_weight: weight of holding the EE orientation (0 = free).
+        orientation_gain: gain of the orientation hold, 1/s.
+        posture_weight: weight of the posture task toward ``q_nominal``.
+        posture_gain: gain of the posture task, 1/s.
+        damping_weight: Tikhonov damping of qdot.
+        slack_weight: penalty on the slack of distance constraints that cannot
+            be met (only used when qdot = 0 is itself infeasible).
+        solver: ``"osqp"`` (persistent workspace) or any qpsolvers back-end
+            name (``"daqp"``, ``"proxqp"``, ...).
+        eps_abs, eps_rel: OSQP tolerances.
+        max_iter: OSQP iteration cap.
+        constraint_tolerance: tolerance of the post-solve check of every
+            constraint; a solution violating more is rejected.
+        stagnation_time_s: the status reports stagnation when the distance to
+            the goal has not dropped by ``stagnation_progress_m`` in this time, s.
+        stagnation_progress_m: see ``stagnation_time_s``, m.
+    """
+
+    margin_m: float = 0.10
+    control_rate_hz: float = 100.0
+    reshape_rate_hz: float | None = None
+    max_ee_speed_mps: float = 0.25
+    attractor_gain: float = 2.0
+    goal_tolerance_m: float = 0.02
+    link_clearance_m: float = 0.02
+    influence_distance_m: float = 0.15
+    damper_gain: float = 0.5
+    joint_margin_rad: float = 0.05
+    joint_limit_gain: float = 0.5
+    tracking_weight: float = 1.0
+    orientation_weight: float = 0.0
+    orientation_gain: float = 2.0
+    posture_weight: float = 1e-2
+    posture_gain: float = 1.0
+    damping_weight: float = 1e-4
+    slack_weight: float = 1e4
+    solver: str = "osqp"
+    eps_abs: float = 1e-7
+    eps_rel: float = 1e-7
+    max_iter: int = 4000
+    constraint_tolerance: float = 1e-5
+    stagnation_time_s: float = 3.0
+    stagnation_progress_m: float = 0.01
+
+    def __post_init__(self) -> None:
+        positive = {
+            "control_rate_hz": self.control_rate_hz,
+            "max_ee_speed_mps": self.max_ee_speed_mps,
+            "attractor_gain": self.attractor_gain,
+            "goal_tolerance_m": self.goal_tolerance_m,
+            "influence_distance_m": self.influence_distance_m,
+            "damper_gain": self.damper_gain,
+            "joint_limit_gain": self.joint_limit_gain,
+            "tracking_weight": self.tracking_weight,
+            "eps_abs": self.eps_abs,
+            "stagnation_time_s": self.stagnation_time_s,
+        }
+        for name, value in positive.items():
+            if not np.isfinite(value) or value <= 0:
+                raise InvalidInputError(f"ControllerConfig.{name} must be > 0, got {value!r}")
+        non_negative = {
+            "margin_m": self.margin_m,
+            "joint_margin_rad": self.joint_margin_rad,
+            "orientation_weight": self.orientation_weight,
+            "posture_weight": self.posture_weight,
+            "damping_weight": self.damping_weight,
+            "eps_rel": self.eps_rel,
+        }
+        for name, value in non_negative.items():
+            if not np.isfinite(value) or value < 0:
+                raise InvalidInputError(f"ControllerConfig.{name} must be >= 0, got {value!r}")
+        if self.joint_limit_gain > 1:
+            raise InvalidInputError("ControllerConfig.joint_limit_gain must be in (0, 1]")
+        if self.reshape_rate_hz is not None and self.reshape_rate_hz <= 0:
+            raise InvalidInputError("ControllerConfig.reshape_rate_hz must be > 0 or None")
+
+    def with_(self, **changes: object) -> ControllerConfig:
+        """A copy with some fields changed."""
+        return replace(self, **changes)  # type: ignore[arg-type]
