@@ -75,7 +75,7 @@ class ControllerConfig:
     posture_weight: float = 1e-2
     posture_gain: float = 1.0
     damping_weight: float = 1e-4
-    slack_weight: float = 1e4
+    slack_weight: float = 1e2
     solver: str = "osqp"
     eps_abs: float = 1e-7
     eps_rel: float = 1e-7

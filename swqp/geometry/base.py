@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swqp._validation import as_points, as_vector
+from swqp._validation import as_points, as_positive, as_rotation, as_vector
+from swqp.errors import InvalidInputError, InvalidObstacleError
 
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
@@ -214,3 +215,70 @@ class Obstacle(abc.ABC):
         t = cand_t[rows, best]
         witness = a + t[:, None] * seg
         return SegmentDistance(cand_d[rows, best], t, self._normal(witness))
+
+
+# ----------------------------------------------------------------- helpers
+def _obstacle_frame(
+    kind: str,
+    center: object,
+    rotation: object,
+    velocity: object,
+    dims: tuple[int, ...] = (2, 3),
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Validate the pose of a shape; bad input raises :class:`InvalidObstacleError`.
+
+    Args:
+        kind: class name used in messages, e.g. ``"Box"``.
+        center: (n,) centre, m; n must be one of ``dims``.
+        rotation: n x n proper rotation (body axes as columns) or ``None`` (identity).
+        velocity: (n,) constant velocity, m/s, or ``None`` (static).
+
+    Returns:
+        Read-only (centre, rotation, velocity) arrays.
+    """
+    try:
+        c = as_vector(center, f"{kind} center")
+        if c.shape[0] not in dims:
+            allowed = " or ".join(str(d) for d in dims)
+            raise InvalidObstacleError(
+                f"{kind} center must have {allowed} coordinates, got {c.shape[0]}"
+            )
+        rot = as_rotation(rotation, c.shape[0], f"{kind} rotation")
+        v = (
+            np.zeros_like(c)
+            if velocity is None
+            else as_vector(velocity, f"{kind} velocity", c.shape[0])
+        )
+    except InvalidObstacleError:
+        raise
+    except InvalidInputError as exc:
+        raise InvalidObstacleError(str(exc)) from exc
+    rot = np.array(rot, dtype=float)
+    for arr in (c, rot, v):
+        arr.setflags(write=False)
+    return c, rot, v
+
+
+def _positive_sizes(kind: str, name: str, value: object, size: int) -> np.ndarray:
+    """Validate a (size,) array of lengths, m, all finite and > 0; read-only copy."""
+    try:
+        arr = np.array(as_vector(value, f"{kind} {name}", size), dtype=float)
+    except InvalidInputError as exc:
+        raise InvalidObstacleError(str(exc)) from exc
+    if np.any(arr <= 0.0):
+        raise InvalidObstacleError(f"{kind} {name} must all be > 0, got {arr.tolist()}")
+    arr.setflags(write=False)
+    return arr
+
+
+def _positive_scalar(kind: str, name: str, value: object, allow_zero: bool = False) -> float:
+    """Validate a finite length, m, > 0 (or >= 0 with ``allow_zero``)."""
+    try:
+        return as_positive(value, f"{kind} {name}", allow_zero=allow_zero)
+    except InvalidInputError as exc:
+        raise InvalidObstacleError(str(exc)) from exc
+
+
+def _margin(kind: str, margin: object) -> float:
+    """Validate an inflation margin, m, finite and >= 0."""
+    return _positive_scalar(kind, "inflation margin", margin, allow_zero=True)

@@ -1,0 +1,330 @@
+"""The controller: one call per control tick, plain arrays in and out (DESIGN §1, §2).
+
+Each :meth:`Controller.step`
+
+1. inflates the obstacles by the safety margin,
+2. in ``"starworld"`` mode reshapes them into a disjoint star world
+   (:class:`swqp.StarWorldUpdater`); in ``"raw"`` mode keeps one inflated
+   obstacle per obstacle (the paper's baseline),
+3. modulates the nominal attractor around those sets (:mod:`swqp.modulation`),
+4. solves the whole-body QP (:mod:`swqp.qp`) whose hard constraints are the
+   joint limits and one velocity damper per (link capsule, set) pair,
+5. checks the solution against every constraint and returns it, or a safe
+   decelerating command with a status saying why.
+
+``step`` raises only for invalid input (a :class:`swqp.InvalidInputError`
+naming the problem); for any valid state it returns a finite command.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swqp._validation import as_positive, as_vector
+from swqp.config import ControllerConfig
+from swqp.errors import InvalidInputError
+from swqp.geometry.base import Obstacle
+from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
+from swqp.qp import (
+    JointBounds,
+    QpProblem,
+    distance_rows,
+    joint_velocity_bounds,
+    make_backend,
+    pair_distances,
+    rotation_error,
+    tracking_objective,
+)
+from swqp.robots.base import RobotModel
+
+MODES = ("raw", "starworld")
+
+#: statuses of a command, most severe last
+STATUS_OK = "ok"
+STATUS_GOAL = "goal_reached"
+STATUS_STAGNATION = "stagnation"
+STATUS_JOINT_RECOVERY = "joint_limit_recovery"
+STATUS_SLACK = "distance_slack"
+STATUS_FALLBACK = "solver_failure"
+
+
+@dataclass(frozen=True)
+class Command:
+    """What :meth:`Controller.step` returns.
+
+    Attributes:
+        qdot: (nv,) joint velocity command, rad/s; finite, inside every joint
+            limit, and meeting every distance damper unless ``status`` says not.
+        ee_velocity: (3,) the modulated end-effector velocity target, m/s.
+        world: the star world of this tick (``"starworld"`` mode), else ``None``.
+        obstacles: the sets the tick avoided: proxies, or inflated obstacles.
+        status: ``"ok"``, ``"goal_reached"``, ``"stagnation"``,
+            ``"joint_limit_recovery"`` (an acceleration limit gave way to a
+            position limit), ``"distance_slack"`` (a distance damper could not be
+            met: an obstacle approaches faster than the arm can yield) or
+            ``"solver_failure"`` (the QP failed; ``qdot`` decelerates within the
+            joint limits).
+        flags: every condition of the tick, ``status`` being the most severe.
+        timings: seconds per stage: ``"starworld"``, ``"modulation"``,
+            ``"qp_build"``, ``"qp_solve"``, ``"total"``.
+        min_distance: smallest capsule-to-set distance among the QP's pairs, m
+            (``inf`` when no pair is within the influence distance).
+        slack: distance-row slack used, m/s.
+        active_pairs: number of distance rows in the QP.
+    """
+
+    qdot: np.ndarray
+    ee_velocity: np.ndarray
+    world: object | None
+    obstacles: tuple
+    status: str
+    flags: tuple[str, ...]
+    timings: dict[str, float]
+    min_distance: float
+    slack: float
+    active_pairs: int
+
+
+@dataclass
+class _Stagnation:
+    window_s: float
+    progress_m: float
+    history: deque = field(default_factory=deque)
+    clock: float = 0.0
+
+    def update(self, distance: float, dt: float) -> bool:
+        self.clock += dt
+        self.history.append((self.clock, distance))
+        while self.history and self.clock - self.history[0][0] > self.window_s:
+            self.history.popleft()
+        if self.clock < self.window_s:
+            return False
+        best_before = max(d for _, d in self.history)
+        return best_before - distance < self.progress_m
+
+
+class Controller:
+    """Reactive whole-body controller of a robot arm.
+
+    Args:
+        robot: a :class:`swqp.robots.RobotModel` (e.g. :class:`swqp.Panda`).
+        mode: ``"starworld"`` (reshape, then modulate) or ``"raw"`` (modulate
+            around each inflated obstacle, the paper's baseline).
+        config: tunables; :class:`ControllerConfig` defaults if ``None``.
+        boundary: reachable-workspace boundary for the DS (``"starworld"`` mode
+            uses a ball about the shoulder by default; ``None`` in raw mode).
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        mode: str = "starworld",
+        config: ControllerConfig | None = None,
+        boundary: WorkspaceBoundary | None = None,
+    ) -> None:
+        if mode not in MODES:
+            raise InvalidInputError(f"mode must be one of {MODES}, got {mode!r}")
+        self.robot = robot
+        self.mode = mode
+        self.config = config or ControllerConfig()
+        cfg = self.config
+        self._backend = make_backend(cfg.solver, robot.nv, cfg.eps_abs, cfg.eps_rel, cfg.max_iter)
+        self._params = ModulationParams(
+            max_speed_mps=cfg.max_ee_speed_mps, attractor_gain=cfg.attractor_gain
+        )
+        self._boundary = boundary
+        self._updater = None
+        if mode == "starworld":
+            from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
+
+            self._updater = StarWorldUpdater(margin=cfg.margin_m)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous command, orientation target and star world."""
+        self._qdot_prev = np.zeros(self.robot.nv)
+        self._orientation_target: np.ndarray | None = None
+        self._stagnation = _Stagnation(self.config.stagnation_time_s, self.config.stagnation_progress_m)
+        self._world = None
+        self._last_problem: QpProblem | None = None
+        self._since_reshape = np.inf
+        if self._updater is not None:
+            self._updater.reset()
+
+    # ------------------------------------------------------------------ checks
+    def _validate(
+        self, q: object, goal: object, obstacles: object, dt: object
+    ) -> tuple[np.ndarray, np.ndarray, list[Obstacle], float]:
+        robot = self.robot
+        qv = as_vector(q, "q", robot.nv)
+        tol = 1e-3
+        low = qv < robot.q_min - tol
+        high = qv > robot.q_max + tol
+        if np.any(low | high):
+            j = int(np.flatnonzero(low | high)[0])
+            raise InvalidInputError(
+                f"q[{j}] = {qv[j]:.4f} rad is outside the joint limits "
+                f"[{robot.q_min[j]:.4f}, {robot.q_max[j]:.4f}] of {robot.joint_names[j]}"
+            )
+        g = as_vector(goal, "goal", 3)
+        step = as_positive(dt, "dt")
+        if isinstance(obstacles, Obstacle) or not isinstance(obstacles, Sequence):
+            raise InvalidInputError("obstacles must be a list of swqp obstacles")
+        for i, obstacle in enumerate(obstacles):
+            if not isinstance(obstacle, Obstacle):
+                raise InvalidInputError(f"obstacles[{i}] is {type(obstacle).__name__}, not an swqp obstacle")
+            if obstacle.dim != 3:
+                raise InvalidInputError(f"obstacles[{i}] is {obstacle.dim}-D; the arm needs 3-D obstacles")
+        return qv, g, list(obstacles), step
+
+    # -------------------------------------------------------------------- step
+    @property
+    def last_problem(self) -> QpProblem | None:
+        """The QP of the last :meth:`step`, for inspection (``None`` before the first)."""
+        return self._last_problem
+
+    def step(
+        self,
+        q: np.ndarray,
+        goal: np.ndarray,
+        obstacles: Sequence[Obstacle],
+        dt: float,
+        ee_velocity: np.ndarray | None = None,
+    ) -> Command:
+        """One control tick.
+
+        Args:
+            q: (nv,) measured joint positions, rad, inside the joint limits.
+            goal: (3,) end-effector goal in the world frame, m.
+            obstacles: current UNinflated obstacles (with their velocities).
+            dt: control period, s: the command is held for ``dt``.
+            ee_velocity: (3,) optional end-effector velocity target, m/s, used
+                instead of the modulated one (the QP's hard constraints still
+                apply): for stacks that plan the end-effector motion themselves.
+
+        Returns:
+            the :class:`Command` of this tick.
+        """
+        t_start = time.perf_counter()
+        q, goal, obstacles, dt = self._validate(q, goal, obstacles, dt)
+        cfg = self.config
+        robot = self.robot
+        robot.forward(q)
+        x = robot.ee_position()
+        if self._orientation_target is None:
+            self._orientation_target = robot.ee_rotation()
+        inflated = [o.inflated(cfg.margin_m) for o in obstacles]
+        segments = robot.capsule_segments()
+
+        world = None
+        if self._updater is not None:
+            self._since_reshape += dt
+            period = 0.0 if cfg.reshape_rate_hz is None else 1.0 / cfg.reshape_rate_hz
+            if self._world is None or self._since_reshape >= period - 1e-12:
+                excluded = self._excluded_points(x, segments, inflated)
+                self._world = self._updater.update(inflated, robot=excluded, goal=goal)
+                self._since_reshape = 0.0
+            world = self._world
+            sets = tuple(world.proxies)
+        else:
+            sets = tuple(inflated)
+        t_world = time.perf_counter()
+
+        if ee_velocity is None:
+            v_des = modulate(x, goal, sets, self._params, boundary=self._boundary).velocity
+        else:
+            v_des = as_vector(ee_velocity, "ee_velocity", 3)
+        t_mod = time.perf_counter()
+
+        flags: list[str] = []
+        safety = cfg.link_clearance_m - cfg.margin_m
+        pairs = pair_distances(
+            segments, robot.capsule_radii, robot.capsule_movable, sets, safety + cfg.influence_distance_m
+        )
+        rows = distance_rows(
+            robot, segments, pairs, sets, safety, cfg.influence_distance_m, cfg.damper_gain
+        )
+        bounds = joint_velocity_bounds(
+            q, self._qdot_prev, dt, robot.q_min, robot.q_max, robot.v_max, robot.a_max,
+            cfg.joint_margin_rad, cfg.joint_limit_gain,
+        )
+        if np.any(bounds.relaxed):
+            flags.append(STATUS_JOINT_RECOVERY)
+        omega = cfg.orientation_gain * rotation_error(self._orientation_target, robot.ee_rotation())
+        objective = tracking_objective(
+            robot.ee_jacobian(), v_des, omega, q, robot.q_nominal,
+            cfg.tracking_weight, cfg.orientation_weight, cfg.posture_weight,
+            cfg.posture_gain, cfg.damping_weight,
+        )
+        problem = QpProblem(objective, bounds, rows, cfg.slack_weight)
+        self._last_problem = problem
+        t_build = time.perf_counter()
+
+        solution = self._backend.solve(problem)
+        qdot = np.clip(solution.qdot, bounds.lower, bounds.upper)
+        box_violation, row_violation = problem.residuals(qdot, solution.slack)
+        if not solution.ok or row_violation > cfg.constraint_tolerance:
+            qdot = self._safe_command(bounds, dt)
+            flags.append(STATUS_FALLBACK)
+        elif solution.slack > cfg.constraint_tolerance:
+            flags.append(STATUS_SLACK)
+        t_solve = time.perf_counter()
+
+        distance_to_goal = float(np.linalg.norm(goal - x))
+        if distance_to_goal <= cfg.goal_tolerance_m:
+            flags.insert(0, STATUS_GOAL)
+        elif self._stagnation.update(distance_to_goal, dt):
+            flags.insert(0, STATUS_STAGNATION)
+        self._qdot_prev = qdot
+        status = flags[-1] if flags else STATUS_OK
+        timings = {
+            "starworld": t_world - t_start,
+            "modulation": t_mod - t_world,
+            "qp_build": t_build - t_mod,
+            "qp_solve": t_solve - t_build,
+            "total": time.perf_counter() - t_start,
+        }
+        min_distance = float(np.min(rows.distance)) if rows.count else float("inf")
+        return Command(
+            qdot=qdot,
+            ee_velocity=v_des,
+            world=world,
+            obstacles=sets,
+            status=status,
+            flags=tuple(flags),
+            timings=timings,
+            min_distance=min_distance,
+            slack=solution.slack,
+            active_pairs=rows.count,
+        )
+
+    def _safe_command(self, bounds: JointBounds, dt: float) -> np.ndarray:
+        """Decelerate toward rest as fast as the acceleration limits allow, inside the box."""
+        step = self.robot.a_max * dt
+        slowed = np.sign(self._qdot_prev) * np.maximum(np.abs(self._qdot_prev) - step, 0.0)
+        return np.clip(slowed, bounds.lower, bounds.upper)
+
+    def _excluded_points(
+        self, x: np.ndarray, segments: tuple[np.ndarray, np.ndarray], inflated: list[Obstacle]
+    ) -> np.ndarray:
+        """End-effector and link-axis points the star world must keep outside every proxy.
+
+        Axis points already inside an inflated obstacle are left out: the links
+        may legitimately enter the inflation layer (the QP keeps them
+        ``link_clearance_m`` from the real obstacle), and such a point cannot be
+        excluded from a set that contains it.
+        """
+        p0, p1 = segments
+        movable = self.robot.capsule_movable
+        samples = np.concatenate([p0[movable], 0.5 * (p0[movable] + p1[movable]), p1[movable]])
+        points = np.vstack([x[None, :], samples])
+        keep = np.ones(points.shape[0], dtype=bool)
+        for obstacle in inflated:
+            keep &= obstacle._signed_distance(points) > 0.0
+        keep[0] = True
+        return points[keep]

@@ -1,0 +1,746 @@
+r"""Dynamical-system modulation: the end-effector velocity target (DESIGN 1, step 3).
+
+A nominal attractor :math:`f(x) = k (x_g - x)`, saturated at a maximum speed, is
+deformed around every obstacle (or star-world proxy) so that the flow slides along
+obstacle boundaries instead of entering them, following Huber, Billard & Slotine,
+"Avoidance of convex and concave obstacles with convergence ensured through
+contraction", RA-L 2019 (below *Huber 2019*), and Huber, Slotine & Billard,
+"Avoiding dense and dynamic obstacles in enclosed spaces", T-RO 2022 (*Huber 2022*).
+
+Per obstacle (Huber 2019, Sec. III):
+
+.. math::
+
+    \dot x = M(x)\, f(x), \qquad M = E D E^{-1}, \qquad
+    E = [r, e_1, \dots, e_{n-1}], \qquad
+    D = \mathrm{diag}(1 - h, 1 + h, \dots, 1 + h), \qquad h = \Gamma^{-1/\rho},
+
+with :math:`r = (x - x_r)/\|x - x_r\|` the reference direction and
+:math:`e_j` an orthonormal basis of the tangent hyperplane :math:`n^\perp`. Because
+all tangent eigenvalues are equal, :math:`M` does not depend on which tangent basis
+is chosen: writing :math:`v = a r + t` with :math:`t \perp n` gives
+:math:`a = n^\top v / n^\top r` and
+
+.. math::
+
+    M v = \lambda_e v + (\lambda_r - \lambda_e) \frac{n^\top v}{n^\top r}\, r .
+
+The hot path uses this basis-free form. It is continuous in :math:`n` everywhere,
+so the tangent-basis jump of the reference code (normal near :math:`\pm z`) cannot
+occur, and it holds in any dimension. :func:`tangent_basis` and
+:func:`modulation_matrix` build the explicit :math:`E D E^{-1}` for inspection and
+tests. On the boundary :math:`\Gamma = 1`: :math:`n^\top M v = \lambda_r n^\top v = 0`
+(impenetrability), for any reference direction with :math:`n^\top r \ne 0`.
+
+What this module adds to, or fixes in, the reference implementation (DESIGN 3.3):
+
+* a cut-off per obstacle: beyond ``cutoff_gamma`` an obstacle has no effect, with a
+  C1 blend; a far obstacle never disables the others;
+* the tail effect is removed (Huber 2019, Sec. III-D) with a C1 fade to identity;
+* moving obstacles are avoided in their own frame (Huber 2019, Sec. V):
+  :math:`\dot x_i = M_i (f - v_i) + v_i`;
+* several obstacles are combined either as Huber does (weighted mean of the
+  modulated directions in the tangent space of the sphere at the nominal
+  direction, Huber 2019, Sec. IV) or as the seed paper does (a weighted sum of
+  matrices, rescaled to the nominal speed);
+* an enclosing workspace boundary is modulated as an inverted obstacle
+  (Huber 2022, Sec. III, "inverted obstacles"): :class:`WorkspaceBoundary`.
+
+Guarantees (impenetrability, convergence) hold for disjoint obstacles with the goal
+outside all of them, in continuous time; the QP's distance constraints keep a
+discrete-time robot safe (DESIGN 3.3).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from swqp._validation import as_points, as_positive, as_rotation, as_vector
+from swqp.errors import InvalidInputError
+from swqp.geometry.sphere import Sphere
+
+#: Lower bound on n.r used in M. A star-shaped set seen from its reference point has
+#: n.r > 0; clipping keeps M bounded on very flat shapes and never changes n.(M v).
+_MIN_NORMAL_DOT_REFERENCE = 0.05
+#: Γ - 1 below which a point counts as on the boundary (contact) for the weights.
+_CONTACT_EPS = 1e-12
+#: Speeds below this, m/s, are treated as zero (direction undefined).
+_TINY_SPEED = 1e-12
+
+
+# ---------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class ModulationParams:
+    r"""Parameters of :func:`modulate`. Defaults suit a Panda end effector.
+
+    Attributes:
+        max_speed_mps: cap of the nominal speed, m/s. The modulated speed never
+            exceeds it near static obstacles; near moving obstacles it may exceed it
+            by at most the obstacles' speed (escape, see :func:`modulate`).
+        attractor_gain: gain k of the nominal DS :math:`f = k (x_g - x)`, 1/s,
+            saturated at ``max_speed_mps``. Linear near the goal so that the flow
+            converges (the seed paper's unit vector chatters at the goal).
+        reactivity: Huber's :math:`\rho > 0` in :math:`h = \Gamma^{-1/\rho}`; larger
+            values make an obstacle felt from further away.
+        cutoff_gamma: :math:`\Gamma_c > 1`; an obstacle with :math:`\Gamma \ge \Gamma_c`
+            has no effect at all. Both the eigenvalue offset h and the weight reach
+            zero there with zero slope (C1). Per obstacle.
+        cutoff_blend: fraction of :math:`[1, \Gamma_c]`, at its far end, over which h
+            is blended to zero, in (0, 1]. Closer than that, h is Huber's exactly.
+        combination: ``"directional"`` (Huber 2019, Sec. IV: weighted mean of the
+            modulated directions in angle space, magnitude the weighted mean of the
+            magnitudes) or ``"matrix"`` (the seed paper: :math:`\sum_i w_i M_i`
+            applied to the nominal velocity, rescaled to the nominal speed).
+        tail_effect: ``False`` removes the tail effect: when the velocity relative
+            to an obstacle points away from it (:math:`n^\top v \ge 0`) the radial
+            contraction is not applied and the tangential stretch fades out.
+        tail_blend: width, in :math:`\cos` of the angle between the relative velocity
+            and the tangent plane, over which the tangential stretch fades to 1 when
+            moving away, in (0, 1]. Beyond it M = I exactly.
+        weight_power: exponent p of the raw weights
+            :math:`\tilde w = (1/(\Gamma - 1) - 1/(\Gamma_c - 1))^p`, >= 1 (p > 1
+            makes the weights C1 at the cut-off).
+    """
+
+    max_speed_mps: float = 0.25
+    attractor_gain: float = 2.0
+    reactivity: float = 1.0
+    cutoff_gamma: float = 5.0
+    cutoff_blend: float = 0.5
+    combination: str = "directional"
+    tail_effect: bool = False
+    tail_blend: float = 0.2
+    weight_power: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("max_speed_mps", "attractor_gain", "reactivity"):
+            as_positive(getattr(self, name), f"ModulationParams.{name}")
+        c = self.cutoff_gamma
+        if not (np.isfinite(c) and c > 1.0):
+            raise InvalidInputError(
+                f"ModulationParams.cutoff_gamma must be finite and > 1, got {c!r}"
+            )
+        for name in ("cutoff_blend", "tail_blend"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and 0.0 < value <= 1.0):
+                raise InvalidInputError(f"ModulationParams.{name} must be in (0, 1], got {value!r}")
+        if not (np.isfinite(self.weight_power) and self.weight_power >= 1.0):
+            raise InvalidInputError(
+                f"ModulationParams.weight_power must be >= 1, got {self.weight_power!r}"
+            )
+        if self.combination not in ("directional", "matrix"):
+            raise InvalidInputError(
+                "ModulationParams.combination must be 'directional' or 'matrix', "
+                f"got {self.combination!r}"
+            )
+
+    @classmethod
+    def from_config(cls, config: object, **changes: object) -> ModulationParams:
+        """Speed cap and gain from a :class:`swqp.config.ControllerConfig`, plus ``changes``."""
+        base = {
+            "max_speed_mps": float(config.max_ee_speed_mps),  # type: ignore[attr-defined]
+            "attractor_gain": float(config.attractor_gain),  # type: ignore[attr-defined]
+        }
+        base.update(changes)
+        return cls(**base)  # type: ignore[arg-type]
+
+
+DEFAULT_PARAMS = ModulationParams()
+
+
+# ---------------------------------------------------------------------- obstacles
+class StarShaped(Protocol):
+    """What :func:`modulate` needs of an obstacle or star-world proxy."""
+
+    @property
+    def reference_point(self) -> np.ndarray: ...
+
+    def gamma(self, points: np.ndarray) -> np.ndarray: ...
+
+    def normal(self, points: np.ndarray) -> np.ndarray: ...
+
+
+class WorkspaceBoundary:
+    r"""An enclosing ellipsoid (a ball by default): the region the end effector may use.
+
+    It is modulated as an *inverted obstacle* (Huber 2022): the obstacle is the
+    outside. With :math:`d = x - c` and :math:`A = R\,\mathrm{diag}(a)^{-2} R^\top`,
+
+    .. math::
+
+        \Gamma_b(x) = \frac{\rho(u)}{\|d\|} = \frac{1}{\sqrt{d^\top A d}},
+
+    which is > 1 inside, 1 on the surface, < 1 outside (and +inf at the centre).
+    The normal is the *inward* unit normal :math:`-A d / \|A d\|`, which points into
+    the free space as an obstacle's outward normal does, and the reference direction
+    is :math:`-d/\|d\|`, so that :math:`n^\top r > 0` as for ordinary obstacles.
+
+    Args:
+        center: (n,) reference point, m (e.g. the Panda shoulder).
+        radius: radius of the ball, m; ignored when ``axes`` is given.
+        axes: (n,) semi-axes of an ellipsoid, m, in the frame ``rotation``.
+        rotation: n x n rotation of the ellipsoid axes; ``None`` = identity.
+        cutoff_gamma: :math:`\Gamma_c` of the boundary, > 1. Γ_b grows only to
+            radius/distance, so a cut-off much smaller than an obstacle's keeps the
+            boundary out of the way: the default 1.5 makes it act in the outer third.
+    """
+
+    __slots__ = ("center", "axes", "rotation", "velocity", "cutoff_gamma", "_A")
+
+    def __init__(
+        self,
+        center: object,
+        radius: object = None,
+        axes: object = None,
+        rotation: object = None,
+        cutoff_gamma: float = 1.5,
+    ) -> None:
+        c = as_vector(center, "WorkspaceBoundary center")
+        n = c.shape[0]
+        if axes is None:
+            if radius is None:
+                raise InvalidInputError("WorkspaceBoundary needs a radius or axes")
+            a = np.full(n, as_positive(radius, "WorkspaceBoundary radius"))
+        else:
+            a = as_vector(axes, "WorkspaceBoundary axes", n)
+            if np.any(a <= 0.0):
+                raise InvalidInputError(f"WorkspaceBoundary axes must be > 0, got {a}")
+        rot = as_rotation(rotation, n, "WorkspaceBoundary rotation")
+        if not (np.isfinite(cutoff_gamma) and cutoff_gamma > 1.0):
+            raise InvalidInputError(
+                f"WorkspaceBoundary cutoff_gamma must be finite and > 1, got {cutoff_gamma!r}"
+            )
+        mat = rot @ np.diag(1.0 / a**2) @ rot.T
+        for arr in (c, a, rot, mat):
+            arr.setflags(write=False)
+        v = np.zeros(n)
+        v.setflags(write=False)
+        object.__setattr__(self, "center", c)
+        object.__setattr__(self, "axes", a)
+        object.__setattr__(self, "rotation", rot)
+        object.__setattr__(self, "velocity", v)
+        object.__setattr__(self, "cutoff_gamma", float(cutoff_gamma))
+        object.__setattr__(self, "_A", mat)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError("WorkspaceBoundary is immutable")
+
+    def __repr__(self) -> str:
+        return f"WorkspaceBoundary(center={self.center.tolist()}, axes={self.axes.tolist()})"
+
+    @property
+    def dim(self) -> int:
+        """Dimension n of the space."""
+        return int(self.center.shape[0])
+
+    @property
+    def reference_point(self) -> np.ndarray:
+        """(n,) the centre, m."""
+        return self.center
+
+    def _scaled_norm2(self, points: np.ndarray) -> np.ndarray:
+        d = points - self.center
+        return np.einsum("ij,jk,ik->i", d, self._A, d)
+
+    def gamma(self, points: np.ndarray) -> np.ndarray:
+        r"""(m,) inverted distance function :math:`\Gamma_b = 1/\sqrt{d^\top A d}`."""
+        q = self._scaled_norm2(as_points(points, "points", self.dim))
+        with np.errstate(divide="ignore"):
+            return np.where(q > 0.0, 1.0 / np.sqrt(np.maximum(q, 1e-300)), np.inf)
+
+    def normal(self, points: np.ndarray) -> np.ndarray:
+        """(m, n) inward unit normal of the level set of Γ_b through each point."""
+        p = as_points(points, "points", self.dim)
+        g = -(p - self.center) @ self._A
+        norm = np.linalg.norm(g, axis=1)
+        out = np.zeros_like(p)
+        nz = norm > 0.0
+        out[nz] = g[nz] / norm[nz, None]
+        out[~nz, 0] = -1.0
+        return out
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """(m,) signed distance to the surface, m: positive inside (free), negative outside.
+
+        Exact for a ball; for an ellipsoid a conservative bound (never larger than the
+        true signed distance): ``(1 - s) a_min`` inside, ``(1 - s) a_max`` outside,
+        with ``s = sqrt(d^T A d)``.
+        """
+        s = np.sqrt(self._scaled_norm2(as_points(points, "points", self.dim)))
+        return np.where(s <= 1.0, (1.0 - s) * self.axes.min(), (1.0 - s) * self.axes.max())
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """(m,) True for points in the closed free region."""
+        return self._scaled_norm2(as_points(points, "points", self.dim)) <= 1.0
+
+
+# ---------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class Modulation:
+    """Result of :func:`modulate` at one point.
+
+    Attributes:
+        velocity: (n,) modulated velocity target, m/s.
+        nominal: (n,) nominal attractor velocity, m/s.
+        gammas: (k,) Γ of every obstacle at x (same order as the input).
+        weights: (k,) weight of every obstacle in the combination (0 beyond its
+            cut-off).
+        nominal_weight: weight left on the unmodulated nominal velocity, in [0, 1].
+        inside: index of the obstacle containing x (smallest Γ < 1), or -1.
+        boundary_gamma: Γ_b of the workspace boundary (inf when there is none).
+        boundary_weight: weight of the boundary in the combination.
+        outside_boundary: True when x is outside the workspace boundary (Γ_b < 1).
+    """
+
+    velocity: np.ndarray
+    nominal: np.ndarray
+    gammas: np.ndarray
+    weights: np.ndarray
+    nominal_weight: float
+    inside: int
+    boundary_gamma: float = float("inf")
+    boundary_weight: float = 0.0
+    outside_boundary: bool = False
+
+    @property
+    def speed(self) -> float:
+        """Norm of :attr:`velocity`, m/s."""
+        return float(np.linalg.norm(self.velocity))
+
+    @property
+    def is_modulated(self) -> bool:
+        """True when some obstacle (or the boundary) is within its cut-off."""
+        return bool(self.nominal_weight < 1.0 or self.inside >= 0 or self.outside_boundary)
+
+
+# ---------------------------------------------------------------------- building blocks
+def _smoothstep(t: np.ndarray) -> np.ndarray:
+    """C1 step 3t^2 - 2t^3 of t clipped to [0, 1]."""
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def _saturated_attractor(x: np.ndarray, goal: np.ndarray, params: ModulationParams) -> np.ndarray:
+    v = params.attractor_gain * (goal - x)
+    speed = float(np.sqrt(v @ v))
+    if speed > params.max_speed_mps:
+        v *= params.max_speed_mps / speed
+    return v
+
+
+def nominal_velocity(
+    x: np.ndarray, goal: np.ndarray, params: ModulationParams = DEFAULT_PARAMS
+) -> np.ndarray:
+    r"""Nominal attractor velocity :math:`f(x) = k (x_g - x)` saturated at ``max_speed_mps``.
+
+    Args:
+        x: (n,) position, m.
+        goal: (n,) attractor, m.
+        params: gain and speed cap.
+
+    Returns:
+        (n,) velocity, m/s; exactly zero at the goal.
+    """
+    p = as_vector(x, "x")
+    return _saturated_attractor(p, as_vector(goal, "goal", p.shape[0]), params)
+
+
+def tangent_basis(normal: np.ndarray) -> np.ndarray:
+    r"""(n, n-1) orthonormal basis of the hyperplane orthogonal to a unit ``normal``.
+
+    The fixed basis :math:`e_1, \dots, e_{n-1}` is carried by the rotation that takes
+    :math:`e_0` to ``normal`` in the plane they span (Rodrigues):
+    :math:`R = I + K + K^2/(1 + c)`, :math:`K = n e_0^\top - e_0 n^\top`,
+    :math:`c = n_0`. It is smooth for every normal except :math:`-e_0` (pointing
+    along -x), in particular around :math:`\pm z`; at -x it returns
+    :math:`e_1, \dots, e_{n-1}` (a jump there only: no continuous tangent frame
+    exists on the whole sphere). :func:`modulate` does not need it
+    (see the module docstring).
+    """
+    nv = as_vector(normal, "normal")
+    nv = nv / np.linalg.norm(nv)
+    dim = nv.shape[0]
+    eye = np.eye(dim)
+    c = nv[0]
+    if c < -1.0 + 1e-12:
+        return eye[:, 1:]
+    k = np.outer(nv, eye[0]) - np.outer(eye[0], nv)
+    rot = eye + k + (k @ k) / (1.0 + c)
+    return rot[:, 1:]
+
+
+def modulation_matrix(
+    reference_direction: np.ndarray,
+    normal: np.ndarray,
+    gamma: float,
+    reactivity: float = 1.0,
+) -> np.ndarray:
+    r"""Huber 2019's :math:`M = E D E^{-1}` built explicitly (inspection and tests).
+
+    :math:`E = [r, e_1, \dots]` with :func:`tangent_basis` of ``normal``,
+    :math:`D = \mathrm{diag}(1 - h, 1 + h, \dots)`, :math:`h = \Gamma^{-1/\rho}`
+    (no cut-off, no tail handling). For :math:`\Gamma < 1` the same formula is used
+    (h > 1); :func:`modulate` does not use it there.
+    """
+    r = as_vector(reference_direction, "reference_direction")
+    n = as_vector(normal, "normal", r.shape[0])
+    g = as_positive(gamma, "gamma")
+    h = g ** (-1.0 / as_positive(reactivity, "reactivity"))
+    e = np.column_stack([r / np.linalg.norm(r), tangent_basis(n)])
+    d = np.diag(np.r_[1.0 - h, np.full(r.shape[0] - 1, 1.0 + h)])
+    return e @ d @ np.linalg.inv(e)
+
+
+def _point(value: object, name: str, size: int | None = None) -> np.ndarray:
+    """Fast check of a 1-D finite float vector (the common case costs ~1 us)."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1:
+        if size is not None and value.shape[0] != size:
+            raise InvalidInputError(f"{name} must have length {size}, got {value.shape[0]}")
+        if not np.isfinite(value).all():
+            raise InvalidInputError(f"{name} contains NaN or inf: {value}")
+        return value
+    return as_vector(value, name, size)
+
+
+class _Obstacles:
+    """Γ, reference points and velocities of all obstacles at one point x.
+
+    Spheres are evaluated together in closed form; anything else through its own
+    ``gamma`` / ``normal`` methods. Normals are only asked for where needed.
+    """
+
+    __slots__ = ("x", "obstacles", "gamma", "ref", "vel", "_rel", "_dist", "_generic")
+
+    def __init__(self, x: np.ndarray, obstacles: Sequence[StarShaped]) -> None:
+        dim = x.shape[0]
+        k = len(obstacles)
+        self.x = x
+        self.obstacles = obstacles
+        generic = [i for i, ob in enumerate(obstacles) if type(ob) is not Sphere]
+        self._generic = generic
+        if not generic:
+            self.ref = self._stack([ob.center for ob in obstacles], dim)  # type: ignore[attr-defined]
+            self.vel = self._stack([ob.velocity for ob in obstacles], dim)  # type: ignore[attr-defined]
+            radii = np.array([ob.radius for ob in obstacles])  # type: ignore[attr-defined]
+        else:
+            self.ref = np.empty((k, dim))
+            self.vel = np.zeros((k, dim))
+            radii = np.ones(k)
+            gam_generic = np.empty(len(generic))
+            for j, i in enumerate(generic):
+                ob = obstacles[i]
+                try:
+                    g = ob.gamma(x[None, :])
+                    rp = ob.reference_point
+                except AttributeError as exc:
+                    raise InvalidInputError(
+                        f"obstacle {i} ({type(ob).__name__}) must expose reference_point, "
+                        "gamma(points) and normal(points)"
+                    ) from exc
+                gam_generic[j] = np.asarray(g, dtype=float).reshape(-1)[0]
+                self.ref[i] = np.asarray(rp, dtype=float).reshape(-1)
+                v = getattr(ob, "velocity", None)
+                if v is not None:
+                    self.vel[i] = np.asarray(v, dtype=float).reshape(-1)
+            for i, ob in enumerate(obstacles):
+                if type(ob) is Sphere:
+                    self.ref[i] = ob.center
+                    self.vel[i] = ob.velocity
+                    radii[i] = ob.radius
+        if k:
+            rel = x - self.ref
+            self._rel = rel
+            self._dist = np.sqrt((rel * rel).sum(axis=1))
+            self.gamma = self._dist / radii
+            if generic:
+                self.gamma[generic] = gam_generic
+            if not (np.isfinite(self.gamma).all() and np.isfinite(self.vel).all()):
+                raise InvalidInputError("an obstacle returned a non-finite gamma or velocity")
+        else:
+            self.gamma = np.empty(0)
+
+    @staticmethod
+    def _stack(rows: list[np.ndarray], dim: int) -> np.ndarray:
+        try:
+            out = np.array(rows, dtype=float)
+        except ValueError as exc:
+            raise InvalidInputError("obstacles have mixed dimensions") from exc
+        if out.shape[1] != dim:
+            raise InvalidInputError(f"obstacles are {out.shape[1]}-D but x has length {dim}")
+        return out
+
+    def normals(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Outward normals n and reference directions r, (m, n) each, at x for ``rows``.
+
+        The flag is True when r is n (spheres only), so that n.r = 1 need not be
+        computed. Rows must have x away from the reference point (Γ > 0).
+        """
+        r = self._rel[rows] / self._dist[rows, None]
+        if not self._generic:
+            return r, r, True
+        nrm = r.copy()
+        for j, i in enumerate(rows):
+            ob = self.obstacles[i]
+            if type(ob) is not Sphere:
+                nrm[j] = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
+        if not np.isfinite(nrm).all():
+            raise InvalidInputError("an obstacle returned a non-finite normal")
+        return nrm, r, False
+
+    def escape_normal(self, i: int) -> np.ndarray:
+        """Outward normal of obstacle ``i`` at x, possibly degenerate (x at x_r)."""
+        ob = self.obstacles[i]
+        if type(ob) is Sphere:
+            return self._rel[i]
+        nv = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
+        return nv if np.isfinite(nv).all() else np.zeros_like(nv)
+
+
+def _raw_weights(gam: np.ndarray, cutoff: np.ndarray | float, power: float) -> np.ndarray:
+    r"""Weights of Huber 2022 (Sec. IV) with a per-obstacle C1 cut-off.
+
+    :math:`\tilde w_i = (1/(\Gamma_i - 1) - 1/(\Gamma_{c,i} - 1))^p` inside the
+    cut-off, 0 beyond; :math:`w = \tilde w / \max(1, \sum \tilde w)` so that the
+    weights sum to 1 when an obstacle is close, and the remainder
+    :math:`1 - \sum w` stays on the nominal velocity otherwise. Points in contact
+    (Γ = 1) share the whole weight.
+    """
+    dist = gam - 1.0
+    if dist.min() <= _CONTACT_EPS:
+        contact = dist <= _CONTACT_EPS
+        return contact / np.count_nonzero(contact)
+    raw = np.maximum(1.0 / dist - 1.0 / (cutoff - 1.0), 0.0)
+    raw = raw * raw if power == 2.0 else raw**power
+    total = float(raw.sum())
+    return raw / total if total > 1.0 else raw
+
+
+def _mean_log(base: np.ndarray, dirs: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    r"""Weighted mean :math:`\bar\kappa = \sum_i w_i \log_{b}(d_i)` of unit ``dirs`` at unit ``base``.
+
+    Huber 2019, Sec. IV: the directions are expressed in the angle (kappa) space
+    relative to the nominal direction, :math:`\kappa_i = \theta_i t_i` with
+    :math:`\theta_i` the angle from the base and :math:`t_i` the unit tangent toward
+    :math:`d_i`. This is the logarithm map of the unit sphere, written without a
+    basis so that it holds in any dimension. An antipodal direction (theta = pi)
+    gets a fixed perpendicular.
+    """
+    cos = dirs @ base
+    perp = dirs - cos[:, None] * base
+    sin = np.sqrt((perp * perp).sum(axis=1))
+    coef = np.arctan2(sin, cos) / np.maximum(sin, 1e-300)
+    if cos.min() < -1.0 + 1e-12:
+        anti = (cos < -1.0 + 1e-12) & (sin < 1e-9)
+        j = int(np.argmin(np.abs(base)))
+        p = -base[j] * base
+        p[j] += 1.0
+        perp[anti] = p / np.sqrt(p @ p)
+        coef[anti] = np.pi
+    return (weights * coef) @ perp
+
+
+def _exp_map(base: np.ndarray, kappa: np.ndarray) -> np.ndarray:
+    """Unit vector reached from unit ``base`` along the tangent vector ``kappa``."""
+    theta = float(np.sqrt(kappa @ kappa))
+    if theta < 1e-15:
+        return base
+    return np.cos(theta) * base + (np.sin(theta) / theta) * kappa
+
+
+def _escape(*candidates: np.ndarray) -> np.ndarray:
+    """The first of ``candidates`` that is not (nearly) zero, normalised; else e_0."""
+    for cand in candidates:
+        norm = float(np.sqrt(cand @ cand))
+        if norm > 1e-12:
+            return cand / norm
+    out = np.zeros_like(candidates[0])
+    out[0] = 1.0
+    return out
+
+
+# ---------------------------------------------------------------------- main entry
+def modulate(
+    x: np.ndarray,
+    goal: np.ndarray,
+    obstacles: Sequence[StarShaped],
+    params: ModulationParams = DEFAULT_PARAMS,
+    boundary: WorkspaceBoundary | None = None,
+) -> Modulation:
+    r"""Velocity target at ``x``: the nominal attractor modulated around ``obstacles``.
+
+    For each obstacle (or proxy) i within its cut-off, with :math:`v_i` its velocity
+    (Huber 2019, Sec. III and V):
+
+    .. math::
+
+        u_i = M_i(x)\,(f(x) - v_i), \qquad \dot x_i = \mathrm{sat}(u_i) + v_i,
+
+    where sat scales :math:`u_i` down to ``max_speed_mps`` without turning it. On
+    :math:`\Gamma_i = 1` the relative velocity :math:`\dot x_i - v_i` has no inward
+    normal component, and the weight of obstacle i is 1, so the combined velocity
+    inherits this: the flow cannot enter an obstacle (continuous time).
+
+    Combination (weights :math:`w_i` of :func:`_raw_weights`, :math:`w_0` on f):
+
+    * ``"directional"`` (Huber 2019, Sec. IV): with :math:`\hat f = f/\|f\|`,
+      :math:`\bar\kappa = \sum_i w_i \log_{\hat f}(\dot x_i/\|\dot x_i\|)`,
+      :math:`\dot x = (w_0\|f\| + \sum_i w_i \|\dot x_i\|)\, \exp_{\hat f}(\bar\kappa)`;
+    * ``"matrix"`` (seed paper, Sec. "Modulation Matrix"):
+      :math:`u = w_0 f + \sum_i w_i M_i (f - v_i)`, rescaled to the norm of the
+      unmodulated :math:`w_0 f + \sum_i w_i (f - v_i)` (capped at
+      ``max_speed_mps``), plus :math:`\sum_i w_i v_i`.
+
+    The workspace ``boundary`` takes part as one more (inverted) obstacle.
+
+    Edge cases, chosen to be safe and never NaN:
+
+    * no obstacle within its cut-off: the nominal velocity, exactly;
+    * x inside an obstacle (Γ < 1, the one with smallest Γ): escape along its outward
+      normal at ``max_speed_mps`` relative to the obstacle,
+      :math:`\dot x = v_i + s_{max} n_i` (away from x_r if the normal is degenerate,
+      e.g. at the reference point; along f if both are);
+    * x outside the workspace boundary: back in along the inward normal at
+      ``max_speed_mps`` (an obstacle containing x takes precedence);
+    * x at the goal with static obstacles: zero; with a moving obstacle in range the
+      field still moves x out of its way;
+    * speed: at most ``max_speed_mps`` plus the largest speed of an obstacle in range
+      (equal to ``max_speed_mps`` when they are all static).
+
+    Args:
+        x: (n,) end-effector position, m.
+        goal: (n,) attractor, m.
+        obstacles: obstacles or star-world proxies, all n-D; each needs
+            ``reference_point``, ``gamma(points)``, ``normal(points)`` (outward unit)
+            and optionally ``velocity`` (m/s).
+        params: see :class:`ModulationParams`.
+        boundary: optional enclosing workspace region.
+
+    Returns:
+        :class:`Modulation`.
+
+    Raises:
+        InvalidInputError: non-finite or mis-shaped x / goal, obstacles of another
+            dimension, or an obstacle returning non-finite values.
+    """
+    x = _point(x, "x")
+    dim = x.shape[0]
+    goal = _point(goal, "goal", dim)
+    if boundary is not None and boundary.dim != dim:
+        raise InvalidInputError(f"boundary is {boundary.dim}-D but x has length {dim}")
+    f = _saturated_attractor(x, goal, params)
+    obs = _Obstacles(x, obstacles)
+    gam = obs.gamma
+    k = gam.shape[0]
+    b_gamma = float(boundary.gamma(x[None, :])[0]) if boundary is not None else float("inf")
+
+    def result(
+        velocity: np.ndarray, weights: np.ndarray, w0: float, inside: int, wb: float = 0.0
+    ) -> Modulation:
+        return Modulation(velocity, f, gam, weights, w0, inside, b_gamma, wb, b_gamma < 1.0)
+
+    # ------------------------------------------------ inside an obstacle / outside boundary
+    if k and float(gam.min()) < 1.0:
+        i = int(np.argmin(gam))
+        direction = _escape(obs.escape_normal(i), x - obs.ref[i], f)
+        weights = np.zeros(k)
+        weights[i] = 1.0
+        return result(obs.vel[i] + params.max_speed_mps * direction, weights, 0.0, i)
+    if b_gamma < 1.0:
+        nb = boundary.normal(x[None, :])[0]  # type: ignore[union-attr]
+        direction = _escape(nb, boundary.center - x, f)  # type: ignore[union-attr]
+        return result(params.max_speed_mps * direction, np.zeros(k), 0.0, -1, 1.0)
+
+    # ------------------------------------------------ far from everything: identity
+    active = np.flatnonzero(gam < params.cutoff_gamma) if k else np.zeros(0, dtype=int)
+    b_active = boundary is not None and b_gamma < boundary.cutoff_gamma
+    if active.size == 0 and not b_active:
+        return result(f, np.zeros(k), 1.0, -1)
+
+    n, r, r_is_n = obs.normals(active)
+    g = gam[active]
+    v_obs = obs.vel[active]
+    cut: np.ndarray | float = params.cutoff_gamma
+    if b_active:
+        # inverted obstacle: reference direction toward the centre, inward normal
+        rb = boundary.center - x  # type: ignore[union-attr]
+        n = np.vstack([n, boundary.normal(x[None, :])])  # type: ignore[union-attr]
+        r = np.vstack([r, rb / np.sqrt(rb @ rb)])
+        r_is_n = False
+        g = np.append(g, b_gamma)
+        v_obs = np.vstack([v_obs, np.zeros(dim)])
+        cut = np.append(np.full(active.size, cut), boundary.cutoff_gamma)  # type: ignore[union-attr]
+
+    # eigenvalue offset h = Γ^{-1/ρ} (Huber 2019, Sec. III-B), C1-blended to 0 at Γ_c
+    h = 1.0 / g if params.reactivity == 1.0 else g ** (-1.0 / params.reactivity)
+    blend_start = cut - params.cutoff_blend * (cut - 1.0)
+    if (g > blend_start).any():
+        h = h * (1.0 - _smoothstep((g - blend_start) / (cut - blend_start)))
+
+    v_rel = f - v_obs
+    nv = (n * v_rel).sum(axis=1)
+    lam_r = 1.0 - h
+    h_e = h
+    if not params.tail_effect and nv.max() >= 0.0:
+        # Huber 2019, Sec. III-D: no radial contraction when moving away (n.v >= 0);
+        # the tangential stretch fades to 1 over tail_blend so that M stays continuous.
+        away = nv >= 0.0
+        speed_rel = np.sqrt((v_rel * v_rel).sum(axis=1))
+        cos_away = nv / np.maximum(speed_rel, _TINY_SPEED)
+        lam_r = np.where(away, 1.0, lam_r)
+        h_e = np.where(away, h * (1.0 - _smoothstep(cos_away / params.tail_blend)), h)
+    lam_e = 1.0 + h_e
+
+    # M v = λ_e v + (λ_r - λ_e) (n.v / n.r) r; n.r is kept >= _MIN_NORMAL_DOT_REFERENCE
+    # by tilting r toward n, which leaves n.(M v) = λ_r n.v unchanged.
+    coef = (lam_r - lam_e) * nv
+    if not r_is_n:
+        nr = (n * r).sum(axis=1)
+        if nr.min() < _MIN_NORMAL_DOT_REFERENCE:
+            r = r + np.maximum(_MIN_NORMAL_DOT_REFERENCE - nr, 0.0)[:, None] * n
+            nr = np.maximum(nr, _MIN_NORMAL_DOT_REFERENCE)
+        coef = coef / nr
+    u = lam_e[:, None] * v_rel + coef[:, None] * r
+
+    w = _raw_weights(g, cut, params.weight_power)
+    w0 = max(0.0, 1.0 - float(w.sum()))
+    weights = np.zeros(k)
+    weights[active] = w[: active.size]
+    wb = float(w[-1]) if b_active else 0.0
+
+    if params.combination == "matrix":
+        u_sum = w0 * f + w @ u
+        plain = w0 * f + w @ v_rel
+        target = min(float(np.sqrt(plain @ plain)), params.max_speed_mps)
+        u_norm = float(np.sqrt(u_sum @ u_sum))
+        if u_norm > _TINY_SPEED:
+            u_sum = u_sum * (target / u_norm)
+        return result(u_sum + w @ v_obs, weights, w0, -1, wb)
+
+    # directional (Huber 2019, Sec. IV)
+    u_speed = np.sqrt((u * u).sum(axis=1))
+    if u_speed.max() > params.max_speed_mps:
+        u = u * np.minimum(1.0, params.max_speed_mps / u_speed)[:, None]
+    xdot = u + v_obs
+    if w0 == 0.0 and w.max() == 1.0:
+        # one obstacle holds all the weight (e.g. on its boundary): exp(log(d)) = d
+        return result(xdot[int(np.argmax(w))], weights, w0, -1, wb)
+    mags = np.sqrt((xdot * xdot).sum(axis=1))
+    f_speed = float(np.sqrt(f @ f))
+    magnitude = w0 * f_speed + float(w @ mags)
+    if f_speed > _TINY_SPEED:
+        base = f / f_speed
+    else:
+        mean = w @ xdot
+        mean_norm = float(np.sqrt(mean @ mean))
+        if mean_norm <= _TINY_SPEED:
+            return result(mean, weights, w0, -1, wb)
+        base = mean / mean_norm
+    dirs = xdot / np.maximum(mags, _TINY_SPEED)[:, None]
+    still = mags <= _TINY_SPEED
+    if still.any():
+        dirs[still] = base
+    return result(magnitude * _exp_map(base, _mean_log(base, dirs, w)), weights, w0, -1, wb)

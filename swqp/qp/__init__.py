@@ -1,0 +1,23 @@
+"""The whole-body differential-IK QP: objective, joint limits, distance dampers, back-ends."""
+
+from swqp.qp.distance import distance_rows, pair_distances
+from swqp.qp.limits import joint_velocity_bounds
+from swqp.qp.objective import rotation_error, tracking_objective
+from swqp.qp.problem import DistanceRows, JointBounds, Objective, QpProblem
+from swqp.qp.solver import OsqpWorkspace, QpSolution, QpsolversBackend, make_backend
+
+__all__ = [
+    "DistanceRows",
+    "JointBounds",
+    "Objective",
+    "OsqpWorkspace",
+    "QpProblem",
+    "QpSolution",
+    "QpsolversBackend",
+    "distance_rows",
+    "joint_velocity_bounds",
+    "make_backend",
+    "pair_distances",
+    "rotation_error",
+    "tracking_objective",
+]

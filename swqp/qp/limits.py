@@ -1,0 +1,68 @@
+"""Joint limits as a box on the joint velocity (DESIGN 3.4).
+
+Three limits are intersected per joint:
+
+* position, with a margin, turned into a velocity bound two ways: the distance
+  left may be closed by at most ``gain`` per step, and the speed toward a limit
+  never exceeds the speed from which the joint can still brake in time,
+  ``sqrt(2 a_max d)``;
+* the Franka velocity limits ``|qdot| <= v_max``;
+* the acceleration limits relative to the previous command,
+  ``|qdot - qdot_prev| <= a_max dt``.
+
+``qdot = 0`` satisfies the first two whenever ``q`` is inside its limits with
+margin; with the braking bound the previous command is itself always within
+reach of a feasible box, so a conflict only arises when the state starts in
+the margin band or the previous command came from elsewhere. Then the
+acceleration bound gives way and the joint is flagged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swqp.qp.problem import JointBounds
+
+
+def joint_velocity_bounds(
+    q: np.ndarray,
+    qdot_prev: np.ndarray,
+    dt: float,
+    q_min: np.ndarray,
+    q_max: np.ndarray,
+    v_max: np.ndarray,
+    a_max: np.ndarray,
+    margin_rad: float,
+    gain: float,
+) -> JointBounds:
+    """Box ``lower <= qdot <= upper`` of every joint, rad/s.
+
+    Args:
+        q, qdot_prev: (nv,) current position, rad, and previous command, rad/s.
+        dt: control period, s.
+        q_min, q_max, v_max, a_max: (nv,) limits, rad, rad/s, rad/s^2.
+        margin_rad: the position limits are kept this far inside, rad.
+        gain: fraction in (0, 1] of the distance to a limit closed per step.
+    """
+    room_up = (q_max - margin_rad) - q
+    room_down = q - (q_min + margin_rad)
+    brake_up = np.sqrt(2.0 * a_max * np.maximum(room_up, 0.0))
+    brake_down = np.sqrt(2.0 * a_max * np.maximum(room_down, 0.0))
+    pos_upper = np.minimum(gain * room_up / dt, brake_up)
+    pos_lower = np.maximum(-gain * room_down / dt, -brake_down)
+    # inside the margin band the bound pushes back out, never faster than v_max
+    pos_upper = np.where(room_up < 0.0, np.maximum(gain * room_up / dt, -v_max), pos_upper)
+    pos_lower = np.where(room_down < 0.0, np.minimum(-gain * room_down / dt, v_max), pos_lower)
+
+    hard_lower = np.maximum(pos_lower, -v_max)
+    hard_upper = np.minimum(pos_upper, v_max)
+    lower = np.maximum(hard_lower, qdot_prev - a_max * dt)
+    upper = np.minimum(hard_upper, qdot_prev + a_max * dt)
+    relaxed = lower > upper
+    if np.any(relaxed):
+        # acceleration gives way: move as close to the previous command as the
+        # hard box allows
+        nearest = np.clip(qdot_prev, hard_lower, hard_upper)
+        lower = np.where(relaxed, np.minimum(nearest, hard_upper), lower)
+        upper = np.where(relaxed, np.maximum(nearest, hard_lower), upper)
+    return JointBounds(lower, upper, relaxed)

@@ -1,0 +1,74 @@
+"""The QP objective: end-effector tracking, orientation hold, posture, damping (DESIGN 3.4).
+
+.. math::
+
+    \\|J_v \\dot q - v_{des}\\|^2 w_t + \\|J_\\omega \\dot q - \\omega_{des}\\|^2 w_o
+    + \\|\\dot q - k_p (q_{nom} - q)\\|^2 w_p + \\lambda \\|\\dot q\\|^2
+
+written as ``1/2 qdot^T H qdot + c^T qdot`` (constant dropped).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swqp.qp.problem import Objective
+
+
+def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """World-frame rotation vector taking ``current`` to ``target`` (both 3x3), rad.
+
+    It is log(R_t R_c^T), the angular velocity that closes the error in 1 s.
+    """
+    rel = target @ current.T
+    cos = np.clip(0.5 * (np.trace(rel) - 1.0), -1.0, 1.0)
+    angle = float(np.arccos(cos))
+    axis = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
+    sin = np.sin(angle)
+    if sin > 1e-6:
+        return axis * (angle / (2.0 * sin))
+    if angle < 1e-3:  # small angle: log ~ vee(R - R^T)/2
+        return 0.5 * axis
+    # angle close to pi: axis from the diagonal of (R + I)/2
+    diag = np.sqrt(np.maximum((np.diag(rel) + 1.0) / 2.0, 0.0))
+    i = int(np.argmax(diag))
+    vec = (rel[:, i] + rel[i, :]) / (4.0 * diag[i])
+    vec[i] = diag[i]
+    return angle * vec / np.linalg.norm(vec)
+
+
+def tracking_objective(
+    jacobian: np.ndarray,
+    v_des: np.ndarray,
+    omega_des: np.ndarray,
+    q: np.ndarray,
+    q_nominal: np.ndarray,
+    tracking_weight: float,
+    orientation_weight: float,
+    posture_weight: float,
+    posture_gain: float,
+    damping_weight: float,
+) -> Objective:
+    """Objective of the velocity QP.
+
+    Args:
+        jacobian: (6, nv) end-effector Jacobian, linear rows first.
+        v_des: (3,) end-effector linear velocity target, m/s.
+        omega_des: (3,) angular velocity target, rad/s (ignored when its weight is 0).
+        q, q_nominal: (nv,) current and nominal postures, rad.
+        tracking_weight, orientation_weight, posture_weight, damping_weight: weights.
+        posture_gain: k_p, 1/s.
+    """
+    jv = jacobian[:3]
+    jw = jacobian[3:]
+    nv = q.shape[0]
+    H = tracking_weight * (jv.T @ jv)
+    g = tracking_weight * (jv.T @ v_des)
+    if orientation_weight > 0.0:
+        H = H + orientation_weight * (jw.T @ jw)
+        g = g + orientation_weight * (jw.T @ omega_des)
+    # damped null-space projector N = I - J^T (J J^T + eps I)^-1 J (symmetric, N^T N ~ N)
+    null = np.eye(nv) - jv.T @ np.linalg.solve(jv @ jv.T + 1e-6 * np.eye(3), jv)
+    H = H + posture_weight * (null.T @ null) + damping_weight * np.eye(nv)
+    g = g + posture_weight * posture_gain * (null.T @ null @ (q_nominal - q))
+    return Objective(2.0 * H, -2.0 * g)

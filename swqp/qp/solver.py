@@ -1,0 +1,248 @@
+"""QP back-ends: a persistent OSQP workspace, and any qpsolvers back-end by name.
+
+The OSQP workspace keeps one sparsity pattern -- P dense upper triangle, A an
+identity block for the box over ``[qdot, s]`` stacked on ``capacity`` dense
+distance rows -- and only calls ``update(Px, Ax, q, l, u)`` each step, warm
+started from the previous solution. Unused distance rows hold zeros and
+infinite bounds. The pattern is rebuilt only when more rows are needed than
+the capacity, which then doubles.
+
+OSQP's own polishing is off: osqp 1.1.3 prints "Polishing not needed" even
+with ``verbose=False`` (DESIGN 3.4). We polish ourselves the same way: guess
+the active set from OSQP's primal and dual iterates, solve the equality-
+constrained KKT system of that set exactly, and keep the result only if it is
+primal feasible and its multipliers have the right signs -- then it is the
+exact optimum of the convex QP. Otherwise OSQP's own iterate stands. Every
+solution is checked against the constraints by the caller as well.
+
+The slack is first fixed at zero (which keeps the problem well conditioned:
+~50 ADMM iterations instead of ~300); only if that problem is infeasible is
+it solved again with the slack free.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from swqp.errors import SolverError
+from swqp.qp.problem import QpProblem
+
+_INF = 1e30
+#: tiny quadratic weight on the slack keeps P positive definite
+_SLACK_CURVATURE = 1e-2
+
+
+@dataclass(frozen=True)
+class QpSolution:
+    """Result of a back-end.
+
+    Attributes:
+        qdot: (nv,) joint velocity, rad/s (NaN-free when ``ok``).
+        slack: distance-row slack used, m/s (0 when every row is met).
+        ok: the back-end reported an optimal solution.
+        status: the back-end's own status text.
+        iterations: solver iterations (0 where unknown).
+    """
+
+    qdot: np.ndarray
+    slack: float
+    ok: bool
+    status: str
+    iterations: int
+
+
+class OsqpWorkspace:
+    """A persistent OSQP problem for a fixed number of joints.
+
+    Args:
+        nv: number of joint velocities.
+        eps_abs, eps_rel: OSQP tolerances.
+        max_iter: iteration cap.
+        capacity: initial number of distance rows.
+    """
+
+    def __init__(
+        self, nv: int, eps_abs: float, eps_rel: float, max_iter: int, capacity: int = 16
+    ) -> None:
+        try:
+            import osqp  # noqa: PLC0415
+        except ImportError as exc:  # pragma: no cover - osqp is a dependency
+            raise SolverError("osqp is not installed: pip install osqp") from exc
+        self._osqp = osqp
+        self.nv = nv
+        self.nz = nv + 1
+        self._settings = dict(
+            verbose=False,
+            eps_abs=eps_abs,
+            eps_rel=eps_rel,
+            eps_prim_inf=1e-9,
+            eps_dual_inf=1e-9,
+            max_iter=max_iter,
+            polishing=False,
+            warm_starting=True,
+            adaptive_rho=True,
+            check_termination=10,
+        )
+        self._P_mask = np.tril(np.ones((self.nz, self.nz), dtype=bool))  # transposed triu
+        self._setup(capacity)
+
+    @property
+    def capacity(self) -> int:
+        """Number of distance rows the current pattern holds."""
+        return self._capacity
+
+    def _setup(self, capacity: int) -> None:
+        nz = self.nz
+        self._capacity = capacity
+        self._A = np.zeros((nz + capacity, nz))
+        self._A[:nz, :nz] = np.eye(nz)
+        mask = np.zeros_like(self._A, dtype=bool)
+        mask[:nz, :nz] = np.eye(nz, dtype=bool)
+        mask[nz:, :] = True
+        self._A_mask_T = mask.T.copy()
+        self._l = np.full(nz + capacity, -_INF)
+        self._u = np.full(nz + capacity, _INF)
+        self._P = np.eye(nz)
+        self._c = np.zeros(nz)
+        A = sp.csc_matrix(np.where(mask, np.where(self._A != 0, self._A, 1.0), 0.0))
+        P = sp.csc_matrix(np.triu(np.ones((nz, nz))))
+        self._solver = self._osqp.OSQP()
+        # the structural ones are placeholders: every solve writes the real values
+        self._solver.setup(P, self._c, A, self._l, self._u, **self._settings)
+
+    def solve(self, problem: QpProblem) -> QpSolution:
+        nv, nz = self.nv, self.nz
+        k = problem.distances.count
+        if k > self._capacity:
+            self._setup(max(k, 2 * self._capacity))
+        P = self._P
+        P[:nv, :nv] = problem.objective.H
+        P[nv, nv] = _SLACK_CURVATURE
+        self._c[:nv] = problem.objective.c
+        self._c[nv] = problem.slack_weight
+        A = self._A
+        A[nz : nz + k, :nv] = problem.distances.matrix
+        A[nz : nz + k, nv] = 1.0
+        A[nz + k :, :] = 0.0
+        self._l[:nv] = problem.bounds.lower
+        self._u[:nv] = problem.bounds.upper
+        self._l[nv] = 0.0
+        self._u[nv] = 0.0
+        self._l[nz : nz + k] = problem.distances.rhs
+        self._l[nz + k :] = -_INF
+        self._u[nz:] = _INF
+        self._solver.update(
+            Px=P.T[self._P_mask],
+            Ax=A.T[self._A_mask_T],
+            q=self._c,
+            l=self._l,
+            u=self._u,
+        )
+        result = self._solver.solve(raise_error=False)
+        iterations = int(result.info.iter)
+        status = str(result.info.status)
+        if status != "solved" and k > 0:
+            self._u[nv] = _INF  # let the distance rows give way, at a price
+            self._solver.update(u=self._u)
+            result = self._solver.solve(raise_error=False)
+            iterations += int(result.info.iter)
+            status = str(result.info.status)
+        ok = status in ("solved", "solved inaccurate") and result.x is not None
+        ok = ok and bool(np.all(np.isfinite(result.x)))
+        if not ok:
+            return QpSolution(np.zeros(nv), 0.0, False, status, iterations)
+        rows = nz + k
+        x = _polish(P, self._c, A[:rows], self._l[:rows], self._u[:rows], result.x, result.y[:rows])
+        return QpSolution(x[:nv].copy(), float(max(x[nv], 0.0)), True, status, iterations)
+
+
+def _polish(
+    P: np.ndarray,
+    c: np.ndarray,
+    A: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+) -> np.ndarray:
+    """Exact solution on the active set guessed from an ADMM iterate (x, y).
+
+    OSQP's convention: y < 0 on active lower bounds, y > 0 on active upper ones.
+    Returns the polished x when it is feasible with consistent multipliers,
+    else ``x`` unchanged.
+    """
+    z = A @ x
+    at_lower = (z - lower) < -y
+    at_upper = (upper - z) < y
+    active = at_lower | at_upper
+    target = np.where(at_lower, lower, upper)[active]
+    A_act = A[active]
+    n = x.shape[0]
+    m = A_act.shape[0]
+    kkt = np.zeros((n + m, n + m))
+    kkt[:n, :n] = P
+    kkt[:n, n:] = A_act.T
+    kkt[n:, :n] = A_act
+    rhs = np.concatenate([-c, target])
+    try:
+        sol = np.linalg.solve(kkt, rhs)
+    except np.linalg.LinAlgError:
+        sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
+    xp = sol[:n]
+    mult = sol[n:]
+    if not np.all(np.isfinite(xp)):
+        return x
+    zp = A @ xp
+    scale = 1e-9 * (1.0 + np.abs(zp))
+    feasible = np.all(zp >= lower - scale) and np.all(zp <= upper + scale)
+    signs = np.all(mult[at_lower[active]] <= 1e-9) and np.all(mult[at_upper[active] & ~at_lower[active]] >= -1e-9)
+    return xp if feasible and signs else x
+
+
+class QpsolversBackend:
+    """Any back-end of qpsolvers (``daqp``, ``proxqp``, ``quadprog``, ...), dense, set up per call."""
+
+    def __init__(self, name: str) -> None:
+        import qpsolvers  # noqa: PLC0415
+
+        if name not in qpsolvers.available_solvers:
+            raise SolverError(
+                f"QP solver {name!r} is not available; installed: "
+                f"{', '.join(sorted(qpsolvers.available_solvers))}"
+            )
+        self._qpsolvers = qpsolvers
+        self.name = name
+
+    def solve(self, problem: QpProblem) -> QpSolution:
+        nv = problem.nv
+        nz = nv + 1
+        P = np.zeros((nz, nz))
+        P[:nv, :nv] = problem.objective.H
+        P[nv, nv] = _SLACK_CURVATURE
+        c = np.append(problem.objective.c, problem.slack_weight)
+        lb = np.append(problem.bounds.lower, 0.0)
+        ub = np.append(problem.bounds.upper, np.inf)
+        k = problem.distances.count
+        G = h = None
+        if k:
+            G = -np.hstack([problem.distances.matrix, np.ones((k, 1))])
+            h = -problem.distances.rhs
+        try:
+            x = self._qpsolvers.solve_qp(P, c, G, h, lb=lb, ub=ub, solver=self.name)
+        except Exception as exc:  # noqa: BLE001 - any back-end failure is a failed solve
+            return QpSolution(np.zeros(nv), 0.0, False, f"error: {exc}", 0)
+        if x is None or not np.all(np.isfinite(x)):
+            return QpSolution(np.zeros(nv), 0.0, False, "infeasible or failed", 0)
+        return QpSolution(x[:nv].copy(), float(max(x[nv], 0.0)), True, "solved", 0)
+
+
+def make_backend(
+    name: str, nv: int, eps_abs: float, eps_rel: float, max_iter: int
+) -> OsqpWorkspace | QpsolversBackend:
+    """The back-end called ``name``: ``"osqp"`` is the persistent workspace."""
+    if name == "osqp":
+        return OsqpWorkspace(nv, eps_abs, eps_rel, max_iter)
+    return QpsolversBackend(name)

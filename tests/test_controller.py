@@ -1,0 +1,151 @@
+"""The whole-body QP controller on the Panda: hard constraints hold, targets are tracked."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import swqp
+from swqp import Controller, ControllerConfig, Sphere
+from swqp.errors import InvalidInputError, InvalidObstacleError
+
+DT = 0.01
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return swqp.Panda()
+
+
+def clearance(robot, q, obstacles) -> float:
+    """Min signed distance between the robot's capsules and the given obstacles, m."""
+    robot.forward(q)
+    p0, p1 = robot.capsule_segments()
+    best = np.inf
+    for obstacle in obstacles:
+        d = obstacle.segment_distance(p0, p1).distance - robot.capsule_radii
+        best = min(best, float(d.min()))
+    return best
+
+
+def test_random_states_meet_every_constraint(panda):
+    rng = np.random.default_rng(0)
+    cfg = ControllerConfig()
+    for _ in range(25):
+        ctrl = Controller(panda, mode="raw", config=cfg)
+        q = rng.uniform(panda.q_min + 0.1, panda.q_max - 0.1)
+        panda.forward(q)
+        x = panda.ee_position()
+        obstacles = [
+            Sphere(x + rng.uniform(-0.4, 0.4, 3), rng.uniform(0.03, 0.12), rng.normal(0, 0.1, 3))
+            for _ in range(4)
+        ]
+        goal = x + rng.uniform(-0.3, 0.3, 3)
+        prev = np.zeros(7)
+        for _ in range(3):
+            cmd = ctrl.step(q, goal, obstacles, DT)
+            assert np.all(np.isfinite(cmd.qdot))
+            assert np.all(np.abs(cmd.qdot) <= panda.v_max + 1e-9)
+            q_next = q + cmd.qdot * DT
+            assert np.all(q_next >= panda.q_min) and np.all(q_next <= panda.q_max)
+            if "joint_limit_recovery" not in cmd.flags:
+                assert np.all(np.abs(cmd.qdot - prev) <= panda.a_max * DT + 1e-9)
+            if cmd.status != "solver_failure":
+                box, rows = ctrl.last_problem.residuals(cmd.qdot, cmd.slack)
+                assert box <= 1e-9 and rows <= cfg.constraint_tolerance
+            prev = cmd.qdot
+            q = q_next
+
+
+def _drive(panda, ctrl, q, velocity, obstacles_at, steps):
+    """Integrate the command kinematically; return the trajectory of clearances and q."""
+    clear, qs = [], []
+    for k in range(steps):
+        obstacles = obstacles_at(k * DT)
+        cmd = ctrl.step(q, np.zeros(3) + 9.0, obstacles, DT, ee_velocity=velocity)
+        q = q + cmd.qdot * DT
+        clear.append(clearance(panda, q, obstacles))
+        qs.append(q)
+    return np.array(clear), np.array(qs), cmd
+
+
+def test_link_driven_into_a_sphere_stops_outside_the_safety_distance(panda):
+    cfg = ControllerConfig()
+    ctrl = Controller(panda, mode="raw", config=cfg)
+    q0 = panda.q_nominal.copy()
+    panda.forward(q0)
+    x = panda.ee_position()
+    sphere = Sphere(x + np.array([0.0, 0.35, 0.0]), 0.08)
+    clear, _, cmd = _drive(panda, ctrl, q0, np.array([0.0, 0.3, 0.0]), lambda t: [sphere], 300)
+    # the hard constraint is on the inflated obstacle: link_clearance from the real one
+    assert clear.min() >= cfg.link_clearance_m - 2e-3
+    assert clear[0] > clear.min() + 0.05, "the arm did move toward the sphere"
+    # straight on, the hand would have passed through the sphere's centre
+    panda.forward(q0)
+    p0, p1 = panda.capsule_segments()
+    assert (sphere.segment_distance(p0, p1).distance - panda.capsule_radii).min() > 0.05
+
+
+def test_approaching_sphere_pushes_the_arm_away(panda):
+    cfg = ControllerConfig()
+    ctrl = Controller(panda, mode="raw", config=cfg)
+    q0 = panda.q_nominal.copy()
+    panda.forward(q0)
+    x = panda.ee_position()
+    v = np.array([0.0, -0.1, 0.0])
+    start = x + np.array([0.0, 0.45, 0.0])
+    clear, _, _ = _drive(
+        panda, ctrl, q0, np.zeros(3), lambda t: [Sphere(start + v * t, 0.08, v)], 250
+    )
+    assert clear.min() >= cfg.link_clearance_m - 2e-3
+
+
+def test_joint_limits_are_never_crossed(panda):
+    ctrl = Controller(panda, mode="raw")
+    q0 = panda.q_nominal.copy()
+    _, qs, _ = _drive(panda, ctrl, q0, np.array([0.6, 0.0, -0.3]), lambda t: [], 500)
+    assert np.all(qs >= panda.q_min) and np.all(qs <= panda.q_max)
+    margin = ctrl.config.joint_margin_rad
+    assert np.all(qs >= panda.q_min + margin - 1e-6) and np.all(qs <= panda.q_max - margin + 1e-6)
+
+
+def test_free_space_velocity_is_tracked(panda):
+    ctrl = Controller(panda, mode="raw")
+    q = panda.q_nominal.copy()
+    v = np.array([0.05, 0.1, -0.05])
+    for _ in range(50):  # past the acceleration ramp
+        cmd = ctrl.step(q, np.zeros(3), [], DT, ee_velocity=v)
+        q = q + cmd.qdot * DT
+    panda.forward(q)
+    achieved = panda.ee_jacobian()[:3] @ cmd.qdot
+    assert np.linalg.norm(achieved - v) < 0.01 * np.linalg.norm(v)
+
+
+@pytest.mark.parametrize(
+    ("q", "goal", "dt", "match"),
+    [
+        (np.full(7, np.nan), np.zeros(3), DT, "q contains NaN"),
+        (np.zeros(6), np.zeros(3), DT, "q must have length 7"),
+        (np.array([3.5, 0, 0, -1.5, 0, 1.5, 0]), np.zeros(3), DT, "outside the joint limits"),
+        (None, np.array([0.5, np.inf, 0.3]), DT, "goal contains NaN or inf"),
+        (None, np.zeros(2), DT, "goal must have length 3"),
+        (None, np.zeros(3), 0.0, "dt must be"),
+    ],
+)
+def test_bad_input_is_a_clear_error(panda, q, goal, dt, match):
+    ctrl = Controller(panda, mode="raw")
+    q = panda.q_nominal if q is None else q
+    with pytest.raises(InvalidInputError, match=match):
+        ctrl.step(q, goal, [], dt)
+
+
+def test_bad_obstacles_are_clear_errors(panda):
+    ctrl = Controller(panda, mode="raw")
+    with pytest.raises(InvalidObstacleError, match="radius"):
+        Sphere([0.5, 0.0, 0.5], -0.1)
+    with pytest.raises(InvalidInputError, match="3-D"):
+        ctrl.step(panda.q_nominal, np.zeros(3), [Sphere([0.5, 0.0], 0.1)], DT)
+    with pytest.raises(InvalidInputError, match="not an swqp obstacle"):
+        ctrl.step(panda.q_nominal, np.zeros(3), [(0.5, 0.0, 0.5)], DT)
+    with pytest.raises(InvalidInputError, match="mode"):
+        Controller(panda, mode="fancy")

@@ -1,0 +1,122 @@
+"""The QP's parts alone: joint-limit box, back-ends, residual check."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from swqp.config import PANDA_A_MAX
+from swqp.errors import SolverError
+from swqp.qp import (
+    DistanceRows,
+    JointBounds,
+    Objective,
+    OsqpWorkspace,
+    QpProblem,
+    QpsolversBackend,
+    joint_velocity_bounds,
+    make_backend,
+)
+
+Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
+Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
+V_MAX = np.array([2.175] * 4 + [2.61] * 3)
+MARGIN = 0.05
+DT = 0.01
+
+
+def _bounds(q, qdot_prev):
+    return joint_velocity_bounds(q, qdot_prev, DT, Q_MIN, Q_MAX, V_MAX, PANDA_A_MAX, MARGIN, 0.5)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_zero_is_feasible_inside_limits(seed):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(Q_MIN + MARGIN, Q_MAX - MARGIN)
+    b = _bounds(q, np.zeros(7))
+    assert np.all(b.lower <= 0.0) and np.all(b.upper >= 0.0)
+    assert not np.any(b.relaxed)
+
+
+def test_integrating_worst_case_never_crosses_limits():
+    """Push every joint at its bound toward a limit, with acceleration: it stops inside."""
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        q = rng.uniform(Q_MIN + MARGIN, Q_MAX - MARGIN)
+        qdot = np.zeros(7)
+        direction = rng.choice([-1.0, 1.0], size=7)
+        for _ in range(600):
+            b = _bounds(q, qdot)
+            qdot = np.where(direction > 0, b.upper, b.lower)
+            assert np.all(np.abs(qdot) <= V_MAX + 1e-12)
+            q = q + qdot * DT
+            assert np.all(q >= Q_MIN + MARGIN - 1e-9) and np.all(q <= Q_MAX - MARGIN + 1e-9)
+
+
+def test_acceleration_bound_relative_to_previous_command():
+    q = 0.5 * (Q_MIN + Q_MAX)
+    prev = np.full(7, 0.3)
+    b = _bounds(q, prev)
+    assert np.allclose(b.upper, np.minimum(prev + PANDA_A_MAX * DT, V_MAX))
+    assert np.allclose(b.lower, prev - PANDA_A_MAX * DT)
+
+
+def test_conflict_relaxes_acceleration_and_flags_it():
+    q = 0.5 * (Q_MIN + Q_MAX)
+    q[0] = Q_MAX[0] - MARGIN - 1e-4  # at the margin, while moving fast toward the limit
+    prev = np.zeros(7)
+    prev[0] = 2.0
+    b = _bounds(q, prev)
+    assert b.relaxed[0] and not np.any(b.relaxed[1:])
+    assert b.upper[0] <= 1e-2 * 0.5 / DT + 1e-12  # the position bound holds
+    assert b.lower[0] <= b.upper[0]
+
+
+def _random_problem(rng, k):
+    J = rng.normal(size=(3, 7))
+    v = rng.normal(size=3) * 0.2
+    H = 2.0 * (J.T @ J + 1e-2 * np.eye(7))
+    c = -2.0 * J.T @ v
+    lower = -rng.uniform(0.1, 1.0, 7)
+    upper = rng.uniform(0.1, 1.0, 7)
+    D = rng.normal(size=(k, 7))
+    rhs = -rng.uniform(0.0, 0.3, k)  # qdot = 0 feasible
+    rows = DistanceRows(D, rhs, np.zeros(k), np.zeros(k, int), np.zeros(k, int))
+    return QpProblem(Objective(H, c), JointBounds(lower, upper, np.zeros(7, bool)), rows, 1e2)
+
+
+def test_osqp_workspace_matches_daqp_and_meets_constraints():
+    rng = np.random.default_rng(3)
+    osqp_ws = OsqpWorkspace(7, 1e-7, 1e-7, 4000, capacity=4)
+    daqp = QpsolversBackend("daqp")
+    for trial in range(60):
+        problem = _random_problem(rng, k=int(rng.integers(0, 12)))  # grows past capacity
+        a = osqp_ws.solve(problem)
+        b = daqp.solve(problem)
+        assert a.ok and b.ok
+        box, rows = problem.residuals(a.qdot, a.slack)
+        assert box < 1e-5 and rows < 1e-5
+        assert a.slack < 1e-5, "qdot = 0 is feasible, so no slack is needed"
+        assert np.allclose(a.qdot, b.qdot, atol=1e-4), trial
+    assert osqp_ws.capacity >= 11
+
+
+def test_slack_appears_only_when_rows_conflict():
+    rng = np.random.default_rng(4)
+    problem = _random_problem(rng, 2)
+    rows = problem.distances
+    # two opposite rows demanding motion both ways: infeasible without slack
+    D = np.vstack([rows.matrix[0], -rows.matrix[0]])
+    conflicting = DistanceRows(D, np.array([0.1, 0.1]), rows.distance, rows.capsule, rows.obstacle)
+    hard = QpProblem(problem.objective, problem.bounds, conflicting, 1e4)
+    solution = OsqpWorkspace(7, 1e-7, 1e-7, 4000).solve(hard)
+    assert solution.ok
+    assert solution.slack == pytest.approx(0.1, abs=1e-4)
+
+
+def test_unknown_backend_is_a_clear_error():
+    with pytest.raises(SolverError, match="not available"):
+        make_backend("no-such-solver", 7, 1e-6, 1e-6, 100)
