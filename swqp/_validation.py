@@ -62,7 +62,9 @@ def as_rotation(value: object, dim: int, name: str = "rotation") -> np.ndarray:
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"{name} must be a {dim}x{dim} matrix") from exc
     if rot.shape != (dim, dim) or not np.all(np.isfinite(rot)):
-        raise InvalidInputError(f"{name} must be a finite {dim}x{dim} matrix, got shape {rot.shape}")
+        raise InvalidInputError(
+            f"{name} must be a finite {dim}x{dim} matrix, got shape {rot.shape}"
+        )
     if not np.allclose(rot.T @ rot, np.eye(dim), atol=1e-6) or np.linalg.det(rot) < 0:
         raise InvalidInputError(f"{name} must be a proper rotation (R^T R = I, det R = +1)")
     return rot

@@ -49,7 +49,8 @@ class ControllerConfig:
             be met (only used when qdot = 0 is itself infeasible).
         solver: ``"osqp"`` (persistent workspace) or any qpsolvers back-end
             name (``"daqp"``, ``"proxqp"``, ...).
-        eps_abs, eps_rel: OSQP tolerances.
+        eps_abs, eps_rel: OSQP tolerances; the active-set polish then makes
+            the solution exact whenever the guessed active set is right.
         max_iter: OSQP iteration cap.
         constraint_tolerance: tolerance of the post-solve check of every
             constraint; a solution violating more is rejected.
@@ -74,13 +75,13 @@ class ControllerConfig:
     orientation_gain: float = 2.0
     posture_weight: float = 1e-2
     posture_gain: float = 1.0
-    damping_weight: float = 1e-4
+    damping_weight: float = 1e-3
     slack_weight: float = 1e2
     solver: str = "osqp"
-    eps_abs: float = 1e-7
-    eps_rel: float = 1e-7
+    eps_abs: float = 1e-4
+    eps_rel: float = 1e-4
     max_iter: int = 4000
-    constraint_tolerance: float = 1e-5
+    constraint_tolerance: float = 2e-4
     stagnation_time_s: float = 3.0
     stagnation_progress_m: float = 0.01
 

@@ -149,7 +149,9 @@ class Controller:
         """Forget the previous command, orientation target and star world."""
         self._qdot_prev = np.zeros(self.robot.nv)
         self._orientation_target: np.ndarray | None = None
-        self._stagnation = _Stagnation(self.config.stagnation_time_s, self.config.stagnation_progress_m)
+        self._stagnation = _Stagnation(
+            self.config.stagnation_time_s, self.config.stagnation_progress_m
+        )
         self._world = None
         self._last_problem: QpProblem | None = None
         self._since_reshape = np.inf
@@ -177,9 +179,13 @@ class Controller:
             raise InvalidInputError("obstacles must be a list of swqp obstacles")
         for i, obstacle in enumerate(obstacles):
             if not isinstance(obstacle, Obstacle):
-                raise InvalidInputError(f"obstacles[{i}] is {type(obstacle).__name__}, not an swqp obstacle")
+                raise InvalidInputError(
+                    f"obstacles[{i}] is {type(obstacle).__name__}, not an swqp obstacle"
+                )
             if obstacle.dim != 3:
-                raise InvalidInputError(f"obstacles[{i}] is {obstacle.dim}-D; the arm needs 3-D obstacles")
+                raise InvalidInputError(
+                    f"obstacles[{i}] is {obstacle.dim}-D; the arm needs 3-D obstacles"
+                )
         return qv, g, list(obstacles), step
 
     # -------------------------------------------------------------------- step
@@ -244,22 +250,40 @@ class Controller:
         flags: list[str] = []
         safety = cfg.link_clearance_m - cfg.margin_m
         pairs = pair_distances(
-            segments, robot.capsule_radii, robot.capsule_movable, sets, safety + cfg.influence_distance_m
+            segments,
+            robot.capsule_radii,
+            robot.capsule_movable,
+            sets,
+            safety + cfg.influence_distance_m,
         )
         rows = distance_rows(
             robot, segments, pairs, sets, safety, cfg.influence_distance_m, cfg.damper_gain
         )
         bounds = joint_velocity_bounds(
-            q, self._qdot_prev, dt, robot.q_min, robot.q_max, robot.v_max, robot.a_max,
-            cfg.joint_margin_rad, cfg.joint_limit_gain,
+            q,
+            self._qdot_prev,
+            dt,
+            robot.q_min,
+            robot.q_max,
+            robot.v_max,
+            robot.a_max,
+            cfg.joint_margin_rad,
+            cfg.joint_limit_gain,
         )
         if np.any(bounds.relaxed):
             flags.append(STATUS_JOINT_RECOVERY)
         omega = cfg.orientation_gain * rotation_error(self._orientation_target, robot.ee_rotation())
         objective = tracking_objective(
-            robot.ee_jacobian(), v_des, omega, q, robot.q_nominal,
-            cfg.tracking_weight, cfg.orientation_weight, cfg.posture_weight,
-            cfg.posture_gain, cfg.damping_weight,
+            robot.ee_jacobian(),
+            v_des,
+            omega,
+            q,
+            robot.q_nominal,
+            cfg.tracking_weight,
+            cfg.orientation_weight,
+            cfg.posture_weight,
+            cfg.posture_gain,
+            cfg.damping_weight,
         )
         problem = QpProblem(objective, bounds, rows, cfg.slack_weight)
         self._last_problem = problem

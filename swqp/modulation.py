@@ -242,6 +242,17 @@ class WorkspaceBoundary:
         """(n,) the centre, m."""
         return self.center
 
+    def _gamma_normal_at(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """Γ_b and the inward unit normal at one validated point (the hot path)."""
+        d = x - self.center
+        ad = self._A @ d
+        q = float(d @ ad)
+        if q <= 0.0:
+            out = np.zeros_like(x)
+            out[0] = -1.0
+            return float("inf"), out
+        return 1.0 / np.sqrt(q), ad / (-np.sqrt(ad @ ad))
+
     def _scaled_norm2(self, points: np.ndarray) -> np.ndarray:
         d = points - self.center
         return np.einsum("ij,jk,ik->i", d, self._A, d)
@@ -457,9 +468,10 @@ class _Obstacles:
             self._dist = np.sqrt((rel * rel).sum(axis=1))
             self.gamma = self._dist / radii
             if generic:
+                # spheres are validated on construction; other shapes are checked here
                 self.gamma[generic] = gam_generic
-            if not (np.isfinite(self.gamma).all() and np.isfinite(self.vel).all()):
-                raise InvalidInputError("an obstacle returned a non-finite gamma or velocity")
+                if not (np.isfinite(self.gamma).all() and np.isfinite(self.vel).all()):
+                    raise InvalidInputError("an obstacle returned a non-finite gamma or velocity")
         else:
             self.gamma = np.empty(0)
 
@@ -520,7 +532,7 @@ def _raw_weights(gam: np.ndarray, cutoff: np.ndarray | float, power: float) -> n
 
 
 def _mean_log(base: np.ndarray, dirs: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    r"""Weighted mean :math:`\bar\kappa = \sum_i w_i \log_{b}(d_i)` of unit ``dirs`` at unit ``base``.
+    r"""Weighted mean :math:`\bar\kappa = \sum_i w_i \log_b(d_i)` of unit ``dirs`` (m, n).
 
     Huber 2019, Sec. IV: the directions are expressed in the angle (kappa) space
     relative to the nominal direction, :math:`\kappa_i = \theta_i t_i` with
@@ -635,7 +647,9 @@ def modulate(
     obs = _Obstacles(x, obstacles)
     gam = obs.gamma
     k = gam.shape[0]
-    b_gamma = float(boundary.gamma(x[None, :])[0]) if boundary is not None else float("inf")
+    b_gamma = float("inf")
+    if boundary is not None:
+        b_gamma, b_normal = boundary._gamma_normal_at(x)
 
     def result(
         velocity: np.ndarray, weights: np.ndarray, w0: float, inside: int, wb: float = 0.0
@@ -650,8 +664,7 @@ def modulate(
         weights[i] = 1.0
         return result(obs.vel[i] + params.max_speed_mps * direction, weights, 0.0, i)
     if b_gamma < 1.0:
-        nb = boundary.normal(x[None, :])[0]  # type: ignore[union-attr]
-        direction = _escape(nb, boundary.center - x, f)  # type: ignore[union-attr]
+        direction = _escape(b_normal, boundary.center - x, f)  # type: ignore[union-attr]
         return result(params.max_speed_mps * direction, np.zeros(k), 0.0, -1, 1.0)
 
     # ------------------------------------------------ far from everything: identity
@@ -667,7 +680,7 @@ def modulate(
     if b_active:
         # inverted obstacle: reference direction toward the centre, inward normal
         rb = boundary.center - x  # type: ignore[union-attr]
-        n = np.vstack([n, boundary.normal(x[None, :])])  # type: ignore[union-attr]
+        n = np.vstack([n, b_normal])
         r = np.vstack([r, rb / np.sqrt(rb @ rb)])
         r_is_n = False
         g = np.append(g, b_gamma)

@@ -33,12 +33,18 @@ class Sphere(Obstacle):
     def __init__(self, center: object, radius: object, velocity: object = None) -> None:
         c = as_vector(center, "Sphere center")
         if c.shape[0] not in (2, 3):
-            raise InvalidObstacleError(f"Sphere center must have 2 or 3 coordinates, got {c.shape[0]}")
+            raise InvalidObstacleError(
+                f"Sphere center must have 2 or 3 coordinates, got {c.shape[0]}"
+            )
         try:
             r = as_positive(radius, "Sphere radius")
         except ValueError as exc:
             raise InvalidObstacleError(str(exc)) from exc
-        v = np.zeros_like(c) if velocity is None else as_vector(velocity, "Sphere velocity", c.shape[0])
+        v = (
+            np.zeros_like(c)
+            if velocity is None
+            else as_vector(velocity, "Sphere velocity", c.shape[0])
+        )
         c.setflags(write=False)
         v.setflags(write=False)
         object.__setattr__(self, "center", c)

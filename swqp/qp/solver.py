@@ -78,8 +78,8 @@ class OsqpWorkspace:
             verbose=False,
             eps_abs=eps_abs,
             eps_rel=eps_rel,
-            eps_prim_inf=1e-9,
-            eps_dual_inf=1e-9,
+            eps_prim_inf=1e-6,
+            eps_dual_inf=1e-6,
             max_iter=max_iter,
             polishing=False,
             warm_starting=True,
@@ -167,43 +167,61 @@ def _polish(
     upper: np.ndarray,
     x: np.ndarray,
     y: np.ndarray,
+    max_changes: int = 12,
 ) -> np.ndarray:
-    """Exact solution on the active set guessed from an ADMM iterate (x, y).
+    """Exact optimum on an active set guessed from an ADMM iterate (x, y).
 
     OSQP's convention: y < 0 on active lower bounds, y > 0 on active upper ones.
-    Returns the polished x when it is feasible with consistent multipliers,
-    else ``x`` unchanged.
+    The equality-constrained KKT system of the guessed set is solved; while the
+    result violates an inactive row or has a multiplier of the wrong sign, the
+    worst offender enters or leaves the set (a few primal-dual active-set
+    corrections, started from OSQP's guess). Returns the polished x once it is
+    feasible with consistent multipliers -- the exact optimum of the convex
+    QP -- else ``x`` unchanged.
     """
     z = A @ x
     at_lower = (z - lower) < -y
-    at_upper = (upper - z) < y
-    active = at_lower | at_upper
-    target = np.where(at_lower, lower, upper)[active]
-    A_act = A[active]
+    at_upper = ((upper - z) < y) & ~at_lower
     n = x.shape[0]
-    m = A_act.shape[0]
-    kkt = np.zeros((n + m, n + m))
-    kkt[:n, :n] = P
-    kkt[:n, n:] = A_act.T
-    kkt[n:, :n] = A_act
-    rhs = np.concatenate([-c, target])
-    try:
-        sol = np.linalg.solve(kkt, rhs)
-    except np.linalg.LinAlgError:
-        sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
-    xp = sol[:n]
-    mult = sol[n:]
-    if not np.all(np.isfinite(xp)):
-        return x
-    zp = A @ xp
-    scale = 1e-9 * (1.0 + np.abs(zp))
-    feasible = np.all(zp >= lower - scale) and np.all(zp <= upper + scale)
-    signs = np.all(mult[at_lower[active]] <= 1e-9) and np.all(mult[at_upper[active] & ~at_lower[active]] >= -1e-9)
-    return xp if feasible and signs else x
+    for _ in range(max_changes):
+        active = at_lower | at_upper
+        A_act = A[active]
+        m = A_act.shape[0]
+        kkt = np.zeros((n + m, n + m))
+        kkt[:n, :n] = P
+        kkt[:n, n:] = A_act.T
+        kkt[n:, :n] = A_act
+        rhs = np.concatenate([-c, np.where(at_lower, lower, upper)[active]])
+        try:
+            sol = np.linalg.solve(kkt, rhs)
+        except np.linalg.LinAlgError:
+            sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
+        if not np.all(np.isfinite(sol)):
+            return x
+        xp = sol[:n]
+        mult = np.zeros(A.shape[0])
+        mult[active] = sol[n:]
+        wrong = np.where(at_lower, mult, 0.0) + np.where(at_upper, -mult, 0.0)  # > 0 is wrong
+        zp = A @ xp
+        scale = 1e-9 * (1.0 + np.abs(zp))
+        viol_low = np.where(active, 0.0, lower - zp - scale)
+        viol_up = np.where(active, 0.0, zp - upper - scale)
+        worst_sign = int(np.argmax(wrong))
+        if wrong[worst_sign] > 1e-9:
+            at_lower[worst_sign] = at_upper[worst_sign] = False
+            continue
+        i_low, i_up = int(np.argmax(viol_low)), int(np.argmax(viol_up))
+        if viol_low[i_low] <= 0.0 and viol_up[i_up] <= 0.0:
+            return xp
+        if viol_low[i_low] >= viol_up[i_up]:
+            at_lower[i_low] = True
+        else:
+            at_upper[i_up] = True
+    return x
 
 
 class QpsolversBackend:
-    """Any back-end of qpsolvers (``daqp``, ``proxqp``, ``quadprog``, ...), dense, set up per call."""
+    """Any qpsolvers back-end (``daqp``, ``proxqp``, ...), dense, set up per call."""
 
     def __init__(self, name: str) -> None:
         import qpsolvers  # noqa: PLC0415

@@ -1,0 +1,349 @@
+r"""Star-shaped hull with specified kernel, and the :class:`Proxy` that represents it.
+
+Dahlin & Karayiannidis (Property 4d; seed paper eq. for :math:`\mathrm{SH}_K`):
+
+.. math::
+
+    \mathrm{SH}_K\Big(\bigcup_i O_i\Big) = \bigcup_i \mathrm{CH}(O_i \cup K).
+
+**One representation** (DESIGN 3.2). Each piece :math:`\mathrm{CH}(O_i \cup K)` is
+stored as an outer polytope :math:`P_i = \{y : A_i y \le b_i\}` with
+:math:`b_{ij} = \max(h_{O_i}(a_{ij}) - \delta_i,\ \max_k a_{ij}\cdot k)`, where
+:math:`h` is the support function and :math:`\delta_i` the gap-aware reduction of
+the inflation (0 normally). Because :math:`b` is the support value of the exact
+piece, :math:`P_i \supseteq \mathrm{CH}(O_i \cup K)`: the proxy is conservative.
+The rows of :math:`A_i` are the shared symmetric direction set, the body axes of the
+obstacle (so boxes get their own faces), the direction toward the kernel (a cap at
+the hull's tip) and one separating face per excluded point (the certificate of
+:mod:`swqp.starworld.kernel`), which keeps every excluded point strictly outside the
+stored polytope. Every query below uses these polytopes and nothing else:
+
+* containment: :math:`y \in \bigcup_i P_i`;
+* signed distance: :math:`\min_i \max_j (a_{ij}\cdot y - b_{ij})`, exact inside a
+  piece and a lower bound outside (conservative);
+* radial function from the reference point :math:`x_r` (inside every piece):
+  :math:`\rho_i(u) = \min_{j: a_{ij}\cdot u > 0} (b_{ij} - a_{ij}\cdot x_r)/(a_{ij}\cdot u)`,
+  :math:`\rho(u) = \max_i \rho_i(u)`, and Huber's
+  :math:`\Gamma(x) = \|x - x_r\|/\rho(u)`, so :math:`\Gamma \le 1` iff contained;
+* normal: outward normal where the ray from :math:`x_r` leaves the proxy (piece
+  attaining the max), smoothed over the nearly active faces;
+* segment distance: :math:`\min_{t\in[0,1]} \max_j (a_{ij}\cdot p(t) - b_{ij})` per
+  piece, a lower bound of the true distance.
+
+An obstacle that overlaps nothing is kept *exact* ("adaptive activation"): its
+proxy delegates every query to the obstacle, with the centre as reference point.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from swqp.geometry.base import Obstacle, SegmentDistance
+from swqp.starworld.directions import DirectionSet
+
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+#: faces within this fraction of the exit distance take part in the smoothed normal
+_NORMAL_SMOOTHING = 0.03
+
+
+class Proxy:
+    """One obstacle of the disjoint star world: a star-shaped hull or an untouched obstacle.
+
+    It answers what the modulation (``reference_point``, ``gamma``, ``normal``,
+    ``distance``, ``velocity``) and the QP (``segment_distance``, ``velocity``,
+    ``bounding_ball``) ask of an obstacle. Build it with :meth:`exact` or
+    :meth:`star_hull`; it is immutable.
+
+    Attributes:
+        members: indices into the obstacle list given to :meth:`StarWorld.build`.
+        kernel_points: (n+1, n) kernel points K, m.
+        reference_point: (n,) reference point x_r (the centroid of K), m.
+        velocity: (n,) velocity, m/s: the members' common velocity, or their mean
+            when they differ (use :meth:`velocity_at` for the nearest member's).
+        shrink: per member, the reduction of its inflation (gap-aware merging), m.
+        obstacle: the obstacle itself for an exact proxy, else ``None``.
+    """
+
+    __slots__ = (
+        "members",
+        "kernel_points",
+        "reference_point",
+        "velocity",
+        "shrink",
+        "obstacle",
+        "_A",
+        "_b",
+        "_base_b",
+        "_member_velocities",
+        "_ball",
+    )
+
+    def __init__(
+        self,
+        members: tuple[int, ...],
+        kernel_points: np.ndarray,
+        reference_point: np.ndarray,
+        member_velocities: np.ndarray,
+        shrink: tuple[float, ...],
+        base_b: np.ndarray,
+        ball: tuple[np.ndarray, float],
+        obstacle: Obstacle | None = None,
+        A: np.ndarray | None = None,
+        b: np.ndarray | None = None,
+    ) -> None:
+        self.members = members
+        self.kernel_points = kernel_points
+        self.reference_point = reference_point
+        self._member_velocities = member_velocities
+        if np.allclose(member_velocities, member_velocities[0]):
+            self.velocity = member_velocities[0].copy()
+        else:
+            self.velocity = member_velocities.mean(axis=0)
+        self.shrink = shrink
+        self.obstacle = obstacle
+        self._A = A
+        self._b = b
+        self._base_b = base_b
+        self._ball = ball
+        for arr in (kernel_points, reference_point, self.velocity, base_b):
+            arr.setflags(write=False)
+
+    # ------------------------------------------------------------ constructors
+    @classmethod
+    def exact(cls, index: int, obstacle: Obstacle, base_support: np.ndarray, kernel: np.ndarray) -> Proxy:
+        """A proxy that is ``obstacle`` itself (isolated obstacle, no reshaping)."""
+        return cls(
+            members=(int(index),),
+            kernel_points=kernel,
+            reference_point=np.array(obstacle.center, dtype=float),
+            member_velocities=np.array(obstacle.velocity, dtype=float)[None, :],
+            shrink=(0.0,),
+            base_b=np.asarray(base_support, dtype=float)[None, :],
+            ball=(np.array(obstacle.center, dtype=float), float(obstacle.bounding_radius)),
+            obstacle=obstacle,
+        )
+
+    @classmethod
+    def star_hull(
+        cls,
+        members: tuple[int, ...],
+        A: np.ndarray,
+        b: np.ndarray,
+        base_count: int,
+        kernel: np.ndarray,
+        member_velocities: np.ndarray,
+        shrink: tuple[float, ...],
+        exact_radius: float,
+        dirs: DirectionSet,
+    ) -> Proxy:
+        """A star-shaped hull from its piece polytopes.
+
+        Args:
+            members: obstacle indices, one per piece.
+            A: (P, F, n) unit face normals of the pieces; the first ``base_count``
+                rows are ``dirs.directions``.
+            b: (P, F) offsets, m (support values of the exact pieces).
+            base_count: number of shared direction rows.
+            kernel: (n+1, n) kernel points; their centroid is the reference point.
+            member_velocities: (P, n) m/s.
+            shrink: (P,) inflation reductions, m.
+            exact_radius: radius about the reference point of a ball containing the
+                exact pieces, m.
+            dirs: the shared direction set (for the bounding-ball bound).
+        """
+        ref = kernel.mean(axis=0)
+        radius = exact_radius / math.cos(dirs.covering_angle)
+        return cls(
+            members=tuple(int(m) for m in members),
+            kernel_points=kernel,
+            reference_point=ref,
+            member_velocities=member_velocities,
+            shrink=tuple(float(s) for s in shrink),
+            base_b=b[:, :base_count].copy(),
+            ball=(ref.copy(), float(radius)),
+            A=A,
+            b=b,
+        )
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def is_exact(self) -> bool:
+        """True when the proxy is an untouched obstacle (no reshaping)."""
+        return self.obstacle is not None
+
+    @property
+    def dim(self) -> int:
+        """Dimension n."""
+        return int(self.reference_point.shape[0])
+
+    @property
+    def center(self) -> np.ndarray:
+        """Alias of :attr:`reference_point` (the Obstacle protocol's name)."""
+        return self.reference_point
+
+    @property
+    def bounding_radius(self) -> float:
+        """Radius of a ball about :attr:`center` containing the proxy, m."""
+        return self._ball[1]
+
+    @property
+    def is_moving(self) -> bool:
+        """True when any member moves."""
+        return bool(np.any(self._member_velocities != 0.0))
+
+    @property
+    def pieces(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(A, b) of the piece polytopes, shapes (P, F, n) and (P, F); ``None`` if exact."""
+        if self._A is None or self._b is None:
+            return None
+        return self._A, self._b
+
+    @property
+    def base_support(self) -> np.ndarray:
+        """(P, N) offsets of the pieces on the shared direction set (separating-axis test)."""
+        return self._base_b
+
+    def bounding_ball(self) -> tuple[np.ndarray, float]:
+        """(centre (n,), radius) of a ball that contains the proxy, m."""
+        return self._ball
+
+    def __repr__(self) -> str:
+        kind = "exact" if self.is_exact else f"{len(self.members)} pieces"
+        return f"Proxy(members={self.members}, {kind}, reference_point={self.reference_point.round(4).tolist()})"
+
+    # ----------------------------------------------------------------- queries
+    def _points(self, points: np.ndarray) -> np.ndarray:
+        p = np.asarray(points, dtype=float)
+        return p[None, :] if p.ndim == 1 else p
+
+    def _excess(self, p: np.ndarray) -> np.ndarray:
+        """(P, F, m) a.y - b for every piece and face."""
+        assert self._A is not None and self._b is not None
+        return np.einsum("pfn,mn->pfm", self._A, p) - self._b[:, :, None]
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """(m,) signed distance, m: exact inside a piece, a lower bound outside."""
+        p = self._points(points)
+        if self.obstacle is not None:
+            return self.obstacle._signed_distance(p)
+        return np.min(np.max(self._excess(p), axis=1), axis=0)
+
+    signed_distance = distance
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """(m,) True for points of the closed proxy."""
+        return self.distance(points) <= 0.0
+
+    def radial(self, directions: np.ndarray) -> np.ndarray:
+        """(m,) distance from the reference point to the boundary along (m, n) directions, m."""
+        u = self._points(directions)
+        u = u / np.linalg.norm(u, axis=1, keepdims=True)
+        if self.obstacle is not None:
+            return self.obstacle._radial(u)
+        return self._exit(u)[0]
+
+    def _exit(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Ray casting from x_r along unit u (m, n): (rho, piece, t per face of that piece)."""
+        assert self._A is not None and self._b is not None
+        slack = self._b - self._A @ self.reference_point  # (P, F) > 0
+        au = np.einsum("pfn,mn->pfm", self._A, u)
+        t = np.where(au > 1e-12, slack[:, :, None] / np.where(au > 1e-12, au, 1.0), np.inf)
+        rho_piece = np.min(t, axis=1)  # (P, m)
+        piece = np.argmax(rho_piece, axis=0)  # (m,)
+        rows = np.arange(u.shape[0])
+        return rho_piece[piece, rows], piece, t[piece, :, rows]
+
+    def gamma(self, points: np.ndarray) -> np.ndarray:
+        r"""(m,) Huber's :math:`\Gamma = \|x - x_r\| / \rho(u)`: 1 on the boundary, > 1 outside."""
+        p = self._points(points)
+        if self.obstacle is not None:
+            return self.obstacle.gamma(p)
+        rel = p - self.reference_point
+        norm = np.linalg.norm(rel, axis=1)
+        safe = np.where(norm > 0.0, norm, 1.0)
+        rho = self._exit(rel / safe[:, None])[0]
+        return np.where(norm > 0.0, norm / rho, 0.0)
+
+    def normal(self, points: np.ndarray) -> np.ndarray:
+        """(m, n) outward unit normal where the ray from x_r through each point exits.
+
+        The faces whose exit distance is within 3 % of the first exit are averaged
+        with weights falling linearly to 0 at that limit, so the normal turns
+        continuously across polytope edges; every weight is on an outward face
+        (a.u > 0), so the result points outward. For an exact proxy it is the
+        obstacle's own normal.
+        """
+        p = self._points(points)
+        if self.obstacle is not None:
+            return self.obstacle._normal(p)
+        assert self._A is not None
+        rel = p - self.reference_point
+        norm = np.linalg.norm(rel, axis=1)
+        u = rel / np.where(norm > 0.0, norm, 1.0)[:, None]
+        u[norm <= 0.0] = np.eye(self.dim)[0]
+        rho, piece, t = self._exit(u)
+        w = np.clip(1.0 - (t - rho[:, None]) / (_NORMAL_SMOOTHING * rho[:, None]), 0.0, 1.0)
+        n = np.einsum("mf,mfn->mn", w, self._A[piece])
+        return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+    def velocity_at(self, points: np.ndarray) -> np.ndarray:
+        """(m, n) velocity of the member piece nearest to each point, m/s."""
+        p = self._points(points)
+        if self.obstacle is not None or len(self.members) == 1:
+            return np.broadcast_to(self._member_velocities[0], p.shape).copy()
+        nearest = np.argmin(np.max(self._excess(p), axis=1), axis=0)
+        return self._member_velocities[nearest]
+
+    def segment_distance(self, p0: np.ndarray, p1: np.ndarray) -> SegmentDistance:
+        """Conservative signed distance from m segments [p0, p1] (m, n) to the proxy.
+
+        Per piece, the convex piecewise-linear ``t -> max_j (a_j.p(t) - b_j)`` is
+        minimised over [0, 1] by golden-section search; the value is lowered by the
+        bracket width times the segment length (its Lipschitz constant), so it is
+        never larger than the true distance. Normal: the active face, which is the
+        gradient of that bound (moving along it increases it at unit rate).
+        """
+        a = self._points(p0)
+        bb = self._points(p1)
+        if self.obstacle is not None:
+            return self.obstacle._segment_distance(a, bb)
+        assert self._A is not None and self._b is not None
+        seg = bb - a
+        alpha = np.einsum("pfn,mn->pmf", self._A, a) - self._b[:, None, :]  # (P, m, F)
+        beta = np.einsum("pfn,mn->pmf", self._A, seg)
+
+        def f(t: np.ndarray) -> np.ndarray:
+            return np.max(alpha + beta * t[..., None], axis=2)
+
+        shape = alpha.shape[:2]
+        lo = np.zeros(shape)
+        hi = np.ones(shape)
+        x1 = hi - _GOLDEN * (hi - lo)
+        x2 = lo + _GOLDEN * (hi - lo)
+        f1, f2 = f(x1), f(x2)
+        for _ in range(32):
+            left = f1 < f2
+            hi = np.where(left, x2, hi)
+            lo = np.where(left, lo, x1)
+            keep = np.where(left, x1, x2)
+            f_keep = np.where(left, f1, f2)
+            new = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
+            f_new = f(new)
+            x1 = np.where(left, new, keep)
+            f1 = np.where(left, f_new, f_keep)
+            x2 = np.where(left, keep, new)
+            f2 = np.where(left, f_keep, f_new)
+        length = np.linalg.norm(seg, axis=1)[None, :]
+        cand_t = np.stack([np.zeros(shape), 0.5 * (lo + hi), np.ones(shape)], axis=2)
+        cand_f = np.stack([f(cand_t[..., 0]), f(cand_t[..., 1]) - (hi - lo) * length, f(cand_t[..., 2])], axis=2)
+        best = np.argmin(cand_f, axis=2)
+        value = np.take_along_axis(cand_f, best[..., None], axis=2)[..., 0]  # (P, m)
+        t = np.take_along_axis(cand_t, best[..., None], axis=2)[..., 0]
+        piece = np.argmin(value, axis=0)
+        cols = np.arange(a.shape[0])
+        t_best = t[piece, cols]
+        face = np.argmax(alpha[piece, cols] + beta[piece, cols] * t_best[:, None], axis=1)
+        normal = self._A[piece, face]
+        return SegmentDistance(value[piece, cols], t_best, normal.copy())

@@ -1,0 +1,190 @@
+r"""Admissible kernel: exact exclusion test and certified kernel balls (DESIGN 3.1).
+
+Dahlin & Karayiannidis define the admissible kernel of a cluster as the set of
+points k such that no excluded point :math:`\bar x` (the robot points and the goal)
+lies in :math:`\mathrm{CH}(O_i \cup \{k\})` for any member :math:`O_i`. For a
+convex O and :math:`\bar x \notin O`, :math:`\bar x \in \mathrm{CH}(O \cup K)` iff
+:math:`\mathrm{CH}(K)` meets the *shadow*
+
+.. math::
+
+    S(\bar x, O) = \{\bar x + t(\bar x - o) : t \ge 0,\ o \in O\}
+                 = \bar x + C, \qquad C = \mathrm{cone}(\bar x - O),
+
+so k is forbidden iff the ray from :math:`\bar x` along :math:`\bar x - k` hits O
+(:meth:`Obstacle.ray_hits`, exact).
+
+**Certificate of a kernel ball** (used to certify B(k, ρ) ⊇ CH(K)). S is a closed
+convex cone with apex :math:`\bar x`; a compact convex set B is disjoint from it iff
+a hyperplane strictly separates them, and for a cone the hyperplane can be taken
+through the apex (a linear function bounded above on a cone is <= 0 on it). With
+the polar cone
+
+.. math::
+
+    C^\circ = \{u : u\cdot(\bar x - o) \le 0\ \forall o \in O\}
+            = \{u : g(u) := u\cdot\bar x + h_O(-u) \le 0\},
+
+(:math:`h_O` the support function), Moreau's decomposition gives
+:math:`\mathrm{dist}(k, S) = \max_{u \in C^\circ, \|u\| \le 1} u\cdot(k - \bar x)`.
+Hence **any** unit u with :math:`g(u) \le 0` proves
+:math:`\mathrm{dist}(k, S) \ge u\cdot(k - \bar x)`, and B(k, ρ) misses S if that
+bound exceeds ρ. Membership :math:`g(u) \le 0` is checked with the exact support
+function, so a certificate is never wrong; a poor u only makes it loose. The half
+space :math:`\{y : u\cdot(y - \bar x) \ge 0\}` then contains O and B(k, ρ), hence
+:math:`\mathrm{CH}(O \cup K)`, with :math:`\bar x` on its boundary: the hull
+builder adds ``-u`` as a face so that the *stored* polytope excludes
+:math:`\bar x` too.
+
+How u is found: start from :math:`u_0 = -\nabla d_O(\bar x)` (toward the closest
+point of O, :math:`g(u_0) = -d_O(\bar x) < 0`), and walk the great circle toward
+:math:`\hat z = (k - \bar x)/\|k - \bar x\|`. If :math:`\hat z \in C^\circ`, the
+apex is the closest point of S and the bound is exact. Otherwise the feasible part
+of the arc is an interval starting at :math:`u_0` (:math:`C^\circ` is convex), found
+by bisection. For a sphere, :math:`C^\circ` is a circular cone of half-angle
+:math:`\arccos(r/D)` about :math:`u_0`, the walk is optimal and done in closed form
+(exact distance to the circular shadow cone). In 3-D the arc walk is a lower bound
+for other shapes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swqp.starworld.scene import ObstacleTable
+
+#: tolerance of the polar-cone test g(u) <= -tol, m (strict separation)
+_POLAR_TOL = 1e-9
+#: bisection steps of the great-circle walk (angular precision ~ angle / 2^steps)
+_ARC_STEPS = 14
+
+
+def regular_simplex(dim: int) -> np.ndarray:
+    """(n+1, n) vertices of a regular simplex centred at 0, on the unit sphere.
+
+    2-D: an equilateral triangle; 3-D: a regular tetrahedron (paper, Sec. Kernel Selection).
+    """
+    if dim == 2:
+        ang = np.pi / 2 + 2 * np.pi * np.arange(3) / 3
+        return np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    return np.array([[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]]) / np.sqrt(
+        3.0
+    )
+
+
+def kernel_points(center: np.ndarray, radius: float) -> np.ndarray:
+    """(n+1, n) kernel points K: a regular simplex inscribed in B(center, radius)."""
+    return center[None, :] + radius * regular_simplex(center.shape[0])
+
+
+@dataclass(frozen=True)
+class ShadowClearance:
+    """Certified clearances of candidate kernel centres from the shadows of one obstacle.
+
+    Attributes:
+        clearance: (q, c) lower bound of dist(candidate c, S(x̄_q, O)), m; ``+inf``
+            for excluded points inside O (they cannot be excluded; see ``valid``).
+        direction: (q, c, n) unit certificate u in the polar cone: O lies in
+            ``{y : u.(y - x̄_q) >= 0}`` and ``u.(k_c - x̄_q) = clearance``.
+        valid: (q,) False where x̄_q lies inside O (the pair is not constrained).
+    """
+
+    clearance: np.ndarray
+    direction: np.ndarray
+    valid: np.ndarray
+
+
+def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 1e-15, n, 1.0), n[..., 0]
+
+
+def _perpendicular(u: np.ndarray) -> np.ndarray:
+    """A unit vector perpendicular to each row of u (..., n)."""
+    dim = u.shape[-1]
+    if dim == 2:
+        return np.stack([-u[..., 1], u[..., 0]], axis=-1)
+    axis = np.zeros_like(u)
+    pick = np.argmin(np.abs(u), axis=-1)
+    np.put_along_axis(axis, pick[..., None], 1.0, axis=-1)
+    return _unit(np.cross(u, axis))[0]
+
+
+def shadow_clearance(
+    table: ObstacleTable, index: int, excluded: np.ndarray, candidates: np.ndarray
+) -> ShadowClearance:
+    """Certified lower bounds of dist(k, S(x̄, O_index)) for all (x̄, k) pairs.
+
+    Args:
+        table: the obstacle table.
+        index: the obstacle.
+        excluded: (q, n) excluded points x̄, m.
+        candidates: (c, n) candidate kernel centres k, m.
+    """
+    dim = table.dim
+    sd = table.signed_distance([index], excluded)[0]
+    valid = sd > 1e-9
+    z = candidates[None, :, :] - excluded[:, None, :]  # (q, c, n)
+    zhat, length = _unit(z)
+    u0 = -table.normal(index, excluded)  # (q, n)
+    q, c = z.shape[0], z.shape[1]
+    if table.is_sphere[index]:
+        w = table.centers[index] - excluded
+        dist_c = np.linalg.norm(w, axis=1)
+        u0 = w / np.where(dist_c > 1e-15, dist_c, 1.0)[:, None]
+        half = np.arccos(np.clip(table.sphere_radius[index] / np.maximum(dist_c, 1e-15), -1.0, 1.0))
+        cos_psi = np.clip(np.einsum("qcn,qn->qc", zhat, u0), -1.0, 1.0)
+        psi = np.arccos(cos_psi)
+        inside = psi <= half[:, None]
+        tang = zhat - cos_psi[..., None] * u0[:, None, :]
+        tang, tnorm = _unit(tang)
+        degenerate = tnorm < 1e-12
+        if np.any(degenerate):
+            tang[degenerate] = _perpendicular(np.broadcast_to(u0[:, None, :], z.shape)[degenerate])
+        u_edge = np.cos(half)[:, None, None] * u0[:, None, :] + np.sin(half)[:, None, None] * tang
+        u = np.where(inside[..., None], zhat, u_edge)
+        clearance = np.where(inside, length, length * np.cos(np.minimum(psi - half[:, None], np.pi)))
+    else:
+        u = np.broadcast_to(u0[:, None, :], z.shape).copy()
+        g0 = np.einsum("qn,qn->q", u0, excluded) + table.support_of(index, -u0)
+        ok0 = g0 <= -_POLAR_TOL
+        xq = np.broadcast_to(excluded[:, None, :], z.shape).reshape(-1, dim)
+
+        def polar(dirs: np.ndarray) -> np.ndarray:
+            flat = dirs.reshape(-1, dim)
+            g = np.einsum("mn,mn->m", flat, xq) + table.support_of(index, -flat)
+            return (g <= -_POLAR_TOL).reshape(q, c)
+
+        full = polar(zhat) & (length > 1e-12)
+        u[full] = zhat[full]
+        lo = np.zeros((q, c))
+        hi = np.ones((q, c))
+        todo = ~full
+        if np.any(todo):
+            for _ in range(_ARC_STEPS):
+                mid = 0.5 * (lo + hi)
+                cand = _unit((1.0 - mid)[..., None] * u0[:, None, :] + mid[..., None] * zhat)[0]
+                feas = polar(cand)
+                lo = np.where(feas, mid, lo)
+                hi = np.where(feas, hi, mid)
+            arc = _unit((1.0 - lo)[..., None] * u0[:, None, :] + lo[..., None] * zhat)[0]
+            u[todo] = arc[todo]
+        clearance = np.einsum("qcn,qcn->qc", u, z)
+        # a shape whose normal is not the exact distance gradient: no certificate
+        clearance = np.where(ok0[:, None], clearance, -np.inf)
+    clearance = np.where(valid[:, None], clearance, np.inf)
+    return ShadowClearance(clearance, u, valid)
+
+
+def is_admissible(table: ObstacleTable, members: np.ndarray, excluded: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(m,) exact pointwise admissibility: no ``ray_hits(x̄, x̄ - k)`` for any member, x̄ outside it."""
+    ok = np.ones(points.shape[0], dtype=bool)
+    for i in members:
+        inside = table.signed_distance([i], excluded)[0] <= 0.0
+        obstacle = table.obstacles[int(i)]
+        for x, skip in zip(excluded, inside, strict=True):
+            if not skip:
+                ok &= ~obstacle._ray_hits(x, x[None, :] - points)
+    return ok

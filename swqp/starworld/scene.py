@@ -1,0 +1,115 @@
+"""Per-build tables of the obstacles: support values, bounding balls, fast sphere paths.
+
+One :class:`ObstacleTable` is made per :meth:`StarWorld.build`. It evaluates the
+support function of every obstacle on the shared direction set once, and gives
+vectorised signed distances and normals. Spheres (the paper's shape) are handled in
+closed form over all of them at once; any other :class:`~swqp.Obstacle` is queried
+through its public interface only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from swqp.geometry.base import Obstacle
+from swqp.geometry.sphere import Sphere
+from swqp.starworld.directions import DirectionSet
+
+
+class ObstacleTable:
+    """The inflated obstacles of one build, with cached support values.
+
+    Args:
+        obstacles: the (already inflated) obstacles, all of dimension n.
+        dirs: the shared direction set.
+
+    Attributes:
+        centers: (N, n) centres, m.
+        radii: (N,) bounding radii about the centres, m.
+        is_sphere: (N,) True for :class:`~swqp.Sphere` (closed forms apply).
+        support: (N, D) support values h_i(a_j) on the direction set, m.
+        shrink: (N,) reduction of each obstacle's inflation, m (gap-aware merging);
+            the represented member is ``{a.y <= h(a) - shrink}``.
+    """
+
+    def __init__(self, obstacles: Sequence[Obstacle], dirs: DirectionSet) -> None:
+        self.obstacles = list(obstacles)
+        self.dirs = dirs
+        count = len(self.obstacles)
+        dim = dirs.directions.shape[1]
+        self.dim = dim
+        self.centers = np.array([o.center for o in self.obstacles], dtype=float).reshape(count, dim)
+        self.radii = np.array([float(o.bounding_radius) for o in self.obstacles])
+        self.is_sphere = np.array([type(o) is Sphere for o in self.obstacles], dtype=bool)
+        self.sphere_radius = np.array(
+            [o.radius if type(o) is Sphere else 0.0 for o in self.obstacles]  # type: ignore[attr-defined]
+        )
+        a = dirs.directions
+        support = np.empty((count, a.shape[0]))
+        if count:
+            sph = np.flatnonzero(self.is_sphere)
+            support[sph] = self.centers[sph] @ a.T + self.sphere_radius[sph, None]
+            for i in np.flatnonzero(~self.is_sphere):
+                support[i] = self.obstacles[i].support(a)
+        self.support = support
+        self.shrink = np.zeros(count)
+        self.velocities = np.array([o.velocity for o in self.obstacles], dtype=float).reshape(count, dim)
+
+    def __len__(self) -> int:
+        return len(self.obstacles)
+
+    # ------------------------------------------------------------------ queries
+    def signed_distance(self, indices: Sequence[int], points: np.ndarray) -> np.ndarray:
+        """(k, m) signed distance of (m, n) points to the *inflated* obstacles ``indices``."""
+        idx = np.asarray(indices, dtype=int)
+        out = np.empty((idx.size, points.shape[0]))
+        sph = self.is_sphere[idx]
+        if np.any(sph):
+            s = idx[sph]
+            diff = points[None, :, :] - self.centers[s][:, None, :]
+            out[sph] = np.linalg.norm(diff, axis=2) - self.sphere_radius[s][:, None]
+        for row in np.flatnonzero(~sph):
+            out[row] = self.obstacles[idx[row]]._signed_distance(points)
+        return out
+
+    def normal(self, index: int, points: np.ndarray) -> np.ndarray:
+        """(m, n) outward unit normal of obstacle ``index`` at (m, n) points."""
+        if self.is_sphere[index]:
+            diff = points - self.centers[index]
+            norm = np.linalg.norm(diff, axis=1, keepdims=True)
+            safe = np.where(norm > 1e-15, norm, 1.0)
+            out = diff / safe
+            out[norm[:, 0] <= 1e-15] = np.eye(self.dim)[0]
+            return out
+        return self.obstacles[index]._normal(points)
+
+    def support_of(self, index: int, directions: np.ndarray) -> np.ndarray:
+        """(m,) support values of obstacle ``index`` in (m, n) directions (any length)."""
+        if self.is_sphere[index]:
+            return directions @ self.centers[index] + self.sphere_radius[index] * np.linalg.norm(
+                directions, axis=1
+            )
+        return self.obstacles[index]._support(directions)
+
+    def separation(self, i: int, j: int) -> float:
+        """Lower bound of the distance between the represented obstacles i and j, m.
+
+        Spheres: exact, ``|c_i - c_j| - r_i - r_j`` (negative when they overlap).
+        Otherwise the separating-axis bound
+        ``max_a [ -h_j(-a) - h_i(a) ]`` over the direction set and the centre line,
+        which is <= the true distance (and <= 0 whenever they intersect).
+        """
+        d = self.centers[j] - self.centers[i]
+        if self.is_sphere[i] and self.is_sphere[j]:
+            sep = float(np.linalg.norm(d)) - self.sphere_radius[i] - self.sphere_radius[j]
+            return sep + self.shrink[i] + self.shrink[j]
+        opp = self.dirs.opposite
+        sep = float(np.max(-(self.support[i] + self.support[j][opp])))
+        norm = float(np.linalg.norm(d))
+        if norm > 1e-12:
+            e = (d / norm)[None, :]
+            line = float(-(self.support_of(i, e)[0] + self.support_of(j, -e)[0]))
+            sep = max(sep, line)
+        return sep + self.shrink[i] + self.shrink[j]
