@@ -149,3 +149,43 @@ def test_bad_obstacles_are_clear_errors(panda):
         ctrl.step(panda.q_nominal, np.zeros(3), [(0.5, 0.0, 0.5)], DT)
     with pytest.raises(InvalidInputError, match="mode"):
         Controller(panda, mode="fancy")
+
+
+@pytest.mark.parametrize("solver", ["daqp", "proxqp"])
+def test_other_backends_give_the_same_command(panda, solver):
+    rng = np.random.default_rng(5)
+    q = panda.q_nominal.copy()
+    panda.forward(q)
+    x = panda.ee_position()
+    obstacles = [Sphere(x + rng.uniform(-0.3, 0.3, 3), 0.07) for _ in range(5)]
+    goal = x + np.array([0.1, 0.25, -0.1])
+    ref = Controller(panda, mode="raw")
+    other = Controller(panda, mode="raw", config=ControllerConfig(solver=solver))
+    agreed = 0
+    for _ in range(20):
+        a = ref.step(q, goal, obstacles, DT)
+        b = other.step(q, goal, obstacles, DT)
+        box, rows = other.last_problem.residuals(b.qdot, b.slack)
+        assert box <= 1e-9 and rows <= other.config.constraint_tolerance
+        if a.status == b.status:
+            agreed += 1
+            assert np.allclose(a.qdot, b.qdot, atol=2e-3)
+        q = q + a.qdot * DT
+    # daqp is an exact active-set method: always the same; proxqp may stop early
+    assert agreed == 20 if solver == "daqp" else agreed >= 15
+
+
+def test_step_never_returns_nan_when_the_solver_fails(panda):
+    ctrl = Controller(panda, mode="raw", config=ControllerConfig(max_iter=1))
+    q = panda.q_nominal.copy()
+    panda.forward(q)
+    x = panda.ee_position()
+    obstacles = [Sphere(x + np.array([0.0, 0.2, 0.0]), 0.1)]
+    seen = set()
+    for _ in range(30):
+        cmd = ctrl.step(q, x + np.array([0.0, 0.4, 0.0]), obstacles, DT)
+        assert np.all(np.isfinite(cmd.qdot))
+        assert np.all(np.abs(cmd.qdot) <= panda.v_max)
+        seen.add(cmd.status)
+        q = q + cmd.qdot * DT
+    assert "solver_failure" in seen

@@ -31,6 +31,11 @@ from swqp.errors import SolverError
 from swqp.qp.problem import QpProblem
 
 _INF = 1e30
+#: tolerances of back-ends whose defaults are looser than the post-solve check
+_BACKEND_OPTIONS: dict[str, dict[str, float]] = {
+    "proxqp": {"eps_abs": 1e-7, "eps_rel": 0.0},
+    "clarabel": {"tol_gap_abs": 1e-9, "tol_feas": 1e-9},
+}
 #: tiny quadratic weight on the slack keeps P positive definite
 _SLACK_CURVATURE = 1e-2
 
@@ -249,7 +254,9 @@ class QpsolversBackend:
             G = -np.hstack([problem.distances.matrix, np.ones((k, 1))])
             h = -problem.distances.rhs
         try:
-            x = self._qpsolvers.solve_qp(P, c, G, h, lb=lb, ub=ub, solver=self.name)
+            x = self._qpsolvers.solve_qp(
+                P, c, G, h, lb=lb, ub=ub, solver=self.name, **_BACKEND_OPTIONS.get(self.name, {})
+            )
         except Exception as exc:  # noqa: BLE001 - any back-end failure is a failed solve
             return QpSolution(np.zeros(nv), 0.0, False, f"error: {exc}", 0)
         if x is None or not np.all(np.isfinite(x)):
