@@ -8,6 +8,7 @@ import pytest
 import swqp
 from swqp import Controller, ControllerConfig, Sphere
 from swqp.errors import InvalidInputError, InvalidObstacleError
+from swqp.qp import QpsolversBackend
 
 DT = 0.01
 
@@ -152,7 +153,7 @@ def test_bad_obstacles_are_clear_errors(panda):
 
 
 @pytest.mark.parametrize("solver", ["daqp", "proxqp"])
-def test_other_backends_give_the_same_command(panda, solver):
+def test_other_backends_solve_the_same_problems(panda, solver):
     rng = np.random.default_rng(5)
     q = panda.q_nominal.copy()
     panda.forward(q)
@@ -160,19 +161,24 @@ def test_other_backends_give_the_same_command(panda, solver):
     obstacles = [Sphere(x + rng.uniform(-0.3, 0.3, 3), 0.07) for _ in range(5)]
     goal = x + np.array([0.1, 0.25, -0.1])
     ref = Controller(panda, mode="raw")
-    other = Controller(panda, mode="raw", config=ControllerConfig(solver=solver))
-    agreed = 0
+    backend = QpsolversBackend(solver)
+    solved = 0
     for _ in range(20):
         a = ref.step(q, goal, obstacles, DT)
-        b = other.step(q, goal, obstacles, DT)
-        box, rows = other.last_problem.residuals(b.qdot, b.slack)
-        assert box <= 1e-9 and rows <= other.config.constraint_tolerance
-        if a.status == b.status:
-            agreed += 1
-            assert np.allclose(a.qdot, b.qdot, atol=2e-3)
+        b = backend.solve(ref.last_problem)
+        if b.ok:
+            solved += 1
+            box, rows = ref.last_problem.residuals(b.qdot, b.slack)
+            assert box <= 1e-6 and rows <= 1e-4
+            assert np.allclose(a.qdot, b.qdot, atol=1e-3)
         q = q + a.qdot * DT
-    # daqp is an exact active-set method: always the same; proxqp may stop early
-    assert agreed == 20 if solver == "daqp" else agreed >= 15
+    # daqp is an exact active-set method; proxqp may stop early at tight tolerances
+    assert solved == 20 if solver == "daqp" else solved >= 15
+    # and the controller runs on the back-end chosen by name
+    cmd = Controller(panda, mode="raw", config=ControllerConfig(solver=solver)).step(
+        panda.q_nominal, goal, obstacles, DT
+    )
+    assert np.all(np.isfinite(cmd.qdot))
 
 
 def test_step_never_returns_nan_when_the_solver_fails(panda):

@@ -326,7 +326,9 @@ def test_tail_effect_removed_behind_the_obstacle(mode: str) -> None:
         m = modulate(x, goal, [sphere], ModulationParams(combination=mode))
         assert m.is_modulated  # within the cut-off ...
         np.testing.assert_allclose(m.velocity, m.nominal, atol=1e-12)  # ... but unchanged
-        with_tail = modulate(x, goal, [sphere], ModulationParams(combination=mode, tail_effect=True))
+        with_tail = modulate(
+            x, goal, [sphere], ModulationParams(combination=mode, tail_effect=True)
+        )
         if mode == "directional":  # the matrix mode rescales to the nominal speed
             assert np.linalg.norm(with_tail.velocity) < np.linalg.norm(m.nominal) - 1e-3
 

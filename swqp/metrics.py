@@ -1,0 +1,221 @@
+"""Metrics of a simulated trial and the value that carries them, :class:`SimResult`.
+
+The definitions follow the seed paper's Evaluation Metrics, with the additions of
+DESIGN section 1 (clearance of the whole arm, joint limits, per-stage timings):
+
+* success: ``||x(T) - x_g|| < success_tol_m`` at the end of the trial;
+* path length: :math:`L = \\sum_t \\|x_{t+1} - x_t\\|` of the end-effector, summed
+  at the control ticks; path ratio :math:`L / \\|x_g - x_0\\|`;
+* minimum clearance: the smallest signed distance between any link collision
+  capsule and any *uninflated* obstacle over all control ticks (negative =
+  collision);
+* joint-limit violation: the largest amount by which a joint left
+  ``[q_min, q_max]``, rad.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from swqp.geometry.base import Obstacle
+
+
+def path_length(points: np.ndarray) -> float:
+    """Length of the polyline through (k, n) ``points``, m (0 for k < 2)."""
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[0] < 2:
+        return 0.0
+    return float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+
+
+def capsule_clearance(
+    p0: np.ndarray, p1: np.ndarray, radii: np.ndarray, obstacles: Iterable[Obstacle]
+) -> float:
+    """Smallest signed distance between capsules and obstacles, m.
+
+    Args:
+        p0, p1: (c, 3) capsule segment end points, m.
+        radii: (c,) capsule radii, m.
+        obstacles: the sets to measure against (pass the uninflated obstacles).
+
+    Returns:
+        min over capsules i and obstacles j of ``dist(segment_i, O_j) - r_i``;
+        negative when a capsule penetrates an obstacle; ``inf`` without obstacles.
+    """
+    radii = np.asarray(radii, dtype=float)
+    best = math.inf
+    for obstacle in obstacles:
+        d = obstacle.segment_distance(p0, p1).distance - radii
+        best = min(best, float(np.min(d)))
+    return best
+
+
+def joint_limit_violation(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray) -> float:
+    """Worst amount by which any row of ``q`` ((k, n) or (n,)) leaves [q_min, q_max], rad, >= 0."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    excess = np.maximum(np.asarray(q_min) - q, q - np.asarray(q_max))
+    return float(max(0.0, np.max(excess))) if excess.size else 0.0
+
+
+@dataclass(frozen=True)
+class StageTiming:
+    """Wall-clock statistics of one controller stage over a trial, s.
+
+    Attributes:
+        mean, median, p99, max: of the per-tick durations, s.
+        count: number of ticks that reported the stage.
+    """
+
+    mean: float
+    median: float
+    p99: float
+    max: float
+    count: int
+
+    @classmethod
+    def from_samples(cls, samples: Sequence[float]) -> StageTiming:
+        """Statistics of per-tick durations (s); NaN statistics for no samples."""
+        arr = np.asarray(samples, dtype=float)
+        if arr.size == 0:
+            return cls(math.nan, math.nan, math.nan, math.nan, 0)
+        return cls(
+            mean=float(np.mean(arr)),
+            median=float(np.median(arr)),
+            p99=float(np.percentile(arr, 99)),
+            max=float(np.max(arr)),
+            count=int(arr.size),
+        )
+
+    def to_dict(self) -> dict[str, float | int]:
+        """Plain dict, seconds."""
+        return {
+            "mean": self.mean,
+            "median": self.median,
+            "p99": self.p99,
+            "max": self.max,
+            "count": self.count,
+        }
+
+
+def summarize_timings(samples: Mapping[str, Sequence[float]]) -> dict[str, StageTiming]:
+    """Per-stage :class:`StageTiming` of ``{stage: [seconds per tick, ...]}``."""
+    return {stage: StageTiming.from_samples(values) for stage, values in sorted(samples.items())}
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Outcome and metrics of one simulated trial (:func:`swqp.simulate`).
+
+    Attributes:
+        scenario: scenario name.
+        mode: controller mode (``"raw"``, ``"starworld"``, or the controller's).
+        success: end-effector within ``success_tol_m`` of the goal at the end.
+        stop_reason: ``"goal_reached"`` (within tolerance and settled),
+            ``"timeout"`` or ``"viewer_closed"``.
+        final_error: ``||x(T) - x_g||`` at the end, m.
+        path_length: end-effector path length summed at control ticks, m.
+        straight_distance: ``||x_g - x_0||``, m.
+        path_ratio: path_length / straight_distance.
+        time_to_goal: first time the end-effector was within tolerance, s;
+            ``None`` if never.
+        sim_time: simulated duration, s.
+        wall_time: real duration of the loop, s.
+        min_clearance: min signed distance between link capsules and uninflated
+            obstacles over the control ticks, m (negative = collision, ``inf``
+            without obstacles).
+        joint_limit_violation: worst excursion of q outside [q_min, q_max] over
+            every physics step, rad, >= 0.
+        max_tracking_error: worst |q_ref - q| of the joint tracking law, rad.
+        timings: per controller stage, from ``cmd.timings``.
+        statuses: how many ticks reported each ``cmd.status``.
+        control_rate_hz: controller rate, Hz; physics_rate_hz: physics rate, Hz.
+        num_ticks: number of controller calls.
+        t: (k,) tick times, s; q: (k, 7) joint positions, rad; ee: (k, 3)
+            end-effector positions, m; clearance: (k,) min clearance per tick, m;
+            all ``None`` when the trial was run with ``record=False``.
+    """
+
+    scenario: str
+    mode: str
+    success: bool
+    stop_reason: str
+    final_error: float
+    path_length: float
+    straight_distance: float
+    path_ratio: float
+    time_to_goal: float | None
+    sim_time: float
+    wall_time: float
+    min_clearance: float
+    joint_limit_violation: float
+    max_tracking_error: float
+    timings: dict[str, StageTiming]
+    statuses: dict[str, int]
+    control_rate_hz: float
+    physics_rate_hz: float
+    num_ticks: int
+    t: np.ndarray | None = field(default=None, repr=False)
+    q: np.ndarray | None = field(default=None, repr=False)
+    ee: np.ndarray | None = field(default=None, repr=False)
+    clearance: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.sim_time / self.wall_time if self.wall_time > 0 else math.inf
+
+    def to_dict(self, arrays: bool = False) -> dict[str, Any]:
+        """JSON-serialisable dict; non-finite floats become ``None``.
+
+        Args:
+            arrays: include the trajectory arrays (as nested lists) if recorded.
+        """
+        out: dict[str, Any] = {
+            "scenario": self.scenario,
+            "mode": self.mode,
+            "success": bool(self.success),
+            "stop_reason": self.stop_reason,
+            "final_error": _finite(self.final_error),
+            "path_length": _finite(self.path_length),
+            "straight_distance": _finite(self.straight_distance),
+            "path_ratio": _finite(self.path_ratio),
+            "time_to_goal": _finite(self.time_to_goal),
+            "sim_time": _finite(self.sim_time),
+            "wall_time": _finite(self.wall_time),
+            "real_time_factor": _finite(self.real_time_factor),
+            "min_clearance": _finite(self.min_clearance),
+            "joint_limit_violation": _finite(self.joint_limit_violation),
+            "max_tracking_error": _finite(self.max_tracking_error),
+            "timings": {
+                k: {kk: _finite(vv) for kk, vv in v.to_dict().items()}
+                for k, v in self.timings.items()
+            },
+            "statuses": {k: int(v) for k, v in self.statuses.items()},
+            "control_rate_hz": self.control_rate_hz,
+            "physics_rate_hz": self.physics_rate_hz,
+            "num_ticks": self.num_ticks,
+        }
+        if arrays:
+            for name in ("t", "q", "ee", "clearance"):
+                value = getattr(self, name)
+                out[name] = None if value is None else _finite_list(np.asarray(value).tolist())
+        return out
+
+
+def _finite_list(value: Any) -> Any:
+    if isinstance(value, list):
+        return [_finite_list(v) for v in value]
+    return _finite(value)
+
+
+def _finite(value: float | int | None) -> float | int | None:
+    if value is None:
+        return None
+    if isinstance(value, int):
+        return value
+    return float(value) if math.isfinite(value) else None
