@@ -29,6 +29,7 @@ from swqp._validation import as_positive, as_vector
 from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
+from swqp.ik_apf import ApfIk
 from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
 from swqp.qp import (
     JointBounds,
@@ -43,6 +44,8 @@ from swqp.qp import (
 from swqp.robots.base import RobotModel
 
 MODES = ("raw", "starworld")
+#: execution layers: our whole-body QP, or the paper's IK + null-space APF
+IK_LAYERS = ("qp", "apf")
 
 #: statuses of a command, most severe last
 STATUS_OK = "ok"
@@ -116,8 +119,11 @@ class Controller:
         mode: ``"starworld"`` (reshape, then modulate) or ``"raw"`` (modulate
             around each inflated obstacle, the paper's baseline).
         config: tunables; :class:`ControllerConfig` defaults if ``None``.
-        boundary: reachable-workspace boundary for the DS (``"starworld"`` mode
-            uses a ball about the shoulder by default; ``None`` in raw mode).
+        boundary: optional reachable-workspace boundary for the DS.
+        ik: ``"qp"`` (the whole-body QP with hard constraints, default) or
+            ``"apf"`` (the seed paper's damped least-squares IK with null-space
+            APF, :class:`swqp.ik_apf.ApfIk`: no hard constraints, kept as the
+            baseline that separates the reshaping from the execution layer).
     """
 
     def __init__(
@@ -126,11 +132,16 @@ class Controller:
         mode: str = "starworld",
         config: ControllerConfig | None = None,
         boundary: WorkspaceBoundary | None = None,
+        ik: str = "qp",
     ) -> None:
         if mode not in MODES:
             raise InvalidInputError(f"mode must be one of {MODES}, got {mode!r}")
+        if ik not in IK_LAYERS:
+            raise InvalidInputError(f"ik must be one of {IK_LAYERS}, got {ik!r}")
         self.robot = robot
         self.mode = mode
+        self.ik = ik
+        self._apf = ApfIk(robot) if ik == "apf" else None
         self.config = config or ControllerConfig()
         cfg = self.config
         self._backend = make_backend(cfg.solver, robot.nv, cfg.eps_abs, cfg.eps_rel, cfg.max_iter)
@@ -157,6 +168,8 @@ class Controller:
         self._since_reshape = np.inf
         if self._updater is not None:
             self._updater.reset()
+        if self._apf is not None:
+            self._apf.reset()
 
     # ------------------------------------------------------------------ checks
     def _validate(
@@ -248,6 +261,8 @@ class Controller:
         t_mod = time.perf_counter()
 
         flags: list[str] = []
+        if self._apf is not None:
+            return self._apf_step(q, x, goal, v_des, sets, world, dt, flags, t_start, t_world, t_mod)
         safety = cfg.link_clearance_m - cfg.margin_m
         pairs = pair_distances(
             segments,
@@ -299,11 +314,7 @@ class Controller:
             flags.append(STATUS_SLACK)
         t_solve = time.perf_counter()
 
-        distance_to_goal = float(np.linalg.norm(goal - x))
-        if distance_to_goal <= cfg.goal_tolerance_m:
-            flags.insert(0, STATUS_GOAL)
-        elif self._stagnation.update(distance_to_goal, dt):
-            flags.insert(0, STATUS_STAGNATION)
+        self._finish_flags(flags, goal, x, dt)
         self._qdot_prev = qdot
         status = flags[-1] if flags else STATUS_OK
         timings = {
@@ -326,6 +337,57 @@ class Controller:
             slack=solution.slack,
             active_pairs=rows.count,
         )
+
+    def _apf_step(
+        self,
+        q: np.ndarray,
+        x: np.ndarray,
+        goal: np.ndarray,
+        v_des: np.ndarray,
+        sets: tuple,
+        world: object | None,
+        dt: float,
+        flags: list[str],
+        t_start: float,
+        t_world: float,
+        t_mod: float,
+    ) -> Command:
+        """The paper's execution layer in place of the QP (``ik="apf"``)."""
+        assert self._apf is not None
+        qdot = self._apf.solve(q, v_des, sets, dt)
+        step = self._apf.last_step
+        if step is not None and step.status != "ok":
+            flags.append(STATUS_FALLBACK)
+        t_solve = time.perf_counter()
+        self.robot.forward(q)  # ApfIk restores it; keep the contract explicit
+        self._finish_flags(flags, goal, x, dt)
+        self._qdot_prev = qdot
+        timings = {
+            "starworld": t_world - t_start,
+            "modulation": t_mod - t_world,
+            "qp_build": 0.0,
+            "qp_solve": t_solve - t_mod,
+            "total": time.perf_counter() - t_start,
+        }
+        return Command(
+            qdot=qdot,
+            ee_velocity=v_des,
+            world=world,
+            obstacles=sets,
+            status=flags[-1] if flags else STATUS_OK,
+            flags=tuple(flags),
+            timings=timings,
+            min_distance=float("inf"),
+            slack=0.0,
+            active_pairs=0,
+        )
+
+    def _finish_flags(self, flags: list[str], goal: np.ndarray, x: np.ndarray, dt: float) -> None:
+        distance_to_goal = float(np.linalg.norm(goal - x))
+        if distance_to_goal <= self.config.goal_tolerance_m:
+            flags.insert(0, STATUS_GOAL)
+        elif self._stagnation.update(distance_to_goal, dt):
+            flags.insert(0, STATUS_STAGNATION)
 
     def _safe_command(self, bounds: JointBounds, dt: float) -> np.ndarray:
         """Decelerate toward rest as fast as the acceleration limits allow, inside the box."""

@@ -137,6 +137,7 @@ class SimResult:
         num_ticks: number of controller calls.
         t: (k,) tick times, s; q: (k, 7) joint positions, rad; ee: (k, 3)
             end-effector positions, m; clearance: (k,) min clearance per tick, m;
+            obstacle_centers: (k, n_obstacles, 3) simulated obstacle centres, m;
             all ``None`` when the trial was run with ``record=False``.
     """
 
@@ -163,6 +164,7 @@ class SimResult:
     q: np.ndarray | None = field(default=None, repr=False)
     ee: np.ndarray | None = field(default=None, repr=False)
     clearance: np.ndarray | None = field(default=None, repr=False)
+    obstacle_centers: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def real_time_factor(self) -> float:
@@ -201,7 +203,7 @@ class SimResult:
             "num_ticks": self.num_ticks,
         }
         if arrays:
-            for name in ("t", "q", "ee", "clearance"):
+            for name in ("t", "q", "ee", "clearance", "obstacle_centers"):
                 value = getattr(self, name)
                 out[name] = None if value is None else _finite_list(np.asarray(value).tolist())
         return out

@@ -433,7 +433,11 @@ class _Obstacles:
         self.obstacles = obstacles
         generic = [i for i, ob in enumerate(obstacles) if type(ob) is not Sphere]
         self._generic = generic
-        if not generic:
+        if not k:
+            self.ref = np.empty((0, dim))
+            self.vel = np.empty((0, dim))
+            radii = np.empty(0)
+        elif not generic:
             self.ref = self._stack([ob.center for ob in obstacles], dim)  # type: ignore[attr-defined]
             self.vel = self._stack([ob.velocity for ob in obstacles], dim)  # type: ignore[attr-defined]
             radii = np.array([ob.radius for ob in obstacles])  # type: ignore[attr-defined]
@@ -563,6 +567,29 @@ def _exp_map(base: np.ndarray, kappa: np.ndarray) -> np.ndarray:
     return np.cos(theta) * base + (np.sin(theta) / theta) * kappa
 
 
+def _rescale_keeping_inward(u: np.ndarray, target: float, normal: np.ndarray) -> np.ndarray:
+    r"""``u`` rescaled to norm ``target``; when that speeds it up, its inward part stays.
+
+    The seed paper rescales :math:`M f` to a fixed speed. Speeding up the component
+    of u along -normal (into the dominant obstacle) would undo the radial slow-down
+    :math:`\lambda_r \to 0` that makes the boundary impenetrable, and near the
+    saddle point it drives the flow into the obstacle; so only the rest is stretched.
+    Slowing down keeps the direction (safe).
+    """
+    speed = float(np.sqrt(u @ u))
+    if speed <= _TINY_SPEED:
+        return u
+    if speed >= target:
+        return u * (target / speed)
+    inward = min(float(normal @ u), 0.0) * normal
+    rest = u - inward
+    rest_speed = float(np.sqrt(rest @ rest))
+    if rest_speed <= _TINY_SPEED:
+        return u
+    room = max(target * target - float(inward @ inward), 0.0)
+    return inward + rest * (np.sqrt(room) / rest_speed)
+
+
 def _escape(*candidates: np.ndarray) -> np.ndarray:
     """The first of ``candidates`` that is not (nearly) zero, normalised; else e_0."""
     for cand in candidates:
@@ -604,7 +631,9 @@ def modulate(
     * ``"matrix"`` (seed paper, Sec. "Modulation Matrix"):
       :math:`u = w_0 f + \sum_i w_i M_i (f - v_i)`, rescaled to the norm of the
       unmodulated :math:`w_0 f + \sum_i w_i (f - v_i)` (capped at
-      ``max_speed_mps``), plus :math:`\sum_i w_i v_i`.
+      ``max_speed_mps``), plus :math:`\sum_i w_i v_i`. Unlike the paper, speeding
+      u up never speeds up its component into the dominant obstacle (the paper's
+      plain rescaling drove trajectories into obstacles near the saddle point).
 
     The workspace ``boundary`` takes part as one more (inverted) obstacle.
 
@@ -728,9 +757,7 @@ def modulate(
         u_sum = w0 * f + w @ u
         plain = w0 * f + w @ v_rel
         target = min(float(np.sqrt(plain @ plain)), params.max_speed_mps)
-        u_norm = float(np.sqrt(u_sum @ u_sum))
-        if u_norm > _TINY_SPEED:
-            u_sum = u_sum * (target / u_norm)
+        u_sum = _rescale_keeping_inward(u_sum, target, n[int(np.argmax(w))])
         return result(u_sum + w @ v_obs, weights, w0, -1, wb)
 
     # directional (Huber 2019, Sec. IV)

@@ -145,32 +145,29 @@ class LinearMotion(Motion):
 
     def _state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         t = _time(t)
-        free = self.start + self.velocity_mps * t
-        pos = free.copy()
-        vel = self.velocity_mps.copy()
+        v = self.velocity_mps
         lo, hi = self.lower, self.upper
-        bounded = np.isfinite(lo) & np.isfinite(hi)
-        if self.bounce:
-            # fold the free motion into [lo, hi]: a triangle wave of period 2 L
-            for i in np.flatnonzero(bounded):
-                length = hi[i] - lo[i]
-                s = (free[i] - lo[i]) % (2.0 * length)
-                going_up = s < length
-                pos[i] = lo[i] + (s if going_up else 2.0 * length - s)
-                # in the unfolded coordinate the velocity is v; folding flips it
-                vel[i] = self.velocity_mps[i] if going_up else -self.velocity_mps[i]
-            # a half-bounded axis bounces once and then moves away for ever
-            for i in np.flatnonzero(~bounded):
-                if free[i] < lo[i]:
-                    pos[i], vel[i] = 2.0 * lo[i] - free[i], -self.velocity_mps[i]
-                elif free[i] > hi[i]:
-                    pos[i], vel[i] = 2.0 * hi[i] - free[i], -self.velocity_mps[i]
-        else:
-            at_lower = (free <= lo) & (self.velocity_mps < 0)
-            at_upper = (free >= hi) & (self.velocity_mps > 0)
-            stopped = at_lower | at_upper
-            pos = np.clip(free, lo, hi)
-            vel[stopped] = 0.0
+        free = self.start + v * t
+        if not self.bounce:
+            stopped = ((free <= lo) & (v < 0)) | ((free >= hi) & (v > 0))
+            return np.minimum(np.maximum(free, lo), hi), np.where(stopped, 0.0, v)
+        pos = free.copy()
+        vel = v.copy()
+        both = np.isfinite(lo) & np.isfinite(hi)
+        if np.any(both):
+            # fold the free motion into [lo, hi]: a triangle wave of period 2 L, on
+            # whose descending half the velocity is reversed
+            length = hi[both] - lo[both]
+            s = np.mod(free[both] - lo[both], 2.0 * length)
+            up = s < length
+            pos[both] = lo[both] + np.where(up, s, 2.0 * length - s)
+            vel[both] = np.where(up, v[both], -v[both])
+        # a half-bounded axis bounces once and then moves away for ever
+        below = ~both & (free < lo)
+        above = ~both & (free > hi)
+        pos[below] = 2.0 * lo[below] - free[below]
+        pos[above] = 2.0 * hi[above] - free[above]
+        vel[below | above] = -v[below | above]
         return pos, vel
 
     def position(self, t: float) -> np.ndarray:
@@ -186,7 +183,9 @@ def _bound(value: object, name: str, n: int) -> np.ndarray:
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"LinearMotion {name} must be numbers, got {value!r}") from exc
     if arr.shape != (n,) or np.any(np.isnan(arr)):
-        raise InvalidInputError(f"LinearMotion {name} must have length {n} and no NaN, got {value!r}")
+        raise InvalidInputError(
+            f"LinearMotion {name} must have length {n} and no NaN, got {value!r}"
+        )
     return arr
 
 

@@ -17,12 +17,13 @@ TOML schema (every length in m, time in s)::
     control_rate_hz = 100.0            # optional, else the controller config's
 
     [[obstacles]]
-    type = "sphere"                    # sphere | ellipsoid | box | cylinder
+    type = "sphere"                    # sphere | ellipsoid | box | cylinder | capsule
     center = [0.45, 0.0, 0.4]          # position at t = 0
-    radius = 0.08                      # sphere, cylinder
+    radius = 0.08                      # sphere, cylinder, capsule
     # axes = [a, b, c]                 # ellipsoid semi-axes
     # half_extents = [hx, hy, hz]      # box
     # half_height = 0.1                # cylinder (axis = local z)
+    # half_length = 0.1                # capsule: half the segment length (local z)
     # rotation = [[...], [...], [...]] # or rpy_deg = [roll, pitch, yaw] (fixed XYZ)
 
     [obstacles.motion]                 # optional; absent = static
@@ -68,7 +69,6 @@ SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 
 #: Tolerance on ``motion.position(0) == obstacle.center``, m.
 _START_TOL_M = 1e-9
-
 
 
 @dataclass(frozen=True)
@@ -156,7 +156,9 @@ def _normalise_obstacles(items: Iterable[Any]) -> tuple[tuple[Obstacle, Motion],
         if motion is None:
             motion = StaticMotion(obs.center)
         elif not isinstance(motion, Motion):
-            raise InvalidInputError(f"Scenario obstacles[{i}] motion must be a Motion, got {motion!r}")
+            raise InvalidInputError(
+                f"Scenario obstacles[{i}] motion must be a Motion, got {motion!r}"
+            )
         if motion.dim != 3:
             raise InvalidInputError(f"Scenario obstacles[{i}] motion must be 3-D")
         gap = float(np.linalg.norm(motion.position(0.0) - obs.center))
@@ -242,9 +244,7 @@ def scenario_from_dict(
     """
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
-        raise ScenarioError(
-            f"{source}: unknown key(s) {unknown}; valid keys: {sorted(_TOP_KEYS)}"
-        )
+        raise ScenarioError(f"{source}: unknown key(s) {unknown}; valid keys: {sorted(_TOP_KEYS)}")
     for key in ("start_q", "goal"):
         if key not in data:
             raise ScenarioError(f"{source}: missing required key {key!r}")
@@ -252,7 +252,8 @@ def scenario_from_dict(
     if not isinstance(raw_obstacles, list):
         raise ScenarioError(f"{source}: 'obstacles' must be an array of tables ([[obstacles]])")
     obstacles = [
-        _obstacle_from_dict(item, f"{source}: obstacles[{i}]") for i, item in enumerate(raw_obstacles)
+        _obstacle_from_dict(item, f"{source}: obstacles[{i}]")
+        for i, item in enumerate(raw_obstacles)
     ]
     kwargs: dict[str, Any] = {
         "name": _as_str(data.get("name", default_name), f"{source}: name"),
@@ -275,7 +276,7 @@ def _obstacle_from_dict(item: Any, where: str) -> tuple[Obstacle, Motion]:
     if not isinstance(item, dict):
         raise ScenarioError(f"{where} must be a table")
     kind = item.get("type")
-    shapes = ("sphere", "ellipsoid", "box", "cylinder")
+    shapes = ("sphere", "ellipsoid", "box", "cylinder", "capsule")
     if kind not in shapes:
         raise ScenarioError(f"{where}: 'type' must be one of {list(shapes)}, got {kind!r}")
     required = {
@@ -283,13 +284,16 @@ def _obstacle_from_dict(item: Any, where: str) -> tuple[Obstacle, Motion]:
         "ellipsoid": ("center", "axes"),
         "box": ("center", "half_extents"),
         "cylinder": ("center", "radius", "half_height"),
+        "capsule": ("center", "radius", "half_length"),
     }[kind]
     allowed = {"type", "name", "motion", *required}
     if kind != "sphere":
         allowed |= {"rotation", "rpy_deg"}
     unknown = sorted(set(item) - allowed)
     if unknown:
-        raise ScenarioError(f"{where}: unknown key(s) {unknown} for a {kind}; valid: {sorted(allowed)}")
+        raise ScenarioError(
+            f"{where}: unknown key(s) {unknown} for a {kind}; valid: {sorted(allowed)}"
+        )
     for key in required:
         if key not in item:
             raise ScenarioError(f"{where}: a {kind} needs key {key!r}")
@@ -300,7 +304,9 @@ def _obstacle_from_dict(item: Any, where: str) -> tuple[Obstacle, Motion]:
         else:
             cls = getattr(_geometry, kind.capitalize(), None)
             if cls is None:
-                raise ScenarioError(f"{where}: obstacle type {kind!r} is not available in this swqp")
+                raise ScenarioError(
+                    f"{where}: obstacle type {kind!r} is not available in this swqp"
+                )
             rotation = _rotation(item, where)
             if kind == "ellipsoid":
                 obs = cls(center, _vector(item["axes"], f"{where}.axes", 3), rotation=rotation)
@@ -309,8 +315,8 @@ def _obstacle_from_dict(item: Any, where: str) -> tuple[Obstacle, Motion]:
                 obs = cls(center, half, rotation=rotation)
             else:
                 radius = _number(item["radius"], f"{where}.radius")
-                half_height = _number(item["half_height"], f"{where}.half_height")
-                obs = cls(center, radius, half_height, rotation=rotation)
+                half = "half_height" if kind == "cylinder" else "half_length"
+                obs = cls(center, radius, _number(item[half], f"{where}.{half}"), rotation=rotation)
     except InvalidInputError as exc:
         raise ScenarioError(f"{where}: {exc}") from exc
     motion = _motion_from_dict(item.get("motion"), center, f"{where}.motion")
@@ -445,7 +451,14 @@ def _rotation(item: dict[str, Any], where: str) -> np.ndarray | None:
 def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     """Rotation matrix of roll-pitch-yaw angles (rad) about fixed x, y, z: Rz Ry Rx."""
     r, p, y = (float(a) for a in rpy)
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
     rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
     ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
     rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])

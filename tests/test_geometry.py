@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -91,7 +92,8 @@ def _sphere_dirs(dim: int, count: int) -> np.ndarray:
 
 
 def _grid(lo: np.ndarray, hi: np.ndarray, per_axis: int) -> np.ndarray:
-    axes = [np.linspace(a, b, per_axis) for a, b in zip(lo, hi, strict=True)]
+    """Grid of the box [lo, hi]; an axis with lo == hi gets a single value."""
+    axes = [np.linspace(a, b, per_axis if b > a else 1) for a, b in zip(lo, hi, strict=True)]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
 
 
@@ -184,10 +186,7 @@ def query_points(shape: Obstacle, rng: np.random.Generator, count: int = 40) -> 
 
 
 def nearest_sample_distance(points: np.ndarray, samples: np.ndarray) -> np.ndarray:
-    out = np.empty(points.shape[0])
-    for i, p in enumerate(points):
-        out[i] = np.sqrt(np.min(np.sum((samples - p) ** 2, axis=1)))
-    return out
+    return cKDTree(samples).query(points)[0]
 
 
 # ----------------------------------------------------------- signed distance
@@ -290,7 +289,11 @@ def test_normals_match_finite_differences(shape: Obstacle, seed: int) -> None:
     np.testing.assert_allclose(n[out], fd[out], atol=1e-5)
     # inside, away from the medial set (where two step sizes disagree)
     fd_coarse = _finite_difference_gradient(shape, pts, 1e-4)
-    smooth = ~out & (np.linalg.norm(fd - fd_coarse, axis=1) < 1e-6)
+    smooth = (
+        ~out
+        & (np.linalg.norm(fd - fd_coarse, axis=1) < 1e-6)
+        & (np.abs(np.linalg.norm(fd, axis=1) - 1.0) < 1e-6)  # not a critical point (centre)
+    )
     np.testing.assert_allclose(n[smooth], fd[smooth], atol=1e-4)
 
 
@@ -353,12 +356,10 @@ def test_ray_hits_matches_dense_ray_sampling(shape: Obstacle, seed: int) -> None
         length = np.linalg.norm(origin - shape.center) + r_b + 0.1
         ts = np.linspace(0.0, length, 4001)
         step = ts[1]
-        for d, hit in zip(dirs, hits, strict=True):
-            sd = shape.signed_distance(origin + ts[:, None] * d)
-            if hit:
-                assert sd.min() <= step / 2 + 1e-12
-            else:
-                assert sd.min() > -1e-12
+        along = origin + ts[None, :, None] * dirs[:, None, :]
+        sd_min = shape.signed_distance(along.reshape(-1, n)).reshape(len(dirs), -1).min(axis=1)
+        assert np.all(sd_min[hits] <= step / 2 + 1e-12)
+        assert np.all(sd_min[~hits] > -1e-12)
     # a zero direction is the origin itself
     assert shape.ray_hits(shape.center, np.zeros((1, n)))[0]
     far = shape.center + (r_b + 1.0) * np.eye(n)[0]
@@ -408,12 +409,11 @@ def test_segment_distance_matches_dense_sampling(shape: Obstacle, seed: int) -> 
     p1[-1] = p0[-1]  # a degenerate (zero-length) segment
     res = shape.segment_distance(p0, p1)
     ts = np.linspace(0.0, 1.0, 2001)
-    for i in range(m):
-        seg = p0[i] + ts[:, None] * (p1[i] - p0[i])
-        sampled = shape.signed_distance(seg).min()
-        step = np.linalg.norm(p1[i] - p0[i]) / 2000
-        assert res.distance[i] <= sampled + 1e-7
-        assert res.distance[i] >= sampled - step / 2 - 1e-9
+    along = p0[:, None, :] + ts[None, :, None] * (p1 - p0)[:, None, :]
+    sampled = shape.signed_distance(along.reshape(-1, shape.dim)).reshape(m, -1).min(axis=1)
+    step = np.linalg.norm(p1 - p0, axis=1) / 2000
+    assert np.all(res.distance <= sampled + 1e-7)
+    assert np.all(res.distance >= sampled - step / 2 - 1e-9)
     assert np.all((res.t >= 0.0) & (res.t <= 1.0))
     witness = p0 + res.t[:, None] * (p1 - p0)
     np.testing.assert_allclose(shape.signed_distance(witness), res.distance, atol=1e-9)
@@ -444,7 +444,7 @@ def test_inflated_contains_the_minkowski_sum(shape: Obstacle, margin: float, see
     assert np.all(big.signed_distance(pushed) <= 1e-9)
     assert np.all(big.signed_distance(jittered) <= 1e-9)
     # never smaller
-    assert np.all(big.contains(samples))
+    assert np.all(big.signed_distance(samples) <= 1e-12)
     assert big.bounding_radius >= shape.bounding_radius + margin - 1e-12 or isinstance(
         shape, Box | Cylinder
     )

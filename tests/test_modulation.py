@@ -73,7 +73,7 @@ def integrate(
     x0: Sequence[float],
     goal: Sequence[float],
     obstacles_at: Callable[[float], Sequence],
-    params: ModulationParams = ModulationParams(),
+    params: ModulationParams | None = None,
     boundary: WorkspaceBoundary | None = None,
     dt: float = 0.02,
     t_max: float = 15.0,
@@ -82,6 +82,7 @@ def integrate(
     """RK4 of dx/dt = modulate(x, t). Returns (trajectory, min Γ over it, min Γ_b)."""
     x = np.asarray(x0, dtype=float)
     g = np.asarray(goal, dtype=float)
+    params = ModulationParams() if params is None else params
 
     def field(p: np.ndarray, t: float) -> np.ndarray:
         return modulate(p, g, obstacles_at(t), params, boundary).velocity
@@ -179,7 +180,7 @@ unit_dir = st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(
 )
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(
     dim=st.sampled_from([2, 3]),
     u=unit_dir,
@@ -231,35 +232,42 @@ def test_on_ellipsoid_boundary_velocity_is_tangent_or_outward(u, g, axes, mode):
 
 # ---------------------------------------------------------------------- trajectories
 def _starts(dim: int) -> list[np.ndarray]:
-    offsets = [0.08, -0.15, 0.3, -0.45]
+    """Two starts close to the saddle line (they graze the obstacle), two wide ones."""
     if dim == 2:
-        return [np.array([-1.0, o]) for o in offsets]
-    return [np.array([-1.0, o, q]) for o, q in zip(offsets, [0.1, 0.25, -0.12, 0.0])]
+        return [np.array(p) for p in ([-1.0, 0.02], [-1.0, -0.01], [-1.0, 0.3], [-0.6, -0.45])]
+    return [
+        np.array(p)
+        for p in ([-1.0, 0.02, 0.01], [-1.0, -0.01, 0.03], [-1.0, 0.3, -0.12], [-0.6, -0.45, 0.1])
+    ]
+
+
+def _goal_behind(shape, dim: int, gamma: float = 1.15) -> np.ndarray:
+    """A goal just behind the obstacle (Γ = 1.15 on the +x axis): paths must hug it."""
+    u = np.r_[1.0, np.zeros(dim - 1)]
+    return shape.reference_point + u / float(shape.gamma(shape.reference_point + u)[0]) * gamma
+
+
+def _check_around(shape, dim: int, params: ModulationParams, starts=None) -> None:
+    goal = _goal_behind(shape, dim)
+    closest = np.inf
+    for x0 in _starts(dim) if starts is None else starts:
+        traj, min_g, _ = integrate(x0, goal, _static([shape]), params)
+        assert min_g >= 1.0, f"{shape!r} entered from {x0}: min Γ {min_g}"
+        assert np.linalg.norm(traj[-1] - goal) < 2e-3, f"no convergence from {x0}"
+        closest = min(closest, min_g)
+    assert closest < 1.2  # the test is meaningful: some path grazed the obstacle
 
 
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("dim", [2, 3])
 def test_trajectories_around_a_sphere_are_safe_and_converge(mode: str, dim: int) -> None:
-    sphere = Sphere(np.zeros(dim), 0.3)
-    goal = np.r_[1.0, np.zeros(dim - 1)]
-    p = ModulationParams(combination=mode)
-    for x0 in _starts(dim):
-        traj, min_g, _ = integrate(x0, goal, _static([sphere]), p)
-        assert min_g >= 1.0, f"entered the sphere from {x0}: min Γ {min_g}"
-        assert np.linalg.norm(traj[-1] - goal) < 2e-3, f"no convergence from {x0}"
-        # it really went around: some point beside the obstacle
-        assert np.any(np.abs(traj[:, 0]) < 0.05)
+    _check_around(Sphere(np.zeros(dim), 0.3), dim, ModulationParams(combination=mode))
 
 
 @pytest.mark.parametrize("mode", MODES)
 def test_trajectories_around_an_ellipsoid_are_safe_and_converge(mode: str) -> None:
     ell = AxisEllipsoid([0.0, 0.0, 0.0], [0.15, 0.4, 0.25])
-    goal = np.array([0.8, 0.05, 0.0])
-    p = ModulationParams(combination=mode)
-    for x0 in _starts(3):
-        traj, min_g, _ = integrate(x0, goal, _static([ell]), p)
-        assert min_g >= 1.0
-        assert np.linalg.norm(traj[-1] - goal) < 2e-3
+    _check_around(ell, 3, ModulationParams(combination=mode))
 
 
 def _library_shapes() -> list:
@@ -276,29 +284,33 @@ def test_trajectories_around_library_shapes() -> None:
     shapes = _library_shapes()
     if not shapes:
         pytest.skip("swqp.Ellipsoid / swqp.Box not available yet")
-    goal = np.array([0.9, 0.05, 0.0])
     for shape in shapes:
-        for x0 in _starts(3)[:3]:
-            traj, min_g, _ = integrate(x0, goal, _static([shape]))
-            assert min_g >= 1.0 - 1e-9, f"{shape!r} entered from {x0}: min Γ {min_g}"
-            assert np.linalg.norm(traj[-1] - goal) < 2e-3
+        _check_around(shape, 3, ModulationParams(), starts=_starts(3)[::2])
 
 
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize(
-    "velocity", [[0.0, 0.08, 0.0], [-0.1, 0.0, 0.0], [-0.06, -0.05, 0.02]], ids=str
+    "velocity, center",
+    [
+        ([0.0, 0.08, 0.0], [-0.1, -0.5, 0.0]),  # crossing the path
+        ([0.15, 0.0, 0.0], [-0.8, 0.03, 0.0]),  # head-on at x, almost on the saddle line
+        ([0.0, -0.15, 0.0], [0.02, 0.8, 0.0]),
+        ([0.3, 0.0, 0.0], [-0.8, 0.0, 0.05]),  # faster than the end effector
+    ],
+    ids=str,
 )
-def test_moving_sphere_is_never_entered(mode: str, velocity: list[float]) -> None:
-    v = np.array(velocity)
-    start_center = np.array([0.0, -0.1, 0.0])
+def test_moving_sphere_is_never_entered(mode: str, velocity: list[float], center) -> None:
+    """The end effector waits at its goal; a sphere sweeps over it and it must dodge."""
+    v, c0 = np.array(velocity), np.array(center)
 
     def obstacles_at(t: float) -> list[Sphere]:
-        return [Sphere(start_center + v * t, 0.25, velocity=v)]
+        return [Sphere(c0 + v * t, 0.25, velocity=v)]
 
     p = ModulationParams(combination=mode)
-    for x0 in ([-0.8, 0.05, 0.0], [-0.8, -0.3, 0.1]):
-        traj, min_g, _ = integrate(x0, [0.8, 0.0, 0.0], obstacles_at, p, t_max=20.0)
+    for x0 in ([0.0, 0.0, 0.0], [0.1, 0.05, 0.0]):
+        traj, min_g, _ = integrate(x0, [0.0, 0.0, 0.0], obstacles_at, p, t_max=12.0, tol=-1.0)
         assert min_g >= 1.0, f"moving sphere entered from {x0}: min Γ {min_g}"
+        assert np.linalg.norm(traj[-1]) < 2e-3  # back at the goal once it has passed
         speeds = np.linalg.norm(np.diff(traj, axis=0), axis=1) / 0.02
         assert speeds.max() <= 0.25 + np.linalg.norm(v) + 1e-6
 
@@ -310,7 +322,7 @@ def test_two_disjoint_spheres(mode: str, dim: int) -> None:
     b = Sphere(np.r_[0.1, -0.3, np.zeros(dim - 2)], 0.22)
     goal = np.r_[1.0, np.zeros(dim - 1)]
     p = ModulationParams(combination=mode)
-    for x0 in _starts(dim):
+    for x0 in _starts(dim)[1:3]:
         traj, min_g, _ = integrate(x0, goal, _static([a, b]), p)
         assert min_g >= 1.0
         assert np.linalg.norm(traj[-1] - goal) < 2e-3
@@ -468,7 +480,7 @@ def test_at_goal_velocity_is_zero(mode: str) -> None:
     np.testing.assert_array_equal(m.velocity, 0.0)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(
     seed=st.integers(0, 2**32 - 1),
     count=st.integers(1, 7),

@@ -32,7 +32,7 @@ import numpy as np
 from swqp.geometry.base import Obstacle, _margin, _obstacle_frame, _positive_sizes
 from swqp.geometry.sphere import _unit_or_x
 
-_MAX_ITER = 100
+_MAX_ITER = 60  # Newton from a lower bound converges in < 12 steps in practice
 
 
 def _conservative_axes(axes: np.ndarray, margin: float) -> np.ndarray:
@@ -163,32 +163,32 @@ class Ellipsoid(Obstacle):
         degenerate = inside & np.all(w[:, shortest] == 0.0, axis=1) & (s0 <= 1.0)
         solve = ~degenerate
 
-        # Bracket [lo, hi] with g(lo) < 0 <= g(hi): g(a2min) >= 0 inside; g(||a o p||) >= 0
-        # because S(u) <= sum(w) / u^2.
-        hi = np.where(inside, a2min, np.sqrt(w.sum(axis=1)))
-        lo = np.zeros_like(hi)
-        u = hi.copy()
+        # Bracket [lo, hi] with g(lo) <= 0 <= g(hi). Upper: S(u) <= sum(w) / u^2, so
+        # g(sqrt(sum w)) >= 0 (and g(a2min) >= 0 inside). Lower: S(u) >= w_i / (u + d_i)^2
+        # and S(u) >= sum(w) / (u + d_max)^2, so g <= 0 below each of their roots.
+        wsum = w.sum(axis=1)
+        hi = np.where(inside, a2min, np.sqrt(wsum))
+        lo = np.maximum(np.max(np.sqrt(w) - delta, axis=1), np.sqrt(wsum) - delta.max())
+        lo = np.clip(lo, 0.0, hi)
+        # Newton from the left on the concave increasing g never overshoots the root.
+        u = lo.copy()
         ws = w[solve]
-        us, los, his = u[solve], lo[solve], hi[solve]
+        us, his = u[solve], hi[solve]
         active = np.ones(us.shape[0], dtype=bool)
         for _ in range(_MAX_ITER):
             if not np.any(active):
                 break
             ua = us[active]
             den = ua[:, None] + delta
+            den = np.where(den > 0.0, den, 1.0)  # den = 0 only where w = 0
             r = ws[active] / den**2
             s = r.sum(axis=1)
             g = s**-0.5 - 1.0
             dg = s**-1.5 * np.sum(r / den, axis=1)  # g'(u) = -S'/(2 S^{3/2}) > 0
-            la, ha = los[active], his[active]
-            la = np.where(g < 0.0, ua, la)
-            ha = np.where(g > 0.0, ua, ha)
-            new = ua - g / dg
-            new = np.where((new > la) & (new < ha), new, 0.5 * (la + ha))
-            new = np.where(g == 0.0, ua, new)
-            done = np.abs(new - ua) <= 1e-15 * np.maximum(ua, a2min)
+            new = np.minimum(ua - np.minimum(g, 0.0) / dg, his[active])
+            done = (g >= 0.0) | (new - ua <= 1e-15 * np.maximum(ua, a2min))
             idx = np.flatnonzero(active)
-            us[idx], los[idx], his[idx] = new, la, ha
+            us[idx] = new
             active[idx[done]] = False
         u[solve] = us
 

@@ -1,0 +1,719 @@
+r"""Algorithm 2 of Dahlin & Karayiannidis: a disjoint star world from overlapping obstacles.
+
+:meth:`StarWorld.build` runs, for one set of (already inflated) obstacles, excluded
+points (robot points and goal) and optional memory of the previous tick:
+
+1. **Gap-aware reduced inflation.** For every pair of inflated obstacles that
+   touch, the passage between the *uninflated* shapes is bounded below by
+   ``gap = sep + 2 margin`` (sep: separating-axis lower bound of the distance of the
+   inflated shapes, exact for spheres). If ``gap >= robot_cross_section_m`` the pair
+   must stay apart: both members are represented with the reduced inflation
+   ``min(margin, gap/2 - gap_epsilon_m)`` (support values lowered by
+   ``shrink = margin - that``, see :mod:`swqp.starworld.hull`), which makes them
+   disjoint while every uninflated obstacle stays inside its reduced shape and the
+   passage keeps at least ``robot_cross_section_m / 2`` of clearance on each side of
+   its midline. The modulation therefore sees two disjoint proxies with the
+   passage between them, and ``Proxy.shrink`` tells the QP how much inflation
+   was given up (its link-distance safety margin must add it back).
+2. **Clusters** are the connected components of the intersection graph of the
+   represented obstacles.
+3. For each cluster, an **admissible kernel** ball is selected and certified
+   (:mod:`swqp.starworld.kernel`) and the **star hull** is built
+   (:mod:`swqp.starworld.hull`). An isolated obstacle is kept exact.
+4. Proxies that intersect (separating-axis test on the shared directions, then an
+   exact LP for the undecided pairs) are merged by union-find and rebuilt; repeat
+   until none intersect or ``max_iterations``.
+
+Fallbacks, all reported in :attr:`StarWorld.status` (never an exception):
+
+* a cluster with an empty admissible kernel (e.g. the robot in a pocket of the
+  cluster) is split into its members; pairs of them whose uninflated shapes are
+  apart get a reduced inflation as in step 1, the rest stay overlapping
+  (``"overlap"`` in the status);
+* a merge of proxies whose union has no admissible kernel, or that would close a
+  passage wider than the robot, is first retried with *restricted* kernels
+  (minimum hull growth, no off-axis preference); if the proxies still intersect
+  they are left overlapping (status ``"overlap"``) rather than merged without a
+  certified kernel.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.optimize import linprog
+
+from swqp._validation import as_points, as_vector
+from swqp.errors import InvalidInputError
+from swqp.geometry.base import Obstacle
+from swqp.starworld.directions import DirectionSet, direction_set
+from swqp.starworld.hull import Proxy
+from swqp.starworld.kernel import _perpendicular, kernel_points, shadow_clearance
+from swqp.starworld.scene import ObstacleTable
+
+
+@dataclass(frozen=True)
+class StarWorldParams:
+    """Parameters of the reshaper.
+
+    Attributes:
+        margin: inflation the caller applied to the obstacles, m (used to reason
+            about the uninflated passages; DESIGN: 0.10).
+        robot_cross_section_m: width of the narrowest passage the end effector can
+            use, m; touching inflated obstacles with at least this uninflated gap
+            are never merged (gap-aware merging).
+        gap_epsilon_m: extra clearance between the reduced shapes of such a pair, m.
+        kernel_radius_m: largest radius of the kernel ball B(k, rho) ⊇ CH(K), m.
+        min_kernel_radius_m: smallest radius accepted for a certified kernel, m.
+        max_iterations: cap on the re-clustering loop of Algorithm 2.
+        axis_clearance: the kernel should sit at least this fraction of the
+            cluster radius away from the robot-goal segment (near-equilibria).
+        axis_weight: cost of a kernel on that segment, in cluster radii.
+        side_weight: cost of a kernel on the wrong side (flip of circumvention
+            side, or the side that gives the longer detour), in cluster radii.
+        preferred_side: (n,) tie-break for the circumvention side, or ``None``.
+        direction_count: size of the shared direction set (``None``: 64 in 2-D,
+            200 in 3-D).
+    """
+
+    margin: float = 0.10
+    robot_cross_section_m: float = 0.10
+    gap_epsilon_m: float = 0.005
+    kernel_radius_m: float = 0.01
+    min_kernel_radius_m: float = 1e-4
+    max_iterations: int = 10
+    axis_clearance: float = 0.3
+    axis_weight: float = 0.5
+    side_weight: float = 0.25
+    preferred_side: tuple[float, ...] | None = None
+    direction_count: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("margin", "robot_cross_section_m", "gap_epsilon_m", "axis_clearance"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise InvalidInputError(f"StarWorldParams.{name} must be finite and >= 0, got {value!r}")
+        if not 0 < self.min_kernel_radius_m <= self.kernel_radius_m:
+            raise InvalidInputError("StarWorldParams needs 0 < min_kernel_radius_m <= kernel_radius_m")
+        if self.max_iterations < 1:
+            raise InvalidInputError("StarWorldParams.max_iterations must be >= 1")
+
+
+@dataclass
+class KernelMemory:
+    """What the updater remembers of one cluster between ticks.
+
+    Attributes:
+        center: (n,) previous kernel centre, m.
+        side: (n,) unit direction from the robot-goal axis to the kernel (the side
+            the kernel sits on; the robot goes around the other side), or zeros.
+    """
+
+    center: np.ndarray
+    side: np.ndarray
+
+
+@dataclass(frozen=True)
+class StarWorld:
+    """A disjoint star world: the proxies that replace the obstacles.
+
+    Attributes:
+        proxies: one :class:`Proxy` per cluster.
+        status: ``"ok"``, or ``"; "``-joined notes of the fallbacks that happened.
+        iterations: re-clustering iterations of Algorithm 2 that were run.
+        notes: the individual status notes.
+        shrink: (N,) per obstacle, the inflation given up by gap-aware merging, m.
+        excluded: (q, n) the excluded points (robot points, then the goal), m.
+        memory: per cluster (members) the kernel memory, for temporal coherence.
+    """
+
+    proxies: list[Proxy]
+    status: str
+    iterations: int
+    notes: tuple[str, ...] = ()
+    shrink: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    excluded: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    memory: dict[frozenset[int], KernelMemory] = field(default_factory=dict)
+
+    @classmethod
+    def build(
+        cls,
+        obstacles: Sequence[Obstacle],
+        robot: np.ndarray | None = None,
+        goal: np.ndarray | None = None,
+        params: StarWorldParams | None = None,
+        memory: dict[frozenset[int], KernelMemory] | None = None,
+        **kwargs: object,
+    ) -> StarWorld:
+        """Reshape ``obstacles`` (already inflated) into a disjoint star world.
+
+        Args:
+            obstacles: convex obstacles, all of dimension n (2 or 3).
+            robot: (n,) end-effector point, or (k, n) robot points with the end
+                effector first (e.g. samples along the link capsules), m.
+            goal: (n,) goal, m.
+            params: :class:`StarWorldParams`; keyword arguments override fields.
+            memory: the previous world's :attr:`memory` (temporal coherence).
+        """
+        p = params or StarWorldParams()
+        if kwargs:
+            try:
+                p = replace(p, **kwargs)  # type: ignore[arg-type]
+            except TypeError as exc:
+                raise InvalidInputError(f"unknown StarWorld parameter: {exc}") from exc
+        return _Builder(list(obstacles), robot, goal, p, memory or {}).run()
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """(m,) True for points inside any proxy."""
+        pts = np.asarray(points, dtype=float)
+        out = np.zeros(pts.reshape(-1, pts.shape[-1]).shape[0], dtype=bool)
+        for proxy in self.proxies:
+            out |= proxy.contains(pts)
+        return out
+
+
+class StarWorldUpdater:
+    """Stateful reshaper: rebuilds the star world every tick with temporal coherence.
+
+    Each cluster remembers its kernel centre and circumvention side (keyed by its
+    member set); the next build keeps that centre while it is still admissible and
+    penalises kernels on the other side, so the robot does not switch the side it
+    goes around an obstacle mid-motion.
+
+    Args:
+        params: :class:`StarWorldParams`; keyword arguments override fields (e.g.
+            ``margin=0.1``).
+    """
+
+    def __init__(self, params: StarWorldParams | None = None, **kwargs: object) -> None:
+        p = params or StarWorldParams()
+        self.params = replace(p, **kwargs) if kwargs else p  # type: ignore[arg-type]
+        self._memory: dict[frozenset[int], KernelMemory] = {}
+        self.world: StarWorld | None = None
+
+    def reset(self) -> None:
+        """Forget the previous star world."""
+        self._memory = {}
+        self.world = None
+
+    def update(
+        self, obstacles: Sequence[Obstacle], robot: np.ndarray | None = None, goal: np.ndarray | None = None
+    ) -> StarWorld:
+        """Build the star world of this tick (see :meth:`StarWorld.build`)."""
+        world = StarWorld.build(obstacles, robot=robot, goal=goal, params=self.params, memory=self._memory)
+        self._memory = dict(world.memory)
+        self.world = world
+        return world
+
+
+# ---------------------------------------------------------------------- internals
+class _UnionFind:
+    def __init__(self, n: int) -> None:
+        self.parent = list(range(n))
+
+    def find(self, i: int) -> int:
+        while self.parent[i] != i:
+            self.parent[i] = self.parent[self.parent[i]]
+            i = self.parent[i]
+        return i
+
+    def union(self, i: int, j: int) -> None:
+        a, b = self.find(i), self.find(j)
+        if a != b:
+            self.parent[max(a, b)] = min(a, b)
+
+    def groups(self) -> list[list[int]]:
+        out: dict[int, list[int]] = {}
+        for i in range(len(self.parent)):
+            out.setdefault(self.find(i), []).append(i)
+        return list(out.values())
+
+
+@dataclass
+class _Kernel:
+    center: np.ndarray
+    radius: float
+    separators: np.ndarray  # (P, q, n) face normals (= -u) per member and excluded point
+    valid: np.ndarray  # (P, q)
+    side: np.ndarray
+
+
+class _Builder:
+    """One run of Algorithm 2 (see the module docstring)."""
+
+    def __init__(
+        self,
+        obstacles: list[Obstacle],
+        robot: np.ndarray | None,
+        goal: np.ndarray | None,
+        params: StarWorldParams,
+        memory: dict[frozenset[int], KernelMemory],
+    ) -> None:
+        if not all(isinstance(o, Obstacle) for o in obstacles):
+            raise InvalidInputError("StarWorld.build expects swqp obstacles (Sphere, Box, ...)")
+        dims = {o.dim for o in obstacles}
+        if len(dims) > 1:
+            raise InvalidInputError(f"obstacles mix dimensions {sorted(dims)}; use one of 2 or 3")
+        self.params = params
+        self.memory = memory
+        dim = dims.pop() if dims else None
+        if dim is None:
+            ref = robot if robot is not None else goal
+            dim = 3 if ref is None else int(np.asarray(ref).shape[-1])
+        self.dim = dim
+        pts = []
+        self.ee = None
+        if robot is not None:
+            r = as_points(robot, "robot", dim)
+            self.ee = r[0]
+            pts.append(r)
+        self.goal = None
+        if goal is not None:
+            self.goal = as_vector(goal, "goal", dim)
+            pts.append(self.goal[None, :])
+        self.excluded = np.vstack(pts) if pts else np.zeros((0, dim))
+        self.dirs: DirectionSet = direction_set(dim, params.direction_count)
+        self.table = ObstacleTable(obstacles, self.dirs)
+        self.notes: list[str] = []
+        self._cache: dict[tuple[frozenset[int], bool], Proxy | None] = {}
+        self._kernels: dict[frozenset[int], _Kernel] = {}
+        self._sep: dict[tuple[int, int], float] = {}
+        self._inside = (
+            self.table.signed_distance(range(len(self.table)), self.excluded) <= 0.0
+            if len(self.table)
+            else np.zeros((0, self.excluded.shape[0]), dtype=bool)
+        )
+
+    # ----------------------------------------------------------- obstacle pairs
+    def _candidate_pairs(self) -> list[tuple[int, int]]:
+        c, r = self.table.centers, self.table.radii
+        n = len(self.table)
+        if n < 2:
+            return []
+        d = np.linalg.norm(c[:, None, :] - c[None, :, :], axis=2)
+        close = d <= r[:, None] + r[None, :] + 1e-9
+        i, j = np.nonzero(np.triu(close, 1))
+        return list(zip(i.tolist(), j.tolist(), strict=True))
+
+    def _raw_separation(self, i: int, j: int) -> float:
+        key = (i, j)
+        if key not in self._sep:
+            shrink = self.table.shrink
+            self._sep[key] = self.table.separation(i, j) - shrink[i] - shrink[j]
+        return self._sep[key]
+
+    def _reduce_inflation(self, i: int, j: int) -> bool:
+        """Give i and j the reduced inflation that separates them; False if impossible."""
+        p = self.params
+        gap = self._raw_separation(i, j) + 2.0 * p.margin
+        keep = 0.5 * gap - p.gap_epsilon_m
+        if keep <= 0.0:
+            return False
+        need = max(0.0, p.margin - keep)
+        shrink = self.table.shrink
+        shrink[i] = max(shrink[i], need)
+        shrink[j] = max(shrink[j], need)
+        return True
+
+    def _intersecting(self, i: int, j: int) -> bool:
+        shrink = self.table.shrink
+        return self._raw_separation(i, j) + shrink[i] + shrink[j] <= 0.0
+
+    # ---------------------------------------------------------------------- run
+    def run(self) -> StarWorld:
+        p = self.params
+        n = len(self.table)
+        pairs = self._candidate_pairs()
+        for i, j in pairs:
+            sep = self._raw_separation(i, j)
+            if sep <= 0.0 and sep + 2.0 * p.margin >= p.robot_cross_section_m:
+                self._reduce_inflation(i, j)
+        if np.any(self.table.shrink > 0):
+            self.notes.append(f"gap-aware: {int(np.count_nonzero(self.table.shrink))} obstacles with reduced inflation")
+        uf = _UnionFind(n)
+        for i, j in pairs:
+            if self._intersecting(i, j):
+                uf.union(i, j)
+        clusters = [frozenset(g) for g in uf.groups()]
+        restricted: set[frozenset[int]] = set()
+        forbidden: set[frozenset[frozenset[int]]] = set()
+        clusters = self._ensure_kernels(clusters)
+        iterations = 1
+        while True:
+            proxies = {c: self._proxy(c, c in restricted) for c in clusters}
+            edges = self._proxy_edges(clusters, proxies, forbidden)
+            if not edges:
+                break
+            if iterations >= p.max_iterations:
+                self.notes.append(f"max_iterations={p.max_iterations} reached, proxies overlap")
+                break
+            iterations += 1
+            uf = _UnionFind(len(clusters))
+            for a, b in edges:
+                uf.union(a, b)
+            new_clusters: list[frozenset[int]] = []
+            for group in uf.groups():
+                parts = [clusters[g] for g in group]
+                if len(parts) == 1:
+                    new_clusters.append(parts[0])
+                    continue
+                merged = frozenset().union(*parts)
+                wide = self._wide_between(parts, edges, group)
+                if not wide and self._proxy(merged, False) is not None:
+                    new_clusters.append(merged)
+                    continue
+                if not all(c in restricted for c in parts):
+                    restricted.update(parts)
+                    new_clusters.extend(parts)
+                    continue
+                if not wide and self._proxy(merged, True) is not None:
+                    restricted.add(merged)
+                    new_clusters.append(merged)
+                    continue
+                for a, b in edges:
+                    if a in group and b in group:
+                        forbidden.add(frozenset((clusters[a], clusters[b])))
+                why = "would close a passage" if wide else "has no admissible kernel"
+                self.notes.append(f"overlap: merging {sorted(sorted(c) for c in parts)} {why}")
+                new_clusters.extend(parts)
+            clusters = sorted(set(new_clusters), key=lambda c: min(c))
+        proxies = {c: self._proxy(c, c in restricted) for c in clusters}
+        out = [proxies[c] for c in sorted(clusters, key=lambda c: min(c))]
+        memory = {}
+        for c in clusters:
+            k = self._kernels.get(c)
+            if k is not None:
+                memory[c] = KernelMemory(k.center.copy(), k.side.copy())
+        status = "ok" if not self.notes else "; ".join(self.notes)
+        return StarWorld(
+            proxies=[q for q in out if q is not None],
+            status=status,
+            iterations=iterations,
+            notes=tuple(self.notes),
+            shrink=self.table.shrink.copy(),
+            excluded=self.excluded,
+            memory=memory,
+        )
+
+    def _wide_between(self, parts: list[frozenset[int]], edges: list[tuple[int, int]], group: list[int]) -> bool:
+        """True if two of ``parts`` are separated by a passage wider than the robot."""
+        p = self.params
+        for a in range(len(parts)):
+            for b in range(a + 1, len(parts)):
+                gaps = [
+                    self._raw_separation(min(i, j), max(i, j)) + 2.0 * p.margin
+                    for i in parts[a]
+                    for j in parts[b]
+                ]
+                if gaps and min(gaps) >= p.robot_cross_section_m:
+                    return True
+        return False
+
+    def _ensure_kernels(self, clusters: list[frozenset[int]]) -> list[frozenset[int]]:
+        """Split clusters without an admissible kernel into members (fallback)."""
+        out: list[frozenset[int]] = []
+        changed = False
+        for c in clusters:
+            if self._proxy(c, False) is not None:
+                out.append(c)
+                continue
+            members = sorted(c)
+            changed = True
+            overlap = False
+            for a in range(len(members)):
+                for b in range(a + 1, len(members)):
+                    i, j = members[a], members[b]
+                    if self._intersecting(i, j) and not self._reduce_inflation(i, j):
+                        overlap = True
+            note = f"kernel empty for {members}: split"
+            self.notes.append(note + (" (overlap)" if overlap else " with reduced inflation"))
+            out.extend(frozenset((m,)) for m in members)
+        if changed:
+            self._cache.clear()
+            self._kernels.clear()
+        return sorted(out, key=lambda c: min(c))
+
+    # -------------------------------------------------------- proxy intersection
+    def _proxy_edges(
+        self,
+        clusters: list[frozenset[int]],
+        proxies: dict[frozenset[int], Proxy | None],
+        forbidden: set[frozenset[frozenset[int]]],
+    ) -> list[tuple[int, int]]:
+        edges = []
+        items = [proxies[c] for c in clusters]
+        for a in range(len(items)):
+            pa = items[a]
+            if pa is None:
+                continue
+            ca, ra = pa.bounding_ball()
+            for b in range(a + 1, len(items)):
+                pb = items[b]
+                if pb is None or frozenset((clusters[a], clusters[b])) in forbidden:
+                    continue
+                cb, rb = pb.bounding_ball()
+                if np.linalg.norm(ca - cb) > ra + rb:
+                    continue
+                if pa.is_exact and pb.is_exact:
+                    i, j = pa.members[0], pb.members[0]
+                    if self._intersecting(min(i, j), max(i, j)):
+                        edges.append((a, b))
+                    continue
+                if _proxies_intersect(pa, pb, self.dirs):
+                    edges.append((a, b))
+        return edges
+
+    # ------------------------------------------------------------ proxy building
+    def _proxy(self, cluster: frozenset[int], restricted: bool) -> Proxy | None:
+        key = (cluster, restricted)
+        if key not in self._cache:
+            self._cache[key] = self._build_proxy(cluster, restricted)
+        return self._cache[key]
+
+    def _build_proxy(self, cluster: frozenset[int], restricted: bool) -> Proxy | None:
+        members = np.array(sorted(cluster), dtype=int)
+        t = self.table
+        if members.size == 1 and t.shrink[members[0]] == 0.0:
+            i = int(members[0])
+            obstacle = t.obstacles[i]
+            depth = -float(t.signed_distance([i], obstacle.center[None, :])[0, 0])
+            radius = min(self.params.kernel_radius_m, 0.5 * max(depth, 0.0))
+            kernel = kernel_points(np.array(obstacle.center, dtype=float), max(radius, 1e-9))
+            self._kernels[cluster] = _Kernel(
+                np.array(obstacle.center, dtype=float), radius, np.zeros((1, 0, self.dim)), np.zeros((1, 0), bool),
+                np.zeros(self.dim),
+            )
+            return Proxy.exact(i, obstacle, t.support[i], kernel)
+        kernel = self._select_kernel(members, cluster, restricted)
+        if kernel is None:
+            return None
+        self._kernels[cluster] = kernel
+        proxy = self._star_hull(members, kernel)
+        # safety net: the stored polytopes must exclude every excluded point
+        relevant = ~np.all(self._inside[members], axis=0) if members.size else None
+        if relevant is not None and np.any(relevant):
+            pts = self.excluded[relevant]
+            outside_members = ~np.any(self._inside[members][:, relevant], axis=0)
+            if np.any(proxy.contains(pts[outside_members])):
+                return None
+        return proxy
+
+    def _star_hull(self, members: np.ndarray, kernel: _Kernel) -> Proxy:
+        t = self.table
+        dim = self.dim
+        base = self.dirs.directions
+        K = kernel_points(kernel.center, kernel.radius)
+        pieces_A = []
+        pieces_b = []
+        exact_radius = kernel.radius
+        for row, i in enumerate(members):
+            obstacle = t.obstacles[int(i)]
+            rot = getattr(obstacle, "rotation", None)
+            axes = np.asarray(rot, dtype=float).T if rot is not None and np.shape(rot) == (dim, dim) else np.eye(dim)
+            to_kernel = kernel.center - t.centers[i]
+            nk = float(np.linalg.norm(to_kernel))
+            tip = (to_kernel / nk)[None, :] if nk > 1e-12 else base[:1]
+            seps = np.where(kernel.valid[row][:, None], kernel.separators[row], base[0])
+            extra = np.vstack([axes, -axes, tip, seps])
+            h_extra = t.support_of(int(i), extra)
+            A = np.vstack([base, extra])
+            h = np.concatenate([t.support[i], h_extra]) - t.shrink[i]
+            b = np.maximum(h, np.max(A @ K.T, axis=1))
+            pieces_A.append(A)
+            pieces_b.append(b)
+            exact_radius = max(exact_radius, nk + t.radii[i] + kernel.radius)
+        return Proxy.star_hull(
+            members=tuple(int(m) for m in members),
+            A=np.stack(pieces_A),
+            b=np.stack(pieces_b),
+            base_count=base.shape[0],
+            kernel=K,
+            member_velocities=t.velocities[members],
+            shrink=tuple(float(t.shrink[m]) for m in members),
+            exact_radius=exact_radius,
+            dirs=self.dirs,
+        )
+
+    # ---------------------------------------------------------- kernel selection
+    def _member_depth(self, members: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(P, m) signed distance of points to the represented (reduced) members."""
+        return self.table.signed_distance(members, points) + self.table.shrink[members][:, None]
+
+    def _axis_frame(self) -> tuple[np.ndarray, np.ndarray] | None:
+        if self.ee is None or self.goal is None:
+            return None
+        a = self.goal - self.ee
+        length = float(np.linalg.norm(a))
+        if length < 1e-9:
+            return None
+        return self.ee, a / length
+
+    def _perpendiculars(self, axis: np.ndarray) -> np.ndarray:
+        if self.dim == 2:
+            e = np.array([-axis[1], axis[0]])
+            return np.stack([e, -e])
+        e1 = _perpendicular(axis[None, :])[0]
+        e2 = np.cross(axis, e1)
+        ang = 2 * np.pi * np.arange(8) / 8
+        return np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2
+
+    def _select_kernel(self, members: np.ndarray, cluster: frozenset[int], restricted: bool) -> _Kernel | None:
+        """Candidate search of DESIGN 3.1, scored; the winner's ball is certified."""
+        p = self.params
+        t = self.table
+        centers = t.centers[members]
+        centroid = centers.mean(axis=0)
+        radius_c = float(np.max(np.linalg.norm(centers - centroid, axis=1) + t.radii[members]))
+        rho_t = p.kernel_radius_m
+
+        # points between members: midpoint of the overlap of the support slabs on the centre line
+        lens = []
+        for a in range(members.size):
+            for b in range(a + 1, members.size):
+                i, j = int(members[a]), int(members[b])
+                d = t.centers[j] - t.centers[i]
+                nd = float(np.linalg.norm(d))
+                if nd < 1e-12:
+                    lens.append(t.centers[i])
+                    continue
+                e = d / nd
+                far_i = t.support_of(i, e[None, :])[0] - t.shrink[i]
+                near_j = -(t.support_of(j, -e[None, :])[0] - t.shrink[j])
+                if near_j <= far_i:
+                    lens.append(e * 0.5 * (far_i + near_j) + (np.eye(self.dim) - np.outer(e, e)) @ t.centers[i])
+        lens_arr = np.array(lens).reshape(-1, self.dim)
+
+        # deepest common point: averaged projections onto the (eroded) members
+        y = lens_arr.mean(axis=0) if lens_arr.size else centroid.copy()
+        for _ in range(12 if members.size > 1 else 0):
+            depth = self._member_depth(members, y[None, :])[:, 0]
+            viol = depth + rho_t > 0.0
+            if not np.any(viol):
+                break
+            steps = [
+                (depth[r] + rho_t) * t.normal(int(members[r]), y[None, :])[0] for r in np.flatnonzero(viol)
+            ]
+            y = y - np.mean(steps, axis=0)
+        common = y
+
+        cands = [common, *lens_arr, *centers]
+        mem = self.memory.get(cluster)
+        prev_side = None
+        if mem is None:
+            best_overlap = 0
+            for key, value in self.memory.items():
+                overlap = len(key & cluster)
+                if overlap > best_overlap:
+                    best_overlap, prev_side = overlap, value.side
+        else:
+            prev_side = mem.side
+            cands.insert(0, mem.center)
+
+        frame = self._axis_frame()
+        side = None
+        if frame is not None and not restricted:
+            origin, axis = frame
+            perps = self._perpendiculars(axis)
+            foot = origin + axis * float((centroid - origin) @ axis)
+            # how far the cluster reaches to each side of the axis (paper: short detour)
+            h_side = np.array([[t.support_of(int(i), e[None, :])[0] for e in perps] for i in members])
+            extent = np.max(h_side - t.shrink[members][:, None], axis=0) - perps @ foot
+            if p.preferred_side is not None:
+                extent = extent + 1e-6 * (perps @ np.asarray(p.preferred_side, dtype=float))
+            if prev_side is not None and np.linalg.norm(prev_side) > 0:
+                ps = prev_side - axis * float(prev_side @ axis)
+                side = ps / np.linalg.norm(ps) if np.linalg.norm(ps) > 1e-9 else None
+            if side is None:
+                side = perps[int(np.argmax(extent + 1e-9 * -np.arange(len(perps))))]
+            # pushes inside the common intersection, then outside (hull growth)
+            start_depth = np.max(self._member_depth(members, common[None, :]))
+            dirs = np.vstack([side[None, :], perps])
+            if start_depth < -p.min_kernel_radius_m:
+                lo = np.zeros(len(dirs))
+                hi = np.full(len(dirs), radius_c)
+                for _ in range(10):
+                    mid = 0.5 * (lo + hi)
+                    ok = np.max(self._member_depth(members, common + mid[:, None] * dirs), axis=0) <= -rho_t
+                    lo = np.where(ok, mid, lo)
+                    hi = np.where(ok, hi, mid)
+                cands.extend(common + 0.85 * lo[:, None] * dirs)
+            for s in (0.25, 0.5, 0.75):
+                cands.append(common + s * radius_c * side)
+            for c, r in zip(centers, t.radii[members], strict=True):
+                cands.append(c + 0.5 * r * side)
+        cand = np.array(cands)
+
+        # certification: clearance from every (member, excluded point) shadow
+        q = self.excluded.shape[0]
+        clearance = np.full(len(cand), np.inf)
+        per_member = []
+        for i in members:
+            sc = shadow_clearance(t, int(i), self.excluded, cand) if q else None
+            per_member.append(sc)
+            if sc is not None:
+                clearance = np.minimum(clearance, np.min(sc.clearance, axis=0))
+        depth = self._member_depth(members, cand)
+        worst = np.max(depth, axis=0)
+        rho = np.minimum(rho_t, 0.5 * clearance)
+        rho = np.where(worst < 0.0, np.minimum(rho, np.maximum(-worst, 0.25 * rho_t)), rho)
+        ok = rho >= p.min_kernel_radius_m
+        if not np.any(ok):
+            return None
+        growth = np.sum(np.maximum(depth + rho[None, :], 0.0), axis=0)
+        cost = growth.copy()
+        side_vec = np.zeros(self.dim)
+        if frame is not None and not restricted and side is not None:
+            origin, axis = frame
+            seg_len = float(np.linalg.norm(self.goal - origin))
+            rel = cand - origin
+            s = np.clip(rel @ axis, 0.0, seg_len)
+            d_axis = np.linalg.norm(rel - s[:, None] * axis, axis=1)
+            off = p.axis_clearance * radius_c
+            cost += p.axis_weight * radius_c * np.maximum(0.0, 1.0 - d_axis / max(off, 1e-9))
+            lateral = rel - (rel @ axis)[:, None] * axis
+            cost += p.side_weight * radius_c * np.maximum(0.0, -(lateral @ side)) / radius_c
+            side_vec = side
+        if mem is not None:
+            cost[0] -= 1e-3 * radius_c  # keep the previous centre while it is admissible
+            if ok[0]:
+                cost[0] = -np.inf
+        cost += 1e-6 * np.linalg.norm(cand - common, axis=1)  # deterministic tie-break
+        cost = np.where(ok, cost, np.inf)
+        w = int(np.argmin(cost))
+        seps = np.zeros((members.size, q, self.dim))
+        valid = np.zeros((members.size, q), dtype=bool)
+        for row, sc in enumerate(per_member):
+            if sc is not None:
+                seps[row] = -sc.direction[:, w, :]
+                valid[row] = sc.valid
+        return _Kernel(cand[w].copy(), float(rho[w]), seps, valid, side_vec)
+
+
+def _proxies_intersect(pa: Proxy, pb: Proxy, dirs: DirectionSet) -> bool:
+    """Conservative: False only when the stored representations are certainly disjoint."""
+    ba, bb = pa.base_support, pb.base_support
+    s = ba[:, None, :] + bb[:, dirs.opposite][None, :, :]
+    separated = np.min(s, axis=2) < -1e-9  # (Pa, Pb)
+    if np.all(separated):
+        return False
+    a_pieces = _pieces_for_lp(pa, dirs)
+    b_pieces = _pieces_for_lp(pb, dirs)
+    for ia, ib in zip(*np.nonzero(~separated), strict=True):
+        A = np.vstack([a_pieces[0][ia], b_pieces[0][ib]])
+        b = np.concatenate([a_pieces[1][ia], b_pieces[1][ib]]) + 1e-9
+        res = linprog(np.zeros(A.shape[1]), A_ub=A, b_ub=b, bounds=[(None, None)] * A.shape[1], method="highs")
+        if res.status != 2:  # feasible (or undecided): report intersecting
+            return True
+    return False
+
+
+def _pieces_for_lp(p: Proxy, dirs: DirectionSet) -> tuple[np.ndarray, np.ndarray]:
+    pieces = p.pieces
+    if pieces is not None:
+        return pieces
+    return dirs.directions[None, :, :], p.base_support
+
+
+__all__ = ["KernelMemory", "StarWorld", "StarWorldParams", "StarWorldUpdater"]
