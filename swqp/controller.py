@@ -145,9 +145,7 @@ class Controller:
         self.config = config or ControllerConfig()
         cfg = self.config
         self._backend = make_backend(cfg.solver, robot.nv, cfg.eps_abs, cfg.eps_rel, cfg.max_iter)
-        self._params = ModulationParams(
-            max_speed_mps=cfg.max_ee_speed_mps, attractor_gain=cfg.attractor_gain
-        )
+        self._params = ModulationParams.from_config(cfg)
         self._boundary = boundary
         self._updater = None
         if mode == "starworld":

@@ -118,6 +118,7 @@ class LinearMotion(Motion):
     lower: np.ndarray | None = None
     upper: np.ndarray | None = None
     bounce: bool = True
+    _bounds: tuple[tuple[int, float, float], ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         p0 = as_vector(self.start, "LinearMotion start")
@@ -134,6 +135,9 @@ class LinearMotion(Motion):
         object.__setattr__(self, "lower", _frozen(lo))
         object.__setattr__(self, "upper", _frozen(hi))
         object.__setattr__(self, "bounce", bool(self.bounce))
+        bounded = np.isfinite(lo) | np.isfinite(hi)
+        axes = tuple((int(i), float(lo[i]), float(hi[i])) for i in np.flatnonzero(bounded))
+        object.__setattr__(self, "_bounds", axes)
 
     @property
     def dim(self) -> int:
@@ -145,30 +149,28 @@ class LinearMotion(Motion):
 
     def _state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         t = _time(t)
-        v = self.velocity_mps
-        lo, hi = self.lower, self.upper
-        free = self.start + v * t
-        if not self.bounce:
-            stopped = ((free <= lo) & (v < 0)) | ((free >= hi) & (v > 0))
-            return np.minimum(np.maximum(free, lo), hi), np.where(stopped, 0.0, v)
-        pos = free.copy()
-        vel = v.copy()
-        both = np.isfinite(lo) & np.isfinite(hi)
-        if np.any(both):
-            # fold the free motion into [lo, hi]: a triangle wave of period 2 L, on
-            # whose descending half the velocity is reversed
-            length = hi[both] - lo[both]
-            s = np.mod(free[both] - lo[both], 2.0 * length)
-            up = s < length
-            pos[both] = lo[both] + np.where(up, s, 2.0 * length - s)
-            vel[both] = np.where(up, v[both], -v[both])
-        # a half-bounded axis bounces once and then moves away for ever
-        below = ~both & (free < lo)
-        above = ~both & (free > hi)
-        pos[below] = 2.0 * lo[below] - free[below]
-        pos[above] = 2.0 * hi[above] - free[above]
-        vel[below | above] = -v[below | above]
-        return pos, vel
+        pos = (self.start + self.velocity_mps * t).tolist()
+        vel = self.velocity_mps.tolist()
+        # scalar loop over the (few) bounded axes: cheaper than masks on 3-vectors
+        for i, lo, hi in self._bounds:
+            x = pos[i]
+            if not self.bounce:
+                if x <= lo and vel[i] < 0 or x >= hi and vel[i] > 0:
+                    pos[i], vel[i] = min(max(x, lo), hi), 0.0
+            elif math.isfinite(lo) and math.isfinite(hi):
+                # fold the free motion into [lo, hi]: a triangle wave of period 2 L,
+                # on whose descending half the velocity is reversed
+                length = hi - lo
+                s = (x - lo) % (2.0 * length)
+                if s < length:
+                    pos[i] = lo + s
+                else:
+                    pos[i], vel[i] = lo + 2.0 * length - s, -vel[i]
+            elif x < lo:  # a half-bounded axis bounces once, then moves away for ever
+                pos[i], vel[i] = 2.0 * lo - x, -vel[i]
+            elif x > hi:
+                pos[i], vel[i] = 2.0 * hi - x, -vel[i]
+        return np.array(pos), np.array(vel)
 
     def position(self, t: float) -> np.ndarray:
         return self._state(t)[0]

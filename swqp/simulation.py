@@ -230,6 +230,7 @@ def simulate(
     robot: Any | None = None,
     gains: TrackingGains | None = None,
     show_inflated: bool = True,
+    ik: str = "qp",
 ) -> SimResult:
     """Run ``scenario`` in closed loop and measure it.
 
@@ -245,12 +246,15 @@ def simulate(
         controller: an object with ``step(q, goal, obstacles, dt)`` returning a
             command with ``qdot`` (and optionally ``status``, ``timings``); when
             given, ``mode`` and ``config`` only label the result / set the rate
-            (its own ``config.control_rate_hz`` is used if it has one).
+            (its own ``config.control_rate_hz`` is used if it has one), and its
+            ``reset()`` is called first if it has one.
         record: keep the per-tick trajectory arrays in the result.
         robot: the :class:`swqp.Panda` to simulate and to build the controller
             with; default ``swqp.Panda()``. Metrics use a private copy.
         gains: joint tracking gains; default :class:`TrackingGains`.
         show_inflated: add faint geoms of the inflated obstacles (visual only).
+        ik: execution layer of the controller built here: ``"qp"`` (the
+            whole-body QP) or ``"apf"`` (the paper's IK + null-space APF).
 
     Returns:
         the :class:`SimResult`.
@@ -284,9 +288,12 @@ def simulate(
     if controller is None:
         from swqp.controller import Controller  # noqa: PLC0415
 
-        controller = Controller(robot, mode=mode, config=config)
+        controller = Controller(robot, mode=mode, config=config, ik=ik)
     else:
         mode = str(getattr(controller, "mode", mode))
+        reset = getattr(controller, "reset", None)
+        if callable(reset):
+            reset()  # a controller may be reused across trials
 
     q_min = np.asarray(robot.q_min, dtype=float)
     q_max = np.asarray(robot.q_max, dtype=float)

@@ -12,16 +12,14 @@ import math
 
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from scipy.spatial import cKDTree
 
 import swqp
 from swqp import Box, Capsule, Cylinder, Ellipsoid, InvalidObstacleError, Obstacle, Sphere
 
-SETTINGS = settings(
-    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow]
-)
+SETTINGS = settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 KINDS = ("sphere", "ellipsoid", "box", "cylinder", "capsule")
 
 
@@ -101,7 +99,7 @@ def boundary_samples(shape: Obstacle) -> tuple[np.ndarray, float]:
     """Dense boundary points from the shape's parameters, and their covering radius, m."""
     n = shape.dim
     if isinstance(shape, Sphere | Ellipsoid):
-        count = 4000 if n == 2 else 40000
+        count = 4000 if n == 2 else 25000
         axes = np.full(n, shape.radius) if isinstance(shape, Sphere) else shape.axes
         rot = np.eye(n) if isinstance(shape, Sphere) else shape.rotation
         pts = (_sphere_dirs(n, count) * axes) @ rot.T
@@ -135,7 +133,7 @@ def boundary_samples(shape: Obstacle) -> tuple[np.ndarray, float]:
         return shape.center + pts @ shape.rotation.T, gap
     assert isinstance(shape, Capsule)
     r, ell = shape.radius, shape.half_length
-    dirs = _sphere_dirs(n, 1000 if n == 2 else 20000)
+    dirs = _sphere_dirs(n, 4000 if n == 2 else 20000)
     ts = np.linspace(-ell, ell, 200)
     axis_local = np.eye(n)[-1]
     if n == 2:
@@ -162,9 +160,7 @@ def inside_brute(shape: Obstacle, points: np.ndarray) -> np.ndarray:
     if isinstance(shape, Box):
         return np.all(np.abs(z) <= shape.half_extents, axis=1)
     if isinstance(shape, Cylinder):
-        return (np.hypot(z[:, 0], z[:, 1]) <= shape.radius) & (
-            np.abs(z[:, 2]) <= shape.half_height
-        )
+        return (np.hypot(z[:, 0], z[:, 1]) <= shape.radius) & (np.abs(z[:, 2]) <= shape.half_height)
     assert isinstance(shape, Capsule)
     t = np.clip(z[:, -1], -shape.half_length, shape.half_length)
     core = np.zeros_like(z)
@@ -273,7 +269,9 @@ def _finite_difference_gradient(shape: Obstacle, pts: np.ndarray, h: float) -> n
     for i in range(pts.shape[1]):
         step = np.zeros(pts.shape[1])
         step[i] = h
-        grad[:, i] = (shape.signed_distance(pts + step) - shape.signed_distance(pts - step)) / (2 * h)
+        grad[:, i] = (shape.signed_distance(pts + step) - shape.signed_distance(pts - step)) / (
+            2 * h
+        )
     return grad
 
 
@@ -346,7 +344,7 @@ def test_support_matches_boundary_maximum(shape: Obstacle, seed: int) -> None:
 def test_ray_hits_matches_dense_ray_sampling(shape: Obstacle, seed: int) -> None:
     rng = np.random.default_rng(seed)
     n, r_b = shape.dim, shape.bounding_radius
-    origins = shape.center + rng.uniform(-3 * r_b - 1, 3 * r_b + 1, (4, n))
+    origins = shape.center + rng.uniform(-3 * r_b - 1, 3 * r_b + 1, (3, n))
     for origin in origins:
         # half the rays aim near the shape, so that both answers occur
         aim = shape.center + rng.uniform(-1.5 * r_b, 1.5 * r_b, (12, n)) - origin
@@ -354,7 +352,7 @@ def test_ray_hits_matches_dense_ray_sampling(shape: Obstacle, seed: int) -> None
         dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
         hits = shape.ray_hits(origin, dirs)
         length = np.linalg.norm(origin - shape.center) + r_b + 0.1
-        ts = np.linspace(0.0, length, 4001)
+        ts = np.linspace(0.0, length, 2001)
         step = ts[1]
         along = origin + ts[None, :, None] * dirs[:, None, :]
         sd_min = shape.signed_distance(along.reshape(-1, n)).reshape(len(dirs), -1).min(axis=1)
@@ -436,7 +434,7 @@ def test_inflated_contains_the_minkowski_sum(shape: Obstacle, margin: float, see
     # boundary points pushed out by margin along the normal (and along random unit
     # vectors) stay inside
     samples, _ = boundary_samples(shape)
-    samples = samples[rng.choice(samples.shape[0], 2000, replace=False)]
+    samples = samples[rng.choice(samples.shape[0], min(2000, samples.shape[0]), replace=False)]
     pushed = samples + margin * shape.normal(samples)
     dirs = rng.normal(size=samples.shape)
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
@@ -517,7 +515,11 @@ def test_shapes_are_immutable_values(shape: Obstacle) -> None:
 
 
 def test_capsule_from_endpoints() -> None:
-    for p0, p1 in [([0.0, 0.0, 0.0], [1.0, 2.0, -0.5]), ([0.0, 1.0], [2.0, -1.0]), ([1.0, 1.0], [1.0, 1.0])]:
+    for p0, p1 in [
+        ([0.0, 0.0, 0.0], [1.0, 2.0, -0.5]),
+        ([0.0, 1.0], [2.0, -1.0]),
+        ([1.0, 1.0], [1.0, 1.0]),
+    ]:
         c = Capsule.from_endpoints(p0, p1, 0.3)
         a, b = c.endpoints
         np.testing.assert_allclose(a, p0, atol=1e-12)

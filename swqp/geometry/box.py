@@ -46,9 +46,14 @@ class Box(Obstacle):
         raise AttributeError("Box is immutable; use moved_to() or inflated()")
 
     def __repr__(self) -> str:
-        rot = "" if np.array_equal(self.rotation, np.eye(self.dim)) else f", rotation={self.rotation.tolist()}"
+        rot = (
+            ""
+            if np.array_equal(self.rotation, np.eye(self.dim))
+            else f", rotation={self.rotation.tolist()}"
+        )
         vel = "" if not self.is_moving else f", velocity={self.velocity.tolist()}"
-        return f"Box(center={self.center.tolist()}, half_extents={self.half_extents.tolist()}{rot}{vel})"
+        sizes = self.half_extents.tolist()
+        return f"Box(center={self.center.tolist()}, half_extents={sizes}{rot}{vel})"
 
     # ------------------------------------------------------------------ basics
     @property

@@ -137,7 +137,9 @@ class Capsule(Obstacle):
         except InvalidInputError as exc:
             raise InvalidObstacleError(str(exc)) from exc
         if a.shape[0] not in (2, 3):
-            raise InvalidObstacleError(f"Capsule end points must have 2 or 3 coordinates, got {a.shape[0]}")
+            raise InvalidObstacleError(
+                f"Capsule end points must have 2 or 3 coordinates, got {a.shape[0]}"
+            )
         axis = b - a
         length = float(np.linalg.norm(axis))
         rot = _frame_with_last_axis(axis / length if length > 0.0 else np.eye(a.shape[0])[-1])
@@ -147,7 +149,11 @@ class Capsule(Obstacle):
         raise AttributeError("Capsule is immutable; use moved_to() or inflated()")
 
     def __repr__(self) -> str:
-        rot = "" if np.array_equal(self.rotation, np.eye(self.dim)) else f", rotation={self.rotation.tolist()}"
+        rot = (
+            ""
+            if np.array_equal(self.rotation, np.eye(self.dim))
+            else f", rotation={self.rotation.tolist()}"
+        )
         vel = "" if not self.is_moving else f", velocity={self.velocity.tolist()}"
         return (
             f"Capsule(center={self.center.tolist()}, radius={self.radius:g}, "

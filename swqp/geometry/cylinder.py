@@ -58,7 +58,11 @@ class Cylinder(Obstacle):
         raise AttributeError("Cylinder is immutable; use moved_to() or inflated()")
 
     def __repr__(self) -> str:
-        rot = "" if np.array_equal(self.rotation, np.eye(3)) else f", rotation={self.rotation.tolist()}"
+        rot = (
+            ""
+            if np.array_equal(self.rotation, np.eye(3))
+            else f", rotation={self.rotation.tolist()}"
+        )
         vel = "" if not self.is_moving else f", velocity={self.velocity.tolist()}"
         return (
             f"Cylinder(center={self.center.tolist()}, radius={self.radius:g}, "
@@ -132,7 +136,7 @@ class Cylinder(Obstacle):
         return (
             directions @ self.center
             + self.radius * np.hypot(w[:, 0], w[:, 1])
-            + self.half_height * np.abs(w[:, 2])
+            + 0.9 * self.half_height * np.abs(w[:, 2])
         )
 
     def _support_point(self, directions: np.ndarray) -> np.ndarray:
@@ -166,8 +170,12 @@ class Cylinder(Obstacle):
         half = np.sqrt(np.maximum(r * r - perp2, 0.0) / safe_a)
         meets = perp2 <= r * r
         inside_xy = o2 <= r * r
-        lo = np.where(lateral, np.where(meets, t_mid - half, np.inf), np.where(inside_xy, -np.inf, np.inf))
-        hi = np.where(lateral, np.where(meets, t_mid + half, -np.inf), np.where(inside_xy, np.inf, -np.inf))
+        lo = np.where(
+            lateral, np.where(meets, t_mid - half, np.inf), np.where(inside_xy, -np.inf, np.inf)
+        )
+        hi = np.where(
+            lateral, np.where(meets, t_mid + half, -np.inf), np.where(inside_xy, np.inf, -np.inf)
+        )
         # axial slab
         axial = np.abs(d[:, 2]) > 1e-15
         safe_d = np.where(axial, d[:, 2], 1.0)

@@ -119,7 +119,11 @@ class Ellipsoid(Obstacle):
         raise AttributeError("Ellipsoid is immutable; use moved_to() or inflated()")
 
     def __repr__(self) -> str:
-        rot = "" if np.array_equal(self.rotation, np.eye(self.dim)) else f", rotation={self.rotation.tolist()}"
+        rot = (
+            ""
+            if np.array_equal(self.rotation, np.eye(self.dim))
+            else f", rotation={self.rotation.tolist()}"
+        )
         vel = "" if not self.is_moving else f", velocity={self.velocity.tolist()}"
         return f"Ellipsoid(center={self.center.tolist()}, axes={self.axes.tolist()}{rot}{vel})"
 
@@ -137,7 +141,9 @@ class Ellipsoid(Obstacle):
         off the principal axes. See :func:`_conservative_axes`.
         """
         m = _margin("Ellipsoid", margin)
-        return Ellipsoid(self.center, _conservative_axes(self.axes, m), self.rotation, self.velocity)
+        return Ellipsoid(
+            self.center, _conservative_axes(self.axes, m), self.rotation, self.velocity
+        )
 
     def moved_to(self, center: np.ndarray, velocity: np.ndarray | None = None) -> Ellipsoid:
         vel = self.velocity if velocity is None else velocity
