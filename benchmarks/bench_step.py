@@ -97,7 +97,7 @@ def make_scene(robot: swqp.Panda, count: int, rng: np.random.Generator) -> Scene
     while True:
         q = rng.uniform(robot.q_min + 0.2, robot.q_max - 0.2)
         p0, p1, radii = robot.capsule_world(q)
-        if min(p0[movable, 2].min(), p1[movable, 2].min()) < 0.1:
+        if min(p0[movable, 2].min(), p1[movable, 2].min()) < -0.01:  # above the floor
             continue
         tcp = robot.ee_position()
         direction = rng.normal(size=3)
@@ -207,14 +207,14 @@ class MinkStep:
         )
         self.limits = [
             mink.ConfigurationLimit(self.model, min_distance_from_limits=cfg.joint_margin_rad),
-            mink.VelocityLimit(self.model, dict(zip(robot.joint_names, robot.v_max))),
+            mink.VelocityLimit(self.model, dict(zip(robot.joint_names, robot.v_max, strict=True))),
             self.collision,
         ]
         self.qp_rows = 4 * robot.nv + len(self.collision.geom_id_pairs)
 
     def set_obstacles(self, obstacles: tuple[swqp.Sphere, ...]) -> None:
         """Sphere radii are model constants: set once per scene, outside the timing."""
-        for gid, sphere in zip(self.sphere_geoms, obstacles):
+        for gid, sphere in zip(self.sphere_geoms, obstacles, strict=True):
             self.model.geom_size[gid, 0] = sphere.radius
             self.model.geom_rbound[gid] = sphere.radius
         self.collision._init_broadphase(self.model)  # rbound changed

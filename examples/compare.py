@@ -46,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     header = (
         f"{'scenario':<9} {'mode':<9} {'ok':<3} {'path m':>7} {'str. m':>7} {'ratio':>6} "
-        f"{'t goal s':>8} {'SW mean/p99 ms':>15} {'step med/p99 ms':>16} {'clear cm':>8} {'jl rad':>7}"
+        f"{'t goal s':>8} {'SW mean/p99 ms':>15} {'step med/p99 ms':>16} "
+        f"{'clear cm':>8} {'jl rad':>7}"
     )
     print(header)
     print("-" * len(header))
@@ -62,12 +63,15 @@ def main(argv: list[str] | None = None) -> int:
             sw = result.timings.get("starworld")
             total = result.timings["total"]
             sw_text = f"{sw.mean * 1e3:6.2f}/{sw.p99 * 1e3:6.2f}" if mode == "starworld" else "---"
-            t_goal = f"{result.time_to_goal:8.2f}" if result.time_to_goal is not None else "     ---"
+            t_goal = (
+                f"{result.time_to_goal:8.2f}" if result.time_to_goal is not None else "     ---"
+            )
             print(
                 f"{name:<9} {mode:<9} {'yes' if result.success else 'no':<3} "
                 f"{result.path_length:7.3f} {result.straight_distance:7.3f} {result.path_ratio:6.2f} "
                 f"{t_goal} {sw_text:>15} {total.median * 1e3:7.2f}/{total.p99 * 1e3:7.2f}  "
-                f"{result.min_clearance * 100:8.1f} {result.joint_limit_violation:7.0e}",
+                f"{result.min_clearance * 100:8.1f} "
+                f"{result.joint_limit_violation:7.0e}",
                 flush=True,
             )
             rows.append(result.to_dict())

@@ -32,16 +32,29 @@ GOAL = np.array([1.2, 0.0])
 
 def scene() -> list[swqp.Obstacle]:
     """Two circles of radius 0.22 m, 0.3 m apart, across the axis; inflated by 0.1 m."""
-    return [swqp.Sphere([0.0, 0.15], 0.22).inflated(MARGIN_M), swqp.Sphere([0.0, -0.15], 0.22).inflated(MARGIN_M)]
+    return [
+        swqp.Sphere([0.0, 0.15], 0.22).inflated(MARGIN_M),
+        swqp.Sphere([0.0, -0.15], 0.22).inflated(MARGIN_M),
+    ]
 
 
-def integrate(mode: str, obstacles: list[swqp.Obstacle], params: ModulationParams, dt: float = 0.02, steps: int = 600):
+def integrate(
+    mode: str,
+    obstacles: list[swqp.Obstacle],
+    params: ModulationParams,
+    dt: float = 0.02,
+    steps: int = 600,
+):
     """Euler-integrated end-effector path (m, 2) of the modulated DS, and the worlds used."""
     x = START.copy()
     path = [x.copy()]
     updater = StarWorldUpdater(margin=MARGIN_M)
     for _ in range(steps):
-        sets = updater.update(obstacles, robot=x, goal=GOAL).proxies if mode == "starworld" else obstacles
+        sets = (
+            updater.update(obstacles, robot=x, goal=GOAL).proxies
+            if mode == "starworld"
+            else obstacles
+        )
         v = modulate(x, GOAL, sets, params).velocity
         x = x + dt * v
         path.append(x.copy())
@@ -50,7 +63,9 @@ def integrate(mode: str, obstacles: list[swqp.Obstacle], params: ModulationParam
     return np.array(path)
 
 
-def field(sets, params: ModulationParams, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def field(
+    sets, params: ModulationParams, xs: np.ndarray, ys: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Velocity components on the grid (ys, xs)."""
     u = np.zeros((ys.size, xs.size))
     w = np.zeros_like(u)
@@ -65,7 +80,7 @@ def field(sets, params: ModulationParams, xs: np.ndarray, ys: np.ndarray) -> tup
     return u, w
 
 
-def draw_sets(ax, sets, color: str) -> None:
+def draw_sets(ax, sets, color: str, fill: bool = True) -> None:
     """Outline every set by ray casting its Γ = 1 boundary from its reference point."""
     ang = np.linspace(0, 2 * np.pi, 361)
     u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
@@ -73,12 +88,13 @@ def draw_sets(ax, sets, color: str) -> None:
         ref = s.reference_point
         rho = s.radial(u)
         pts = ref + rho[:, None] * u
-        ax.fill(pts[:, 0], pts[:, 1], color=color, alpha=0.35, lw=1.5, ec=color)
-        ax.plot(*ref, "k+", ms=8)
-        kernel = getattr(s, "kernel_points", None)
-        if kernel is not None and not getattr(s, "is_exact", True):
-            k = np.vstack([kernel, kernel[:1]])
-            ax.plot(k[:, 0], k[:, 1], "g-", lw=1.5)
+        if fill:
+            ax.fill(pts[:, 0], pts[:, 1], color=color, alpha=0.35, lw=1.5, ec=color)
+            ax.plot(*ref, "k+", ms=8)
+        else:
+            ax.plot(pts[:, 0], pts[:, 1], color=color, lw=2.0)
+        if not getattr(s, "is_exact", True):
+            ax.plot(*ref, "g^", ms=9, label="kernel (reference point)")
 
 
 def main() -> None:
@@ -96,7 +112,7 @@ def main() -> None:
         ax.streamplot(xs, ys, u, w, density=1.3, color="0.55", linewidth=0.7, arrowsize=0.8)
         if mode == "starworld":
             draw_sets(ax, obstacles, "tab:orange")
-            draw_sets(ax, sets, "tab:blue")
+            draw_sets(ax, sets, "tab:blue", fill=False)
         else:
             draw_sets(ax, sets, "tab:orange")
         for o in obstacles:
@@ -104,10 +120,18 @@ def main() -> None:
             draw_sets(ax, [uninflated], "tab:red")
         path = integrate(mode, obstacles, params)
         reached = np.linalg.norm(path[-1] - GOAL) < 0.01
-        ax.plot(path[:, 0], path[:, 1], "b-", lw=2.2, label=f"path ({'reaches goal' if reached else 'stuck'})")
+        ax.plot(
+            path[:, 0],
+            path[:, 1],
+            "b-",
+            lw=2.2,
+            label=f"path ({'reaches goal' if reached else 'stuck'})",
+        )
         ax.plot(*START, "ko", ms=7, label="start")
         ax.plot(*GOAL, "r*", ms=14, label="goal")
-        title = "raw modulation (inflated circles)" if mode == "raw" else f"star world ({world.status})"
+        title = (
+            "raw modulation (inflated circles)" if mode == "raw" else f"star world ({world.status})"
+        )
         ax.set_title(title)
         ax.set_aspect("equal")
         ax.set_xlim(xs[0], xs[-1])

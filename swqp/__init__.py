@@ -1,5 +1,7 @@
 """swqp: reactive, collision-free motion of robot arms among overlapping and moving obstacles."""
 
+from swqp.config import ControllerConfig
+from swqp.controller import Command, Controller
 from swqp.errors import (
     InvalidInputError,
     InvalidObstacleError,
@@ -9,14 +11,13 @@ from swqp.errors import (
     SwqpError,
     ViewerError,
 )
-from swqp.config import ControllerConfig
-from swqp.controller import Command, Controller
 from swqp.geometry import Box, Capsule, Cylinder, Ellipsoid, Obstacle, SegmentDistance, Sphere
-from swqp.robots import Panda, UrdfRobot
 from swqp.metrics import SimResult, StageTiming
 from swqp.motion import LinearMotion, Motion, SinusoidalMotion, StaticMotion, WaypointMotion
+from swqp.robots import Panda, UrdfRobot
 from swqp.scenario import Scenario, list_scenarios, load_scenario
 from swqp.simulation import simulate
+from swqp.starworld import Proxy, StarWorld, StarWorldParams, StarWorldUpdater
 
 __all__ = [
     "Box",
@@ -34,6 +35,7 @@ __all__ = [
     "Motion",
     "Obstacle",
     "Panda",
+    "Proxy",
     "RobotModelError",
     "Scenario",
     "ScenarioError",
@@ -43,6 +45,9 @@ __all__ = [
     "SinusoidalMotion",
     "SolverError",
     "Sphere",
+    "StarWorld",
+    "StarWorldParams",
+    "StarWorldUpdater",
     "StageTiming",
     "StaticMotion",
     "SwqpError",

@@ -32,6 +32,12 @@ class ControllerConfig:
         link_clearance_m: hard minimum distance between any link capsule and
             any *uninflated* obstacle, m. Enforced as
             ``dist(capsule, inflated obstacle or proxy) >= link_clearance_m - margin_m``.
+        link_constraints: what the link capsules are constrained against in
+            ``"starworld"`` mode: ``"obstacles"`` (default: every inflated
+            obstacle, each with its own velocity -- exact, and what the 2 cm
+            clearance is measured against) or ``"proxies"`` (the star-world
+            proxies, supersets of their members, more conservative; a proxy
+            of a cluster with mixed velocities has no single velocity).
         influence_distance_m: a (capsule, obstacle) pair enters the QP once it
             is closer than this beyond the safety distance, m.
         damper_gain: velocity damper gain xi of DESIGN 3.4, m/s:
@@ -66,6 +72,7 @@ class ControllerConfig:
     attractor_gain: float = 2.0
     goal_tolerance_m: float = 0.02
     link_clearance_m: float = 0.02
+    link_constraints: str = "obstacles"
     influence_distance_m: float = 0.15
     damper_gain: float = 0.5
     joint_margin_rad: float = 0.05
@@ -114,6 +121,11 @@ class ControllerConfig:
                 raise InvalidInputError(f"ControllerConfig.{name} must be >= 0, got {value!r}")
         if self.joint_limit_gain > 1:
             raise InvalidInputError("ControllerConfig.joint_limit_gain must be in (0, 1]")
+        if self.link_constraints not in ("obstacles", "proxies"):
+            raise InvalidInputError(
+                "ControllerConfig.link_constraints must be 'obstacles' or 'proxies', "
+                f"got {self.link_constraints!r}"
+            )
         if self.reshape_rate_hz is not None and self.reshape_rate_hz <= 0:
             raise InvalidInputError("ControllerConfig.reshape_rate_hz must be > 0 or None")
 

@@ -260,17 +260,26 @@ class Controller:
 
         flags: list[str] = []
         if self._apf is not None:
-            return self._apf_step(q, x, goal, v_des, sets, world, dt, flags, t_start, t_world, t_mod)
+            return self._apf_step(
+                q, x, goal, v_des, sets, world, dt, flags, t_start, t_world, t_mod
+            )
         safety = cfg.link_clearance_m - cfg.margin_m
+        # proxies contain their inflated members, so either choice keeps the
+        # links link_clearance_m from the real obstacles
+        link_sets = sets if cfg.link_constraints == "proxies" else tuple(inflated)
+        if cfg.link_constraints == "proxies" and world is not None:
+            # gap-aware proxies hold their members with the inflation reduced by
+            # up to world.shrink: the links must stay that much farther out
+            safety += float(np.max(getattr(world, "shrink", 0.0), initial=0.0))
         pairs = pair_distances(
             segments,
             robot.capsule_radii,
             robot.capsule_movable,
-            sets,
+            link_sets,
             safety + cfg.influence_distance_m,
         )
         rows = distance_rows(
-            robot, segments, pairs, sets, safety, cfg.influence_distance_m, cfg.damper_gain
+            robot, segments, pairs, link_sets, safety, cfg.influence_distance_m, cfg.damper_gain
         )
         bounds = joint_velocity_bounds(
             q,

@@ -367,6 +367,50 @@ def test_ray_hits_matches_dense_ray_sampling(shape: Obstacle, seed: int) -> None
     assert shape.ray_hits(far, -np.eye(n)[:1])[0]
 
 
+@pytest.mark.parametrize(
+    "shape",
+    [
+        Sphere([0.0, 0.0, 0.0], 0.5),
+        Ellipsoid([0.0, 0.0, 0.0], [0.5, 0.25, 1.0]),
+        Box([0.0, 0.0, 0.0], [0.5, 0.25, 1.0]),
+        Box([0.0, 0.0], [0.5, 0.25]),
+        Cylinder([0.0, 0.0, 0.0], 0.5, 0.25),
+        Capsule([0.0, 0.0, 0.0], 0.5, 0.25),
+    ],
+    ids=repr,
+)
+def test_grazing_rays_touch_the_closed_set(shape: Obstacle) -> None:
+    # A ray tangent to the boundary at a support point x (through a corner or rim for
+    # boxes and cylinders) touches the closed set; lifted by 1e-6 along the normal it
+    # misses. Axis-aligned shapes with dyadic sizes keep the arithmetic exact.
+    n = shape.dim
+    for i in range(n):
+        for j in range(n):
+            if i == j:
+                continue
+            u, v = np.eye(n)[i], np.eye(n)[j]
+            x = shape.support_point(u)[0]
+            assert shape.ray_hits(x - 4.0 * v, v[None])[0]
+            assert not shape.ray_hits(x + 1e-6 * u - 4.0 * v, v[None])[0]
+
+
+@pytest.mark.parametrize(
+    ("shape", "corner", "direction"),
+    [
+        (Box([0.0, 0.0], [0.5, 0.25]), [0.5, 0.25], [1.0, -1.0]),
+        (Box([0.0, 0.0, 0.0], [0.5, 0.25, 1.0]), [0.5, -0.25, 1.0], [1.0, 1.0, -1.0]),
+        (Cylinder([0.0, 0.0, 0.0], 0.5, 0.25), [0.5, 0.0, 0.25], [1.0, 0.0, -1.0]),
+    ],
+    ids=["rectangle", "box", "cylinder"],
+)
+def test_rays_touching_only_a_corner_hit(shape: Obstacle, corner: list, direction: list) -> None:
+    # the ray meets the set in the single point `corner`
+    x, d = np.asarray(corner), np.asarray(direction)
+    assert shape.ray_hits(x - 2.0 * d, d[None])[0]
+    outward = shape.normal(x)[0]
+    assert not shape.ray_hits(x + 1e-6 * outward - 2.0 * d, d[None])[0]
+
+
 # -------------------------------------------------------------------- radial
 @SETTINGS
 @given(shape=shapes(), seed=seeds)

@@ -11,6 +11,8 @@ the status reports an overlap fallback), and identical output on repeated calls.
 
 from __future__ import annotations
 
+import os
+
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -18,8 +20,12 @@ from test_starworld_scenes import available_kinds, check_invariants, random_scen
 
 from swqp.starworld import StarWorld
 
-FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
-SLOW = settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+FAST = settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
+)
+SLOW = settings(
+    max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
+)
 
 
 def _run(seed: int, dim: int, count: int, spheres_only: bool) -> None:
@@ -43,6 +49,7 @@ def test_invariants(dim: int, case: tuple[int, int, bool]) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("SWQP_SLOW"), reason="set SWQP_SLOW=1 for the 800-scene run")
 @pytest.mark.parametrize("dim", [2, 3])
 @SLOW
 @given(case=st.tuples(st.integers(0, 2**31 - 1), st.integers(1, 15), st.booleans()))

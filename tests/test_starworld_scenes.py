@@ -45,30 +45,44 @@ def random_obstacle(rng: np.random.Generator, dim: int, kind: str, spread: float
         return swqp.Ellipsoid(c, rng.uniform(0.05, 0.35, size=dim), rotation=_rotation(rng, dim))
     if kind == "box":
         return swqp.Box(c, rng.uniform(0.03, 0.3, size=dim), rotation=_rotation(rng, dim))
-    return swqp.Cylinder(c, rng.uniform(0.05, 0.25), rng.uniform(0.05, 0.3), rotation=_rotation(rng, dim))
+    return swqp.Cylinder(
+        c, rng.uniform(0.05, 0.25), rng.uniform(0.05, 0.3), rotation=_rotation(rng, dim)
+    )
 
 
 def random_scene(
-    seed: int, dim: int, count: int, kinds: list[str] | None = None, spread: float | None = None, robot_points: int = 3
+    seed: int,
+    dim: int,
+    count: int,
+    kinds: list[str] | None = None,
+    spread: float | None = None,
+    robot_points: int = 3,
 ) -> tuple[list[swqp.Obstacle], np.ndarray, np.ndarray]:
     """Inflated obstacles, robot points (k, n) and goal (n,), all points outside all obstacles."""
     rng = np.random.default_rng(seed)
     kinds = kinds or available_kinds(dim)
     spread = spread if spread is not None else 0.35 * count ** (1.0 / dim) + 0.2
     obstacles = [
-        random_obstacle(rng, dim, kinds[int(rng.integers(len(kinds)))], spread).inflated(MARGIN) for _ in range(count)
+        random_obstacle(rng, dim, kinds[int(rng.integers(len(kinds)))], spread).inflated(MARGIN)
+        for _ in range(count)
     ]
     points = []
     box = spread + 0.6
     while len(points) < robot_points + 1:
         cand = rng.uniform(-box, box, size=(64, dim))
-        free = np.all([o.signed_distance(cand) > 1e-3 for o in obstacles], axis=0) if obstacles else np.ones(64, bool)
+        free = (
+            np.all([o.signed_distance(cand) > 1e-3 for o in obstacles], axis=0)
+            if obstacles
+            else np.ones(64, bool)
+        )
         points.extend(cand[free][: robot_points + 1 - len(points)])
     pts = np.array(points)
     return obstacles, pts[:-1], pts[-1]
 
 
-def _boundary_samples(obstacle: swqp.Obstacle, shrink: float, count: int, rng: np.random.Generator) -> np.ndarray:
+def _boundary_samples(
+    obstacle: swqp.Obstacle, shrink: float, count: int, rng: np.random.Generator
+) -> np.ndarray:
     """Points of the obstacle eroded by ``shrink``: its boundary (when not shrunk) and interior."""
     dim = obstacle.dim
     u = rng.normal(size=(count, dim))
@@ -85,7 +99,9 @@ def _boundary_samples(obstacle: swqp.Obstacle, shrink: float, count: int, rng: n
     return pts
 
 
-def _polytope_overlap_depth(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
+def _polytope_overlap_depth(
+    a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
+) -> float:
     """Largest t with a ball... the depth max t s.t. A y + t <= b for both polytopes."""
     A = np.vstack([a[0], b[0]])
     rhs = np.concatenate([a[1], b[1]])
@@ -109,7 +125,11 @@ def _pieces(p: Proxy) -> list[tuple[np.ndarray, np.ndarray]]:
 
 
 def check_invariants(
-    world: StarWorld, obstacles: list[swqp.Obstacle], robot: np.ndarray, goal: np.ndarray, seed: int = 0
+    world: StarWorld,
+    obstacles: list[swqp.Obstacle],
+    robot: np.ndarray,
+    goal: np.ndarray,
+    seed: int = 0,
 ) -> dict[str, bool]:
     """Assert every star-world invariant that applies; return which were checked."""
     rng = np.random.default_rng(seed + 7)
@@ -130,7 +150,9 @@ def check_invariants(
         # reference point in CH(K), kernel points inside the proxy
         K = p.kernel_points
         assert K.shape == (dim + 1, dim)
-        bary = np.linalg.solve(np.vstack([K.T, np.ones(dim + 1)]), np.append(p.reference_point, 1.0))
+        bary = np.linalg.solve(
+            np.vstack([K.T, np.ones(dim + 1)]), np.append(p.reference_point, 1.0)
+        )
         assert np.all(bary > 0.0), bary
         assert np.all(p.contains(K)), p
         assert p.contains(p.reference_point)[0]
@@ -142,7 +164,9 @@ def check_invariants(
         hull_pts = np.vstack([K, w @ K, p.reference_point[None, :]])
         for m in p.members:
             for x in excluded:
-                assert not np.any(obstacles[m].ray_hits(x, x - hull_pts)), f"kernel of {p} not admissible"
+                assert not np.any(obstacles[m].ray_hits(x, x - hull_pts)), (
+                    f"kernel of {p} not admissible"
+                )
         # star-shaped w.r.t. the reference point: containment along rays is monotone
         _, radius = p.bounding_ball()
         u = rng.normal(size=(48, dim))
@@ -171,7 +195,9 @@ def check_invariants(
             if pa.is_exact and pb.is_exact:
                 oa, ob = pa.obstacle, pb.obstacle
                 assert oa is not None and ob is not None
-                pts = np.vstack([_boundary_samples(oa, 0.0, 200, rng), _boundary_samples(ob, 0.0, 200, rng)])
+                pts = np.vstack(
+                    [_boundary_samples(oa, 0.0, 200, rng), _boundary_samples(ob, 0.0, 200, rng)]
+                )
                 assert not np.any(pa.contains(pts) & pb.contains(pts)), (pa, pb)
                 continue
             if not pa.is_exact and not pb.is_exact:

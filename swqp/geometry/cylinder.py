@@ -136,7 +136,7 @@ class Cylinder(Obstacle):
         return (
             directions @ self.center
             + self.radius * np.hypot(w[:, 0], w[:, 1])
-            + 0.9 * self.half_height * np.abs(w[:, 2])
+            + self.half_height * np.abs(w[:, 2])
         )
 
     def _support_point(self, directions: np.ndarray) -> np.ndarray:

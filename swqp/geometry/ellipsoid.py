@@ -59,10 +59,11 @@ def _conservative_axes(axes: np.ndarray, margin: float) -> np.ndarray:
         return axes.copy()
     a2 = axes**2
     m2 = margin * margin
+    a2_list = [float(x) for x in a2]  # n <= 3: plain floats are faster than numpy here
 
     def log_volume(log_eps: float) -> float:
         eps = math.exp(log_eps)
-        return float(np.sum(np.log((1.0 + eps) * a2 + (1.0 + 1.0 / eps) * m2)))
+        return sum(math.log((1.0 + eps) * x + (1.0 + 1.0 / eps) * m2) for x in a2_list)
 
     lo = math.log(margin / float(axes.max()))
     hi = math.log(margin / float(axes.min()))

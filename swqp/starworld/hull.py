@@ -97,7 +97,7 @@ class Proxy:
         self.kernel_points = kernel_points
         self.reference_point = reference_point
         self._member_velocities = member_velocities
-        if np.allclose(member_velocities, member_velocities[0]):
+        if np.all(np.abs(member_velocities - member_velocities[0]) <= 1e-12):
             self.velocity = member_velocities[0].copy()
         else:
             self.velocity = member_velocities.mean(axis=0)
@@ -112,7 +112,9 @@ class Proxy:
 
     # ------------------------------------------------------------ constructors
     @classmethod
-    def exact(cls, index: int, obstacle: Obstacle, base_support: np.ndarray, kernel: np.ndarray) -> Proxy:
+    def exact(
+        cls, index: int, obstacle: Obstacle, base_support: np.ndarray, kernel: np.ndarray
+    ) -> Proxy:
         """A proxy that is ``obstacle`` itself (isolated obstacle, no reshaping)."""
         return cls(
             members=(int(index),),
@@ -211,7 +213,8 @@ class Proxy:
 
     def __repr__(self) -> str:
         kind = "exact" if self.is_exact else f"{len(self.members)} pieces"
-        return f"Proxy(members={self.members}, {kind}, reference_point={self.reference_point.round(4).tolist()})"
+        ref = self.reference_point.round(4).tolist()
+        return f"Proxy(members={self.members}, {kind}, reference_point={ref})"
 
     # ----------------------------------------------------------------- queries
     def _points(self, points: np.ndarray) -> np.ndarray:
@@ -337,7 +340,9 @@ class Proxy:
             f2 = np.where(left, f_keep, f_new)
         length = np.linalg.norm(seg, axis=1)[None, :]
         cand_t = np.stack([np.zeros(shape), 0.5 * (lo + hi), np.ones(shape)], axis=2)
-        cand_f = np.stack([f(cand_t[..., 0]), f(cand_t[..., 1]) - (hi - lo) * length, f(cand_t[..., 2])], axis=2)
+        cand_f = np.stack(
+            [f(cand_t[..., 0]), f(cand_t[..., 1]) - (hi - lo) * length, f(cand_t[..., 2])], axis=2
+        )
         best = np.argmin(cand_f, axis=2)
         value = np.take_along_axis(cand_f, best[..., None], axis=2)[..., 0]  # (P, m)
         t = np.take_along_axis(cand_t, best[..., None], axis=2)[..., 0]

@@ -69,9 +69,9 @@ def regular_simplex(dim: int) -> np.ndarray:
     if dim == 2:
         ang = np.pi / 2 + 2 * np.pi * np.arange(3) / 3
         return np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    return np.array([[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]]) / np.sqrt(
-        3.0
-    )
+    return np.array(
+        [[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]]
+    ) / np.sqrt(3.0)
 
 
 def kernel_points(center: np.ndarray, radius: float) -> np.ndarray:
@@ -81,14 +81,14 @@ def kernel_points(center: np.ndarray, radius: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ShadowClearance:
-    """Certified clearances of candidate kernel centres from the shadows of one obstacle.
+    """Certified clearances of candidate kernel centres from the shadows of P obstacles.
 
     Attributes:
-        clearance: (q, c) lower bound of dist(candidate c, S(x̄_q, O)), m; ``+inf``
-            for excluded points inside O (they cannot be excluded; see ``valid``).
-        direction: (q, c, n) unit certificate u in the polar cone: O lies in
+        clearance: (P, q, c) lower bound of dist(candidate c, S(x̄_q, O_p)), m;
+            ``+inf`` for excluded points inside O_p (they cannot be excluded).
+        direction: (P, q, c, n) unit certificate u in the polar cone: O_p lies in
             ``{y : u.(y - x̄_q) >= 0}`` and ``u.(k_c - x̄_q) = clearance``.
-        valid: (q,) False where x̄_q lies inside O (the pair is not constrained).
+        valid: (P, q) False where x̄_q lies inside O_p (the pair is not constrained).
     """
 
     clearance: np.ndarray
@@ -113,73 +113,109 @@ def _perpendicular(u: np.ndarray) -> np.ndarray:
 
 
 def shadow_clearance(
-    table: ObstacleTable, index: int, excluded: np.ndarray, candidates: np.ndarray
+    table: ObstacleTable,
+    members: np.ndarray,
+    excluded: np.ndarray,
+    candidates: np.ndarray,
+    with_directions: bool = True,
 ) -> ShadowClearance:
-    """Certified lower bounds of dist(k, S(x̄, O_index)) for all (x̄, k) pairs.
+    """Certified lower bounds of dist(k, S(x̄, O_i)) for all (member, x̄, k) triples.
 
     Args:
         table: the obstacle table.
-        index: the obstacle.
+        members: (P,) obstacle indices.
         excluded: (q, n) excluded points x̄, m.
         candidates: (c, n) candidate kernel centres k, m.
+        with_directions: also return the certificates u (else ``direction`` is empty).
+
+    Returns:
+        clearance (P, q, c), direction (P, q, c, n), valid (P, q).
     """
+    members = np.asarray(members, dtype=int)
     dim = table.dim
-    sd = table.signed_distance([index], excluded)[0]
-    valid = sd > 1e-9
+    P, q, c = members.size, excluded.shape[0], candidates.shape[0]
+    clearance = np.empty((P, q, c))
+    direction = np.empty((P, q, c, dim) if with_directions else (0,))
+    valid = table.signed_distance(members, excluded) > 1e-9  # (P, q)
     z = candidates[None, :, :] - excluded[:, None, :]  # (q, c, n)
     zhat, length = _unit(z)
-    u0 = -table.normal(index, excluded)  # (q, n)
+    sph = np.flatnonzero(table.is_sphere[members])
+    if sph.size:
+        idx = members[sph]
+        w = table.centers[idx][:, None, :] - excluded[None, :, :]  # (S, q, n)
+        u0, dist_c = _unit(w)
+        # polar cone of a ball: a circular cone about u0 of half-angle acos(r / D)
+        cos_h = np.clip(table.sphere_radius[idx][:, None] / np.maximum(dist_c, 1e-15), -1.0, 1.0)
+        sin_h = np.sqrt(1.0 - cos_h**2)
+        cos_psi = np.clip(np.einsum("qcn,sqn->sqc", zhat, u0), -1.0, 1.0)
+        sin_psi = np.sqrt(1.0 - cos_psi**2)
+        inside = cos_psi >= cos_h[..., None]
+        # cos(psi - half): the exact distance to the shadow cone, over |z|
+        edge = cos_psi * cos_h[..., None] + sin_psi * sin_h[..., None]
+        clearance[sph] = length[None] * np.where(inside, 1.0, edge)
+        if with_directions:
+            tang, tnorm = _unit(zhat[None] - cos_psi[..., None] * u0[:, :, None, :])
+            degenerate = tnorm < 1e-12
+            if np.any(degenerate):
+                tang[degenerate] = _perpendicular(
+                    np.broadcast_to(u0[:, :, None, :], tang.shape)[degenerate]
+                )
+            u_edge = cos_h[..., None, None] * u0[:, :, None, :] + sin_h[..., None, None] * tang
+            direction[sph] = np.where(inside[..., None], zhat[None], u_edge)
+    for row in np.flatnonzero(~table.is_sphere[members]):
+        lam, u = _generic_clearance(table, int(members[row]), excluded, z, zhat, length)
+        clearance[row] = lam
+        if with_directions:
+            direction[row] = u
+    clearance = np.where(valid[..., None], clearance, np.inf)
+    return ShadowClearance(clearance, direction, valid)
+
+
+def _generic_clearance(
+    table: ObstacleTable,
+    index: int,
+    excluded: np.ndarray,
+    z: np.ndarray,
+    zhat: np.ndarray,
+    length: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Great-circle walk from u0 toward z/|z| inside the polar cone (module docstring)."""
+    dim = table.dim
     q, c = z.shape[0], z.shape[1]
-    if table.is_sphere[index]:
-        w = table.centers[index] - excluded
-        dist_c = np.linalg.norm(w, axis=1)
-        u0 = w / np.where(dist_c > 1e-15, dist_c, 1.0)[:, None]
-        half = np.arccos(np.clip(table.sphere_radius[index] / np.maximum(dist_c, 1e-15), -1.0, 1.0))
-        cos_psi = np.clip(np.einsum("qcn,qn->qc", zhat, u0), -1.0, 1.0)
-        psi = np.arccos(cos_psi)
-        inside = psi <= half[:, None]
-        tang = zhat - cos_psi[..., None] * u0[:, None, :]
-        tang, tnorm = _unit(tang)
-        degenerate = tnorm < 1e-12
-        if np.any(degenerate):
-            tang[degenerate] = _perpendicular(np.broadcast_to(u0[:, None, :], z.shape)[degenerate])
-        u_edge = np.cos(half)[:, None, None] * u0[:, None, :] + np.sin(half)[:, None, None] * tang
-        u = np.where(inside[..., None], zhat, u_edge)
-        clearance = np.where(inside, length, length * np.cos(np.minimum(psi - half[:, None], np.pi)))
-    else:
-        u = np.broadcast_to(u0[:, None, :], z.shape).copy()
-        g0 = np.einsum("qn,qn->q", u0, excluded) + table.support_of(index, -u0)
-        ok0 = g0 <= -_POLAR_TOL
-        xq = np.broadcast_to(excluded[:, None, :], z.shape).reshape(-1, dim)
+    u0 = -table.normal(index, excluded)  # (q, n)
+    u = np.broadcast_to(u0[:, None, :], z.shape).copy()
+    g0 = np.einsum("qn,qn->q", u0, excluded) + table.support_of(index, -u0)
+    ok0 = g0 <= -_POLAR_TOL
+    xq = np.broadcast_to(excluded[:, None, :], z.shape).reshape(-1, dim)
 
-        def polar(dirs: np.ndarray) -> np.ndarray:
-            flat = dirs.reshape(-1, dim)
-            g = np.einsum("mn,mn->m", flat, xq) + table.support_of(index, -flat)
-            return (g <= -_POLAR_TOL).reshape(q, c)
+    def polar(dirs: np.ndarray) -> np.ndarray:
+        flat = dirs.reshape(-1, dim)
+        g = np.einsum("mn,mn->m", flat, xq) + table.support_of(index, -flat)
+        return (g <= -_POLAR_TOL).reshape(q, c)
 
-        full = polar(zhat) & (length > 1e-12)
-        u[full] = zhat[full]
+    full = polar(zhat) & (length > 1e-12)
+    u[full] = zhat[full]
+    todo = ~full
+    if np.any(todo):
         lo = np.zeros((q, c))
         hi = np.ones((q, c))
-        todo = ~full
-        if np.any(todo):
-            for _ in range(_ARC_STEPS):
-                mid = 0.5 * (lo + hi)
-                cand = _unit((1.0 - mid)[..., None] * u0[:, None, :] + mid[..., None] * zhat)[0]
-                feas = polar(cand)
-                lo = np.where(feas, mid, lo)
-                hi = np.where(feas, hi, mid)
-            arc = _unit((1.0 - lo)[..., None] * u0[:, None, :] + lo[..., None] * zhat)[0]
-            u[todo] = arc[todo]
-        clearance = np.einsum("qcn,qcn->qc", u, z)
-        # a shape whose normal is not the exact distance gradient: no certificate
-        clearance = np.where(ok0[:, None], clearance, -np.inf)
-    clearance = np.where(valid[:, None], clearance, np.inf)
-    return ShadowClearance(clearance, u, valid)
+        for _ in range(_ARC_STEPS):
+            mid = 0.5 * (lo + hi)
+            cand = _unit((1.0 - mid)[..., None] * u0[:, None, :] + mid[..., None] * zhat)[0]
+            feas = polar(cand)
+            lo = np.where(feas, mid, lo)
+            hi = np.where(feas, hi, mid)
+        arc = _unit((1.0 - lo)[..., None] * u0[:, None, :] + lo[..., None] * zhat)[0]
+        u[todo] = arc[todo]
+    clearance = np.einsum("qcn,qcn->qc", u, z)
+    # a shape whose normal is not the exact distance gradient: no certificate
+    return np.where(ok0[:, None], clearance, -np.inf), u
 
 
-def is_admissible(table: ObstacleTable, members: np.ndarray, excluded: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(m,) exact pointwise admissibility: no ``ray_hits(x̄, x̄ - k)`` for any member, x̄ outside it."""
+def is_admissible(
+    table: ObstacleTable, members: np.ndarray, excluded: np.ndarray, points: np.ndarray
+) -> np.ndarray:
+    """(m,) exact pointwise admissibility: no ``ray_hits(x̄, x̄ - k)`` (x̄ outside the member)."""
     ok = np.ones(points.shape[0], dtype=bool)
     for i in members:
         inside = table.signed_distance([i], excluded)[0] <= 0.0

@@ -55,7 +55,9 @@ class ObstacleTable:
                 support[i] = self.obstacles[i].support(a)
         self.support = support
         self.shrink = np.zeros(count)
-        self.velocities = np.array([o.velocity for o in self.obstacles], dtype=float).reshape(count, dim)
+        self.velocities = np.array([o.velocity for o in self.obstacles], dtype=float).reshape(
+            count, dim
+        )
 
     def __len__(self) -> int:
         return len(self.obstacles)

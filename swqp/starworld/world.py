@@ -85,7 +85,7 @@ class StarWorldParams:
     min_kernel_radius_m: float = 1e-4
     max_iterations: int = 10
     axis_clearance: float = 0.3
-    axis_weight: float = 0.5
+    axis_weight: float = 2.0
     side_weight: float = 0.25
     preferred_side: tuple[float, ...] | None = None
     direction_count: int | None = None
@@ -94,9 +94,13 @@ class StarWorldParams:
         for name in ("margin", "robot_cross_section_m", "gap_epsilon_m", "axis_clearance"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
-                raise InvalidInputError(f"StarWorldParams.{name} must be finite and >= 0, got {value!r}")
+                raise InvalidInputError(
+                    f"StarWorldParams.{name} must be finite and >= 0, got {value!r}"
+                )
         if not 0 < self.min_kernel_radius_m <= self.kernel_radius_m:
-            raise InvalidInputError("StarWorldParams needs 0 < min_kernel_radius_m <= kernel_radius_m")
+            raise InvalidInputError(
+                "StarWorldParams needs 0 < min_kernel_radius_m <= kernel_radius_m"
+            )
         if self.max_iterations < 1:
             raise InvalidInputError("StarWorldParams.max_iterations must be >= 1")
 
@@ -199,10 +203,15 @@ class StarWorldUpdater:
         self.world = None
 
     def update(
-        self, obstacles: Sequence[Obstacle], robot: np.ndarray | None = None, goal: np.ndarray | None = None
+        self,
+        obstacles: Sequence[Obstacle],
+        robot: np.ndarray | None = None,
+        goal: np.ndarray | None = None,
     ) -> StarWorld:
         """Build the star world of this tick (see :meth:`StarWorld.build`)."""
-        world = StarWorld.build(obstacles, robot=robot, goal=goal, params=self.params, memory=self._memory)
+        world = StarWorld.build(
+            obstacles, robot=robot, goal=goal, params=self.params, memory=self._memory
+        )
         self._memory = dict(world.memory)
         self.world = world
         return world
@@ -326,12 +335,25 @@ class _Builder:
         p = self.params
         n = len(self.table)
         pairs = self._candidate_pairs()
+        # gap-aware merging: touching pairs with a wide uninflated passage are kept apart,
+        # unless narrow contacts put them in one cluster anyway
+        wide = []
+        narrow = _UnionFind(n)
         for i, j in pairs:
             sep = self._raw_separation(i, j)
-            if sep <= 0.0 and sep + 2.0 * p.margin >= p.robot_cross_section_m:
+            if sep <= 0.0:
+                if sep + 2.0 * p.margin >= p.robot_cross_section_m:
+                    wide.append((i, j))
+                else:
+                    narrow.union(i, j)
+        for i, j in wide:
+            if narrow.find(i) != narrow.find(j):
                 self._reduce_inflation(i, j)
         if np.any(self.table.shrink > 0):
-            self.notes.append(f"gap-aware: {int(np.count_nonzero(self.table.shrink))} obstacles with reduced inflation")
+            self.notes.append(
+                f"gap-aware: {int(np.count_nonzero(self.table.shrink))} obstacles"
+                " with reduced inflation"
+            )
         uf = _UnionFind(n)
         for i, j in pairs:
             if self._intersecting(i, j):
@@ -397,7 +419,9 @@ class _Builder:
             memory=memory,
         )
 
-    def _wide_between(self, parts: list[frozenset[int]], edges: list[tuple[int, int]], group: list[int]) -> bool:
+    def _wide_between(
+        self, parts: list[frozenset[int]], edges: list[tuple[int, int]], group: list[int]
+    ) -> bool:
         """True if two of ``parts`` are separated by a passage wider than the robot."""
         p = self.params
         for a in range(len(parts)):
@@ -482,7 +506,10 @@ class _Builder:
             radius = min(self.params.kernel_radius_m, 0.5 * max(depth, 0.0))
             kernel = kernel_points(np.array(obstacle.center, dtype=float), max(radius, 1e-9))
             self._kernels[cluster] = _Kernel(
-                np.array(obstacle.center, dtype=float), radius, np.zeros((1, 0, self.dim)), np.zeros((1, 0), bool),
+                np.array(obstacle.center, dtype=float),
+                radius,
+                np.zeros((1, 0, self.dim)),
+                np.zeros((1, 0), bool),
                 np.zeros(self.dim),
             )
             return Proxy.exact(i, obstacle, t.support[i], kernel)
@@ -508,19 +535,27 @@ class _Builder:
         pieces_A = []
         pieces_b = []
         exact_radius = kernel.radius
+        KT = K.T
         for row, i in enumerate(members):
             obstacle = t.obstacles[int(i)]
             rot = getattr(obstacle, "rotation", None)
-            axes = np.asarray(rot, dtype=float).T if rot is not None and np.shape(rot) == (dim, dim) else np.eye(dim)
+            axes = (
+                np.asarray(rot, dtype=float).T
+                if rot is not None and np.shape(rot) == (dim, dim)
+                else np.eye(dim)
+            )
             to_kernel = kernel.center - t.centers[i]
-            nk = float(np.linalg.norm(to_kernel))
+            nk = float(np.sqrt(to_kernel @ to_kernel))
             tip = (to_kernel / nk)[None, :] if nk > 1e-12 else base[:1]
             seps = np.where(kernel.valid[row][:, None], kernel.separators[row], base[0])
             extra = np.vstack([axes, -axes, tip, seps])
-            h_extra = t.support_of(int(i), extra)
+            if t.is_sphere[i]:
+                h_extra = extra @ t.centers[i] + t.sphere_radius[i]
+            else:
+                h_extra = t.support_of(int(i), extra)
             A = np.vstack([base, extra])
             h = np.concatenate([t.support[i], h_extra]) - t.shrink[i]
-            b = np.maximum(h, np.max(A @ K.T, axis=1))
+            b = np.maximum(h, np.max(A @ KT, axis=1))
             pieces_A.append(A)
             pieces_b.append(b)
             exact_radius = max(exact_radius, nk + t.radii[i] + kernel.radius)
@@ -559,7 +594,62 @@ class _Builder:
         ang = 2 * np.pi * np.arange(8) / 8
         return np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2
 
-    def _select_kernel(self, members: np.ndarray, cluster: frozenset[int], restricted: bool) -> _Kernel | None:
+    def _lens_points(self, members: np.ndarray) -> np.ndarray:
+        """(k, n) points between intersecting members: middle of the overlap on the centre line."""
+        t = self.table
+        if members.size < 2:
+            return np.zeros((0, self.dim))
+        a, b = np.triu_indices(members.size, 1)
+        i, j = members[a], members[b]
+        d = t.centers[j] - t.centers[i]
+        nd = np.linalg.norm(d, axis=1)
+        e = d / np.where(nd > 1e-12, nd, 1.0)[:, None]
+        far_i = np.empty(i.size)
+        near_j = np.empty(i.size)
+        both = t.is_sphere[i] & t.is_sphere[j]
+        # along the centre line from c_i: O_i reaches h_i(e) and O_j starts at -h_j(-e)
+        far_i[both] = np.einsum("kn,kn->k", e[both], t.centers[i[both]]) + t.sphere_radius[i[both]]
+        near_j[both] = np.einsum("kn,kn->k", e[both], t.centers[j[both]]) - t.sphere_radius[j[both]]
+        for k in np.flatnonzero(~both):
+            far_i[k] = t.support_of(int(i[k]), e[k : k + 1])[0]
+            near_j[k] = -t.support_of(int(j[k]), -e[k : k + 1])[0]
+        far_i -= t.shrink[i]
+        near_j += t.shrink[j]
+        keep = (near_j <= far_i) & (nd > 1e-12)
+        base = t.centers[i] - np.einsum("kn,kn->k", e, t.centers[i])[:, None] * e
+        pts = base + (0.5 * (far_i + near_j))[:, None] * e
+        return np.vstack([pts[keep], t.centers[i[nd <= 1e-12]]])
+
+    def _ray_depth_exit(
+        self, members: np.ndarray, origin: np.ndarray, dirs: np.ndarray, depth: float
+    ) -> np.ndarray:
+        """(d,) largest s >= 0 with origin + s e at least ``depth`` inside every member."""
+        t = self.table
+        s_max = np.full(dirs.shape[0], np.inf)
+        sph = t.is_sphere[members]
+        if np.any(sph):
+            idx = members[sph]
+            r = t.sphere_radius[idx] - t.shrink[idx] - depth  # (S,)
+            w = t.centers[idx] - origin  # (S, n)
+            proj = dirs @ w.T  # (d, S)
+            disc = proj**2 - np.sum(w**2, axis=1)[None, :] + r[None, :] ** 2
+            s_sph = np.where(disc >= 0.0, proj + np.sqrt(np.maximum(disc, 0.0)), 0.0)
+            s_max = np.minimum(s_max, np.min(s_sph, axis=1))
+        gen = members[~sph]
+        if gen.size:
+            lo = np.zeros(dirs.shape[0])
+            hi = np.full(dirs.shape[0], 2.0 * float(np.max(t.radii[gen])))
+            for _ in range(10):
+                mid = 0.5 * (lo + hi)
+                ok = np.max(self._member_depth(gen, origin + mid[:, None] * dirs), axis=0) <= -depth
+                lo = np.where(ok, mid, lo)
+                hi = np.where(ok, hi, mid)
+            s_max = np.minimum(s_max, lo)
+        return np.maximum(s_max, 0.0)
+
+    def _select_kernel(
+        self, members: np.ndarray, cluster: frozenset[int], restricted: bool
+    ) -> _Kernel | None:
         """Candidate search of DESIGN 3.1, scored; the winner's ball is certified."""
         p = self.params
         t = self.table
@@ -567,38 +657,20 @@ class _Builder:
         centroid = centers.mean(axis=0)
         radius_c = float(np.max(np.linalg.norm(centers - centroid, axis=1) + t.radii[members]))
         rho_t = p.kernel_radius_m
+        lens = self._lens_points(members)
 
-        # points between members: midpoint of the overlap of the support slabs on the centre line
-        lens = []
-        for a in range(members.size):
-            for b in range(a + 1, members.size):
-                i, j = int(members[a]), int(members[b])
-                d = t.centers[j] - t.centers[i]
-                nd = float(np.linalg.norm(d))
-                if nd < 1e-12:
-                    lens.append(t.centers[i])
-                    continue
-                e = d / nd
-                far_i = t.support_of(i, e[None, :])[0] - t.shrink[i]
-                near_j = -(t.support_of(j, -e[None, :])[0] - t.shrink[j])
-                if near_j <= far_i:
-                    lens.append(e * 0.5 * (far_i + near_j) + (np.eye(self.dim) - np.outer(e, e)) @ t.centers[i])
-        lens_arr = np.array(lens).reshape(-1, self.dim)
-
-        # deepest common point: averaged projections onto the (eroded) members
-        y = lens_arr.mean(axis=0) if lens_arr.size else centroid.copy()
+        # deepest common point: averaged projections onto the members eroded by rho_t
+        y = lens.mean(axis=0) if lens.size else centroid.copy()
         for _ in range(12 if members.size > 1 else 0):
             depth = self._member_depth(members, y[None, :])[:, 0]
-            viol = depth + rho_t > 0.0
-            if not np.any(viol):
+            viol = np.flatnonzero(depth + rho_t > 0.0)
+            if viol.size == 0:
                 break
-            steps = [
-                (depth[r] + rho_t) * t.normal(int(members[r]), y[None, :])[0] for r in np.flatnonzero(viol)
-            ]
+            steps = [(depth[r] + rho_t) * t.normal(int(members[r]), y[None, :])[0] for r in viol]
             y = y - np.mean(steps, axis=0)
         common = y
 
-        cands = [common, *lens_arr, *centers]
+        cands = [common[None, :], lens, centers]
         mem = self.memory.get(cluster)
         prev_side = None
         if mem is None:
@@ -609,7 +681,7 @@ class _Builder:
                     best_overlap, prev_side = overlap, value.side
         else:
             prev_side = mem.side
-            cands.insert(0, mem.center)
+            cands.insert(0, mem.center[None, :])
 
         frame = self._axis_frame()
         side = None
@@ -617,43 +689,38 @@ class _Builder:
             origin, axis = frame
             perps = self._perpendiculars(axis)
             foot = origin + axis * float((centroid - origin) @ axis)
-            # how far the cluster reaches to each side of the axis (paper: short detour)
-            h_side = np.array([[t.support_of(int(i), e[None, :])[0] for e in perps] for i in members])
-            extent = np.max(h_side - t.shrink[members][:, None], axis=0) - perps @ foot
-            if p.preferred_side is not None:
-                extent = extent + 1e-6 * (perps @ np.asarray(p.preferred_side, dtype=float))
             if prev_side is not None and np.linalg.norm(prev_side) > 0:
                 ps = prev_side - axis * float(prev_side @ axis)
                 side = ps / np.linalg.norm(ps) if np.linalg.norm(ps) > 1e-9 else None
             if side is None:
-                side = perps[int(np.argmax(extent + 1e-9 * -np.arange(len(perps))))]
-            # pushes inside the common intersection, then outside (hull growth)
-            start_depth = np.max(self._member_depth(members, common[None, :]))
+                # how far the cluster reaches to each side of the axis: the kernel goes to
+                # the far side, so that the robot takes the short detour (paper, Sec. V)
+                h_side = np.empty((members.size, perps.shape[0]))
+                sph = t.is_sphere[members]
+                h_side[sph] = centers[sph] @ perps.T + t.sphere_radius[members[sph]][:, None]
+                for r in np.flatnonzero(~sph):
+                    h_side[r] = t.support_of(int(members[r]), perps)
+                extent = np.max(h_side - t.shrink[members][:, None], axis=0) - perps @ foot
+                if p.preferred_side is not None:
+                    extent = extent + 1e-6 * (perps @ np.asarray(p.preferred_side, dtype=float))
+                side = perps[int(np.argmax(extent - 1e-9 * np.arange(perps.shape[0])))]
+            # pushes inside the common intersection, then outside it (hull growth)
             dirs = np.vstack([side[None, :], perps])
-            if start_depth < -p.min_kernel_radius_m:
-                lo = np.zeros(len(dirs))
-                hi = np.full(len(dirs), radius_c)
-                for _ in range(10):
-                    mid = 0.5 * (lo + hi)
-                    ok = np.max(self._member_depth(members, common + mid[:, None] * dirs), axis=0) <= -rho_t
-                    lo = np.where(ok, mid, lo)
-                    hi = np.where(ok, hi, mid)
-                cands.extend(common + 0.85 * lo[:, None] * dirs)
-            for s in (0.25, 0.5, 0.75):
-                cands.append(common + s * radius_c * side)
-            for c, r in zip(centers, t.radii[members], strict=True):
-                cands.append(c + 0.5 * r * side)
-        cand = np.array(cands)
+            if np.max(self._member_depth(members, common[None, :])) < -p.min_kernel_radius_m:
+                reach = self._ray_depth_exit(members, common, dirs, rho_t)
+                cands.append(common + 0.85 * reach[:, None] * dirs)
+            cands.append(common + np.array([0.25, 0.5, 0.75])[:, None] * radius_c * side)
+            cands.append(centers + 0.5 * t.radii[members][:, None] * side)
+        cand = np.vstack(cands)
 
         # certification: clearance from every (member, excluded point) shadow
         q = self.excluded.shape[0]
-        clearance = np.full(len(cand), np.inf)
-        per_member = []
-        for i in members:
-            sc = shadow_clearance(t, int(i), self.excluded, cand) if q else None
-            per_member.append(sc)
-            if sc is not None:
-                clearance = np.minimum(clearance, np.min(sc.clearance, axis=0))
+        if q:
+            clearance = np.min(
+                shadow_clearance(t, members, self.excluded, cand, False).clearance, axis=(0, 1)
+            )
+        else:
+            clearance = np.full(cand.shape[0], np.inf)
         depth = self._member_depth(members, cand)
         worst = np.max(depth, axis=0)
         rho = np.minimum(rho_t, 0.5 * clearance)
@@ -661,34 +728,36 @@ class _Builder:
         ok = rho >= p.min_kernel_radius_m
         if not np.any(ok):
             return None
-        growth = np.sum(np.maximum(depth + rho[None, :], 0.0), axis=0)
-        cost = growth.copy()
+        cost = np.sum(np.maximum(depth + rho[None, :], 0.0), axis=0)  # hull growth, m
         side_vec = np.zeros(self.dim)
         if frame is not None and not restricted and side is not None:
             origin, axis = frame
             seg_len = float(np.linalg.norm(self.goal - origin))
             rel = cand - origin
-            s = np.clip(rel @ axis, 0.0, seg_len)
-            d_axis = np.linalg.norm(rel - s[:, None] * axis, axis=1)
-            off = p.axis_clearance * radius_c
-            cost += p.axis_weight * radius_c * np.maximum(0.0, 1.0 - d_axis / max(off, 1e-9))
+            along = np.clip(rel @ axis, 0.0, seg_len)
+            d_axis = np.linalg.norm(rel - along[:, None] * axis, axis=1)
+            off = max(p.axis_clearance * radius_c, 1e-9)
+            cost += p.axis_weight * radius_c * np.maximum(0.0, 1.0 - d_axis / off)
             lateral = rel - (rel @ axis)[:, None] * axis
-            cost += p.side_weight * radius_c * np.maximum(0.0, -(lateral @ side)) / radius_c
+            cost += p.side_weight * np.maximum(0.0, -(lateral @ side))
             side_vec = side
-        if mem is not None:
-            cost[0] -= 1e-3 * radius_c  # keep the previous centre while it is admissible
-            if ok[0]:
-                cost[0] = -np.inf
+        if mem is not None and ok[0]:
+            cost[0] = -np.inf  # keep the previous centre while it is admissible
         cost += 1e-6 * np.linalg.norm(cand - common, axis=1)  # deterministic tie-break
         cost = np.where(ok, cost, np.inf)
         w = int(np.argmin(cost))
         seps = np.zeros((members.size, q, self.dim))
         valid = np.zeros((members.size, q), dtype=bool)
-        for row, sc in enumerate(per_member):
-            if sc is not None:
-                seps[row] = -sc.direction[:, w, :]
-                valid[row] = sc.valid
-        return _Kernel(cand[w].copy(), float(rho[w]), seps, valid, side_vec)
+        if q:
+            sc = shadow_clearance(t, members, self.excluded, cand[w : w + 1], True)
+            seps = -sc.direction[:, :, 0, :]
+            valid = sc.valid
+            rho_w = min(float(rho[w]), 0.5 * float(np.min(sc.clearance)))
+            if rho_w < p.min_kernel_radius_m:
+                return None
+        else:
+            rho_w = float(rho[w])
+        return _Kernel(cand[w].copy(), rho_w, seps, valid, side_vec)
 
 
 def _proxies_intersect(pa: Proxy, pb: Proxy, dirs: DirectionSet) -> bool:
@@ -703,7 +772,9 @@ def _proxies_intersect(pa: Proxy, pb: Proxy, dirs: DirectionSet) -> bool:
     for ia, ib in zip(*np.nonzero(~separated), strict=True):
         A = np.vstack([a_pieces[0][ia], b_pieces[0][ib]])
         b = np.concatenate([a_pieces[1][ia], b_pieces[1][ib]]) + 1e-9
-        res = linprog(np.zeros(A.shape[1]), A_ub=A, b_ub=b, bounds=[(None, None)] * A.shape[1], method="highs")
+        res = linprog(
+            np.zeros(A.shape[1]), A_ub=A, b_ub=b, bounds=[(None, None)] * A.shape[1], method="highs"
+        )
         if res.status != 2:  # feasible (or undecided): report intersecting
             return True
     return False

@@ -1,0 +1,248 @@
+"""Behaviour of the star-world reshaper on hand-made scenes (2-D and 3-D)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_starworld_scenes import available_kinds, random_obstacle, random_scene
+
+import swqp
+from swqp.modulation import ModulationParams, modulate
+from swqp.starworld import StarWorld, StarWorldUpdater, shadow_clearance
+from swqp.starworld.directions import direction_set
+from swqp.starworld.scene import ObstacleTable
+
+M = 0.1
+SETTINGS = settings(
+    max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
+)
+
+
+def _wall_pair() -> list[swqp.Obstacle]:
+    return [swqp.Sphere([0.0, 0.15], 0.22).inflated(M), swqp.Sphere([0.0, -0.15], 0.22).inflated(M)]
+
+
+# ------------------------------------------------------------ shadow certificate
+@pytest.mark.parametrize("dim", [2, 3])
+@SETTINGS
+@given(seed=st.integers(0, 2**31 - 1))
+def test_shadow_clearance_is_conservative(dim: int, seed: int) -> None:
+    """No point within the certified clearance of a candidate is forbidden (exact ray test)."""
+    rng = np.random.default_rng(seed)
+    kinds = available_kinds(dim)
+    obstacle = random_obstacle(rng, dim, kinds[seed % len(kinds)], 0.3)
+    table = ObstacleTable([obstacle], direction_set(dim))
+    x = rng.uniform(-1.0, 1.0, size=(4, dim))
+    x = x[obstacle.signed_distance(x) > 1e-3]
+    if x.size == 0:
+        return
+    cand = rng.uniform(-1.0, 1.0, size=(12, dim))
+    sc = shadow_clearance(table, [0], x, cand)
+    for q in range(x.shape[0]):
+        for c in range(cand.shape[0]):
+            lam = sc.clearance[0, q, c]
+            if not np.isfinite(lam) or lam <= 1e-9:
+                continue
+            u = rng.normal(size=(64, dim))
+            u /= np.linalg.norm(u, axis=1, keepdims=True)
+            ball = cand[c] + 0.999 * lam * rng.uniform(0, 1, size=(64, 1)) ** (1 / dim) * u
+            assert not np.any(obstacle.ray_hits(x[q], x[q] - ball))
+            # the certificate is a valid separating direction: O in {u.(y - x) >= 0}
+            d = sc.direction[0, q, c]
+            assert np.isclose(np.linalg.norm(d), 1.0)
+            assert -obstacle.support(-d[None, :])[0] >= d @ x[q] - 1e-9
+
+
+def test_sphere_shadow_clearance_is_exact() -> None:
+    """For a sphere the certified clearance equals the distance to the shadow cone."""
+    sphere = swqp.Sphere([0.0, 0.0, 0.0], 0.5)
+    table = ObstacleTable([sphere], direction_set(3))
+    x = np.array([[1.0, 0.0, 0.0]])
+    # shadow: cone with apex x, axis +x, half-angle asin(0.5) = 30 deg
+    k = np.array([[1.0, 1.0, 0.0]])  # 90 deg off the axis: distance = sin(60 deg)
+    lam = shadow_clearance(table, [0], x, k).clearance[0, 0, 0]
+    assert lam == pytest.approx(np.sin(np.pi / 3))
+    behind = np.array([[2.0, 0.1, 0.0]])
+    assert shadow_clearance(table, [0], x, behind).clearance[0, 0, 0] <= 0.0
+    front = np.array([[-0.5, 0.0, 0.0]])  # toward the sphere: apex is the closest shadow point
+    assert shadow_clearance(table, [0], x, front).clearance[0, 0, 0] == pytest.approx(1.5)
+
+
+# ------------------------------------------------------------------- behaviour
+def test_isolated_obstacle_is_left_exact() -> None:
+    """Adaptive activation: an obstacle that overlaps nothing is its own proxy."""
+    obstacles = [
+        swqp.Sphere([0.0, 0.0, 0.5], 0.2).inflated(M),
+        swqp.Box([1.0, 0.0, 0.5], [0.1, 0.1, 0.1]).inflated(M),
+    ]
+    world = StarWorld.build(
+        obstacles, robot=np.array([-1.0, 0.0, 0.5]), goal=np.array([2.0, 0.0, 0.5]), margin=M
+    )
+    assert world.status == "ok"
+    assert [p.members for p in world.proxies] == [(0,), (1,)]
+    pts = np.random.default_rng(0).uniform(-1, 2, size=(50, 3))
+    for p, o in zip(world.proxies, obstacles, strict=True):
+        assert p.is_exact and p.obstacle is o
+        np.testing.assert_array_equal(p.reference_point, o.center)
+        np.testing.assert_allclose(p.gamma(pts), o.gamma(pts))
+
+
+def test_overlapping_pair_gets_one_proxy_with_off_axis_kernel() -> None:
+    """Fig. 1: the pair across the approach axis is merged; the kernel is off the axis."""
+    start, goal = np.array([-1.2, 0.0]), np.array([1.2, 0.0])
+    world = StarWorld.build(_wall_pair(), robot=start, goal=goal, margin=M)
+    assert world.status == "ok" and len(world.proxies) == 1
+    proxy = world.proxies[0]
+    assert proxy.members == (0, 1)
+    assert abs(proxy.reference_point[1]) >= 0.1  # >= 0.3 x cluster radius off the axis
+
+
+def test_reshaped_flow_goes_around_the_pair_raw_flow_does_not() -> None:
+    """Integrating the modulated DS: raw stalls in the notch, the star world reaches the goal."""
+    start, goal = np.array([-1.2, 0.0]), np.array([1.2, 0.0])
+    obstacles = _wall_pair()
+    params = ModulationParams(max_speed_mps=0.5)
+    finals = {}
+    for mode in ("raw", "starworld"):
+        x = start.copy()
+        updater = StarWorldUpdater(margin=M)
+        clearance = np.inf
+        for _ in range(500):
+            sets = (
+                updater.update(obstacles, robot=x, goal=goal).proxies
+                if mode == "starworld"
+                else obstacles
+            )
+            x = x + 0.02 * modulate(x, goal, sets, params).velocity
+            clearance = min(clearance, min(float(o.signed_distance(x)[0]) for o in obstacles))
+        finals[mode] = (np.linalg.norm(x - goal), clearance)
+    assert finals["starworld"][0] < 0.02
+    assert finals["starworld"][1] > -1e-3  # never entered an inflated obstacle
+    assert finals["raw"][0] > 0.5
+
+
+def test_corridor_is_not_closed_by_merging() -> None:
+    """Gap-aware merging: walls whose uninflated gap fits the hand stay separate proxies."""
+    r = 0.1
+    xs = np.linspace(-0.3, 0.3, 4)
+    for half_gap, separate in ((0.075, True), (0.025, False)):
+        walls = [swqp.Sphere([x, s * (half_gap + r)], r).inflated(M) for s in (1, -1) for x in xs]
+        world = StarWorld.build(
+            walls, robot=np.array([-1.0, 0.0]), goal=np.array([1.0, 0.0]), margin=M
+        )
+        midline = np.stack([np.linspace(-0.5, 0.5, 41), np.zeros(41)], axis=1)
+        if separate:
+            assert [p.members for p in world.proxies] == [(0, 1, 2, 3), (4, 5, 6, 7)]
+            assert not np.any(world.contains(midline))
+            # reduced inflation keeps >= half the cross-section from each uninflated wall
+            for p in world.proxies:
+                assert max(p.shrink) <= M - (0.10 / 2 - 0.005) + 1e-12
+                assert np.all(p.distance(midline) > 0.0)
+        else:
+            assert len(world.proxies) == 1
+            assert "gap-aware" not in world.status
+
+
+def test_corridor_3d_boxes() -> None:
+    """Two slabs 0.2 m apart (uninflated): inflated they touch, reshaped they stay apart."""
+    slabs = [swqp.Box([0.5, s * 0.2, 0.4], [0.1, 0.1, 0.3]).inflated(M) for s in (1, -1)]
+    world = StarWorld.build(
+        slabs, robot=np.array([0.0, 0.0, 0.4]), goal=np.array([1.0, 0.0, 0.4]), margin=M
+    )
+    assert len(world.proxies) == 2
+    line = np.stack([np.linspace(0.0, 1.0, 21), np.zeros(21), np.full(21, 0.4)], axis=1)
+    assert not np.any(world.contains(line))
+
+
+def test_robot_in_a_pocket_falls_back_without_crashing() -> None:
+    """A ring around the robot has no admissible kernel: split, reported, robot stays outside."""
+    ring = [
+        swqp.Sphere([0.3 * np.cos(a), 0.3 * np.sin(a)], 0.1).inflated(M)
+        for a in np.linspace(0, 2 * np.pi, 9)[:-1]
+    ]
+    robot, goal = np.array([0.0, 0.0]), np.array([1.0, 0.0])
+    world = StarWorld.build(ring, robot=robot, goal=goal, margin=M)
+    assert "kernel empty" in world.status
+    assert sorted(m for p in world.proxies for m in p.members) == list(range(8))
+    assert not np.any(world.contains(np.vstack([robot, goal])))
+
+
+def test_excluded_points_stay_outside_next_to_obstacles() -> None:
+    """Robot points 1 mm from a merged cluster are outside the stored polytopes."""
+    obstacles = [swqp.Sphere([0.0, 0.0, 0.0], 0.3), swqp.Sphere([0.3, 0.0, 0.0], 0.3)]
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=(40, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    pts = np.vstack([obstacles[0].center + 0.301 * u, obstacles[1].center + 0.301 * u])
+    pts = pts[np.all([o.signed_distance(pts) > 5e-4 for o in obstacles], axis=0)][:12]
+    world = StarWorld.build(obstacles, robot=pts, goal=np.array([2.0, 0.0, 0.0]), margin=M)
+    assert not np.any(world.contains(pts))
+
+
+def test_updater_keeps_kernel_and_side() -> None:
+    """Temporal coherence: same members -> same kernel centre while it stays admissible."""
+    obstacles = _wall_pair()
+    goal = np.array([1.2, 0.0])
+    updater = StarWorldUpdater(margin=M)
+    refs = []
+    for x in np.linspace(-1.2, -0.5, 15):
+        world = updater.update(obstacles, robot=np.array([x, -0.05]), goal=goal)
+        refs.append(world.proxies[0].reference_point)
+    refs = np.array(refs)
+    assert np.allclose(refs, refs[0])
+    updater.reset()
+    assert updater.world is None
+
+
+def test_moving_members_velocity() -> None:
+    v = np.array([0.1, 0.0])
+    obstacles = [
+        swqp.Sphere([0.0, 0.15], 0.3, velocity=v),
+        swqp.Sphere([0.0, -0.15], 0.3, velocity=v),
+    ]
+    world = StarWorld.build(obstacles, robot=np.array([-1.0, 0.0]), goal=np.array([1.0, 0.0]))
+    np.testing.assert_allclose(world.proxies[0].velocity, v)
+    obstacles[1] = swqp.Sphere([0.0, -0.15], 0.3)
+    world = StarWorld.build(obstacles, robot=np.array([-1.0, 0.0]), goal=np.array([1.0, 0.0]))
+    proxy = world.proxies[0]
+    np.testing.assert_allclose(proxy.velocity, v / 2)
+    np.testing.assert_allclose(
+        proxy.velocity_at(np.array([[0.0, 0.6], [0.0, -0.6]])), [v, [0.0, 0.0]]
+    )
+
+
+def test_empty_and_invalid_inputs() -> None:
+    world = StarWorld.build([], robot=np.zeros(3), goal=np.ones(3))
+    assert world.proxies == [] and world.status == "ok"
+    with pytest.raises(swqp.InvalidInputError):
+        StarWorld.build([swqp.Sphere([0, 0], 1.0)], robot=np.zeros(3))
+    with pytest.raises(swqp.InvalidInputError):
+        StarWorld.build([swqp.Sphere([0, 0], 1.0)], not_a_parameter=1)
+
+
+# ---------------------------------------------------------- segment distance
+@pytest.mark.parametrize("dim", [2, 3])
+@SETTINGS
+@given(seed=st.integers(0, 2**31 - 1))
+def test_segment_distance_is_conservative(dim: int, seed: int) -> None:
+    """No point of the proxy lies closer to the segment than the reported distance."""
+    obstacles, robot, goal = random_scene(seed, dim, 4)
+    world = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M)
+    rng = np.random.default_rng(seed)
+    p0 = rng.uniform(-1.2, 1.2, size=(6, dim))
+    p1 = p0 + rng.normal(scale=0.3, size=(6, dim))
+    for proxy in world.proxies:
+        res = proxy.segment_distance(p0, p1)
+        assert res.distance.shape == (6,) and res.normal.shape == (6, dim)
+        np.testing.assert_allclose(np.linalg.norm(res.normal, axis=1), 1.0)
+        t = np.linspace(0, 1, 33)
+        seg = p0[:, None, :] + t[None, :, None] * (p1 - p0)[:, None, :]
+        direct = proxy.distance(seg.reshape(-1, dim)).reshape(6, 33).min(axis=1)
+        assert np.all(res.distance <= direct + 1e-9)
+        for i in np.flatnonzero(res.distance > 1e-6):
+            u = rng.normal(size=(200, dim))
+            u /= np.linalg.norm(u, axis=1, keepdims=True)
+            ball = seg[i][rng.integers(33, size=200)] + 0.999 * res.distance[i] * u
+            assert not np.any(proxy.contains(ball))
