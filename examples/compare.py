@@ -68,7 +68,8 @@ def main(argv: list[str] | None = None) -> int:
             )
             print(
                 f"{name:<9} {mode:<9} {'yes' if result.success else 'no':<3} "
-                f"{result.path_length:7.3f} {result.straight_distance:7.3f} {result.path_ratio:6.2f} "
+                f"{result.path_length:7.3f} {result.straight_distance:7.3f} "
+                f"{result.path_ratio:6.2f} "
                 f"{t_goal} {sw_text:>15} {total.median * 1e3:7.2f}/{total.p99 * 1e3:7.2f}  "
                 f"{result.min_clearance * 100:8.1f} "
                 f"{result.joint_limit_violation:7.0e}",
