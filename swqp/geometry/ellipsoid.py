@@ -57,6 +57,10 @@ def _conservative_axes(axes: np.ndarray, margin: float) -> np.ndarray:
     """
     if margin == 0.0:
         return axes.copy()
+    if margin < 1e-9 * float(axes.min()):
+        # m^2 would underflow below: scale by (1 + m/a_min) instead, also a superset,
+        # since ||(1 + m/a_min) a o v|| >= ||a o v|| + m ||a o v|| / a_min >= ||a o v|| + m
+        return axes * (1.0 + margin / float(axes.min()))
     a2 = axes**2
     m2 = margin * margin
     a2_list = [float(x) for x in a2]  # n <= 3: plain floats are faster than numpy here
