@@ -28,6 +28,9 @@ class ControllerConfig:
         max_ee_speed_mps: cap on the modulated end-effector speed, m/s.
         attractor_gain: gain k of the nominal DS v = k (x_g - x), 1/s, before
             the speed cap.
+        workspace_radius_m: radius of the reachable-workspace ball about the
+            robot's shoulder (``robot.workspace_center``) that enters the DS as an
+            enclosing boundary in ``"starworld"`` mode, m; ``None`` disables it.
         goal_tolerance_m: distance at which the goal counts as reached, m.
         link_clearance_m: hard minimum distance between any link capsule and
             any *uninflated* obstacle, m. Enforced as
@@ -42,6 +45,9 @@ class ControllerConfig:
             is closer than this beyond the safety distance, m.
         damper_gain: velocity damper gain xi of DESIGN 3.4, m/s:
             ddot >= -xi (d - d_s) / (d_i - d_s).
+        body_repulsion_weight: weight of the soft term rewarding links for
+            moving away from obstacles they approach (secondary to tracking;
+            0 disables it), per m/s of distance rate.
         joint_margin_rad: joint limits are kept this far inside, rad.
         joint_limit_gain: fraction of the remaining distance to a joint limit
             that may be closed in one step, in (0, 1].
@@ -70,17 +76,19 @@ class ControllerConfig:
     reshape_rate_hz: float | None = None
     max_ee_speed_mps: float = 0.25
     attractor_gain: float = 2.0
+    workspace_radius_m: float | None = 0.9
     goal_tolerance_m: float = 0.02
     link_clearance_m: float = 0.02
     link_constraints: str = "obstacles"
     influence_distance_m: float = 0.15
     damper_gain: float = 0.5
+    body_repulsion_weight: float = 0.05
     joint_margin_rad: float = 0.05
     joint_limit_gain: float = 0.5
     tracking_weight: float = 1.0
     orientation_weight: float = 0.0
     orientation_gain: float = 2.0
-    posture_weight: float = 1e-2
+    posture_weight: float = 0.1
     posture_gain: float = 1.0
     damping_weight: float = 1e-3
     slack_weight: float = 1e2
@@ -114,6 +122,7 @@ class ControllerConfig:
             "orientation_weight": self.orientation_weight,
             "posture_weight": self.posture_weight,
             "damping_weight": self.damping_weight,
+            "body_repulsion_weight": self.body_repulsion_weight,
             "eps_rel": self.eps_rel,
         }
         for name, value in non_negative.items():
@@ -126,6 +135,8 @@ class ControllerConfig:
                 "ControllerConfig.link_constraints must be 'obstacles' or 'proxies', "
                 f"got {self.link_constraints!r}"
             )
+        if self.workspace_radius_m is not None and not self.workspace_radius_m > 0:
+            raise InvalidInputError("ControllerConfig.workspace_radius_m must be > 0 or None")
         if self.reshape_rate_hz is not None and self.reshape_rate_hz <= 0:
             raise InvalidInputError("ControllerConfig.reshape_rate_hz must be > 0 or None")
 

@@ -34,6 +34,7 @@ from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
 from swqp.qp import (
     JointBounds,
     QpProblem,
+    body_repulsion,
     distance_rows,
     joint_velocity_bounds,
     make_backend,
@@ -119,7 +120,10 @@ class Controller:
         mode: ``"starworld"`` (reshape, then modulate) or ``"raw"`` (modulate
             around each inflated obstacle, the paper's baseline).
         config: tunables; :class:`ControllerConfig` defaults if ``None``.
-        boundary: optional reachable-workspace boundary for the DS.
+        boundary: reachable-workspace boundary for the DS; by default, in
+            ``"starworld"`` mode, a ball of ``config.workspace_radius_m`` about
+            ``robot.workspace_center`` (the shoulder), so that the field does not
+            push the end-effector where the arm cannot go.
         ik: ``"qp"`` (the whole-body QP with hard constraints, default) or
             ``"apf"`` (the seed paper's damped least-squares IK with null-space
             APF, :class:`swqp.ik_apf.ApfIk`: no hard constraints, kept as the
@@ -146,6 +150,14 @@ class Controller:
         cfg = self.config
         self._backend = make_backend(cfg.solver, robot.nv, cfg.eps_abs, cfg.eps_rel, cfg.max_iter)
         self._params = ModulationParams.from_config(cfg)
+        center = getattr(robot, "workspace_center", None)
+        if (
+            boundary is None
+            and mode == "starworld"
+            and cfg.workspace_radius_m
+            and center is not None
+        ):
+            boundary = WorkspaceBoundary(center, radius=cfg.workspace_radius_m)
         self._boundary = boundary
         self._updater = None
         if mode == "starworld":
@@ -295,8 +307,9 @@ class Controller:
         if np.any(bounds.relaxed):
             flags.append(STATUS_JOINT_RECOVERY)
         omega = cfg.orientation_gain * rotation_error(self._orientation_target, robot.ee_rotation())
+        jacobian = robot.ee_jacobian()
         objective = tracking_objective(
-            robot.ee_jacobian(),
+            jacobian,
             v_des,
             omega,
             q,
@@ -307,6 +320,15 @@ class Controller:
             cfg.posture_gain,
             cfg.damping_weight,
         )
+        if cfg.body_repulsion_weight > 0.0 and rows.count:
+            objective = body_repulsion(
+                objective,
+                jacobian[:3],
+                rows,
+                safety,
+                cfg.influence_distance_m,
+                cfg.body_repulsion_weight,
+            )
         problem = QpProblem(objective, bounds, rows, cfg.slack_weight)
         self._last_problem = problem
         t_build = time.perf_counter()

@@ -51,7 +51,7 @@ PHYSICS_TIMESTEP_S = 0.001
 #: the goal counts as reached for stopping once the end-effector is slower, m/s
 SETTLE_SPEED_MPS = 0.01
 #: viewers accepted by :func:`simulate`
-VIEWERS = ("none", "passive")
+VIEWERS = ("none", "passive", "video")
 
 #: RGBA of obstacles and of their inflated shells
 OBSTACLE_RGBA = (0.85, 0.25, 0.2, 0.55)
@@ -231,6 +231,8 @@ def simulate(
     gains: TrackingGains | None = None,
     show_inflated: bool = True,
     ik: str = "qp",
+    video_path: str | Path | None = None,
+    video_options: Any | None = None,
 ) -> SimResult:
     """Run ``scenario`` in closed loop and measure it.
 
@@ -238,8 +240,9 @@ def simulate(
         scenario: the task (start, goal, obstacles with motions, timeout, tolerance).
         mode: controller mode when the controller is built here: ``"raw"`` or
             ``"starworld"``.
-        viewer: ``"none"`` or ``"passive"`` (MuJoCo's passive viewer, synced to
-            real time; needs a display).
+        viewer: ``"none"``, ``"passive"`` (MuJoCo's passive viewer, synced to
+            real time; needs a display) or ``"video"`` (an MP4 rendered offscreen,
+            :mod:`swqp.video`; needs the extra ``swqp[video]``, no display).
         config: controller tunables. ``None``: :class:`ControllerConfig` defaults
             with the scenario's ``margin_m``, ``success_tol_m`` and (if set)
             ``control_rate_hz``. An explicit config is used as given.
@@ -255,12 +258,16 @@ def simulate(
         show_inflated: add faint geoms of the inflated obstacles (visual only).
         ik: execution layer of the controller built here: ``"qp"`` (the
             whole-body QP) or ``"apf"`` (the paper's IK + null-space APF).
+        video_path: the MP4 of ``viewer="video"``; default
+            ``out/<scenario>_<mode>.mp4`` under the working directory.
+        video_options: a :class:`swqp.video.VideoOptions` (size, fps, camera, ...).
 
     Returns:
         the :class:`SimResult`.
 
     Raises:
-        ViewerError: ``viewer="passive"`` without a display (raised before simulating).
+        ViewerError: ``viewer="passive"`` without a display, or ``viewer="video"``
+            without the extra or an OpenGL context (raised before simulating).
         InvalidInputError: unknown mode / viewer, or a start outside the joint limits.
     """
     if viewer not in VIEWERS:
@@ -357,6 +364,20 @@ def simulate(
     ticks = 0
 
     handle = _open_viewer(model, data) if viewer == "passive" else None
+    recorder = None
+    if viewer == "video":
+        from swqp.video import VideoRecorder  # noqa: PLC0415  (optional extra)
+
+        recorder = VideoRecorder(
+            model,
+            video_path or Path("out") / f"{scenario.name}_{mode}.mp4",
+            options=video_options,
+            label=f"{scenario.name} ({mode})",
+            start=x0,
+            goal=goal,
+            points=np.array([o.center for o, _ in scenario.obstacles]).reshape(-1, 3),
+        )
+    cmd: Any = None
     wall_start = time.perf_counter()
     try:
         tick = 0
@@ -380,6 +401,8 @@ def simulate(
                 ees.append(ee)
                 clearances.append(clearance)
                 centers.append(data.mocap_pos[mocap_ids].copy())
+            if recorder is not None:
+                recorder.on_tick(t, data, ee, getattr(cmd, "world", None))
 
             error = float(np.linalg.norm(ee - goal))
             if error < tol and time_to_goal is None:
@@ -429,6 +452,8 @@ def simulate(
     finally:
         if handle is not None:
             handle.close()
+        if recorder is not None:
+            recorder.close()
     wall_time = time.perf_counter() - wall_start
 
     final_error = float(np.linalg.norm(data.site_xpos[tcp] - goal))

@@ -195,3 +195,43 @@ def test_step_never_returns_nan_when_the_solver_fails(panda):
         seen.add(cmd.status)
         q = q + cmd.qdot * DT
     assert "solver_failure" in seen
+
+
+def test_batched_distance_rows_match_point_jacobians(panda):
+    """The batched n^T J rows equal the per-point Jacobian rows, and finite differences."""
+    from swqp.qp import distance_rows, pair_distances
+
+    class PointOnly:  # hides capsule_jacobians: forces the per-point path
+        def __init__(self, robot):
+            self._robot = robot
+            self.nv = robot.nv
+
+        def point_jacobian(self, i, p):
+            return self._robot.point_jacobian(i, p)
+
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        q = rng.uniform(panda.q_min + 0.2, panda.q_max - 0.2)
+        panda.forward(q)
+        x = panda.ee_position()
+        sets = [
+            Sphere(x + rng.uniform(-0.4, 0.4, 3), 0.15, rng.normal(0, 0.1, 3)) for _ in range(5)
+        ]
+        segments = panda.capsule_segments()
+        pairs = pair_distances(segments, panda.capsule_radii, panda.capsule_movable, sets, 0.1)
+        fast = distance_rows(panda, segments, pairs, sets, -0.08, 0.15, 0.5)
+        slow = distance_rows(PointOnly(panda), segments, pairs, sets, -0.08, 0.15, 0.5)
+        assert np.allclose(fast.matrix, slow.matrix, atol=1e-12)
+        assert np.allclose(fast.rhs, slow.rhs)
+        # rows are distance rates: check against a finite difference of the distance
+        dq = rng.normal(size=7) * 1e-6
+        panda.forward(q + dq)
+        moved = pair_distances(
+            panda.capsule_segments(), panda.capsule_radii, panda.capsule_movable, sets, 1.0
+        )
+        for k in range(len(pairs)):
+            same = np.flatnonzero(
+                (moved.capsule == pairs.capsule[k]) & (moved.obstacle == pairs.obstacle[k])
+            )
+            rate = (moved.distance[same[0]] - pairs.distance[k]) / 1.0
+            assert abs(rate - fast.matrix[k] @ dq) < 1e-9

@@ -1,8 +1,8 @@
 """The whole-body differential-IK QP: objective, joint limits, distance dampers, back-ends."""
 
-from swqp.qp.distance import distance_rows, pair_distances
+from swqp.qp.distance import Pairs, distance_rows, pair_distances
 from swqp.qp.limits import joint_velocity_bounds
-from swqp.qp.objective import rotation_error, tracking_objective
+from swqp.qp.objective import body_repulsion, rotation_error, tracking_objective
 from swqp.qp.problem import DistanceRows, JointBounds, Objective, QpProblem
 from swqp.qp.solver import OsqpWorkspace, QpSolution, QpsolversBackend, make_backend
 
@@ -10,10 +10,12 @@ __all__ = [
     "DistanceRows",
     "JointBounds",
     "Objective",
+    "Pairs",
     "OsqpWorkspace",
     "QpProblem",
     "QpSolution",
     "QpsolversBackend",
+    "body_repulsion",
     "distance_rows",
     "joint_velocity_bounds",
     "make_backend",

@@ -19,11 +19,34 @@ through w, so the axis point's Jacobian is the right one.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
+from swqp.geometry.sphere import Sphere
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
+
+
+@dataclass(frozen=True)
+class Pairs:
+    """(capsule, set) pairs within reach, as parallel arrays of length k.
+
+    Attributes:
+        capsule, obstacle: (k,) indices.
+        distance: (k,) capsule-surface-to-set distance, m.
+        t: (k,) witness parameter on the capsule axis, in [0, 1].
+        normal: (k, 3) unit normal from the set toward the witness point.
+    """
+
+    capsule: np.ndarray
+    obstacle: np.ndarray
+    distance: np.ndarray
+    t: np.ndarray
+    normal: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.capsule.shape[0])
 
 
 def pair_distances(
@@ -32,43 +55,67 @@ def pair_distances(
     movable: np.ndarray,
     obstacles: Sequence,
     reach_m: float,
-) -> list[tuple[int, int, float, float, np.ndarray]]:
-    """(capsule, obstacle, distance, t, normal) of every pair within ``reach_m``.
+) -> Pairs:
+    """Every (capsule, set) pair whose surface distance is below ``reach_m``.
 
-    A cheap bounding-ball test culls far pairs before the exact query.
+    Spheres are handled together in closed form (one vectorised pass over all
+    capsules and spheres); other sets are culled by their bounding ball, then
+    queried with their own ``segment_distance``.
 
     Args:
         segments: world end points (c, 3), (c, 3) of the capsule axes.
         radii: (c,) capsule radii, m.
         movable: (c,) False for capsules the joints cannot move.
-        obstacles: sets with ``segment_distance``-like ``_segment_distance`` and
-            ``bounding_ball()`` or ``center``/``bounding_radius``.
-        reach_m: keep pairs whose surface distance is below this, m.
+        obstacles: sets with ``segment_distance`` and a bounding ball
+            (``bounding_ball()`` or ``center`` + ``bounding_radius``).
+        reach_m: keep pairs closer than this, m.
     """
     p0, p1 = segments
     idx = np.flatnonzero(movable)
     a = p0[idx]
-    b = p1[idx]
+    seg = p1[idx] - a
     r = radii[idx]
-    seg = b - a
     length2 = np.einsum("ij,ij->i", seg, seg)
     safe = np.where(length2 > 0.0, length2, 1.0)
-    pairs: list[tuple[int, int, float, float, np.ndarray]] = []
-    for j, obstacle in enumerate(obstacles):
-        center, bound = _bounding_ball(obstacle)
-        # distance from each axis to the ball centre: a lower bound of the true one
+    spheres = [j for j, o in enumerate(obstacles) if type(o) is Sphere]
+    others = [j for j, o in enumerate(obstacles) if type(o) is not Sphere]
+    parts: list[tuple[np.ndarray, ...]] = []
+    if spheres:
+        centers = np.array([obstacles[j].center for j in spheres])  # (s, 3)
+        sradii = np.array([obstacles[j].radius for j in spheres])
+        rel = centers[None, :, :] - a[:, None, :]  # (c, s, 3)
+        t = np.clip(np.einsum("csk,ck->cs", rel, seg) / safe[:, None], 0.0, 1.0)
+        diff = a[:, None, :] + t[:, :, None] * seg[:, None, :] - centers[None, :, :]
+        norm = np.linalg.norm(diff, axis=2)
+        dist = norm - sradii[None, :] - r[:, None]
+        ci, si = np.nonzero(dist < reach_m)
+        if ci.size:
+            n = diff[ci, si] / np.maximum(norm[ci, si], 1e-12)[:, None]
+            n[norm[ci, si] <= 1e-12] = (1.0, 0.0, 0.0)
+            parts.append((idx[ci], np.asarray(spheres)[si], dist[ci, si], t[ci, si], n))
+    for j in others:
+        center, bound = _bounding_ball(obstacles[j])
         t = np.clip(np.einsum("ij,ij->i", center - a, seg) / safe, 0.0, 1.0)
-        t = np.where(length2 > 0.0, t, 0.0)
         lower = np.linalg.norm(a + t[:, None] * seg - center, axis=1) - bound - r
         near = np.flatnonzero(lower < reach_m)
         if near.size == 0:
             continue
-        result = obstacle.segment_distance(a[near], b[near])
+        result = obstacles[j].segment_distance(a[near], a[near] + seg[near])
         dist = result.distance - r[near]
-        for k, i in enumerate(near):
-            if dist[k] < reach_m:
-                pairs.append((int(idx[i]), j, float(dist[k]), float(result.t[k]), result.normal[k]))
-    return pairs
+        keep = dist < reach_m
+        if np.any(keep):
+            parts.append(
+                (
+                    idx[near[keep]],
+                    np.full(int(keep.sum()), j),
+                    dist[keep],
+                    result.t[keep],
+                    result.normal[keep],
+                )
+            )
+    if not parts:
+        return Pairs(np.zeros(0, int), np.zeros(0, int), np.zeros(0), np.zeros(0), np.zeros((0, 3)))
+    return Pairs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
 
 
 def _bounding_ball(obstacle: object) -> tuple[np.ndarray, float]:
@@ -81,34 +128,43 @@ def _bounding_ball(obstacle: object) -> tuple[np.ndarray, float]:
 def distance_rows(
     robot: RobotModel,
     segments: tuple[np.ndarray, np.ndarray],
-    pairs: list[tuple[int, int, float, float, np.ndarray]],
+    pairs: Pairs,
     obstacles: Sequence,
     safety_m: float,
     influence_m: float,
     gain_mps: float,
 ) -> DistanceRows:
-    """Velocity-damper rows of the given pairs (see module docstring).
+    r"""Velocity-damper rows of the given pairs (see module docstring).
+
+    With a robot that offers ``capsule_jacobians()`` (the Panda does), all rows
+    come from one batched expression: for witness w on the body with origin o,
+    :math:`n^T J_p(w) = n^T J_v - (n \times (w - o))^T J_\omega`.
 
     Args:
         robot: kinematics already evaluated at the current q.
         segments: world capsule end points, as passed to :func:`pair_distances`.
         pairs: output of :func:`pair_distances`.
+        obstacles: the sets the pairs index.
         safety_m: d_s, m (may be negative: inside the inflation layer).
         influence_m: d_i, the damper acts from d_s + d_i down to d_s, m.
         gain_mps: xi, m/s.
     """
     p0, p1 = segments
     k = len(pairs)
-    matrix = np.empty((k, robot.nv))
-    rhs = np.empty(k)
-    dist = np.empty(k)
-    cap = np.empty(k, dtype=int)
-    obs = np.empty(k, dtype=int)
-    for row, (c, j, d, t, n) in enumerate(pairs):
-        witness = p0[c] + t * (p1[c] - p0[c])
-        matrix[row] = n @ robot.point_jacobian(c, witness)
-        rhs[row] = -gain_mps * (d - safety_m) / influence_m + float(n @ obstacles[j].velocity)
-        dist[row] = d
-        cap[row] = c
-        obs[row] = j
-    return DistanceRows(matrix, rhs, dist, cap, obs)
+    cap = pairs.capsule
+    n = pairs.normal
+    witness = p0[cap] + pairs.t[:, None] * (p1[cap] - p0[cap])
+    batched = getattr(robot, "capsule_jacobians", None)
+    if k and callable(batched):
+        origins, jv, jw = batched()
+        lever = np.cross(n, witness - origins[cap])
+        matrix = np.einsum("kd,kdj->kj", n, jv[cap]) - np.einsum("kd,kdj->kj", lever, jw[cap])
+    else:
+        matrix = np.empty((k, robot.nv))
+        for row in range(k):
+            matrix[row] = n[row] @ robot.point_jacobian(int(cap[row]), witness[row])
+    velocities = np.array([obstacles[j].velocity for j in pairs.obstacle]).reshape(k, 3)
+    rhs = -gain_mps * (pairs.distance - safety_m) / influence_m + np.einsum(
+        "kd,kd->k", n, velocities
+    )
+    return DistanceRows(matrix, rhs, pairs.distance, cap, pairs.obstacle)

@@ -1,4 +1,4 @@
-"""The QP objective: end-effector tracking, orientation hold, posture, damping (DESIGN 3.4).
+r"""The QP objective: end-effector tracking, orientation hold, posture, damping (DESIGN 3.4).
 
 .. math::
 
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swqp.qp.problem import Objective
+from swqp.qp.problem import DistanceRows, Objective
 
 
 def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
@@ -35,6 +35,12 @@ def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
     vec = (rel[:, i] + rel[i, :]) / (4.0 * diag[i])
     vec[i] = diag[i]
     return angle * vec / np.linalg.norm(vec)
+
+
+def null_space_projector(jv: np.ndarray) -> np.ndarray:
+    """Damped projector N = I - J^T (J J^T + eps I)^-1 J onto the null space of ``jv`` (3, nv)."""
+    nv = jv.shape[1]
+    return np.eye(nv) - jv.T @ np.linalg.solve(jv @ jv.T + 1e-6 * np.eye(3), jv)
 
 
 def tracking_objective(
@@ -67,8 +73,40 @@ def tracking_objective(
     if orientation_weight > 0.0:
         H = H + orientation_weight * (jw.T @ jw)
         g = g + orientation_weight * (jw.T @ omega_des)
-    # damped null-space projector N = I - J^T (J J^T + eps I)^-1 J (symmetric, N^T N ~ N)
-    null = np.eye(nv) - jv.T @ np.linalg.solve(jv @ jv.T + 1e-6 * np.eye(3), jv)
+    null = null_space_projector(jv)
     H = H + posture_weight * (null.T @ null) + damping_weight * np.eye(nv)
     g = g + posture_weight * posture_gain * (null.T @ null @ (q_nominal - q))
     return Objective(2.0 * H, -2.0 * g)
+
+
+def body_repulsion(
+    objective: Objective,
+    jv: np.ndarray,
+    rows: DistanceRows,
+    safety_m: float,
+    influence_m: float,
+    weight: float,
+) -> Objective:
+    r"""Add a soft reward for moving links away from nearby obstacles.
+
+    The hard dampers only stop a link at the safety distance; a link pressed
+    there can pin the arm while the end-effector target pulls elsewhere (a
+    local minimum of the arm, not of the DS). This linear term -- the paper's
+    null-space APF, as a secondary QP objective -- rewards each pair's distance
+    rate with a weight growing linearly from 0 at the influence distance to
+    ``weight`` at the safety distance, projected into the null space N of the
+    end-effector task so that it never pulls the end-effector off its target:
+
+    .. math:: c \leftarrow c - w N^T \sum_k \phi_k D_k^T, \quad
+              \phi_k = \mathrm{clip}(1 - (d_k - d_s)/d_i, 0, 1)
+
+    Args:
+        objective: the tracking objective.
+        jv: (3, nv) end-effector linear Jacobian.
+        rows: the distance rows of the same tick.
+        safety_m, influence_m: d_s and d_i of the dampers, m.
+        weight: w, in objective units per (m/s).
+    """
+    phi = np.clip(1.0 - (rows.distance - safety_m) / influence_m, 0.0, 1.0)
+    null = null_space_projector(jv)
+    return Objective(objective.H, objective.c - weight * (null.T @ (phi @ rows.matrix)))

@@ -115,6 +115,7 @@ class Panda:
         # Jacobian buffers are (3, model.nv): MuJoCo writes every dof, and the
         # Panda's 7 dofs are the first 7 columns (checked in _check_joints).
         self._jacp = np.zeros((3, model.nv))
+        self._jacr = np.zeros((3, model.nv))
         self._jac_ee = np.zeros((6, model.nv))  # rows 0-2 and 3-5 are C-contiguous views
         self._point = np.zeros(3)
         self.forward(self.q_nominal)
@@ -276,6 +277,37 @@ class Panda:
             return self._jacp[:, : self.nv].copy()
         out[:] = self._jacp[:, : self.nv]
         return out
+
+    @property
+    def workspace_center(self) -> np.ndarray:
+        """(3,) the shoulder (joint 2 axis at (0, 0, 0.333) m): centre of the reach ball."""
+        return np.array([0.0, 0.0, 0.333])
+
+    def capsule_jacobians(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Jacobians of every capsule's body at its origin, for batched point Jacobians.
+
+        Returns:
+            origins (c, 3), m; jv (c, 3, nv) linear and jw (c, 3, nv) angular
+            Jacobians, world frame. The Jacobian of a world point w fixed to
+            capsule i's body is ``jv[i] - skew(w - origins[i]) @ jw[i]``. New arrays.
+        """
+        n_caps = len(self.capsules)
+        jv = np.empty((n_caps, 3, self.nv))
+        jw = np.empty((n_caps, 3, self.nv))
+        origins = np.empty((n_caps, 3))
+        done: dict[int, int] = {}
+        for i in range(n_caps):
+            body = int(self._cap_body[i])
+            if body in done:
+                j = done[body]
+                jv[i], jw[i], origins[i] = jv[j], jw[j], origins[j]
+                continue
+            mujoco.mj_jacBody(self.model, self._data, self._jacp, self._jacr, body)
+            jv[i] = self._jacp[:, : self.nv]
+            jw[i] = self._jacr[:, : self.nv]
+            origins[i] = self._data.xpos[body]
+            done[body] = i
+        return origins, jv, jw
 
     def __repr__(self) -> str:
         return f"Panda(xml_path={str(self.xml_path)!r}, capsules={len(self.capsules)})"

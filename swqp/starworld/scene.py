@@ -58,6 +58,74 @@ class ObstacleTable:
         self.velocities = np.array([o.velocity for o in self.obstacles], dtype=float).reshape(
             count, dim
         )
+        self.excluded = np.zeros((0, dim))
+        self.inside = np.zeros((count, 0), dtype=bool)
+        self.outside = np.zeros((count, 0), dtype=bool)
+        self._polar_start: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def bind_excluded(self, excluded: np.ndarray, tol: float = 1e-9) -> None:
+        """Classify the (q, n) excluded points of this build against every obstacle once.
+
+        Sets ``inside`` (N, q): signed distance <= 0, and ``outside`` (N, q): signed
+        distance > ``tol`` (the pairs the admissible kernel must respect). Points
+        farther than ``tol`` from an obstacle's bounding ball are outside without a
+        distance evaluation (|x - c| - R is a lower bound of the distance).
+        """
+        self.excluded = excluded
+        self._polar_start = {}
+        count, q = len(self.obstacles), excluded.shape[0]
+        inside = np.zeros((count, q), dtype=bool)
+        outside = np.ones((count, q), dtype=bool)
+        if count and q:
+            gap = (
+                np.linalg.norm(excluded[None, :, :] - self.centers[:, None, :], axis=2)
+                - self.radii[:, None]
+            )
+            near = gap <= tol
+            for i in np.flatnonzero(np.any(near, axis=1)):
+                cols = np.flatnonzero(near[i])
+                if self.is_sphere[i]:
+                    sd = gap[i, cols]  # exact for a ball
+                else:
+                    sd = self.obstacles[i]._signed_distance(excluded[cols])
+                inside[i, cols] = sd <= 0.0
+                outside[i, cols] = sd > tol
+        self.inside = inside
+        self.outside = outside
+
+    def polar_start(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """(q, n) start u0 = -normal at the bound excluded points and (q,) g(u0) < 0 flags.
+
+        The first point of the great-circle walk of :mod:`swqp.starworld.kernel`, cached
+        per obstacle for the excluded points of this build.
+        """
+        hit = self._polar_start.get(index)
+        if hit is None:
+            x = self.excluded
+            u0 = -self.normal(index, x)
+            g0 = np.einsum("qn,qn->q", u0, x) + self.support_of(index, -u0)
+            hit = (u0, g0)
+            self._polar_start[index] = hit
+        return hit
+
+    def value_key(self, index: int) -> tuple[object, ...] | None:
+        """A key equal for two obstacles iff they are the same value (type and fields).
+
+        Built from the ``__slots__`` fields of the immutable geometry classes; ``None``
+        for an obstacle without slots (it is then never matched).
+        """
+        o = self.obstacles[index]
+        names = [n for cls in type(o).__mro__ for n in getattr(cls, "__slots__", ())]
+        if not names or hasattr(o, "__dict__"):
+            return None
+        parts: list[object] = [type(o)]
+        for n in names:
+            v = getattr(o, n)
+            if isinstance(v, np.ndarray):
+                parts.append((v.shape, v.tobytes()))
+            else:
+                parts.append(v)
+        return tuple(parts)
 
     def __len__(self) -> int:
         return len(self.obstacles)

@@ -1,0 +1,1 @@
+"""Randomized scenario families and campaigns over them (placeholder, filled below)."""
