@@ -38,6 +38,7 @@ from swqp.qp import (
     distance_rows,
     joint_velocity_bounds,
     make_backend,
+    null_space_projector,
     pair_distances,
     rotation_error,
     tracking_objective,
@@ -308,6 +309,7 @@ class Controller:
             flags.append(STATUS_JOINT_RECOVERY)
         omega = cfg.orientation_gain * rotation_error(self._orientation_target, robot.ee_rotation())
         jacobian = robot.ee_jacobian()
+        null = null_space_projector(jacobian[:3])
         objective = tracking_objective(
             jacobian,
             v_des,
@@ -319,11 +321,12 @@ class Controller:
             cfg.posture_weight,
             cfg.posture_gain,
             cfg.damping_weight,
+            null,
         )
         if cfg.body_repulsion_weight > 0.0 and rows.count:
             objective = body_repulsion(
                 objective,
-                jacobian[:3],
+                null,
                 rows,
                 safety,
                 cfg.influence_distance_m,

@@ -63,7 +63,15 @@ class Sphere(Obstacle):
         return self.radius
 
     def inflated(self, margin: float) -> Sphere:
-        return Sphere(self.center, self.radius + float(margin), self.velocity)
+        m = float(margin)
+        if not (np.isfinite(m) and m >= 0.0):
+            raise InvalidObstacleError(f"inflation margin must be finite and >= 0, got {margin!r}")
+        # centre and velocity are already validated read-only arrays: share them
+        grown = object.__new__(Sphere)
+        object.__setattr__(grown, "center", self.center)
+        object.__setattr__(grown, "radius", self.radius + m)
+        object.__setattr__(grown, "velocity", self.velocity)
+        return grown
 
     def moved_to(self, center: np.ndarray, velocity: np.ndarray | None = None) -> Sphere:
         return Sphere(center, self.radius, self.velocity if velocity is None else velocity)

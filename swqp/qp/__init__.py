@@ -2,7 +2,12 @@
 
 from swqp.qp.distance import Pairs, distance_rows, pair_distances
 from swqp.qp.limits import joint_velocity_bounds
-from swqp.qp.objective import body_repulsion, rotation_error, tracking_objective
+from swqp.qp.objective import (
+    body_repulsion,
+    null_space_projector,
+    rotation_error,
+    tracking_objective,
+)
 from swqp.qp.problem import DistanceRows, JointBounds, Objective, QpProblem
 from swqp.qp.solver import OsqpWorkspace, QpSolution, QpsolversBackend, make_backend
 
@@ -19,6 +24,7 @@ __all__ = [
     "distance_rows",
     "joint_velocity_bounds",
     "make_backend",
+    "null_space_projector",
     "pair_distances",
     "rotation_error",
     "tracking_objective",

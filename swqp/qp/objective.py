@@ -54,6 +54,7 @@ def tracking_objective(
     posture_weight: float,
     posture_gain: float,
     damping_weight: float,
+    null: np.ndarray | None = None,
 ) -> Objective:
     """Objective of the velocity QP.
 
@@ -64,6 +65,7 @@ def tracking_objective(
         q, q_nominal: (nv,) current and nominal postures, rad.
         tracking_weight, orientation_weight, posture_weight, damping_weight: weights.
         posture_gain: k_p, 1/s.
+        null: the null-space projector of ``jacobian[:3]``, if already computed.
     """
     jv = jacobian[:3]
     jw = jacobian[3:]
@@ -73,7 +75,8 @@ def tracking_objective(
     if orientation_weight > 0.0:
         H = H + orientation_weight * (jw.T @ jw)
         g = g + orientation_weight * (jw.T @ omega_des)
-    null = null_space_projector(jv)
+    if null is None:
+        null = null_space_projector(jv)
     H = H + posture_weight * (null.T @ null) + damping_weight * np.eye(nv)
     g = g + posture_weight * posture_gain * (null.T @ null @ (q_nominal - q))
     return Objective(2.0 * H, -2.0 * g)
@@ -81,7 +84,7 @@ def tracking_objective(
 
 def body_repulsion(
     objective: Objective,
-    jv: np.ndarray,
+    null: np.ndarray,
     rows: DistanceRows,
     safety_m: float,
     influence_m: float,
@@ -102,11 +105,11 @@ def body_repulsion(
 
     Args:
         objective: the tracking objective.
-        jv: (3, nv) end-effector linear Jacobian.
+        null: (nv, nv) null-space projector of the end-effector task
+            (:func:`null_space_projector`).
         rows: the distance rows of the same tick.
         safety_m, influence_m: d_s and d_i of the dampers, m.
         weight: w, in objective units per (m/s).
     """
     phi = np.clip(1.0 - (rows.distance - safety_m) / influence_m, 0.0, 1.0)
-    null = null_space_projector(jv)
     return Objective(objective.H, objective.c - weight * (null.T @ (phi @ rows.matrix)))

@@ -136,7 +136,11 @@ def shadow_clearance(
     P, q, c = members.size, excluded.shape[0], candidates.shape[0]
     clearance = np.empty((P, q, c))
     direction = np.empty((P, q, c, dim) if with_directions else (0,))
-    valid = table.signed_distance(members, excluded) > 1e-9  # (P, q)
+    bound = excluded is table.excluded  # classified once per build (ObstacleTable)
+    if bound:
+        valid = table.outside[members]  # (P, q)
+    else:
+        valid = table.signed_distance(members, excluded) > 1e-9
     z = candidates[None, :, :] - excluded[:, None, :]  # (q, c, n)
     zhat, length = _unit(z)
     sph = np.flatnonzero(table.is_sphere[members])
@@ -163,7 +167,7 @@ def shadow_clearance(
             u_edge = cos_h[..., None, None] * u0[:, :, None, :] + sin_h[..., None, None] * tang
             direction[sph] = np.where(inside[..., None], zhat[None], u_edge)
     for row in np.flatnonzero(~table.is_sphere[members]):
-        lam, u = _generic_clearance(table, int(members[row]), excluded, z, zhat, length)
+        lam, u = _generic_clearance(table, int(members[row]), excluded, z, zhat, length, bound)
         clearance[row] = lam
         if with_directions:
             direction[row] = u
@@ -178,13 +182,17 @@ def _generic_clearance(
     z: np.ndarray,
     zhat: np.ndarray,
     length: np.ndarray,
+    bound: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Great-circle walk from u0 toward z/|z| inside the polar cone (module docstring)."""
     dim = table.dim
     q, c = z.shape[0], z.shape[1]
-    u0 = -table.normal(index, excluded)  # (q, n)
+    if bound:
+        u0, g0 = table.polar_start(index)
+    else:
+        u0 = -table.normal(index, excluded)  # (q, n)
+        g0 = np.einsum("qn,qn->q", u0, excluded) + table.support_of(index, -u0)
     u = np.broadcast_to(u0[:, None, :], z.shape).copy()
-    g0 = np.einsum("qn,qn->q", u0, excluded) + table.support_of(index, -u0)
     ok0 = g0 <= -_POLAR_TOL
     xq = np.broadcast_to(excluded[:, None, :], z.shape).reshape(-1, dim)
 

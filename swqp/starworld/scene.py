@@ -116,11 +116,11 @@ class ObstacleTable:
         """
         o = self.obstacles[index]
         names = [n for cls in type(o).__mro__ for n in getattr(cls, "__slots__", ())]
-        if not names or hasattr(o, "__dict__"):
+        if not names or getattr(o, "__dict__", None):
             return None
         parts: list[object] = [type(o)]
         for n in names:
-            v = getattr(o, n)
+            v = getattr(o, n, None)
             if isinstance(v, np.ndarray):
                 parts.append((v.shape, v.tobytes()))
             else:

@@ -1,0 +1,351 @@
+"""Figures of one simulated trial (:func:`plot_run`) and of a campaign (:func:`plot_campaign`).
+
+Needs the optional extra ``plot`` (``pip install "swqp[plot]"``: matplotlib). The
+figures are drawn on a :class:`matplotlib.figure.Figure` with the Agg canvas and
+written to a file; ``matplotlib.pyplot`` and its global backend state are never
+touched, so this works headless and inside other programs' figures.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swqp.errors import InvalidInputError, ViewerError
+from swqp.metrics import SimResult
+from swqp.scenario import Scenario
+
+#: colours shared by the figures (matplotlib colour names / hex)
+PATH_COLOR = "#1f3a93"
+OBSTACLE_COLOR = "#d9412e"
+INFLATED_COLOR = "#f0962e"
+PROXY_COLOR = "#3371f2"
+GOAL_COLOR = "#1a9c3a"
+#: the campaign figure's two-sided confidence level (Wilson score interval)
+WILSON_Z_95 = 1.959963984540054
+
+
+def _figure(width_in: float, height_in: float) -> Any:
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
+        from matplotlib.figure import Figure  # noqa: PLC0415
+    except ImportError as exc:
+        raise ViewerError(
+            'swqp.plots needs the optional extra "plot" (matplotlib is missing): '
+            'pip install "swqp[plot]"  (or: pip install matplotlib)'
+        ) from exc
+    fig = Figure(figsize=(width_in, height_in), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Any, path: str | Path, dpi: int) -> Path:
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=dpi)
+    return out
+
+
+# --------------------------------------------------------------------- one run
+def _horizontal_directions(count: int) -> np.ndarray:
+    angle = np.linspace(0.0, 2.0 * math.pi, count, endpoint=False)
+    return np.column_stack([np.cos(angle), np.sin(angle), np.zeros(count)])
+
+
+def footprint(obstacle: Any, count: int = 96) -> np.ndarray:
+    """(count + 1, 2) closed outline of the top view (projection on x-y) of a convex set, m.
+
+    The projection of a convex set has, for a horizontal direction u, the support
+    point of the set along u projected: the outline is those points in order.
+    """
+    pts = np.asarray(obstacle.support_point(_horizontal_directions(count)), dtype=float)[:, :2]
+    return np.vstack([pts, pts[:1]])
+
+
+def _sphere_grid(count: int) -> tuple[np.ndarray, tuple[int, int]]:
+    polar = np.linspace(0.0, math.pi, count // 2 + 1)
+    azim = np.linspace(0.0, 2.0 * math.pi, count + 1)
+    p, a = np.meshgrid(polar, azim, indexing="ij")
+    u = np.stack([np.sin(p) * np.cos(a), np.sin(p) * np.sin(a), np.cos(p)], axis=-1)
+    return u.reshape(-1, 3), p.shape
+
+
+def _radial_surface(shape: Any, count: int = 24) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """X, Y, Z grids of the boundary of a set star-shaped about ``reference_point``."""
+    u, grid = _sphere_grid(count)
+    rho = np.asarray(shape.radial(u), dtype=float)
+    pts = np.asarray(shape.reference_point, dtype=float) + rho[:, None] * u
+    return tuple(pts[:, k].reshape(grid) for k in range(3))  # type: ignore[return-value]
+
+
+def _section_grid(
+    shapes: Sequence[Any], height: float, resolution: int = 160
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An x-y grid at z = ``height`` covering the bounding balls of ``shapes``."""
+    lo = np.full(2, np.inf)
+    hi = np.full(2, -np.inf)
+    for s in shapes:
+        center, radius = s.bounding_ball()
+        lo = np.minimum(lo, np.asarray(center)[:2] - radius)
+        hi = np.maximum(hi, np.asarray(center)[:2] + radius)
+    pad = 0.02 * float(np.max(hi - lo))
+    xs = np.linspace(lo[0] - pad, hi[0] + pad, resolution)
+    ys = np.linspace(lo[1] - pad, hi[1] + pad, resolution)
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, height)])
+    return gx, gy, pts
+
+
+def default_world(result: SimResult, scenario: Scenario) -> Any:
+    """The star world of the scenario at t = 0, rebuilt for the run's start.
+
+    The controller excludes the whole arm (points on its link capsules) and its
+    world changes every tick; this rebuild excludes only the recorded start
+    end-effector position and the goal, so it is representative, not identical.
+    Pass the controller's ``cmd.world`` to :func:`plot_run` for the exact one.
+    """
+    from swqp.starworld import StarWorld  # noqa: PLC0415
+
+    if result.ee is None:
+        raise InvalidInputError("the result has no trajectory: simulate with record=True")
+    return StarWorld.build(
+        scenario.inflated_obstacles_at(0.0),
+        robot=result.ee[0],
+        goal=scenario.goal,
+        margin=scenario.margin_m,
+    )
+
+
+def plot_run(
+    result: SimResult,
+    path: str | Path,
+    scenario: Scenario | None = None,
+    world: Any | None = None,
+    title: str | None = None,
+    dpi: int = 120,
+) -> Path:
+    """Write a 2 x 2 figure of one trial to ``path`` (PNG, PDF, SVG by suffix).
+
+    Panels: (a) the end-effector path in 3-D with the obstacles; (b) the top view:
+    path, obstacles' footprints (solid), inflated footprints (dashed), and the
+    proxies' sections through the path's mean height (blue); (c) clearance
+    (robot collision capsules vs uninflated obstacles) over time; (d)
+    end-effector speed over time.
+
+    Args:
+        result: a :class:`SimResult` run with ``record=True``.
+        path: output file.
+        scenario: the scenario that was run, for the obstacles and the goal;
+            ``None``: only the path is drawn.
+        world: a star world to draw (e.g. a ``cmd.world``); ``None`` in
+            ``"starworld"`` mode: :func:`default_world`; in ``"raw"`` mode none.
+        title: figure title; default scenario, mode and outcome.
+        dpi: resolution of raster output.
+
+    Returns:
+        the path written.
+
+    Raises:
+        InvalidInputError: the result has no trajectory.
+        ViewerError: matplotlib is not installed.
+    """
+    if result.ee is None or result.t is None:
+        raise InvalidInputError("plot_run needs the trajectory: simulate with record=True")
+    t = np.asarray(result.t, dtype=float)
+    ee = np.asarray(result.ee, dtype=float)
+    fig = _figure(11.0, 8.5)
+    obstacles = scenario.obstacles_at(0.0) if scenario is not None else []
+    inflated = [o.inflated(scenario.margin_m) for o in obstacles] if scenario else []
+    goal = np.asarray(scenario.goal) if scenario is not None else None
+    if world is None and scenario is not None and result.mode == "starworld":
+        world = default_world(result, scenario)
+    proxies = list(getattr(world, "proxies", ()) or ())
+
+    # (a) 3-D path
+    ax3 = fig.add_subplot(2, 2, 1, projection="3d")
+    for obstacle in obstacles:
+        ax3.plot_surface(*_radial_surface(obstacle), color=OBSTACLE_COLOR, alpha=0.35, lw=0)
+    for proxy in proxies:
+        ax3.plot_wireframe(*_radial_surface(proxy), color=PROXY_COLOR, alpha=0.25, lw=0.5)
+    ax3.plot(*ee.T, color=PATH_COLOR, lw=2.0, label="end-effector")
+    ax3.scatter(*ee[0], color="k", s=20, label="start")
+    if goal is not None:
+        ax3.scatter(*goal, color=GOAL_COLOR, marker="*", s=120, label="goal")
+    if result.obstacle_centers is not None and scenario is not None and scenario.is_dynamic:
+        for k in range(result.obstacle_centers.shape[1]):
+            ax3.plot(*result.obstacle_centers[:, k, :].T, color=OBSTACLE_COLOR, ls=":", lw=1.0)
+    ax3.set_xlabel("x (m)")
+    ax3.set_ylabel("y (m)")
+    ax3.set_zlabel("z (m)")
+    ax3.set_aspect("equal")
+    ax3.legend(loc="upper left", fontsize="small")
+    ax3.set_title("end-effector path")
+
+    # (b) top view
+    ax = fig.add_subplot(2, 2, 2)
+    for k, (obstacle, grown) in enumerate(zip(obstacles, inflated)):
+        fp = footprint(obstacle)
+        ax.fill(fp[:, 0], fp[:, 1], color=OBSTACLE_COLOR, alpha=0.35, lw=0)
+        ax.plot(fp[:, 0], fp[:, 1], color=OBSTACLE_COLOR, lw=1.2, label="obstacle" if k == 0 else None)
+        fi = footprint(grown)
+        ax.plot(fi[:, 0], fi[:, 1], color=INFLATED_COLOR, lw=1.0, ls="--",
+                label="inflated" if k == 0 else None)  # fmt: skip
+    height = float(np.mean(ee[:, 2]))
+    if proxies:
+        gx, gy, pts = _section_grid(proxies, height)
+        for k, proxy in enumerate(proxies):
+            d = np.asarray(proxy.distance(pts), dtype=float).reshape(gx.shape)
+            if np.nanmin(d) < 0.0 < np.nanmax(d):
+                ax.contour(gx, gy, d, levels=[0.0], colors=PROXY_COLOR, linewidths=1.4)
+                ax.plot([], [], color=PROXY_COLOR, label=f"proxy at z = {height:.2f} m" if k == 0 else None)
+    ax.plot(ee[:, 0], ee[:, 1], color=PATH_COLOR, lw=2.0, label="end-effector")
+    ax.plot(*ee[0, :2], "o", color="k", ms=5)
+    if goal is not None:
+        ax.plot(*goal[:2], "*", color=GOAL_COLOR, ms=14, label="goal")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    ax.set_title("top view")
+
+    # (c) clearance
+    ax = fig.add_subplot(2, 2, 3)
+    if result.clearance is not None and np.any(np.isfinite(result.clearance)):
+        clearance = np.asarray(result.clearance, dtype=float)
+        ax.plot(t, clearance * 100.0, color=PATH_COLOR, lw=1.5)
+        ax.axhline(0.0, color=OBSTACLE_COLOR, lw=1.0, label="contact")
+        if scenario is not None and scenario.margin_m > 0:
+            ax.axhline(scenario.margin_m * 100.0, color=INFLATED_COLOR, ls="--", lw=1.0,
+                       label=f"margin {scenario.margin_m * 100:.0f} cm")  # fmt: skip
+        k = int(np.nanargmin(clearance))
+        ax.plot(t[k], clearance[k] * 100.0, "v", color="k",
+                label=f"min {clearance[k] * 100:.1f} cm at {t[k]:.2f} s")  # fmt: skip
+        ax.legend(loc="best", fontsize="small")
+    else:
+        ax.text(0.5, 0.5, "no obstacles", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("clearance (cm)")
+    ax.grid(alpha=0.3)
+    ax.set_title("arm clearance to the obstacles")
+
+    # (d) speed
+    ax = fig.add_subplot(2, 2, 4)
+    if len(t) > 1:
+        dt = np.diff(t)
+        speed = np.linalg.norm(np.diff(ee, axis=0), axis=1) / np.where(dt > 0, dt, np.nan)
+        ax.plot(0.5 * (t[1:] + t[:-1]), speed, color=PATH_COLOR, lw=1.5)
+    if result.time_to_goal is not None:
+        ax.axvline(result.time_to_goal, color=GOAL_COLOR, ls="--", lw=1.0, label="goal reached")
+        ax.legend(loc="best", fontsize="small")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("speed (m/s)")
+    ax.grid(alpha=0.3)
+    ax.set_title("end-effector speed")
+
+    if title is None:
+        outcome = "success" if result.success else f"failure ({result.stop_reason})"
+        title = (
+            f"{result.scenario} ({result.mode}): {outcome}, path ratio {result.path_ratio:.2f}, "
+            f"final error {result.final_error * 100:.1f} cm"
+        )
+    fig.suptitle(title)
+    return _save(fig, path, dpi)
+
+
+# -------------------------------------------------------------------- campaign
+def wilson_interval(successes: int, n: int, z: float = WILSON_Z_95) -> tuple[float, float]:
+    r"""Wilson score interval of a success rate, (lo, hi) in [0, 1].
+
+    .. math::
+
+        \frac{\hat p + z^2/2n \pm z\sqrt{\hat p(1-\hat p)/n + z^2/4n^2}}{1 + z^2/n}
+    """
+    if n <= 0:
+        return 0.0, 1.0
+    p = successes / n
+    denom = 1.0 + z * z / n
+    center = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, center - half), min(1.0, center + half)
+
+
+def plot_campaign(
+    summary_rows: Sequence[Mapping[str, Any]],
+    path: str | Path,
+    title: str = "success rate (Wilson 95% interval)",
+    dpi: int = 120,
+) -> Path:
+    """Write a grouped bar chart of success rates per scenario family and method.
+
+    Args:
+        summary_rows: one mapping per (family, method) with keys ``family``,
+            ``method``, ``successes``, ``n`` and optionally ``lo``, ``hi`` (the
+            interval bounds as rates in [0, 1]; computed with
+            :func:`wilson_interval` when absent).
+        path: output file.
+        title: figure title.
+        dpi: resolution of raster output.
+
+    Returns:
+        the path written.
+
+    Raises:
+        InvalidInputError: no rows, a missing key, or counts that are not
+            ``0 <= successes <= n``, ``n >= 1``.
+        ViewerError: matplotlib is not installed.
+    """
+    if not summary_rows:
+        raise InvalidInputError("plot_campaign needs at least one summary row")
+    families: list[str] = []
+    methods: list[str] = []
+    table: dict[tuple[str, str], tuple[int, int, float, float]] = {}
+    for i, row in enumerate(summary_rows):
+        missing = [key for key in ("family", "method", "successes", "n") if key not in row]
+        if missing:
+            raise InvalidInputError(f"summary row {i} lacks {missing}")
+        family, method = str(row["family"]), str(row["method"])
+        k, n = int(row["successes"]), int(row["n"])
+        if n < 1 or not 0 <= k <= n:
+            raise InvalidInputError(f"summary row {i}: need 0 <= successes <= n, n >= 1")
+        lo, hi = wilson_interval(k, n)
+        lo, hi = float(row.get("lo", lo)), float(row.get("hi", hi))
+        table[(family, method)] = (k, n, lo, hi)
+        if family not in families:
+            families.append(family)
+        if method not in methods:
+            methods.append(method)
+
+    fig = _figure(max(5.0, 1.2 + 0.55 * len(families) * len(methods)), 4.2)
+    ax = fig.add_subplot(1, 1, 1)
+    width = 0.8 / len(methods)
+    x = np.arange(len(families), dtype=float)
+    colors = [f"C{j % 10}" for j in range(len(methods))]
+    for j, method in enumerate(methods):
+        xs, rates, err_lo, err_hi, labels = [], [], [], [], []
+        for i, family in enumerate(families):
+            if (family, method) not in table:
+                continue
+            k, n, lo, hi = table[(family, method)]
+            rate = k / n
+            xs.append(x[i] + (j - (len(methods) - 1) / 2) * width)
+            rates.append(rate)
+            err_lo.append(max(0.0, rate - lo))
+            err_hi.append(max(0.0, hi - rate))
+            labels.append(f"{k}/{n}")
+        bars = ax.bar(xs, rates, width * 0.92, color=colors[j], label=method,
+                      yerr=[err_lo, err_hi], capsize=3, ecolor="k")  # fmt: skip
+        for bar, label, rate, up in zip(bars, labels, rates, err_hi):
+            ax.annotate(label, (bar.get_x() + bar.get_width() / 2, rate + up + 0.01),
+                        ha="center", va="bottom", fontsize="x-small")  # fmt: skip
+    ax.set_xticks(x, families)
+    ax.set_ylim(0.0, 1.1)
+    ax.set_ylabel("success rate")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="small")
+    ax.set_title(title)
+    return _save(fig, path, dpi)

@@ -1,0 +1,103 @@
+r"""Proof-carrying reuse of proxies between ticks (temporal coherence, DESIGN 1 and 3.1).
+
+A star-hull proxy of a cluster depends on the members (their shapes and the
+gap-aware reductions of their inflation), on the kernel ball and on the excluded
+points only through the *separating faces* of :mod:`swqp.starworld.kernel`. When the
+members of a cluster are the same values as in the previous build, the previous
+proxy is still a valid proxy for this build if every excluded point outside the
+members is strictly outside its stored polytopes: the stored pieces
+:math:`P_i \supseteq \mathrm{CH}(O_i \cup K)` then keep every such :math:`\bar x`
+out of the exact pieces too, which *is* the admissibility of K (DESIGN 3.1); members
+inside, star-shapedness and the kernel do not depend on the excluded points.
+Points inside some members but not all of them are certified again with the
+shadow-clearance bound of the kernel ball. The motion slack this allows is
+therefore implicit and exact: a robot point may move anywhere outside the stored
+polytopes. A cluster with a moved member is rebuilt (with its previous kernel
+centre as the first candidate, see :class:`~swqp.starworld.world.KernelMemory`).
+
+The pairwise disjointness results of proxies are kept with the proxies: a pair of
+reused proxies is not tested again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from swqp.starworld.hull import Proxy
+
+
+@dataclass(frozen=True)
+class CachedProxy:
+    """One proxy of a previous build and what it was built from.
+
+    Attributes:
+        keys: value keys of the members (:meth:`ObstacleTable.value_key`).
+        shrink: the members' inflation reductions, m, bit-for-bit.
+        proxy: the proxy.
+        kernel: the builder's kernel record (centre, radius, certificates, side).
+    """
+
+    keys: tuple[object, ...]
+    shrink: tuple[float, ...]
+    proxy: Proxy
+    kernel: object
+
+
+class ProxyCache:
+    """Proxies and pair tests of the previous build, for :class:`StarWorldUpdater`.
+
+    Each build reads the entries of the previous build and writes the ones it uses
+    or makes; :meth:`advance` then drops everything the last build did not touch, so
+    the cache never grows beyond one build's proxies.
+
+    Attributes:
+        hits: proxies reused since the last :meth:`clear`.
+        misses: lookups that had to build (or whose certificate failed).
+    """
+
+    def __init__(self) -> None:
+        self._entries: dict[tuple[frozenset[int], bool], CachedProxy] = {}
+        self._next: dict[tuple[frozenset[int], bool], CachedProxy] = {}
+        self._pairs: dict[tuple[int, int], tuple[Proxy, Proxy, bool]] = {}
+        self._next_pairs: dict[tuple[int, int], tuple[Proxy, Proxy, bool]] = {}
+        self.hits = 0
+        self.misses = 0
+
+    def clear(self) -> None:
+        """Forget everything."""
+        self.__init__()  # type: ignore[misc]
+
+    def lookup(
+        self, cluster: frozenset[int], restricted: bool, keys: tuple[object, ...], shrink: tuple
+    ) -> CachedProxy | None:
+        """The previous entry of ``cluster`` if its members are the same values, else ``None``."""
+        entry = self._entries.get((cluster, restricted))
+        if entry is None or None in keys or entry.keys != keys or entry.shrink != shrink:
+            return None
+        return entry
+
+    def store(self, cluster: frozenset[int], restricted: bool, entry: CachedProxy) -> None:
+        """Keep ``entry`` for the next build."""
+        self._next[(cluster, restricted)] = entry
+
+    def pair(self, pa: Proxy, pb: Proxy) -> bool | None:
+        """The stored intersection result of two proxy objects, or ``None``."""
+        key = (id(pa), id(pb))
+        hit = self._pairs.get(key) or self._next_pairs.get(key)
+        if hit is None or hit[0] is not pa or hit[1] is not pb:
+            return None
+        self._next_pairs[key] = hit
+        return hit[2]
+
+    def store_pair(self, pa: Proxy, pb: Proxy, value: bool) -> None:
+        """Keep the intersection result of two proxies (held, so the ids stay unique)."""
+        self._next_pairs[(id(pa), id(pb))] = (pa, pb, value)
+
+    def advance(self) -> None:
+        """End of a build: keep only what it used or made."""
+        self._entries, self._next = self._next, {}
+        live = {id(e.proxy) for e in self._entries.values()}
+        self._pairs = {
+            k: v for k, v in self._next_pairs.items() if k[0] in live and k[1] in live
+        }
+        self._next_pairs = {}
