@@ -235,3 +235,21 @@ def test_batched_distance_rows_match_point_jacobians(panda):
             )
             rate = (moved.distance[same[0]] - pairs.distance[k]) / 1.0
             assert abs(rate - fast.matrix[k] @ dq) < 1e-9
+
+
+def test_urdf_robot_through_pinocchio_gives_the_same_commands(panda):
+    """The controller is robot-agnostic: Pinocchio's URDF Panda matches the MJCF one."""
+    urdf = swqp.UrdfRobot.panda_from_example_robot_data()
+    q = panda.q_nominal.copy()
+    panda.forward(q)
+    x = panda.ee_position()
+    obstacles = [Sphere(x + np.array([0.05, 0.2, 0.0]), 0.06)]
+    goal = x + np.array([0.0, 0.35, 0.0])
+    a = Controller(panda, mode="raw")
+    b = Controller(urdf, mode="raw")
+    for _ in range(30):
+        ca = a.step(q, goal, obstacles, DT)
+        cb = b.step(q, goal, obstacles, DT)
+        assert ca.active_pairs == cb.active_pairs
+        assert np.allclose(ca.qdot, cb.qdot, atol=1e-5)
+        q = q + ca.qdot * DT

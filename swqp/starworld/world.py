@@ -48,6 +48,7 @@ from scipy.optimize import linprog
 from swqp._validation import as_points, as_vector
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
+from swqp.starworld.cache import CachedProxy, ProxyCache
 from swqp.starworld.directions import DirectionSet, direction_set
 from swqp.starworld.hull import Proxy
 from swqp.starworld.kernel import _perpendicular, kernel_points, shadow_clearance
@@ -149,6 +150,7 @@ class StarWorld:
         goal: np.ndarray | None = None,
         params: StarWorldParams | None = None,
         memory: dict[frozenset[int], KernelMemory] | None = None,
+        cache: ProxyCache | None = None,
         **kwargs: object,
     ) -> StarWorld:
         """Reshape ``obstacles`` (already inflated) into a disjoint star world.
@@ -160,6 +162,8 @@ class StarWorld:
             goal: (n,) goal, m.
             params: :class:`StarWorldParams`; keyword arguments override fields.
             memory: the previous world's :attr:`memory` (temporal coherence).
+            cache: proxies of the previous build to reuse where still certified
+                (:mod:`swqp.starworld.cache`); it is updated in place.
         """
         p = params or StarWorldParams()
         if kwargs:
@@ -167,7 +171,10 @@ class StarWorld:
                 p = replace(p, **kwargs)  # type: ignore[arg-type]
             except TypeError as exc:
                 raise InvalidInputError(f"unknown StarWorld parameter: {exc}") from exc
-        return _Builder(list(obstacles), robot, goal, p, memory or {}).run()
+        world = _Builder(list(obstacles), robot, goal, p, memory or {}, cache).run()
+        if cache is not None:
+            cache.advance()
+        return world
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         """(m,) True for points inside any proxy."""
@@ -184,7 +191,9 @@ class StarWorldUpdater:
     Each cluster remembers its kernel centre and circumvention side (keyed by its
     member set); the next build keeps that centre while it is still admissible and
     penalises kernels on the other side, so the robot does not switch the side it
-    goes around an obstacle mid-motion.
+    goes around an obstacle mid-motion. A cluster whose members did not change
+    keeps its whole proxy while the excluded points stay outside it
+    (:class:`~swqp.starworld.cache.ProxyCache`).
 
     Args:
         params: :class:`StarWorldParams`; keyword arguments override fields (e.g.
@@ -195,11 +204,13 @@ class StarWorldUpdater:
         p = params or StarWorldParams()
         self.params = replace(p, **kwargs) if kwargs else p  # type: ignore[arg-type]
         self._memory: dict[frozenset[int], KernelMemory] = {}
+        self.cache = ProxyCache()
         self.world: StarWorld | None = None
 
     def reset(self) -> None:
         """Forget the previous star world."""
         self._memory = {}
+        self.cache.clear()
         self.world = None
 
     def update(
@@ -208,9 +219,18 @@ class StarWorldUpdater:
         robot: np.ndarray | None = None,
         goal: np.ndarray | None = None,
     ) -> StarWorld:
-        """Build the star world of this tick (see :meth:`StarWorld.build`)."""
+        """Build the star world of this tick (see :meth:`StarWorld.build`).
+
+        Clusters whose members did not change keep their previous proxy while every
+        excluded point stays outside it (:mod:`swqp.starworld.cache`).
+        """
         world = StarWorld.build(
-            obstacles, robot=robot, goal=goal, params=self.params, memory=self._memory
+            obstacles,
+            robot=robot,
+            goal=goal,
+            params=self.params,
+            memory=self._memory,
+            cache=self.cache,
         )
         self._memory = dict(world.memory)
         self.world = world
@@ -259,6 +279,7 @@ class _Builder:
         goal: np.ndarray | None,
         params: StarWorldParams,
         memory: dict[frozenset[int], KernelMemory],
+        reuse: ProxyCache | None = None,
     ) -> None:
         if not all(isinstance(o, Obstacle) for o in obstacles):
             raise InvalidInputError("StarWorld.build expects swqp obstacles (Sphere, Box, ...)")
@@ -267,6 +288,7 @@ class _Builder:
             raise InvalidInputError(f"obstacles mix dimensions {sorted(dims)}; use one of 2 or 3")
         self.params = params
         self.memory = memory
+        self.reuse = reuse
         dim = dims.pop() if dims else None
         if dim is None:
             ref = robot if robot is not None else goal
@@ -285,15 +307,14 @@ class _Builder:
         self.excluded = np.vstack(pts) if pts else np.zeros((0, dim))
         self.dirs: DirectionSet = direction_set(dim, params.direction_count)
         self.table = ObstacleTable(obstacles, self.dirs)
+        self.table.bind_excluded(self.excluded)
         self.notes: list[str] = []
         self._cache: dict[tuple[frozenset[int], bool], Proxy | None] = {}
         self._kernels: dict[frozenset[int], _Kernel] = {}
         self._sep: dict[tuple[int, int], float] = {}
-        self._inside = (
-            self.table.signed_distance(range(len(self.table)), self.excluded) <= 0.0
-            if len(self.table)
-            else np.zeros((0, self.excluded.shape[0]), dtype=bool)
-        )
+        self._inside = self.table.inside
+        self._keys: dict[int, tuple[object, ...] | None] = {}
+        self._perps: np.ndarray | None = None
 
     # ----------------------------------------------------------- obstacle pairs
     def _candidate_pairs(self) -> list[tuple[int, int]]:
