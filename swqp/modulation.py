@@ -478,6 +478,8 @@ class _Obstacles:
                     raise InvalidInputError("an obstacle returned a non-finite gamma or velocity")
         else:
             self.gamma = np.empty(0)
+            self._rel = np.empty((0, dim))
+            self._dist = np.empty(0)
 
     @staticmethod
     def _stack(rows: list[np.ndarray], dim: int) -> np.ndarray:

@@ -375,7 +375,7 @@ def simulate(
             label=f"{scenario.name} ({mode})",
             start=x0,
             goal=goal,
-            points=np.array([o.center for o, _ in scenario.obstacles]).reshape(-1, 3),
+            points=data.xpos[1:],  # arm at the start pose and obstacles
         )
     cmd: Any = None
     wall_start = time.perf_counter()

@@ -125,7 +125,7 @@ class VideoOptions:
     show_trace: bool = True
     show_text: bool = True
     trace_spacing_m: float = 0.005
-    trace_width_px: float = 3.0
+    trace_width_px: float = 4.0
     shadows: bool = False
     azimuth_deg: float | None = None
     elevation_deg: float | None = None

@@ -253,3 +253,36 @@ def test_urdf_robot_through_pinocchio_gives_the_same_commands(panda):
         assert ca.active_pairs == cb.active_pairs
         assert np.allclose(ca.qdot, cb.qdot, atol=1e-5)
         q = q + ca.qdot * DT
+
+
+def test_stagnation_is_reported_when_no_progress_is_possible(panda):
+    """A goal behind a sphere that encloses it cannot be reached: the status says so."""
+    cfg = ControllerConfig(stagnation_time_s=1.0)
+    ctrl = Controller(panda, mode="raw", config=cfg)
+    q = panda.q_nominal.copy()
+    panda.forward(q)
+    x = panda.ee_position()
+    goal = x + np.array([0.0, 0.3, 0.0])
+    cage = [Sphere(goal, 0.12)]  # the goal is inside the obstacle
+    statuses = []
+    for _ in range(300):
+        cmd = ctrl.step(q, goal, cage, DT)
+        statuses.append(cmd.status)
+        q = q + cmd.qdot * DT
+    assert "stagnation" in statuses[-50:]
+    assert "stagnation" not in statuses[:50], "not while it is still making progress"
+
+
+def test_starworld_mode_bounds_the_field_by_the_reachable_workspace(panda):
+    ctrl = Controller(panda, mode="starworld")
+    raw = Controller(panda, mode="raw")
+    q = np.array([0.0, 0.9, 0.0, -0.6, 0.0, 1.5, 0.785])  # stretched: EE 0.76 m from the shoulder
+    panda.forward(q)
+    x = panda.ee_position()
+    far = x + np.array([0.5, 0.0, 0.0])  # out of reach
+    outward = (x - panda.workspace_center) / np.linalg.norm(x - panda.workspace_center)
+    bounded = ctrl.step(q, far, [], DT).ee_velocity
+    free = raw.step(q, far, [], DT).ee_velocity
+    assert np.all(np.isfinite(bounded))
+    # near the boundary the field no longer drives the end-effector straight out
+    assert bounded @ outward < 0.5 * (free @ outward)

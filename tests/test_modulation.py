@@ -554,3 +554,14 @@ def test_bad_params_and_boundary_raise() -> None:
         WorkspaceBoundary([0.0, 0.0, 0.0], axes=[1.0, -1.0, 1.0])
     with pytest.raises(InvalidInputError):
         modulate([0.0, 0.0], [1.0, 0.0], [], boundary=WorkspaceBoundary([0.0, 0.0, 0.0], 1.0))
+
+
+def test_boundary_alone_without_obstacles_modulates():
+    """Regression: an active workspace boundary with an empty obstacle list."""
+    from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
+
+    boundary = WorkspaceBoundary(np.zeros(3), radius=1.0)
+    x = np.array([0.8, 0.0, 0.0])
+    result = modulate(x, np.array([2.0, 0.0, 0.0]), [], ModulationParams(), boundary=boundary)
+    assert np.all(np.isfinite(result.velocity))
+    assert result.velocity[0] < result.nominal[0]

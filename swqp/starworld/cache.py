@@ -97,7 +97,5 @@ class ProxyCache:
         """End of a build: keep only what it used or made."""
         self._entries, self._next = self._next, {}
         live = {id(e.proxy) for e in self._entries.values()}
-        self._pairs = {
-            k: v for k, v in self._next_pairs.items() if k[0] in live and k[1] in live
-        }
+        self._pairs = {k: v for k, v in self._next_pairs.items() if k[0] in live and k[1] in live}
         self._next_pairs = {}

@@ -517,17 +517,75 @@ class _Builder:
             self._cache[key] = self._build_proxy(cluster, restricted)
         return self._cache[key]
 
+    def _value_key(self, index: int) -> tuple[object, ...] | None:
+        if index not in self._keys:
+            self._keys[index] = self.table.value_key(index)
+        return self._keys[index]
+
     def _build_proxy(self, cluster: frozenset[int], restricted: bool) -> Proxy | None:
         members = np.array(sorted(cluster), dtype=int)
+        reuse = self.reuse
+        if reuse is None:
+            return self._fresh_proxy(members, cluster, restricted)
+        keys = tuple(self._value_key(int(m)) for m in members)
+        shrink = tuple(float(self.table.shrink[m]) for m in members)
+        entry = reuse.lookup(cluster, restricted, keys, shrink)
+        if entry is not None and self._still_certified(members, entry):
+            reuse.hits += 1
+            reuse.store(cluster, restricted, entry)
+            self._kernels[cluster] = entry.kernel  # type: ignore[assignment]
+            return entry.proxy
+        reuse.misses += 1
+        proxy = self._fresh_proxy(members, cluster, restricted)
+        if proxy is not None:
+            reuse.store(
+                cluster, restricted, CachedProxy(keys, shrink, proxy, self._kernels[cluster])
+            )
+        return proxy
+
+    def _still_certified(self, members: np.ndarray, entry: CachedProxy) -> bool:
+        """Whether a previous proxy of the same member values is valid for these points.
+
+        Excluded points outside every member must be strictly outside the stored
+        polytopes (this implies that the kernel is admissible for them, see
+        :mod:`swqp.starworld.cache`); points inside some members only are certified
+        again by the shadow clearance of the kernel ball, as in :meth:`_select_kernel`.
+        """
+        proxy = entry.proxy
+        if proxy.is_exact or not self.excluded.shape[0]:
+            return True
+        inside = self._inside[members]
+        some = np.any(inside, axis=0)
+        free = ~some
+        if np.any(free) and np.any(proxy.distance(self.excluded[free]) <= 0.0):
+            return False
+        partial = some & ~np.all(inside, axis=0)
+        if np.any(partial):
+            kernel = entry.kernel
+            assert isinstance(kernel, _Kernel)
+            sc = shadow_clearance(
+                self.table, members, self.excluded[partial], kernel.center[None, :], False
+            )
+            if float(np.min(sc.clearance)) < 2.0 * kernel.radius:
+                return False
+        return True
+
+    def _fresh_proxy(
+        self, members: np.ndarray, cluster: frozenset[int], restricted: bool
+    ) -> Proxy | None:
         t = self.table
         if members.size == 1 and t.shrink[members[0]] == 0.0:
             i = int(members[0])
             obstacle = t.obstacles[i]
-            depth = -float(t.signed_distance([i], obstacle.center[None, :])[0, 0])
+            center = np.array(obstacle.center, dtype=float)
+            if t.is_sphere[i]:
+                depth = float(t.sphere_radius[i])
+            else:
+                depth = -float(t.signed_distance([i], center[None, :])[0, 0])
             radius = min(self.params.kernel_radius_m, 0.5 * max(depth, 0.0))
-            kernel = kernel_points(np.array(obstacle.center, dtype=float), max(radius, 1e-9))
+            kernel = kernel_points(center, max(radius, 1e-9))
             self._kernels[cluster] = _Kernel(
-                np.array(obstacle.center, dtype=float),
+                center,
                 radius,
                 np.zeros((1, 0, self.dim)),
                 np.zeros((1, 0), bool),
@@ -552,38 +610,42 @@ class _Builder:
         t = self.table
         dim = self.dim
         base = self.dirs.directions
+        P = members.size
         K = kernel_points(kernel.center, kernel.radius)
-        pieces_A = []
-        pieces_b = []
-        exact_radius = kernel.radius
-        KT = K.T
-        for row, i in enumerate(members):
-            obstacle = t.obstacles[int(i)]
-            rot = getattr(obstacle, "rotation", None)
-            axes = (
-                np.asarray(rot, dtype=float).T
-                if rot is not None and np.shape(rot) == (dim, dim)
-                else np.eye(dim)
+        # per piece: body axes (boxes get their own faces), the cap toward the kernel
+        # and one separating face per excluded point (the kernel certificates)
+        axes = np.broadcast_to(np.eye(dim), (P, dim, dim)).copy()
+        for row in np.flatnonzero(~t.is_sphere[members]):
+            rot = getattr(t.obstacles[int(members[row])], "rotation", None)
+            if rot is not None and np.shape(rot) == (dim, dim):
+                axes[row] = np.asarray(rot, dtype=float).T
+        to_kernel = kernel.center - t.centers[members]  # (P, n)
+        nk = np.sqrt(np.einsum("pn,pn->p", to_kernel, to_kernel))
+        tip = np.where(
+            (nk > 1e-12)[:, None], to_kernel / np.where(nk > 1e-12, nk, 1.0)[:, None], base[0]
+        )
+        seps = np.where(kernel.valid[..., None], kernel.separators, base[0])  # (P, q, n)
+        extra = np.concatenate([axes, -axes, tip[:, None, :], seps], axis=1)  # (P, E, n)
+        h_extra = np.empty(extra.shape[:2])
+        sph = t.is_sphere[members]
+        if np.any(sph):
+            idx = members[sph]
+            h_extra[sph] = (
+                np.einsum("pen,pn->pe", extra[sph], t.centers[idx]) + t.sphere_radius[idx][:, None]
             )
-            to_kernel = kernel.center - t.centers[i]
-            nk = float(np.sqrt(to_kernel @ to_kernel))
-            tip = (to_kernel / nk)[None, :] if nk > 1e-12 else base[:1]
-            seps = np.where(kernel.valid[row][:, None], kernel.separators[row], base[0])
-            extra = np.vstack([axes, -axes, tip, seps])
-            if t.is_sphere[i]:
-                h_extra = extra @ t.centers[i] + t.sphere_radius[i]
-            else:
-                h_extra = t.support_of(int(i), extra)
-            A = np.vstack([base, extra])
-            h = np.concatenate([t.support[i], h_extra]) - t.shrink[i]
-            b = np.maximum(h, np.max(A @ KT, axis=1))
-            pieces_A.append(A)
-            pieces_b.append(b)
-            exact_radius = max(exact_radius, nk + t.radii[i] + kernel.radius)
+        for row in np.flatnonzero(~sph):
+            h_extra[row] = t.support_of(int(members[row]), extra[row])
+        shrink = t.shrink[members][:, None]
+        # b = max(h_O - shrink, max_k a.k): the support values of CH(O_i ∪ K) (hull.py)
+        b_base = np.maximum(t.support[members] - shrink, np.max(base @ K.T, axis=1)[None, :])
+        b_extra = np.maximum(h_extra - shrink, np.max(extra @ K.T, axis=2))
+        A = np.concatenate([np.broadcast_to(base, (P,) + base.shape), extra], axis=1)
+        b = np.concatenate([b_base, b_extra], axis=1)
+        exact_radius = max(kernel.radius, float(np.max(nk + t.radii[members] + kernel.radius)))
         return Proxy.star_hull(
             members=tuple(int(m) for m in members),
-            A=np.stack(pieces_A),
-            b=np.stack(pieces_b),
+            A=A,
+            b=b,
             base_count=base.shape[0],
             kernel=K,
             member_velocities=t.velocities[members],
@@ -607,13 +669,17 @@ class _Builder:
         return self.ee, a / length
 
     def _perpendiculars(self, axis: np.ndarray) -> np.ndarray:
+        if self._perps is not None:
+            return self._perps  # one robot-goal axis per build
         if self.dim == 2:
             e = np.array([-axis[1], axis[0]])
-            return np.stack([e, -e])
-        e1 = _perpendicular(axis[None, :])[0]
-        e2 = np.cross(axis, e1)
-        ang = 2 * np.pi * np.arange(8) / 8
-        return np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2
+            self._perps = np.stack([e, -e])
+        else:
+            e1 = _perpendicular(axis[None, :])[0]
+            e2 = np.cross(axis, e1)
+            ang = 2 * np.pi * np.arange(8) / 8
+            self._perps = np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2
+        return self._perps
 
     def _lens_points(self, members: np.ndarray) -> np.ndarray:
         """(k, n) points between intersecting members: middle of the overlap on the centre line."""
@@ -644,7 +710,12 @@ class _Builder:
     def _ray_depth_exit(
         self, members: np.ndarray, origin: np.ndarray, dirs: np.ndarray, depth: float
     ) -> np.ndarray:
-        """(d,) largest s >= 0 with origin + s e at least ``depth`` inside every member."""
+        """(d,) s >= 0 with origin + s e about ``depth`` inside every member.
+
+        Exact for spheres; for other shapes the exit of the members' support
+        polytopes on the shared directions (an outer bound). The result only places
+        candidate kernels, which are certified afterwards.
+        """
         t = self.table
         s_max = np.full(dirs.shape[0], np.inf)
         sph = t.is_sphere[members]
@@ -658,40 +729,88 @@ class _Builder:
             s_max = np.minimum(s_max, np.min(s_sph, axis=1))
         gen = members[~sph]
         if gen.size:
-            lo = np.zeros(dirs.shape[0])
-            hi = np.full(dirs.shape[0], 2.0 * float(np.max(t.radii[gen])))
-            for _ in range(10):
-                mid = 0.5 * (lo + hi)
-                ok = np.max(self._member_depth(gen, origin + mid[:, None] * dirs), axis=0) <= -depth
-                lo = np.where(ok, mid, lo)
-                hi = np.where(ok, hi, mid)
-            s_max = np.minimum(s_max, lo)
+            a = self.dirs.directions
+            slack = t.support[gen] - t.shrink[gen][:, None] - depth - (a @ origin)[None, :]
+            ae = dirs @ a.T  # (d, D)
+            pos = ae > 1e-12
+            ratio = np.where(pos[None], slack[:, None, :] / np.where(pos, ae, 1.0)[None], np.inf)
+            s_max = np.minimum(s_max, np.min(ratio, axis=(0, 2)))
         return np.maximum(s_max, 0.0)
+
+    def _cluster_side(
+        self,
+        members: np.ndarray,
+        centroid: np.ndarray,
+        prev_side: np.ndarray | None,
+        frame: tuple[np.ndarray, np.ndarray],
+    ) -> np.ndarray:
+        """Unit side of the robot-goal axis the kernel goes to (paper, Sec. V)."""
+        p = self.params
+        t = self.table
+        origin, axis = frame
+        perps = self._perpendiculars(axis)
+        if prev_side is not None and np.linalg.norm(prev_side) > 0:
+            ps = prev_side - axis * float(prev_side @ axis)
+            nps = float(np.linalg.norm(ps))
+            if nps > 1e-9:
+                return ps / nps
+        # how far the cluster reaches to each side of the axis: the kernel goes to
+        # the far side, so that the robot takes the short detour
+        foot = origin + axis * float((centroid - origin) @ axis)
+        centers = t.centers[members]
+        h_side = np.empty((members.size, perps.shape[0]))
+        sph = t.is_sphere[members]
+        h_side[sph] = centers[sph] @ perps.T + t.sphere_radius[members[sph]][:, None]
+        for r in np.flatnonzero(~sph):
+            h_side[r] = t.support_of(int(members[r]), perps)
+        extent = np.max(h_side - t.shrink[members][:, None], axis=0) - perps @ foot
+        if p.preferred_side is not None:
+            extent = extent + 1e-6 * (perps @ np.asarray(p.preferred_side, dtype=float))
+        return perps[int(np.argmax(extent - 1e-9 * np.arange(perps.shape[0])))]
+
+    def _kernel_radii(
+        self, members: np.ndarray, cand: np.ndarray, with_directions: bool
+    ) -> tuple[np.ndarray, np.ndarray, object]:
+        """Certified radii rho (c,), member depths (P, c) and the shadow certificates."""
+        p = self.params
+        rho_t = p.kernel_radius_m
+        sc = None
+        if self.excluded.shape[0]:
+            sc = shadow_clearance(self.table, members, self.excluded, cand, with_directions)
+            clearance = np.min(sc.clearance, axis=(0, 1))
+        else:
+            clearance = np.full(cand.shape[0], np.inf)
+        depth = self._member_depth(members, cand)
+        worst = np.max(depth, axis=0)
+        rho = np.minimum(rho_t, 0.5 * clearance)
+        rho = np.where(worst < 0.0, np.minimum(rho, np.maximum(-worst, 0.25 * rho_t)), rho)
+        return rho, depth, sc
+
+    def _kernel_at(
+        self, members: np.ndarray, cand: np.ndarray, w: int, rho: np.ndarray, sc: object
+    ) -> _Kernel:
+        q = self.excluded.shape[0]
+        if sc is None:
+            seps = np.zeros((members.size, q, self.dim))
+            valid = np.zeros((members.size, q), dtype=bool)
+        else:
+            seps = -sc.direction[:, :, w, :]  # type: ignore[attr-defined]
+            valid = sc.valid  # type: ignore[attr-defined]
+        return _Kernel(cand[w].copy(), float(rho[w]), seps, valid, np.zeros(self.dim))
 
     def _select_kernel(
         self, members: np.ndarray, cluster: frozenset[int], restricted: bool
     ) -> _Kernel | None:
-        """Candidate search of DESIGN 3.1, scored; the winner's ball is certified."""
+        """Candidate search of DESIGN 3.1, scored; the winner's ball is certified.
+
+        A remembered kernel centre that is still admissible is kept without a search
+        (it would win any search: temporal coherence).
+        """
         p = self.params
         t = self.table
         centers = t.centers[members]
         centroid = centers.mean(axis=0)
-        radius_c = float(np.max(np.linalg.norm(centers - centroid, axis=1) + t.radii[members]))
         rho_t = p.kernel_radius_m
-        lens = self._lens_points(members)
-
-        # deepest common point: averaged projections onto the members eroded by rho_t
-        y = lens.mean(axis=0) if lens.size else centroid.copy()
-        for _ in range(12 if members.size > 1 else 0):
-            depth = self._member_depth(members, y[None, :])[:, 0]
-            viol = np.flatnonzero(depth + rho_t > 0.0)
-            if viol.size == 0:
-                break
-            steps = [(depth[r] + rho_t) * t.normal(int(members[r]), y[None, :])[0] for r in viol]
-            y = y - np.mean(steps, axis=0)
-        common = y
-
-        cands = [common[None, :], lens, centers]
         mem = self.memory.get(cluster)
         prev_side = None
         if mem is None:
@@ -702,31 +821,37 @@ class _Builder:
                     best_overlap, prev_side = overlap, value.side
         else:
             prev_side = mem.side
-            cands.insert(0, mem.center[None, :])
-
         frame = self._axis_frame()
         side = None
         if frame is not None and not restricted:
-            origin, axis = frame
-            perps = self._perpendiculars(axis)
-            foot = origin + axis * float((centroid - origin) @ axis)
-            if prev_side is not None and np.linalg.norm(prev_side) > 0:
-                ps = prev_side - axis * float(prev_side @ axis)
-                side = ps / np.linalg.norm(ps) if np.linalg.norm(ps) > 1e-9 else None
-            if side is None:
-                # how far the cluster reaches to each side of the axis: the kernel goes to
-                # the far side, so that the robot takes the short detour (paper, Sec. V)
-                h_side = np.empty((members.size, perps.shape[0]))
-                sph = t.is_sphere[members]
-                h_side[sph] = centers[sph] @ perps.T + t.sphere_radius[members[sph]][:, None]
-                for r in np.flatnonzero(~sph):
-                    h_side[r] = t.support_of(int(members[r]), perps)
-                extent = np.max(h_side - t.shrink[members][:, None], axis=0) - perps @ foot
-                if p.preferred_side is not None:
-                    extent = extent + 1e-6 * (perps @ np.asarray(p.preferred_side, dtype=float))
-                side = perps[int(np.argmax(extent - 1e-9 * np.arange(perps.shape[0])))]
+            side = self._cluster_side(members, centroid, prev_side, frame)
+        side_vec = side if side is not None else np.zeros(self.dim)
+
+        if mem is not None:
+            prev = mem.center[None, :]
+            rho, _, sc = self._kernel_radii(members, prev, True)
+            if rho[0] >= p.min_kernel_radius_m:
+                kernel = self._kernel_at(members, prev, 0, rho, sc)
+                kernel.side = side_vec
+                return kernel
+
+        radius_c = float(np.max(np.linalg.norm(centers - centroid, axis=1) + t.radii[members]))
+        lens = self._lens_points(members)
+        # deepest common point: averaged projections onto the members eroded by rho_t
+        y = lens.mean(axis=0) if lens.size else centroid.copy()
+        for _ in range(12 if members.size > 1 else 0):
+            depth = self._member_depth(members, y[None, :])[:, 0]
+            viol = np.flatnonzero(depth + rho_t > 0.0)
+            if viol.size == 0:
+                break
+            steps = (depth[viol] + rho_t)[:, None] * self._member_normals(members[viol], y)
+            y = y - np.mean(steps, axis=0)
+        common = y
+
+        cands = [common[None, :], lens, centers]
+        if side is not None:
             # pushes inside the common intersection, then outside it (hull growth)
-            dirs = np.vstack([side[None, :], perps])
+            dirs = np.vstack([side[None, :], self._perpendiculars(frame[1])])  # type: ignore[index]
             if np.max(self._member_depth(members, common[None, :])) < -p.min_kernel_radius_m:
                 reach = self._ray_depth_exit(members, common, dirs, rho_t)
                 cands.append(common + 0.85 * reach[:, None] * dirs)
@@ -735,24 +860,13 @@ class _Builder:
         cand = np.vstack(cands)
 
         # certification: clearance from every (member, excluded point) shadow
-        q = self.excluded.shape[0]
-        if q:
-            clearance = np.min(
-                shadow_clearance(t, members, self.excluded, cand, False).clearance, axis=(0, 1)
-            )
-        else:
-            clearance = np.full(cand.shape[0], np.inf)
-        depth = self._member_depth(members, cand)
-        worst = np.max(depth, axis=0)
-        rho = np.minimum(rho_t, 0.5 * clearance)
-        rho = np.where(worst < 0.0, np.minimum(rho, np.maximum(-worst, 0.25 * rho_t)), rho)
+        rho, depth, sc = self._kernel_radii(members, cand, True)
         ok = rho >= p.min_kernel_radius_m
         if not np.any(ok):
             return None
         cost = np.sum(np.maximum(depth + rho[None, :], 0.0), axis=0)  # hull growth, m
-        side_vec = np.zeros(self.dim)
-        if frame is not None and not restricted and side is not None:
-            origin, axis = frame
+        if side is not None:
+            origin, axis = frame  # type: ignore[misc]
             seg_len = float(np.linalg.norm(self.goal - origin))
             rel = cand - origin
             along = np.clip(rel @ axis, 0.0, seg_len)
@@ -761,24 +875,27 @@ class _Builder:
             cost += p.axis_weight * radius_c * np.maximum(0.0, 1.0 - d_axis / off)
             lateral = rel - (rel @ axis)[:, None] * axis
             cost += p.side_weight * np.maximum(0.0, -(lateral @ side))
-            side_vec = side
-        if mem is not None and ok[0]:
-            cost[0] = -np.inf  # keep the previous centre while it is admissible
         cost += 1e-6 * np.linalg.norm(cand - common, axis=1)  # deterministic tie-break
         cost = np.where(ok, cost, np.inf)
         w = int(np.argmin(cost))
-        seps = np.zeros((members.size, q, self.dim))
-        valid = np.zeros((members.size, q), dtype=bool)
-        if q:
-            sc = shadow_clearance(t, members, self.excluded, cand[w : w + 1], True)
-            seps = -sc.direction[:, :, 0, :]
-            valid = sc.valid
-            rho_w = min(float(rho[w]), 0.5 * float(np.min(sc.clearance)))
-            if rho_w < p.min_kernel_radius_m:
-                return None
-        else:
-            rho_w = float(rho[w])
-        return _Kernel(cand[w].copy(), rho_w, seps, valid, side_vec)
+        kernel = self._kernel_at(members, cand, w, rho, sc)
+        kernel.side = side_vec
+        return kernel
+
+    def _member_normals(self, members: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(k, n) outward normals of the members at the point y (n,)."""
+        t = self.table
+        out = np.empty((members.size, self.dim))
+        sph = t.is_sphere[members]
+        if np.any(sph):
+            diff = y - t.centers[members[sph]]
+            norm = np.linalg.norm(diff, axis=1, keepdims=True)
+            unit = diff / np.where(norm > 1e-15, norm, 1.0)
+            unit[norm[:, 0] <= 1e-15] = np.eye(self.dim)[0]
+            out[sph] = unit
+        for r in np.flatnonzero(~sph):
+            out[r] = t.normal(int(members[r]), y[None, :])[0]
+        return out
 
 
 def _proxies_intersect(pa: Proxy, pb: Proxy, dirs: DirectionSet) -> bool:

@@ -1,0 +1,105 @@
+"""Per-run and campaign figures (``swqp.plots``, extra ``plot``)."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+import swqp
+from swqp.errors import InvalidInputError, ViewerError
+from swqp.motion import LinearMotion
+from swqp.plots import footprint, plot_campaign, plot_run, wilson_interval
+from swqp.scenario import load_scenario
+from swqp.simulation import simulate
+
+pytest.importorskip("matplotlib", reason="needs the extra swqp[plot]")
+from matplotlib.image import imread  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def run():
+    scenario = load_scenario("test").with_(timeout_s=1.5)
+    return scenario, simulate(scenario, mode="starworld")
+
+
+def _assert_picture(path) -> np.ndarray:
+    assert path.exists() and path.stat().st_size > 20_000
+    image = imread(path)[..., :3]
+    assert image.std() > 0.1  # not blank
+    assert len(np.unique((image * 15).astype(int).reshape(-1, 3), axis=0)) > 20
+    return image
+
+
+def test_plot_run_writes_a_figure_with_content(tmp_path, run):
+    scenario, result = run
+    assert result.clearance is not None and len(result.clearance) == len(result.t)
+    path = plot_run(result, tmp_path / "sub" / "run.png", scenario=scenario)
+    image = _assert_picture(path)
+    # the obstacle (red) and the proxy (blue) are drawn somewhere
+    red = (image[..., 0] > 0.75) & (image[..., 1] < 0.45) & (image[..., 2] < 0.4)
+    blue = (image[..., 2] > 0.85) & (image[..., 0] < 0.35)
+    assert red.sum() > 200 and blue.sum() > 100
+
+
+def test_plot_run_without_scenario_and_with_moving_boxes(tmp_path):
+    box = swqp.Box([0.45, 0.0, 0.55], [0.05, 0.08, 0.04])
+    moving = (swqp.Sphere([0.3, 0.3, 0.3], 0.05), LinearMotion(velocity=[0.0, -0.05, 0.0]))
+    scenario = load_scenario("test").with_(obstacles=(box, moving), timeout_s=0.5)
+    result = simulate(scenario, mode="raw")
+    _assert_picture(plot_run(result, tmp_path / "a.png", scenario=scenario))
+    _assert_picture(plot_run(result, tmp_path / "b.png", title="only the path"))
+
+
+def test_plot_run_needs_the_trajectory(tmp_path):
+    result = simulate(load_scenario("test").with_(timeout_s=0.05), record=False)
+    with pytest.raises(InvalidInputError, match="record=True"):
+        plot_run(result, tmp_path / "x.png")
+
+
+def test_footprint_of_a_sphere_is_its_circle():
+    sphere = swqp.Sphere([0.1, -0.2, 0.7], 0.3)
+    outline = footprint(sphere)
+    np.testing.assert_allclose(np.linalg.norm(outline - [0.1, -0.2], axis=1), 0.3, atol=1e-12)
+    np.testing.assert_allclose(outline[0], outline[-1])  # closed
+    grown = footprint(sphere.inflated(0.1))
+    np.testing.assert_allclose(np.linalg.norm(grown - [0.1, -0.2], axis=1), 0.4, atol=1e-12)
+
+
+def test_plot_campaign_writes_bars_with_intervals(tmp_path):
+    rows = [
+        {"family": "static", "method": "starworld", "successes": 18, "n": 20},
+        {"family": "static", "method": "raw", "successes": 9, "n": 20},
+        {"family": "moving", "method": "starworld", "successes": 14, "n": 20, "lo": 0.48, "hi": 0.85},
+        {"family": "moving", "method": "raw", "successes": 0, "n": 20},
+    ]
+    _assert_picture(plot_campaign(rows, tmp_path / "campaign.png"))
+    with pytest.raises(InvalidInputError, match="lacks"):
+        plot_campaign([{"family": "a", "method": "b", "n": 3}], tmp_path / "x.png")
+    with pytest.raises(InvalidInputError, match="successes <= n"):
+        plot_campaign([{"family": "a", "method": "b", "successes": 4, "n": 3}], tmp_path / "x.png")
+    with pytest.raises(InvalidInputError, match="at least one"):
+        plot_campaign([], tmp_path / "x.png")
+
+
+def test_wilson_interval():
+    z2 = 1.959963984540054**2
+    lo, hi = wilson_interval(0, 20)
+    assert lo == 0.0 and hi == pytest.approx(z2 / (20 + z2))
+    lo, hi = wilson_interval(20, 20)
+    assert hi == 1.0 and lo == pytest.approx(20 / (20 + z2))
+    for k in range(21):
+        lo, hi = wilson_interval(k, 20)
+        assert 0.0 <= lo <= k / 20 <= hi <= 1.0
+        mirror = wilson_interval(20 - k, 20)
+        assert (lo, hi) == pytest.approx((1.0 - mirror[1], 1.0 - mirror[0]))
+    assert wilson_interval(500, 1000)[1] - wilson_interval(500, 1000)[0] == pytest.approx(
+        2 * 1.959963984540054 * np.sqrt(0.25 / 1000), rel=1e-3
+    )
+
+
+def test_missing_extra_raises_viewer_error(monkeypatch, tmp_path, run):
+    monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
+    with pytest.raises(ViewerError, match=r"swqp\[plot\]"):
+        plot_run(run[1], tmp_path / "x.png")
