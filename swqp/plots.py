@@ -187,13 +187,15 @@ def plot_run(
 
     # (b) top view
     ax = fig.add_subplot(2, 2, 2)
-    for k, (obstacle, grown) in enumerate(zip(obstacles, inflated)):
+    for k, (obstacle, grown) in enumerate(zip(obstacles, inflated, strict=True)):
         fp = footprint(obstacle)
         ax.fill(fp[:, 0], fp[:, 1], color=OBSTACLE_COLOR, alpha=0.35, lw=0)
-        ax.plot(fp[:, 0], fp[:, 1], color=OBSTACLE_COLOR, lw=1.2, label="obstacle" if k == 0 else None)
+        ax.plot(
+            fp[:, 0], fp[:, 1], color=OBSTACLE_COLOR, lw=1.2, label="obstacle" if k == 0 else None
+        )
         fi = footprint(grown)
-        ax.plot(fi[:, 0], fi[:, 1], color=INFLATED_COLOR, lw=1.0, ls="--",
-                label="inflated" if k == 0 else None)  # fmt: skip
+        label = "inflated" if k == 0 else None
+        ax.plot(fi[:, 0], fi[:, 1], color=INFLATED_COLOR, lw=1.0, ls="--", label=label)
     height = float(np.mean(ee[:, 2]))
     if proxies:
         gx, gy, pts = _section_grid(proxies, height)
@@ -201,7 +203,12 @@ def plot_run(
             d = np.asarray(proxy.distance(pts), dtype=float).reshape(gx.shape)
             if np.nanmin(d) < 0.0 < np.nanmax(d):
                 ax.contour(gx, gy, d, levels=[0.0], colors=PROXY_COLOR, linewidths=1.4)
-                ax.plot([], [], color=PROXY_COLOR, label=f"proxy at z = {height:.2f} m" if k == 0 else None)
+                ax.plot(
+                    [],
+                    [],
+                    color=PROXY_COLOR,
+                    label=f"proxy at z = {height:.2f} m" if k == 0 else None,
+                )
     ax.plot(ee[:, 0], ee[:, 1], color=PATH_COLOR, lw=2.0, label="end-effector")
     ax.plot(*ee[0, :2], "o", color="k", ms=5)
     if goal is not None:
@@ -220,11 +227,13 @@ def plot_run(
         ax.plot(t, clearance * 100.0, color=PATH_COLOR, lw=1.5)
         ax.axhline(0.0, color=OBSTACLE_COLOR, lw=1.0, label="contact")
         if scenario is not None and scenario.margin_m > 0:
-            ax.axhline(scenario.margin_m * 100.0, color=INFLATED_COLOR, ls="--", lw=1.0,
-                       label=f"margin {scenario.margin_m * 100:.0f} cm")  # fmt: skip
+            label = f"margin {scenario.margin_m * 100:.0f} cm"
+            ax.axhline(
+                scenario.margin_m * 100.0, color=INFLATED_COLOR, ls="--", lw=1.0, label=label
+            )
         k = int(np.nanargmin(clearance))
-        ax.plot(t[k], clearance[k] * 100.0, "v", color="k",
-                label=f"min {clearance[k] * 100:.1f} cm at {t[k]:.2f} s")  # fmt: skip
+        label = f"min {clearance[k] * 100:.1f} cm at {t[k]:.2f} s"
+        ax.plot(t[k], clearance[k] * 100.0, "v", color="k", label=label)
         ax.legend(loc="best", fontsize="small")
     else:
         ax.text(0.5, 0.5, "no obstacles", ha="center", va="center", transform=ax.transAxes)
@@ -337,11 +346,20 @@ def plot_campaign(
             err_lo.append(max(0.0, rate - lo))
             err_hi.append(max(0.0, hi - rate))
             labels.append(f"{k}/{n}")
-        bars = ax.bar(xs, rates, width * 0.92, color=colors[j], label=method,
-                      yerr=[err_lo, err_hi], capsize=3, ecolor="k")  # fmt: skip
-        for bar, label, rate, up in zip(bars, labels, rates, err_hi):
-            ax.annotate(label, (bar.get_x() + bar.get_width() / 2, rate + up + 0.01),
-                        ha="center", va="bottom", fontsize="x-small")  # fmt: skip
+        bars = ax.bar(
+            xs,
+            rates,
+            width * 0.92,
+            color=colors[j],
+            label=method,
+            yerr=[err_lo, err_hi],
+            error_kw={"capsize": 3, "ecolor": "k"},
+        )
+        for bar, label, rate, up in zip(bars, labels, rates, err_hi, strict=True):
+            x_mid = bar.get_x() + bar.get_width() / 2
+            ax.annotate(
+                label, (x_mid, rate + up + 0.01), ha="center", va="bottom", fontsize="x-small"
+            )
     ax.set_xticks(x, families)
     ax.set_ylim(0.0, 1.1)
     ax.set_ylabel("success rate")

@@ -12,16 +12,27 @@ measured joint positions and the uninflated obstacles at their current position
 and velocity (:meth:`swqp.Scenario.obstacles_at`). Between two ticks its joint
 velocity command is integrated into a reference
 
-    q_ref <- clip(q_ref + qdot_cmd dt, q_min, q_max),
+    q_ref(t) = clip(q_ref(t_k) + qdot_cmd (t - t_k), q_min, q_max),
 
-and a computed-torque law tracks it:
+which a computed-torque law tracks:
 
     tau = M(q) (Kp (q_ref - q) + Kd (qdot_ref - qdot)) + qfrc_bias - qfrc_passive,
 
-clipped to the actuators' ``ctrlrange`` (Franka effort limits). ``qfrc_bias`` is
-gravity plus Coriolis, ``qfrc_passive`` the joints' viscous damping. Obstacles
-(mocap bodies) are moved after every physics step to their motion model's
-position at the new time.
+limited to the motors' ``ctrlrange`` (Franka effort limits). ``qfrc_bias`` is
+gravity plus Coriolis, ``qfrc_passive`` the joints' viscous damping. Two ways of
+evaluating it (``simulate(tracking=...)``, see :data:`TRACKING_LAWS`):
+
+* ``"actuators"`` (default): the law is part of the MuJoCo world
+  (:func:`add_tracking_actuators`), so the physics between two ticks runs without
+  Python work per step. Gravity and damping are compensated by MuJoCo at every
+  step; ``M``, the Coriolis torque and the reference (held at its mean over the
+  period, with the period's mean velocity as feed-forward) are set once per tick.
+* ``"computed_torque"``: the law in numpy at every physics step, exactly as written.
+
+Obstacles (mocap bodies, visual only) are placed at their motion model's
+position at every tick; the metrics use the motion models, not the mocaps.
+Joint-limit violation is measured at every physics step (running extremes of
+``qpos``), the tracking error ``|q_ref - q|`` at every tick.
 
 The trial stops when the end-effector is within the scenario's tolerance of the
 goal and has settled (speed below :data:`SETTLE_SPEED_MPS`), or at the timeout.
@@ -52,6 +63,10 @@ PHYSICS_TIMESTEP_S = 0.001
 SETTLE_SPEED_MPS = 0.01
 #: viewers accepted by :func:`simulate`
 VIEWERS = ("none", "passive", "video")
+#: joint tracking laws accepted by :func:`simulate` (module docstring); the first is the default
+TRACKING_LAWS = ("actuators", "computed_torque")
+#: name prefix of the tendons and actuators added by :func:`add_tracking_actuators`
+TRACKING_PREFIX = "tracking_"
 
 #: RGBA of obstacles and of their inflated shells
 OBSTACLE_RGBA = (0.85, 0.25, 0.2, 0.55)
@@ -113,16 +128,75 @@ def _rotation_quat(obstacle: Obstacle) -> np.ndarray:
     return quat
 
 
+def add_tracking_actuators(spec: mujoco.MjSpec, gains: TrackingGains) -> None:
+    """Build the computed-torque tracking law into a robot's spec (``tracking="actuators"``).
+
+    The arm joints are those of the spec's joint motors (one each, as in
+    ``panda.xml``). The law's terms become MuJoCo elements:
+
+    * gravity, g(q): ``gravcomp = 1`` on every body, routed through the actuators
+      (joint ``actgravcomp``), evaluated by MuJoCo at every step;
+    * viscous damping: each motor gets the velocity bias ``+d qdot`` that cancels
+      its joint's ``-d qdot`` (``d`` = the joint's linear damping);
+    * ``M (Kp (c - q) - Kd qdot)``: with the Cholesky factor ``M = L L^T``
+      (columns ``l_k``), ``M = sum_k l_k l_k^T``, so one fixed tendon per column
+      (length ``l_k^T q``, joints k..n-1) driven by a position actuator
+      ``f_k = Kp (ctrl_k - l_k^T q) - Kd l_k^T qdot`` gives the generalized force
+      ``sum_k l_k f_k = M (Kp (c - q) - Kd qdot)`` for ``ctrl = L^T c``. The gains
+      are the scalars of :class:`TrackingGains` (so the stiffness is ``Kp M(q)``,
+      as in the computed-torque law, not a per-joint constant); ``L`` and ``ctrl``
+      are written every tick (:class:`_TendonTracking`); the velocity term is
+      implicit in MuJoCo's ``implicitfast`` integrator;
+    * Coriolis: a feed-forward torque per tick, the motors' ``ctrl``;
+    * effort limits: each joint's total actuator force (PD, feed-forward, damping
+      cancellation and gravity) is clamped to ``actuatorfrcrange`` = the motor's
+      ``ctrlrange`` times its gear, as the computed-torque law clips its torque.
+
+    Tendon and actuator ``k`` are named ``tracking_{k}`` (:data:`TRACKING_PREFIX`).
+    """
+    motors = [a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT]
+    joints = [spec.joint(motor.target) for motor in motors]
+    for body in spec.bodies:
+        if body.name != "world":
+            body.gravcomp = 1.0
+    for motor, joint in zip(motors, joints, strict=True):
+        joint.actgravcomp = 1
+        joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        joint.actfrcrange = [float(v) * float(motor.gear[0]) for v in motor.ctrlrange]
+        motor.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        motor.biasprm = [0.0, 0.0, float(joint.damping[0])] + [0.0] * 7
+    kp, kd = gains.kp, gains.kd
+    for k in range(len(joints)):
+        tendon = spec.add_tendon(name=f"{TRACKING_PREFIX}{k}")
+        for j in range(k, len(joints)):
+            tendon.wrap_joint(joints[j].name, 1.0 if j == k else 0.0)
+        spec.add_actuator(
+            name=f"{TRACKING_PREFIX}{k}",
+            trntype=mujoco.mjtTrn.mjTRN_TENDON,
+            target=tendon.name,
+            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+            gainprm=[kp] + [0.0] * 9,
+            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+            biasprm=[0.0, -kp, -kd] + [0.0] * 7,
+        )
+
+
 def build_world(
-    scenario: Scenario, xml_path: str | Path, show_inflated: bool = True
+    scenario: Scenario,
+    xml_path: str | Path,
+    show_inflated: bool = True,
+    tracking_gains: TrackingGains | None = None,
 ) -> mujoco.MjModel:
     """Compile the Panda model with a floor, a goal marker and the scenario's obstacles.
 
     Obstacle ``i`` is the mocap body ``obstacle_{i}`` (geoms ``obstacle_{i}`` and,
-    with ``show_inflated``, ``obstacle_{i}_inflated``), placed at t = 0.
+    with ``show_inflated``, ``obstacle_{i}_inflated``), placed at t = 0. With
+    ``tracking_gains``, the tracking law is built in (:func:`add_tracking_actuators`).
     """
     spec = mujoco.MjSpec.from_file(str(xml_path))
     spec.option.timestep = PHYSICS_TIMESTEP_S
+    if tracking_gains is not None:
+        add_tracking_actuators(spec, tracking_gains)
     world = spec.worldbody
     world.add_geom(
         name="floor",
@@ -196,6 +270,57 @@ class _Arm:
         self.ctrl_hi[~limited] = np.inf
 
 
+class _TendonTracking:
+    """Per-tick inputs of the tracking actuators of :func:`add_tracking_actuators`."""
+
+    def __init__(self, model: mujoco.MjModel, arm: _Arm, gains: TrackingGains, substeps: int):
+        n = arm.dof.size
+        self.act = np.empty(n, dtype=int)
+        wraps, rows, cols = [], [], []
+        dof_index = {int(d): i for i, d in enumerate(arm.dof)}
+        for k in range(n):
+            name = f"{TRACKING_PREFIX}{k}"
+            tendon = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, name)
+            self.act[k] = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+            if tendon < 0 or self.act[k] < 0:
+                raise InvalidInputError(f"the simulated model has no tracking tendon {name!r}")
+            start = model.tendon_adr[tendon]
+            for w in range(start, start + model.tendon_num[tendon]):
+                wraps.append(w)
+                rows.append(dof_index[int(model.jnt_dofadr[model.wrap_objid[w]])])
+                cols.append(k)
+        self.wraps, self.rows, self.cols = np.array(wraps), np.array(rows), np.array(cols)
+        self.dof_grid = np.ix_(arm.dof, arm.dof)
+        self.kd_over_kp = gains.kd / gains.kp
+        self.period = substeps * model.opt.timestep
+        # mid-points of the physics steps of one control period, s
+        self.offsets = ((np.arange(substeps) + 1.0) * model.opt.timestep)[:, None]
+        self.mass = np.zeros((model.nv, model.nv))
+
+    def command(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        arm: _Arm,
+        q_ref: np.ndarray,
+        qdot_cmd: np.ndarray,
+        q_min: np.ndarray,
+        q_max: np.ndarray,
+    ) -> np.ndarray:
+        """Set the law for the next period from the tick's ``q_ref``; return its end value."""
+        mujoco.mj_fullM(model, data, self.mass)
+        chol = np.linalg.cholesky(self.mass[self.dof_grid])
+        model.wrap_prm[self.wraps] = chol[self.rows, self.cols]
+        # the clipped ramp's mean over the period, and its mean velocity as feed-forward
+        ramp = np.minimum(np.maximum(q_ref + self.offsets * qdot_cmd, q_min), q_max)
+        q_end = np.minimum(np.maximum(q_ref + self.period * qdot_cmd, q_min), q_max)
+        target = ramp.mean(axis=0) + self.kd_over_kp * (q_end - q_ref) / self.period
+        data.ctrl[self.act] = chol.T @ target
+        coriolis = data.qfrc_bias[arm.dof] - data.qfrc_gravcomp[arm.dof]
+        data.ctrl[arm.act] = np.minimum(np.maximum(coriolis / arm.gear, arm.ctrl_lo), arm.ctrl_hi)
+        return q_end
+
+
 # ---------------------------------------------------------------------- viewer
 def _check_display() -> None:
     """Raise :class:`ViewerError` when no display is available for an on-screen viewer."""
@@ -233,6 +358,7 @@ def simulate(
     ik: str = "qp",
     video_path: str | Path | None = None,
     video_options: Any | None = None,
+    tracking: str = TRACKING_LAWS[0],
 ) -> SimResult:
     """Run ``scenario`` in closed loop and measure it.
 
@@ -261,6 +387,9 @@ def simulate(
         video_path: the MP4 of ``viewer="video"``; default
             ``out/<scenario>_<mode>.mp4`` under the working directory.
         video_options: a :class:`swqp.video.VideoOptions` (size, fps, camera, ...).
+        tracking: how the joint tracking law is evaluated (module docstring):
+            ``"actuators"`` (built into the MuJoCo world, fast) or
+            ``"computed_torque"`` (numpy at every physics step).
 
     Returns:
         the :class:`SimResult`.
@@ -268,10 +397,13 @@ def simulate(
     Raises:
         ViewerError: ``viewer="passive"`` without a display, or ``viewer="video"``
             without the extra or an OpenGL context (raised before simulating).
-        InvalidInputError: unknown mode / viewer, or a start outside the joint limits.
+        InvalidInputError: unknown mode / viewer / tracking, or a start outside the
+            joint limits.
     """
     if viewer not in VIEWERS:
         raise InvalidInputError(f"viewer must be one of {VIEWERS}, got {viewer!r}")
+    if tracking not in TRACKING_LAWS:
+        raise InvalidInputError(f"tracking must be one of {TRACKING_LAWS}, got {tracking!r}")
     if controller is None and mode not in ("raw", "starworld"):
         raise InvalidInputError(f"mode must be 'raw' or 'starworld', got {mode!r}")
     if viewer == "passive":
@@ -312,7 +444,13 @@ def simulate(
     if np.any(q0 < q_min) or np.any(q0 > q_max):
         raise InvalidInputError(f"scenario start_q {q0} is outside the joint limits")
 
-    model = build_world(scenario, robot.xml_path, show_inflated=show_inflated)
+    gains = gains or TrackingGains()
+    model = build_world(
+        scenario,
+        robot.xml_path,
+        show_inflated=show_inflated,
+        tracking_gains=gains if tracking == "actuators" else None,
+    )
     data = mujoco.MjData(model)
     arm = _Arm(model, tuple(robot.joint_names))
     tcp = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tcp")
@@ -327,7 +465,6 @@ def simulate(
         for i, (_, motion) in enumerate(scenario.obstacles)
         if not motion.is_static
     ]
-    gains = gains or TrackingGains()
     kp, kd = gains.kp, gains.kd
 
     dt = model.opt.timestep
@@ -343,6 +480,11 @@ def simulate(
     qdot_cmd = np.zeros_like(q0)
     accel = np.zeros(model.nv)
     m_accel = np.zeros(model.nv)
+    tendons = _TendonTracking(model, arm, gains, substeps) if tracking == "actuators" else None
+    # running extremes of the joint positions over every physics step
+    q_low, q_high = q0.copy(), q0.copy()
+    contiguous = np.array_equal(arm.qpos, np.arange(arm.qpos[0], arm.qpos[0] + arm.qpos.size))
+    arm_qpos = slice(int(arm.qpos[0]), int(arm.qpos[-1]) + 1) if contiguous else arm.qpos
 
     goal = scenario.goal
     tol = scenario.success_tol_m
@@ -355,7 +497,6 @@ def simulate(
     statuses: Counter[str] = Counter()
     time_to_goal: float | None = None
     min_clear = math.inf
-    worst_limit = 0.0
     worst_tracking = 0.0
     length = 0.0
     ee_prev: np.ndarray | None = None
@@ -386,6 +527,7 @@ def simulate(
             q = data.qpos[arm.qpos].copy()
             ee = data.site_xpos[tcp].copy()
             obstacles = scenario.obstacles_at(t)
+            worst_tracking = max(worst_tracking, float(np.abs(q_ref - q).max()))
 
             metrics_robot.forward(q)
             p0, p1 = metrics_robot.capsule_segments()
@@ -423,26 +565,32 @@ def simulate(
             for stage, seconds in (getattr(cmd, "timings", None) or {}).items():
                 timing_samples[stage].append(float(seconds))
 
-            for _ in range(substeps):
-                q_next = q_ref + qdot_cmd * dt
-                q_ref = np.minimum(np.maximum(q_next, q_min), q_max)
-                qdot_ref = np.where(q_next == q_ref, qdot_cmd, 0.0)
-                err = q_ref - data.qpos[arm.qpos]
-                worst_tracking = max(worst_tracking, float(np.abs(err).max()))
-                accel[arm.dof] = kp * err + kd * (qdot_ref - data.qvel[arm.dof])
-                mujoco.mj_mulM(model, data, m_accel, accel)
-                tau = m_accel[arm.dof] + data.qfrc_bias[arm.dof] - data.qfrc_passive[arm.dof]
-                data.ctrl[arm.act] = np.minimum(
-                    np.maximum(tau / arm.gear, arm.ctrl_lo), arm.ctrl_hi
-                )
-                mujoco.mj_step(model, data)
-                # obstacles are where their motion says at the new time
-                for mid, motion in moving:
-                    data.mocap_pos[mid] = motion.position(data.time)
-                q_now = data.qpos[arm.qpos]
-                excess = float(np.maximum(q_min - q_now, q_now - q_max).max())
-                if excess > worst_limit:
-                    worst_limit = excess
+            if tendons is not None:
+                q_ref = tendons.command(model, data, arm, q_ref, qdot_cmd, q_min, q_max)
+                for _ in range(substeps):
+                    mujoco.mj_step(model, data)
+                    q_now = data.qpos[arm_qpos]
+                    np.minimum(q_low, q_now, out=q_low)
+                    np.maximum(q_high, q_now, out=q_high)
+            else:
+                for _ in range(substeps):
+                    q_next = q_ref + qdot_cmd * dt
+                    q_ref = np.minimum(np.maximum(q_next, q_min), q_max)
+                    qdot_ref = np.where(q_next == q_ref, qdot_cmd, 0.0)
+                    err = q_ref - data.qpos[arm.qpos]
+                    accel[arm.dof] = kp * err + kd * (qdot_ref - data.qvel[arm.dof])
+                    mujoco.mj_mulM(model, data, m_accel, accel)
+                    tau = m_accel[arm.dof] + data.qfrc_bias[arm.dof] - data.qfrc_passive[arm.dof]
+                    data.ctrl[arm.act] = np.minimum(
+                        np.maximum(tau / arm.gear, arm.ctrl_lo), arm.ctrl_hi
+                    )
+                    mujoco.mj_step(model, data)
+                    q_now = data.qpos[arm_qpos]
+                    np.minimum(q_low, q_now, out=q_low)
+                    np.maximum(q_high, q_now, out=q_high)
+            # obstacles (visual only) are where their motion says at the new tick
+            for mid, motion in moving:
+                data.mocap_pos[mid] = motion.position(data.time)
             tick += 1
             if handle is not None:
                 handle.sync()
@@ -455,6 +603,7 @@ def simulate(
         if recorder is not None:
             recorder.close()
     wall_time = time.perf_counter() - wall_start
+    worst_limit = max(0.0, float(np.max(q_min - q_low)), float(np.max(q_high - q_max)))
 
     final_error = float(np.linalg.norm(data.site_xpos[tcp] - goal))
     straight = float(np.linalg.norm(goal - x0))

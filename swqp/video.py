@@ -202,7 +202,7 @@ def auto_camera(
     azimuth = math.degrees(math.atan2(-side[1], -side[0])) - 35.0
     return Camera(
         lookat=tuple(float(v) for v in (opts.lookat if opts.lookat is not None else center)),
-        distance_m=opts.distance_m if opts.distance_m is not None else 2.6 * radius,
+        distance_m=opts.distance_m if opts.distance_m is not None else 2.9 * radius,
         azimuth_deg=opts.azimuth_deg if opts.azimuth_deg is not None else azimuth,
         elevation_deg=opts.elevation_deg if opts.elevation_deg is not None else -45.0,
     )
@@ -225,22 +225,23 @@ def icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
     ]  # fmt: skip
     v = [np.asarray(p, dtype=float) / np.linalg.norm(p) for p in verts]
     for _ in range(subdivisions):
-        midpoint: dict[tuple[int, int], int] = {}
-
-        def mid(i: int, j: int) -> int:
-            key = (min(i, j), max(i, j))
-            if key not in midpoint:
-                m = v[i] + v[j]
-                v.append(m / np.linalg.norm(m))
-                midpoint[key] = len(v) - 1
-            return midpoint[key]
-
+        cache: dict[tuple[int, int], int] = {}
         new_faces = []
         for a, b, c in faces:
-            ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+            ab, bc, ca = (_midpoint(v, cache, i, j) for i, j in ((a, b), (b, c), (c, a)))
             new_faces += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
         faces = new_faces
     return np.array(v), np.array(faces, dtype=int)
+
+
+def _midpoint(v: list[np.ndarray], cache: dict[tuple[int, int], int], i: int, j: int) -> int:
+    """Index of the unit midpoint of edge (i, j), appended to ``v`` on first use."""
+    key = (min(i, j), max(i, j))
+    if key not in cache:
+        m = v[i] + v[j]
+        v.append(m / np.linalg.norm(m))
+        cache[key] = len(v) - 1
+    return cache[key]
 
 
 def proxy_surface(proxy: Any, directions: np.ndarray) -> np.ndarray:
@@ -258,7 +259,7 @@ def proxy_surface(proxy: Any, directions: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Triangles:
-    """Pre-computed user-scene triangles: ``mjGEOM_TRIANGLE`` spans pos, pos + size0 x, pos + size1 y."""
+    """User-scene triangles: an ``mjGEOM_TRIANGLE`` spans pos, pos + size0 x, pos + size1 y."""
 
     pos: np.ndarray  # (T, 3)
     size: np.ndarray  # (T, 3)
@@ -312,7 +313,13 @@ class _OffscreenRenderer:
     def update(self, data: mujoco.MjData, camera: mujoco.MjvCamera) -> None:
         """Fill :attr:`scene` from ``data`` (user geoms can be appended afterwards)."""
         mujoco.mjv_updateScene(
-            self.model, data, self.option, None, camera, mujoco.mjtCatBit.mjCAT_ALL.value, self.scene
+            self.model,
+            data,
+            self.option,
+            None,
+            camera,
+            mujoco.mjtCatBit.mjCAT_ALL.value,
+            self.scene,
         )
 
     def render(self, overlay: tuple[str, str] | None = None) -> np.ndarray:
@@ -343,7 +350,8 @@ class _OffscreenRenderer:
             self._gl = None
 
 
-def _open_writer(path: Path, options: VideoOptions) -> Any:
+def _imageio() -> Any:
+    """``imageio.v2``, after checking that its ffmpeg plugin is installed."""
     try:
         import imageio.v2 as imageio  # noqa: PLC0415  (optional extra "video")
         import imageio_ffmpeg  # noqa: F401, PLC0415
@@ -352,6 +360,10 @@ def _open_writer(path: Path, options: VideoOptions) -> Any:
             f'viewer="video" needs the optional extra "video" ({exc.name} is missing): '
             f"{_INSTALL_HINT}"
         ) from exc
+    return imageio
+
+
+def _open_writer(imageio: Any, path: Path, options: VideoOptions) -> Any:
     path.parent.mkdir(parents=True, exist_ok=True)
     return imageio.get_writer(
         str(path),
@@ -410,14 +422,16 @@ class VideoRecorder:
             camera = auto_camera(np.vstack(frame_pts), start, goal, opts)
         self.camera = camera
         self.label = label
-        self._writer = _open_writer(self.path, opts)
+        imageio = _imageio()
         directions, faces = icosphere(opts.proxy_subdivisions)
         self._directions, self._faces = directions, faces
         max_geom = model.ngeom + 16 * len(faces) + 4000
+        # the OpenGL context first: no file is written when it cannot be created
+        self._renderer = _OffscreenRenderer(model, opts.width, opts.height, max_geom)
         try:
-            self._renderer = _OffscreenRenderer(model, opts.width, opts.height, max_geom)
-        except ViewerError:
-            self._writer.close()
+            self._writer = _open_writer(imageio, self.path, opts)
+        except Exception:
+            self._renderer.close()
             raise
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = opts.shadows
@@ -460,7 +474,9 @@ class VideoRecorder:
         self._next_frame += due
         self.frames += due
 
-    def render(self, t: float, data: mujoco.MjData, ee: np.ndarray, world: Any = None) -> np.ndarray:
+    def render(
+        self, t: float, data: mujoco.MjData, ee: np.ndarray, world: Any = None
+    ) -> np.ndarray:
         """(height, width, 3) uint8 image of the state ``data`` at time ``t``.
 
         Raises:
@@ -551,7 +567,7 @@ class VideoRecorder:
         rgba = np.asarray(TRACE_RGBA, dtype=np.float32)
         zeros3, eye9 = np.zeros(3), np.eye(3).reshape(9)
         width = self.options.trace_width_px
-        for a, b in zip(points[:-1], points[1:]):
+        for a, b in zip(points[:-1], points[1:], strict=True):
             if self._free_geoms() <= 0:
                 break
             if np.linalg.norm(b - a) < 1e-9:

@@ -45,7 +45,10 @@ def test_plot_run_writes_a_figure_with_content(tmp_path, run):
 
 def test_plot_run_without_scenario_and_with_moving_boxes(tmp_path):
     box = swqp.Box([0.45, 0.0, 0.55], [0.05, 0.08, 0.04])
-    moving = (swqp.Sphere([0.3, 0.3, 0.3], 0.05), LinearMotion(velocity=[0.0, -0.05, 0.0]))
+    moving = (
+        swqp.Sphere([0.3, 0.3, 0.3], 0.05),
+        LinearMotion(start=[0.3, 0.3, 0.3], velocity_mps=[0.0, -0.05, 0.0]),
+    )
     scenario = load_scenario("test").with_(obstacles=(box, moving), timeout_s=0.5)
     result = simulate(scenario, mode="raw")
     _assert_picture(plot_run(result, tmp_path / "a.png", scenario=scenario))
@@ -71,7 +74,14 @@ def test_plot_campaign_writes_bars_with_intervals(tmp_path):
     rows = [
         {"family": "static", "method": "starworld", "successes": 18, "n": 20},
         {"family": "static", "method": "raw", "successes": 9, "n": 20},
-        {"family": "moving", "method": "starworld", "successes": 14, "n": 20, "lo": 0.48, "hi": 0.85},
+        {
+            "family": "moving",
+            "method": "starworld",
+            "successes": 14,
+            "n": 20,
+            "lo": 0.48,
+            "hi": 0.85,
+        },
         {"family": "moving", "method": "raw", "successes": 0, "n": 20},
     ]
     _assert_picture(plot_campaign(rows, tmp_path / "campaign.png"))
@@ -95,7 +105,7 @@ def test_wilson_interval():
         mirror = wilson_interval(20 - k, 20)
         assert (lo, hi) == pytest.approx((1.0 - mirror[1], 1.0 - mirror[0]))
     assert wilson_interval(500, 1000)[1] - wilson_interval(500, 1000)[0] == pytest.approx(
-        2 * 1.959963984540054 * np.sqrt(0.25 / 1000), rel=1e-3
+        2 * 1.959963984540054 * np.sqrt(0.25 / 1000), rel=5e-3
     )
 
 

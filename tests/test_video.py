@@ -50,7 +50,7 @@ def world_state(test_scenario):
     robot = swqp.Panda()
     model = build_world(test_scenario, robot.xml_path)
     data = mujoco.MjData(model)
-    for name, q in zip(robot.joint_names, test_scenario.start_q):
+    for name, q in zip(robot.joint_names, test_scenario.start_q, strict=True):
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         data.qpos[model.jnt_qposadr[jid]] = q
     mujoco.mj_forward(model, data)
@@ -200,6 +200,16 @@ def test_missing_extra_raises_viewer_error_before_simulating(monkeypatch, tmp_pa
     scenario = load_scenario("test").with_(timeout_s=60.0)
     with pytest.raises(ViewerError, match=r"swqp\[video\]"):
         simulate(scenario, viewer="video", video_path=tmp_path / "x.mp4")
+    assert not (tmp_path / "x.mp4").exists()
+
+
+def test_opengl_failure_raises_viewer_error_before_simulating(monkeypatch, tmp_path):
+    def no_context(backend, width, height):
+        raise RuntimeError("no EGL device")
+
+    monkeypatch.setattr("swqp.video._gl_context", no_context)
+    with pytest.raises(ViewerError, match="no EGL device.*MUJOCO_GL"):
+        simulate(load_scenario("test"), viewer="video", video_path=tmp_path / "x.mp4")
     assert not (tmp_path / "x.mp4").exists()
 
 

@@ -97,7 +97,7 @@ class ShadowClearance:
 
 
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = np.sqrt(np.einsum("...n,...n->...", v, v))[..., None]
     return v / np.where(n > 1e-15, n, 1.0), n[..., 0]
 
 
@@ -109,7 +109,14 @@ def _perpendicular(u: np.ndarray) -> np.ndarray:
     axis = np.zeros_like(u)
     pick = np.argmin(np.abs(u), axis=-1)
     np.put_along_axis(axis, pick[..., None], 1.0, axis=-1)
-    return _unit(np.cross(u, axis))[0]
+    return _unit(_cross(u, axis))[0]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise 3-D cross product (np.cross has a large fixed overhead)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def shadow_clearance(
@@ -159,7 +166,8 @@ def shadow_clearance(
         clearance[sph] = length[None] * np.where(inside, 1.0, edge)
         if with_directions:
             tang, tnorm = _unit(zhat[None] - cos_psi[..., None] * u0[:, :, None, :])
-            degenerate = tnorm < 1e-12
+            # z along u0: the edge direction is only needed outside the polar cone
+            degenerate = (tnorm < 1e-12) & ~inside
             if np.any(degenerate):
                 tang[degenerate] = _perpendicular(
                     np.broadcast_to(u0[:, :, None, :], tang.shape)[degenerate]

@@ -78,7 +78,7 @@ class ObstacleTable:
         outside = np.ones((count, q), dtype=bool)
         if count and q:
             gap = (
-                np.linalg.norm(excluded[None, :, :] - self.centers[:, None, :], axis=2)
+                np.sqrt(np.sum((excluded[None, :, :] - self.centers[:, None, :]) ** 2, axis=2))
                 - self.radii[:, None]
             )
             near = gap <= tol
@@ -102,8 +102,14 @@ class ObstacleTable:
         hit = self._polar_start.get(index)
         if hit is None:
             x = self.excluded
-            u0 = -self.normal(index, x)
-            g0 = np.einsum("qn,qn->q", u0, x) + self.support_of(index, -u0)
+            u0 = np.zeros_like(x)
+            u0[:, 0] = 1.0
+            g0 = np.ones(x.shape[0])  # points inside: no certificate (they are not excluded)
+            cols = np.flatnonzero(self.outside[index])
+            if cols.size:
+                u = -self.normal(index, x[cols])
+                u0[cols] = u
+                g0[cols] = np.einsum("qn,qn->q", u, x[cols]) + self.support_of(index, -u)
             hit = (u0, g0)
             self._polar_start[index] = hit
         return hit
@@ -139,7 +145,9 @@ class ObstacleTable:
         if np.any(sph):
             s = idx[sph]
             diff = points[None, :, :] - self.centers[s][:, None, :]
-            out[sph] = np.linalg.norm(diff, axis=2) - self.sphere_radius[s][:, None]
+            out[sph] = (
+                np.sqrt(np.einsum("kmn,kmn->km", diff, diff)) - self.sphere_radius[s][:, None]
+            )
         for row in np.flatnonzero(~sph):
             out[row] = self.obstacles[idx[row]]._signed_distance(points)
         return out
@@ -148,7 +156,7 @@ class ObstacleTable:
         """(m, n) outward unit normal of obstacle ``index`` at (m, n) points."""
         if self.is_sphere[index]:
             diff = points - self.centers[index]
-            norm = np.linalg.norm(diff, axis=1, keepdims=True)
+            norm = np.sqrt(np.einsum("mn,mn->m", diff, diff))[:, None]
             safe = np.where(norm > 1e-15, norm, 1.0)
             out = diff / safe
             out[norm[:, 0] <= 1e-15] = np.eye(self.dim)[0]

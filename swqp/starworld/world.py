@@ -51,7 +51,7 @@ from swqp.geometry.base import Obstacle
 from swqp.starworld.cache import CachedProxy, ProxyCache
 from swqp.starworld.directions import DirectionSet, direction_set
 from swqp.starworld.hull import Proxy
-from swqp.starworld.kernel import _perpendicular, kernel_points, shadow_clearance
+from swqp.starworld.kernel import _cross, _perpendicular, kernel_points, shadow_clearance
 from swqp.starworld.scene import ObstacleTable
 
 
@@ -315,6 +315,8 @@ class _Builder:
         self._inside = self.table.inside
         self._keys: dict[int, tuple[object, ...] | None] = {}
         self._perps: np.ndarray | None = None
+        # pair tests of this build, by proxy identity (the proxies live in self._cache)
+        self._pairs: dict[tuple[int, int], bool] = {}
 
     # ----------------------------------------------------------- obstacle pairs
     def _candidate_pairs(self) -> list[tuple[int, int]]:
@@ -322,7 +324,7 @@ class _Builder:
         n = len(self.table)
         if n < 2:
             return []
-        d = np.linalg.norm(c[:, None, :] - c[None, :, :], axis=2)
+        d = np.sqrt(np.sum((c[:, None, :] - c[None, :, :]) ** 2, axis=2))
         close = d <= r[:, None] + r[None, :] + 1e-9
         i, j = np.nonzero(np.triu(close, 1))
         return list(zip(i.tolist(), j.tolist(), strict=True))
@@ -477,6 +479,7 @@ class _Builder:
             out.extend(frozenset((m,)) for m in members)
         if changed:
             self._cache.clear()
+            self._pairs.clear()
             self._kernels.clear()
         return sorted(out, key=lambda c: min(c))
 
@@ -487,28 +490,44 @@ class _Builder:
         proxies: dict[frozenset[int], Proxy | None],
         forbidden: set[frozenset[frozenset[int]]],
     ) -> list[tuple[int, int]]:
-        edges = []
+        edges: list[tuple[int, int]] = []
         items = [proxies[c] for c in clusters]
-        for a in range(len(items)):
-            pa = items[a]
-            if pa is None:
+        live = [a for a, pa in enumerate(items) if pa is not None]
+        if len(live) < 2:
+            return edges
+        balls = [items[a].bounding_ball() for a in live]  # type: ignore[union-attr]
+        centers = np.array([bc for bc, _ in balls])
+        radii = np.array([br for _, br in balls])
+        d = np.sqrt(np.sum((centers[:, None, :] - centers[None, :, :]) ** 2, axis=2))
+        near = np.triu(d <= radii[:, None] + radii[None, :], 1)
+        for ia, ib in zip(*np.nonzero(near), strict=True):
+            a, b = live[int(ia)], live[int(ib)]
+            pa, pb = items[a], items[b]
+            assert pa is not None and pb is not None
+            if forbidden and frozenset((clusters[a], clusters[b])) in forbidden:
                 continue
-            ca, ra = pa.bounding_ball()
-            for b in range(a + 1, len(items)):
-                pb = items[b]
-                if pb is None or frozenset((clusters[a], clusters[b])) in forbidden:
-                    continue
-                cb, rb = pb.bounding_ball()
-                if np.linalg.norm(ca - cb) > ra + rb:
-                    continue
-                if pa.is_exact and pb.is_exact:
-                    i, j = pa.members[0], pb.members[0]
-                    if self._intersecting(min(i, j), max(i, j)):
-                        edges.append((a, b))
-                    continue
-                if _proxies_intersect(pa, pb, self.dirs):
+            if pa.is_exact and pb.is_exact:
+                i, j = pa.members[0], pb.members[0]
+                if self._intersecting(min(i, j), max(i, j)):
                     edges.append((a, b))
+                continue
+            if self._pair_intersects(pa, pb):
+                edges.append((a, b))
         return edges
+
+    def _pair_intersects(self, pa: Proxy, pb: Proxy) -> bool:
+        key = (id(pa), id(pb))
+        hit = self._pairs.get(key)
+        if hit is not None:
+            return hit
+        if self.reuse is not None:
+            hit = self.reuse.pair(pa, pb)
+        if hit is None:
+            hit = _proxies_intersect(pa, pb, self.dirs)
+            if self.reuse is not None:
+                self.reuse.store_pair(pa, pb, hit)
+        self._pairs[key] = hit
+        return hit
 
     # ------------------------------------------------------------ proxy building
     def _proxy(self, cluster: frozenset[int], restricted: bool) -> Proxy | None:
@@ -656,8 +675,26 @@ class _Builder:
 
     # ---------------------------------------------------------- kernel selection
     def _member_depth(self, members: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """(P, m) signed distance of points to the represented (reduced) members."""
-        return self.table.signed_distance(members, points) + self.table.shrink[members][:, None]
+        """(P, m) signed distance of points to the represented (reduced) members.
+
+        Exact for spheres; for other shapes the signed distance of the support
+        polytope on the shared directions, ``max_j (a_j.y - h(a_j))``, which is never
+        larger than the exact one. It only places and scores candidate kernels (the
+        certificates use the exact shapes), and costs no closest-point search.
+        """
+        t = self.table
+        out = np.empty((members.size, points.shape[0]))
+        sph = t.is_sphere[members]
+        if np.any(sph):
+            idx = members[sph]
+            diff = points[None, :, :] - t.centers[idx][:, None, :]
+            dist = np.sqrt(np.einsum("kmn,kmn->km", diff, diff))
+            out[sph] = dist - t.sphere_radius[idx][:, None]
+        if not np.all(sph):
+            gen = members[~sph]
+            excess = (points @ self.dirs.directions.T)[None, :, :] - t.support[gen][:, None, :]
+            out[~sph] = np.max(excess, axis=2)
+        return out + t.shrink[members][:, None]
 
     def _axis_frame(self) -> tuple[np.ndarray, np.ndarray] | None:
         if self.ee is None or self.goal is None:
@@ -676,7 +713,7 @@ class _Builder:
             self._perps = np.stack([e, -e])
         else:
             e1 = _perpendicular(axis[None, :])[0]
-            e2 = np.cross(axis, e1)
+            e2 = _cross(axis[None, :], e1[None, :])[0]
             ang = 2 * np.pi * np.arange(8) / 8
             self._perps = np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2
         return self._perps
@@ -689,7 +726,7 @@ class _Builder:
         a, b = np.triu_indices(members.size, 1)
         i, j = members[a], members[b]
         d = t.centers[j] - t.centers[i]
-        nd = np.linalg.norm(d, axis=1)
+        nd = _row_norm(d)
         e = d / np.where(nd > 1e-12, nd, 1.0)[:, None]
         far_i = np.empty(i.size)
         near_j = np.empty(i.size)
@@ -835,7 +872,7 @@ class _Builder:
                 kernel.side = side_vec
                 return kernel
 
-        radius_c = float(np.max(np.linalg.norm(centers - centroid, axis=1) + t.radii[members]))
+        radius_c = float(np.max(_row_norm(centers - centroid) + t.radii[members]))
         lens = self._lens_points(members)
         # deepest common point: averaged projections onto the members eroded by rho_t
         y = lens.mean(axis=0) if lens.size else centroid.copy()
@@ -870,12 +907,12 @@ class _Builder:
             seg_len = float(np.linalg.norm(self.goal - origin))
             rel = cand - origin
             along = np.clip(rel @ axis, 0.0, seg_len)
-            d_axis = np.linalg.norm(rel - along[:, None] * axis, axis=1)
+            d_axis = _row_norm(rel - along[:, None] * axis)
             off = max(p.axis_clearance * radius_c, 1e-9)
             cost += p.axis_weight * radius_c * np.maximum(0.0, 1.0 - d_axis / off)
             lateral = rel - (rel @ axis)[:, None] * axis
             cost += p.side_weight * np.maximum(0.0, -(lateral @ side))
-        cost += 1e-6 * np.linalg.norm(cand - common, axis=1)  # deterministic tie-break
+        cost += 1e-6 * _row_norm(cand - common)  # deterministic tie-break
         cost = np.where(ok, cost, np.inf)
         w = int(np.argmin(cost))
         kernel = self._kernel_at(members, cand, w, rho, sc)
@@ -889,13 +926,22 @@ class _Builder:
         sph = t.is_sphere[members]
         if np.any(sph):
             diff = y - t.centers[members[sph]]
-            norm = np.linalg.norm(diff, axis=1, keepdims=True)
+            norm = _row_norm(diff)[:, None]
             unit = diff / np.where(norm > 1e-15, norm, 1.0)
             unit[norm[:, 0] <= 1e-15] = np.eye(self.dim)[0]
             out[sph] = unit
-        for r in np.flatnonzero(~sph):
-            out[r] = t.normal(int(members[r]), y[None, :])[0]
+        if not np.all(sph):
+            # the face of the support polytope that defines the depth (_member_depth)
+            gen = members[~sph]
+            a = self.dirs.directions
+            face = np.argmax(a @ y - t.support[gen], axis=1)
+            out[~sph] = a[face]
         return out
+
+
+def _row_norm(v: np.ndarray) -> np.ndarray:
+    """(m,) Euclidean norms of the rows of (m, n) v."""
+    return np.sqrt(np.einsum("mn,mn->m", v, v))
 
 
 def _proxies_intersect(pa: Proxy, pb: Proxy, dirs: DirectionSet) -> bool:

@@ -1,0 +1,77 @@
+"""Record one scenario as an MP4 and a summary figure (default: ``wall`` in star-world mode).
+
+Usage::
+
+    python examples/video.py                          # out/wall.mp4 and out/wall.png
+    python examples/video.py --scenario test --mode raw --timeout 10 --out out/test_raw
+    python examples/video.py --fps 15 --width 320 --height 240   # quicker to render
+
+Needs the extras ``video`` and ``plot`` (``pip install "swqp[video,plot]"``). Renders
+offscreen: no display is needed (``MUJOCO_GL`` defaults to ``egl`` without one).
+
+Exit status: 0 when the trial ran to its end, whatever its outcome; 2 on bad
+arguments; 1 on any swqp error (missing extra, no OpenGL, unknown scenario), with
+the message on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import swqp
+from swqp.plots import plot_run
+from swqp.scenario import list_scenarios, load_scenario
+from swqp.simulation import simulate
+from swqp.video import VideoOptions
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """Command-line options."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--scenario",
+        default="wall",
+        help=f"a name ({', '.join(list_scenarios())}) or a path to a .toml file",
+    )
+    parser.add_argument("--mode", choices=("raw", "starworld"), default="starworld")
+    parser.add_argument("--timeout", type=float, default=15.0, help="trial length, s")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output stem: writes STEM.mp4 and STEM.png (default out/<scenario>)",
+    )
+    parser.add_argument("--fps", type=float, default=30.0, help="frames per simulated second")
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the trial, write the video and the figure; return the process exit status."""
+    args = parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario).with_(timeout_s=args.timeout)
+        stem = args.out or Path("out") / scenario.name
+        options = VideoOptions(width=args.width, height=args.height, fps=args.fps)
+        video = stem.with_suffix(".mp4")
+        result = simulate(
+            scenario, mode=args.mode, viewer="video", video_path=video, video_options=options
+        )
+        figure = plot_run(result, stem.with_suffix(".png"), scenario=scenario)
+    except swqp.SwqpError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    outcome = "success" if result.success else f"failure ({result.stop_reason})"
+    print(
+        f"{scenario.name} ({args.mode}): {outcome}, {result.sim_time:.2f} s simulated in "
+        f"{result.wall_time:.1f} s (rendering included)\n"
+        f"video   {video}\nfigure  {figure}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
