@@ -7,9 +7,16 @@ outside every obstacle. For each size the script prints the median and p99 of
 the raw per-obstacle pass a controller makes without reshaping (Γ and normal of
 every inflated obstacle at the 11 excluded points).
 
+With ``--scenarios`` it also times the controller's case: the
+:class:`~swqp.StarWorldUpdater` calls of closed-loop star-world simulations of the
+named scenarios (inflated obstacles, ~35 robot points on the link axes, goal), replayed
+once through a fresh updater (proxy reuse across ticks) and once as independent
+``StarWorld.build`` calls (no reuse), with the ratio of the two means.
+
 Run::
 
     python benchmarks/bench_starworld.py [--repeats 30] [--sizes 1 2 4 7 15 30 50 100]
+        [--scenarios wall corridor moderate] [--sim-seconds 20]
 """
 
 from __future__ import annotations
@@ -24,7 +31,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from test_starworld_scenes import random_scene  # noqa: E402
 
-from swqp.starworld import StarWorld  # noqa: E402
+import swqp  # noqa: E402
+from swqp.starworld import StarWorld, StarWorldUpdater  # noqa: E402
 
 FAMILIES = (
     ("3-D spheres", 3, ["sphere"]),
@@ -48,10 +56,68 @@ def _time(fn, repeats: int) -> np.ndarray:
     return out
 
 
+def _record_ticks(name: str, seconds: float) -> list[tuple[list, np.ndarray, np.ndarray]]:
+    """The updater inputs of a closed-loop star-world simulation of scenario ``name``."""
+    from swqp.controller import Controller  # noqa: PLC0415
+
+    scenario = swqp.load_scenario(name).with_(timeout_s=seconds)
+    robot = swqp.Panda()
+    ctrl = Controller(robot, mode="starworld")
+    ticks: list[tuple[list, np.ndarray, np.ndarray]] = []
+    updater = ctrl._updater
+    inner = updater.update
+
+    def recording(obstacles, robot=None, goal=None):  # noqa: ANN001, ANN202
+        ticks.append((list(obstacles), np.array(robot), np.array(goal)))
+        return inner(obstacles, robot=robot, goal=goal)
+
+    updater.update = recording
+    ctrl.reset = lambda: None  # keep the recording updater (simulate calls reset first)
+    swqp.simulate(scenario, controller=ctrl, record=False)
+    return ticks
+
+
+def _scenario_ticks(names: list[str], seconds: float) -> None:
+    print(
+        f"\n{'scenario':10s} {'ticks':>5s} {'pts':>4s}  {'updater mean/med/p99/max ms':>29s}"
+        f"  {'build mean/med/p99/max ms':>27s}  ratio"
+    )
+    for name in names:
+        ticks = _record_ticks(name, seconds)
+        updater = StarWorldUpdater(margin=0.1)
+
+        def update(k: int, ticks=ticks, updater=updater) -> None:
+            updater.update(ticks[k][0], robot=ticks[k][1], goal=ticks[k][2])
+
+        t_up = _time(update, len(ticks))
+
+        def build(k: int, ticks=ticks, memory={}) -> None:  # noqa: B006  (state across ticks)
+            world = StarWorld.build(
+                ticks[k][0], robot=ticks[k][1], goal=ticks[k][2], margin=0.1, memory=memory
+            )
+            memory.clear()
+            memory.update(world.memory)
+
+        t_b = _time(build, len(ticks))
+        pts = np.mean([t[1].shape[0] for t in ticks])
+
+        def stats(t: np.ndarray) -> str:
+            q = [t.mean(), np.median(t), np.percentile(t, 99), t.max()]
+            return "/".join(f"{1e3 * v:.2f}" for v in q)
+
+        print(
+            f"{name:10s} {len(ticks):5d} {pts:4.0f}  {stats(t_up):>29s}  {stats(t_b):>27s}"
+            f"  {t_b.mean() / t_up.mean():5.1f}  (cache hits {updater.cache.hits},"
+            f" misses {updater.cache.misses})"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30, help="scenes per size")
     parser.add_argument("--sizes", type=int, nargs="*", default=[1, 2, 4, 7, 15, 30, 50, 100])
+    parser.add_argument("--scenarios", nargs="*", default=[], help="e.g. wall corridor moderate")
+    parser.add_argument("--sim-seconds", type=float, default=20.0, help="simulated s per scenario")
     args = parser.parse_args()
     cols = f"{'N':>4s} {'median ms':>10s} {'p99 ms':>8s} {'raw ms':>8s} {'ratio':>7s}"
     print(f"{'scene':14s} {cols}  status")
@@ -82,6 +148,8 @@ def main() -> None:
                 f"{name:14s} {count:4d} {1e3 * med:10.2f} {1e3 * p99:8.2f} {1e3 * base:8.3f}"
                 f" {med / base:7.1f}  {fallbacks}/{args.repeats} fallbacks"
             )
+    if args.scenarios:
+        _scenario_ticks(args.scenarios, args.sim_seconds)
 
 
 if __name__ == "__main__":

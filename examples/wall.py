@@ -24,6 +24,7 @@ import sys
 from pathlib import Path
 
 import swqp
+from swqp.metrics import format_summary
 from swqp.scenario import list_scenarios, load_scenario
 from swqp.simulation import simulate
 
@@ -54,31 +55,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def _ms(timing: swqp.metrics.StageTiming) -> str:
-    return f"median {timing.median * 1e3:7.3f} ms   p99 {timing.p99 * 1e3:7.3f} ms"
-
-
-def summary(result: swqp.SimResult) -> str:
-    """A readable multi-line summary of a trial."""
-    reached = "never" if result.time_to_goal is None else f"{result.time_to_goal:.2f} s"
-    lines = [
-        f"scenario        {result.scenario} ({result.mode})",
-        f"success         {'yes' if result.success else 'no'} ({result.stop_reason}, "
-        f"final error {result.final_error * 100:.1f} cm)",
-        f"time to goal    {reached}   (simulated {result.sim_time:.2f} s, "
-        f"real-time factor {result.real_time_factor:.1f})",
-        f"path            {result.path_length:.3f} m, straight {result.straight_distance:.3f} m, "
-        f"ratio {result.path_ratio:.2f}",
-        f"min clearance   {result.min_clearance * 100:.1f} cm "
-        "(link capsules vs uninflated obstacles)",
-        f"joint limits    worst violation {result.joint_limit_violation:.2e} rad",
-        f"statuses        {', '.join(f'{k}: {v}' for k, v in sorted(result.statuses.items()))}",
-        "step timings",
-    ]
-    lines += [f"  {stage:<12}  {_ms(timing)}" for stage, timing in result.timings.items()]
-    return "\n".join(lines)
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the trial; return the process exit status."""
     args = parse_args(argv)
@@ -95,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     except swqp.SwqpError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    print(summary(result))
+    print(format_summary(result))
     if args.json is not None:
         args.json.write_text(json.dumps(result.to_dict(), indent=2) + "\n", encoding="utf-8")
     return 0

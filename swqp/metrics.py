@@ -221,3 +221,61 @@ def _finite(value: float | int | None) -> float | int | None:
     if isinstance(value, int):
         return value
     return float(value) if math.isfinite(value) else None
+
+
+# ------------------------------------------------------------------ formatting
+def format_summary(result: SimResult) -> str:
+    """A readable multi-line summary of one trial (what ``swqp run`` prints)."""
+    reached = "never" if result.time_to_goal is None else f"{result.time_to_goal:.2f} s"
+    statuses = ", ".join(f"{k}: {v}" for k, v in sorted(result.statuses.items()))
+    lines = [
+        f"scenario        {result.scenario} ({result.mode})",
+        f"success         {'yes' if result.success else 'no'} ({result.stop_reason}, "
+        f"final error {result.final_error * 100:.1f} cm)",
+        f"time to goal    {reached}   (simulated {result.sim_time:.2f} s, "
+        f"real-time factor {result.real_time_factor:.1f})",
+        f"path            {result.path_length:.3f} m, straight {result.straight_distance:.3f} m, "
+        f"ratio {result.path_ratio:.2f}",
+        f"min clearance   {result.min_clearance * 100:.1f} cm "
+        "(link capsules vs uninflated obstacles)",
+        f"joint limits    worst violation {result.joint_limit_violation:.2e} rad",
+        f"statuses        {statuses}",
+        "step timings",
+    ]
+    lines += [
+        f"  {stage:<12}  median {t.median * 1e3:7.3f} ms   p99 {t.p99 * 1e3:7.3f} ms"
+        for stage, t in result.timings.items()
+    ]
+    return "\n".join(lines)
+
+
+#: header of :func:`format_comparison_row` (the columns of the paper's Table I, and more)
+COMPARISON_HEADER = (
+    f"{'scenario':<9} {'mode':<9} {'ok':<3} {'path m':>7} {'str. m':>7} {'ratio':>6} "
+    f"{'t goal s':>8} {'SW mean/p99 ms':>15} {'step med/p99 ms':>16} "
+    f"{'clear cm':>8} {'jl rad':>7}"
+)
+
+
+def format_comparison_row(result: SimResult) -> str:
+    """One line of the scenario x mode table under :data:`COMPARISON_HEADER`.
+
+    Columns: success, path length, straight distance, path ratio, time to goal
+    (simulated), mean / p99 star-world update, median / p99 control step, min
+    clearance to the uninflated obstacles, worst joint-limit violation.
+    """
+    sw = result.timings.get("starworld")
+    total = result.timings.get("total")
+    sw_text = (
+        f"{sw.mean * 1e3:6.2f}/{sw.p99 * 1e3:6.2f}"
+        if sw is not None and result.mode == "starworld"
+        else "---"
+    )
+    step_text = f"{total.median * 1e3:7.2f}/{total.p99 * 1e3:7.2f}" if total else "---"
+    t_goal = f"{result.time_to_goal:8.2f}" if result.time_to_goal is not None else "     ---"
+    return (
+        f"{result.scenario:<9} {result.mode:<9} {'yes' if result.success else 'no':<3} "
+        f"{result.path_length:7.3f} {result.straight_distance:7.3f} {result.path_ratio:6.2f} "
+        f"{t_goal} {sw_text:>15} {step_text:>16}  "
+        f"{result.min_clearance * 100:8.1f} {result.joint_limit_violation:7.0e}"
+    )

@@ -163,8 +163,10 @@ def add_tracking_actuators(spec: mujoco.MjSpec, gains: TrackingGains) -> None:
         joint.actgravcomp = 1
         joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
         joint.actfrcrange = [float(v) * float(motor.gear[0]) for v in motor.ctrlrange]
+        # the bias acts in actuator units on the actuator velocity: d / gear^2
         motor.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        motor.biasprm = [0.0, 0.0, float(joint.damping[0])] + [0.0] * 7
+        damping = float(joint.damping[0]) / float(motor.gear[0]) ** 2
+        motor.biasprm = [0.0, 0.0, damping] + [0.0] * 7
     kp, kd = gains.kp, gains.kd
     for k in range(len(joints)):
         tendon = spec.add_tendon(name=f"{TRACKING_PREFIX}{k}")
@@ -294,7 +296,7 @@ class _TendonTracking:
         self.kd_over_kp = gains.kd / gains.kp
         self.period = substeps * model.opt.timestep
         # mid-points of the physics steps of one control period, s
-        self.offsets = ((np.arange(substeps) + 1.0) * model.opt.timestep)[:, None]
+        self.offsets = ((np.arange(substeps) + 0.5) * model.opt.timestep)[:, None]
         self.mass = np.zeros((model.nv, model.nv))
 
     def command(
@@ -591,6 +593,9 @@ def simulate(
             # obstacles (visual only) are where their motion says at the new tick
             for mid, motion in moving:
                 data.mocap_pos[mid] = motion.position(data.time)
+            # mj_step leaves positions (site_xpos, xpos) at the state before its last
+            # integration: bring them to the tick for the metrics, viewer and video
+            mujoco.mj_kinematics(model, data)
             tick += 1
             if handle is not None:
                 handle.sync()

@@ -19,7 +19,14 @@ from swqp.errors import ViewerError
 from swqp.metrics import StageTiming, capsule_clearance, joint_limit_violation, path_length
 from swqp.motion import SinusoidalMotion, WaypointMotion
 from swqp.scenario import Scenario, load_scenario
-from swqp.simulation import build_world, simulate
+from swqp.simulation import (
+    TRACKING_LAWS,
+    TrackingGains,
+    _Arm,
+    _TendonTracking,
+    build_world,
+    simulate,
+)
 
 Q_HOME = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 
@@ -69,10 +76,11 @@ def _scenario(goal=(0.9, 0.9, 0.9), obstacles=(), timeout_s=1.0, q0=Q_HOME) -> S
     return Scenario("unit", "", q0, goal, list(obstacles), timeout_s=timeout_s)
 
 
-def test_the_arm_tracks_the_commanded_joint_motion() -> None:
+@pytest.mark.parametrize("tracking", TRACKING_LAWS)
+def test_the_arm_tracks_the_commanded_joint_motion(tracking: str) -> None:
     target = Q_HOME + np.array([0.4, 0.3, -0.3, 0.4, 0.5, -0.3, 0.5])
     ctrl = JointP(target)
-    res = simulate(_scenario(timeout_s=4.0), controller=ctrl)
+    res = simulate(_scenario(timeout_s=4.0), controller=ctrl, tracking=tracking)
     assert res.stop_reason == "timeout"
     assert res.max_tracking_error < 5e-3  # rad
     assert np.max(np.abs(res.q[-1] - target)) < 2e-3
@@ -81,6 +89,57 @@ def test_the_arm_tracks_the_commanded_joint_motion() -> None:
     assert res.num_ticks == 400 and res.control_rate_hz == pytest.approx(100.0)
     assert np.allclose(res.t[1] - res.t[0], 0.01)
     assert np.allclose(ctrl.seen[100][0], res.q[100])
+
+
+def test_both_tracking_laws_give_the_same_motion(panda: swqp.Panda) -> None:
+    target = Q_HOME + np.array([0.4, 0.3, -0.3, 0.4, 0.5, -0.3, 0.5])
+    runs = {
+        law: simulate(_scenario(timeout_s=3.0), controller=JointP(target), tracking=law)
+        for law in TRACKING_LAWS
+    }
+    a, b = runs["actuators"], runs["computed_torque"]
+    assert np.max(np.abs(a.q - b.q)) < 2e-3  # rad, while joints move up to 0.5 rad
+    assert np.max(np.linalg.norm(a.ee - b.ee, axis=1)) < 2e-3  # m
+    # the recorded end-effector is the tcp of the recorded joint positions
+    for k in (0, 57, len(a.t) - 1):
+        panda.forward(a.q[k])
+        assert np.allclose(a.ee[k], panda.ee_position(), atol=1e-9)
+
+
+def test_tracking_actuators_apply_the_computed_torque_law(panda: swqp.Panda) -> None:
+    gains = TrackingGains()
+    model = build_world(_scenario(), panda.xml_path, tracking_gains=gains)
+    data = mujoco.MjData(model)
+    arm = _Arm(model, tuple(panda.joint_names))
+    effort = model.actuator_ctrlrange[arm.act, 1]
+    rng = np.random.default_rng(3)
+    tendons = _TendonTracking(model, arm, gains, substeps=10)
+    mass = np.zeros((model.nv, model.nv))
+    for error_rad in (1e-4, 0.5):  # tracking, then far off: the effort limits clamp
+        data.qpos[arm.qpos] = panda.q_min + rng.random(7) * (panda.q_max - panda.q_min)
+        data.qvel[arm.dof] = 0.2 * rng.normal(size=7)
+        mujoco.mj_forward(model, data)
+        q_ref = data.qpos[arm.qpos] + error_rad * rng.normal(size=7)
+        qdot_cmd = 0.3 * rng.normal(size=7)
+        q_end = tendons.command(model, data, arm, q_ref, qdot_cmd, panda.q_min, panda.q_max)
+        mujoco.mj_forward(model, data)
+        mujoco.mj_fullM(model, data, mass)
+        # the reference's mean over the period (no limit reached) and its velocity
+        assert np.allclose(q_end, np.clip(q_ref + 0.01 * qdot_cmd, panda.q_min, panda.q_max))
+        q_mid = np.clip(q_ref + 0.005 * qdot_cmd, panda.q_min, panda.q_max)
+        qdot_ref = (q_end - q_ref) / 0.01
+        tau = (
+            mass @ (gains.kp * (q_mid - data.qpos) + gains.kd * (qdot_ref - data.qvel))
+            + data.qfrc_bias  # gravity and Coriolis
+            - data.qfrc_damper  # the joints' viscous damping
+        )
+        assert np.allclose(data.qfrc_actuator, np.clip(tau, -effort, effort), atol=1e-6)
+        assert np.all(np.abs(data.qfrc_actuator) <= effort + 1e-9)
+    assert np.any(np.abs(tau) > effort)  # the clamp was exercised
+    # the motors keep panda.xml's effort limits; nothing else changed in the model
+    assert np.allclose(model.jnt_actfrcrange[: len(effort), 1], effort)
+    plain = build_world(_scenario(), panda.xml_path)
+    assert plain.ntendon == 0 and plain.nu == 7 and not np.any(plain.body_gravcomp)
 
 
 def test_path_length_of_a_joint_one_rotation_is_the_arc(panda: swqp.Panda) -> None:
@@ -200,14 +259,20 @@ def test_timings_statuses_and_json(panda: swqp.Panda) -> None:
     assert len(full["q"]) == 6 and full["min_clearance"] is None  # no obstacles: inf -> null
 
 
-def test_joint_limit_push_is_clipped(panda: swqp.Panda) -> None:
+@pytest.mark.parametrize("tracking", TRACKING_LAWS)
+def test_joint_limit_push_is_clipped(panda: swqp.Panda, tracking: str) -> None:
     q0 = Q_HOME.copy()
     q0[3] = panda.q_max[3] - 0.05
     res = simulate(
-        _scenario(q0=q0, timeout_s=1.0), controller=ConstantVelocity([0, 0, 0, 0.5, 0, 0, 0])
+        _scenario(q0=q0, timeout_s=1.0),
+        controller=ConstantVelocity([0, 0, 0, 0.5, 0, 0, 0]),
+        tracking=tracking,
     )
     assert res.q[-1, 3] == pytest.approx(panda.q_max[3], abs=2e-3)
     assert 0.0 <= res.joint_limit_violation < 2e-3
+    # measured at every physics step: at least what the control ticks saw
+    at_ticks = joint_limit_violation(res.q, panda.q_min, panda.q_max)
+    assert 0.0 < at_ticks <= res.joint_limit_violation
 
 
 def test_joint_limit_violation_metric() -> None:
@@ -233,3 +298,5 @@ def test_bad_mode_and_viewer_are_rejected() -> None:
         simulate(_scenario(), viewer="fancy")
     with pytest.raises(swqp.InvalidInputError, match="mode"):
         simulate(_scenario(), mode="magic")
+    with pytest.raises(swqp.InvalidInputError, match="tracking"):
+        simulate(_scenario(), tracking="pid")

@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_starworld_scenes import available_kinds, random_obstacle, random_scene
+from test_starworld_scenes import (
+    available_kinds,
+    check_invariants,
+    random_obstacle,
+    random_scene,
+    same_world,
+)
 
 import swqp
 from swqp.modulation import ModulationParams, modulate
@@ -246,3 +252,93 @@ def test_segment_distance_is_conservative(dim: int, seed: int) -> None:
             u /= np.linalg.norm(u, axis=1, keepdims=True)
             ball = seg[i][rng.integers(33, size=200)] + 0.999 * res.distance[i] * u
             assert not np.any(proxy.contains(ball))
+
+
+# ------------------------------------------------------------- proxy reuse (cache)
+def _cluster_scene() -> tuple[list[swqp.Obstacle], np.ndarray]:
+    obstacles = [
+        swqp.Sphere([0.5, 0.1, 0.4], 0.15).inflated(M),
+        swqp.Sphere([0.5, -0.1, 0.4], 0.15).inflated(M),
+        swqp.Box([0.5, 0.0, 0.62], [0.1, 0.1, 0.05]).inflated(M),
+    ]
+    return obstacles, np.array([1.2, 0.0, 0.4])
+
+
+def test_updater_reuses_certified_proxy_and_invalidates_on_motion() -> None:
+    """A cluster whose members did not move keeps its proxy while the robot stays outside it."""
+    obstacles, goal = _cluster_scene()
+    updater = StarWorldUpdater(margin=M)
+    robot = np.array([[-0.2, 0.0, 0.4], [-0.3, 0.05, 0.5]])
+    first = updater.update(obstacles, robot=robot, goal=goal)
+    assert first.status == "ok"
+    merged = [p for p in first.proxies if not p.is_exact]
+    assert merged, first.proxies
+    # same member values (new objects, as the controller makes them every tick)
+    fresh_values = [
+        swqp.Sphere(o.center.copy(), o.radius) if isinstance(o, swqp.Sphere) else o
+        for o in obstacles
+    ]
+    for step in range(1, 6):
+        moved = robot + 0.01 * step
+        hits = updater.cache.hits
+        world = updater.update(fresh_values, robot=moved, goal=goal)
+        assert updater.cache.hits > hits
+        assert any(p is merged[0] for p in world.proxies)  # the very same proxy object
+        check_invariants(world, fresh_values, moved, goal, seed=step)
+    # identical inputs: the reused world is the world a fresh build would make
+    again = updater.update(fresh_values, robot=robot, goal=goal)
+    fresh = StarWorld.build(fresh_values, robot=robot, goal=goal, margin=M, memory=first.memory)
+    assert same_world(again, fresh)
+    # a member that moves, even by 1 mm, invalidates the cluster
+    nudged = [obstacles[0].translated(np.array([1e-3, 0.0, 0.0])), *obstacles[1:]]
+    world = updater.update(nudged, robot=robot, goal=goal)
+    assert not any(p is merged[0] for p in world.proxies)
+    check_invariants(world, nudged, robot, goal)
+
+
+def test_reused_proxy_is_dropped_when_a_robot_point_enters_it() -> None:
+    """The reuse certificate: an excluded point inside the stored hull forces a rebuild."""
+    obstacles, goal = _cluster_scene()
+    updater = StarWorldUpdater(margin=M)
+    robot = np.array([[-0.2, 0.0, 0.4]])
+    first = updater.update(obstacles, robot=robot, goal=goal)
+    proxy = next(p for p in first.proxies if not p.is_exact)
+    # a point inside the old hull but outside every obstacle (between the hull and members)
+    rng = np.random.default_rng(3)
+    box = proxy.bounding_ball()
+    pts = box[0] + rng.uniform(-box[1], box[1], size=(20000, 3))
+    free = np.all([o.signed_distance(pts) > 1e-3 for o in obstacles], axis=0)
+    pts = pts[free & proxy.contains(pts)]
+    assert pts.shape[0] > 0
+    point = pts[:1]
+    world = updater.update(obstacles, robot=np.vstack([robot, point]), goal=goal)
+    assert not any(p is proxy for p in world.proxies)
+    assert not np.any(world.contains(point)) or "kernel empty" in world.status
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@SETTINGS
+@given(seed=st.integers(0, 2**31 - 1))
+def test_pair_test_shortcuts_agree_with_the_lp(dim: int, seed: int) -> None:
+    """Extra separating axes and witness points decide pairs exactly as the LP does."""
+    from scipy.optimize import linprog
+
+    from swqp.starworld.world import _pieces_for_lp, _proxies_intersect
+
+    obstacles, robot, goal = random_scene(seed, dim, 8)
+    world = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M)
+    dirs = direction_set(dim)
+    proxies = world.proxies
+    for a in range(len(proxies)):
+        for b in range(a + 1, len(proxies)):
+            pa, pb = proxies[a], proxies[b]
+            fast = _proxies_intersect(pa, pb, dirs)
+            xa, xb = _pieces_for_lp(pa, dirs), _pieces_for_lp(pb, dirs)
+            lp = False
+            for ia in range(xa[0].shape[0]):
+                for ib in range(xb[0].shape[0]):
+                    A = np.vstack([xa[0][ia], xb[0][ib]])
+                    rhs = np.concatenate([xa[1][ia], xb[1][ib]]) + 1e-9
+                    res = linprog(np.zeros(dim), A_ub=A, b_ub=rhs, bounds=[(None, None)] * dim)
+                    lp |= res.status != 2
+            assert fast == lp

@@ -655,9 +655,12 @@ class _Builder:
         for row in np.flatnonzero(~sph):
             h_extra[row] = t.support_of(int(members[row]), extra[row])
         shrink = t.shrink[members][:, None]
-        # b = max(h_O - shrink, max_k a.k): the support values of CH(O_i ∪ K) (hull.py)
-        b_base = np.maximum(t.support[members] - shrink, np.max(base @ K.T, axis=1)[None, :])
-        b_extra = np.maximum(h_extra - shrink, np.max(extra @ K.T, axis=2))
+        # b = max(h_O - shrink, max_k a.k): the support values of CH(O_i ∪ K) (hull.py);
+        # the kernel term is padded by 1e-12 m so that K is inside despite rounding
+        b_base = np.maximum(
+            t.support[members] - shrink, np.max(base @ K.T, axis=1)[None, :] + _K_PAD
+        )
+        b_extra = np.maximum(h_extra - shrink, np.max(extra @ K.T, axis=2) + _K_PAD)
         A = np.concatenate([np.broadcast_to(base, (P,) + base.shape), extra], axis=1)
         b = np.concatenate([b_base, b_extra], axis=1)
         exact_radius = max(kernel.radius, float(np.max(nk + t.radii[members] + kernel.radius)))
@@ -939,6 +942,10 @@ class _Builder:
         return out
 
 
+#: outward padding of the kernel points' support values in the hull pieces, m
+_K_PAD = 1e-12
+
+
 def _row_norm(v: np.ndarray) -> np.ndarray:
     """(m,) Euclidean norms of the rows of (m, n) v."""
     return np.sqrt(np.einsum("mn,mn->m", v, v))
@@ -953,15 +960,102 @@ def _proxies_intersect(pa: Proxy, pb: Proxy, dirs: DirectionSet) -> bool:
         return False
     a_pieces = _pieces_for_lp(pa, dirs)
     b_pieces = _pieces_for_lp(pb, dirs)
+    base = dirs.size
+    ca, ra = pa.bounding_ball()
+    cb, rb = pb.bounding_ball()
     for ia, ib in zip(*np.nonzero(~separated), strict=True):
+        if _extra_axis_separates(
+            (a_pieces[0][ia][base:], a_pieces[1][ia][base:]),
+            ba[ia],
+            float(np.sqrt(ca @ ca)) + ra,
+            (b_pieces[0][ib][base:], b_pieces[1][ib][base:]),
+            bb[ib],
+            float(np.sqrt(cb @ cb)) + rb,
+            dirs,
+        ):
+            continue
         A = np.vstack([a_pieces[0][ia], b_pieces[0][ib]])
         b = np.concatenate([a_pieces[1][ia], b_pieces[1][ib]]) + 1e-9
+        if _common_point(A, b, 0.5 * (pa.reference_point + pb.reference_point)):
+            return True  # a witness point of both pieces: intersecting, no LP needed
         res = linprog(
             np.zeros(A.shape[1]), A_ub=A, b_ub=b, bounds=[(None, None)] * A.shape[1], method="highs"
         )
         if res.status != 2:  # feasible (or undecided): report intersecting
             return True
     return False
+
+
+def _support_bound(
+    dirs: DirectionSet, base_b: np.ndarray, e: np.ndarray, reach: float
+) -> np.ndarray:
+    """(m,) upper bounds of the support of ``{y : a_j.y <= base_b_j}`` in directions e (m, n).
+
+    Writes ``e = sum_k lam_k a_k + r`` with lam >= 0 on the n directions of a facet
+    cone of the direction set (:attr:`DirectionSet.cone_inverse`); then for every y of
+    the polytope with ``|y| <= reach``, ``e.y <= lam.b + |r| reach`` (weak duality,
+    the residual r covers rounding). ``inf`` where no cone was found.
+    """
+    assert dirs.cone_inverse is not None and dirs.cone_index is not None
+    lam = np.einsum("tij,mj->mti", dirs.cone_inverse, e)  # (m, T, n)
+    ok = np.all(lam >= -1e-12, axis=2)
+    found = np.any(ok, axis=1)
+    t = np.argmax(ok, axis=1)
+    rows = np.arange(e.shape[0])
+    lam_t = np.maximum(lam[rows, t], 0.0)  # (m, n)
+    idx = dirs.cone_index[t]  # (m, n)
+    resid = e - np.einsum("mk,mkn->mn", lam_t, dirs.directions[idx])
+    bound = np.einsum("mk,mk->m", lam_t, base_b[idx]) + _row_norm(resid) * reach
+    return np.where(found, bound, np.inf)
+
+
+def _extra_axis_separates(
+    a: tuple[np.ndarray, np.ndarray],
+    a_base: np.ndarray,
+    a_reach: float,
+    b: tuple[np.ndarray, np.ndarray],
+    b_base: np.ndarray,
+    b_reach: float,
+    dirs: DirectionSet,
+) -> bool:
+    """Separating-axis test of two pieces on their extra faces (axes, tip, certificates).
+
+    For a face ``a_i.y <= c_i`` of one piece, the other piece's support in ``-a_i`` is
+    bounded from its base faces (:func:`_support_bound`), or is its own offset when
+    it has the face ``-a_i`` exactly (e.g. the shared axes of two spheres). The pieces
+    are disjoint when ``c_i + h_other(-a_i) < 0`` for some face: a certificate, so
+    True is always right; False only means undecided.
+    """
+    (a_rows, a_off), (b_rows, b_off) = a, b
+    if a_rows.shape[0]:
+        h = _support_bound(dirs, b_base, -a_rows, b_reach)
+        if b_rows.shape[0]:
+            same = np.all(b_rows[None, :, :] == -a_rows[:, None, :], axis=2)  # (ma, mb)
+            exact = np.where(same, b_off[None, :], np.inf).min(axis=1)
+            h = np.minimum(h, exact)
+        if np.any(a_off + h < -1e-9):
+            return True
+    if b_rows.shape[0]:
+        h = _support_bound(dirs, a_base, -b_rows, a_reach)
+        if np.any(b_off + h < -1e-9):
+            return True
+    return False
+
+
+def _common_point(A: np.ndarray, b: np.ndarray, start: np.ndarray, steps: int = 24) -> bool:
+    """True if a point with ``A y <= b`` is found (projections onto the most violated face).
+
+    A point found proves the pieces intersect, exactly as a feasible LP would;
+    ``False`` only means that the LP has to decide.
+    """
+    y = start.copy()
+    for _ in range(steps):
+        excess = A @ y - b
+        j = int(np.argmax(excess))
+        if excess[j] <= 0.0:
+            return True
+        y = y - (excess[j] + 1e-12) * A[j]  # unit rows: exact projection onto that face
+    return bool(np.max(A @ y - b) <= 0.0)
 
 
 def _pieces_for_lp(p: Proxy, dirs: DirectionSet) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,257 @@
+"""Statistics of a campaign: Wilson intervals, pooled step-time quantiles, the summary table.
+
+Definitions used by :func:`summarize` (one group = one family and one method):
+
+* success rate: successes / episodes, where an episode that raised counts as a
+  failure; with its Wilson score interval (:func:`wilson_interval`);
+* collision rate: episodes with ``min_clearance < 0`` (link capsules vs the
+  uninflated obstacles) over the episodes that ran;
+* joint-limit violations: episodes whose worst joint excursion exceeds
+  :data:`JOINT_LIMIT_TOL_RAD`;
+* path ratio (median, p90) and time to goal (median): over the successful
+  episodes only (a timed-out path length measures the timeout, not the method);
+* step time (median, p99): pooled over every control tick of the group, from the
+  per-episode log histograms of :func:`step_histogram` (resolution
+  :data:`STEP_BINS_PER_DECADE` bins per decade, about 12 %).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, defaultdict
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from statistics import NormalDist
+from typing import Any
+
+import numpy as np
+
+#: an episode violates the joint limits when it left them by more than this, rad
+JOINT_LIMIT_TOL_RAD = 1e-6
+#: resolution of the step-time histograms, bins per decade of seconds
+STEP_BINS_PER_DECADE = 20
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    r"""Wilson score interval of a binomial proportion.
+
+    .. math::
+        \frac{\hat p + z^2/2n \pm z\sqrt{\hat p(1-\hat p)/n + z^2/4n^2}}{1 + z^2/n},
+        \quad \hat p = k / n,\ z = \Phi^{-1}\big(\tfrac{1 + c}{2}\big).
+
+    Unlike the normal (Wald) interval it stays inside [0, 1] and is not empty
+    for k = 0 or k = n.
+
+    Args:
+        successes: k, 0 <= k <= n.
+        n: number of trials; ``n = 0`` gives the uninformative ``(0, 1)``.
+        confidence: c in (0, 1).
+
+    Returns:
+        ``(low, high)`` with 0 <= low <= k/n <= high <= 1.
+    """
+    if n < 0 or not 0 <= successes <= n:
+        raise ValueError(f"need 0 <= successes <= n, got successes={successes}, n={n}")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence}")
+    if n == 0:
+        return 0.0, 1.0
+    z = NormalDist().inv_cdf(0.5 + confidence / 2.0)
+    p = successes / n
+    z2n = z * z / n
+    center = (p + z2n / 2.0) / (1.0 + z2n)
+    half = z * math.sqrt(p * (1.0 - p) / n + z2n / (4.0 * n)) / (1.0 + z2n)
+    # clamp the rounding error at k = 0 and k = n
+    return max(0.0, center - half), min(1.0, center + half)
+
+
+# --------------------------------------------------------------- step times
+def step_histogram(samples_s: Iterable[float]) -> dict[str, int]:
+    """Log histogram of durations (s): ``{bin: count}`` with string keys (JSON-ready).
+
+    Bin ``b`` holds durations in ``[10^(b/B), 10^((b+1)/B))``, B =
+    :data:`STEP_BINS_PER_DECADE`; non-positive or non-finite samples are dropped.
+    """
+    arr = np.asarray(list(samples_s), dtype=float)
+    arr = arr[np.isfinite(arr) & (arr > 0.0)]
+    bins = np.floor(np.log10(arr) * STEP_BINS_PER_DECADE).astype(int)
+    values, counts = np.unique(bins, return_counts=True)
+    return {str(int(v)): int(c) for v, c in zip(values, counts, strict=True)}
+
+
+def merge_histograms(histograms: Iterable[Mapping[str, int]]) -> dict[int, int]:
+    """Sum of :func:`step_histogram` results, keyed by integer bin."""
+    total: Counter[int] = Counter()
+    for hist in histograms:
+        for key, count in hist.items():
+            total[int(key)] += int(count)
+    return dict(total)
+
+
+def histogram_quantile(histogram: Mapping[int, int], q: float) -> float:
+    """The ``q`` quantile (0 <= q <= 1) of a merged histogram, s (NaN when empty).
+
+    Returns the geometric centre of the bin holding the quantile.
+    """
+    if not histogram:
+        return math.nan
+    bins = sorted(histogram)
+    counts = np.array([histogram[b] for b in bins], dtype=float)
+    cum = np.cumsum(counts)
+    k = int(np.searchsorted(cum, q * cum[-1], side="left"))
+    k = min(k, len(bins) - 1)
+    return 10.0 ** ((bins[k] + 0.5) / STEP_BINS_PER_DECADE)
+
+
+# ------------------------------------------------------------------ summary
+@dataclass(frozen=True)
+class GroupSummary:
+    """Statistics of one (family, method) group of a campaign; see the module docstring.
+
+    Attributes:
+        family, method: the group (``"all"`` for a pooled row).
+        episodes: episodes recorded; errors: of which raised.
+        successes, success_rate, success_low, success_high: with the Wilson 95 % interval.
+        collisions, collision_rate: ``min_clearance < 0``, over episodes that ran.
+        joint_limit_violations: episodes beyond :data:`JOINT_LIMIT_TOL_RAD`.
+        path_ratio_median, path_ratio_p90: over successful episodes.
+        time_to_goal_median_s: over successful episodes, s (simulated).
+        step_median_s, step_p99_s: pooled over every control tick, s.
+        wall_time_mean_s: mean wall-clock time of an episode, s.
+    """
+
+    family: str
+    method: str
+    episodes: int
+    errors: int
+    successes: int
+    success_rate: float
+    success_low: float
+    success_high: float
+    collisions: int
+    collision_rate: float
+    joint_limit_violations: int
+    path_ratio_median: float
+    path_ratio_p90: float
+    time_to_goal_median_s: float
+    step_median_s: float
+    step_p99_s: float
+    wall_time_mean_s: float
+
+
+def _quantile(values: Sequence[float], q: float) -> float:
+    return float(np.quantile(values, q)) if len(values) else math.nan
+
+
+def summarize_group(family: str, method: str, rows: Sequence[Mapping[str, Any]]) -> GroupSummary:
+    """The :class:`GroupSummary` of campaign rows (all of one family and method)."""
+    ran = [r for r in rows if r.get("status") == "ok"]
+    ok = [r for r in ran if r.get("success")]
+    collisions = sum(1 for r in ran if r.get("collision"))
+    violations = sum(
+        1 for r in ran if (r.get("joint_limit_violation") or 0.0) > JOINT_LIMIT_TOL_RAD
+    )
+    low, high = wilson_interval(len(ok), len(rows))
+    ratios = [r["path_ratio"] for r in ok if r.get("path_ratio") is not None]
+    times = [r["time_to_goal"] for r in ok if r.get("time_to_goal") is not None]
+    steps = merge_histograms(r.get("step_hist") or {} for r in ran)
+    walls = [r["episode_wall_s"] for r in rows if r.get("episode_wall_s") is not None]
+    return GroupSummary(
+        family=family,
+        method=method,
+        episodes=len(rows),
+        errors=len(rows) - len(ran),
+        successes=len(ok),
+        success_rate=len(ok) / len(rows) if rows else math.nan,
+        success_low=low,
+        success_high=high,
+        collisions=collisions,
+        collision_rate=collisions / len(ran) if ran else math.nan,
+        joint_limit_violations=violations,
+        path_ratio_median=_quantile(ratios, 0.5),
+        path_ratio_p90=_quantile(ratios, 0.9),
+        time_to_goal_median_s=_quantile(times, 0.5),
+        step_median_s=histogram_quantile(steps, 0.5),
+        step_p99_s=histogram_quantile(steps, 0.99),
+        wall_time_mean_s=float(np.mean(walls)) if walls else math.nan,
+    )
+
+
+def summarize(rows: Iterable[Mapping[str, Any]], pooled: bool = True) -> list[GroupSummary]:
+    """One :class:`GroupSummary` per (family, method), in first-seen order.
+
+    Args:
+        rows: campaign rows (:func:`swqp.campaign.run_episode` output).
+        pooled: also add one row per method over all families (family ``"all"``)
+            when there is more than one family.
+    """
+    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = defaultdict(list)
+    by_method: dict[str, list[Mapping[str, Any]]] = defaultdict(list)
+    for row in rows:
+        groups[(row["family"], row["method"])].append(row)
+        by_method[row["method"]].append(row)
+    out = [summarize_group(f, m, g) for (f, m), g in groups.items()]
+    if pooled and len({f for f, _ in groups}) > 1:
+        out += [summarize_group("all", m, g) for m, g in by_method.items()]
+    return out
+
+
+def rejection_counts(rows: Iterable[Mapping[str, Any]]) -> dict[str, dict[str, int]]:
+    """Rejected generator draws per family, counted once per (family, seed).
+
+    Returns:
+        ``{family: {"instances": n, "rejected": total, reason: count, ...}}``.
+    """
+    seen: dict[tuple[str, int], Mapping[str, Any]] = {}
+    for row in rows:
+        if row.get("gen_attempts") is not None:
+            seen.setdefault((row["family"], int(row["seed"])), row)
+    out: dict[str, Counter[str]] = defaultdict(Counter)
+    for (family, _), row in seen.items():
+        out[family]["instances"] += 1
+        out[family]["rejected"] += int(row["gen_attempts"]) - 1
+        out[family].update(row.get("gen_rejections") or {})
+    return {family: dict(counts) for family, counts in out.items()}
+
+
+def _fmt(value: float, spec: str, scale: float = 1.0) -> str:
+    return "---" if value is None or not math.isfinite(value) else format(value * scale, spec)
+
+
+def format_table(summaries: Sequence[GroupSummary]) -> str:
+    """The campaign table: one line per group, fixed-width columns."""
+    header = (
+        f"{'family':<10} {'method':<14} {'n':>4} {'err':>3} {'success [95% CI]':>20} "
+        f"{'coll.':>6} {'jl':>3} {'ratio med/p90':>13} {'t goal':>7} "
+        f"{'step med/p99 ms':>16} {'wall s':>7}"
+    )
+    lines = [header, "-" * len(header)]
+    for s in summaries:
+        success = (
+            f"{s.success_rate * 100:5.1f}% [{s.success_low * 100:4.1f},{s.success_high * 100:5.1f}]"
+            if s.episodes
+            else "---"
+        )
+        ratio = f"{_fmt(s.path_ratio_median, '.2f')}/{_fmt(s.path_ratio_p90, '.2f')}"
+        step = f"{_fmt(s.step_median_s, '.2f', 1e3)}/{_fmt(s.step_p99_s, '.2f', 1e3)}"
+        lines.append(
+            f"{s.family:<10} {s.method:<14} {s.episodes:>4} {s.errors:>3} {success:>20} "
+            f"{_fmt(s.collision_rate, '5.1%'):>6} {s.joint_limit_violations:>3} {ratio:>13} "
+            f"{_fmt(s.time_to_goal_median_s, '6.2f'):>7} {step:>16} "
+            f"{_fmt(s.wall_time_mean_s, '7.1f'):>7}"
+        )
+    return "\n".join(lines)
+
+
+def format_rejections(counts: Mapping[str, Mapping[str, int]]) -> str:
+    """One line per family: instances, rejected draws and the reasons."""
+    lines = []
+    for family, c in counts.items():
+        reasons = ", ".join(
+            f"{k} {v}" for k, v in sorted(c.items()) if k not in ("instances", "rejected")
+        )
+        lines.append(
+            f"{family:<10} {c.get('instances', 0):>4} instances, "
+            f"{c.get('rejected', 0):>4} rejected draws" + (f" ({reasons})" if reasons else "")
+        )
+    return "\n".join(lines)

@@ -1,0 +1,137 @@
+"""Crash-safe storage of campaign episodes: one JSON line per episode, and a CSV export.
+
+Each row is written as one complete line with a single ``write`` on a file
+opened in append mode, then flushed to disk (``fsync``) before the next episode
+is recorded. A crash (or a kill) therefore loses at most the episode being
+written; a line cut short by the crash is the only one without a trailing
+newline, and :meth:`EpisodeStore.load` drops it (and truncates it away before
+appending), so the file stays valid JSON lines.
+
+Episodes are keyed by ``(family, seed, method)``; a rerun with the same file
+skips the keys already present (resume).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+#: the key of an episode: (family, seed, method)
+EpisodeKey = tuple[str, int, str]
+
+#: columns of the CSV export, in order (the dict-valued fields stay in the JSON lines)
+CSV_COLUMNS = (
+    "family",
+    "seed",
+    "method",
+    "mode",
+    "ik",
+    "scenario",
+    "status",
+    "error",
+    "success",
+    "collision",
+    "stop_reason",
+    "final_error",
+    "path_length",
+    "straight_distance",
+    "path_ratio",
+    "time_to_goal",
+    "sim_time",
+    "min_clearance",
+    "joint_limit_violation",
+    "max_tracking_error",
+    "num_ticks",
+    "num_obstacles",
+    "timeout_s",
+    "gen_attempts",
+    "step_median_s",
+    "step_p99_s",
+    "starworld_median_s",
+    "wall_time",
+    "episode_wall_s",
+    "host",
+    "finished_at",
+)
+
+
+def row_key(row: Mapping[str, Any]) -> EpisodeKey:
+    """The ``(family, seed, method)`` key of a row."""
+    return str(row["family"]), int(row["seed"]), str(row["method"])
+
+
+class EpisodeStore:
+    """An append-only JSON-lines file of campaign rows.
+
+    Args:
+        path: the ``.jsonl`` file; created (with its directory) on first append.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        #: complete lines that were not valid JSON rows when last loaded
+        self.skipped_lines = 0
+
+    def load(self) -> dict[EpisodeKey, dict[str, Any]]:
+        """Every complete row in the file, by key (a later duplicate wins).
+
+        A last line without its newline (a write cut short) is ignored and
+        removed from the file, so that the next append starts on a fresh line.
+        """
+        self.skipped_lines = 0
+        if not self.path.exists():
+            return {}
+        data = self.path.read_bytes()
+        complete = data.rfind(b"\n") + 1
+        if complete < len(data):
+            with open(self.path, "r+b") as handle:
+                handle.truncate(complete)
+                handle.flush()
+                os.fsync(handle.fileno())
+        rows: dict[EpisodeKey, dict[str, Any]] = {}
+        for line in data[:complete].splitlines():
+            if not line.strip():
+                continue
+            try:
+                row = json.loads(line)
+                rows[row_key(row)] = row
+            except (ValueError, KeyError, TypeError):
+                self.skipped_lines += 1
+        return rows
+
+    def append(self, row: Mapping[str, Any]) -> None:
+        """Write ``row`` as one line and flush it to disk before returning."""
+        line = (json.dumps(row, allow_nan=False, separators=(",", ":")) + "\n").encode("utf-8")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            view = memoryview(line)
+            while view:
+                view = view[os.write(fd, view) :]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def export_csv(rows: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
+    """Write the scalar columns :data:`CSV_COLUMNS` of ``rows`` to ``path`` atomically.
+
+    The file is written next to its destination and renamed over it, so a
+    reader never sees half a CSV. Missing values are empty cells.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=CSV_COLUMNS, extrasaction="ignore")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in CSV_COLUMNS})
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,451 @@
+"""The ``swqp`` command: run a scenario, compare modes, run campaigns, benchmark.
+
+Subcommands (``swqp <command> --help`` explains every option)::
+
+    swqp run wall --mode starworld            # one trial, readable summary
+    swqp run cluttered:7 --mode raw --json    # a generated instance, metrics as JSON
+    swqp compare                              # the six scenarios x modes table
+    swqp campaign --n 100 --workers 2         # randomized families x methods
+    swqp bench step -- --quick                # benchmarks/bench_step.py
+
+Exit status: 0 when the command ran to its end (whatever the trials' outcomes);
+1 on a swqp error (unknown scenario, family or method, bad file, no display for
+the passive viewer, ...), with the message on stderr; 2 on malformed arguments;
+130 when interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import runpy
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from swqp.errors import ScenarioError, SwqpError
+
+#: where ``swqp bench`` looks for ``bench_*.py`` (the repository's benchmarks/)
+BENCHMARK_DIR = Path(__file__).resolve().parents[1] / "benchmarks"
+#: ``family:seed`` names a generated instance in ``swqp run``
+_INSTANCE = re.compile(r"^(?P<family>[A-Za-z_][\w-]*):(?P<seed>\d+)$")
+
+
+def _families() -> tuple[str, ...]:
+    from swqp.campaign.generators import FAMILIES  # noqa: PLC0415  (lazy: fast --help)
+
+    return FAMILIES
+
+
+def _methods() -> tuple[str, ...]:
+    from swqp.campaign.runner import METHODS  # noqa: PLC0415
+
+    return METHODS
+
+
+def _names(values: Sequence[str]) -> list[str]:
+    """``["a,b", "c"]`` -> ``["a", "b", "c"]``: lists may be comma- or space-separated."""
+    return [v for value in values for v in value.split(",") if v]
+
+
+# ---------------------------------------------------------------------- parser
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    from swqp.scenario import list_scenarios  # noqa: PLC0415
+
+    parser = argparse.ArgumentParser(
+        prog="swqp",
+        description="Reactive collision-free motion of a Franka Panda among overlapping and "
+        "moving obstacles (star world + modulation + QP), simulated in MuJoCo.",
+        epilog="Run 'swqp <command> --help' for the options of a command.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="<command>", required=True)
+    scenarios = ", ".join(list_scenarios())
+    families = ", ".join(_families())
+    methods = ", ".join(_methods())
+
+    run = sub.add_parser(
+        "run",
+        help="simulate one scenario and print its metrics",
+        description="Simulate one scenario in closed loop and print a summary of its metrics.",
+    )
+    run.add_argument(
+        "scenario",
+        help=f"a shipped scenario ({scenarios}), a path to a .toml file, or a generated "
+        f"instance 'family:seed' (families: {families}), e.g. cluttered:7",
+    )
+    run.add_argument(
+        "--mode",
+        choices=("raw", "starworld"),
+        default="starworld",
+        help="controller mode: starworld (reshape the obstacles, default) or raw "
+        "(modulate around each inflated obstacle, the paper's baseline)",
+    )
+    run.add_argument(
+        "--ik",
+        choices=("qp", "apf"),
+        default="qp",
+        help="execution layer: qp (whole-body QP with hard constraints, default) or apf "
+        "(the paper's IK + null-space APF)",
+    )
+    run.add_argument(
+        "--viewer",
+        choices=("none", "passive", "video"),
+        default="none",
+        help="none (headless, default), passive (MuJoCo viewer in real time; needs a "
+        "display) or video (an MP4 under --out, rendered offscreen; needs swqp[video])",
+    )
+    run.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="directory for the video (--viewer video; default ./out) and a metrics file "
+        "<scenario>_<mode>_<ik>.json (only when given)",
+    )
+    run.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="trial length, s (default: the scenario's, 60 s for the shipped ones)",
+    )
+    run.add_argument(
+        "--rate",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="controller rate, Hz (default: the scenario's, else 100 Hz)",
+    )
+    run.add_argument(
+        "--json",
+        action="store_true",
+        help="print the metrics as JSON on stdout instead of the readable summary",
+    )
+
+    compare = sub.add_parser(
+        "compare",
+        help="the scenarios x modes table (the paper's Table I)",
+        description="Simulate each scenario in each mode once and print one table row per "
+        "run: success, path length, straight distance, path ratio, time to goal, star-world "
+        "update time (mean/p99), control step time (median/p99), min clearance, worst "
+        "joint-limit violation.",
+    )
+    compare.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help="scenario names or .toml paths (default: the six paper scenarios in the "
+        f"paper's order; shipped: {scenarios})",
+    )
+    compare.add_argument(
+        "--modes",
+        nargs="+",
+        choices=("raw", "starworld"),
+        default=["raw", "starworld"],
+        help="controller modes (default: both)",
+    )
+    compare.add_argument(
+        "--ik", choices=("qp", "apf"), default="qp", help="execution layer (default qp)"
+    )
+    compare.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="trial length override, s (default: each scenario's)",
+    )
+    compare.add_argument(
+        "--json", type=Path, default=None, metavar="FILE", help="also write all metrics here"
+    )
+
+    camp = sub.add_parser(
+        "campaign",
+        help="randomized families x seeds x methods, in parallel, resumable",
+        description="Run N seeds of each randomized scenario family with each method (the "
+        "same seeds for every method), in parallel, appending one JSON line per episode to "
+        "--out as it finishes (a crash loses nothing already written; rerunning with the "
+        "same --out resumes), then export a CSV and print per family and method: success "
+        "rate with its Wilson 95% interval, collision rate, joint-limit violations, median "
+        "and p90 path ratio, median time to goal, median/p99 control step time.",
+    )
+    camp.add_argument("--n", type=int, default=10, help="seeds per family (default 10)")
+    camp.add_argument(
+        "--seed-start",
+        type=int,
+        default=0,
+        metavar="S",
+        help="first seed; seeds are S, ..., S + N - 1 (default 0)",
+    )
+    camp.add_argument(
+        "--families",
+        nargs="+",
+        default=None,
+        metavar="FAMILY",
+        help=f"families, space- or comma-separated (default: all of {families})",
+    )
+    camp.add_argument(
+        "--methods",
+        nargs="+",
+        default=None,
+        metavar="METHOD",
+        help=f"methods mode+ik, space- or comma-separated (default: all of {methods})",
+    )
+    camp.add_argument(
+        "--out",
+        type=Path,
+        default=Path("campaign") / "results.jsonl",
+        metavar="FILE",
+        help="JSON-lines file of episodes (default campaign/results.jsonl)",
+    )
+    camp.add_argument(
+        "--csv",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="CSV export (default: --out with suffix .csv), rewritten at the end",
+    )
+    camp.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes (default: every core); 1 runs in this process",
+    )
+    camp.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="trial length override, s (default: each family's, 60 s); a file is only "
+        "resumed with the timeout it was written with",
+    )
+    camp.add_argument(
+        "--resume",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="skip the episodes already in --out (default); --no-resume moves an existing "
+        "file to FILE.bak and starts afresh",
+    )
+    camp.add_argument(
+        "--retry-errors",
+        action="store_true",
+        help="when resuming, run again the episodes that were recorded as errors",
+    )
+    camp.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local process pool (default) or a Ray cluster (needs swqp[cluster])",
+    )
+    camp.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster address (e.g. auto, ray://head:10001); default: start a local Ray",
+    )
+    camp.add_argument(
+        "--report",
+        action="store_true",
+        help="run nothing: print the summary of every episode already in --out",
+    )
+    camp.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+
+    bench = sub.add_parser(
+        "bench",
+        help="run a benchmark script from the repository's benchmarks/",
+        description=f"Run benchmarks/bench_<name>.py ({BENCHMARK_DIR}) in this process. "
+        "Arguments after the name are passed to the script (use '--' before options, "
+        "e.g. 'swqp bench step -- --quick'). Without a name, list the benchmarks.",
+    )
+    bench.add_argument(
+        "name", nargs="?", default=None, help="benchmark name, e.g. step or starworld"
+    )
+    bench.add_argument("args", nargs=argparse.REMAINDER, help="arguments for the benchmark script")
+    return parser
+
+
+# -------------------------------------------------------------------- commands
+def _load(name: str, timeout_s: float | None, rate_hz: float | None) -> object:
+    """A shipped scenario, a file, or ``family:seed``; with the overrides applied."""
+    from swqp.scenario import load_scenario  # noqa: PLC0415
+
+    match = _INSTANCE.match(name)
+    if match and not Path(name).exists():
+        family, seed = match["family"], int(match["seed"])
+        if family not in _families():
+            raise ScenarioError(
+                f"unknown family {family!r} in {name!r}; valid families: {', '.join(_families())}"
+            )
+        from swqp.campaign.generators import generate  # noqa: PLC0415
+
+        scenario = generate(family, seed)
+    else:
+        try:
+            scenario = load_scenario(name)
+        except ScenarioError as exc:
+            raise ScenarioError(
+                f"{exc}; or a generated instance 'family:seed' ({', '.join(_families())})"
+            ) from exc
+    if timeout_s is not None:
+        scenario = scenario.with_(timeout_s=timeout_s)
+    if rate_hz is not None:
+        scenario = scenario.with_(control_rate_hz=rate_hz)
+    return scenario
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from swqp.metrics import format_summary  # noqa: PLC0415
+    from swqp.simulation import simulate  # noqa: PLC0415
+
+    scenario = _load(args.scenario, args.timeout, args.rate)
+    stem = f"{scenario.name}_{args.mode}_{args.ik}"
+    kwargs = {}
+    if args.viewer == "video":
+        kwargs["video_path"] = (args.out or Path("out")) / f"{stem}.mp4"
+    result = simulate(scenario, mode=args.mode, viewer=args.viewer, ik=args.ik, **kwargs)
+    metrics = result.to_dict()
+    if args.json:
+        print(json.dumps(metrics, indent=2))
+    else:
+        print(format_summary(result))
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / f"{stem}.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from swqp.campaign.compare import PAPER_ORDER, compare_scenarios  # noqa: PLC0415
+
+    names = args.scenarios or list(PAPER_ORDER)
+    results = compare_scenarios(names, modes=args.modes, ik=args.ik, timeout_s=args.timeout)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps([r.to_dict() for r in results], indent=2) + "\n")
+    return 0
+
+
+def _check_names(kind: str, given: list[str], valid: Sequence[str]) -> None:
+    bad = [g for g in given if g not in valid]
+    if bad:
+        raise SwqpError(f"unknown {kind} {bad}; valid {kind}: {', '.join(valid)}")
+
+
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    from swqp.campaign.runner import load_rows, run_campaign  # noqa: PLC0415
+    from swqp.campaign.stats import (  # noqa: PLC0415
+        format_rejections,
+        format_table,
+        rejection_counts,
+        summarize,
+    )
+
+    families = _names(args.families) if args.families else list(_families())
+    methods = _names(args.methods) if args.methods else list(_methods())
+    _check_names("families", families, _families())
+    _check_names("methods", methods, _methods())
+    if args.n < 0 or args.seed_start < 0:
+        raise SwqpError(f"--n and --seed-start must be >= 0, got {args.n} and {args.seed_start}")
+    if args.workers is not None and args.workers < 1:
+        raise SwqpError(f"--workers must be >= 1, got {args.workers}")
+
+    if args.report:
+        if not args.out.exists():
+            raise SwqpError(f"{args.out} does not exist; nothing to report")
+        rows = load_rows(args.out)
+        print(f"{len(rows)} episodes in {args.out}")
+    else:
+        try:
+            result = run_campaign(
+                args.out,
+                families=families,
+                n=args.n,
+                methods=methods,
+                seed_start=args.seed_start,
+                workers=args.workers,
+                timeout_s=args.timeout,
+                resume=args.resume,
+                retry_errors=args.retry_errors,
+                backend=args.backend,
+                address=args.address,
+                csv_path=args.csv,
+                progress=not args.no_progress,
+            )
+        except KeyboardInterrupt:
+            print(
+                f"\ninterrupted: the finished episodes are in {args.out}; rerun the same "
+                "command to resume",
+                file=sys.stderr,
+            )
+            return 130
+        rows = result.rows
+        per_episode = result.elapsed_s / result.ran if result.ran else float("nan")
+        print(
+            f"{len(rows)} episodes ({result.ran} run now, {result.skipped} already in the "
+            f"file) in {result.elapsed_s:.1f} s wall ({per_episode:.2f} s per new episode); "
+            f"rows: {result.path}, csv: {result.csv_path}"
+        )
+    print(format_table(summarize(rows)))
+    print("\ngenerator rejections (once per family and seed)")
+    print(format_rejections(rejection_counts(rows)))
+    errors = [r for r in rows if r.get("status") != "ok"]
+    if errors:
+        print(
+            f"\n{len(errors)} episode(s) raised; first: {errors[0]['family']} seed "
+            f"{errors[0]['seed']} {errors[0]['method']}: {errors[0]['error']}"
+        )
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    scripts = sorted(BENCHMARK_DIR.glob("bench_*.py")) if BENCHMARK_DIR.is_dir() else []
+    names = [p.stem.removeprefix("bench_") for p in scripts]
+    if not scripts:
+        print(
+            f"no benchmarks found: they are not installed with the package; they live in "
+            f"the repository's benchmarks/ directory (looked in {BENCHMARK_DIR})",
+            file=sys.stderr,
+        )
+        return 1
+    if args.name is None:
+        print(f"benchmarks in {BENCHMARK_DIR}:")
+        for name, path in zip(names, scripts, strict=True):
+            print(f"  {name:<12} {path.name}   (swqp bench {name} -- --help)")
+        return 0
+    if args.name not in names:
+        print(f"unknown benchmark {args.name!r}; valid: {', '.join(names)}", file=sys.stderr)
+        return 1
+    path = scripts[names.index(args.name)]
+    extra = args.args[1:] if args.args[:1] == ["--"] else args.args
+    saved = sys.argv
+    sys.argv = [str(path), *extra]
+    try:
+        runpy.run_path(str(path), run_name="__main__")
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    finally:
+        sys.argv = saved
+    return 0
+
+
+_COMMANDS = {
+    "run": _cmd_run,
+    "compare": _cmd_compare,
+    "campaign": _cmd_campaign,
+    "bench": _cmd_bench,
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``swqp`` console script; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        return _COMMANDS[args.command](args)
+    except SwqpError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
