@@ -15,15 +15,17 @@ duration. Three controllers:
 Each runs with ``simulate(tracking="computed_torque")`` (the numpy law at every
 1 kHz physics step, the baseline) and ``tracking="actuators"`` (the law built into
 the MuJoCo world), interleaved, in one process. The table gives the real-time
-factor (sim time / wall time), its ratio to the baseline, and the wall time per
-simulated second split into the controller's own ``cmd.timings["total"]`` and
-the rest (the simulation side).
+factor (sim time / wall time), its ratio to the baseline, the same from the
+process's CPU time (less sensitive to other processes on a shared machine), and
+the wall time per simulated second split into the controller's own
+``cmd.timings["total"]`` and the rest (the simulation side).
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +62,7 @@ class Row:
     law: str
     sim_s: float
     wall_s: float
+    cpu_s: float
     controller_s: float
     tracking_mrad: float
     clearance_mm: float
@@ -68,6 +71,10 @@ class Row:
     def rtf(self) -> float:
         return self.sim_s / self.wall_s
 
+    @property
+    def rtf_cpu(self) -> float:
+        return self.sim_s / self.cpu_s
+
 
 def run(case: str, law: str, duration_s: float) -> Row:
     scenario = swqp.load_scenario("wall").with_(
@@ -75,7 +82,9 @@ def run(case: str, law: str, duration_s: float) -> Row:
     )
     controller = Hold() if case == "hold" else None
     mode = "raw" if case == "hold" else case
+    cpu_start = time.process_time()
     res = simulate(scenario, mode=mode, controller=controller, tracking=law, record=False)
+    cpu_s = time.process_time() - cpu_start
     total = res.timings.get("total")
     controller_s = total.mean * total.count if total is not None else 0.0
     return Row(
@@ -83,6 +92,7 @@ def run(case: str, law: str, duration_s: float) -> Row:
         law,
         res.sim_time,
         res.wall_time,
+        cpu_s,
         controller_s,
         1e3 * res.max_tracking_error,
         1e3 * res.min_clearance,
@@ -111,21 +121,25 @@ def main() -> None:
     print(f"median of {args.repeats} run(s); target real-time factor >= {TARGET_RTF:g}")
     header = (
         f"{'case':10s} {'tracking':16s} {'wall s':>7s} {'RTF':>6s} {'x base':>7s} "
-        f"{'ctrl ms/s':>9s} {'rest ms/s':>9s} {'track mrad':>10s} {'clear mm':>8s}"
+        f"{'RTF cpu':>7s} {'x base':>7s} {'ctrl ms/s':>9s} {'rest ms/s':>9s} "
+        f"{'track mrad':>10s} {'clear mm':>8s}"
     )
     print(header)
     print("-" * len(header))
     for case in cases:
         base = statistics.median(r.rtf for r in rows[(case, BASELINE)])
+        base_cpu = statistics.median(r.rtf_cpu for r in rows[(case, BASELINE)])
         for law in laws:
             runs = rows[(case, law)]
             rtf = statistics.median(r.rtf for r in runs)
+            rtf_cpu = statistics.median(r.rtf_cpu for r in runs)
             wall = statistics.median(r.wall_s for r in runs)
             ctrl = statistics.median(1e3 * r.controller_s / r.sim_s for r in runs)
             rest = statistics.median(1e3 * (r.wall_s - r.controller_s) / r.sim_s for r in runs)
             flag = "" if rtf >= TARGET_RTF else "  (< target)"
             print(
                 f"{case:10s} {law:16s} {wall:7.2f} {rtf:6.2f} {rtf / base:7.2f} "
+                f"{rtf_cpu:7.2f} {rtf_cpu / base_cpu:7.2f} "
                 f"{ctrl:9.1f} {rest:9.1f} {runs[0].tracking_mrad:10.3f} "
                 f"{runs[0].clearance_mm:8.1f}{flag}"
             )

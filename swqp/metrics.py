@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from swqp.geometry.base import Obstacle
+from swqp.geometry.sphere import Sphere, segment_sphere_distances
 
 
 def path_length(points: np.ndarray) -> float:
@@ -49,9 +50,18 @@ def capsule_clearance(
     """
     radii = np.asarray(radii, dtype=float)
     best = math.inf
+    spheres = []
     for obstacle in obstacles:
+        if type(obstacle) is Sphere:
+            spheres.append(obstacle)
+            continue
         d = obstacle.segment_distance(p0, p1).distance - radii
         best = min(best, float(np.min(d)))
+    if spheres:  # all spheres in one closed-form pass
+        centers = np.array([o.center for o in spheres])
+        sradii = np.array([o.radius for o in spheres])
+        d = segment_sphere_distances(np.asarray(p0), np.asarray(p1), centers, sradii)[0]
+        best = min(best, float(np.min(d - radii[:, None])))
     return best
 
 

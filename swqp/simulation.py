@@ -314,9 +314,14 @@ class _TendonTracking:
         chol = np.linalg.cholesky(self.mass[self.dof_grid])
         model.wrap_prm[self.wraps] = chol[self.rows, self.cols]
         # the clipped ramp's mean over the period, and its mean velocity as feed-forward
-        ramp = np.minimum(np.maximum(q_ref + self.offsets * qdot_cmd, q_min), q_max)
-        q_end = np.minimum(np.maximum(q_ref + self.period * qdot_cmd, q_min), q_max)
-        target = ramp.mean(axis=0) + self.kd_over_kp * (q_end - q_ref) / self.period
+        q_free = q_ref + self.period * qdot_cmd
+        q_end = np.minimum(np.maximum(q_free, q_min), q_max)
+        if np.array_equal(q_end, q_free):  # no limit reached: the mean is the mid-point
+            q_mean = 0.5 * (q_ref + q_end)
+        else:
+            ramp = q_ref + self.offsets * qdot_cmd
+            q_mean = np.minimum(np.maximum(ramp, q_min), q_max).mean(axis=0)
+        target = q_mean + self.kd_over_kp * (q_end - q_ref) / self.period
         data.ctrl[self.act] = chol.T @ target
         coriolis = data.qfrc_bias[arm.dof] - data.qfrc_gravcomp[arm.dof]
         data.ctrl[arm.act] = np.minimum(np.maximum(coriolis / arm.gear, arm.ctrl_lo), arm.ctrl_hi)
@@ -483,6 +488,8 @@ def simulate(
     accel = np.zeros(model.nv)
     m_accel = np.zeros(model.nv)
     tendons = _TendonTracking(model, arm, gains, substeps) if tracking == "actuators" else None
+    # obstacles that never move are the same values at every tick
+    fixed = None if scenario.is_dynamic else scenario.obstacles_at(0.0)
     # running extremes of the joint positions over every physics step
     q_low, q_high = q0.copy(), q0.copy()
     contiguous = np.array_equal(arm.qpos, np.arange(arm.qpos[0], arm.qpos[0] + arm.qpos.size))
@@ -528,16 +535,17 @@ def simulate(
             t = float(data.time)
             q = data.qpos[arm.qpos].copy()
             ee = data.site_xpos[tcp].copy()
-            obstacles = scenario.obstacles_at(t)
+            obstacles = list(fixed) if fixed is not None else scenario.obstacles_at(t)
             worst_tracking = max(worst_tracking, float(np.abs(q_ref - q).max()))
 
             metrics_robot.forward(q)
             p0, p1 = metrics_robot.capsule_segments()
             clearance = capsule_clearance(p0, p1, metrics_robot.capsule_radii, obstacles)
             min_clear = min(min_clear, clearance)
+            step = math.inf if ee_prev is None else float(np.linalg.norm(ee - ee_prev))
             if ee_prev is not None:
-                length += float(np.linalg.norm(ee - ee_prev))
-            speed = math.inf if ee_prev is None else float(np.linalg.norm(ee - ee_prev)) / dt_ctrl
+                length += step
+            speed = step / dt_ctrl
             ee_prev = ee
             if record:
                 ts.append(t)

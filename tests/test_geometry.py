@@ -614,3 +614,20 @@ def test_bad_query_shapes_raise() -> None:
         e.signed_distance(np.zeros((4, 2)))
     with pytest.raises(swqp.InvalidInputError):
         e.ray_hits([0.0, 0.0], np.ones((1, 3)))
+
+
+def test_batched_segment_sphere_distances_match_single_queries():
+    from swqp.geometry.sphere import segment_sphere_distances
+
+    rng = np.random.default_rng(11)
+    a = rng.normal(size=(9, 3))
+    b = a + rng.normal(size=(9, 3)) * 0.3
+    b[0] = a[0]  # a degenerate segment (a sphere capsule)
+    spheres = [Sphere(rng.normal(size=3), rng.uniform(0.05, 0.5)) for _ in range(4)]
+    dist, t, diff = segment_sphere_distances(
+        a, b, np.array([s.center for s in spheres]), np.array([s.radius for s in spheres])
+    )
+    for j, sphere in enumerate(spheres):
+        single = sphere.segment_distance(a, b)
+        assert np.allclose(dist[:, j], single.distance, atol=1e-12)
+        assert np.allclose(t[:, j], single.t, atol=1e-12)

@@ -110,3 +110,25 @@ class Sphere(Obstacle):
         witness = a + t[:, None] * seg
         n, norm = _unit_or_x(witness - self.center)
         return SegmentDistance(norm - self.radius, t, n)
+
+
+def segment_sphere_distances(
+    a: np.ndarray, b: np.ndarray, centers: np.ndarray, radii: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distances between c segments and s spheres at once, in closed form.
+
+    Args:
+        a, b: (c, n) segment end points, m.
+        centers: (s, n) sphere centres, m; radii: (s,) radii, m.
+
+    Returns:
+        distance (c, s) signed, m; t (c, s) witness parameters in [0, 1];
+        diff (c, s, n) witness point minus centre (not normalised).
+    """
+    seg = b - a
+    length2 = np.einsum("ij,ij->i", seg, seg)
+    safe = np.where(length2 > 0.0, length2, 1.0)
+    rel = centers[None, :, :] - a[:, None, :]
+    t = np.clip(np.einsum("csk,ck->cs", rel, seg) / safe[:, None], 0.0, 1.0)
+    diff = t[:, :, None] * seg[:, None, :] - rel
+    return np.sqrt(np.einsum("csk,csk->cs", diff, diff)) - radii[None, :], t, diff

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swqp.geometry.sphere import Sphere
+from swqp.geometry.sphere import Sphere, segment_sphere_distances
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
 
@@ -83,15 +83,13 @@ def pair_distances(
     if spheres:
         centers = np.array([obstacles[j].center for j in spheres])  # (s, 3)
         sradii = np.array([obstacles[j].radius for j in spheres])
-        rel = centers[None, :, :] - a[:, None, :]  # (c, s, 3)
-        t = np.clip(np.einsum("csk,ck->cs", rel, seg) / safe[:, None], 0.0, 1.0)
-        diff = a[:, None, :] + t[:, :, None] * seg[:, None, :] - centers[None, :, :]
-        norm = np.linalg.norm(diff, axis=2)
-        dist = norm - sradii[None, :] - r[:, None]
+        dist, t, diff = segment_sphere_distances(a, a + seg, centers, sradii)
+        dist = dist - r[:, None]
         ci, si = np.nonzero(dist < reach_m)
         if ci.size:
-            n = diff[ci, si] / np.maximum(norm[ci, si], 1e-12)[:, None]
-            n[norm[ci, si] <= 1e-12] = (1.0, 0.0, 0.0)
+            norm = dist[ci, si] + r[ci] + sradii[si]
+            n = diff[ci, si] / np.maximum(norm, 1e-12)[:, None]
+            n[norm <= 1e-12] = (1.0, 0.0, 0.0)
             parts.append((idx[ci], np.asarray(spheres)[si], dist[ci, si], t[ci, si], n))
     for j in others:
         center, bound = _bounding_ball(obstacles[j])

@@ -97,7 +97,9 @@ class Proxy:
         self.kernel_points = kernel_points
         self.reference_point = reference_point
         self._member_velocities = member_velocities
-        if np.all(np.abs(member_velocities - member_velocities[0]) <= 1e-12):
+        if not member_velocities.any() or np.all(
+            np.abs(member_velocities - member_velocities[0]) <= 1e-12
+        ):
             self.velocity = member_velocities[0].copy()
         else:
             self.velocity = member_velocities.mean(axis=0)
@@ -155,7 +157,7 @@ class Proxy:
                 exact pieces, m.
             dirs: the shared direction set (for the bounding-ball bound).
         """
-        ref = kernel.mean(axis=0)
+        ref = np.add.reduce(kernel, axis=0) / kernel.shape[0]  # the centroid (= mean)
         radius = exact_radius / math.cos(dirs.covering_angle)
         return cls(
             members=tuple(int(m) for m in members),
@@ -224,7 +226,7 @@ class Proxy:
     def _excess(self, p: np.ndarray) -> np.ndarray:
         """(P, F, m) a.y - b for every piece and face."""
         assert self._A is not None and self._b is not None
-        return np.einsum("pfn,mn->pfm", self._A, p) - self._b[:, :, None]
+        return self._A @ p.T - self._b[:, :, None]  # matmul: einsum is ~3x slower here
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         """(m,) signed distance, m: exact inside a piece, a lower bound outside."""
@@ -251,7 +253,7 @@ class Proxy:
         """Ray casting from x_r along unit u (m, n): (rho, piece, t per face of that piece)."""
         assert self._A is not None and self._b is not None
         slack = self._b - self._A @ self.reference_point  # (P, F) > 0
-        au = np.einsum("pfn,mn->pfm", self._A, u)
+        au = self._A @ u.T
         t = np.where(au > 1e-12, slack[:, :, None] / np.where(au > 1e-12, au, 1.0), np.inf)
         rho_piece = np.min(t, axis=1)  # (P, m)
         piece = np.argmax(rho_piece, axis=0)  # (m,)

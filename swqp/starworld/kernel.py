@@ -183,6 +183,63 @@ def shadow_clearance(
     return ShadowClearance(clearance, direction, valid)
 
 
+@dataclass(frozen=True)
+class SphereShadows:
+    """Shadow clearances of candidates for a cluster of spheres (:func:`sphere_clearance`).
+
+    Attributes:
+        clearance: (c,) min over (member, excluded point) of the exact distance of
+            candidate c to the shadow cone, m (``+inf`` without constrained pairs).
+        valid: (P, q) False where x̄_q lies inside member p (not constrained).
+    """
+
+    clearance: np.ndarray
+    valid: np.ndarray
+    _cos_psi: np.ndarray  # (P, q, c)
+    _zhat: np.ndarray  # (q, c, n)
+    _u0: np.ndarray  # (P, q, n)
+    _cos_h: np.ndarray  # (P, q)
+    _sin_h: np.ndarray  # (P, q)
+
+    def direction(self, w: int) -> np.ndarray:
+        """(P, q, n) certificates u of candidate ``w`` (same as :func:`shadow_clearance`)."""
+        cos_psi = self._cos_psi[:, :, w]
+        zhat = self._zhat[:, w, :]
+        u0, cos_h = self._u0, self._cos_h[..., None]
+        inside = cos_psi >= self._cos_h
+        tang, tnorm = _unit(zhat[None] - cos_psi[..., None] * u0)
+        degenerate = (tnorm < 1e-12) & ~inside
+        if np.any(degenerate):
+            tang[degenerate] = _perpendicular(u0[degenerate])
+        u_edge = cos_h * u0 + self._sin_h[..., None] * tang
+        return np.where(inside[..., None], zhat[None], u_edge)
+
+
+def sphere_clearance(
+    table: ObstacleTable, members: np.ndarray, candidates: np.ndarray
+) -> SphereShadows:
+    """Exact shadow clearances of candidate centres when every member is a :class:`Sphere`.
+
+    The closed form of :func:`shadow_clearance` for balls (distance to a circular
+    cone), for the excluded points bound to ``table`` and with the polar cones
+    precomputed once per build (:meth:`ObstacleTable.sphere_polar`); certificates
+    are made only for the chosen candidate (:meth:`SphereShadows.direction`).
+    """
+    u0_all, cos_all, sin_all = table.sphere_polar()
+    u0, cos_h, sin_h = u0_all[members], cos_all[members], sin_all[members]
+    valid = table.outside[members]
+    z = candidates[None, :, :] - table.excluded[:, None, :]  # (q, c, n)
+    zhat, length = _unit(z)
+    cos_psi = np.clip(np.einsum("qcn,sqn->sqc", zhat, u0), -1.0, 1.0)
+    inside = cos_psi >= cos_h[..., None]
+    edge = cos_psi * cos_h[..., None] + np.sqrt(1.0 - cos_psi**2) * sin_h[..., None]
+    clearance = np.where(
+        valid[..., None], length[None] * np.where(inside, 1.0, edge), np.inf
+    ).reshape(-1, candidates.shape[0])
+    best = np.min(clearance, axis=0) if clearance.shape[0] else np.full(candidates.shape[0], np.inf)
+    return SphereShadows(best, valid, cos_psi, zhat, u0, cos_h, sin_h)
+
+
 def _generic_clearance(
     table: ObstacleTable,
     index: int,

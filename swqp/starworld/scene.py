@@ -62,6 +62,7 @@ class ObstacleTable:
         self.inside = np.zeros((count, 0), dtype=bool)
         self.outside = np.zeros((count, 0), dtype=bool)
         self._polar_start: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._sphere_polar: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def bind_excluded(self, excluded: np.ndarray, tol: float = 1e-9) -> None:
         """Classify the (q, n) excluded points of this build against every obstacle once.
@@ -73,6 +74,7 @@ class ObstacleTable:
         """
         self.excluded = excluded
         self._polar_start = {}
+        self._sphere_polar = None
         count, q = len(self.obstacles), excluded.shape[0]
         inside = np.zeros((count, q), dtype=bool)
         outside = np.ones((count, q), dtype=bool)
@@ -113,6 +115,21 @@ class ObstacleTable:
             hit = (u0, g0)
             self._polar_start[index] = hit
         return hit
+
+    def sphere_polar(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Polar cones of every obstacle's *ball* at the bound excluded points, once per build.
+
+        Returns (N, q, n) unit axes ``u0 = (c - x̄)/|c - x̄|`` and (N, q) cosine and sine
+        of the half-angle ``acos(r / |c - x̄|)`` (:mod:`swqp.starworld.kernel`: the polar
+        cone of the shadow of a ball). Only the rows of spheres are meaningful.
+        """
+        if self._sphere_polar is None:
+            w = self.centers[:, None, :] - self.excluded[None, :, :]
+            dist = np.sqrt(np.einsum("kqn,kqn->kq", w, w))
+            u0 = w / np.where(dist > 1e-15, dist, 1.0)[..., None]
+            cos_h = np.clip(self.sphere_radius[:, None] / np.maximum(dist, 1e-15), -1.0, 1.0)
+            self._sphere_polar = (u0, cos_h, np.sqrt(1.0 - cos_h**2))
+        return self._sphere_polar
 
     def value_key(self, index: int) -> tuple[object, ...] | None:
         """A key equal for two obstacles iff they are the same value (type and fields).

@@ -51,7 +51,12 @@ from swqp.geometry.base import Obstacle
 from swqp.starworld.cache import CachedProxy, ProxyCache
 from swqp.starworld.directions import DirectionSet, direction_set
 from swqp.starworld.hull import Proxy
-from swqp.starworld.kernel import _cross, _perpendicular, kernel_points, shadow_clearance
+from swqp.starworld.kernel import (
+    kernel_points,
+    regular_simplex,
+    shadow_clearance,
+    sphere_clearance,
+)
 from swqp.starworld.scene import ObstacleTable
 
 
@@ -77,6 +82,9 @@ class StarWorldParams:
         preferred_side: (n,) tie-break for the circumvention side, or ``None``.
         direction_count: size of the shared direction set (``None``: 64 in 2-D,
             200 in 3-D).
+        sphere_path: search and certify the kernels of all-sphere clusters with the
+            closed-form vectorised path (same candidates, scores and exact
+            certificates as the generic path, fewer array operations).
     """
 
     margin: float = 0.10
@@ -90,6 +98,7 @@ class StarWorldParams:
     side_weight: float = 0.25
     preferred_side: tuple[float, ...] | None = None
     direction_count: int | None = None
+    sphere_path: bool = True
 
     def __post_init__(self) -> None:
         for name in ("margin", "robot_cross_section_m", "gap_epsilon_m", "axis_clearance"):
@@ -315,6 +324,8 @@ class _Builder:
         self._inside = self.table.inside
         self._keys: dict[int, tuple[object, ...] | None] = {}
         self._perps: np.ndarray | None = None
+        self._frame: tuple[np.ndarray, np.ndarray] | None | bool = False  # False: not yet made
+        self._seg_len: float | None = None
         # pair tests of this build, by proxy identity (the proxies live in self._cache)
         self._pairs: dict[tuple[int, int], bool] = {}
 
@@ -603,13 +614,8 @@ class _Builder:
                 depth = -float(t.signed_distance([i], center[None, :])[0, 0])
             radius = min(self.params.kernel_radius_m, 0.5 * max(depth, 0.0))
             kernel = kernel_points(center, max(radius, 1e-9))
-            self._kernels[cluster] = _Kernel(
-                center,
-                radius,
-                np.zeros((1, 0, self.dim)),
-                np.zeros((1, 0), bool),
-                np.zeros(self.dim),
-            )
+            empty_seps, empty_valid, no_side = _EMPTY[self.dim]
+            self._kernels[cluster] = _Kernel(center, radius, empty_seps, empty_valid, no_side)
             return Proxy.exact(i, obstacle, t.support[i], kernel)
         kernel = self._select_kernel(members, cluster, restricted)
         if kernel is None:
@@ -631,6 +637,8 @@ class _Builder:
         base = self.dirs.directions
         P = members.size
         K = kernel_points(kernel.center, kernel.radius)
+        if self.params.sphere_path and bool(np.all(t.is_sphere[members])):
+            return self._sphere_star_hull(members, kernel, K)
         # per piece: body axes (boxes get their own faces), the cap toward the kernel
         # and one separating face per excluded point (the kernel certificates)
         axes = np.broadcast_to(np.eye(dim), (P, dim, dim)).copy()
@@ -676,6 +684,48 @@ class _Builder:
             dirs=self.dirs,
         )
 
+    def _sphere_star_hull(self, members: np.ndarray, kernel: _Kernel, K: np.ndarray) -> Proxy:
+        """:meth:`_star_hull` for a cluster of spheres (same faces and offsets)."""
+        t = self.table
+        dim = self.dim
+        base = self.dirs.directions
+        P = members.size
+        centers = t.centers[members]
+        to_kernel = kernel.center - centers  # (P, n)
+        nk = _row_norm(to_kernel)
+        tip = np.where(
+            (nk > 1e-12)[:, None], to_kernel / np.where(nk > 1e-12, nk, 1.0)[:, None], base[0]
+        )
+        seps = np.where(kernel.valid[..., None], kernel.separators, base[0])  # (P, q, n)
+        axes = _AXES[dim]
+        extra = np.concatenate(
+            [np.broadcast_to(axes, (P,) + axes.shape), tip[:, None, :], seps], axis=1
+        )
+        radius = t.sphere_radius[members]
+        shrink = t.shrink[members]
+        h_extra = np.einsum("pen,pn->pe", extra, centers) + radius[:, None]
+        # support of K on the shared directions: a.c + rho max_k a.s_k (s: unit simplex);
+        # its rounding (~1e-16 m) is covered by the padding _K_PAD
+        k_base = base @ kernel.center + kernel.radius * _simplex_support(self.dirs, dim)
+        b_base = np.maximum(t.support[members] - shrink[:, None], (k_base + _K_PAD)[None, :])
+        b_extra = np.maximum(
+            h_extra - shrink[:, None], np.maximum.reduce(extra @ K.T, axis=2) + _K_PAD
+        )
+        A = np.concatenate([np.broadcast_to(base, (P,) + base.shape), extra], axis=1)
+        b = np.concatenate([b_base, b_extra], axis=1)
+        exact_radius = max(kernel.radius, float((nk + t.radii[members] + kernel.radius).max()))
+        return Proxy.star_hull(
+            members=tuple(members.tolist()),
+            A=A,
+            b=b,
+            base_count=base.shape[0],
+            kernel=K,
+            member_velocities=t.velocities[members],
+            shrink=tuple(shrink.tolist()),
+            exact_radius=exact_radius,
+            dirs=self.dirs,
+        )
+
     # ---------------------------------------------------------- kernel selection
     def _member_depth(self, members: np.ndarray, points: np.ndarray) -> np.ndarray:
         """(P, m) signed distance of points to the represented (reduced) members.
@@ -700,6 +750,11 @@ class _Builder:
         return out + t.shrink[members][:, None]
 
     def _axis_frame(self) -> tuple[np.ndarray, np.ndarray] | None:
+        if self._frame is False:
+            self._frame = self._make_axis_frame()
+        return self._frame  # type: ignore[return-value]
+
+    def _make_axis_frame(self) -> tuple[np.ndarray, np.ndarray] | None:
         if self.ee is None or self.goal is None:
             return None
         a = self.goal - self.ee
@@ -715,10 +770,20 @@ class _Builder:
             e = np.array([-axis[1], axis[0]])
             self._perps = np.stack([e, -e])
         else:
-            e1 = _perpendicular(axis[None, :])[0]
-            e2 = _cross(axis[None, :], e1[None, :])[0]
-            ang = 2 * np.pi * np.arange(8) / 8
-            self._perps = np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2
+            # e1 = axis x (the basis vector of its smallest component), e2 = axis x e1
+            ax, ay, az = (float(v) for v in axis)
+            pick = int(np.argmin(np.abs(axis)))
+            if pick == 0:
+                e1 = np.array([0.0, az, -ay])
+            elif pick == 1:
+                e1 = np.array([-az, 0.0, ax])
+            else:
+                e1 = np.array([ay, -ax, 0.0])
+            e1 /= float(np.sqrt(e1 @ e1))
+            e2 = np.array(
+                [ay * e1[2] - az * e1[1], az * e1[0] - ax * e1[2], ax * e1[1] - ay * e1[0]]
+            )
+            self._perps = _RING_COS * e1 + _RING_SIN * e2
         return self._perps
 
     def _lens_points(self, members: np.ndarray) -> np.ndarray:
@@ -862,6 +927,8 @@ class _Builder:
         else:
             prev_side = mem.side
         frame = self._axis_frame()
+        if p.sphere_path and self.excluded.shape[0] and t.is_sphere[members].all():
+            return self._select_sphere_kernel(members, centroid, mem, prev_side, frame, restricted)
         side = None
         if frame is not None and not restricted:
             side = self._cluster_side(members, centroid, prev_side, frame)
@@ -922,6 +989,163 @@ class _Builder:
         kernel.side = side_vec
         return kernel
 
+    def _select_sphere_kernel(
+        self,
+        members: np.ndarray,
+        centroid: np.ndarray,
+        mem: KernelMemory | None,
+        prev_side: np.ndarray | None,
+        frame: tuple[np.ndarray, np.ndarray] | None,
+        restricted: bool,
+    ) -> _Kernel | None:
+        """:meth:`_select_kernel` for a cluster of spheres, in closed form throughout.
+
+        The same side, candidates, radii, scores and certificates as the generic
+        search (the member depth of a ball is exact, the shadow clearance is the
+        exact distance to a circular cone, :func:`~swqp.starworld.kernel.sphere_clearance`),
+        computed on arrays gathered once per cluster, with few array operations; the
+        certificate directions are made for the winning candidate only.
+        """
+        p = self.params
+        t = self.table
+        rho_t = p.kernel_radius_m
+        centers = t.centers[members]  # (P, n)
+        radius = t.sphere_radius[members]
+        shrink = t.shrink[members]
+        P = members.size
+
+        side = None
+        if frame is not None and not restricted:
+            side = self._sphere_side(centers, radius, shrink, centroid, prev_side, frame)
+        side_vec = side if side is not None else np.zeros(self.dim)
+
+        def depth_of(points: np.ndarray) -> np.ndarray:  # (P, m), as _member_depth
+            diff = points[None, :, :] - centers[:, None, :]
+            dist = np.sqrt(np.einsum("kmn,kmn->km", diff, diff))
+            return (dist - radius[:, None]) + shrink[:, None]
+
+        def radii_of(cand: np.ndarray) -> tuple[np.ndarray, np.ndarray, object]:
+            sc = sphere_clearance(t, members, cand)
+            depth = depth_of(cand)
+            worst = np.maximum.reduce(depth, axis=0)
+            rho = np.minimum(rho_t, 0.5 * sc.clearance)
+            rho = np.where(worst < 0.0, np.minimum(rho, np.maximum(-worst, 0.25 * rho_t)), rho)
+            return rho, depth, sc
+
+        def kernel_at(cand: np.ndarray, w: int, rho: np.ndarray, sc: object) -> _Kernel:
+            seps = -sc.direction(w)  # type: ignore[attr-defined]
+            valid = sc.valid  # type: ignore[attr-defined]
+            return _Kernel(cand[w].copy(), float(rho[w]), seps, valid, side_vec)
+
+        if mem is not None:
+            prev = mem.center[None, :]
+            rho, _, sc = radii_of(prev)
+            if rho[0] >= p.min_kernel_radius_m:
+                return kernel_at(prev, 0, rho, sc)
+
+        radius_c = float((_row_norm(centers - centroid) + t.radii[members]).max())
+        # lens points (as _lens_points, closed form for balls)
+        if P > 1:
+            a, b = _pairs_of(P)
+            ca = centers[a]
+            d = centers[b] - ca
+            nd = _row_norm(d)
+            e = d / np.where(nd > 1e-12, nd, 1.0)[:, None]
+            ec_a = np.einsum("kn,kn->k", e, ca)
+            far_i = (ec_a + radius[a]) - shrink[a]
+            near_j = (np.einsum("kn,kn->k", e, centers[b]) - radius[b]) + shrink[b]
+            pts = (ca - ec_a[:, None] * e) + (0.5 * (far_i + near_j))[:, None] * e
+            apart = nd > 1e-12
+            if apart.all():
+                lens = pts[near_j <= far_i]
+            else:
+                lens = np.concatenate([pts[(near_j <= far_i) & apart], ca[~apart]])
+        else:
+            lens = centers[:0]
+        # deepest common point: averaged projections onto the members eroded by rho_t
+        y = np.add.reduce(lens, axis=0) / lens.shape[0] if lens.size else centroid.copy()
+        e0 = _E0[: self.dim]
+        for _ in range(12 if P > 1 else 0):
+            diff = y - centers
+            dist = _row_norm(diff)
+            depth = (dist - radius) + shrink
+            viol = depth + rho_t > 0.0
+            if not viol.any():
+                break
+            norm = dist[viol][:, None]
+            unit = np.where(norm > 1e-15, diff[viol] / np.where(norm > 1e-15, norm, 1.0), e0)
+            steps = (depth[viol] + rho_t)[:, None] * unit
+            y = y - np.add.reduce(steps, axis=0) / steps.shape[0]
+        common = y
+
+        cands = [common[None, :], lens, centers]
+        if side is not None:
+            assert frame is not None
+            dirs = np.concatenate([side[None, :], self._perpendiculars(frame[1])])
+            diff = common - centers
+            if float(((_row_norm(diff) - radius) + shrink).max()) < -p.min_kernel_radius_m:
+                # as _ray_depth_exit: exit of common + s e from every ball eroded by rho_t
+                r = radius - shrink - rho_t
+                proj = dirs @ (-diff).T  # (d, P)
+                disc = proj**2 - np.einsum("pn,pn->p", diff, diff)[None, :] + (r * r)[None, :]
+                s_sph = np.where(disc >= 0.0, proj + np.sqrt(np.maximum(disc, 0.0)), 0.0)
+                reach = np.maximum(np.minimum.reduce(s_sph, axis=1), 0.0)
+                cands.append(common + 0.85 * reach[:, None] * dirs)
+            cands.append(common + _PUSHES * (radius_c * side))
+            cands.append(centers + 0.5 * t.radii[members][:, None] * side)
+        cand = np.concatenate(cands)
+
+        rho, depth, sc = radii_of(cand)
+        ok = rho >= p.min_kernel_radius_m
+        if not ok.any():
+            return None
+        cost = np.add.reduce(np.maximum(depth + rho[None, :], 0.0), axis=0)  # hull growth, m
+        rel = cand - frame[0] if frame is not None else None
+        if side is not None:
+            origin, axis = frame  # type: ignore[misc]
+            along_raw = rel @ axis
+            along = np.clip(along_raw, 0.0, self._segment_length())
+            d_axis = _row_norm(rel - along[:, None] * axis)
+            off = max(p.axis_clearance * radius_c, 1e-9)
+            cost += p.axis_weight * radius_c * np.maximum(0.0, 1.0 - d_axis / off)
+            lateral = rel - along_raw[:, None] * axis
+            cost += p.side_weight * np.maximum(0.0, -(lateral @ side))
+        cost += 1e-6 * _row_norm(cand - common)  # deterministic tie-break
+        cost = np.where(ok, cost, np.inf)
+        return kernel_at(cand, int(np.argmin(cost)), rho, sc)
+
+    def _sphere_side(
+        self,
+        centers: np.ndarray,
+        radius: np.ndarray,
+        shrink: np.ndarray,
+        centroid: np.ndarray,
+        prev_side: np.ndarray | None,
+        frame: tuple[np.ndarray, np.ndarray],
+    ) -> np.ndarray:
+        """:meth:`_cluster_side` for a cluster of spheres (same formulas)."""
+        origin, axis = frame
+        perps = self._perpendiculars(axis)
+        if prev_side is not None and np.linalg.norm(prev_side) > 0:
+            ps = prev_side - axis * float(prev_side @ axis)
+            nps = float(np.linalg.norm(ps))
+            if nps > 1e-9:
+                return ps / nps
+        foot = origin + axis * float((centroid - origin) @ axis)
+        h_side = centers @ perps.T + radius[:, None]
+        extent = np.maximum.reduce(h_side - shrink[:, None], axis=0) - perps @ foot
+        pref = self.params.preferred_side
+        if pref is not None:
+            extent = extent + 1e-6 * (perps @ np.asarray(pref, dtype=float))
+        return perps[int(np.argmax(extent - 1e-9 * np.arange(perps.shape[0])))]
+
+    def _segment_length(self) -> float:
+        """|goal - end effector|, m (one robot-goal segment per build)."""
+        if self._seg_len is None:
+            assert self.goal is not None and self.ee is not None
+            self._seg_len = float(np.linalg.norm(self.goal - self.ee))
+        return self._seg_len
+
     def _member_normals(self, members: np.ndarray, y: np.ndarray) -> np.ndarray:
         """(k, n) outward normals of the members at the point y (n,)."""
         t = self.table
@@ -944,6 +1168,47 @@ class _Builder:
 
 #: outward padding of the kernel points' support values in the hull pieces, m
 _K_PAD = 1e-12
+#: the 8 side directions about the robot-goal axis (3-D), cosines and sines
+_RING_COS = np.cos(2 * np.pi * np.arange(8) / 8)[:, None]
+_RING_SIN = np.sin(2 * np.pi * np.arange(8) / 8)[:, None]
+#: certificates and side of an exact (isolated) proxy's kernel record, read-only
+_EMPTY = {n: (np.zeros((1, 0, n)), np.zeros((1, 0), bool), np.zeros(n)) for n in (2, 3)}
+for _arrays in _EMPTY.values():
+    for _arr in _arrays:
+        _arr.setflags(write=False)
+#: the body axes and their opposites, the first extra faces of a piece (_star_hull)
+_AXES = {n: np.concatenate([np.eye(n), -np.eye(n)]) for n in (2, 3)}
+#: candidate kernels pushed from the common point toward the side, in cluster radii
+_PUSHES = np.array([0.25, 0.5, 0.75])[:, None]
+#: first basis vector (the normal used at a ball's centre)
+_E0 = np.array([1.0, 0.0, 0.0])
+_PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+_SIMPLEX_SUPPORT: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _simplex_support(dirs: DirectionSet, dim: int) -> np.ndarray:
+    """(N,) ``max_k a_j . s_k`` over the unit regular simplex s (kernel_points), memoised."""
+    key = (dim, dirs.size)  # direction_set is deterministic in (dim, size)
+    hit = _SIMPLEX_SUPPORT.get(key)
+    if hit is None:
+        hit = np.max(dirs.directions @ regular_simplex(dim).T, axis=1)
+        hit.setflags(write=False)
+        _SIMPLEX_SUPPORT[key] = hit
+    return hit
+
+
+def _pairs_of(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(count, 1)``, memoised (read-only; it is slow for small counts)."""
+    hit = _PAIRS.get(count)
+    if hit is None:
+        hit = np.triu_indices(count, 1)
+        for arr in hit:
+            arr.setflags(write=False)
+        if count <= 256:
+            _PAIRS[count] = hit
+    return hit
 
 
 def _row_norm(v: np.ndarray) -> np.ndarray:
