@@ -155,7 +155,11 @@ def distance_rows(
     batched = getattr(robot, "capsule_jacobians", None)
     if k and callable(batched):
         origins, jv, jw = batched()
-        lever = np.cross(n, witness - origins[cap])
+        arm = witness - origins[cap]
+        lever = np.empty_like(arm)  # n x arm, written out: np.cross costs ~50 us here
+        lever[:, 0] = n[:, 1] * arm[:, 2] - n[:, 2] * arm[:, 1]
+        lever[:, 1] = n[:, 2] * arm[:, 0] - n[:, 0] * arm[:, 2]
+        lever[:, 2] = n[:, 0] * arm[:, 1] - n[:, 1] * arm[:, 0]
         matrix = np.einsum("kd,kdj->kj", n, jv[cap]) - np.einsum("kd,kdj->kj", lever, jw[cap])
     else:
         matrix = np.empty((k, robot.nv))

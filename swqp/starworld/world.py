@@ -1091,7 +1091,7 @@ class _Builder:
                 s_sph = np.where(disc >= 0.0, proj + np.sqrt(np.maximum(disc, 0.0)), 0.0)
                 reach = np.maximum(np.minimum.reduce(s_sph, axis=1), 0.0)
                 cands.append(common + 0.85 * reach[:, None] * dirs)
-            cands.append(common + _PUSHES * (radius_c * side))
+            cands.append(common + _PUSHES * radius_c * side)
             cands.append(centers + 0.5 * t.radii[members][:, None] * side)
         cand = np.concatenate(cands)
 
