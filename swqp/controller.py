@@ -261,12 +261,15 @@ class Controller:
                 self._since_reshape = 0.0
             world = self._world
             sets = tuple(world.proxies)
+            # an exact proxy is its obstacle: hand that over, so that the
+            # modulation's closed-form sphere path applies
+            modulated = tuple(p.obstacle if p.obstacle is not None else p for p in sets)
         else:
-            sets = tuple(inflated)
+            sets = modulated = tuple(inflated)
         t_world = time.perf_counter()
 
         if ee_velocity is None:
-            v_des = modulate(x, goal, sets, self._params, boundary=self._boundary).velocity
+            v_des = modulate(x, goal, modulated, self._params, boundary=self._boundary).velocity
         else:
             v_des = as_vector(ee_velocity, "ee_velocity", 3)
         t_mod = time.perf_counter()

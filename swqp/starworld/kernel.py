@@ -209,7 +209,7 @@ class SphereShadows:
         inside = cos_psi >= self._cos_h
         tang, tnorm = _unit(zhat[None] - cos_psi[..., None] * u0)
         degenerate = (tnorm < 1e-12) & ~inside
-        if np.any(degenerate):
+        if degenerate.any():
             tang[degenerate] = _perpendicular(u0[degenerate])
         u_edge = cos_h * u0 + self._sin_h[..., None] * tang
         return np.where(inside[..., None], zhat[None], u_edge)
@@ -230,13 +230,17 @@ def sphere_clearance(
     valid = table.outside[members]
     z = candidates[None, :, :] - table.excluded[:, None, :]  # (q, c, n)
     zhat, length = _unit(z)
-    cos_psi = np.clip(np.einsum("qcn,sqn->sqc", zhat, u0), -1.0, 1.0)
+    cos_psi = np.einsum("qcn,sqn->sqc", zhat, u0)
+    np.minimum(np.maximum(cos_psi, -1.0, out=cos_psi), 1.0, out=cos_psi)  # np.clip, cheaper
     inside = cos_psi >= cos_h[..., None]
     edge = cos_psi * cos_h[..., None] + np.sqrt(1.0 - cos_psi**2) * sin_h[..., None]
     clearance = np.where(
         valid[..., None], length[None] * np.where(inside, 1.0, edge), np.inf
     ).reshape(-1, candidates.shape[0])
-    best = np.min(clearance, axis=0) if clearance.shape[0] else np.full(candidates.shape[0], np.inf)
+    if clearance.shape[0]:
+        best = np.minimum.reduce(clearance, axis=0)
+    else:
+        best = np.full(candidates.shape[0], np.inf)
     return SphereShadows(best, valid, cos_psi, zhat, u0, cos_h, sin_h)
 
 

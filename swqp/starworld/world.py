@@ -914,7 +914,7 @@ class _Builder:
         p = self.params
         t = self.table
         centers = t.centers[members]
-        centroid = centers.mean(axis=0)
+        centroid = np.add.reduce(centers, axis=0) / centers.shape[0]  # the mean, cheaper
         rho_t = p.kernel_radius_m
         mem = self.memory.get(cluster)
         prev_side = None
