@@ -49,19 +49,28 @@ def capsule_clearance(
         negative when a capsule penetrates an obstacle; ``inf`` without obstacles.
     """
     radii = np.asarray(radii, dtype=float)
+    p0 = np.asarray(p0, dtype=float)
+    p1 = np.asarray(p1, dtype=float)
     best = math.inf
-    spheres = []
-    for obstacle in obstacles:
-        if type(obstacle) is Sphere:
-            spheres.append(obstacle)
-            continue
-        d = obstacle.segment_distance(p0, p1).distance - radii
-        best = min(best, float(np.min(d)))
+    spheres = [o for o in obstacles if type(o) is Sphere]
+    others = [o for o in obstacles if type(o) is not Sphere]
     if spheres:  # all spheres in one closed-form pass
         centers = np.array([o.center for o in spheres])
         sradii = np.array([o.radius for o in spheres])
-        d = segment_sphere_distances(np.asarray(p0), np.asarray(p1), centers, sradii)[0]
-        best = min(best, float(np.min(d - radii[:, None])))
+        d = segment_sphere_distances(p0, p1, centers, sradii)[0]
+        best = float(np.min(d - radii[:, None]))
+    if others:
+        # exact culling: the bounding ball's distance is a lower bound of the
+        # shape's, so a shape whose bound already exceeds the best is skipped
+        centers = np.array([o.center for o in others])
+        bounds = np.array([o.bounding_radius for o in others])
+        lower = segment_sphere_distances(p0, p1, centers, bounds)[0] - radii[:, None]
+        for j in np.argsort(lower.min(axis=0)):
+            rows = np.flatnonzero(lower[:, j] < best)
+            if rows.size == 0:
+                continue
+            d = others[j].segment_distance(p0[rows], p1[rows]).distance - radii[rows]
+            best = min(best, float(np.min(d)))
     return best
 
 

@@ -300,3 +300,22 @@ def test_bad_mode_and_viewer_are_rejected() -> None:
         simulate(_scenario(), mode="magic")
     with pytest.raises(swqp.InvalidInputError, match="tracking"):
         simulate(_scenario(), tracking="pid")
+
+
+def test_capsule_clearance_culling_matches_brute_force():
+    """The bounding-ball culling of capsule_clearance never changes the minimum."""
+    from swqp.metrics import capsule_clearance
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a = rng.uniform(-0.5, 0.5, (12, 3))
+        b = a + rng.normal(0, 0.1, (12, 3))
+        radii = rng.uniform(0.01, 0.09, 12)
+        shapes = [
+            swqp.Box(rng.uniform(-0.6, 0.6, 3), rng.uniform(0.02, 0.2, 3)),
+            swqp.Ellipsoid(rng.uniform(-0.6, 0.6, 3), rng.uniform(0.02, 0.2, 3)),
+            swqp.Cylinder(rng.uniform(-0.6, 0.6, 3), 0.05, 0.1),
+            swqp.Sphere(rng.uniform(-0.6, 0.6, 3), 0.08),
+        ]
+        brute = min(float(np.min(s.segment_distance(a, b).distance - radii)) for s in shapes)
+        assert capsule_clearance(a, b, radii, shapes) == pytest.approx(brute, abs=1e-9)

@@ -342,3 +342,86 @@ def test_pair_test_shortcuts_agree_with_the_lp(dim: int, seed: int) -> None:
                     res = linprog(np.zeros(dim), A_ub=A, b_ub=rhs, bounds=[(None, None)] * dim)
                     lp |= res.status != 2
             assert fast == lp
+
+
+# ------------------------------------------------------------ sphere fast path
+@pytest.mark.parametrize("dim", [2, 3])
+@SETTINGS
+@given(seed=st.integers(0, 2**31 - 1), count=st.integers(2, 15))
+def test_sphere_path_gives_the_generic_result(dim: int, seed: int, count: int) -> None:
+    """All-sphere clusters: the closed-form path picks the same kernels and faces.
+
+    Same partition, status and kernel points bit for bit, the same face normals, and
+    offsets equal up to rounding (the kernel's support values are computed
+    differently, within the 1e-12 m padding); the invariants hold.
+    """
+    obstacles, robot, goal = random_scene(seed, dim, count, ["sphere"], robot_points=6)
+    fast = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M)
+    generic = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M, sphere_path=False)
+    assert fast.status == generic.status
+    assert [p.members for p in fast.proxies] == [p.members for p in generic.proxies]
+    for pf, pg in zip(fast.proxies, generic.proxies, strict=True):
+        assert np.array_equal(pf.kernel_points, pg.kernel_points)
+        assert np.array_equal(pf.reference_point, pg.reference_point)
+        if pf.pieces is None:
+            assert pg.pieces is None
+            continue
+        assert pg.pieces is not None
+        assert np.array_equal(pf.pieces[0], pg.pieces[0])
+        np.testing.assert_allclose(pf.pieces[1], pg.pieces[1], rtol=0.0, atol=1e-12)
+    check_invariants(fast, obstacles, robot, goal, seed)
+
+
+def test_sphere_clearance_agrees_with_shadow_clearance() -> None:
+    """The per-build polar cones give the clearances and certificates of the generic bound."""
+    from swqp.starworld.kernel import sphere_clearance
+
+    rng = np.random.default_rng(7)
+    obstacles, robot, goal = random_scene(11, 3, 6, ["sphere"], robot_points=8)
+    table = ObstacleTable(obstacles, direction_set(3))
+    excluded = np.vstack([robot, goal[None, :]])
+    table.bind_excluded(excluded)
+    members = np.array([0, 2, 3, 5])
+    cand = rng.uniform(-1.0, 1.0, size=(40, 3))
+    fast = sphere_clearance(table, members, cand)
+    ref = shadow_clearance(table, members, excluded, cand, True)
+    np.testing.assert_array_equal(fast.clearance, np.min(ref.clearance, axis=(0, 1)))
+    np.testing.assert_array_equal(fast.valid, ref.valid)
+    for w in (0, 17, 39):
+        np.testing.assert_array_equal(fast.direction(w), ref.direction[:, :, w, :])
+
+
+# ------------------------------------------------------- failed-search caching
+def _pocket(dim: int) -> tuple[list[swqp.Obstacle], np.ndarray, np.ndarray]:
+    """A ring of overlapping balls around the robot: the cluster has no admissible kernel."""
+    ang = 2 * np.pi * np.arange(6) / 6
+    ring = np.stack([0.5 * np.cos(ang), 0.5 * np.sin(ang)], axis=1)
+    if dim == 3:
+        ring = np.vstack([np.hstack([ring, np.zeros((6, 1))]), [[0, 0, 0.5], [0, 0, -0.5]]])
+    obstacles = [swqp.Sphere(c, 0.35) for c in ring]
+    goal = np.zeros(dim)
+    goal[:2] = [2.0, 0.3]
+    return obstacles, np.zeros((1, dim)), goal
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_failed_kernel_search_is_not_retried_until_the_points_move(dim: int) -> None:
+    obstacles, robot, goal = _pocket(dim)
+    updater = StarWorldUpdater(margin=M)
+    first = updater.update(obstacles, robot=robot, goal=goal)
+    assert "kernel empty" in first.status
+    assert updater.cache.failure_hits == 0
+    nudged = robot + 0.5 * updater.cache.failure_tolerance_m
+    again = updater.update(list(obstacles), robot=nudged, goal=goal)
+    assert updater.cache.failure_hits >= 1
+    fresh = StarWorld.build(obstacles, robot=nudged, goal=goal, margin=M, memory=first.memory)
+    assert again.status == fresh.status
+    assert [p.members for p in again.proxies] == [p.members for p in fresh.proxies]
+    check_invariants(again, obstacles, nudged, goal)
+    # beyond the tolerance (or a changed member) the search runs again
+    hits = updater.cache.failure_hits
+    updater.update(obstacles, robot=robot + 3.0 * updater.cache.failure_tolerance_m, goal=goal)
+    assert updater.cache.failure_hits == hits
+    moved = [obstacles[0].translated(np.full(dim, 1e-3)), *obstacles[1:]]
+    updater.update(moved, robot=robot + 3.0 * updater.cache.failure_tolerance_m, goal=goal)
+    assert updater.cache.failure_hits == hits

@@ -17,11 +17,18 @@ centre as the first candidate, see :class:`~swqp.starworld.world.KernelMemory`).
 
 The pairwise disjointness results of proxies are kept with the proxies: a pair of
 reused proxies is not tested again.
+
+A cluster whose kernel search *failed* (no certified kernel: the builder falls back to
+splitting it, which needs no certificate) is remembered too, with the excluded points
+of that search; the search is not run again while the members are the same values
+and no excluded point moved more than :attr:`ProxyCache.failure_tolerance_m`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
 
 from swqp.starworld.hull import Proxy
 
@@ -33,14 +40,16 @@ class CachedProxy:
     Attributes:
         keys: value keys of the members (:meth:`ObstacleTable.value_key`).
         shrink: the members' inflation reductions, m, bit-for-bit.
-        proxy: the proxy.
+        proxy: the proxy, or ``None`` for a failed kernel search.
         kernel: the builder's kernel record (centre, radius, certificates, side).
+        excluded: (q, n) the excluded points of a failed search, m (else ``None``).
     """
 
     keys: tuple[object, ...]
     shrink: tuple[float, ...]
-    proxy: Proxy
+    proxy: Proxy | None
     kernel: object
+    excluded: np.ndarray | None = None
 
 
 class ProxyCache:
@@ -50,22 +59,36 @@ class ProxyCache:
     or makes; :meth:`advance` then drops everything the last build did not touch, so
     the cache never grows beyond one build's proxies.
 
+    Args:
+        failure_tolerance_m: how far any excluded point may move, m, before a failed
+            kernel search of unchanged members is run again.
+
     Attributes:
         hits: proxies reused since the last :meth:`clear`.
         misses: lookups that had to build (or whose certificate failed).
+        failure_hits: failed kernel searches not run again since the last :meth:`clear`.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, failure_tolerance_m: float = 1e-3) -> None:
+        self.failure_tolerance_m = float(failure_tolerance_m)
         self._entries: dict[tuple[frozenset[int], bool], CachedProxy] = {}
         self._next: dict[tuple[frozenset[int], bool], CachedProxy] = {}
         self._pairs: dict[tuple[int, int], tuple[Proxy, Proxy, bool]] = {}
         self._next_pairs: dict[tuple[int, int], tuple[Proxy, Proxy, bool]] = {}
         self.hits = 0
         self.misses = 0
+        self.failure_hits = 0
 
     def clear(self) -> None:
         """Forget everything."""
-        self.__init__()  # type: ignore[misc]
+        self.__init__(self.failure_tolerance_m)  # type: ignore[misc]
+
+    def failure_holds(self, entry: CachedProxy, excluded: np.ndarray) -> bool:
+        """Whether a failed search of ``entry`` stands for these excluded points."""
+        old = entry.excluded
+        if entry.proxy is not None or old is None or old.shape != excluded.shape:
+            return False
+        return bool(np.all(np.abs(old - excluded) <= self.failure_tolerance_m))
 
     def lookup(
         self, cluster: frozenset[int], restricted: bool, keys: tuple[object, ...], shrink: tuple
@@ -96,6 +119,6 @@ class ProxyCache:
     def advance(self) -> None:
         """End of a build: keep only what it used or made."""
         self._entries, self._next = self._next, {}
-        live = {id(e.proxy) for e in self._entries.values()}
+        live = {id(e.proxy) for e in self._entries.values() if e.proxy is not None}
         self._pairs = {k: v for k, v in self._next_pairs.items() if k[0] in live and k[1] in live}
         self._next_pairs = {}

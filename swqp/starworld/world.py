@@ -41,6 +41,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 
 import numpy as np
 from scipy.optimize import linprog
@@ -115,6 +116,27 @@ class StarWorldParams:
             raise InvalidInputError("StarWorldParams.max_iterations must be >= 1")
 
 
+_DEFAULT_PARAMS = StarWorldParams()
+
+
+@lru_cache(maxsize=32)
+def _params_with(p: StarWorldParams, items: tuple[tuple[str, object], ...]) -> StarWorldParams:
+    return replace(p, **dict(items))  # type: ignore[arg-type]
+
+
+def _overridden(p: StarWorldParams, items: tuple[tuple[str, object], ...]) -> StarWorldParams:
+    """``replace(p, **items)``, memoised for hashable values (params are immutable)."""
+    try:
+        try:
+            return _params_with(p, items)
+        except TypeError as exc:
+            if "unhashable" not in str(exc):
+                raise
+            return replace(p, **dict(items))  # type: ignore[arg-type]
+    except TypeError as exc:
+        raise InvalidInputError(f"unknown StarWorld parameter: {exc}") from exc
+
+
 @dataclass
 class KernelMemory:
     """What the updater remembers of one cluster between ticks.
@@ -174,12 +196,9 @@ class StarWorld:
             cache: proxies of the previous build to reuse where still certified
                 (:mod:`swqp.starworld.cache`); it is updated in place.
         """
-        p = params or StarWorldParams()
+        p = params or _DEFAULT_PARAMS
         if kwargs:
-            try:
-                p = replace(p, **kwargs)  # type: ignore[arg-type]
-            except TypeError as exc:
-                raise InvalidInputError(f"unknown StarWorld parameter: {exc}") from exc
+            p = _overridden(p, tuple(kwargs.items()))
         world = _Builder(list(obstacles), robot, goal, p, memory or {}, cache).run()
         if cache is not None:
             cache.advance()
@@ -335,10 +354,10 @@ class _Builder:
         n = len(self.table)
         if n < 2:
             return []
-        d = np.sqrt(np.sum((c[:, None, :] - c[None, :, :]) ** 2, axis=2))
-        close = d <= r[:, None] + r[None, :] + 1e-9
-        i, j = np.nonzero(np.triu(close, 1))
-        return list(zip(i.tolist(), j.tolist(), strict=True))
+        a, b = _pairs_of(n)  # row-major i < j, the order of np.nonzero(np.triu(...))
+        d = np.sqrt(np.sum((c[a] - c[b]) ** 2, axis=1))
+        close = d <= r[a] + r[b] + 1e-9
+        return list(zip(a[close].tolist(), b[close].tolist(), strict=True))
 
     def _raw_separation(self, i: int, j: int) -> float:
         key = (i, j)
@@ -509,9 +528,10 @@ class _Builder:
         balls = [items[a].bounding_ball() for a in live]  # type: ignore[union-attr]
         centers = np.array([bc for bc, _ in balls])
         radii = np.array([br for _, br in balls])
-        d = np.sqrt(np.sum((centers[:, None, :] - centers[None, :, :]) ** 2, axis=2))
-        near = np.triu(d <= radii[:, None] + radii[None, :], 1)
-        for ia, ib in zip(*np.nonzero(near), strict=True):
+        pa_idx, pb_idx = _pairs_of(len(live))  # row-major, as np.nonzero(np.triu(...))
+        d = np.sqrt(np.sum((centers[pa_idx] - centers[pb_idx]) ** 2, axis=1))
+        near = d <= radii[pa_idx] + radii[pb_idx]
+        for ia, ib in zip(pa_idx[near].tolist(), pb_idx[near].tolist(), strict=True):
             a, b = live[int(ia)], live[int(ib)]
             pa, pb = items[a], items[b]
             assert pa is not None and pb is not None
@@ -560,7 +580,14 @@ class _Builder:
         keys = tuple(self._value_key(int(m)) for m in members)
         shrink = tuple(float(self.table.shrink[m]) for m in members)
         entry = reuse.lookup(cluster, restricted, keys, shrink)
-        if entry is not None and self._still_certified(members, entry):
+        if entry is not None and entry.proxy is None:
+            # a failed search (the fallback needs no certificate): not retried until
+            # an excluded point moved beyond the tolerance
+            if reuse.failure_holds(entry, self.excluded):
+                reuse.failure_hits += 1
+                reuse.store(cluster, restricted, entry)
+                return None
+        elif entry is not None and self._still_certified(members, entry):
             reuse.hits += 1
             reuse.store(cluster, restricted, entry)
             self._kernels[cluster] = entry.kernel  # type: ignore[assignment]
@@ -571,6 +598,9 @@ class _Builder:
             reuse.store(
                 cluster, restricted, CachedProxy(keys, shrink, proxy, self._kernels[cluster])
             )
+        else:
+            failed = CachedProxy(keys, shrink, None, None, self.excluded.copy())
+            reuse.store(cluster, restricted, failed)
         return proxy
 
     def _still_certified(self, members: np.ndarray, entry: CachedProxy) -> bool:
@@ -622,14 +652,28 @@ class _Builder:
             return None
         self._kernels[cluster] = kernel
         proxy = self._star_hull(members, kernel)
-        # safety net: the stored polytopes must exclude every excluded point
-        relevant = ~np.all(self._inside[members], axis=0) if members.size else None
-        if relevant is not None and np.any(relevant):
-            pts = self.excluded[relevant]
-            outside_members = ~np.any(self._inside[members][:, relevant], axis=0)
-            if np.any(proxy.contains(pts[outside_members])):
+        # safety net: the stored polytopes must exclude every excluded point outside
+        # the members (points inside some members are not constrained)
+        free = ~self._inside[members].any(axis=0)
+        if free.any() and not self._separated(proxy, kernel, free):
+            if proxy.contains(self.excluded[free]).any():
                 return None
         return proxy
+
+    def _separated(self, proxy: Proxy, kernel: _Kernel, free: np.ndarray) -> bool:
+        """True if every piece's own separating face puts each ``free`` point strictly outside.
+
+        A cheap sufficient test of the safety net (one face per piece and point instead
+        of all of them); ``False`` only means that the full containment test decides.
+        """
+        pieces = proxy.pieces
+        q = self.excluded.shape[0]
+        if pieces is None or kernel.valid.shape != (len(proxy.members), q):
+            return False
+        A, b = pieces
+        x = self.excluded[free]
+        excess = np.einsum("pqn,qn->pq", A[:, -q:][:, free], x) - b[:, -q:][:, free]
+        return bool(((excess > 0.0) & kernel.valid[:, free]).all())
 
     def _star_hull(self, members: np.ndarray, kernel: _Kernel) -> Proxy:
         t = self.table
@@ -685,40 +729,46 @@ class _Builder:
         )
 
     def _sphere_star_hull(self, members: np.ndarray, kernel: _Kernel, K: np.ndarray) -> Proxy:
-        """:meth:`_star_hull` for a cluster of spheres (same faces and offsets)."""
+        """:meth:`_star_hull` for a cluster of spheres (same faces and offsets).
+
+        The faces are written into one preallocated (P, F, n) array: shared
+        directions, body axes and opposites, the tip toward the kernel, one
+        separating face per excluded point.
+        """
         t = self.table
         dim = self.dim
         base = self.dirs.directions
+        N = base.shape[0]
         P = members.size
+        q = kernel.separators.shape[1]
         centers = t.centers[members]
         to_kernel = kernel.center - centers  # (P, n)
         nk = _row_norm(to_kernel)
-        tip = np.where(
-            (nk > 1e-12)[:, None], to_kernel / np.where(nk > 1e-12, nk, 1.0)[:, None], base[0]
+        A = np.empty((P, N + 2 * dim + 1 + q, dim))
+        A[:, :N] = base
+        A[:, N : N + 2 * dim] = _AXES[dim]
+        far = nk > 1e-12
+        A[:, N + 2 * dim] = np.where(
+            far[:, None], to_kernel / np.where(far, nk, 1.0)[:, None], base[0]
         )
-        seps = np.where(kernel.valid[..., None], kernel.separators, base[0])  # (P, q, n)
-        axes = _AXES[dim]
-        extra = np.concatenate(
-            [np.broadcast_to(axes, (P,) + axes.shape), tip[:, None, :], seps], axis=1
-        )
-        radius = t.sphere_radius[members]
+        A[:, N + 2 * dim + 1 :] = np.where(kernel.valid[..., None], kernel.separators, base[0])
+        extra = A[:, N:]
         shrink = t.shrink[members]
-        h_extra = np.einsum("pen,pn->pe", extra, centers) + radius[:, None]
+        b = np.empty(A.shape[:2])
         # support of K on the shared directions: a.c + rho max_k a.s_k (s: unit simplex);
         # its rounding (~1e-16 m) is covered by the padding _K_PAD
         k_base = base @ kernel.center + kernel.radius * _simplex_support(self.dirs, dim)
-        b_base = np.maximum(t.support[members] - shrink[:, None], (k_base + _K_PAD)[None, :])
-        b_extra = np.maximum(
-            h_extra - shrink[:, None], np.maximum.reduce(extra @ K.T, axis=2) + _K_PAD
+        np.maximum(t.support[members] - shrink[:, None], k_base + _K_PAD, out=b[:, :N])
+        h_extra = (
+            np.einsum("pen,pn->pe", extra, centers) + (t.sphere_radius[members] - shrink)[:, None]
         )
-        A = np.concatenate([np.broadcast_to(base, (P,) + base.shape), extra], axis=1)
-        b = np.concatenate([b_base, b_extra], axis=1)
+        np.maximum(h_extra, np.maximum.reduce(extra @ K.T, axis=2) + _K_PAD, out=b[:, N:])
         exact_radius = max(kernel.radius, float((nk + t.radii[members] + kernel.radius).max()))
         return Proxy.star_hull(
             members=tuple(members.tolist()),
             A=A,
             b=b,
-            base_count=base.shape[0],
+            base_count=N,
             kernel=K,
             member_velocities=t.velocities[members],
             shrink=tuple(shrink.tolist()),
