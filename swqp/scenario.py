@@ -54,6 +54,7 @@ import numpy as np
 
 import swqp.geometry as _geometry
 from swqp._validation import as_positive, as_vector
+from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError, ScenarioError
 from swqp.geometry.base import Obstacle
 from swqp.geometry.sphere import Sphere
@@ -137,6 +138,18 @@ class Scenario:
     def with_(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (e.g. ``timeout_s=10``)."""
         return replace(self, **changes)
+
+    def controller_config(self, **changes: Any) -> ControllerConfig:
+        """The :class:`ControllerConfig` defaults with this scenario's margin, goal
+        tolerance and (if set) control rate, plus ``changes``."""
+        overrides: dict[str, Any] = {
+            "margin_m": self.margin_m,
+            "goal_tolerance_m": self.success_tol_m,
+        }
+        if self.control_rate_hz is not None:
+            overrides["control_rate_hz"] = self.control_rate_hz
+        overrides.update(changes)
+        return ControllerConfig(**overrides)
 
 
 def _normalise_obstacles(items: Iterable[Any]) -> tuple[tuple[Obstacle, Motion], ...]:

@@ -424,13 +424,7 @@ def simulate(
     if config is None:
         config = getattr(controller, "config", None)
     if config is None:
-        overrides: dict[str, Any] = {
-            "margin_m": scenario.margin_m,
-            "goal_tolerance_m": scenario.success_tol_m,
-        }
-        if scenario.control_rate_hz is not None:
-            overrides["control_rate_hz"] = scenario.control_rate_hz
-        config = ControllerConfig(**overrides)
+        config = scenario.controller_config()
     if controller is None:
         from swqp.controller import Controller  # noqa: PLC0415
 

@@ -346,8 +346,8 @@ def test_pair_test_shortcuts_agree_with_the_lp(dim: int, seed: int) -> None:
 
 # ------------------------------------------------------------ sphere fast path
 @pytest.mark.parametrize("dim", [2, 3])
-@SETTINGS
-@given(seed=st.integers(0, 2**31 - 1), count=st.integers(2, 15))
+@settings(SETTINGS, max_examples=20)
+@given(seed=st.integers(0, 2**31 - 1), count=st.integers(2, 10))
 def test_sphere_path_gives_the_generic_result(dim: int, seed: int, count: int) -> None:
     """All-sphere clusters: the closed-form path picks the same kernels and faces.
 

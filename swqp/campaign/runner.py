@@ -126,7 +126,6 @@ def run_episode(episode: Episode, timeout_s: float | None = None) -> dict[str, A
         bookkeeping (``episode_wall_s``, ``host``, ``finished_at``,
         ``swqp_version``).
     """
-    from swqp.config import ControllerConfig  # noqa: PLC0415  (keeps worker start-up lazy)
     from swqp.controller import Controller  # noqa: PLC0415
     from swqp.robots import Panda  # noqa: PLC0415
     from swqp.simulation import simulate  # noqa: PLC0415
@@ -154,13 +153,7 @@ def run_episode(episode: Episode, timeout_s: float | None = None) -> dict[str, A
             gen_rejections=instance.rejections,
         )
         # the configuration swqp.simulate builds for a scenario
-        overrides: dict[str, Any] = {
-            "margin_m": scenario.margin_m,
-            "goal_tolerance_m": scenario.success_tol_m,
-        }
-        if scenario.control_rate_hz is not None:
-            overrides["control_rate_hz"] = scenario.control_rate_hz
-        config = ControllerConfig(**overrides)
+        config = scenario.controller_config()
         timer = _StepTimer(Controller(robot, mode=mode, config=config, ik=ik))
         result = simulate(scenario, controller=timer, config=config, robot=robot, record=False)
         metrics = result.to_dict()

@@ -1312,12 +1312,14 @@ def _support_bound(
     the residual r covers rounding). ``inf`` where no cone was found.
     """
     assert dirs.cone_inverse is not None and dirs.cone_index is not None
-    lam = np.einsum("tij,mj->mti", dirs.cone_inverse, e)  # (m, T, n)
-    ok = np.all(lam >= -1e-12, axis=2)
-    found = np.any(ok, axis=1)
-    t = np.argmax(ok, axis=1)
+    count, dim = dirs.cone_inverse.shape[0], e.shape[1]
+    # one matmul for all facet cones (einsum and np.all over (m, T, n) cost ~10x more)
+    lam = (dirs.cone_inverse.reshape(count * dim, dim) @ e.T).reshape(count, dim, -1)
+    ok = np.minimum.reduce(lam, axis=1) >= -1e-12  # (T, m)
+    found = ok.any(axis=0)
+    t = ok.argmax(axis=0)
     rows = np.arange(e.shape[0])
-    lam_t = np.maximum(lam[rows, t], 0.0)  # (m, n)
+    lam_t = np.maximum(lam[t, :, rows], 0.0)  # (m, n)
     idx = dirs.cone_index[t]  # (m, n)
     resid = e - np.einsum("mk,mkn->mn", lam_t, dirs.directions[idx])
     bound = np.einsum("mk,mk->m", lam_t, base_b[idx]) + _row_norm(resid) * reach
