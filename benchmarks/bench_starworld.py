@@ -13,10 +13,13 @@ named scenarios (inflated obstacles, ~35 robot points on the link axes, goal), r
 once through a fresh updater (proxy reuse across ticks) and once as independent
 ``StarWorld.build`` calls (no reuse), with the ratio of the two means.
 
+Times are wall-clock (``time.perf_counter``); ``--cpu`` uses the process CPU time
+(``time.process_time``), steadier on a loaded machine.
+
 Run::
 
     python benchmarks/bench_starworld.py [--repeats 30] [--sizes 1 2 4 7 15 30 50 100]
-        [--scenarios wall corridor moderate] [--sim-seconds 20]
+        [--scenarios wall corridor moderate] [--sim-seconds 20] [--cpu]
 """
 
 from __future__ import annotations
@@ -47,12 +50,16 @@ def _raw_pass(obstacles, points: np.ndarray) -> None:
         o.normal(points)
 
 
+_CLOCK = [time.perf_counter]
+
+
 def _time(fn, repeats: int) -> np.ndarray:
+    clock = _CLOCK[0]
     out = np.empty(repeats)
     for k in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn(k)
-        out[k] = time.perf_counter() - t0
+        out[k] = clock() - t0
     return out
 
 
@@ -108,7 +115,8 @@ def _scenario_ticks(names: list[str], seconds: float) -> None:
         print(
             f"{name:10s} {len(ticks):5d} {pts:4.0f}  {stats(t_up):>29s}  {stats(t_b):>27s}"
             f"  {t_b.mean() / t_up.mean():5.1f}  (cache hits {updater.cache.hits},"
-            f" misses {updater.cache.misses})"
+            f" misses {updater.cache.misses}, failed searches kept"
+            f" {updater.cache.failure_hits})"
         )
 
 
@@ -118,7 +126,10 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="*", default=[1, 2, 4, 7, 15, 30, 50, 100])
     parser.add_argument("--scenarios", nargs="*", default=[], help="e.g. wall corridor moderate")
     parser.add_argument("--sim-seconds", type=float, default=20.0, help="simulated s per scenario")
+    parser.add_argument("--cpu", action="store_true", help="time with time.process_time")
     args = parser.parse_args()
+    if args.cpu:
+        _CLOCK[0] = time.process_time
     cols = f"{'N':>4s} {'median ms':>10s} {'p99 ms':>8s} {'raw ms':>8s} {'ratio':>7s}"
     print(f"{'scene':14s} {cols}  status")
     for name, dim, kinds in FAMILIES:

@@ -43,8 +43,13 @@ apex is the closest point of S and the bound is exact. Otherwise the feasible pa
 of the arc is an interval starting at :math:`u_0` (:math:`C^\circ` is convex), found
 by bisection. For a sphere, :math:`C^\circ` is a circular cone of half-angle
 :math:`\arccos(r/D)` about :math:`u_0`, the walk is optimal and done in closed form
-(exact distance to the circular shadow cone). In 3-D the arc walk is a lower bound
-for other shapes.
+(exact distance to the circular shadow cone). The closed form uses the ball of
+radius :math:`r + \tau` (:math:`\tau` = ``_POLAR_TOL``): its certificates then
+satisfy :math:`g(u) \le -\tau` like those of the other shapes, so that the stored
+separating face keeps :math:`\bar x` strictly outside (not on the face up to
+rounding), and the bound is the exact distance to the shadow of that slightly
+larger ball (conservative by about :math:`\tau`). In 3-D the arc walk is a lower
+bound for other shapes.
 """
 
 from __future__ import annotations
@@ -74,9 +79,14 @@ def regular_simplex(dim: int) -> np.ndarray:
     ) / np.sqrt(3.0)
 
 
+_SIMPLEX = {n: regular_simplex(n) for n in (2, 3)}
+for _simplex in _SIMPLEX.values():
+    _simplex.setflags(write=False)
+
+
 def kernel_points(center: np.ndarray, radius: float) -> np.ndarray:
     """(n+1, n) kernel points K: a regular simplex inscribed in B(center, radius)."""
-    return center[None, :] + radius * regular_simplex(center.shape[0])
+    return center[None, :] + radius * _SIMPLEX[center.shape[0]]
 
 
 @dataclass(frozen=True)
@@ -155,8 +165,10 @@ def shadow_clearance(
         idx = members[sph]
         w = table.centers[idx][:, None, :] - excluded[None, :, :]  # (S, q, n)
         u0, dist_c = _unit(w)
-        # polar cone of a ball: a circular cone about u0 of half-angle acos(r / D)
-        cos_h = np.clip(table.sphere_radius[idx][:, None] / np.maximum(dist_c, 1e-15), -1.0, 1.0)
+        # polar cone of a ball: a circular cone about u0 of half-angle acos(r / D); the
+        # ball of radius r + tol gives certificates with g(u) <= -tol (module docstring)
+        radius = table.sphere_radius[idx][:, None] + _POLAR_TOL
+        cos_h = np.clip(radius / np.maximum(dist_c, 1e-15), -1.0, 1.0)
         sin_h = np.sqrt(1.0 - cos_h**2)
         cos_psi = np.clip(np.einsum("qcn,sqn->sqc", zhat, u0), -1.0, 1.0)
         sin_psi = np.sqrt(1.0 - cos_psi**2)
@@ -225,7 +237,7 @@ def sphere_clearance(
     precomputed once per build (:meth:`ObstacleTable.sphere_polar`); certificates
     are made only for the chosen candidate (:meth:`SphereShadows.direction`).
     """
-    u0_all, cos_all, sin_all = table.sphere_polar()
+    u0_all, cos_all, sin_all = table.sphere_polar(_POLAR_TOL)
     u0, cos_h, sin_h = u0_all[members], cos_all[members], sin_all[members]
     valid = table.outside[members]
     z = candidates[None, :, :] - table.excluded[:, None, :]  # (q, c, n)
@@ -274,16 +286,19 @@ def _generic_clearance(
     u[full] = zhat[full]
     todo = ~full
     if np.any(todo):
-        lo = np.zeros((q, c))
-        hi = np.ones((q, c))
+        # bisect only the pairs whose z/|z| is outside the polar cone (usually a few)
+        qi, ci = np.nonzero(todo)
+        start, goal, x = u0[qi], zhat[qi, ci], excluded[qi]
+        lo = np.zeros(qi.size)
+        hi = np.ones(qi.size)
         for _ in range(_ARC_STEPS):
             mid = 0.5 * (lo + hi)
-            cand = _unit((1.0 - mid)[..., None] * u0[:, None, :] + mid[..., None] * zhat)[0]
-            feas = polar(cand)
+            cand = _unit((1.0 - mid)[:, None] * start + mid[:, None] * goal)[0]
+            g = np.einsum("mn,mn->m", cand, x) + table.support_of(index, -cand)
+            feas = g <= -_POLAR_TOL
             lo = np.where(feas, mid, lo)
             hi = np.where(feas, hi, mid)
-        arc = _unit((1.0 - lo)[..., None] * u0[:, None, :] + lo[..., None] * zhat)[0]
-        u[todo] = arc[todo]
+        u[qi, ci] = _unit((1.0 - lo)[:, None] * start + lo[:, None] * goal)[0]
     clearance = np.einsum("qcn,qcn->qc", u, z)
     # a shape whose normal is not the exact distance gradient: no certificate
     return np.where(ok0[:, None], clearance, -np.inf), u

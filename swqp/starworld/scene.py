@@ -62,7 +62,7 @@ class ObstacleTable:
         self.inside = np.zeros((count, 0), dtype=bool)
         self.outside = np.zeros((count, 0), dtype=bool)
         self._polar_start: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._sphere_polar: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._sphere_polar: tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     def bind_excluded(self, excluded: np.ndarray, tol: float = 1e-9) -> None:
         """Classify the (q, n) excluded points of this build against every obstacle once.
@@ -116,20 +116,24 @@ class ObstacleTable:
             self._polar_start[index] = hit
         return hit
 
-    def sphere_polar(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def sphere_polar(self, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Polar cones of every obstacle's *ball* at the bound excluded points, once per build.
 
         Returns (N, q, n) unit axes ``u0 = (c - x̄)/|c - x̄|`` and (N, q) cosine and sine
-        of the half-angle ``acos(r / |c - x̄|)`` (:mod:`swqp.starworld.kernel`: the polar
-        cone of the shadow of a ball). Only the rows of spheres are meaningful.
+        of the half-angle ``acos((r + tol) / |c - x̄|)`` (:mod:`swqp.starworld.kernel`:
+        the polar cone of the shadow of a ball, of the ball grown by the polar-cone
+        tolerance ``tol``, m). Only the rows of spheres are meaningful.
         """
-        if self._sphere_polar is None:
+        hit = self._sphere_polar
+        if hit is None or hit[0] != tol:
             w = self.centers[:, None, :] - self.excluded[None, :, :]
             dist = np.sqrt(np.einsum("kqn,kqn->kq", w, w))
             u0 = w / np.where(dist > 1e-15, dist, 1.0)[..., None]
-            cos_h = np.clip(self.sphere_radius[:, None] / np.maximum(dist, 1e-15), -1.0, 1.0)
-            self._sphere_polar = (u0, cos_h, np.sqrt(1.0 - cos_h**2))
-        return self._sphere_polar
+            radius = self.sphere_radius[:, None] + tol
+            cos_h = np.clip(radius / np.maximum(dist, 1e-15), -1.0, 1.0)
+            hit = (tol, (u0, cos_h, np.sqrt(1.0 - cos_h**2)))
+            self._sphere_polar = hit
+        return hit[1]
 
     def value_key(self, index: int) -> tuple[object, ...] | None:
         """A key equal for two obstacles iff they are the same value (type and fields).

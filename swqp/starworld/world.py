@@ -673,7 +673,9 @@ class _Builder:
         A, b = pieces
         x = self.excluded[free]
         excess = np.einsum("pqn,qn->pq", A[:, -q:][:, free], x) - b[:, -q:][:, free]
-        return bool(((excess > 0.0) & kernel.valid[:, free]).all())
+        # 1e-12 m: far above the rounding of Proxy.distance, far below the certificates'
+        # clearance of the separating faces (>= the polar tolerance, 1e-9 m)
+        return bool(((excess > 1e-12) & kernel.valid[:, free]).all())
 
     def _star_hull(self, members: np.ndarray, kernel: _Kernel) -> Proxy:
         t = self.table
