@@ -250,6 +250,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="run nothing: print the summary of every episode already in --out",
     )
     camp.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    camp.add_argument(
+        "--figure",
+        type=Path,
+        default=None,
+        help="also write the success rates with Wilson 95%% intervals per family and "
+        "method to this image (needs matplotlib: swqp[plot])",
+    )
 
     bench = sub.add_parser(
         "bench",
@@ -386,7 +393,24 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
             f"file) in {result.elapsed_s:.1f} s wall ({per_episode:.2f} s per new episode); "
             f"rows: {result.path}, csv: {result.csv_path}"
         )
-    print(format_table(summarize(rows)))
+    summary = summarize(rows)
+    print(format_table(summary))
+    if args.figure is not None:
+        from swqp.plots import plot_campaign  # noqa: PLC0415
+
+        bars = [
+            {
+                "family": g.family,
+                "method": g.method,
+                "successes": g.successes,
+                "n": g.episodes,
+                "lo": g.success_low,
+                "hi": g.success_high,
+            }
+            for g in summary
+            if g.episodes > 0
+        ]
+        print(f"figure: {plot_campaign(bars, args.figure)}")
     print("\ngenerator rejections (once per family and seed)")
     print(format_rejections(rejection_counts(rows)))
     errors = [r for r in rows if r.get("status") != "ok"]

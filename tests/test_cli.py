@@ -132,3 +132,29 @@ def test_campaign_command_prints_the_summary_and_resumes(tmp_path, capsys) -> No
 def test_bench_lists_the_benchmarks(capsys) -> None:
     assert main(["bench"]) == 0
     assert "step" in capsys.readouterr().out
+
+
+def test_campaign_report_writes_the_success_figure(tmp_path):
+    """--figure turns a campaign file into the Wilson-interval bar chart."""
+    from swqp.campaign.store import EpisodeStore
+
+    out = tmp_path / "rows.jsonl"
+    store = EpisodeStore(out)
+    for seed, success in enumerate([True, True, False]):
+        store.append(
+            {
+                "family": "wall",
+                "seed": seed,
+                "method": "raw+qp",
+                "status": "ok",
+                "success": success,
+                "collision": False,
+                "joint_limit_violation": 0.0,
+                "path_ratio": 1.2,
+                "time_to_goal": 4.0 if success else None,
+                "episode_wall_s": 1.0,
+            }
+        )
+    figure = tmp_path / "campaign.png"
+    assert main(["campaign", "--out", str(out), "--report", "--figure", str(figure)]) == 0
+    assert figure.exists() and figure.stat().st_size > 1000
