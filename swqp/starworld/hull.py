@@ -78,6 +78,7 @@ class Proxy:
         "_base_b",
         "_member_velocities",
         "_ball",
+        "_slack",
     )
 
     def __init__(
@@ -109,6 +110,8 @@ class Proxy:
         self._b = b
         self._base_b = base_b
         self._ball = ball
+        # b - A x_r > 0 per face: constant, the numerators of every ray cast from x_r
+        self._slack = None if A is None or b is None else b - A @ reference_point
         for arr in (kernel_points, reference_point, self.velocity, base_b):
             arr.setflags(write=False)
 
@@ -251,10 +254,10 @@ class Proxy:
 
     def _exit(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Ray casting from x_r along unit u (m, n): (rho, piece, t per face of that piece)."""
-        assert self._A is not None and self._b is not None
-        slack = self._b - self._A @ self.reference_point  # (P, F) > 0
+        assert self._A is not None and self._slack is not None
         au = self._A @ u.T
-        t = np.where(au > 1e-12, slack[:, :, None] / np.where(au > 1e-12, au, 1.0), np.inf)
+        positive = au > 1e-12
+        t = np.where(positive, self._slack[:, :, None] / np.where(positive, au, 1.0), np.inf)
         rho_piece = np.min(t, axis=1)  # (P, m)
         piece = np.argmax(rho_piece, axis=0)  # (m,)
         rows = np.arange(u.shape[0])
