@@ -341,3 +341,17 @@ def test_ray_backend_in_local_mode(tmp_path) -> None:
     (row,) = result.rows
     assert row["status"] == "ok", row.get("error")
     assert row["num_ticks"] > 0
+
+
+def test_a_second_campaign_on_the_same_file_is_refused(tmp_path):
+    """Two writers on one file would duplicate episodes: the second gets a clear error."""
+    from swqp.campaign.runner import CampaignError, _lock_output
+
+    out = tmp_path / "rows.jsonl"
+    first = _lock_output(out)
+    try:
+        with pytest.raises(CampaignError, match="another campaign is writing"):
+            _lock_output(out)
+    finally:
+        first.close()
+    _lock_output(out).close()  # free again once the first is done

@@ -441,6 +441,60 @@ def run_campaign(
     workers = max(1, int(workers if workers is not None else (os.cpu_count() or 1)))
     started = time.perf_counter()
 
+    lock = _lock_output(path)
+    try:
+        return _run_locked(
+            plan,
+            path,
+            csv_out,
+            workers,
+            started,
+            timeout_s,
+            resume,
+            retry_errors,
+            backend,
+            address,
+            progress,
+        )
+    finally:
+        lock.close()  # closing the file releases the lock
+
+
+def _lock_output(path: Path) -> Any:
+    """An exclusive advisory lock on ``path``'s ``.lock`` file, or CampaignError.
+
+    Two campaigns writing to one file would each run the episodes the other
+    has not yet written, and store them twice.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle = open(path.with_name(path.name + ".lock"), "a")  # noqa: SIM115 - held until done
+    try:
+        import fcntl  # noqa: PLC0415 - POSIX only; elsewhere no lock is taken
+
+        fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except ImportError:
+        pass
+    except OSError as exc:
+        handle.close()
+        raise CampaignError(
+            f"another campaign is writing to {path}; wait for it or use another --out"
+        ) from exc
+    return handle
+
+
+def _run_locked(
+    plan: list[Episode],
+    path: Path,
+    csv_out: Path,
+    workers: int,
+    started: float,
+    timeout_s: float | None,
+    resume: bool,
+    retry_errors: bool,
+    backend: str,
+    address: str | None,
+    progress: Any,
+) -> CampaignResult:
     if not resume and path.exists():
         os.replace(path, path.with_name(path.name + ".bak"))
     store = EpisodeStore(path)
