@@ -394,7 +394,6 @@ class Controller:
         if step is not None and step.status != "ok":
             flags.append(STATUS_FALLBACK)
         t_solve = time.perf_counter()
-        self.robot.forward(q)  # ApfIk restores it; keep the contract explicit
         self._finish_flags(flags, goal, x, dt)
         self._qdot_prev = qdot
         timings = {

@@ -906,11 +906,9 @@ class _Builder:
         t = self.table
         origin, axis = frame
         perps = self._perpendiculars(axis)
-        if prev_side is not None and np.linalg.norm(prev_side) > 0:
-            ps = prev_side - axis * float(prev_side @ axis)
-            nps = float(np.linalg.norm(ps))
-            if nps > 1e-9:
-                return ps / nps
+        kept = _kept_side(prev_side, axis)
+        if kept is not None:
+            return kept
         # how far the cluster reaches to each side of the axis: the kernel goes to
         # the far side, so that the robot takes the short detour
         foot = origin + axis * float((centroid - origin) @ axis)
@@ -1178,11 +1176,9 @@ class _Builder:
         """:meth:`_cluster_side` for a cluster of spheres (same formulas)."""
         origin, axis = frame
         perps = self._perpendiculars(axis)
-        if prev_side is not None and np.linalg.norm(prev_side) > 0:
-            ps = prev_side - axis * float(prev_side @ axis)
-            nps = float(np.linalg.norm(ps))
-            if nps > 1e-9:
-                return ps / nps
+        kept = _kept_side(prev_side, axis)
+        if kept is not None:
+            return kept
         foot = origin + axis * float((centroid - origin) @ axis)
         h_side = centers @ perps.T + radius[:, None]
         extent = np.maximum.reduce(h_side - shrink[:, None], axis=0) - perps @ foot
@@ -1385,3 +1381,13 @@ def _pieces_for_lp(p: Proxy, dirs: DirectionSet) -> tuple[np.ndarray, np.ndarray
 
 
 __all__ = ["KernelMemory", "StarWorld", "StarWorldParams", "StarWorldUpdater"]
+
+
+def _kept_side(prev_side: np.ndarray | None, axis: np.ndarray) -> np.ndarray | None:
+    """The previous circumvention side made perpendicular to the current robot-goal
+    axis (temporal coherence), or ``None`` when there is none or it is now on the axis."""
+    if prev_side is None or not np.linalg.norm(prev_side) > 0:
+        return None
+    ps = prev_side - axis * float(prev_side @ axis)
+    nps = float(np.linalg.norm(ps))
+    return ps / nps if nps > 1e-9 else None
