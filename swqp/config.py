@@ -25,6 +25,12 @@ class ControllerConfig:
         control_rate_hz: rate at which :meth:`Controller.step` is called in
             simulation, Hz.
         reshape_rate_hz: rate of star-world rebuilds, Hz; ``None`` = every step.
+        tool_length_m: how far the tool (hand and wrist) reaches back from the
+            end effector against its approach axis (the z axis of the end-effector
+            frame, as in the URDF's ``panda_hand_tcp``), m; about 0.2 m for the
+            Panda hand. In ``"starworld"`` mode it biases the circumvention side
+            of a cluster so that the end effector passes on the side the tool
+            points to (:meth:`swqp.StarWorld.build`, argument ``tool``); 0 disables it.
         max_ee_speed_mps: cap on the modulated end-effector speed, m/s.
         attractor_gain: gain k of the nominal DS v = k (x_g - x), 1/s, before
             the speed cap.
@@ -74,6 +80,7 @@ class ControllerConfig:
     margin_m: float = 0.10
     control_rate_hz: float = 100.0
     reshape_rate_hz: float | None = None
+    tool_length_m: float = 0.2
     max_ee_speed_mps: float = 0.25
     attractor_gain: float = 2.0
     workspace_radius_m: float | None = 0.9
@@ -118,6 +125,7 @@ class ControllerConfig:
                 raise InvalidInputError(f"ControllerConfig.{name} must be > 0, got {value!r}")
         non_negative = {
             "margin_m": self.margin_m,
+            "tool_length_m": self.tool_length_m,
             "joint_margin_rad": self.joint_margin_rad,
             "orientation_weight": self.orientation_weight,
             "posture_weight": self.posture_weight,

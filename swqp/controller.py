@@ -257,7 +257,13 @@ class Controller:
             period = 0.0 if cfg.reshape_rate_hz is None else 1.0 / cfg.reshape_rate_hz
             if self._world is None or self._since_reshape >= period - 1e-12:
                 excluded = self._excluded_points(x, segments, inflated)
-                self._world = self._updater.update(inflated, robot=excluded, goal=goal)
+                tool = None
+                if cfg.tool_length_m > 0.0:
+                    # the hand reaches back from the TCP against its approach axis
+                    tool = -cfg.tool_length_m * robot.ee_rotation()[:, 2]
+                self._world = self._updater.update(
+                    inflated, robot=excluded, goal=goal, tool=tool
+                )
                 self._since_reshape = 0.0
             world = self._world
             sets = tuple(world.proxies)

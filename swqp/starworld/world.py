@@ -182,6 +182,7 @@ class StarWorld:
         params: StarWorldParams | None = None,
         memory: dict[frozenset[int], KernelMemory] | None = None,
         cache: ProxyCache | None = None,
+        tool: np.ndarray | None = None,
         **kwargs: object,
     ) -> StarWorld:
         """Reshape ``obstacles`` (already inflated) into a disjoint star world.
@@ -195,11 +196,18 @@ class StarWorld:
             memory: the previous world's :attr:`memory` (temporal coherence).
             cache: proxies of the previous build to reuse where still certified
                 (:mod:`swqp.starworld.cache`); it is updated in place.
+            tool: (n,) vector from the end effector to the far end of the tool it
+                carries, m (a Panda hand pointing down: about 0.2 m up), or
+                ``None``. A new cluster's circumvention side s is scored
+                ``reach(s) - s . tool``: the end effector passes on the side its
+                tool points to, so the tool trails outside the cluster instead of
+                sweeping through it (a hand above an end effector that passes
+                under a cluster hits it).
         """
         p = params or _DEFAULT_PARAMS
         if kwargs:
             p = _overridden(p, tuple(kwargs.items()))
-        world = _Builder(list(obstacles), robot, goal, p, memory or {}, cache).run()
+        world = _Builder(list(obstacles), robot, goal, p, memory or {}, cache, tool).run()
         if cache is not None:
             cache.advance()
         return world
@@ -246,6 +254,7 @@ class StarWorldUpdater:
         obstacles: Sequence[Obstacle],
         robot: np.ndarray | None = None,
         goal: np.ndarray | None = None,
+        tool: np.ndarray | None = None,
     ) -> StarWorld:
         """Build the star world of this tick (see :meth:`StarWorld.build`).
 
@@ -259,6 +268,7 @@ class StarWorldUpdater:
             params=self.params,
             memory=self._memory,
             cache=self.cache,
+            tool=tool,
         )
         self._memory = dict(world.memory)
         self.world = world
@@ -308,6 +318,7 @@ class _Builder:
         params: StarWorldParams,
         memory: dict[frozenset[int], KernelMemory],
         reuse: ProxyCache | None = None,
+        tool: np.ndarray | None = None,
     ) -> None:
         if not all(isinstance(o, Obstacle) for o in obstacles):
             raise InvalidInputError("StarWorld.build expects swqp obstacles (Sphere, Box, ...)")
@@ -333,6 +344,7 @@ class _Builder:
             self.goal = as_vector(goal, "goal", dim)
             pts.append(self.goal[None, :])
         self.excluded = np.vstack(pts) if pts else np.zeros((0, dim))
+        self.tool = None if tool is None else as_vector(tool, "tool", dim)
         self.dirs: DirectionSet = direction_set(dim, params.direction_count)
         self.table = ObstacleTable(obstacles, self.dirs)
         self.table.bind_excluded(self.excluded)
@@ -921,6 +933,8 @@ class _Builder:
         extent = np.max(h_side - t.shrink[members][:, None], axis=0) - perps @ foot
         if p.preferred_side is not None:
             extent = extent + 1e-6 * (perps @ np.asarray(p.preferred_side, dtype=float))
+        if self.tool is not None:
+            extent = extent - perps @ self.tool
         return perps[int(np.argmax(extent - 1e-9 * np.arange(perps.shape[0])))]
 
     def _kernel_radii(
@@ -1185,6 +1199,8 @@ class _Builder:
         pref = self.params.preferred_side
         if pref is not None:
             extent = extent + 1e-6 * (perps @ np.asarray(pref, dtype=float))
+        if self.tool is not None:
+            extent = extent - perps @ self.tool
         return perps[int(np.argmax(extent - 1e-9 * np.arange(perps.shape[0])))]
 
     def _segment_length(self) -> float:
