@@ -75,6 +75,11 @@ class ControllerConfig:
         stagnation_time_s: the status reports stagnation when the distance to
             the goal has not dropped by ``stagnation_progress_m`` in this time, s.
         stagnation_progress_m: see ``stagnation_time_s``, m.
+        stagnation_recovery: in ``"starworld"`` mode, when stagnation is detected,
+            turn the circumvention side of every cluster (reverse it, then quarter
+            turns about the robot-goal axis if stagnation persists, at most once per
+            two ``stagnation_time_s``); the status still reports ``"stagnation"`` and
+            the command's flags hold ``"sides_turned"`` on the tick of a turn.
     """
 
     margin_m: float = 0.10
@@ -106,6 +111,7 @@ class ControllerConfig:
     constraint_tolerance: float = 2e-4
     stagnation_time_s: float = 3.0
     stagnation_progress_m: float = 0.01
+    stagnation_recovery: bool = True
 
     def __post_init__(self) -> None:
         positive = {

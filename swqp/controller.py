@@ -53,6 +53,11 @@ IK_LAYERS = ("qp", "apf")
 STATUS_OK = "ok"
 STATUS_GOAL = "goal_reached"
 STATUS_STAGNATION = "stagnation"
+#: flag (not a status) of a tick on which stagnation recovery turned the sides
+FLAG_SIDES_TURNED = "sides_turned"
+#: successive turns of the circumvention side on stagnation, rad: reverse, then a
+#: quarter turn, so that four sides are tried in 3-D
+_TURNS = (np.pi, 0.5 * np.pi)
 STATUS_JOINT_RECOVERY = "joint_limit_recovery"
 STATUS_SLACK = "distance_slack"
 STATUS_FALLBACK = "solver_failure"
@@ -177,6 +182,8 @@ class Controller:
         self._world = None
         self._last_problem: QpProblem | None = None
         self._since_reshape = np.inf
+        self._turns = 0
+        self._since_turn = np.inf
         if self._updater is not None:
             self._updater.reset()
         if self._apf is not None:
@@ -428,6 +435,28 @@ class Controller:
             flags.insert(0, STATUS_GOAL)
         elif self._stagnation.update(distance_to_goal, dt):
             flags.insert(0, STATUS_STAGNATION)
+            if self._recover(goal - x):
+                flags.insert(0, FLAG_SIDES_TURNED)
+        self._since_turn += dt
+
+    def _recover(self, axis: np.ndarray) -> bool:
+        """Deadlock recovery: go around the clusters on another side.
+
+        At the first stagnation, then at most once per two stagnation windows (the
+        way around the other side may lead away from the goal for a while).
+        Returns True when sides were turned.
+        """
+        cfg = self.config
+        if self._updater is None or not cfg.stagnation_recovery:
+            return False
+        if self._since_turn < 2.0 * cfg.stagnation_time_s:
+            return False
+        if not self._updater.turn_sides(axis, _TURNS[self._turns % len(_TURNS)]):
+            return False
+        self._turns += 1
+        self._since_turn = 0.0
+        self._since_reshape = np.inf  # rebuild on the next tick
+        return True
 
     def _safe_command(self, bounds: JointBounds, dt: float) -> np.ndarray:
         """Decelerate toward rest as fast as the acceleration limits allow, inside the box."""

@@ -50,6 +50,16 @@ separating face keeps :math:`\bar x` strictly outside (not on the face up to
 rounding), and the bound is the exact distance to the shadow of that slightly
 larger ball (conservative by about :math:`\tau`). In 3-D the arc walk is a lower
 bound for other shapes.
+
+Along the chord :math:`v(s) = u_0 + s(\hat z - u_0)`, :math:`g(v(s))` is convex in
+s, so the feasible arc is :math:`[0, s^*]`. For a box it is piecewise linear (kinks
+where a body coordinate of v changes sign) and for an ellipsoid
+:math:`\{c + R\,\mathrm{diag}(a) w : |w| \le 1\}` its root solves a quadratic, so
+:math:`s^*` is found in closed form, on the shape grown by :math:`2\tau`; the end
+point is then checked with the exact support function (:math:`g \le -\tau`) and
+bisected like other shapes in the rare case it fails. In 2-D the walk from
+:math:`u_0` is optimal (the polar cone is a wedge), so these certificates are the
+exact distance to the shadow of the grown shape.
 """
 
 from __future__ import annotations
@@ -58,7 +68,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swqp.starworld.scene import ObstacleTable
+from swqp.starworld.scene import BOX, ELLIPSOID, ObstacleTable
 
 #: tolerance of the polar-cone test g(u) <= -tol, m (strict separation)
 _POLAR_TOL = 1e-9
@@ -186,11 +196,12 @@ def shadow_clearance(
                 )
             u_edge = cos_h[..., None, None] * u0[:, :, None, :] + sin_h[..., None, None] * tang
             direction[sph] = np.where(inside[..., None], zhat[None], u_edge)
-    for row in np.flatnonzero(~table.is_sphere[members]):
-        lam, u = _generic_clearance(table, int(members[row]), excluded, z, zhat, length, bound)
-        clearance[row] = lam
+    gen = np.flatnonzero(~table.is_sphere[members])
+    if gen.size:
+        lam, u = _generic_clearance(table, members[gen], excluded, z, zhat, length, valid[gen])
+        clearance[gen] = lam
         if with_directions:
-            direction[row] = u
+            direction[gen] = u
     clearance = np.where(valid[..., None], clearance, np.inf)
     return ShadowClearance(clearance, direction, valid)
 
@@ -258,50 +269,169 @@ def sphere_clearance(
 
 def _generic_clearance(
     table: ObstacleTable,
-    index: int,
+    indices: np.ndarray,
     excluded: np.ndarray,
     z: np.ndarray,
     zhat: np.ndarray,
     length: np.ndarray,
-    bound: bool = False,
+    valid: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Great-circle walk from u0 toward z/|z| inside the polar cone (module docstring)."""
+    """Great-circle walk from u0 toward z/|z| inside the polar cone (module docstring).
+
+    For G obstacles ``indices`` at once: clearances (G, q, c) and certificates
+    (G, q, c, n). ``valid`` (G, q) marks the excluded points outside each obstacle.
+    The end of the feasible arc is found in closed form for boxes (g is piecewise
+    linear along the chord) and ellipsoids (a quadratic), on the shape grown by
+    twice the tolerance; every end point is then checked with the exact support
+    function (``g(u) <= -tol``) and bisected like other shapes where it fails.
+    """
     dim = table.dim
-    q, c = z.shape[0], z.shape[1]
-    if bound:
-        u0, g0 = table.polar_start(index)
+    G, q, c = indices.size, z.shape[0], z.shape[1]
+    if excluded is table.excluded:
+        u0, g0 = table.polar_starts(indices)  # cached per build
     else:
-        u0 = -table.normal(index, excluded)  # (q, n)
-        g0 = np.einsum("qn,qn->q", u0, excluded) + table.support_of(index, -u0)
-    u = np.broadcast_to(u0[:, None, :], z.shape).copy()
-    ok0 = g0 <= -_POLAR_TOL
-    xq = np.broadcast_to(excluded[:, None, :], z.shape).reshape(-1, dim)
-
-    def polar(dirs: np.ndarray) -> np.ndarray:
-        flat = dirs.reshape(-1, dim)
-        g = np.einsum("mn,mn->m", flat, xq) + table.support_of(index, -flat)
-        return (g <= -_POLAR_TOL).reshape(q, c)
-
-    full = polar(zhat) & (length > 1e-12)
-    u[full] = zhat[full]
-    todo = ~full
-    if np.any(todo):
-        # bisect only the pairs whose z/|z| is outside the polar cone (usually a few)
-        qi, ci = np.nonzero(todo)
-        start, goal, x = u0[qi], zhat[qi, ci], excluded[qi]
-        lo = np.zeros(qi.size)
-        hi = np.ones(qi.size)
-        for _ in range(_ARC_STEPS):
-            mid = 0.5 * (lo + hi)
-            cand = _unit((1.0 - mid)[:, None] * start + mid[:, None] * goal)[0]
-            g = np.einsum("mn,mn->m", cand, x) + table.support_of(index, -cand)
-            feas = g <= -_POLAR_TOL
-            lo = np.where(feas, mid, lo)
-            hi = np.where(feas, hi, mid)
-        u[qi, ci] = _unit((1.0 - lo)[:, None] * start + lo[:, None] * goal)[0]
-    clearance = np.einsum("qcn,qcn->qc", u, z)
+        u0 = np.zeros((G, q, dim))
+        u0[..., 0] = 1.0
+        g0 = np.ones((G, q))
+        gi, qi = np.nonzero(valid)
+        if gi.size:
+            u = -table.normals_rows(indices[gi], excluded[qi])
+            u0[gi, qi] = u
+            g0[gi, qi] = np.einsum("rn,rn->r", u, excluded[qi]) + table.support_rows(
+                indices[gi], -u
+            )
+    ok0 = g0 <= -_POLAR_TOL  # (G, q)
+    # z/|z| itself in the polar cone: the apex is the closest shadow point (exact)
+    dirs = np.broadcast_to(zhat[None], (G, q, c, dim)).reshape(G, q * c, dim)
+    g = np.einsum("qcn,qn->qc", zhat, excluded).reshape(1, q * c) + table.support_many(
+        indices, -dirs
+    )
+    full = (g.reshape(G, q, c) <= -_POLAR_TOL) & (length > 1e-12)[None]
+    u = np.where(full[..., None], zhat[None], u0[:, :, None, :])
+    todo = ~full & ok0[:, :, None]
+    if todo.any():
+        gi, qi, ci = np.nonzero(todo)
+        obs, start, goal, x = indices[gi], u0[gi, qi], zhat[qi, ci], excluded[qi]
+        u[gi, qi, ci] = _arc_end(table, obs, start, goal, x)
+    clearance = np.einsum("gqcn,qcn->gqc", u, z)
     # a shape whose normal is not the exact distance gradient: no certificate
-    return np.where(ok0[:, None], clearance, -np.inf), u
+    return np.where(ok0[:, :, None], clearance, -np.inf), u
+
+
+def _polar_ok(table: ObstacleTable, obs: np.ndarray, u: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(m,) exact polar-cone test g(u) = u.x + h(-u) <= -tol of unit rows u (m, n)."""
+    return np.einsum("mn,mn->m", u, x) + table.support_rows(obs, -u) <= -_POLAR_TOL
+
+
+def _arc_end(
+    table: ObstacleTable, obs: np.ndarray, start: np.ndarray, goal: np.ndarray, x: np.ndarray
+) -> np.ndarray:
+    """(m, n) the last certified point of the arc from ``start`` (polar) toward ``goal``.
+
+    The arc is ``u(s) = unit((1 - s) start + s goal)``, s in [0, 1]; its feasible part
+    is an interval [0, s*] (the polar cone is convex). Closed form for boxes and
+    ellipsoids grown by ``2 tol`` (so the exact test keeps a margin of ``tol``),
+    bisection for the other shapes and wherever the closed form's point fails the
+    exact test.
+    """
+    m = obs.size
+    s = np.full(m, -1.0)  # -1: not solved in closed form
+    kinds = table.kind[obs]
+    step = goal - start
+    rel = x - table.centers[obs]
+    for kind, solve in ((BOX, _box_arc), (ELLIPSOID, _ellipsoid_arc)):
+        sel = kinds == kind
+        if sel.any():
+            rot = table.frame[obs[sel]]
+            w0 = np.einsum("rn,rnk->rk", start[sel], rot)
+            dw = np.einsum("rn,rnk->rk", step[sel], rot)
+            l0 = np.einsum("rn,rn->r", start[sel], rel[sel])
+            dl = np.einsum("rn,rn->r", step[sel], rel[sel])
+            s[sel] = solve(w0, dw, l0, dl, table.size[obs[sel]])
+    u = _unit(start + np.maximum(s, 0.0)[:, None] * step)[0]
+    redo = s < 0.0
+    closed = ~redo
+    if closed.any():
+        redo[closed] = ~_polar_ok(table, obs[closed], u[closed], x[closed])
+    if redo.any():
+        u[redo] = _bisect_arc(table, obs[redo], start[redo], goal[redo], x[redo])
+    return u
+
+
+def _box_arc(
+    w0: np.ndarray, dw: np.ndarray, l0: np.ndarray, dl: np.ndarray, h: np.ndarray
+) -> np.ndarray:
+    """(m,) root s* in [0, 1] of f(s) = l0 + s dl + sum_i h'_i |w0_i + s dw_i| (h' = h + 2 tol).
+
+    f is g of the grown box along the chord (body-frame coordinates w of v(s)); it is
+    convex and piecewise linear with kinks where a w_i changes sign, so the first
+    sign change is found exactly by evaluating f at the kinks. 1 when f <= 0 on [0, 1];
+    -1 when f(0) > 0 (the closed form does not apply).
+    """
+    hg = h + 2.0 * _POLAR_TOL
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kink = -w0 / dw
+    kink = np.where((kink > 0.0) & (kink < 1.0), kink, 1.0)
+    m, n = w0.shape
+    pts = np.empty((m, n + 2))
+    pts[:, 0] = 0.0
+    pts[:, 1 : n + 1] = np.sort(kink, axis=1)
+    pts[:, n + 1] = 1.0
+    body = np.abs(w0[:, None, :] + pts[..., None] * dw[:, None, :])
+    f = l0[:, None] + pts * dl[:, None] + np.einsum("mpk,mk->mp", body, hg)
+    pos = f > 0.0
+    k = np.argmax(pos, axis=1)
+    rows = np.arange(m)
+    prev = np.maximum(k - 1, 0)
+    fa, fb = f[rows, prev], f[rows, k]
+    pa, pb = pts[rows, prev], pts[rows, k]
+    root = pa + (pb - pa) * (-fa / np.where(fb > fa, fb - fa, 1.0))
+    root = np.where(pos.any(axis=1), root, 1.0)
+    return np.where(f[:, 0] > 0.0, -1.0, np.clip(root, 0.0, 1.0))
+
+
+def _ellipsoid_arc(
+    w0: np.ndarray, dw: np.ndarray, l0: np.ndarray, dl: np.ndarray, a: np.ndarray
+) -> np.ndarray:
+    """(m,) root s* in [0, 1] of f(s) = l(s) + |a' o w(s)| for the grown ellipsoid.
+
+    a' = a (1 + 2 tol / a_min) contains E + B(2 tol) (see :meth:`Ellipsoid.inflated`).
+    With l(0) < -|a' o w(0)|, the first zero of the convex f is the first root of the
+    quadratic ``l(s)^2 - |a' o w(s)|^2`` in (0, 1] (before it |l| > |a' o w| keeps
+    l < 0). 1 when there is none; -1 when f(0) >= 0.
+    """
+    ag = a * (1.0 + 2.0 * _POLAR_TOL / a.min(axis=1))[:, None]
+    m0, dm = ag * w0, ag * dw
+    alpha = dl * dl - np.einsum("mk,mk->m", dm, dm)
+    beta = 2.0 * (l0 * dl - np.einsum("mk,mk->m", m0, dm))
+    gamma = l0 * l0 - np.einsum("mk,mk->m", m0, m0)
+    disc = beta * beta - 4.0 * alpha * gamma
+    root_d = np.sqrt(np.maximum(disc, 0.0))
+    qq = -0.5 * (beta + np.where(beta < 0.0, -root_d, root_d))  # stable quadratic roots
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r1 = qq / alpha
+        r2 = gamma / qq
+    r1 = np.where((r1 > 0.0) & (r1 <= 1.0), r1, np.inf)
+    r2 = np.where((r2 > 0.0) & (r2 <= 1.0), r2, np.inf)
+    root = np.where(disc >= 0.0, np.minimum(r1, r2), np.inf)
+    root = np.where(np.isfinite(root), root, 1.0)
+    feasible0 = (l0 < 0.0) & (gamma > 0.0)
+    return np.where(feasible0, root, -1.0)
+
+
+def _bisect_arc(
+    table: ObstacleTable, obs: np.ndarray, start: np.ndarray, goal: np.ndarray, x: np.ndarray
+) -> np.ndarray:
+    """(m, n) :func:`_arc_end` by bisection on s with the exact test (any shape)."""
+    lo = np.zeros(obs.size)
+    hi = np.ones(obs.size)
+    for _ in range(_ARC_STEPS):
+        mid = 0.5 * (lo + hi)
+        cand = _unit((1.0 - mid)[:, None] * start + mid[:, None] * goal)[0]
+        feas = _polar_ok(table, obs, cand, x)
+        lo = np.where(feas, mid, lo)
+        hi = np.where(feas, hi, mid)
+    return _unit((1.0 - lo)[:, None] * start + lo[:, None] * goal)[0]
 
 
 def is_admissible(

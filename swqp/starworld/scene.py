@@ -2,9 +2,10 @@
 
 One :class:`ObstacleTable` is made per :meth:`StarWorld.build`. It evaluates the
 support function of every obstacle on the shared direction set once, and gives
-vectorised signed distances and normals. Spheres (the paper's shape) are handled in
-closed form over all of them at once; any other :class:`~swqp.Obstacle` is queried
-through its public interface only.
+vectorised signed distances and normals. Spheres (the paper's shape), boxes and
+ellipsoids are handled in closed form over all of them at once (the same formulas as
+their classes, gathered per row, so that one numpy call serves many obstacles); any
+other :class:`~swqp.Obstacle` is queried through its own methods.
 """
 
 from __future__ import annotations
@@ -14,8 +15,18 @@ from collections.abc import Sequence
 import numpy as np
 
 from swqp.geometry.base import Obstacle
+from swqp.geometry.box import Box
+from swqp.geometry.ellipsoid import Ellipsoid
 from swqp.geometry.sphere import Sphere
 from swqp.starworld.directions import DirectionSet
+
+#: shape kinds with closed forms in the table (:attr:`ObstacleTable.kind`)
+SPHERE, BOX, ELLIPSOID, OTHER = 0, 1, 2, 3
+#: Newton steps of the batched ellipsoid closest point (as Ellipsoid._closest)
+_NEWTON_STEPS = 60
+_EYE = {n: np.eye(n) for n in (2, 3)}
+for _eye in _EYE.values():
+    _eye.setflags(write=False)
 
 
 class ObstacleTable:
@@ -29,6 +40,9 @@ class ObstacleTable:
         centers: (N, n) centres, m.
         radii: (N,) bounding radii about the centres, m.
         is_sphere: (N,) True for :class:`~swqp.Sphere` (closed forms apply).
+        kind: (N,) :data:`SPHERE`, :data:`BOX`, :data:`ELLIPSOID` or :data:`OTHER`.
+        frame: (N, n, n) body axes (columns) of boxes and ellipsoids, else identity.
+        size: (N, n) half-extents of boxes, semi-axes of ellipsoids, else zeros, m.
         support: (N, D) support values h_i(a_j) on the direction set, m.
         shrink: (N,) reduction of each obstacle's inflation, m (gap-aware merging);
             the represented member is ``{a.y <= h(a) - shrink}``.
@@ -40,18 +54,53 @@ class ObstacleTable:
         count = len(self.obstacles)
         dim = dirs.directions.shape[1]
         self.dim = dim
+        kinds = {Sphere: SPHERE, Box: BOX, Ellipsoid: ELLIPSOID}
+        kind = [kinds.get(type(o), OTHER) for o in self.obstacles]
+        self.kind = np.array(kind, dtype=int)
+        self.is_sphere = self.kind == SPHERE
+        present = set(kind)
+        #: the kind of every obstacle when they share one, else -1 (skips the masks)
+        self.uniform_kind = present.pop() if len(present) == 1 else -1
         self.centers = np.array([o.center for o in self.obstacles], dtype=float).reshape(count, dim)
-        self.radii = np.array([float(o.bounding_radius) for o in self.obstacles])
-        self.is_sphere = np.array([type(o) is Sphere for o in self.obstacles], dtype=bool)
         self.sphere_radius = np.array(
-            [o.radius if type(o) is Sphere else 0.0 for o in self.obstacles]  # type: ignore[attr-defined]
+            [o.radius if k == SPHERE else 0.0 for o, k in zip(self.obstacles, kind, strict=True)]  # type: ignore[attr-defined]
         )
+        boxes = [i for i, k in enumerate(kind) if k == BOX]
+        ellipsoids = [i for i, k in enumerate(kind) if k == ELLIPSOID]
+        others = [i for i, k in enumerate(kind) if k == OTHER]
+        eye = _EYE[dim]
+        self.frame = (
+            np.broadcast_to(eye, (count, dim, dim)).copy()
+            if boxes or ellipsoids
+            else np.broadcast_to(eye, (count, dim, dim))  # read-only, never indexed for writing
+        )
+        self.size = np.zeros((count, dim))
+        if boxes:
+            self.frame[boxes] = [self.obstacles[i].rotation for i in boxes]  # type: ignore[attr-defined]
+            self.size[boxes] = [self.obstacles[i].half_extents for i in boxes]  # type: ignore[attr-defined]
+        if ellipsoids:
+            self.frame[ellipsoids] = [self.obstacles[i].rotation for i in ellipsoids]  # type: ignore[attr-defined]
+            self.size[ellipsoids] = [self.obstacles[i].axes for i in ellipsoids]  # type: ignore[attr-defined]
+        # bounding radii as the classes define them: r, ||h||, max a, else the obstacle's
+        radii = self.sphere_radius.copy()
+        if boxes:
+            radii[boxes] = np.sqrt(np.einsum("in,in->i", self.size[boxes], self.size[boxes]))
+        if ellipsoids:
+            radii[ellipsoids] = self.size[ellipsoids].max(axis=1)
+        for i in others:
+            radii[i] = float(self.obstacles[i].bounding_radius)
+        self.radii = radii
         a = dirs.directions
         support = np.empty((count, a.shape[0]))
         if count:
             sph = np.flatnonzero(self.is_sphere)
             support[sph] = self.centers[sph] @ a.T + self.sphere_radius[sph, None]
-            for i in np.flatnonzero(~self.is_sphere):
+            for k, idx in ((BOX, boxes), (ELLIPSOID, ellipsoids)):
+                if idx:
+                    body = (a @ self.frame[idx]) * self.size[idx][:, None]  # (I, D, n)
+                    h = np.abs(body).sum(axis=2) if k == BOX else np.sqrt((body * body).sum(axis=2))
+                    support[idx] = self.centers[idx] @ a.T + h
+            for i in others:
                 support[i] = self.obstacles[i].support(a)
         self.support = support
         self.shrink = np.zeros(count)
@@ -61,7 +110,9 @@ class ObstacleTable:
         self.excluded = np.zeros((0, dim))
         self.inside = np.zeros((count, 0), dtype=bool)
         self.outside = np.zeros((count, 0), dtype=bool)
-        self._polar_start: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._polar_u0: np.ndarray | None = None
+        self._polar_g0 = np.zeros((count, 0))
+        self._polar_done = np.zeros(count, dtype=bool)
         self._sphere_polar: tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     def bind_excluded(self, excluded: np.ndarray, tol: float = 1e-9) -> None:
@@ -73,27 +124,60 @@ class ObstacleTable:
         distance evaluation (|x - c| - R is a lower bound of the distance).
         """
         self.excluded = excluded
-        self._polar_start = {}
         self._sphere_polar = None
         count, q = len(self.obstacles), excluded.shape[0]
+        self._polar_u0 = None  # made by the first polar_starts of this binding
         inside = np.zeros((count, q), dtype=bool)
         outside = np.ones((count, q), dtype=bool)
         if count and q:
-            gap = (
-                np.sqrt(np.sum((excluded[None, :, :] - self.centers[:, None, :]) ** 2, axis=2))
-                - self.radii[:, None]
-            )
-            near = gap <= tol
-            for i in np.flatnonzero(np.any(near, axis=1)):
-                cols = np.flatnonzero(near[i])
-                if self.is_sphere[i]:
-                    sd = gap[i, cols]  # exact for a ball
+            diff = excluded[None, :, :] - self.centers[:, None, :]
+            gap = np.sqrt(np.einsum("iqn,iqn->iq", diff, diff)) - self.radii[:, None]
+            rows, cols = np.nonzero(gap <= tol)
+            if rows.size:
+                if self.uniform_kind == SPHERE:  # exact for balls
+                    near_gap = gap[rows, cols]
+                    inn, out = near_gap <= 0.0, near_gap > tol
                 else:
-                    sd = self.obstacles[i]._signed_distance(excluded[cols])
-                inside[i, cols] = sd <= 0.0
-                outside[i, cols] = sd > tol
+                    inn, out = self._classify(rows, cols, diff[rows, cols], gap[rows, cols], tol)
+                inside[rows, cols] = inn
+                outside[rows, cols] = out
         self.inside = inside
         self.outside = outside
+
+    def _classify(
+        self, rows: np.ndarray, cols: np.ndarray, diff: np.ndarray, gap: np.ndarray, tol: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(r,) sd <= 0 and sd > tol of the excluded points ``cols`` to obstacles ``rows``.
+
+        ``diff`` (r, n) is x - c and ``gap`` (r,) |x - c| - R (exact for balls). Boxes
+        in closed form; ellipsoids by the level of x (sd <= 0 iff level <= 1) and the
+        level in the ellipsoid ``a (1 + tol / a_min)``, which contains E + B(tol) (see
+        :meth:`Ellipsoid.inflated`), with the exact distance only in between.
+        """
+        kind = self.kind[rows]
+        inn = np.zeros(rows.size, dtype=bool)
+        out = np.zeros(rows.size, dtype=bool)
+        sph = kind == SPHERE
+        inn[sph], out[sph] = gap[sph] <= 0.0, gap[sph] > tol
+        z = np.einsum("rn,rnk->rk", diff, self.frame[rows])  # body frame
+        box = kind == BOX
+        if box.any():
+            sd = _box_signed_distance(z[box], self.size[rows[box]])
+            inn[box], out[box] = sd <= 0.0, sd > tol
+        ell = kind == ELLIPSOID
+        if ell.any():
+            a = self.size[rows[ell]]
+            za = z[ell] / a
+            level = np.einsum("rn,rn->r", za, za)
+            far = level > (1.0 + tol / a.min(axis=1)) ** 2  # outside the grown ellipsoid
+            inn[ell], out[ell] = level <= 1.0, far
+            for r in np.flatnonzero(ell)[~far & (level > 1.0)].tolist():  # exact distance
+                x = self.excluded[cols[r]][None, :]
+                out[r] = self.obstacles[rows[r]]._signed_distance(x)[0] > tol
+        for r in np.flatnonzero(kind == OTHER).tolist():
+            sd = self.obstacles[rows[r]]._signed_distance(self.excluded[cols[r]][None, :])[0]
+            inn[r], out[r] = sd <= 0.0, sd > tol
+        return inn, out
 
     def polar_start(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         """(q, n) start u0 = -normal at the bound excluded points and (q,) g(u0) < 0 flags.
@@ -101,20 +185,125 @@ class ObstacleTable:
         The first point of the great-circle walk of :mod:`swqp.starworld.kernel`, cached
         per obstacle for the excluded points of this build.
         """
-        hit = self._polar_start.get(index)
-        if hit is None:
-            x = self.excluded
-            u0 = np.zeros_like(x)
-            u0[:, 0] = 1.0
-            g0 = np.ones(x.shape[0])  # points inside: no certificate (they are not excluded)
-            cols = np.flatnonzero(self.outside[index])
-            if cols.size:
-                u = -self.normal(index, x[cols])
-                u0[cols] = u
-                g0[cols] = np.einsum("qn,qn->q", u, x[cols]) + self.support_of(index, -u)
-            hit = (u0, g0)
-            self._polar_start[index] = hit
-        return hit
+        u0, g0 = self.polar_starts(np.array([index]))
+        return u0[0], g0[0]
+
+    def polar_starts(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`polar_start` of several obstacles: (P, q, n) and (P, q), one batch.
+
+        u0 is the outward normal's opposite at the points outside (by the
+        classification tolerance) and ``g0 = u0.x + h(-u0)`` the polar-cone function
+        there (``= -sd(x)`` for an exact normal); rows of points that are not outside
+        are ``e_0`` with ``g0 = 1`` (no certificate).
+        """
+        if self._polar_u0 is None:
+            count, q = len(self.obstacles), self.excluded.shape[0]
+            self._polar_u0 = np.zeros((count, q, self.dim))
+            self._polar_u0[:, :, 0] = 1.0
+            self._polar_g0 = np.ones((count, q))  # points not outside: no certificate
+            self._polar_done = np.zeros(count, dtype=bool)
+        todo = indices[~self._polar_done[indices]]
+        if todo.size:
+            todo = np.unique(todo)
+            self._polar_done[todo] = True
+            rows, cols = np.nonzero(self.outside[todo])
+            if rows.size:
+                obs = todo[rows]
+                x = self.excluded[cols]
+                u = -self.normals_rows(obs, x)
+                self._polar_u0[obs, cols] = u
+                self._polar_g0[obs, cols] = np.einsum("rn,rn->r", u, x) + self.support_rows(obs, -u)
+        return self._polar_u0[indices], self._polar_g0[indices]
+
+    def support_rows(self, indices: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """(r,) support value of obstacle ``indices[k]`` in direction ``directions[k]`` (r, n).
+
+        Closed forms gathered per row for spheres, boxes and ellipsoids (one numpy
+        call for all rows of a kind); other shapes through their own ``_support``.
+        """
+        kind = self.uniform_kind
+        if kind in (BOX, ELLIPSOID, SPHERE):
+            return self._support_kind(kind, indices, directions)
+        out = np.empty(indices.shape[0])
+        kinds = self.kind[indices]
+        for k in (SPHERE, BOX, ELLIPSOID):
+            sel = kinds == k
+            if sel.any():
+                out[sel] = self._support_kind(k, indices[sel], directions[sel])
+        other = np.flatnonzero(kinds == OTHER)
+        if other.size:
+            for i in np.unique(indices[other]).tolist():
+                rows = other[indices[other] == i]
+                out[rows] = self.obstacles[i]._support(directions[rows])
+        return out
+
+    def support_many(self, indices: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """(G, m) support values of obstacle ``indices[g]`` (G,) in directions (G, m, n).
+
+        As :meth:`support_rows`, with one batched matrix product per kind.
+        """
+        kinds = self.kind[indices]
+        out = np.empty(directions.shape[:2])
+        groups = (
+            [(self.uniform_kind, slice(None))]
+            if self.uniform_kind != -1
+            else [(k, kinds == k) for k in (SPHERE, BOX, ELLIPSOID, OTHER) if (kinds == k).any()]
+        )
+        for kind, sel in groups:
+            idx, d = indices[sel], directions[sel]
+            if kind == OTHER:
+                out[sel] = [
+                    self.obstacles[i]._support(di) for i, di in zip(idx.tolist(), d, strict=True)
+                ]
+                continue
+            lin = (d @ self.centers[idx][:, :, None])[..., 0]
+            if kind == SPHERE:
+                norm = np.sqrt(np.einsum("gmn,gmn->gm", d, d))
+                out[sel] = lin + self.sphere_radius[idx][:, None] * norm
+                continue
+            body = (d @ self.frame[idx]) * self.size[idx][:, None, :]
+            if kind == BOX:
+                out[sel] = lin + np.abs(body).sum(axis=2)
+            else:
+                out[sel] = lin + np.sqrt(np.einsum("gmk,gmk->gm", body, body))
+        return out
+
+    def _support_kind(self, kind: int, indices: np.ndarray, d: np.ndarray) -> np.ndarray:
+        lin = np.einsum("rn,rn->r", d, self.centers[indices])
+        if kind == SPHERE:
+            return lin + self.sphere_radius[indices] * np.sqrt(np.einsum("rn,rn->r", d, d))
+        body = np.einsum("rn,rnk->rk", d, self.frame[indices]) * self.size[indices]
+        if kind == BOX:  # h(u) = u.c + sum_i h_i |(R^T u)_i|  (Box._support)
+            return lin + np.abs(body).sum(axis=1)
+        return lin + np.sqrt(np.einsum("rk,rk->r", body, body))  # (Ellipsoid._support)
+
+    def normals_rows(self, indices: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(r, n) outward unit normal of obstacle ``indices[k]`` at ``points[k]``, points outside.
+
+        Closed form for spheres and boxes, a batched Newton solve of the closest-point
+        equation for ellipsoids (the method of :class:`~swqp.Ellipsoid`, outside
+        branch), the obstacle's own ``_normal`` otherwise.
+        """
+        out = np.empty_like(points)
+        kinds = self.kind[indices]
+        diff = points - self.centers[indices]
+        sph = kinds == SPHERE
+        if sph.any():
+            d = diff[sph]
+            norm = np.sqrt(np.einsum("rn,rn->r", d, d))[:, None]
+            unit = d / np.where(norm > 1e-15, norm, 1.0)
+            unit[norm[:, 0] <= 1e-15] = np.eye(self.dim)[0]
+            out[sph] = unit
+        for k, solve in ((BOX, _box_normal_outside), (ELLIPSOID, _ellipsoid_normal_outside)):
+            sel = kinds == k
+            if sel.any():
+                rot = self.frame[indices[sel]]
+                z = np.einsum("rn,rnk->rk", diff[sel], rot)
+                n_local = solve(z, self.size[indices[sel]])
+                out[sel] = np.einsum("rnk,rk->rn", rot, n_local)
+        for r in np.flatnonzero(kinds == OTHER).tolist():
+            out[r] = self.obstacles[indices[r]]._normal(points[r][None, :])[0]
+        return out
 
     def sphere_polar(self, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Polar cones of every obstacle's *ball* at the bound excluded points, once per build.
@@ -192,6 +381,28 @@ class ObstacleTable:
             )
         return self.obstacles[index]._support(directions)
 
+    def separations(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """(k,) :meth:`separation` of the pairs (i[k], j[k]) of the *unreduced* obstacles.
+
+        The same bounds as :meth:`separation` without the ``shrink`` terms, for many
+        pairs at once.
+        """
+        d = self.centers[j] - self.centers[i]
+        norm = np.sqrt(np.einsum("kn,kn->k", d, d))
+        out = norm - self.sphere_radius[i] - self.sphere_radius[j]
+        gen = ~(self.is_sphere[i] & self.is_sphere[j])
+        if gen.any():
+            gi, gj = i[gen], j[gen]
+            opp = self.dirs.opposite
+            sep = np.max(-(self.support[gi] + self.support[gj][:, opp]), axis=1)
+            ng = norm[gen]
+            apart = ng > 1e-12
+            e = d[gen] / np.where(apart, ng, 1.0)[:, None]
+            h = self.support_rows(np.concatenate([gi, gj]), np.concatenate([e, -e]))
+            line = -(h[: gi.size] + h[gi.size :])
+            out[gen] = np.where(apart, np.maximum(sep, line), sep)
+        return out
+
     def separation(self, i: int, j: int) -> float:
         """Lower bound of the distance between the represented obstacles i and j, m.
 
@@ -212,3 +423,53 @@ class ObstacleTable:
             line = float(-(self.support_of(i, e)[0] + self.support_of(j, -e)[0]))
             sep = max(sep, line)
         return sep + self.shrink[i] + self.shrink[j]
+
+
+def _box_signed_distance(z: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """(r,) signed distance of body-frame points z (r, n) to boxes of half-extents h (r, n)."""
+    q = np.abs(z) - h
+    qp = np.maximum(q, 0.0)
+    return np.sqrt(np.einsum("rn,rn->r", qp, qp)) + np.minimum(q.max(axis=1), 0.0)
+
+
+def _box_normal_outside(z: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """(r, n) body-frame outward normals at body-frame points z outside boxes h (Box._normal)."""
+    qp = np.maximum(np.abs(z) - h, 0.0)
+    norm = np.sqrt(np.einsum("rn,rn->r", qp, qp))
+    return np.where(z < 0.0, -1.0, 1.0) * qp / np.where(norm > 0.0, norm, 1.0)[:, None]
+
+
+def _ellipsoid_normal_outside(z: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """(r, n) body-frame outward normals of the distance at points z outside ellipsoids a.
+
+    :meth:`Ellipsoid._closest` (Eberly's closest-point equation, bracketed Newton on
+    the concave increasing g) for many ellipsoids at once; outside points only, where
+    the degenerate medial case does not occur.
+    """
+    a2 = a * a
+    a2min = a2.min(axis=1)
+    delta = a2 - a2min[:, None]
+    w = (a * z) ** 2
+    wsum = w.sum(axis=1)
+    hi = np.sqrt(wsum)
+    lo = np.maximum(np.max(np.sqrt(w) - delta, axis=1), hi - delta.max(axis=1))
+    u = np.clip(lo, 0.0, hi)
+    active = np.ones(u.shape[0], dtype=bool)
+    for _ in range(_NEWTON_STEPS):
+        den = u[:, None] + delta
+        den = np.where(den > 0.0, den, 1.0)  # den = 0 only where w = 0
+        r = w / den**2
+        s = r.sum(axis=1)
+        g = s**-0.5 - 1.0
+        dg = s**-1.5 * np.sum(r / den, axis=1)
+        new = np.minimum(u - np.minimum(g, 0.0) / dg, hi)
+        done = (g >= 0.0) | (new - u <= 1e-15 * np.maximum(u, a2min))
+        u = np.where(active, new, u)
+        active &= ~done
+        if not active.any():
+            break
+    y = z / (u[:, None] + delta)
+    norm = np.sqrt(np.einsum("rn,rn->r", y, y))
+    out = y / np.where(norm > 1e-15, norm, 1.0)[:, None]
+    out[norm <= 1e-15] = np.eye(z.shape[1])[0]
+    return out

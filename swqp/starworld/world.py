@@ -58,7 +58,7 @@ from swqp.starworld.kernel import (
     shadow_clearance,
     sphere_clearance,
 )
-from swqp.starworld.scene import ObstacleTable
+from swqp.starworld.scene import OTHER, SPHERE, ObstacleTable
 
 
 @dataclass(frozen=True)
@@ -142,12 +142,13 @@ class KernelMemory:
     """What the updater remembers of one cluster between ticks.
 
     Attributes:
-        center: (n,) previous kernel centre, m.
+        center: (n,) previous kernel centre, m, or ``None`` when the next build must
+            search again (after :meth:`StarWorldUpdater.turn_sides`).
         side: (n,) unit direction from the robot-goal axis to the kernel (the side
             the kernel sits on; the robot goes around the other side), or zeros.
     """
 
-    center: np.ndarray
+    center: np.ndarray | None
     side: np.ndarray
 
 
@@ -248,6 +249,40 @@ class StarWorldUpdater:
         self._memory = {}
         self.cache.clear()
         self.world = None
+
+    def turn_sides(self, axis: np.ndarray, angle_rad: float = np.pi) -> int:
+        """Send the robot around every remembered cluster on another side (deadlock recovery).
+
+        Each cluster's side is turned by ``angle_rad`` about ``axis`` (in 2-D only
+        a half turn exists: the side is reversed), its kernel centre and cached
+        proxy are dropped, so the next :meth:`update` searches a kernel on the new
+        side and keeps it from then on (temporal coherence as usual).
+
+        Args:
+            axis: (n,) robot-goal direction (the end effector toward the goal).
+            angle_rad: turn about the axis, rad (3-D); pi reverses the side.
+
+        Returns:
+            the number of clusters turned.
+        """
+        turned: dict[frozenset[int], KernelMemory] = {}
+        count = 0
+        for key, mem in self._memory.items():
+            side = np.asarray(mem.side, dtype=float)
+            if side.shape[0] == 3 and float(side @ side) > 0.0:
+                u = as_vector(axis, "axis", 3)
+                u = u / max(float(np.linalg.norm(u)), 1e-12)
+                side = side - u * float(side @ u)
+                side = np.cos(angle_rad) * side + np.sin(angle_rad) * np.cross(u, side)
+                count += 1
+            elif float(side @ side) > 0.0:
+                side = -side
+                count += 1
+            turned[key] = KernelMemory(None, side)
+        self._memory = turned
+        self.cache.clear()
+        self.world = None
+        return count
 
     def update(
         self,
@@ -400,6 +435,9 @@ class _Builder:
         p = self.params
         n = len(self.table)
         pairs = self._candidate_pairs()
+        if pairs:  # the separation bounds of all close pairs in one batch (no shrink yet)
+            a, b = np.array(pairs).T
+            self._sep.update(zip(pairs, self.table.separations(a, b).tolist(), strict=True))
         # gap-aware merging: touching pairs with a wide uninflated passage are kept apart,
         # unless narrow contacts put them in one cluster anyway
         wide = []
@@ -423,7 +461,15 @@ class _Builder:
         for i, j in pairs:
             if self._intersecting(i, j):
                 uf.union(i, j)
-        clusters = [frozenset(g) for g in uf.groups()]
+        groups = uf.groups()
+        clusters = [frozenset(g) for g in groups]
+        if self.excluded.shape[0]:
+            # the polar-cone starts of every reshaped non-sphere obstacle, in one batch
+            t = self.table
+            if t.uniform_kind != SPHERE:
+                grouped = [i for g in groups if len(g) > 1 for i in g if not t.is_sphere[i]]
+                if grouped:
+                    t.polar_starts(np.array(grouped))
         restricted: set[frozenset[int]] = set()
         forbidden: set[frozenset[frozenset[int]]] = set()
         clusters = self._ensure_kernels(clusters)
@@ -543,8 +589,9 @@ class _Builder:
         pa_idx, pb_idx = _pairs_of(len(live))  # row-major, as np.nonzero(np.triu(...))
         d = np.sqrt(np.sum((centers[pa_idx] - centers[pb_idx]) ** 2, axis=1))
         near = d <= radii[pa_idx] + radii[pb_idx]
+        tests: list[tuple[int, int, Proxy, Proxy]] = []
         for ia, ib in zip(pa_idx[near].tolist(), pb_idx[near].tolist(), strict=True):
-            a, b = live[int(ia)], live[int(ib)]
+            a, b = live[ia], live[ib]
             pa, pb = items[a], items[b]
             assert pa is not None and pb is not None
             if forbidden and frozenset((clusters[a], clusters[b])) in forbidden:
@@ -554,9 +601,62 @@ class _Builder:
                 if self._intersecting(min(i, j), max(i, j)):
                     edges.append((a, b))
                 continue
+            tests.append((a, b, pa, pb))
+        self._base_separated([(pa, pb) for _, _, pa, pb in tests])
+        for a, b, pa, pb in tests:
             if self._pair_intersects(pa, pb):
                 edges.append((a, b))
+        edges.sort()
         return edges
+
+    def _base_separated(self, pairs: list[tuple[Proxy, Proxy]]) -> None:
+        """Record as disjoint the untested pairs that the shared directions separate.
+
+        The first test of :func:`_proxies_intersect` (every pair of pieces separated on
+        a shared direction, ``b_p[j] + b_q[opposite[j]] < 0``) for all pairs at once;
+        the other pairs are left to :meth:`_pair_intersects`.
+        """
+        todo = []
+        for pa, pb in pairs:
+            key = (id(pa), id(pb))
+            if key in self._pairs:
+                continue
+            if self.reuse is not None:
+                hit = self.reuse.pair(pa, pb)
+                if hit is not None:
+                    self._pairs[key] = hit
+                    continue
+            todo.append((pa, pb))
+        if len(todo) < 8:  # a batch costs more than a few separate tests
+            return
+        proxies: dict[int, int] = {}
+        blocks = []
+        offset = 0
+        ia: list[int] = []
+        ib: list[int] = []
+        owner: list[int] = []
+        for k, (pa, pb) in enumerate(todo):
+            start = []
+            for proxy in (pa, pb):
+                pos = proxies.get(id(proxy))
+                if pos is None:
+                    pos = proxies[id(proxy)] = offset
+                    blocks.append(proxy.base_support)
+                    offset += proxy.base_support.shape[0]
+                start.append(pos)
+            na, nb = pa.base_support.shape[0], pb.base_support.shape[0]
+            ia.extend(start[0] + r for r in range(na) for _ in range(nb))
+            ib.extend(start[1] + c for _ in range(na) for c in range(nb))
+            owner.extend([k] * (na * nb))
+        base = np.concatenate(blocks)
+        s = base[ia] + base[:, self.dirs.opposite][ib]
+        apart = np.minimum.reduce(s, axis=1) < -1e-9  # as _proxies_intersect
+        undecided = np.bincount(np.array(owner)[~apart], minlength=len(todo))
+        for k in np.flatnonzero(undecided == 0).tolist():
+            pa, pb = todo[k]
+            self._pairs[(id(pa), id(pb))] = False
+            if self.reuse is not None:
+                self.reuse.store_pair(pa, pb, False)
 
     def _pair_intersects(self, pa: Proxy, pb: Proxy) -> bool:
         key = (id(pa), id(pb))
@@ -699,11 +799,14 @@ class _Builder:
             return self._sphere_star_hull(members, kernel, K)
         # per piece: body axes (boxes get their own faces), the cap toward the kernel
         # and one separating face per excluded point (the kernel certificates)
-        axes = np.broadcast_to(np.eye(dim), (P, dim, dim)).copy()
-        for row in np.flatnonzero(~t.is_sphere[members]):
-            rot = getattr(t.obstacles[int(members[row])], "rotation", None)
-            if rot is not None and np.shape(rot) == (dim, dim):
-                axes[row] = np.asarray(rot, dtype=float).T
+        axes = np.transpose(t.frame[members], (0, 2, 1))  # rows: body axes of boxes, ellipsoids
+        other = np.flatnonzero(t.kind[members] == OTHER)
+        if other.size:
+            axes = axes.copy()
+            for row in other.tolist():
+                rot = getattr(t.obstacles[int(members[row])], "rotation", None)
+                if rot is not None and np.shape(rot) == (dim, dim):
+                    axes[row] = np.asarray(rot, dtype=float).T
         to_kernel = kernel.center - t.centers[members]  # (P, n)
         nk = np.sqrt(np.einsum("pn,pn->p", to_kernel, to_kernel))
         tip = np.where(
@@ -718,8 +821,8 @@ class _Builder:
             h_extra[sph] = (
                 np.einsum("pen,pn->pe", extra[sph], t.centers[idx]) + t.sphere_radius[idx][:, None]
             )
-        for row in np.flatnonzero(~sph):
-            h_extra[row] = t.support_of(int(members[row]), extra[row])
+        if not sph.all():
+            h_extra[~sph] = t.support_many(members[~sph], extra[~sph])
         shrink = t.shrink[members][:, None]
         # b = max(h_O - shrink, max_k a.k): the support values of CH(O_i ∪ K) (hull.py);
         # the kernel term is padded by 1e-12 m so that K is inside despite rounding
@@ -813,6 +916,54 @@ class _Builder:
             out[~sph] = np.max(excess, axis=2)
         return out + t.shrink[members][:, None]
 
+    def _deepest_point(self, members: np.ndarray, y: np.ndarray, depth: float) -> np.ndarray:
+        """Averaged projections of y onto the members eroded by ``depth`` (12 steps at most).
+
+        Each step moves y by the mean of ``(d_i + depth) n_i`` over the members i with
+        ``d_i + depth > 0``, d_i and n_i the depth (:meth:`_member_depth`) and normal
+        (:meth:`_member_normals`) of member i at y, computed together here.
+        """
+        t = self.table
+        a = self.dirs.directions
+        sph = t.is_sphere[members]
+        shrink = t.shrink[members]
+        gen = ~sph
+        any_sph, all_sph = bool(sph.any()), not gen.any()
+        if not all_sph:
+            s_gen = t.support[members[gen]] - shrink[gen][:, None]  # (G, D)
+            rows = np.arange(s_gen.shape[0])
+        if any_sph:
+            c_sph = t.centers[members[sph]]
+            r_sph = t.sphere_radius[members[sph]] - shrink[sph]
+        e0 = np.eye(self.dim)[0]
+        depth_all = np.empty(members.size)
+        normal_all = np.empty((members.size, self.dim))
+        for _ in range(12):
+            if not all_sph:
+                excess = a @ y - s_gen
+                face = np.argmax(excess, axis=1)
+                d_gen, n_gen = excess[rows, face], a[face]
+            if any_sph:
+                diff = y - c_sph
+                dist = np.sqrt(np.einsum("kn,kn->k", diff, diff))
+                d_sph = dist - r_sph
+                n_sph = np.where(
+                    (dist > 1e-15)[:, None], diff / np.where(dist > 1e-15, dist, 1.0)[:, None], e0
+                )
+            if not any_sph:
+                dep, nrm = d_gen, n_gen
+            else:
+                dep, nrm = depth_all, normal_all
+                dep[sph], nrm[sph] = d_sph, n_sph
+                if not all_sph:
+                    dep[gen], nrm[gen] = d_gen, n_gen
+            viol = dep + depth > 0.0
+            if not viol.any():
+                break
+            steps = (dep[viol] + depth)[:, None] * nrm[viol]
+            y = y - np.add.reduce(steps, axis=0) / steps.shape[0]
+        return y
+
     def _axis_frame(self) -> tuple[np.ndarray, np.ndarray] | None:
         if self._frame is False:
             self._frame = self._make_axis_frame()
@@ -855,7 +1006,7 @@ class _Builder:
         t = self.table
         if members.size < 2:
             return np.zeros((0, self.dim))
-        a, b = np.triu_indices(members.size, 1)
+        a, b = _pairs_of(members.size)
         i, j = members[a], members[b]
         d = t.centers[j] - t.centers[i]
         nd = _row_norm(d)
@@ -866,9 +1017,12 @@ class _Builder:
         # along the centre line from c_i: O_i reaches h_i(e) and O_j starts at -h_j(-e)
         far_i[both] = np.einsum("kn,kn->k", e[both], t.centers[i[both]]) + t.sphere_radius[i[both]]
         near_j[both] = np.einsum("kn,kn->k", e[both], t.centers[j[both]]) - t.sphere_radius[j[both]]
-        for k in np.flatnonzero(~both):
-            far_i[k] = t.support_of(int(i[k]), e[k : k + 1])[0]
-            near_j[k] = -t.support_of(int(j[k]), -e[k : k + 1])[0]
+        if not both.all():
+            gen = ~both
+            eg = e[gen]
+            h = t.support_rows(np.concatenate([i[gen], j[gen]]), np.concatenate([eg, -eg]))
+            far_i[gen] = h[: eg.shape[0]]
+            near_j[gen] = -h[eg.shape[0] :]
         far_i -= t.shrink[i]
         near_j += t.shrink[j]
         keep = (near_j <= far_i) & (nd > 1e-12)
@@ -928,8 +1082,9 @@ class _Builder:
         h_side = np.empty((members.size, perps.shape[0]))
         sph = t.is_sphere[members]
         h_side[sph] = centers[sph] @ perps.T + t.sphere_radius[members[sph]][:, None]
-        for r in np.flatnonzero(~sph):
-            h_side[r] = t.support_of(int(members[r]), perps)
+        if not sph.all():
+            gen = members[~sph]
+            h_side[~sph] = t.support_many(gen, np.broadcast_to(perps, (gen.size,) + perps.shape))
         extent = np.max(h_side - t.shrink[members][:, None], axis=0) - perps @ foot
         if p.preferred_side is not None:
             extent = extent + 1e-6 * (perps @ np.asarray(p.preferred_side, dtype=float))
@@ -998,7 +1153,7 @@ class _Builder:
             side = self._cluster_side(members, centroid, prev_side, frame)
         side_vec = side if side is not None else np.zeros(self.dim)
 
-        if mem is not None:
+        if mem is not None and mem.center is not None:
             prev = mem.center[None, :]
             rho, _, sc = self._kernel_radii(members, prev, True)
             if rho[0] >= p.min_kernel_radius_m:
@@ -1010,14 +1165,7 @@ class _Builder:
         lens = self._lens_points(members)
         # deepest common point: averaged projections onto the members eroded by rho_t
         y = lens.mean(axis=0) if lens.size else centroid.copy()
-        for _ in range(12 if members.size > 1 else 0):
-            depth = self._member_depth(members, y[None, :])[:, 0]
-            viol = np.flatnonzero(depth + rho_t > 0.0)
-            if viol.size == 0:
-                break
-            steps = (depth[viol] + rho_t)[:, None] * self._member_normals(members[viol], y)
-            y = y - np.mean(steps, axis=0)
-        common = y
+        common = self._deepest_point(members, y, rho_t) if members.size > 1 else y
 
         cands = [common[None, :], lens, centers]
         if side is not None:
@@ -1101,7 +1249,7 @@ class _Builder:
             valid = sc.valid  # type: ignore[attr-defined]
             return _Kernel(cand[w].copy(), float(rho[w]), seps, valid, side_vec)
 
-        if mem is not None:
+        if mem is not None and mem.center is not None:
             prev = mem.center[None, :]
             rho, _, sc = radii_of(prev)
             if rho[0] >= p.min_kernel_radius_m:
