@@ -631,3 +631,99 @@ def test_batched_segment_sphere_distances_match_single_queries():
         single = sphere.segment_distance(a, b)
         assert np.allclose(dist[:, j], single.distance, atol=1e-12)
         assert np.allclose(t[:, j], single.t, atol=1e-12)
+
+
+# ------------------------------------------- specialised segment distances
+def _special_segments(shape: Obstacle, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Random segments plus the hard cases: through the centre, along a body axis
+    (medial planes, faces, the cylinder axis), tangent to the boundary, degenerate."""
+    n = shape.dim
+    spread = 2 * shape.bounding_radius + 0.5
+    c, rot = shape.center, shape.rotation
+    p0 = [c + rng.uniform(-spread, spread, (8, n))]
+    p1 = [c + rng.uniform(-spread, spread, (8, n))]
+    p0.append(c - spread * rot[:, :1].T)  # through the centre along body axis 0
+    p1.append(c + spread * rot[:, :1].T)
+    u = rng.normal(size=n)
+    u /= np.linalg.norm(u)
+    p0.append(c[None, :] - 0.3 * spread * u)  # penetrating, inside end
+    p1.append(c[None, :] + 0.1 * shape.bounding_radius * u)
+    # tangent to the boundary at a support point, along a direction normal to u
+    touch = shape.support_point(u[None, :])
+    along = rng.normal(size=n)
+    along -= (along @ u) * u
+    along /= np.linalg.norm(along)
+    p0.append(touch - 0.7 * along)
+    p1.append(touch + 0.5 * along)
+    # parallel to body axis 1 at a face offset (Box and Cylinder: on / near a face)
+    size = getattr(shape, "half_extents", None)
+    offset = float(size[0]) if size is not None else getattr(shape, "radius", 0.5)
+    for extra in (0.0, 1e-3, -1e-3):
+        base_pt = c + (offset + extra) * rot[:, 0]
+        p0.append(base_pt - spread * rot[:, -1])
+        p1.append(base_pt + 0.3 * spread * rot[:, -1])
+    p0.append(p0[0][:1])  # degenerate, a == b
+    p1.append(p0[0][:1])
+    return np.vstack(p0), np.vstack(p1)
+
+
+@SETTINGS
+@given(shape=shapes(("ellipsoid", "box", "cylinder")), seed=seeds)
+def test_specialised_segment_distance_matches_brute_force_and_golden(
+    shape: Obstacle, seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    p0, p1 = _special_segments(shape, rng)
+    m = p0.shape[0]
+    res = shape.segment_distance(p0, p1)
+    golden = Obstacle._segment_distance(shape, p0, p1)
+    ts = np.linspace(0.0, 1.0, 4001)
+    along = p0[:, None, :] + ts[None, :, None] * (p1 - p0)[:, None, :]
+    sampled = shape.signed_distance(along.reshape(-1, shape.dim)).reshape(m, -1).min(axis=1)
+    step = np.linalg.norm(p1 - p0, axis=1) / 4000
+    # never above any point of the segment, nor above the golden-section minimum
+    assert np.all(res.distance <= sampled + 1e-10)
+    assert np.all(res.distance <= golden.distance + 1e-10)
+    # and not below the sampled minimum by more than the sampling resolution
+    assert np.all(res.distance >= sampled - step / 2 - 1e-10)
+    assert np.all((res.t >= 0.0) & (res.t <= 1.0))
+    witness = p0 + res.t[:, None] * (p1 - p0)
+    np.testing.assert_allclose(shape.signed_distance(witness), res.distance, atol=1e-10)
+    np.testing.assert_allclose(np.linalg.norm(res.normal, axis=1), 1.0, atol=1e-12)
+    out = res.distance > 1e-6
+    np.testing.assert_allclose(res.normal[out], shape.normal(witness[out]), atol=1e-6)
+    assert res.t[-1] == 0.0  # the degenerate segment
+
+
+@pytest.mark.parametrize(
+    "shape",
+    [
+        Ellipsoid([0.0, 0.0, 0.0], [0.6, 0.3, 0.2]),
+        Ellipsoid([0.0, 0.0], [0.6, 0.3]),
+        Box([0.0, 0.0, 0.0], [0.6, 0.3, 0.2]),
+        Box([0.0, 0.0], [0.6, 0.3]),
+        Cylinder([0.0, 0.0, 0.0], 0.3, 0.5),
+    ],
+)
+def test_specialised_segment_distance_exact_cases(shape: Obstacle) -> None:
+    n = shape.dim
+    e0 = np.eye(n)[0]
+    # crossing the whole set along its first axis: the deepest point is the centre
+    res = shape.segment_distance(-2.0 * e0, 2.0 * e0)
+    np.testing.assert_allclose(res.distance, shape.signed_distance(np.zeros((1, n))), atol=1e-12)
+    np.testing.assert_allclose(res.t, 0.5, atol=1e-6)
+    # a segment parallel to the first axis at 0.1 m outside the surface in the last axis
+    reach = float(shape.support(np.eye(n)[-1:])[0])
+    lift = (reach + 0.1) * np.eye(n)[-1]
+    res = shape.segment_distance(lift - 0.05 * e0, lift + 0.2 * e0)
+    np.testing.assert_allclose(res.distance, 0.1, atol=1e-12)
+    np.testing.assert_allclose(res.normal, np.eye(n)[-1:], atol=1e-6)
+    # the same segment touching the surface
+    res = shape.segment_distance(lift - 0.1 * np.eye(n)[-1] - 0.05 * e0, lift - 0.1 * np.eye(n)[-1])
+    np.testing.assert_allclose(res.distance, 0.0, atol=1e-12)
+
+
+def test_specialised_segment_distance_is_not_the_golden_fallback() -> None:
+    """The shapes with a faster search must not inherit the generic method."""
+    for cls in (Ellipsoid, Box, Cylinder, Sphere, Capsule):
+        assert cls._segment_distance is not Obstacle._segment_distance

@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import abc
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +32,17 @@ from swqp._validation import as_points, as_positive, as_rotation, as_vector
 from swqp.errors import InvalidInputError, InvalidObstacleError
 
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+#: :func:`_convex_segment_minimum` stops when the best value is within this of a
+#: certified lower bound of the minimum, m.
+_SEGMENT_GAP_M = 1e-12
+#: Iteration cap of :func:`_convex_segment_minimum` (typically 3-8 are used).
+_SEGMENT_MAX_ITER = 60
+
+#: ``(x, y, z, hint | None) -> (sd, nx, ny, nz, hint)``: signed distance and outward unit
+#: normal (sd gradient; a subgradient where sd has a kink) of one point, on floats (2-D
+#: shapes get z = 0 and return nz = 0). The hint is shape-defined warm-start data for
+#: the next call at a point nearby.
+SdNormal = Callable[..., tuple[float, float, float, float, Any]]
 
 
 @dataclass(frozen=True)
@@ -174,12 +187,20 @@ class Obstacle(abc.ABC):
 
         The generic version minimises the convex function t -> sd(p0 + t (p1 - p0))
         by golden-section search (40 iterations, precision 1e-8 of the length).
+        Sphere, Capsule and Box override it with closed forms; Ellipsoid and Cylinder
+        with a root search on its derivative (:func:`_convex_segment_minimum`).
         """
         a = as_points(p0, "p0", self.dim)
         b = as_points(p1, "p1", self.dim)
         return self._segment_distance(a, b)
 
     def _segment_distance(self, a: np.ndarray, b: np.ndarray) -> SegmentDistance:
+        """Generic fallback: golden-section search on sd along the segment.
+
+        It needs only :meth:`_signed_distance` (~43 evaluations). Shapes with a cheap
+        signed-distance gradient use :func:`minimise_along_segments` instead, and
+        shapes with a closed form override this method.
+        """
         seg = b - a
         lo = np.zeros(a.shape[0])
         hi = np.ones(a.shape[0])
@@ -218,6 +239,99 @@ class Obstacle(abc.ABC):
 
 
 # ----------------------------------------------------------------- helpers
+def _convex_segment_minimum(sd_normal: SdNormal, a: np.ndarray, e: np.ndarray) -> SegmentDistance:
+    r"""Minimise :math:`f(t) = \operatorname{sd}(a + t e)` over t in [0, 1] for m segments.
+
+    f is convex (sd of a convex set is) and :math:`f'(t) = n(a + t e) \cdot e`, with n
+    the outward normal that ``sd_normal`` returns with sd (at a kink of sd, any
+    subgradient n keeps everything below valid). Method, per segment:
+
+    1. End points: :math:`f'(0) \ge 0` gives t = 0 and :math:`f'(1) \le 0` gives t = 1
+       (this covers degenerate segments, e = 0).
+    2. Otherwise keep a bracket [lo, hi] with :math:`f'(lo) < 0 \le f'(hi)`, which holds
+       the minimiser, and evaluate at the minimiser of the cubic Hermite interpolant of
+       f on it (Nocedal & Wright eq. 3.59; exact for a quadratic f, superlinear for a
+       smooth one). A point with :math:`f' \ge 0` replaces hi, else lo, so the best
+       point seen is always an end of the bracket. When the bracket has not halved in
+       two steps (f has a kink there), the next point is where the tangents at lo and
+       hi cross (exact at a kink between two linear pieces), then the midpoint.
+    3. Stop on a certificate: by convexity, the tangents at lo and hi lie below f, so
+       the value where they cross is a lower bound of min f. The result is the better
+       end, once it is within :data:`_SEGMENT_GAP_M` (1e-12 m) of that bound, or when the
+       bracket is down to rounding.
+
+    The segments are few (one per link capsule) and each needs ~5 evaluations with
+    data-dependent branches, so this runs on Python floats, one segment at a time:
+    with n <= 3 that is several times faster than masked numpy arrays for m up to ~20.
+    2-D input is padded with a zero third coordinate (``sd_normal`` must accept it).
+
+    Args:
+        sd_normal: the shape's combined query at one point, in the frame of ``a``, ``e``.
+        a: (m, n) segment starts; e: (m, n) segment vectors p1 - p0.
+
+    Returns:
+        The distances, witness parameters and normals (in the frame of ``a``).
+    """
+    m, n = a.shape
+    if n == 2:
+        zero = np.zeros((m, 1))
+        a, e = np.concatenate([a, zero], axis=1), np.concatenate([e, zero], axis=1)
+    out = np.array(
+        [
+            _minimise_on_segment(sd_normal, *z, *d)
+            for z, d in zip(a.tolist(), e.tolist(), strict=True)
+        ]
+    ).reshape(m, 5)
+    return SegmentDistance(out[:, 1], out[:, 0], out[:, 2 : 2 + n])
+
+
+def _minimise_on_segment(
+    sd_normal: SdNormal, x: float, y: float, z: float, ex: float, ey: float, ez: float
+) -> tuple[float, float, float, float, float]:
+    """(t, f(t), normal) of the segment (x, y, z) + t (ex, ey, ez); see above."""
+    f_lo, nx, ny, nz, hint_lo = sd_normal(x, y, z, None)
+    g_lo = nx * ex + ny * ey + nz * ez
+    n_lo = (nx, ny, nz)
+    if g_lo >= 0.0:
+        return (0.0, f_lo, *n_lo)
+    f_hi, nx, ny, nz, hint = sd_normal(x + ex, y + ey, z + ez, None)
+    g_hi = nx * ex + ny * ey + nz * ez
+    n_hi = (nx, ny, nz)
+    if g_hi <= 0.0:
+        return (1.0, f_hi, *n_hi)
+    if f_lo < f_hi:
+        hint = hint_lo
+    lo, hi = 0.0, 1.0
+    stalls = 0  # steps since the bracket last halved within two steps
+    cross = 0.5
+    width_before = math.inf  # bracket width at the start of the previous step
+    for _ in range(_SEGMENT_MAX_ITER):
+        width = hi - lo
+        if stalls == 0:
+            d1 = g_lo + g_hi - 3.0 * (f_hi - f_lo) / width
+            d2 = math.sqrt(d1 * d1 - g_lo * g_hi)
+            t = hi - width * (g_hi + d2 - d1) / (g_hi - g_lo + 2.0 * d2)
+        elif stalls == 1:
+            t = cross
+        else:
+            t = lo + 0.5 * width
+        t = min(max(t, lo), hi)
+        f, nx, ny, nz, hint = sd_normal(x + t * ex, y + t * ey, z + t * ez, hint)
+        g = nx * ex + ny * ey + nz * ez
+        if g >= 0.0:
+            hi, f_hi, g_hi, n_hi = t, f, g, (nx, ny, nz)
+        else:
+            lo, f_lo, g_lo, n_lo = t, f, g, (nx, ny, nz)
+        # lower bound of min f: where the tangents at lo and hi cross (g_lo < 0 <= g_hi)
+        cross = (f_hi - f_lo + g_lo * lo - g_hi * hi) / (g_lo - g_hi)
+        gap = min(f_lo, f_hi) - f_lo - g_lo * (cross - lo)
+        if gap <= _SEGMENT_GAP_M or hi - lo <= 1e-15:
+            break
+        stalls = min(stalls + 1, 2) if hi - lo > 0.5 * width_before else 0
+        width_before = width
+    return (hi, f_hi, *n_hi) if f_hi <= f_lo else (lo, f_lo, *n_lo)
+
+
 def _obstacle_frame(
     kind: str,
     center: object,

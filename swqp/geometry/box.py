@@ -2,14 +2,49 @@
 
 from __future__ import annotations
 
+import itertools
+from functools import cache
+
 import numpy as np
 
-from swqp.geometry.base import Obstacle, _margin, _obstacle_frame, _positive_sizes
+from swqp.geometry.base import (
+    Obstacle,
+    SegmentDistance,
+    _margin,
+    _obstacle_frame,
+    _positive_sizes,
+)
 
 
 def _sign(x: np.ndarray) -> np.ndarray:
     """Sign with sign(0) = +1, so that every point gets a face."""
     return np.where(x < 0.0, -1.0, 1.0)
+
+
+@cache
+def _segment_candidates(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r"""Constant matrices of :meth:`Box._segment_distance` in dimension n.
+
+    Returns (H, B, P, |P|): the candidates :math:`t = (h^T H - z_0^T B) / (e^T B)` of
+    the planes :math:`\sigma z_i = h_i`, the planes :math:`z_i = 0` and the crossings
+    :math:`\sigma_i z_i - h_i = \sigma_j z_j - h_j` (columns of H, B), and the sign
+    patterns P (rows, entries in {-1, 0, 1}, not all 0) of the outside pieces.
+    """
+    eye = np.eye(n)
+    h_cols: list[np.ndarray] = []
+    b_cols: list[np.ndarray] = []
+    for i in range(n):
+        for sign in (-1.0, 1.0):  # faces z_i = sign h_i
+            h_cols.append(sign * eye[i])
+            b_cols.append(eye[i])
+        h_cols.append(np.zeros(n))  # kink of |z_i| at z_i = 0
+        b_cols.append(eye[i])
+    for i, j in itertools.combinations(range(n), 2):
+        for si, sj in itertools.product((-1.0, 1.0), repeat=2):
+            h_cols.append(eye[i] - eye[j])
+            b_cols.append(si * eye[i] - sj * eye[j])
+    patterns = np.array([p for p in itertools.product((-1.0, 0.0, 1.0), repeat=n) if any(p)])
+    return np.array(h_cols).T, np.array(b_cols).T, patterns.T, np.abs(patterns).T
 
 
 class Box(Obstacle):
@@ -87,19 +122,52 @@ class Box(Obstacle):
         return outside + np.minimum(q.max(axis=1), 0.0)
 
     def _normal(self, points: np.ndarray) -> np.ndarray:
+        return self._normal_local(self._local(points)) @ self.rotation.T
+
+    def _normal_local(self, z: np.ndarray) -> np.ndarray:
         # Outside: direction from the closest point. Inside and on the boundary: the
         # normal of the nearest face (first one on ties, e.g. on the medial planes).
-        z = self._local(points)
         q = np.abs(z) - self.half_extents
         qp = np.maximum(q, 0.0)
-        norm = np.linalg.norm(qp, axis=1)
-        out = norm > 0.0
-        n_local = np.zeros_like(z)
-        n_local[out] = _sign(z[out]) * qp[out] / norm[out, None]
-        rows = np.flatnonzero(~out)
-        k = np.argmax(q[rows], axis=1)
-        n_local[rows, k] = _sign(z[rows, k])
-        return n_local @ self.rotation.T
+        norm = np.sqrt(np.einsum("ij,ij->i", qp, qp))
+        nearest_face = np.arange(z.shape[1]) == np.argmax(q, axis=1)[:, None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            direction = np.where((norm > 0.0)[:, None], qp / norm[:, None], nearest_face)
+        return _sign(z) * direction
+
+    def _segment_distance(self, a: np.ndarray, b: np.ndarray) -> SegmentDistance:
+        r"""Exact, in closed form: the best of a finite set of candidate parameters.
+
+        In the body frame, with :math:`z(t) = z_0 + t e`, f(t) = sd(z(t)) is convex and,
+        between consecutive breakpoints (the faces :math:`z_i = \pm h_i`, the kinks
+        :math:`z_i = 0` of :math:`|z_i|` and the crossings of two
+        :math:`|z_i| - h_i`), either linear (inside: the largest
+        :math:`|z_i| - h_i`) or the root of a quadratic (outside: the sum of
+        :math:`(\sigma_i z_i - h_i)^2` over a fixed set of axes and signs). So the
+        minimum over [0, 1] is at 0, 1, a breakpoint, or the stationary point of one of
+        those quadratics: 49 candidates in 3-D (20 in 2-D), evaluated at once. Exact to
+        rounding; ties (a segment parallel to a face) give any of the minimisers.
+        """
+        rot = self.rotation
+        h = self.half_extents
+        z0 = (a - self.center) @ rot
+        e = (b - a) @ rot
+        hc, bc, pat, pat_abs = _segment_candidates(self.dim)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            planes = (h @ hc - z0 @ bc) / (e @ bc)
+            pieces = ((h * e) @ pat - (z0 * e) @ pat_abs) / ((e * e) @ pat_abs)
+        ends = np.zeros((a.shape[0], 2))
+        ends[:, 1] = 1.0
+        # fmin/fmax also map the 0/0 of directions parallel to a plane to t = 1
+        t = np.fmax(np.fmin(np.concatenate([ends, planes, pieces], axis=1), 1.0), 0.0)
+        q = np.abs(z0[:, None, :] + t[:, :, None] * e[:, None, :]) - h
+        qp = np.maximum(q, 0.0)
+        sd = np.sqrt(np.einsum("mkn,mkn->mk", qp, qp)) + np.minimum(q.max(axis=2), 0.0)
+        best = np.argmin(sd, axis=1)
+        rows = np.arange(a.shape[0])
+        t_best = t[rows, best]
+        normal = self._normal_local(z0 + t_best[:, None] * e) @ rot.T
+        return SegmentDistance(sd[rows, best], t_best, normal)
 
     def _support(self, directions: np.ndarray) -> np.ndarray:
         # h(u) = u.c + sum_i h_i |(R^T u)_i|

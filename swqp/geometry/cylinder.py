@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from swqp.geometry.base import (
     Obstacle,
+    SegmentDistance,
+    _convex_segment_minimum,
     _margin,
     _obstacle_frame,
     _positive_scalar,
@@ -129,6 +133,36 @@ class Cylinder(Obstacle):
         wz = np.where(out, wz / np.where(out, norm, 1.0), (dr < dz).astype(float))
         n_local = wr[:, None] * e_rho + wz[:, None] * e_ax
         return n_local @ self.rotation.T
+
+    def _sd_normal_one(
+        self, x: float, y: float, z: float, hint: object
+    ) -> tuple[float, float, float, float, None]:
+        """Signed distance and body-frame outward normal of one body-frame point.
+
+        The same closed forms as :meth:`_signed_distance` and :meth:`_normal`, on floats.
+        """
+        rho = math.hypot(x, y)
+        dr, dz = rho - self.radius, abs(z) - self.half_height
+        ex, ey = (x / rho, y / rho) if rho > 1e-15 else (1.0, 0.0)
+        sz = -1.0 if z < 0.0 else 1.0
+        wr, wz = max(dr, 0.0), max(dz, 0.0)
+        if wr > 0.0 or wz > 0.0:
+            norm = math.hypot(wr, wz)
+            wr, wz = wr / norm, wz / norm
+            return norm, wr * ex, wr * ey, wz * sz, None
+        if dr >= dz:  # inside: the nearest of the side and the caps
+            return dr, ex, ey, 0.0, None
+        return dz, 0.0, 0.0, sz, None
+
+    def _segment_distance(self, a: np.ndarray, b: np.ndarray) -> SegmentDistance:
+        """Root search on the derivative along each segment (:func:`_convex_segment_minimum`).
+
+        In the body frame, with the closed-form distance and normal; distance within
+        1e-12 m of the exact minimum.
+        """
+        rot = self.rotation
+        res = _convex_segment_minimum(self._sd_normal_one, (a - self.center) @ rot, (b - a) @ rot)
+        return SegmentDistance(res.distance, res.t, res.normal @ rot.T)
 
     def _support(self, directions: np.ndarray) -> np.ndarray:
         # h(u) = u.c + r ||(R^T u)_{12}|| + h |(R^T u)_3|

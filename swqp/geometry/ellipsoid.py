@@ -29,7 +29,15 @@ import math
 
 import numpy as np
 
-from swqp.geometry.base import Obstacle, _margin, _obstacle_frame, _positive_sizes
+from swqp.geometry.base import (
+    Obstacle,
+    SdNormal,
+    SegmentDistance,
+    _convex_segment_minimum,
+    _margin,
+    _obstacle_frame,
+    _positive_sizes,
+)
 from swqp.geometry.sphere import _unit_or_x
 
 _MAX_ITER = 60  # Newton from a lower bound converges in < 12 steps in practice
@@ -85,6 +93,66 @@ def _conservative_axes(axes: np.ndarray, margin: float) -> np.ndarray:
             f2 = log_volume(x2)
     eps = math.exp(0.5 * (lo + hi))
     return np.sqrt((1.0 + eps) * a2 + (1.0 + 1.0 / eps) * m2)
+
+
+def _point_solver(axes: np.ndarray) -> SdNormal:
+    """The closest-point solve of :meth:`Ellipsoid._closest` for one body-frame point.
+
+    The same bracketed Newton iteration and degenerate closed form, on Python floats
+    (the segment search calls it a few times per segment, where numpy's per-call cost
+    would dominate). The hint is the Newton variable u of the previous, nearby point;
+    any start in the bracket is safe, since after one Newton step the iterates are
+    lower bounds. An ellipse gets a third semi-axis equal to its longest one, which
+    changes nothing at z = 0 (its weight w_3 is 0 and it is not a shortest axis unless
+    the ellipse is a circle, whose degenerate point is its centre either way).
+    """
+    ax0, ax1, ax2 = (*axes.tolist(), float(axes.max()))[:3]
+    s0, s1, s2 = ax0 * ax0, ax1 * ax1, ax2 * ax2  # squared semi-axes
+    a2min = min(s0, s1, s2)
+    e0, e1, e2 = s0 - a2min, s1 - a2min, s2 - a2min  # delta_i >= 0
+    dmax = max(e0, e1, e2)
+    floor = 1e-100 * a2min
+
+    def solve(x: float, y: float, z: float, u0: float | None) -> tuple[float, ...]:
+        w0, w1, w2 = (ax0 * x) ** 2, (ax1 * y) ** 2, (ax2 * z) ** 2
+        root_wsum = math.sqrt(w0 + w1 + w2)
+        if x * x / s0 + y * y / s1 + z * z / s2 <= 1.0:  # inside
+            hi = a2min
+        else:
+            hi = max(root_wsum, floor)
+        lo = max(
+            math.sqrt(w0) - e0, math.sqrt(w1) - e1, math.sqrt(w2) - e2, root_wsum - dmax, floor
+        )
+        lo = min(lo, hi)
+        u = hi if u0 is None else min(max(u0, lo), hi)
+        for _ in range(_MAX_ITER):
+            d0, d1, d2 = u + e0, u + e1, u + e2
+            r0, r1, r2 = w0 / (d0 * d0), w1 / (d1 * d1), w2 / (d2 * d2)
+            s = r0 + r1 + r2
+            if s == 0.0:  # the centre
+                new = lo
+            else:
+                new = max(u + s * (math.sqrt(s) - 1.0) / (r0 / d0 + r1 / d1 + r2 / d2), lo)
+            step, u = new - u, new
+            if abs(step) <= 1e-14 * u:  # relative: y = z / (u + delta)
+                break
+        if u > floor:
+            y0, y1, y2 = x / (u + e0), y / (u + e1), z / (u + e2)
+            norm = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+            return (u - a2min) * norm, y0 / norm, y1 / norm, y2 / norm, u
+        # degenerate (medial disc): the closed form of Ellipsoid._closest
+        c = [
+            0.0 if d == 0.0 else sq * p / d for p, sq, d in ((x, s0, e0), (y, s1, e1), (z, s2, e2))
+        ]
+        j = (e0, e1, e2).index(0.0)  # the first shortest axis
+        rest = 1.0 - c[0] ** 2 / s0 - c[1] ** 2 / s1 - c[2] ** 2 / s2
+        c[j] = (ax0, ax1, ax2)[j] * math.sqrt(max(rest, 0.0))
+        depth = math.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2)
+        y0, y1, y2 = c[0] / s0, c[1] / s1, c[2] / s2
+        norm = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+        return -depth, y0 / norm, y1 / norm, y2 / norm, u
+
+    return solve
 
 
 class Ellipsoid(Obstacle):
@@ -164,53 +232,44 @@ class Ellipsoid(Obstacle):
         a2 = a * a
         a2min = float(a2.min())
         delta = a2 - a2min  # >= 0, exactly 0 on the shortest axes
-        shortest = delta == 0.0
         w = (a * z) ** 2
-        level = np.sum((z / a) ** 2, axis=1)
-        inside = level <= 1.0
-        # Degenerate: no root of g in u > 0 (medial disc of the shortest axes).
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s0 = np.sum(np.where(shortest, 0.0, w / np.where(shortest, 1.0, delta) ** 2), axis=1)
-        degenerate = inside & np.all(w[:, shortest] == 0.0, axis=1) & (s0 <= 1.0)
-        solve = ~degenerate
-
+        root_wsum = np.sqrt(w.sum(axis=1))
+        inside = (z * z) @ (1.0 / a2) <= 1.0
         # Bracket [lo, hi] with g(lo) <= 0 <= g(hi). Upper: S(u) <= sum(w) / u^2, so
         # g(sqrt(sum w)) >= 0 (and g(a2min) >= 0 inside). Lower: S(u) >= w_i / (u + d_i)^2
-        # and S(u) >= sum(w) / (u + d_max)^2, so g <= 0 below each of their roots.
-        wsum = w.sum(axis=1)
-        hi = np.where(inside, a2min, np.sqrt(wsum))
-        lo = np.maximum(np.max(np.sqrt(w) - delta, axis=1), np.sqrt(wsum) - delta.max())
-        lo = np.clip(lo, 0.0, hi)
-        # Newton from the left on the concave increasing g never overshoots the root.
-        u = lo.copy()
-        ws = w[solve]
-        us, his = u[solve], hi[solve]
-        active = np.ones(us.shape[0], dtype=bool)
-        for _ in range(_MAX_ITER):
-            if not np.any(active):
-                break
-            ua = us[active]
-            den = ua[:, None] + delta
-            den = np.where(den > 0.0, den, 1.0)  # den = 0 only where w = 0
-            r = ws[active] / den**2
-            s = r.sum(axis=1)
-            g = s**-0.5 - 1.0
-            dg = s**-1.5 * np.sum(r / den, axis=1)  # g'(u) = -S'/(2 S^{3/2}) > 0
-            new = np.minimum(ua - np.minimum(g, 0.0) / dg, his[active])
-            done = (g >= 0.0) | (new - ua <= 1e-15 * np.maximum(ua, a2min))
-            idx = np.flatnonzero(active)
-            us[idx] = new
-            active[idx[done]] = False
-        u[solve] = us
-
-        t = u - a2min
-        den = u[:, None] + delta
-        y = np.zeros_like(z)
-        y[solve] = z[solve] / den[solve]
-        sd = t * np.linalg.norm(y, axis=1)
-        normal = _unit_or_x(y)[0]
+        # and S(u) >= sum(w) / (u + d_max)^2, so g <= 0 below each of their roots. The
+        # floor keeps u + d > 0 with (u + d)^2 normal, so w = 0 gives r = 0 below.
+        floor = 1e-100 * a2min
+        hi = np.where(inside, a2min, np.maximum(root_wsum, floor))
+        lo = np.maximum(np.max(np.sqrt(w) - delta, axis=1), root_wsum - delta.max())
+        lo = np.clip(lo, floor, hi)
+        # Newton on the concave increasing g: from the right of the root a step lands on
+        # its left (the tangent lies above g), and from the left it never overshoots,
+        # so after clipping to lo every iterate from the first on is a lower bound. The
+        # start hi is the root for a sphere.
+        u = hi
+        with np.errstate(invalid="ignore", divide="ignore"):
+            for _ in range(_MAX_ITER):
+                den = u[:, None] + delta
+                r = w / (den * den)
+                s = r.sum(axis=1)
+                # u - g / g' with g = S^(-1/2) - 1 and g' = S^(-3/2) sum(r / den);
+                # NaN only at the centre (w = 0), which fmax sends to the floor
+                new = np.fmax(u + s * (np.sqrt(s) - 1.0) / (r / den).sum(axis=1), lo)
+                step, u = new - u, new
+                if np.all(np.abs(step) <= 1e-14 * u):  # relative: y = z / (u + delta)
+                    break
+        # Degenerate: no root of g in u > 0 (medial disc of the shortest axes), only
+        # possible inside; then g >= 0 down to the floor and u stays there.
+        degenerate = u <= floor
+        y = z / (u[:, None] + delta)
+        norm = np.sqrt((y * y).sum(axis=1))
+        sd = (u - a2min) * norm
+        with np.errstate(invalid="ignore", divide="ignore"):
+            normal = y / norm[:, None]
 
         if np.any(degenerate):
+            shortest = delta == 0.0
             zd = z[degenerate]
             x = np.zeros_like(zd)
             long = ~shortest
@@ -227,6 +286,18 @@ class Ellipsoid(Obstacle):
 
     def _normal(self, points: np.ndarray) -> np.ndarray:
         return self._closest(self._local(points))[1] @ self.rotation.T
+
+    def _segment_distance(self, a: np.ndarray, b: np.ndarray) -> SegmentDistance:
+        """Root search on the derivative along each segment (:func:`_convex_segment_minimum`).
+
+        In the body frame, each step is one closest-point solve (:func:`_point_solver`),
+        warm-started from the previous step (1-3 Newton steps once the search has
+        settled); typically 4-8 steps, distance within 1e-12 m of the exact minimum.
+        """
+        rot = self.rotation
+        za = (a - self.center) @ rot
+        res = _convex_segment_minimum(_point_solver(self.axes), za, (b - a) @ rot)
+        return SegmentDistance(res.distance, res.t, res.normal @ rot.T)
 
     def _support(self, directions: np.ndarray) -> np.ndarray:
         # h(u) = u.c + ||diag(a) R^T u||
