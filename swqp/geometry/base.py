@@ -373,6 +373,21 @@ def _obstacle_frame(
     return c, rot, v
 
 
+def _rebuilt(cls: type, **fields: object) -> object:
+    """An instance of ``cls`` with the given, already validated, read-only fields.
+
+    For ``inflated``: the centre, rotation and velocity of the original are shared,
+    so the rotation is not checked again (``as_rotation`` costs ~20 us per call in
+    the control loop); the new size fields must be validated by the caller.
+    """
+    out = object.__new__(cls)
+    for name, value in fields.items():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+        object.__setattr__(out, name, value)
+    return out
+
+
 def _positive_sizes(kind: str, name: str, value: object, size: int) -> np.ndarray:
     """Validate a (size,) array of lengths, m, all finite and > 0; read-only copy."""
     try:

@@ -13,6 +13,7 @@ from swqp.geometry.base import (
     _margin,
     _obstacle_frame,
     _positive_sizes,
+    _rebuilt,
 )
 
 
@@ -104,7 +105,13 @@ class Box(Obstacle):
         conservative: its signed distance is never larger than ``sd(p) - margin``.
         """
         m = _margin("Box", margin)
-        return Box(self.center, self.half_extents + m, self.rotation, self.velocity)
+        return _rebuilt(  # type: ignore[return-value]
+            Box,
+            center=self.center,
+            half_extents=self.half_extents + m,
+            rotation=self.rotation,
+            velocity=self.velocity,
+        )
 
     def moved_to(self, center: np.ndarray, velocity: np.ndarray | None = None) -> Box:
         vel = self.velocity if velocity is None else velocity

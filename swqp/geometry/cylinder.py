@@ -13,6 +13,7 @@ from swqp.geometry.base import (
     _margin,
     _obstacle_frame,
     _positive_scalar,
+    _rebuilt,
 )
 
 
@@ -91,8 +92,13 @@ class Cylinder(Obstacle):
         cylinder containing it, hence conservative.
         """
         m = _margin("Cylinder", margin)
-        return Cylinder(
-            self.center, self.radius + m, self.half_height + m, self.rotation, self.velocity
+        return _rebuilt(  # type: ignore[return-value]
+            Cylinder,
+            center=self.center,
+            radius=self.radius + m,
+            half_height=self.half_height + m,
+            rotation=self.rotation,
+            velocity=self.velocity,
         )
 
     def moved_to(self, center: np.ndarray, velocity: np.ndarray | None = None) -> Cylinder:

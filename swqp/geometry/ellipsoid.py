@@ -37,10 +37,29 @@ from swqp.geometry.base import (
     _margin,
     _obstacle_frame,
     _positive_sizes,
+    _rebuilt,
 )
 from swqp.geometry.sphere import _unit_or_x
 
 _MAX_ITER = 60  # Newton from a lower bound converges in < 12 steps in practice
+
+
+#: memo of _conservative_axes: the same obstacles are inflated every control tick
+_AXES_MEMO: dict[tuple[float, ...], np.ndarray] = {}
+_AXES_MEMO_SIZE = 4096
+
+
+def _memo_conservative_axes(axes: np.ndarray, margin: float) -> np.ndarray:
+    """:func:`_conservative_axes`, memoised on (axes, margin); a read-only array."""
+    key = (*axes.tolist(), margin)
+    hit = _AXES_MEMO.get(key)
+    if hit is None:
+        if len(_AXES_MEMO) >= _AXES_MEMO_SIZE:
+            _AXES_MEMO.clear()
+        hit = _conservative_axes(axes, margin)
+        hit.setflags(write=False)
+        _AXES_MEMO[key] = hit
+    return hit
 
 
 def _conservative_axes(axes: np.ndarray, margin: float) -> np.ndarray:
@@ -214,8 +233,12 @@ class Ellipsoid(Obstacle):
         off the principal axes. See :func:`_conservative_axes`.
         """
         m = _margin("Ellipsoid", margin)
-        return Ellipsoid(
-            self.center, _conservative_axes(self.axes, m), self.rotation, self.velocity
+        return _rebuilt(  # type: ignore[return-value]
+            Ellipsoid,
+            center=self.center,
+            axes=_memo_conservative_axes(self.axes, m),
+            rotation=self.rotation,
+            velocity=self.velocity,
         )
 
     def moved_to(self, center: np.ndarray, velocity: np.ndarray | None = None) -> Ellipsoid:
