@@ -425,3 +425,20 @@ def test_failed_kernel_search_is_not_retried_until_the_points_move(dim: int) -> 
     moved = [obstacles[0].translated(np.full(dim, 1e-3)), *obstacles[1:]]
     updater.update(moved, robot=robot + 3.0 * updater.cache.failure_tolerance_m, goal=goal)
     assert updater.cache.failure_hits == hits
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_witness_search_finds_thin_intersections_and_never_a_false_one(seed: int) -> None:
+    """A found point satisfies every face; a sliver between two cubes is found, a gap is not."""
+    from swqp.starworld.world import _common_point
+
+    rng = np.random.default_rng(seed)
+    rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    cube = np.concatenate([np.eye(3), -np.eye(3)]) @ rot.T  # unit rows
+    shift = rot @ np.array([1.999, 0.3, -0.2])  # the second cube overlaps by 1e-3 m
+    A = np.vstack([cube, cube])
+    b = np.concatenate([np.ones(6), 1.0 + cube @ shift])
+    start = rng.normal(size=3)
+    assert _common_point(A, b, start)
+    b_gap = np.concatenate([np.ones(6), 1.0 + cube @ (rot @ np.array([2.001, 0.3, -0.2]))])
+    assert not _common_point(A, b_gap, start)
