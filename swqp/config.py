@@ -42,11 +42,13 @@ class ControllerConfig:
             any *uninflated* obstacle, m. Enforced as
             ``dist(capsule, inflated obstacle or proxy) >= link_clearance_m - margin_m``.
         link_constraints: what the link capsules are constrained against in
-            ``"starworld"`` mode: ``"obstacles"`` (default: every inflated
-            obstacle, each with its own velocity -- exact, and what the 2 cm
-            clearance is measured against) or ``"proxies"`` (the star-world
-            proxies, supersets of their members, more conservative; a proxy
-            of a cluster with mixed velocities has no single velocity).
+            ``"starworld"`` mode: ``"proxies"`` (default: the star-world proxies,
+            which contain their inflated members, so the links also keep out of
+            the gaps the reshaping filled, like the end effector's field; each
+            row moves with the velocity of the member nearest to its witness
+            point) or ``"obstacles"`` (every inflated obstacle with its own
+            velocity: exact, less conservative). Raw mode always uses the
+            inflated obstacles.
         influence_distance_m: a (capsule, obstacle) pair enters the QP once it
             is closer than this beyond the safety distance, m.
         damper_gain: velocity damper gain xi of DESIGN 3.4, m/s:
@@ -91,7 +93,7 @@ class ControllerConfig:
     workspace_radius_m: float | None = 0.9
     goal_tolerance_m: float = 0.02
     link_clearance_m: float = 0.02
-    link_constraints: str = "obstacles"
+    link_constraints: str = "proxies"
     influence_distance_m: float = 0.15
     damper_gain: float = 0.5
     body_repulsion_weight: float = 0.05

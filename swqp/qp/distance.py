@@ -116,6 +116,15 @@ def pair_distances(
     return Pairs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
 
 
+def _mixed_velocity_sets(obstacles: Sequence, used: np.ndarray) -> list[int]:
+    """Indices among ``used`` of sets whose parts move differently (``velocity_at``)."""
+    out = []
+    for j in set(used.tolist()):
+        if getattr(obstacles[j], "mixed_velocities", False):
+            out.append(j)
+    return out
+
+
 def _bounding_ball(obstacle: object) -> tuple[np.ndarray, float]:
     ball = getattr(obstacle, "bounding_ball", None)
     if callable(ball):
@@ -166,6 +175,11 @@ def distance_rows(
         for row in range(k):
             matrix[row] = n[row] @ robot.point_jacobian(int(cap[row]), witness[row])
     velocities = np.array([obstacles[j].velocity for j in pairs.obstacle]).reshape(k, 3)
+    for j in _mixed_velocity_sets(obstacles, pairs.obstacle):
+        # a proxy of members with different velocities: each row moves with
+        # the member nearest to its witness point
+        rows = pairs.obstacle == j
+        velocities[rows] = obstacles[j].velocity_at(witness[rows])
     rhs = -gain_mps * (pairs.distance - safety_m) / influence_m + np.einsum(
         "kd,kd->k", n, velocities
     )

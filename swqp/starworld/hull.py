@@ -196,6 +196,12 @@ class Proxy:
         return self._ball[1]
 
     @property
+    def mixed_velocities(self) -> bool:
+        """True when the members move with different velocities (:meth:`velocity_at`)."""
+        mv = self._member_velocities
+        return mv.shape[0] > 1 and bool(np.any(np.abs(mv - mv[0]) > 1e-12))
+
+    @property
     def is_moving(self) -> bool:
         """True when any member moves."""
         return bool(np.any(self._member_velocities != 0.0))

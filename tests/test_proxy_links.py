@@ -1,0 +1,67 @@
+"""In star-world mode the link capsules are constrained against the proxies."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import swqp
+from swqp.qp.distance import distance_rows, pair_distances
+from swqp.starworld import StarWorld
+
+M = 0.1
+
+
+def _arm_and_cluster(velocity: tuple[float, float, float]):
+    robot = swqp.Panda()
+    q = robot.q_nominal.copy()
+    robot.forward(q)
+    x = robot.ee_position()
+    # two overlapping obstacles just beside the hand, the first one moving
+    mid = x + np.array([0.0, 0.16, 0.0])
+    obstacles = [
+        swqp.Sphere(mid + [0.0, -0.03, 0.0], 0.04, velocity=velocity),
+        swqp.Sphere(mid + [0.0, 0.05, 0.0], 0.04),
+    ]
+    return robot, q, x, obstacles
+
+
+def test_default_starworld_rows_are_link_to_proxy_distances() -> None:
+    robot, q, x, obstacles = _arm_and_cluster((0.0, 0.0, 0.0))
+    cfg = swqp.ControllerConfig()
+    assert cfg.link_constraints == "proxies"
+    ctrl = swqp.Controller(robot, mode="starworld", config=cfg)
+    goal = x + np.array([0.0, 0.4, 0.0])
+    cmd = ctrl.step(q, goal, obstacles, 0.01)
+    (proxy,) = cmd.world.proxies
+    assert proxy.obstacle is None, "the two obstacles merge into one reshaped proxy"
+    p0, p1 = robot.capsule_segments()
+    mov = robot.capsule_movable
+    to_proxy = proxy.segment_distance(p0[mov], p1[mov]).distance - robot.capsule_radii[mov]
+    to_members = np.min(
+        [o.inflated(M).segment_distance(p0[mov], p1[mov]).distance for o in obstacles], axis=0
+    ) - robot.capsule_radii[mov]
+    assert np.isclose(cmd.min_distance, float(np.min(to_proxy)), atol=1e-9)
+    # the proxy contains its members: the rows are at least as conservative
+    assert np.all(to_proxy <= to_members + 1e-9)
+    assert np.all(np.isfinite(cmd.qdot))
+
+
+def test_rows_of_a_proxy_with_mixed_velocities_use_the_nearest_member() -> None:
+    robot, q, x, obstacles = _arm_and_cluster((0.0, 0.0, 0.3))
+    inflated = [o.inflated(M) for o in obstacles]
+    world = StarWorld.build(inflated, robot=x, goal=x + np.array([0.0, 0.4, 0.0]), margin=M)
+    (proxy,) = world.proxies
+    assert proxy.mixed_velocities
+    segments = robot.capsule_segments()
+    pairs = pair_distances(segments, robot.capsule_radii, robot.capsule_movable, [proxy], 0.5)
+    assert len(pairs) > 0
+    safety, influence, gain = -0.08, 0.15, 0.5
+    rows = distance_rows(robot, segments, pairs, [proxy], safety, influence, gain)
+    p0, p1 = segments
+    witness = p0[pairs.capsule] + pairs.t[:, None] * (p1[pairs.capsule] - p0[pairs.capsule])
+    v = proxy.velocity_at(witness)
+    expected = -gain * (pairs.distance - safety) / influence + np.sum(pairs.normal * v, axis=1)
+    assert np.allclose(rows.rhs, expected)
+    # the mean velocity of the proxy would be a different (wrong) bound
+    mean = -gain * (pairs.distance - safety) / influence + pairs.normal @ proxy.velocity
+    assert not np.allclose(rows.rhs, mean)
