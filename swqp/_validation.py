@@ -6,6 +6,8 @@ the argument, so that nothing malformed reaches the control loop.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from swqp.errors import InvalidInputError
@@ -21,7 +23,7 @@ def as_vector(value: object, name: str, size: int | None = None) -> np.ndarray:
         raise InvalidInputError(f"{name} must be a 1-D array, got shape {arr.shape}")
     if size is not None and arr.shape[0] != size:
         raise InvalidInputError(f"{name} must have length {size}, got {arr.shape[0]}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise InvalidInputError(f"{name} contains NaN or inf: {arr}")
     return arr
 
@@ -47,7 +49,7 @@ def as_positive(value: object, name: str, allow_zero: bool = False) -> float:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"{name} must be a number, got {value!r}") from exc
-    if not np.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
+    if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
         raise InvalidInputError(f"{name} must be finite and {bound}, got {value!r}")
     return x

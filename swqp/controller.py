@@ -29,6 +29,7 @@ from swqp._validation import as_positive, as_vector
 from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
+from swqp.geometry.sphere import Sphere
 from swqp.ik_apf import ApfIk
 from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
 from swqp.qp import (
@@ -181,6 +182,7 @@ class Controller:
         )
         self._world = None
         self._last_problem: QpProblem | None = None
+        self._inflation: dict[int, tuple[Obstacle, Obstacle]] = {}
         self._since_reshape = np.inf
         self._turns = 0
         self._since_turn = np.inf
@@ -255,7 +257,7 @@ class Controller:
         x = robot.ee_position()
         if self._orientation_target is None:
             self._orientation_target = robot.ee_rotation()
-        inflated = [o.inflated(cfg.margin_m) for o in obstacles]
+        inflated = self._inflate(obstacles)
         segments = robot.capsule_segments()
 
         world = None
@@ -268,9 +270,7 @@ class Controller:
                 if cfg.tool_length_m > 0.0:
                     # the hand reaches back from the TCP against its approach axis
                     tool = -cfg.tool_length_m * robot.ee_rotation()[:, 2]
-                self._world = self._updater.update(
-                    inflated, robot=excluded, goal=goal, tool=tool
-                )
+                self._world = self._updater.update(inflated, robot=excluded, goal=goal, tool=tool)
                 self._since_reshape = 0.0
             world = self._world
             sets = tuple(world.proxies)
@@ -321,7 +321,7 @@ class Controller:
             cfg.joint_margin_rad,
             cfg.joint_limit_gain,
         )
-        if np.any(bounds.relaxed):
+        if bounds.relaxed.any():
             flags.append(STATUS_JOINT_RECOVERY)
         omega = cfg.orientation_gain * rotation_error(self._orientation_target, robot.ee_rotation())
         jacobian = robot.ee_jacobian()
@@ -353,7 +353,7 @@ class Controller:
         t_build = time.perf_counter()
 
         solution = self._backend.solve(problem)
-        qdot = np.clip(solution.qdot, bounds.lower, bounds.upper)
+        qdot = np.minimum(np.maximum(solution.qdot, bounds.lower), bounds.upper)  # = np.clip
         box_violation, row_violation = problem.residuals(qdot, solution.slack)
         if not solution.ok or row_violation > cfg.constraint_tolerance:
             qdot = self._safe_command(bounds, dt)
@@ -458,6 +458,26 @@ class Controller:
         self._since_reshape = np.inf  # rebuild on the next tick
         return True
 
+    def _inflate(self, obstacles: list[Obstacle]) -> list[Obstacle]:
+        """The obstacles inflated by ``margin_m``, reusing last tick's for the same objects.
+
+        Obstacles are immutable, so an obstacle passed again (a static scene hands
+        the same objects every tick) has the same inflation; the cache holds the
+        obstacle itself, so its id cannot be reused by another object meanwhile.
+        """
+        margin = self.config.margin_m
+        previous = self._inflation
+        current: dict[int, tuple[Obstacle, Obstacle]] = {}
+        out = []
+        for obstacle in obstacles:
+            hit = previous.get(id(obstacle))
+            if hit is None or hit[0] is not obstacle:
+                hit = (obstacle, obstacle.inflated(margin))
+            current[id(obstacle)] = hit
+            out.append(hit[1])
+        self._inflation = current
+        return out
+
     def _safe_command(self, bounds: JointBounds, dt: float) -> np.ndarray:
         """Decelerate toward rest as fast as the acceleration limits allow, inside the box."""
         step = self.robot.a_max * dt
@@ -479,7 +499,13 @@ class Controller:
         samples = np.concatenate([p0[movable], 0.5 * (p0[movable] + p1[movable]), p1[movable]])
         points = np.vstack([x[None, :], samples])
         keep = np.ones(points.shape[0], dtype=bool)
+        spheres = [o for o in inflated if type(o) is Sphere]
+        if spheres:  # all spheres in one pass: Sphere._signed_distance, batched
+            diff = points[:, None, :] - np.array([o.center for o in spheres])[None, :, :]
+            gap = np.sqrt((diff * diff).sum(axis=2)) - np.array([o.radius for o in spheres])
+            keep &= (gap > 0.0).all(axis=1)
         for obstacle in inflated:
-            keep &= obstacle._signed_distance(points) > 0.0
+            if type(obstacle) is not Sphere:
+                keep &= obstacle._signed_distance(points) > 0.0
         keep[0] = True
         return points[keep]

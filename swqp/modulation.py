@@ -53,6 +53,7 @@ discrete-time robot safe (DESIGN 3.3).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -62,6 +63,7 @@ import numpy as np
 from swqp._validation import as_points, as_positive, as_rotation, as_vector
 from swqp.errors import InvalidInputError
 from swqp.geometry.sphere import Sphere
+from swqp.starworld.hull import _NORMAL_SMOOTHING, Proxy
 
 #: Lower bound on n.r used in M. A star-shaped set seen from its reference point has
 #: n.r > 0; clipping keeps M bounded on very flat shapes and never changes n.(M v).
@@ -331,7 +333,7 @@ class Modulation:
 # ---------------------------------------------------------------------- building blocks
 def _smoothstep(t: np.ndarray) -> np.ndarray:
     """C1 step 3t^2 - 2t^3 of t clipped to [0, 1]."""
-    t = np.clip(t, 0.0, 1.0)
+    t = np.minimum(np.maximum(t, 0.0), 1.0)  # np.clip costs twice as much on tiny arrays
     return t * t * (3.0 - 2.0 * t)
 
 
@@ -424,7 +426,7 @@ class _Obstacles:
     ``gamma`` / ``normal`` methods. Normals are only asked for where needed.
     """
 
-    __slots__ = ("x", "obstacles", "gamma", "ref", "vel", "_rel", "_dist", "_generic")
+    __slots__ = ("x", "obstacles", "gamma", "ref", "vel", "_rel", "_dist", "_generic", "_normal")
 
     def __init__(self, x: np.ndarray, obstacles: Sequence[StarShaped]) -> None:
         dim = x.shape[0]
@@ -433,6 +435,7 @@ class _Obstacles:
         self.obstacles = obstacles
         generic = [i for i, ob in enumerate(obstacles) if type(ob) is not Sphere]
         self._generic = generic
+        self._normal: dict[int, np.ndarray] = {}  # normals computed along with Γ
         if not k:
             self.ref = np.empty((0, dim))
             self.vel = np.empty((0, dim))
@@ -448,6 +451,11 @@ class _Obstacles:
             gam_generic = np.empty(len(generic))
             for j, i in enumerate(generic):
                 ob = obstacles[i]
+                if type(ob) is Proxy and ob.obstacle is None:
+                    gam_generic[j], self._normal[i] = _star_hull_gamma_normal(ob, x)
+                    self.ref[i] = ob.reference_point
+                    self.vel[i] = ob.velocity
+                    continue
                 try:
                     g = ob.gamma(x[None, :])
                     rp = ob.reference_point
@@ -504,7 +512,10 @@ class _Obstacles:
         for j, i in enumerate(rows):
             ob = self.obstacles[i]
             if type(ob) is not Sphere:
-                nrm[j] = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
+                cached = self._normal.get(int(i))
+                if cached is None:
+                    cached = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
+                nrm[j] = cached
         if not np.isfinite(nrm).all():
             raise InvalidInputError("an obstacle returned a non-finite normal")
         return nrm, r, False
@@ -514,8 +525,44 @@ class _Obstacles:
         ob = self.obstacles[i]
         if type(ob) is Sphere:
             return self._rel[i]
-        nv = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
+        nv = self._normal.get(i)
+        if nv is None:
+            nv = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
         return nv if np.isfinite(nv).all() else np.zeros_like(nv)
+
+
+def _star_hull_gamma_normal(proxy: Proxy, x: np.ndarray) -> tuple[float, np.ndarray]:
+    r"""Γ and the smoothed outward normal of a star-hull proxy at one point, in one ray cast.
+
+    The same maths as :meth:`Proxy.gamma` and :meth:`Proxy.normal` (the ray from
+    :math:`x_r` through x exits at :math:`\rho = \max_i \min_{j: a_{ij} u > 0}
+    s_{ij} / a_{ij} u`, :math:`\Gamma = \|x - x_r\| / \rho`), sharing the ray cast
+    and skipping the batch bookkeeping: the modulation asks both at one point.
+    """
+    A, b = proxy.pieces  # type: ignore[misc]
+    slack = getattr(proxy, "_slack", None)
+    if slack is None:
+        slack = b - A @ proxy.reference_point
+    rel = x - proxy.reference_point
+    norm = math.sqrt(float(rel @ rel))
+    if norm > 0.0:
+        u = rel / norm
+    else:
+        u = np.zeros_like(x)
+        u[0] = 1.0
+    au = A @ u  # (P, F)
+    # a.u / s is 1/t per face: the piece exited last has the smallest largest 1/t
+    inv_t = au / slack
+    inv_rho = inv_t.max(axis=1)
+    piece = int(inv_rho.argmin())
+    if not float(inv_rho[piece]) > 1e-12:  # ray never exits (degenerate): general path
+        return float(proxy.gamma(x[None, :])[0]), proxy.normal(x[None, :])[0]
+    # faces exited within _NORMAL_SMOOTHING of the first exit, t < (1 + s) rho
+    near = np.flatnonzero(inv_t[piece] * (1.0 + _NORMAL_SMOOTHING) > inv_rho[piece])
+    t = slack[piece, near] / au[piece, near]
+    rho = float(t.min())
+    n = (1.0 - (t - rho) / (_NORMAL_SMOOTHING * rho)) @ A[piece, near]
+    return (norm / rho if norm > 0.0 else 0.0), n / math.sqrt(float(n @ n))
 
 
 def _raw_weights(gam: np.ndarray, cutoff: np.ndarray | float, power: float) -> np.ndarray:
@@ -563,10 +610,10 @@ def _mean_log(base: np.ndarray, dirs: np.ndarray, weights: np.ndarray) -> np.nda
 
 def _exp_map(base: np.ndarray, kappa: np.ndarray) -> np.ndarray:
     """Unit vector reached from unit ``base`` along the tangent vector ``kappa``."""
-    theta = float(np.sqrt(kappa @ kappa))
+    theta = math.sqrt(float(kappa @ kappa))
     if theta < 1e-15:
         return base
-    return np.cos(theta) * base + (np.sin(theta) / theta) * kappa
+    return math.cos(theta) * base + (math.sin(theta) / theta) * kappa
 
 
 def _rescale_keeping_inward(u: np.ndarray, target: float, normal: np.ndarray) -> np.ndarray:
@@ -710,13 +757,25 @@ def modulate(
     cut: np.ndarray | float = params.cutoff_gamma
     if b_active:
         # inverted obstacle: reference direction toward the centre, inward normal
+        # one more row each, filled in place (np.vstack / np.append cost ~3 us a call)
+        a = active.size
         rb = boundary.center - x  # type: ignore[union-attr]
-        n = np.vstack([n, b_normal])
-        r = np.vstack([r, rb / np.sqrt(rb @ rb)])
-        r_is_n = False
-        g = np.append(g, b_gamma)
-        v_obs = np.vstack([v_obs, np.zeros(dim)])
-        cut = np.append(np.full(active.size, cut), boundary.cutoff_gamma)  # type: ignore[union-attr]
+        n_all = np.empty((a + 1, dim))
+        n_all[:a] = n
+        n_all[a] = b_normal
+        r_all = np.empty((a + 1, dim))
+        r_all[:a] = r
+        r_all[a] = rb / math.sqrt(float(rb @ rb))
+        n, r, r_is_n = n_all, r_all, False
+        g_all = np.empty(a + 1)
+        g_all[:a] = g
+        g_all[a] = b_gamma
+        g = g_all
+        v_all = np.zeros((a + 1, dim))
+        v_all[:a] = v_obs
+        v_obs = v_all
+        cut = np.full(a + 1, cut)
+        cut[a] = boundary.cutoff_gamma  # type: ignore[union-attr]
 
     # eigenvalue offset h = Γ^{-1/ρ} (Huber 2019, Sec. III-B), C1-blended to 0 at Γ_c
     h = 1.0 / g if params.reactivity == 1.0 else g ** (-1.0 / params.reactivity)

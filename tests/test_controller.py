@@ -286,3 +286,20 @@ def test_starworld_mode_bounds_the_field_by_the_reachable_workspace(panda):
     assert np.all(np.isfinite(bounded))
     # near the boundary the field no longer drives the end-effector straight out
     assert bounded @ outward < 0.5 * (free @ outward)
+
+
+def test_inflation_is_reused_only_for_the_same_obstacle_objects(panda):
+    ctrl = Controller(panda, mode="raw")
+    q = panda.q_nominal.copy()
+    goal = np.array([0.5, 0.0, 0.5])
+    still = Sphere([0.5, 0.3, 0.5], 0.05)
+    first = ctrl.step(q, goal, [still], DT).obstacles
+    again = ctrl.step(q, goal, [still], DT).obstacles
+    assert again[0] is first[0]  # same object: its inflation is reused
+    moved = still.moved_to(np.array([0.5, 0.35, 0.5]))
+    after = ctrl.step(q, goal, [moved], DT).obstacles[0]
+    assert after is not first[0]
+    np.testing.assert_allclose(after.center, moved.center)
+    assert after.radius == pytest.approx(moved.radius + ctrl.config.margin_m)
+    ctrl.reset()
+    assert ctrl.step(q, goal, [still], DT).obstacles[0] is not first[0]

@@ -174,6 +174,45 @@ def test_generic_obstacle_path_matches_sphere_fast_path() -> None:
             assert a.inside == b.inside
 
 
+class WrappedProxy:
+    """A star-hull proxy seen only through ``gamma`` / ``normal`` (the generic path)."""
+
+    def __init__(self, proxy) -> None:
+        self._proxy = proxy
+        self.reference_point = proxy.reference_point
+        self.velocity = proxy.velocity
+
+    def gamma(self, points: np.ndarray) -> np.ndarray:
+        return self._proxy.gamma(points)
+
+    def normal(self, points: np.ndarray) -> np.ndarray:
+        return self._proxy.normal(points)
+
+
+def test_star_hull_fast_path_matches_proxy_gamma_and_normal() -> None:
+    from swqp.modulation import _star_hull_gamma_normal  # noqa: PLC0415
+    from swqp.starworld import StarWorld  # noqa: PLC0415
+
+    spheres = [Sphere([0.4, 0.0, 0.3], 0.1), Sphere([0.4, 0.15, 0.3], 0.1)]
+    far = np.array([0.0, 0.0, 1.0])
+    world = StarWorld.build(spheres, robot=far, goal=far)
+    proxy = next(p for p in world.proxies if not p.is_exact)
+    rng = np.random.default_rng(4)
+    points = proxy.reference_point + rng.normal(size=(200, 3)) * 0.2
+    for x in np.vstack([points, proxy.reference_point[None, :]]):
+        g, n = _star_hull_gamma_normal(proxy, x)
+        np.testing.assert_allclose(g, proxy.gamma(x[None, :])[0], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(n, proxy.normal(x[None, :])[0], atol=1e-12)
+    goal = np.array([0.4, 0.5, 0.3])
+    for mode in MODES:
+        p = ModulationParams(combination=mode)
+        for x in points[:50]:
+            a = modulate(x, goal, [proxy], p)
+            b = modulate(x, goal, [WrappedProxy(proxy)], p)
+            np.testing.assert_allclose(a.velocity, b.velocity, atol=1e-12)
+            assert a.inside == b.inside
+
+
 # ---------------------------------------------------------------------- boundary of an obstacle
 unit_dir = st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(
     lambda v: np.linalg.norm(v) > 0.1

@@ -75,10 +75,11 @@ def pair_distances(
     a = p0[idx]
     seg = p1[idx] - a
     r = radii[idx]
-    length2 = np.einsum("ij,ij->i", seg, seg)
-    safe = np.where(length2 > 0.0, length2, 1.0)
     spheres = [j for j, o in enumerate(obstacles) if type(o) is Sphere]
     others = [j for j, o in enumerate(obstacles) if type(o) is not Sphere]
+    if others:
+        length2 = np.einsum("ij,ij->i", seg, seg)
+        safe = np.where(length2 > 0.0, length2, 1.0)
     parts: list[tuple[np.ndarray, ...]] = []
     if spheres:
         centers = np.array([obstacles[j].center for j in spheres])  # (s, 3)
@@ -89,7 +90,9 @@ def pair_distances(
         if ci.size:
             norm = dist[ci, si] + r[ci] + sradii[si]
             n = diff[ci, si] / np.maximum(norm, 1e-12)[:, None]
-            n[norm <= 1e-12] = (1.0, 0.0, 0.0)
+            degenerate = norm <= 1e-12
+            if degenerate.any():  # masked assignment of a tuple costs ~5 us even when empty
+                n[degenerate] = (1.0, 0.0, 0.0)
             parts.append((idx[ci], np.asarray(spheres)[si], dist[ci, si], t[ci, si], n))
     for j in others:
         center, bound = _bounding_ball(obstacles[j])
@@ -113,6 +116,8 @@ def pair_distances(
             )
     if not parts:
         return Pairs(np.zeros(0, int), np.zeros(0, int), np.zeros(0), np.zeros(0), np.zeros((0, 3)))
+    if len(parts) == 1:  # e.g. spheres only: nothing to concatenate
+        return Pairs(*parts[0])
     return Pairs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
 
 
@@ -143,7 +148,7 @@ def distance_rows(
 ) -> DistanceRows:
     r"""Velocity-damper rows of the given pairs (see module docstring).
 
-    With a robot that offers ``capsule_jacobians()`` (the Panda does), all rows
+    With a robot that offers ``capsule_jacobians(capsules)`` (the Panda does), all rows
     come from one batched expression: for witness w on the body with origin o,
     :math:`n^T J_p(w) = n^T J_v - (n \times (w - o))^T J_\omega`.
 
@@ -163,24 +168,30 @@ def distance_rows(
     witness = p0[cap] + pairs.t[:, None] * (p1[cap] - p0[cap])
     batched = getattr(robot, "capsule_jacobians", None)
     if k and callable(batched):
-        origins, jv, jw = batched()
-        arm = witness - origins[cap]
+        # only the bodies of the capsules in the rows: one mj_jacBody each
+        present = np.zeros(int(cap.max()) + 1, dtype=bool)  # np.unique costs ~15 us more
+        present[cap] = True
+        used = np.flatnonzero(present)
+        slot = (np.cumsum(present) - 1)[cap]
+        origins, jv, jw = batched(used)
+        arm = witness - origins[slot]
         lever = np.empty_like(arm)  # n x arm, written out: np.cross costs ~50 us here
         lever[:, 0] = n[:, 1] * arm[:, 2] - n[:, 2] * arm[:, 1]
         lever[:, 1] = n[:, 2] * arm[:, 0] - n[:, 0] * arm[:, 2]
         lever[:, 2] = n[:, 0] * arm[:, 1] - n[:, 1] * arm[:, 0]
-        matrix = np.einsum("kd,kdj->kj", n, jv[cap]) - np.einsum("kd,kdj->kj", lever, jw[cap])
+        matrix = np.einsum("kd,kdj->kj", n, jv[slot]) - np.einsum("kd,kdj->kj", lever, jw[slot])
     else:
         matrix = np.empty((k, robot.nv))
         for row in range(k):
             matrix[row] = n[row] @ robot.point_jacobian(int(cap[row]), witness[row])
-    velocities = np.array([obstacles[j].velocity for j in pairs.obstacle]).reshape(k, 3)
-    for j in _mixed_velocity_sets(obstacles, pairs.obstacle):
-        # a proxy of members with different velocities: each row moves with
-        # the member nearest to its witness point
-        rows = pairs.obstacle == j
-        velocities[rows] = obstacles[j].velocity_at(witness[rows])
-    rhs = -gain_mps * (pairs.distance - safety_m) / influence_m + np.einsum(
-        "kd,kd->k", n, velocities
-    )
+    rhs = -gain_mps * (pairs.distance - safety_m) / influence_m
+    if k:
+        velocities = np.array([obstacles[j].velocity for j in pairs.obstacle.tolist()])
+        for j in _mixed_velocity_sets(obstacles, pairs.obstacle):
+            # a proxy of members with different velocities: each row moves with
+            # the member nearest to its witness point
+            rows = pairs.obstacle == j
+            velocities[rows] = obstacles[j].velocity_at(witness[rows])
+        if velocities.any():  # + n^T v_obs, zero for static sets
+            rhs = rhs + np.einsum("kd,kd->k", n, velocities)
     return DistanceRows(matrix, rhs, pairs.distance, cap, pairs.obstacle)

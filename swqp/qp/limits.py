@@ -44,22 +44,25 @@ def joint_velocity_bounds(
         margin_rad: the position limits are kept this far inside, rad.
         gain: fraction in (0, 1] of the distance to a limit closed per step.
     """
-    room_up = (q_max - margin_rad) - q
-    room_down = q - (q_min + margin_rad)
-    brake_up = np.sqrt(2.0 * a_max * np.maximum(room_up, 0.0))
-    brake_down = np.sqrt(2.0 * a_max * np.maximum(room_down, 0.0))
-    pos_upper = np.minimum(gain * room_up / dt, brake_up)
-    pos_lower = np.maximum(-gain * room_down / dt, -brake_down)
-    # inside the margin band the bound pushes back out, never faster than v_max
-    pos_upper = np.where(room_up < 0.0, np.maximum(gain * room_up / dt, -v_max), pos_upper)
-    pos_lower = np.where(room_down < 0.0, np.minimum(-gain * room_down / dt, v_max), pos_lower)
-
-    hard_lower = np.maximum(pos_lower, -v_max)
-    hard_upper = np.minimum(pos_upper, v_max)
+    # Both sides at once, as speeds toward the limit: row 0 the upper limit, row 1
+    # the lower one negated (negation is exact, so this is the one-sided maths).
+    room = np.empty((2, q.shape[0]))
+    np.subtract(q_max - margin_rad, q, out=room[0])
+    np.subtract(q, q_min + margin_rad, out=room[1])
+    brake = np.sqrt(2.0 * a_max * np.maximum(room, 0.0))
+    closing = gain * room / dt
+    toward = np.minimum(closing, brake)
+    inside = room < 0.0
+    if inside.any():
+        # inside the margin band the bound pushes back out, never faster than v_max
+        toward = np.where(inside, np.maximum(closing, -v_max), toward)
+    hard = np.minimum(toward, v_max)
+    hard_upper = hard[0]
+    hard_lower = -hard[1]
     lower = np.maximum(hard_lower, qdot_prev - a_max * dt)
     upper = np.minimum(hard_upper, qdot_prev + a_max * dt)
     relaxed = lower > upper
-    if np.any(relaxed):
+    if relaxed.any():
         # acceleration gives way: move as close to the previous command as the
         # hard box allows
         nearest = np.clip(qdot_prev, hard_lower, hard_upper)

@@ -10,7 +10,10 @@ written as ``1/2 qdot^T H qdot + c^T qdot`` (constant dropped).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from scipy.linalg.lapack import dgesv as _gesv
 
 from swqp.qp.problem import DistanceRows, Objective
 
@@ -21,10 +24,11 @@ def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
     It is log(R_t R_c^T), the angular velocity that closes the error in 1 s.
     """
     rel = target @ current.T
-    cos = np.clip(0.5 * (np.trace(rel) - 1.0), -1.0, 1.0)
-    angle = float(np.arccos(cos))
+    # scalar math: np.clip / np.arccos on a float cost ~10 us more
+    cos = min(max(0.5 * (float(rel.trace()) - 1.0), -1.0), 1.0)
+    angle = math.acos(cos)
     axis = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
-    sin = np.sin(angle)
+    sin = math.sin(angle)
     if sin > 1e-6:
         return axis * (angle / (2.0 * sin))
     if angle < 1e-3:  # small angle: log ~ vee(R - R^T)/2
@@ -40,7 +44,16 @@ def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
 def null_space_projector(jv: np.ndarray) -> np.ndarray:
     """Damped projector N = I - J^T (J J^T + eps I)^-1 J onto the null space of ``jv`` (3, nv)."""
     nv = jv.shape[1]
-    return np.eye(nv) - jv.T @ np.linalg.solve(jv @ jv.T + 1e-6 * np.eye(3), jv)
+    gram = jv @ jv.T
+    gram.flat[::4] += 1e-6  # + eps I
+    # LAPACK gesv straight from scipy: np.linalg.solve costs ~10 us more per call
+    solved, info = _gesv(gram, jv)[2:]
+    if info != 0:  # pragma: no cover - J J^T + eps I is positive definite
+        solved = np.linalg.solve(gram, jv)
+    out = jv.T @ solved
+    out *= -1.0
+    out.flat[:: nv + 1] += 1.0
+    return out
 
 
 def tracking_objective(
@@ -77,9 +90,13 @@ def tracking_objective(
         g = g + orientation_weight * (jw.T @ omega_des)
     if null is None:
         null = null_space_projector(jv)
-    H = H + posture_weight * (null.T @ null) + damping_weight * np.eye(nv)
-    g = g + posture_weight * posture_gain * (null.T @ null @ (q_nominal - q))
-    return Objective(2.0 * H, -2.0 * g)
+    ntn = null.T @ null
+    H = H + posture_weight * ntn
+    H.flat[:: nv + 1] += damping_weight  # + damping_weight I
+    g = g + posture_weight * posture_gain * (ntn @ (q_nominal - q))
+    H *= 2.0
+    g *= -2.0
+    return Objective(H, g)
 
 
 def body_repulsion(

@@ -85,14 +85,12 @@ class QpProblem:
         Returns:
             (box violation, rad/s; distance-row violation, m/s), both >= 0.
         """
-        box = float(
-            max(
-                0.0,
-                np.max(self.bounds.lower - qdot, initial=0.0),
-                np.max(qdot - self.bounds.upper, initial=0.0),
-            )
+        box = max(
+            0.0,
+            float(np.max(self.bounds.lower - qdot, initial=0.0)),
+            float(np.max(qdot - self.bounds.upper, initial=0.0)),
         )
         if self.distances.count == 0:
             return box, 0.0
         rows = self.distances.matrix @ qdot + slack - self.distances.rhs
-        return box, float(max(0.0, -np.min(rows)))
+        return box, max(0.0, -float(rows.min()))

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg.lapack import dgesv as _gesv
 
 from swqp.errors import SolverError
 from swqp.qp.problem import QpProblem
@@ -89,7 +90,12 @@ class OsqpWorkspace:
             polishing=False,
             warm_starting=True,
             adaptive_rho=True,
-            check_termination=10,
+            # Measured on bench_step rollouts (1-15 spheres): rho updated every
+            # 100 iterations instead of OSQP's time-based default, and the
+            # residuals checked every 5, halve the mean and the p99 iteration
+            # count (e.g. 108 -> 58 and 460 -> 200 at 15 spheres); same tolerances.
+            check_termination=5,
+            adaptive_rho_interval=100,
         )
         self._P_mask = np.tril(np.ones((self.nz, self.nz), dtype=bool))  # transposed triu
         self._setup(capacity)
@@ -117,6 +123,35 @@ class OsqpWorkspace:
         self._solver = self._osqp.OSQP()
         # the structural ones are placeholders: every solve writes the real values
         self._solver.setup(P, self._c, A, self._l, self._u, **self._settings)
+        # The compiled solver behind osqp's Python wrapper: its update / solve skip
+        # the wrapper's per-call bookkeeping (constant lookups, clipping to
+        # OSQP_INFTY, which our +-1e30 bounds already are, derivative caches, and a
+        # namespace rebuilt from the info struct), ~40 us a tick. Wrapper if absent.
+        ext = getattr(self._solver, "_solver", None)
+        needed = ("update_data_vec", "update_data_mat", "solve", "info", "solution")
+        self._ext = ext if all(hasattr(ext, name) for name in needed) else None
+
+    def _update(self, **data: np.ndarray) -> None:
+        """Write new ``Px``, ``Ax``, ``q``, ``l``, ``u`` (any subset) into the workspace."""
+        ext = self._ext
+        if ext is None:
+            self._solver.update(**data)
+            return
+        if "q" in data or "l" in data or "u" in data:
+            ext.update_data_vec(q=data.get("q"), l=data.get("l"), u=data.get("u"))
+        if "Px" in data or "Ax" in data:
+            ext.update_data_mat(P_x=data.get("Px"), P_i=None, A_x=data.get("Ax"), A_i=None)
+
+    def _run(self) -> tuple[str, int, np.ndarray | None, np.ndarray | None]:
+        """Solve from the current warm start: (status text, iterations, x, y)."""
+        ext = self._ext
+        if ext is None:
+            result = self._solver.solve(raise_error=False)
+            return str(result.info.status), int(result.info.iter), result.x, result.y
+        ext.solve()
+        info = ext.info
+        solution = ext.solution
+        return str(info.status), int(info.iter), solution.x, solution.y
 
     def solve(self, problem: QpProblem) -> QpSolution:
         nv, nz = self.nv, self.nz
@@ -139,28 +174,25 @@ class OsqpWorkspace:
         self._l[nz : nz + k] = problem.distances.rhs
         self._l[nz + k :] = -_INF
         self._u[nz:] = _INF
-        self._solver.update(
+        self._update(
             Px=P.T[self._P_mask],
             Ax=A.T[self._A_mask_T],
             q=self._c,
             l=self._l,
             u=self._u,
         )
-        result = self._solver.solve(raise_error=False)
-        iterations = int(result.info.iter)
-        status = str(result.info.status)
+        status, iterations, x, y = self._run()
         if status != "solved" and k > 0:
             self._u[nv] = _INF  # let the distance rows give way, at a price
-            self._solver.update(u=self._u)
-            result = self._solver.solve(raise_error=False)
-            iterations += int(result.info.iter)
-            status = str(result.info.status)
-        ok = status in ("solved", "solved inaccurate") and result.x is not None
-        ok = ok and bool(np.all(np.isfinite(result.x)))
+            self._update(u=self._u)
+            status, more, x, y = self._run()
+            iterations += more
+        ok = status in ("solved", "solved inaccurate") and x is not None and y is not None
+        ok = ok and bool(np.isfinite(x).all())
         if not ok:
             return QpSolution(np.zeros(nv), 0.0, False, status, iterations)
         rows = nz + k
-        x = _polish(P, self._c, A[:rows], self._l[:rows], self._u[:rows], result.x, result.y[:rows])
+        x = _polish(P, self._c, A[:rows], self._l[:rows], self._u[:rows], x, y[:rows])
         return QpSolution(x[:nv].copy(), float(max(x[nv], 0.0)), True, status, iterations)
 
 
@@ -188,33 +220,38 @@ def _polish(
     at_lower = (z - lower) < -y
     at_upper = ((upper - z) < y) & ~at_lower
     n = x.shape[0]
+    minus_c = -c
     for _ in range(max_changes):
         active = at_lower | at_upper
-        A_act = A[active]
-        m = A_act.shape[0]
+        rows = np.flatnonzero(active)
+        A_act = A[rows]
+        m = rows.shape[0]
         kkt = np.zeros((n + m, n + m))
         kkt[:n, :n] = P
         kkt[:n, n:] = A_act.T
         kkt[n:, :n] = A_act
-        rhs = np.concatenate([-c, np.where(at_lower, lower, upper)[active]])
-        try:
-            sol = np.linalg.solve(kkt, rhs)
-        except np.linalg.LinAlgError:
+        # +1 on an active lower bound, -1 on an active upper one
+        sign = at_lower[rows].astype(float) - at_upper[rows]
+        rhs = np.concatenate((minus_c, np.where(sign > 0.0, lower[rows], upper[rows])))
+        # LAPACK gesv straight from scipy: np.linalg.solve costs ~10 us more per call
+        sol, info = _gesv(kkt, rhs)[2:]
+        if info != 0:
             sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
-        if not np.all(np.isfinite(sol)):
+        if not np.isfinite(sol).all():
             return x
         xp = sol[:n]
-        mult = np.zeros(A.shape[0])
-        mult[active] = sol[n:]
-        wrong = np.where(at_lower, mult, 0.0) + np.where(at_upper, -mult, 0.0)  # > 0 is wrong
+        wrong = sign * sol[n:]  # a multiplier of the wrong sign is > 0
         zp = A @ xp
         scale = 1e-9 * (1.0 + np.abs(zp))
-        viol_low = np.where(active, 0.0, lower - zp - scale)
-        viol_up = np.where(active, 0.0, zp - upper - scale)
-        worst_sign = int(np.argmax(wrong))
-        if wrong[worst_sign] > 1e-9:
-            at_lower[worst_sign] = at_upper[worst_sign] = False
-            continue
+        viol_low = lower - zp - scale
+        viol_low[rows] = 0.0
+        viol_up = zp - upper - scale
+        viol_up[rows] = 0.0
+        if m:
+            worst = int(np.argmax(wrong))
+            if wrong[worst] > 1e-9:
+                at_lower[rows[worst]] = at_upper[rows[worst]] = False
+                continue
         i_low, i_up = int(np.argmax(viol_low)), int(np.argmax(viol_up))
         if viol_low[i_low] <= 0.0 and viol_up[i_up] <= 0.0:
             return xp

@@ -283,31 +283,41 @@ class Panda:
         """(3,) the shoulder (joint 2 axis at (0, 0, 0.333) m): centre of the reach ball."""
         return np.array([0.0, 0.0, 0.333])
 
-    def capsule_jacobians(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Jacobians of every capsule's body at its origin, for batched point Jacobians.
+    def capsule_jacobians(
+        self, capsules: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Jacobians of capsule bodies at their origins, for batched point Jacobians.
+
+        Args:
+            capsules: (c',) capsule indices to evaluate, in the order wanted;
+                ``None`` = every capsule (c' = c). Asking only for the capsules of
+                the active distance rows saves one ``mj_jacBody`` per other body.
 
         Returns:
-            origins (c, 3), m; jv (c, 3, nv) linear and jw (c, 3, nv) angular
-            Jacobians, world frame. The Jacobian of a world point w fixed to
-            capsule i's body is ``jv[i] - skew(w - origins[i]) @ jw[i]``. New arrays.
+            origins (c', 3), m; jv (c', 3, nv) linear and jw (c', 3, nv) angular
+            Jacobians, world frame. The Jacobian of a world point w fixed to the
+            body of the i-th requested capsule is ``jv[i] - skew(w - origins[i]) @
+            jw[i]``. New arrays.
         """
-        n_caps = len(self.capsules)
+        bodies = self._cap_body if capsules is None else self._cap_body[capsules]
+        n_caps = bodies.shape[0]
         jv = np.empty((n_caps, 3, self.nv))
         jw = np.empty((n_caps, 3, self.nv))
-        origins = np.empty((n_caps, 3))
+        direct = self.model.nv == self.nv  # MuJoCo may write straight into jv[i], jw[i]
         done: dict[int, int] = {}
-        for i in range(n_caps):
-            body = int(self._cap_body[i])
-            if body in done:
-                j = done[body]
-                jv[i], jw[i], origins[i] = jv[j], jw[j], origins[j]
+        for i, body in enumerate(bodies.tolist()):
+            j = done.get(body)
+            if j is not None:
+                jv[i], jw[i] = jv[j], jw[j]
                 continue
-            mujoco.mj_jacBody(self.model, self._data, self._jacp, self._jacr, body)
-            jv[i] = self._jacp[:, : self.nv]
-            jw[i] = self._jacr[:, : self.nv]
-            origins[i] = self._data.xpos[body]
+            if direct:
+                mujoco.mj_jacBody(self.model, self._data, jv[i], jw[i], body)
+            else:
+                mujoco.mj_jacBody(self.model, self._data, self._jacp, self._jacr, body)
+                jv[i] = self._jacp[:, : self.nv]
+                jw[i] = self._jacr[:, : self.nv]
             done[body] = i
-        return origins, jv, jw
+        return self._data.xpos[bodies], jv, jw
 
     def __repr__(self) -> str:
         return f"Panda(xml_path={str(self.xml_path)!r}, capsules={len(self.capsules)})"
