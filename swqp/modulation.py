@@ -63,7 +63,7 @@ import numpy as np
 from swqp._validation import as_points, as_positive, as_rotation, as_vector
 from swqp.errors import InvalidInputError
 from swqp.geometry.sphere import Sphere
-from swqp.starworld.hull import _NORMAL_SMOOTHING, Proxy
+from swqp.starworld.hull import Proxy
 
 #: Lower bound on n.r used in M. A star-shaped set seen from its reference point has
 #: n.r > 0; clipping keeps M bounded on very flat shapes and never changes n.(M v).
@@ -452,7 +452,7 @@ class _Obstacles:
             for j, i in enumerate(generic):
                 ob = obstacles[i]
                 if type(ob) is Proxy and ob.obstacle is None:
-                    gam_generic[j], self._normal[i] = _star_hull_gamma_normal(ob, x)
+                    gam_generic[j], self._normal[i] = ob.gamma_normal_at(x)
                     self.ref[i] = ob.reference_point
                     self.vel[i] = ob.velocity
                     continue
@@ -529,40 +529,6 @@ class _Obstacles:
         if nv is None:
             nv = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
         return nv if np.isfinite(nv).all() else np.zeros_like(nv)
-
-
-def _star_hull_gamma_normal(proxy: Proxy, x: np.ndarray) -> tuple[float, np.ndarray]:
-    r"""Γ and the smoothed outward normal of a star-hull proxy at one point, in one ray cast.
-
-    The same maths as :meth:`Proxy.gamma` and :meth:`Proxy.normal` (the ray from
-    :math:`x_r` through x exits at :math:`\rho = \max_i \min_{j: a_{ij} u > 0}
-    s_{ij} / a_{ij} u`, :math:`\Gamma = \|x - x_r\| / \rho`), sharing the ray cast
-    and skipping the batch bookkeeping: the modulation asks both at one point.
-    """
-    A, b = proxy.pieces  # type: ignore[misc]
-    slack = getattr(proxy, "_slack", None)
-    if slack is None:
-        slack = b - A @ proxy.reference_point
-    rel = x - proxy.reference_point
-    norm = math.sqrt(float(rel @ rel))
-    if norm > 0.0:
-        u = rel / norm
-    else:
-        u = np.zeros_like(x)
-        u[0] = 1.0
-    au = A @ u  # (P, F)
-    # a.u / s is 1/t per face: the piece exited last has the smallest largest 1/t
-    inv_t = au / slack
-    inv_rho = inv_t.max(axis=1)
-    piece = int(inv_rho.argmin())
-    if not float(inv_rho[piece]) > 1e-12:  # ray never exits (degenerate): general path
-        return float(proxy.gamma(x[None, :])[0]), proxy.normal(x[None, :])[0]
-    # faces exited within _NORMAL_SMOOTHING of the first exit, t < (1 + s) rho
-    near = np.flatnonzero(inv_t[piece] * (1.0 + _NORMAL_SMOOTHING) > inv_rho[piece])
-    t = slack[piece, near] / au[piece, near]
-    rho = float(t.min())
-    n = (1.0 - (t - rho) / (_NORMAL_SMOOTHING * rho)) @ A[piece, near]
-    return (norm / rho if norm > 0.0 else 0.0), n / math.sqrt(float(n @ n))
 
 
 def _raw_weights(gam: np.ndarray, cutoff: np.ndarray | float, power: float) -> np.ndarray:

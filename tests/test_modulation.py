@@ -190,7 +190,6 @@ class WrappedProxy:
 
 
 def test_star_hull_fast_path_matches_proxy_gamma_and_normal() -> None:
-    from swqp.modulation import _star_hull_gamma_normal  # noqa: PLC0415
     from swqp.starworld import StarWorld  # noqa: PLC0415
 
     spheres = [Sphere([0.4, 0.0, 0.3], 0.1), Sphere([0.4, 0.15, 0.3], 0.1)]
@@ -200,7 +199,7 @@ def test_star_hull_fast_path_matches_proxy_gamma_and_normal() -> None:
     rng = np.random.default_rng(4)
     points = proxy.reference_point + rng.normal(size=(200, 3)) * 0.2
     for x in np.vstack([points, proxy.reference_point[None, :]]):
-        g, n = _star_hull_gamma_normal(proxy, x)
+        g, n = proxy.gamma_normal_at(x)
         np.testing.assert_allclose(g, proxy.gamma(x[None, :])[0], rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(n, proxy.normal(x[None, :])[0], atol=1e-12)
     goal = np.array([0.4, 0.5, 0.3])

@@ -302,6 +302,40 @@ class Proxy:
         n = np.einsum("mf,mfn->mn", w, self._A[piece])
         return n / np.linalg.norm(n, axis=1, keepdims=True)
 
+    def gamma_normal_at(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        r"""Γ and the smoothed outward normal at one point (n,), in one ray cast.
+
+        The same maths as :meth:`gamma` and :meth:`normal` (the ray from
+        :math:`x_r` through x exits at :math:`\rho = \max_i \min_{j: a_{ij} u > 0}
+        s_{ij} / a_{ij} u`, :math:`\Gamma = \|x - x_r\| / \rho`), sharing the ray cast
+        and skipping the batch bookkeeping: the modulation asks both at one point.
+        An exact proxy answers through its obstacle.
+        """
+        if self.obstacle is not None:
+            return float(self.gamma(x[None, :])[0]), self.normal(x[None, :])[0]
+        A = self._A
+        slack = self._slack
+        rel = x - self.reference_point
+        norm = math.sqrt(float(rel @ rel))
+        if norm > 0.0:
+            u = rel / norm
+        else:
+            u = np.zeros_like(x)
+            u[0] = 1.0
+        au = A @ u  # (P, F)
+        # a.u / s is 1/t per face: the piece exited last has the smallest largest 1/t
+        inv_t = au / slack
+        inv_rho = inv_t.max(axis=1)
+        piece = int(inv_rho.argmin())
+        if not float(inv_rho[piece]) > 1e-12:  # ray never exits (degenerate): general path
+            return float(self.gamma(x[None, :])[0]), self.normal(x[None, :])[0]
+        # faces exited within _NORMAL_SMOOTHING of the first exit, t < (1 + s) rho
+        near = np.flatnonzero(inv_t[piece] * (1.0 + _NORMAL_SMOOTHING) > inv_rho[piece])
+        t = slack[piece, near] / au[piece, near]
+        rho = float(t.min())
+        n = (1.0 - (t - rho) / (_NORMAL_SMOOTHING * rho)) @ A[piece, near]
+        return (norm / rho if norm > 0.0 else 0.0), n / math.sqrt(float(n @ n))
+
     def velocity_at(self, points: np.ndarray) -> np.ndarray:
         """(m, n) velocity of the member piece nearest to each point, m/s."""
         p = self._points(points)
