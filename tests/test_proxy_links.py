@@ -37,9 +37,12 @@ def test_default_starworld_rows_are_link_to_proxy_distances() -> None:
     p0, p1 = robot.capsule_segments()
     mov = robot.capsule_movable
     to_proxy = proxy.segment_distance(p0[mov], p1[mov]).distance - robot.capsule_radii[mov]
-    to_members = np.min(
-        [o.inflated(M).segment_distance(p0[mov], p1[mov]).distance for o in obstacles], axis=0
-    ) - robot.capsule_radii[mov]
+    to_members = (
+        np.min(
+            [o.inflated(M).segment_distance(p0[mov], p1[mov]).distance for o in obstacles], axis=0
+        )
+        - robot.capsule_radii[mov]
+    )
     assert np.isclose(cmd.min_distance, float(np.min(to_proxy)), atol=1e-9)
     # the proxy contains its members: the rows are at least as conservative
     assert np.all(to_proxy <= to_members + 1e-9)
