@@ -68,3 +68,32 @@ def test_rows_of_a_proxy_with_mixed_velocities_use_the_nearest_member() -> None:
     # the mean velocity of the proxy would be a different (wrong) bound
     mean = -gain * (pairs.distance - safety) / influence + pairs.normal @ proxy.velocity
     assert not np.allclose(rows.rhs, mean)
+
+
+def test_proxy_segment_distance_is_tight() -> None:
+    """The cutting-plane minimum is a lower bound (conservative) and also tight."""
+    from test_starworld_scenes import random_scene  # noqa: PLC0415
+
+    checked = 0
+    for seed in range(12):
+        dim = 2 + seed % 2
+        obstacles, robot, goal = random_scene(seed, dim, 5)
+        world = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M)
+        rng = np.random.default_rng(seed)
+        p0 = rng.uniform(-1.2, 1.2, size=(8, dim))
+        p1 = p0 + rng.normal(scale=0.4, size=(8, dim))
+        t = np.linspace(0.0, 1.0, 4001)
+        seg = p0[:, None, :] + t[None, :, None] * (p1 - p0)[:, None, :]
+        for proxy in world.proxies:
+            if proxy.obstacle is not None:
+                continue
+            res = proxy.segment_distance(p0, p1)
+            # the piecewise-linear function the proxy bounds its distance by
+            A, b = proxy.pieces
+            f = np.max(np.einsum("pfn,mkn->pmkf", A, seg) - b[:, None, None, :], axis=3)
+            dense = f.min(axis=(0, 2))
+            length = np.linalg.norm(p1 - p0, axis=1)
+            assert np.all(res.distance <= dense + 1e-9)
+            assert np.all(res.distance >= dense - length / 4000 - 1e-9)
+            checked += 1
+    assert checked > 0

@@ -43,7 +43,10 @@ import numpy as np
 from swqp.geometry.base import Obstacle, SegmentDistance
 from swqp.starworld.directions import DirectionSet
 
-_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+#: largest gap between a segment distance and its certified lower bound, m
+_SEGMENT_GAP_M = 1e-10
+#: cutting-plane steps of segment_distance (each adds an envelope face; ~3-8 needed)
+_MAX_CUTS = 40
 #: faces within this fraction of the exit distance take part in the smoothed normal
 _NORMAL_SMOOTHING = 0.03
 
@@ -347,11 +350,15 @@ class Proxy:
     def segment_distance(self, p0: np.ndarray, p1: np.ndarray) -> SegmentDistance:
         """Conservative signed distance from m segments [p0, p1] (m, n) to the proxy.
 
-        Per piece, the convex piecewise-linear ``t -> max_j (a_j.p(t) - b_j)`` is
-        minimised over [0, 1] by golden-section search; the value is lowered by the
-        bracket width times the segment length (its Lipschitz constant), so it is
-        never larger than the true distance. Normal: the active face, which is the
-        gradient of that bound (moving along it increases it at unit rate).
+        Per piece, ``f(t) = max_j (a_j.p(t) - b_j)`` (a lower bound of the signed
+        distance to the piece, exact inside it) is convex and piecewise linear in t,
+        so its minimum over [0, 1] is found by cutting planes: with the bracket
+        [lo, hi] holding the minimiser (f' < 0 at lo, > 0 at hi), the tangents (the
+        active faces) at lo and hi cross at a point whose height is a lower bound of
+        min f; f is evaluated there and that point replaces lo or hi. Each step adds
+        a face of the envelope, so it ends after a few steps with bound == value
+        (tolerance :data:`_SEGMENT_GAP_M`); the reported value is the bound, hence
+        never larger than the true distance. Normal: the face active at the result.
         """
         a = self._points(p0)
         bb = self._points(p1)
@@ -362,38 +369,50 @@ class Proxy:
         alpha = np.einsum("pfn,mn->pmf", self._A, a) - self._b[:, None, :]  # (P, m, F)
         beta = np.einsum("pfn,mn->pmf", self._A, seg)
 
-        def f(t: np.ndarray) -> np.ndarray:
-            return np.max(alpha + beta * t[..., None], axis=2)
+        def at(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            """f(t), f'(t) (slope of the active face) and that face, per (piece, segment)."""
+            face = np.argmax(alpha + beta * t[..., None], axis=2)[..., None]
+            a_f = np.take_along_axis(alpha, face, axis=2)[..., 0]
+            b_f = np.take_along_axis(beta, face, axis=2)[..., 0]
+            return a_f + b_f * t, b_f, face[..., 0]
 
         shape = alpha.shape[:2]
-        lo = np.zeros(shape)
-        hi = np.ones(shape)
-        x1 = hi - _GOLDEN * (hi - lo)
-        x2 = lo + _GOLDEN * (hi - lo)
-        f1, f2 = f(x1), f(x2)
-        for _ in range(32):
-            left = f1 < f2
-            hi = np.where(left, x2, hi)
-            lo = np.where(left, lo, x1)
-            keep = np.where(left, x1, x2)
-            f_keep = np.where(left, f1, f2)
-            new = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
-            f_new = f(new)
-            x1 = np.where(left, new, keep)
-            f1 = np.where(left, f_new, f_keep)
-            x2 = np.where(left, keep, new)
-            f2 = np.where(left, f_keep, f_new)
-        length = np.linalg.norm(seg, axis=1)[None, :]
-        cand_t = np.stack([np.zeros(shape), 0.5 * (lo + hi), np.ones(shape)], axis=2)
-        cand_f = np.stack(
-            [f(cand_t[..., 0]), f(cand_t[..., 1]) - (hi - lo) * length, f(cand_t[..., 2])], axis=2
-        )
-        best = np.argmin(cand_f, axis=2)
-        value = np.take_along_axis(cand_f, best[..., None], axis=2)[..., 0]  # (P, m)
-        t = np.take_along_axis(cand_t, best[..., None], axis=2)[..., 0]
+        lo, hi = np.zeros(shape), np.ones(shape)
+        f_lo, s_lo, face_lo = at(lo)
+        f_hi, s_hi, face_hi = at(hi)
+        at_start = s_lo >= 0.0  # increasing from t = 0: the minimum is there
+        at_end = ~at_start & (s_hi <= 0.0)
+        inner = ~(at_start | at_end)
+        value = np.where(at_start, f_lo, f_hi)
+        t = np.where(at_start, 0.0, 1.0)
+        face = np.where(at_start, face_lo, face_hi)
+        if inner.any():
+            lo, hi = lo[inner], hi[inner]
+            f_lo, s_lo, f_hi, s_hi = f_lo[inner], s_lo[inner], f_hi[inner], s_hi[inner]
+            alpha, beta = alpha[inner][None], beta[inner][None]
+            for _ in range(_MAX_CUTS):
+                # tangents f_lo + s_lo (t - lo) and f_hi + s_hi (t - hi) cross at tc
+                tc = (f_hi - f_lo + s_lo * lo - s_hi * hi) / (s_lo - s_hi)
+                tc = np.minimum(np.maximum(tc, lo), hi)
+                bound = f_lo + s_lo * (tc - lo)
+                f_c, s_c, _ = at(tc[None])
+                f_c, s_c = f_c[0], s_c[0]
+                if np.all(f_c - bound <= _SEGMENT_GAP_M):
+                    break
+                left = s_c < 0.0  # the minimiser lies right of tc
+                lo = np.where(left, tc, lo)
+                f_lo = np.where(left, f_c, f_lo)
+                s_lo = np.where(left, s_c, s_lo)
+                hi = np.where(left, hi, tc)
+                f_hi = np.where(left, f_hi, f_c)
+                s_hi = np.where(left, s_hi, s_c)
+            # the last cut, from the final bracket: a lower bound of min f
+            tc = (f_hi - f_lo + s_lo * lo - s_hi * hi) / (s_lo - s_hi)
+            tc = np.minimum(np.maximum(tc, lo), hi)
+            value[inner] = f_lo + s_lo * (tc - lo)
+            t[inner] = tc
+            face[inner] = at(tc[None])[2][0]
         piece = np.argmin(value, axis=0)
         cols = np.arange(a.shape[0])
-        t_best = t[piece, cols]
-        face = np.argmax(alpha[piece, cols] + beta[piece, cols] * t_best[:, None], axis=1)
-        normal = self._A[piece, face]
-        return SegmentDistance(value[piece, cols], t_best, normal.copy())
+        normal = self._A[piece, face[piece, cols]]
+        return SegmentDistance(value[piece, cols], t[piece, cols], normal.copy())
