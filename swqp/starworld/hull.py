@@ -371,10 +371,13 @@ class Proxy:
 
         def at(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             """f(t), f'(t) (slope of the active face) and that face, per (piece, segment)."""
-            face = np.argmax(alpha + beta * t[..., None], axis=2)[..., None]
-            a_f = np.take_along_axis(alpha, face, axis=2)[..., 0]
-            b_f = np.take_along_axis(beta, face, axis=2)[..., 0]
-            return a_f + b_f * t, b_f, face[..., 0]
+            face = np.argmax(alpha + beta * t[..., None], axis=2)
+            rows = np.arange(face.size)
+            flat = face.ravel()
+            n_f = alpha.shape[2]
+            a_f = alpha.reshape(-1, n_f)[rows, flat].reshape(face.shape)
+            b_f = beta.reshape(-1, n_f)[rows, flat].reshape(face.shape)
+            return a_f + b_f * t, b_f, face
 
         shape = alpha.shape[:2]
         lo, hi = np.zeros(shape), np.ones(shape)
