@@ -295,7 +295,8 @@ class Controller:
         safety = cfg.link_clearance_m - cfg.margin_m
         # proxies contain their inflated members, so either choice keeps the
         # links link_clearance_m from the real obstacles
-        link_sets = sets if cfg.link_constraints == "proxies" else tuple(inflated)
+        # (an exact proxy is handed over as its obstacle: same set, closed forms)
+        link_sets = modulated if cfg.link_constraints == "proxies" else tuple(inflated)
         if cfg.link_constraints == "proxies" and world is not None:
             # gap-aware proxies hold their members with the inflation reduced by
             # up to world.shrink: the links must stay that much farther out
