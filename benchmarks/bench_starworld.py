@@ -127,6 +127,13 @@ def main() -> None:
     parser.add_argument("--scenarios", nargs="*", default=[], help="e.g. wall corridor moderate")
     parser.add_argument("--sim-seconds", type=float, default=20.0, help="simulated s per scenario")
     parser.add_argument("--cpu", action="store_true", help="time with time.process_time")
+    parser.add_argument(
+        "--min-of",
+        type=int,
+        default=1,
+        help="build every scene this many times and keep its fastest time (filters "
+        "scheduler noise; the default 1 times every scene once)",
+    )
     args = parser.parse_args()
     if args.cpu:
         _CLOCK[0] = time.process_time
@@ -149,10 +156,11 @@ def main() -> None:
                 obstacles, robot, goal = scenes[k]
                 _raw_pass(obstacles, np.vstack([robot, goal]))
 
-            t_build = _time(build, args.repeats)
-            t_raw = _time(raw, args.repeats)
+            t_build = np.min([_time(build, args.repeats) for _ in range(args.min_of)], axis=0)
+            t_raw = np.min([_time(raw, args.repeats) for _ in range(args.min_of)], axis=0)
             fallbacks = sum(
-                w.status != "ok" and not w.status.startswith("gap-aware") for w in worlds
+                w.status != "ok" and not w.status.startswith("gap-aware")
+                for w in worlds[: args.repeats]  # the first pass (later ones repeat it)
             )
             med, p99, base = np.median(t_build), np.percentile(t_build, 99), np.median(t_raw)
             print(
