@@ -81,7 +81,10 @@ class ControllerConfig:
             turn the circumvention side of every cluster (reverse it, then quarter
             turns about the robot-goal axis if stagnation persists, at most once per
             two ``stagnation_time_s``); the status still reports ``"stagnation"`` and
-            the command's flags hold ``"sides_turned"`` on the tick of a turn.
+            the command's flags hold ``"sides_turned"`` on the tick of a turn. The
+            first stagnation also moves the link rows from the proxies to the
+            inflated obstacles until :meth:`Controller.reset` (a link resting on a
+            proxy may then use the gap the reshaping filled).
     """
 
     margin_m: float = 0.10

@@ -186,6 +186,7 @@ class Controller:
         self._since_reshape = np.inf
         self._turns = 0
         self._since_turn = np.inf
+        self._links_on_members = False
         if self._updater is not None:
             self._updater.reset()
         if self._apf is not None:
@@ -296,8 +297,9 @@ class Controller:
         # proxies contain their inflated members, so either choice keeps the
         # links link_clearance_m from the real obstacles
         # (an exact proxy is handed over as its obstacle: same set, closed forms)
-        link_sets = modulated if cfg.link_constraints == "proxies" else tuple(inflated)
-        if cfg.link_constraints == "proxies" and world is not None:
+        on_proxies = cfg.link_constraints == "proxies" and not self._links_on_members
+        link_sets = modulated if on_proxies else tuple(inflated)
+        if on_proxies and world is not None:
             # gap-aware proxies hold their members with the inflation reduced by
             # up to world.shrink: the links must stay that much farther out
             safety += float(np.max(getattr(world, "shrink", 0.0), initial=0.0))
@@ -444,12 +446,17 @@ class Controller:
         """Deadlock recovery: go around the clusters on another side.
 
         At the first stagnation, then at most once per two stagnation windows (the
-        way around the other side may lead away from the goal for a while).
+        way around the other side may lead away from the goal for a while). The
+        first stagnation also moves the link rows from the proxies to the inflated
+        obstacles for the rest of the motion (until :meth:`reset`): a link resting
+        on a proxy may then slide into the gap the reshaping filled, still
+        ``link_clearance_m`` from every real obstacle.
         Returns True when sides were turned.
         """
         cfg = self.config
         if self._updater is None or not cfg.stagnation_recovery:
             return False
+        self._links_on_members = True
         if self._since_turn < 2.0 * cfg.stagnation_time_s:
             return False
         if not self._updater.turn_sides(axis, _TURNS[self._turns % len(_TURNS)]):

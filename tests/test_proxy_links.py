@@ -97,3 +97,35 @@ def test_proxy_segment_distance_is_tight() -> None:
             assert np.all(res.distance >= dense - length / 4000 - 1e-9)
             checked += 1
     assert checked > 0
+
+
+def test_stagnation_moves_the_link_rows_to_the_members() -> None:
+    """Held still, the arm stagnates; from then on its rows are against the real members."""
+    robot, q, x, obstacles = _arm_and_cluster((0.0, 0.0, 0.0))
+    ctrl = swqp.Controller(
+        robot, mode="starworld", config=swqp.ControllerConfig(stagnation_time_s=0.3)
+    )
+    goal = x + np.array([0.0, 0.4, 0.0])
+    p0, p1 = robot.capsule_segments()
+    mov = robot.capsule_movable
+    radii = robot.capsule_radii[mov]
+    to_members = min(
+        float(np.min(o.inflated(M).segment_distance(p0[mov], p1[mov]).distance - radii))
+        for o in obstacles
+    )
+    before, after = [], []
+    for k in range(60):
+        cmd = ctrl.step(q, goal, obstacles, 0.01)  # q is never integrated
+        (before if k < 29 else after).append(cmd.min_distance)
+    (proxy,) = cmd.world.proxies
+    to_proxy = float(np.min(proxy.segment_distance(p0[mov], p1[mov]).distance - radii))
+    assert to_proxy < to_members - 1e-4, "the scene must tell the two apart"
+    assert np.allclose(before, to_proxy, rtol=0.0, atol=1e-7)
+    assert np.allclose(after[-20:], to_members, rtol=0.0, atol=1e-7)
+    off = swqp.Controller(
+        robot,
+        mode="starworld",
+        config=swqp.ControllerConfig(stagnation_time_s=0.3, stagnation_recovery=False),
+    )
+    last = [off.step(q, goal, obstacles, 0.01).min_distance for _ in range(60)]
+    assert np.allclose(last, to_proxy, rtol=0.0, atol=1e-7), "without recovery: proxies"
