@@ -267,11 +267,11 @@ class StarWorldUpdater:
         """
         turned: dict[frozenset[int], KernelMemory] = {}
         count = 0
+        u = as_vector(axis, "axis")
+        u = u / max(float(np.linalg.norm(u)), 1e-12)
         for key, mem in self._memory.items():
             side = np.asarray(mem.side, dtype=float)
             if side.shape[0] == 3 and float(side @ side) > 0.0:
-                u = as_vector(axis, "axis", 3)
-                u = u / max(float(np.linalg.norm(u)), 1e-12)
                 side = side - u * float(side @ u)
                 side = np.cos(angle_rad) * side + np.sin(angle_rad) * np.cross(u, side)
                 count += 1
@@ -1080,7 +1080,6 @@ class _Builder:
         frame: tuple[np.ndarray, np.ndarray],
     ) -> np.ndarray:
         """Unit side of the robot-goal axis the kernel goes to (paper, Sec. V)."""
-        p = self.params
         t = self.table
         origin, axis = frame
         perps = self._perpendiculars(axis)
@@ -1098,8 +1097,17 @@ class _Builder:
             gen = members[~sph]
             h_side[~sph] = t.support_many(gen, np.broadcast_to(perps, (gen.size,) + perps.shape))
         extent = np.max(h_side - t.shrink[members][:, None], axis=0) - perps @ foot
-        if p.preferred_side is not None:
-            extent = extent + 1e-6 * (perps @ np.asarray(p.preferred_side, dtype=float))
+        return self._best_side(perps, extent)
+
+    def _best_side(self, perps: np.ndarray, extent: np.ndarray) -> np.ndarray:
+        """The side of ``perps`` with the largest reach ``extent``, biased by the tool.
+
+        Score ``reach(s) - s . tool`` (:meth:`StarWorld.build`), then the
+        ``preferred_side`` tie-break and a deterministic one (the first side).
+        """
+        pref = self.params.preferred_side
+        if pref is not None:
+            extent = extent + 1e-6 * (perps @ np.asarray(pref, dtype=float))
         if self.tool is not None:
             extent = extent - perps @ self.tool
         return perps[int(np.argmax(extent - 1e-9 * np.arange(perps.shape[0])))]
@@ -1356,12 +1364,7 @@ class _Builder:
         foot = origin + axis * float((centroid - origin) @ axis)
         h_side = centers @ perps.T + radius[:, None]
         extent = np.maximum.reduce(h_side - shrink[:, None], axis=0) - perps @ foot
-        pref = self.params.preferred_side
-        if pref is not None:
-            extent = extent + 1e-6 * (perps @ np.asarray(pref, dtype=float))
-        if self.tool is not None:
-            extent = extent - perps @ self.tool
-        return perps[int(np.argmax(extent - 1e-9 * np.arange(perps.shape[0])))]
+        return self._best_side(perps, extent)
 
     def _segment_length(self) -> float:
         """|goal - end effector|, m (one robot-goal segment per build)."""
