@@ -17,6 +17,7 @@ from test_starworld_scenes import (
 import swqp
 from swqp.modulation import ModulationParams, modulate
 from swqp.starworld import StarWorld, StarWorldUpdater, shadow_clearance
+from swqp.starworld.cache import CachedProxy, ProxyCache
 from swqp.starworld.directions import direction_set
 from swqp.starworld.scene import ObstacleTable
 
@@ -442,3 +443,28 @@ def test_witness_search_finds_thin_intersections_and_never_a_false_one(seed: int
     assert _common_point(A, b, start)
     b_gap = np.concatenate([np.ones(6), 1.0 + cube @ (rot @ np.array([2.001, 0.3, -0.2]))])
     assert not _common_point(A, b_gap, start)
+
+
+def test_cache_keeps_a_cluster_with_and_without_reduced_inflation() -> None:
+    """A cluster looked up with two inflations in one build keeps both entries.
+
+    A build that splits a cluster with reduced inflation tries the merged cluster again
+    with the reduced values (seen in the ``wall`` scenario with the arm pressed on the
+    stack): one entry per inflation, so neither search is repeated on the next tick.
+    """
+    obstacles, goal = _cluster_scene()
+    robot = np.array([[-0.2, 0.0, 0.4]])
+    world = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M)
+    proxy = next(p for p in world.proxies if not p.is_exact)
+    cluster = frozenset(proxy.members)
+    keys = tuple(("k", m) for m in sorted(cluster))
+    cache = ProxyCache()
+    full = tuple(0.0 for _ in cluster)
+    reduced = tuple(0.05 for _ in cluster)
+    cache.store(cluster, False, CachedProxy(keys, full, proxy, None))
+    cache.store(cluster, False, CachedProxy(keys, reduced, proxy, None))
+    cache.advance()
+    assert cache.lookup(cluster, False, keys, full).shrink == full
+    assert cache.lookup(cluster, False, keys, reduced).shrink == reduced
+    assert cache.lookup(cluster, False, keys, tuple(0.01 for _ in cluster)) is None
+    assert cache.lookup(cluster, True, keys, full) is None

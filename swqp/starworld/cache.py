@@ -71,8 +71,10 @@ class ProxyCache:
 
     def __init__(self, failure_tolerance_m: float = 1e-3) -> None:
         self.failure_tolerance_m = float(failure_tolerance_m)
-        self._entries: dict[tuple[frozenset[int], bool], CachedProxy] = {}
-        self._next: dict[tuple[frozenset[int], bool], CachedProxy] = {}
+        # keyed by cluster, restriction and the members' inflation reductions: a build
+        # that splits a cluster with reduced inflation and merges it again looks up both
+        self._entries: dict[tuple[frozenset[int], bool, tuple], CachedProxy] = {}
+        self._next: dict[tuple[frozenset[int], bool, tuple], CachedProxy] = {}
         self._pairs: dict[tuple[int, int], tuple[Proxy, Proxy, bool]] = {}
         self._next_pairs: dict[tuple[int, int], tuple[Proxy, Proxy, bool]] = {}
         self.hits = 0
@@ -94,14 +96,14 @@ class ProxyCache:
         self, cluster: frozenset[int], restricted: bool, keys: tuple[object, ...], shrink: tuple
     ) -> CachedProxy | None:
         """The previous entry of ``cluster`` if its members are the same values, else ``None``."""
-        entry = self._entries.get((cluster, restricted))
-        if entry is None or None in keys or entry.keys != keys or entry.shrink != shrink:
+        entry = self._entries.get((cluster, restricted, shrink))
+        if entry is None or None in keys or entry.keys != keys:
             return None
         return entry
 
     def store(self, cluster: frozenset[int], restricted: bool, entry: CachedProxy) -> None:
         """Keep ``entry`` for the next build."""
-        self._next[(cluster, restricted)] = entry
+        self._next[(cluster, restricted, entry.shrink)] = entry
 
     def pair(self, pa: Proxy, pb: Proxy) -> bool | None:
         """The stored intersection result of two proxy objects, or ``None``."""
