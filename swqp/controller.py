@@ -103,6 +103,13 @@ class Command:
 
 @dataclass
 class _Stagnation:
+    """No progress toward the goal: the distance fell by less than ``progress_m`` in the window.
+
+    ``history`` holds the (time, distance) samples of the window that are larger
+    than every later one (a monotonic queue), so its first entry is the window's
+    largest distance without a scan of the window per tick.
+    """
+
     window_s: float
     progress_m: float
     history: deque = field(default_factory=deque)
@@ -110,13 +117,15 @@ class _Stagnation:
 
     def update(self, distance: float, dt: float) -> bool:
         self.clock += dt
-        self.history.append((self.clock, distance))
-        while self.history and self.clock - self.history[0][0] > self.window_s:
-            self.history.popleft()
+        history = self.history
+        while history and history[-1][1] <= distance:
+            history.pop()
+        history.append((self.clock, distance))
+        while self.clock - history[0][0] > self.window_s:
+            history.popleft()
         if self.clock < self.window_s:
             return False
-        best_before = max(d for _, d in self.history)
-        return best_before - distance < self.progress_m
+        return history[0][1] - distance < self.progress_m
 
 
 class Controller:
@@ -183,6 +192,8 @@ class Controller:
         self._world = None
         self._last_problem: QpProblem | None = None
         self._inflation: dict[int, tuple[Obstacle, Obstacle]] = {}
+        # ids, the objects, centres and radii of the inflated spheres (_excluded_points)
+        self._sphere_table: tuple = ((), (), None, None)
         self._since_reshape = np.inf
         self._turns = 0
         self._since_turn = np.inf
@@ -509,9 +520,16 @@ class Controller:
         keep = np.ones(points.shape[0], dtype=bool)
         spheres = [o for o in inflated if type(o) is Sphere]
         if spheres:  # all spheres in one pass: Sphere._signed_distance, batched
-            diff = points[:, None, :] - np.array([o.center for o in spheres])[None, :, :]
-            gap = np.sqrt((diff * diff).sum(axis=2)) - np.array([o.radius for o in spheres])
-            keep &= (gap > 0.0).all(axis=1)
+            key = tuple(map(id, spheres))
+            if self._sphere_table[0] != key:  # the same objects every tick in a static scene
+                centers = np.array([o.center for o in spheres])
+                radii = np.array([o.radius for o in spheres])
+                # the table holds the spheres, so that their ids are not reused meanwhile
+                self._sphere_table = (key, tuple(spheres), centers, radii)
+            _, _, centers, radii = self._sphere_table
+            diff = points[:, None, :] - centers[None, :, :]
+            gap = np.sqrt(np.einsum("pkn,pkn->pk", diff, diff)) - radii
+            keep &= np.logical_and.reduce(gap > 0.0, axis=1)
         for obstacle in inflated:
             if type(obstacle) is not Sphere:
                 keep &= obstacle._signed_distance(points) > 0.0

@@ -7,6 +7,7 @@ import pytest
 
 import swqp
 from swqp import Controller, ControllerConfig, Sphere
+from swqp.controller import _Stagnation
 from swqp.errors import InvalidInputError, InvalidObstacleError
 from swqp.qp import QpsolversBackend
 
@@ -271,6 +272,27 @@ def test_stagnation_is_reported_when_no_progress_is_possible(panda):
         q = q + cmd.qdot * DT
     assert "stagnation" in statuses[-50:]
     assert "stagnation" not in statuses[:50], "not while it is still making progress"
+
+
+def test_stagnation_window_maximum_matches_a_scan_of_the_window():
+    """The monotonic queue gives the decision of a scan over every sample of the window."""
+    rng = np.random.default_rng(3)
+    window, progress, dt = 0.5, 0.01, 0.01
+    detector = _Stagnation(window, progress)
+    clock, samples = 0.0, []
+    # noisy approach with plateaus and setbacks
+    distance = 1.0 + np.cumsum(
+        rng.choice([-0.004, 0.0, 0.003], size=600) + rng.normal(0, 1e-3, 600)
+    )
+    decisions = []
+    for d in distance.tolist():
+        clock += dt
+        samples.append((clock, d))
+        kept = [v for t, v in samples if clock - t <= window]
+        expected = clock >= window and max(kept) - d < progress
+        decisions.append(expected)
+        assert detector.update(d, dt) == expected
+    assert any(decisions) and not all(decisions)
 
 
 def test_starworld_mode_bounds_the_field_by_the_reachable_workspace(panda):

@@ -468,3 +468,37 @@ def test_cache_keeps_a_cluster_with_and_without_reduced_inflation() -> None:
     assert cache.lookup(cluster, False, keys, reduced).shrink == reduced
     assert cache.lookup(cluster, False, keys, tuple(0.01 for _ in cluster)) is None
     assert cache.lookup(cluster, True, keys, full) is None
+
+
+@pytest.mark.parametrize(("dim", "seed"), [(2, 51), (2, 55), (3, 50), (3, 51)])
+def test_world_reuse_gives_the_world_a_full_build_makes(dim: int, seed: int) -> None:
+    """Same obstacle objects every tick: the re-certified previous world is the built one.
+
+    Two updaters see the same robot motion; one gets the very same obstacle objects
+    every tick (the world-reuse path), the other equal copies (a full build every
+    tick). The robot point walks into the hull growth of a proxy (outside every
+    member, inside the proxy), so that the reuse certificate fails on the way.
+    """
+    obstacles, robot, goal = random_scene(seed, dim, 6, robot_points=4)
+    first = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M)
+    rng = np.random.default_rng(seed)
+    gap = np.zeros((0, dim))
+    for proxy in (p for p in first.proxies if len(p.members) > 1):
+        center, radius = proxy.bounding_ball()
+        cand = center + rng.uniform(-radius, radius, size=(4000, dim))
+        free = np.all([o.signed_distance(cand) > 0.0 for o in obstacles], axis=0)
+        gap = np.vstack([gap, cand[proxy.contains(cand) & free]])
+    assert gap.size
+    reusing, building = StarWorldUpdater(margin=M), StarWorldUpdater(margin=M)
+    for t in np.linspace(0.0, 1.0, 20):
+        points = robot + t * (gap[0] - robot[0])
+        free = np.all([o.signed_distance(points) > 0.0 for o in obstacles], axis=0)
+        points = points[free]
+        copies = [o.translated(np.zeros(dim)) for o in obstacles]
+        a = reusing.update(obstacles, robot=points, goal=goal)
+        b = building.update(copies, robot=points, goal=goal)
+        assert same_world(a, b), t
+        np.testing.assert_array_equal(a.excluded, b.excluded)
+        check_invariants(a, obstacles, points, goal)
+    assert building.world_reuses == 0
+    assert 0 < reusing.world_reuses < 19

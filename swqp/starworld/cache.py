@@ -92,6 +92,10 @@ class ProxyCache:
             return False
         return bool(np.all(np.abs(old - excluded) <= self.failure_tolerance_m))
 
+    def entries(self) -> list[CachedProxy]:
+        """The entries the last build used or made."""
+        return list(self._entries.values())
+
     def lookup(
         self, cluster: frozenset[int], restricted: bool, keys: tuple[object, ...], shrink: tuple
     ) -> CachedProxy | None:

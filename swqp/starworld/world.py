@@ -243,12 +243,16 @@ class StarWorldUpdater:
         self._memory: dict[frozenset[int], KernelMemory] = {}
         self.cache = ProxyCache()
         self.world: StarWorld | None = None
+        self._last: _LastBuild | None = None
+        #: updates that returned the previous world re-certified (:meth:`update`)
+        self.world_reuses = 0
 
     def reset(self) -> None:
         """Forget the previous star world."""
         self._memory = {}
         self.cache.clear()
         self.world = None
+        self._last = None
 
     def turn_sides(self, axis: np.ndarray, angle_rad: float = np.pi) -> int:
         """Send the robot around every remembered cluster on another side (deadlock recovery).
@@ -282,6 +286,7 @@ class StarWorldUpdater:
         self._memory = turned
         self.cache.clear()
         self.world = None
+        self._last = None
         return count
 
     def update(
@@ -294,23 +299,84 @@ class StarWorldUpdater:
         """Build the star world of this tick (see :meth:`StarWorld.build`).
 
         Clusters whose members did not change keep their previous proxy while every
-        excluded point stays outside it (:mod:`swqp.starworld.cache`).
+        excluded point stays outside it (:mod:`swqp.starworld.cache`). When the
+        obstacles are the very objects of the previous build (a static scene: the
+        controller hands the same inflated obstacles every tick) and every proxy and
+        failed search of that build is still certified for the new excluded points,
+        the build would take the same decisions and reuse every proxy, so the
+        previous world is returned with the new excluded points (no clustering,
+        no pair tests; :attr:`world_reuses` counts these).
         """
-        world = StarWorld.build(
-            obstacles,
-            robot=robot,
-            goal=goal,
-            params=self.params,
-            memory=self._memory,
-            cache=self.cache,
-            tool=tool,
-        )
+        world = self._reused(obstacles, robot, goal)
+        if world is not None:
+            self.world_reuses += 1
+            self.world = world
+            return world
+        p = self.params
+        builder = _Builder(list(obstacles), robot, goal, p, self._memory, self.cache, tool)
+        world = builder.run()
+        self.cache.advance()
         self._memory = dict(world.memory)
         self.world = world
+        self._last = _LastBuild(tuple(builder.table.obstacles), builder.table, world)
         return world
+
+    def _reused(
+        self, obstacles: Sequence[Obstacle], robot: np.ndarray | None, goal: np.ndarray | None
+    ) -> StarWorld | None:
+        """The previous world if it stands for this input (:meth:`update`), else ``None``."""
+        last = self._last
+        if last is None or len(obstacles) != len(last.obstacles):
+            return None
+        if not all(a is b for a, b in zip(obstacles, last.obstacles, strict=True)):
+            return None
+        table = last.table
+        excluded, _, _ = _excluded_points(robot, goal, table.dim)
+        if excluded.shape[0] == 0:
+            return None
+        table.bind_excluded(excluded)
+        cache = self.cache
+        entries = cache.entries()
+        failed = 0
+        for entry in entries:
+            if entry.proxy is None:
+                if not cache.failure_holds(entry, excluded):
+                    return None
+                failed += 1
+            elif not _certified(table, excluded, np.array(entry.proxy.members), entry):
+                return None
+        cache.hits += len(entries) - failed
+        cache.failure_hits += failed
+        return replace(last.world, excluded=excluded)
 
 
 # ---------------------------------------------------------------------- internals
+@dataclass(frozen=True)
+class _LastBuild:
+    """What :meth:`StarWorldUpdater.update` keeps of its last full build."""
+
+    obstacles: tuple[Obstacle, ...]
+    table: ObstacleTable
+    world: StarWorld
+
+
+def _excluded_points(
+    robot: np.ndarray | None, goal: np.ndarray | None, dim: int
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """(q, n) excluded points (robot points, then the goal), end effector and goal."""
+    pts = []
+    ee = None
+    if robot is not None:
+        r = as_points(robot, "robot", dim)
+        ee = r[0]
+        pts.append(r)
+    g = None
+    if goal is not None:
+        g = as_vector(goal, "goal", dim)
+        pts.append(g[None, :])
+    return (np.vstack(pts) if pts else np.zeros((0, dim))), ee, g
+
+
 class _UnionFind:
     def __init__(self, n: int) -> None:
         self.parent = list(range(n))
@@ -368,17 +434,7 @@ class _Builder:
             ref = robot if robot is not None else goal
             dim = 3 if ref is None else int(np.asarray(ref).shape[-1])
         self.dim = dim
-        pts = []
-        self.ee = None
-        if robot is not None:
-            r = as_points(robot, "robot", dim)
-            self.ee = r[0]
-            pts.append(r)
-        self.goal = None
-        if goal is not None:
-            self.goal = as_vector(goal, "goal", dim)
-            pts.append(self.goal[None, :])
-        self.excluded = np.vstack(pts) if pts else np.zeros((0, dim))
+        self.excluded, self.ee, self.goal = _excluded_points(robot, goal, dim)
         self.tool = None if tool is None else as_vector(tool, "tool", dim)
         self.dirs: DirectionSet = direction_set(dim, params.direction_count)
         self.table = ObstacleTable(obstacles, self.dirs)
@@ -732,24 +788,7 @@ class _Builder:
         :mod:`swqp.starworld.cache`); points inside some members only are certified
         again by the shadow clearance of the kernel ball, as in :meth:`_select_kernel`.
         """
-        proxy = entry.proxy
-        if proxy.is_exact or not self.excluded.shape[0]:
-            return True
-        inside = self._inside[members]
-        some = np.any(inside, axis=0)
-        free = ~some
-        if np.any(free) and np.any(proxy.distance(self.excluded[free]) <= 0.0):
-            return False
-        partial = some & ~np.all(inside, axis=0)
-        if np.any(partial):
-            kernel = entry.kernel
-            assert isinstance(kernel, _Kernel)
-            sc = shadow_clearance(
-                self.table, members, self.excluded[partial], kernel.center[None, :], False
-            )
-            if float(np.min(sc.clearance)) < 2.0 * kernel.radius:
-                return False
-        return True
+        return _certified(self.table, self.excluded, members, entry)
 
     def _fresh_proxy(
         self, members: np.ndarray, cluster: frozenset[int], restricted: bool
@@ -1413,6 +1452,38 @@ _PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
 _SIMPLEX_SUPPORT: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _certified(
+    table: ObstacleTable, excluded: np.ndarray, members: np.ndarray, entry: CachedProxy
+) -> bool:
+    """:meth:`_Builder._still_certified` on a table bound to ``excluded``.
+
+    Free points (outside every member) beyond the proxy's bounding ball are outside
+    its stored polytopes without evaluating them.
+    """
+    proxy = entry.proxy
+    assert proxy is not None
+    if proxy.is_exact or not excluded.shape[0]:
+        return True
+    inside = table.inside[members]
+    some = np.logical_or.reduce(inside, axis=0)
+    free = ~some
+    if free.any():
+        x = excluded[free]
+        center, radius = proxy.bounding_ball()
+        diff = x - center
+        near = np.einsum("qn,qn->q", diff, diff) <= radius * radius
+        if near.any() and bool((proxy.distance(x[near]) <= 0.0).any()):
+            return False
+    partial = some & ~np.logical_and.reduce(inside, axis=0)
+    if partial.any():
+        kernel = entry.kernel
+        assert isinstance(kernel, _Kernel)
+        sc = shadow_clearance(table, members, excluded[partial], kernel.center[None, :], False)
+        if float(np.min(sc.clearance)) < 2.0 * kernel.radius:
+            return False
+    return True
 
 
 def _simplex_support(dirs: DirectionSet, dim: int) -> np.ndarray:
