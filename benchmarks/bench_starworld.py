@@ -63,20 +63,24 @@ def _time(fn, repeats: int) -> np.ndarray:
     return out
 
 
-def _record_ticks(name: str, seconds: float) -> list[tuple[list, np.ndarray, np.ndarray]]:
-    """The updater inputs of a closed-loop star-world simulation of scenario ``name``."""
+def _record_ticks(name: str, seconds: float) -> list[tuple[list, np.ndarray, np.ndarray, object]]:
+    """The updater inputs of a closed-loop star-world simulation of scenario ``name``.
+
+    Per tick: the inflated obstacles (the same objects from tick to tick in a static
+    scene, as the controller hands them), robot points, goal and tool vector.
+    """
     from swqp.controller import Controller  # noqa: PLC0415
 
     scenario = swqp.load_scenario(name).with_(timeout_s=seconds)
     robot = swqp.Panda()
     ctrl = Controller(robot, mode="starworld")
-    ticks: list[tuple[list, np.ndarray, np.ndarray]] = []
+    ticks: list[tuple[list, np.ndarray, np.ndarray, object]] = []
     updater = ctrl._updater
     inner = updater.update
 
-    def recording(obstacles, robot=None, goal=None):  # noqa: ANN001, ANN202
-        ticks.append((list(obstacles), np.array(robot), np.array(goal)))
-        return inner(obstacles, robot=robot, goal=goal)
+    def recording(obstacles, robot=None, goal=None, tool=None):  # noqa: ANN001, ANN202
+        ticks.append((list(obstacles), np.array(robot), np.array(goal), tool))
+        return inner(obstacles, robot=robot, goal=goal, tool=tool)
 
     updater.update = recording
     ctrl.reset = lambda: None  # keep the recording updater (simulate calls reset first)
@@ -94,13 +98,15 @@ def _scenario_ticks(names: list[str], seconds: float) -> None:
         updater = StarWorldUpdater(margin=0.1)
 
         def update(k: int, ticks=ticks, updater=updater) -> None:
-            updater.update(ticks[k][0], robot=ticks[k][1], goal=ticks[k][2])
+            obstacles, robot, goal, tool = ticks[k]
+            updater.update(obstacles, robot=robot, goal=goal, tool=tool)
 
         t_up = _time(update, len(ticks))
 
         def build(k: int, ticks=ticks, memory={}) -> None:  # noqa: B006  (state across ticks)
+            obstacles, robot, goal, tool = ticks[k]
             world = StarWorld.build(
-                ticks[k][0], robot=ticks[k][1], goal=ticks[k][2], margin=0.1, memory=memory
+                obstacles, robot=robot, goal=goal, margin=0.1, memory=memory, tool=tool
             )
             memory.clear()
             memory.update(world.memory)
@@ -116,7 +122,7 @@ def _scenario_ticks(names: list[str], seconds: float) -> None:
             f"{name:10s} {len(ticks):5d} {pts:4.0f}  {stats(t_up):>29s}  {stats(t_b):>27s}"
             f"  {t_b.mean() / t_up.mean():5.1f}  (cache hits {updater.cache.hits},"
             f" misses {updater.cache.misses}, failed searches kept"
-            f" {updater.cache.failure_hits})"
+            f" {updater.cache.failure_hits}, worlds reused {updater.world_reuses})"
         )
 
 
