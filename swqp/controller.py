@@ -176,6 +176,8 @@ class Controller:
             boundary = WorkspaceBoundary(center, radius=cfg.workspace_radius_m)
         self._boundary = boundary
         self._updater = None
+        self._movable = np.flatnonzero(robot.capsule_movable)
+        self._points = np.empty((1 + 3 * self._movable.size, 3))  # _excluded_points
         if mode == "starworld":
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
 
@@ -514,9 +516,14 @@ class Controller:
         excluded from a set that contains it.
         """
         p0, p1 = segments
-        movable = self.robot.capsule_movable
-        samples = np.concatenate([p0[movable], 0.5 * (p0[movable] + p1[movable]), p1[movable]])
-        points = np.vstack([x[None, :], samples])
+        movable = self._movable
+        m = movable.size
+        points = self._points  # the EE, then per movable capsule: p0, mid-point, p1
+        points[0] = x
+        np.take(p0, movable, axis=0, out=points[1 : 1 + m])
+        np.take(p1, movable, axis=0, out=points[1 + 2 * m :])
+        np.add(points[1 : 1 + m], points[1 + 2 * m :], out=points[1 + m : 1 + 2 * m])
+        points[1 + m : 1 + 2 * m] *= 0.5
         keep = np.ones(points.shape[0], dtype=bool)
         spheres = [o for o in inflated if type(o) is Sphere]
         if spheres:  # all spheres in one pass: Sphere._signed_distance, batched
@@ -534,4 +541,4 @@ class Controller:
             if type(obstacle) is not Sphere:
                 keep &= obstacle._signed_distance(points) > 0.0
         keep[0] = True
-        return points[keep]
+        return points[keep]  # a new array: the buffer never leaves this method

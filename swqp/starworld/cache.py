@@ -26,7 +26,7 @@ and no excluded point moved more than :attr:`ProxyCache.failure_tolerance_m`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -50,6 +50,27 @@ class CachedProxy:
     proxy: Proxy | None
     kernel: object
     excluded: np.ndarray | None = None
+    _faces: list = field(default_factory=list, repr=False, compare=False)
+
+    def outside(self, points: np.ndarray) -> bool:
+        """True if every (m, n) point is outside every piece of the proxy by > 1e-12 m.
+
+        The reuse certificate of free points. Each piece must have a face
+        ``a.x - b > 1e-12`` (the margin is far above the rounding of
+        :meth:`Proxy.distance`, so a certified point is never ``contains``'d); the faces
+        of all pieces are kept transposed, one (m, P F) product per call.
+        """
+        proxy = self.proxy
+        assert proxy is not None and proxy.pieces is not None
+        if not self._faces:
+            A, b = proxy.pieces
+            self._faces.append((np.ascontiguousarray(A.reshape(-1, A.shape[2]).T), b.ravel()))
+        AT, b = self._faces[0]
+        excess = points @ AT
+        excess -= b
+        P = len(proxy.members)
+        separated = np.maximum.reduce(excess.reshape(points.shape[0], P, -1), axis=2) > 1e-12
+        return bool(separated.all())
 
 
 class ProxyCache:

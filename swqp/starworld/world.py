@@ -307,13 +307,34 @@ class StarWorldUpdater:
         previous world is returned with the new excluded points (no clustering,
         no pair tests; :attr:`world_reuses` counts these).
         """
-        world = self._reused(obstacles, robot, goal)
-        if world is not None:
-            self.world_reuses += 1
-            self.world = world
-            return world
-        p = self.params
-        builder = _Builder(list(obstacles), robot, goal, p, self._memory, self.cache, tool)
+        table = None
+        verdicts: dict[int, bool] = {}
+        last = self._last
+        if (
+            last is not None
+            and len(obstacles) == len(last.obstacles)
+            and all(a is b for a, b in zip(obstacles, last.obstacles, strict=True))
+        ):
+            table = last.table
+            excluded, _, _ = _excluded_points(robot, goal, table.dim)
+            table.bind_excluded(excluded)
+            world = self._reused(table, excluded, verdicts)
+            if world is not None:
+                self.world_reuses += 1
+                self.world = world
+                return world
+            table.shrink = np.zeros(len(obstacles))  # the same obstacles: a fresh build state
+        builder = _Builder(
+            list(obstacles),
+            robot,
+            goal,
+            self.params,
+            self._memory,
+            self.cache,
+            tool,
+            table,
+            verdicts,
+        )
         world = builder.run()
         self.cache.advance()
         self._memory = dict(world.memory)
@@ -322,19 +343,18 @@ class StarWorldUpdater:
         return world
 
     def _reused(
-        self, obstacles: Sequence[Obstacle], robot: np.ndarray | None, goal: np.ndarray | None
+        self, table: ObstacleTable, excluded: np.ndarray, verdicts: dict[int, bool]
     ) -> StarWorld | None:
-        """The previous world if it stands for this input (:meth:`update`), else ``None``."""
+        """The previous world if it stands for these excluded points (:meth:`update`).
+
+        ``table`` is the previous build's, bound to ``excluded``. The certificate of
+        every entry tested is left in ``verdicts`` (by entry id) for the build that
+        follows a failure.
+        """
         last = self._last
-        if last is None or len(obstacles) != len(last.obstacles):
-            return None
-        if not all(a is b for a, b in zip(obstacles, last.obstacles, strict=True)):
-            return None
-        table = last.table
-        excluded, _, _ = _excluded_points(robot, goal, table.dim)
+        assert last is not None
         if excluded.shape[0] == 0:
             return None
-        table.bind_excluded(excluded)
         cache = self.cache
         entries = cache.entries()
         failed = 0
@@ -343,7 +363,10 @@ class StarWorldUpdater:
                 if not cache.failure_holds(entry, excluded):
                     return None
                 failed += 1
-            elif not _certified(table, excluded, np.array(entry.proxy.members), entry):
+                continue
+            ok = _certified(table, excluded, np.array(entry.proxy.members), entry)
+            verdicts[id(entry)] = ok
+            if not ok:
                 return None
         cache.hits += len(entries) - failed
         cache.failure_hits += failed
@@ -420,7 +443,12 @@ class _Builder:
         memory: dict[frozenset[int], KernelMemory],
         reuse: ProxyCache | None = None,
         tool: np.ndarray | None = None,
+        table: ObstacleTable | None = None,
+        verdicts: dict[int, bool] | None = None,
     ) -> None:
+        # table: of these very obstacles, bound to the excluded points, no inflation
+        # reduced (StarWorldUpdater reuses its last one); verdicts: reuse certificates
+        # already decided this tick, by cache entry id
         if not all(isinstance(o, Obstacle) for o in obstacles):
             raise InvalidInputError("StarWorld.build expects swqp obstacles (Sphere, Box, ...)")
         dims = {o.dim for o in obstacles}
@@ -437,8 +465,11 @@ class _Builder:
         self.excluded, self.ee, self.goal = _excluded_points(robot, goal, dim)
         self.tool = None if tool is None else as_vector(tool, "tool", dim)
         self.dirs: DirectionSet = direction_set(dim, params.direction_count)
-        self.table = ObstacleTable(obstacles, self.dirs)
-        self.table.bind_excluded(self.excluded)
+        if table is None:
+            table = ObstacleTable(obstacles, self.dirs)
+            table.bind_excluded(self.excluded)
+        self.table = table
+        self.verdicts = verdicts if verdicts is not None else {}
         self.notes: list[str] = []
         self._cache: dict[tuple[frozenset[int], bool], Proxy | None] = {}
         self._kernels: dict[frozenset[int], _Kernel] = {}
@@ -788,7 +819,10 @@ class _Builder:
         :mod:`swqp.starworld.cache`); points inside some members only are certified
         again by the shadow clearance of the kernel ball, as in :meth:`_select_kernel`.
         """
-        return _certified(self.table, self.excluded, members, entry)
+        verdict = self.verdicts.get(id(entry))
+        if verdict is None:
+            verdict = _certified(self.table, self.excluded, members, entry)
+        return verdict
 
     def _fresh_proxy(
         self, members: np.ndarray, cluster: frozenset[int], restricted: bool
@@ -1460,7 +1494,8 @@ def _certified(
     """:meth:`_Builder._still_certified` on a table bound to ``excluded``.
 
     Free points (outside every member) beyond the proxy's bounding ball are outside
-    its stored polytopes without evaluating them.
+    its stored polytopes without evaluating them; the others must be outside by more
+    than 1e-12 m (:meth:`CachedProxy.outside`).
     """
     proxy = entry.proxy
     assert proxy is not None
@@ -1474,7 +1509,7 @@ def _certified(
         center, radius = proxy.bounding_ball()
         diff = x - center
         near = np.einsum("qn,qn->q", diff, diff) <= radius * radius
-        if near.any() and bool((proxy.distance(x[near]) <= 0.0).any()):
+        if near.any() and not entry.outside(x[near]):
             return False
     partial = some & ~np.logical_and.reduce(inside, axis=0)
     if partial.any():
