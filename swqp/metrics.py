@@ -34,6 +34,59 @@ def path_length(points: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
 
 
+class CapsuleClearance:
+    """Smallest signed distance between capsules and a fixed list of obstacles, m.
+
+    The obstacles' arrays (sphere centres and radii, bounding balls of the other
+    shapes) are gathered once, so a simulation of static obstacles measures every
+    tick without rebuilding them.
+
+    Args:
+        obstacles: the sets to measure against (pass the uninflated obstacles).
+    """
+
+    def __init__(self, obstacles: Iterable[Obstacle]) -> None:
+        obstacles = list(obstacles)
+        self._spheres = [o for o in obstacles if type(o) is Sphere]
+        self._others = [o for o in obstacles if type(o) is not Sphere]
+        self._sphere_centers = np.array([o.center for o in self._spheres]).reshape(-1, 3)
+        self._sphere_radii = np.array([o.radius for o in self._spheres], dtype=float)
+        self._other_centers = np.array([o.center for o in self._others]).reshape(-1, 3)
+        self._other_bounds = np.array([o.bounding_radius for o in self._others], dtype=float)
+
+    def __call__(self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray) -> float:
+        """min over capsules i and obstacles j of ``dist(segment_i, O_j) - r_i``.
+
+        Args:
+            p0, p1: (c, 3) capsule segment end points, m.
+            radii: (c,) capsule radii, m.
+
+        Returns:
+            negative when a capsule penetrates an obstacle; ``inf`` without obstacles.
+        """
+        radii = np.asarray(radii, dtype=float)
+        p0 = np.asarray(p0, dtype=float)
+        p1 = np.asarray(p1, dtype=float)
+        best = math.inf
+        if self._spheres:  # all spheres in one closed-form pass
+            d = segment_sphere_distances(p0, p1, self._sphere_centers, self._sphere_radii)[0]
+            best = float(np.min(d - radii[:, None]))
+        if self._others:
+            # exact culling: the bounding ball's distance is a lower bound of the
+            # shape's, so a shape whose bound already exceeds the best is skipped
+            lower = (
+                segment_sphere_distances(p0, p1, self._other_centers, self._other_bounds)[0]
+                - radii[:, None]
+            )
+            for j in np.argsort(lower.min(axis=0)):
+                rows = np.flatnonzero(lower[:, j] < best)
+                if rows.size == 0:
+                    continue
+                d = self._others[j].segment_distance(p0[rows], p1[rows]).distance - radii[rows]
+                best = min(best, float(np.min(d)))
+        return best
+
+
 def capsule_clearance(
     p0: np.ndarray, p1: np.ndarray, radii: np.ndarray, obstacles: Iterable[Obstacle]
 ) -> float:
@@ -48,30 +101,7 @@ def capsule_clearance(
         min over capsules i and obstacles j of ``dist(segment_i, O_j) - r_i``;
         negative when a capsule penetrates an obstacle; ``inf`` without obstacles.
     """
-    radii = np.asarray(radii, dtype=float)
-    p0 = np.asarray(p0, dtype=float)
-    p1 = np.asarray(p1, dtype=float)
-    best = math.inf
-    spheres = [o for o in obstacles if type(o) is Sphere]
-    others = [o for o in obstacles if type(o) is not Sphere]
-    if spheres:  # all spheres in one closed-form pass
-        centers = np.array([o.center for o in spheres])
-        sradii = np.array([o.radius for o in spheres])
-        d = segment_sphere_distances(p0, p1, centers, sradii)[0]
-        best = float(np.min(d - radii[:, None]))
-    if others:
-        # exact culling: the bounding ball's distance is a lower bound of the
-        # shape's, so a shape whose bound already exceeds the best is skipped
-        centers = np.array([o.center for o in others])
-        bounds = np.array([o.bounding_radius for o in others])
-        lower = segment_sphere_distances(p0, p1, centers, bounds)[0] - radii[:, None]
-        for j in np.argsort(lower.min(axis=0)):
-            rows = np.flatnonzero(lower[:, j] < best)
-            if rows.size == 0:
-                continue
-            d = others[j].segment_distance(p0[rows], p1[rows]).distance - radii[rows]
-            best = min(best, float(np.min(d)))
-    return best
+    return CapsuleClearance(obstacles)(p0, p1, radii)
 
 
 def joint_limit_violation(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray) -> float:

@@ -54,7 +54,7 @@ import numpy as np
 from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError, ViewerError
 from swqp.geometry.base import Obstacle
-from swqp.metrics import SimResult, capsule_clearance, summarize_timings
+from swqp.metrics import CapsuleClearance, SimResult, summarize_timings
 from swqp.scenario import Scenario
 
 #: physics time step, s (the Franka's own control loop runs at 1 kHz)
@@ -484,6 +484,7 @@ def simulate(
     tendons = _TendonTracking(model, arm, gains, substeps) if tracking == "actuators" else None
     # obstacles that never move are the same values at every tick
     fixed = None if scenario.is_dynamic else scenario.obstacles_at(0.0)
+    fixed_clearance = CapsuleClearance(fixed) if fixed is not None else None
     # running extremes of the joint positions over every physics step
     q_low, q_high = q0.copy(), q0.copy()
     contiguous = np.array_equal(arm.qpos, np.arange(arm.qpos[0], arm.qpos[0] + arm.qpos.size))
@@ -534,7 +535,8 @@ def simulate(
 
             metrics_robot.forward(q)
             p0, p1 = metrics_robot.capsule_segments()
-            clearance = capsule_clearance(p0, p1, metrics_robot.capsule_radii, obstacles)
+            meter = fixed_clearance or CapsuleClearance(obstacles)
+            clearance = meter(p0, p1, metrics_robot.capsule_radii)
             min_clear = min(min_clear, clearance)
             step = math.inf if ee_prev is None else float(np.linalg.norm(ee - ee_prev))
             if ee_prev is not None:
