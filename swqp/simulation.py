@@ -487,6 +487,7 @@ def simulate(
     fixed_clearance = CapsuleClearance(fixed) if fixed is not None else None
     # running extremes of the joint positions over every physics step
     q_low, q_high = q0.copy(), q0.copy()
+    q_steps = np.empty((substeps, q0.size))  # the joint positions of one period's steps
     contiguous = np.array_equal(arm.qpos, np.arange(arm.qpos[0], arm.qpos[0] + arm.qpos.size))
     arm_qpos = slice(int(arm.qpos[0]), int(arm.qpos[-1]) + 1) if contiguous else arm.qpos
 
@@ -573,13 +574,11 @@ def simulate(
 
             if tendons is not None:
                 q_ref = tendons.command(model, data, arm, q_ref, qdot_cmd, q_min, q_max)
-                for _ in range(substeps):
+                for k in range(substeps):
                     mujoco.mj_step(model, data)
-                    q_now = data.qpos[arm_qpos]
-                    np.minimum(q_low, q_now, out=q_low)
-                    np.maximum(q_high, q_now, out=q_high)
+                    q_steps[k] = data.qpos[arm_qpos]
             else:
-                for _ in range(substeps):
+                for k in range(substeps):
                     q_next = q_ref + qdot_cmd * dt
                     q_ref = np.minimum(np.maximum(q_next, q_min), q_max)
                     qdot_ref = np.where(q_next == q_ref, qdot_cmd, 0.0)
@@ -591,9 +590,9 @@ def simulate(
                         np.maximum(tau / arm.gear, arm.ctrl_lo), arm.ctrl_hi
                     )
                     mujoco.mj_step(model, data)
-                    q_now = data.qpos[arm_qpos]
-                    np.minimum(q_low, q_now, out=q_low)
-                    np.maximum(q_high, q_now, out=q_high)
+                    q_steps[k] = data.qpos[arm_qpos]
+            np.minimum(q_low, np.minimum.reduce(q_steps, axis=0), out=q_low)
+            np.maximum(q_high, np.maximum.reduce(q_steps, axis=0), out=q_high)
             # obstacles (visual only) are where their motion says at the new tick
             for mid, motion in moving:
                 data.mocap_pos[mid] = motion.position(data.time)
