@@ -18,6 +18,7 @@ naming the problem); for any valid state it returns a finite command.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -214,7 +215,7 @@ class Controller:
         tol = 1e-3
         low = qv < robot.q_min - tol
         high = qv > robot.q_max + tol
-        if np.any(low | high):
+        if (low | high).any():
             j = int(np.flatnonzero(low | high)[0])
             raise InvalidInputError(
                 f"q[{j}] = {qv[j]:.4f} rad is outside the joint limits "
@@ -224,7 +225,11 @@ class Controller:
         step = as_positive(dt, "dt")
         if isinstance(obstacles, Obstacle) or not isinstance(obstacles, Sequence):
             raise InvalidInputError("obstacles must be a list of swqp obstacles")
+        known = self._inflation  # last tick's obstacles, checked then (they are immutable)
         for i, obstacle in enumerate(obstacles):
+            hit = known.get(id(obstacle))
+            if hit is not None and hit[0] is obstacle:
+                continue
             if not isinstance(obstacle, Obstacle):
                 raise InvalidInputError(
                     f"obstacles[{i}] is {type(obstacle).__name__}, not an swqp obstacle"
@@ -315,7 +320,8 @@ class Controller:
         if on_proxies and world is not None:
             # gap-aware proxies hold their members with the inflation reduced by
             # up to world.shrink: the links must stay that much farther out
-            safety += float(np.max(getattr(world, "shrink", 0.0), initial=0.0))
+            shrink = world.shrink
+            safety += float(shrink.max()) if shrink.size else 0.0
         pairs = pair_distances(
             segments,
             robot.capsule_radii,
@@ -446,7 +452,8 @@ class Controller:
         )
 
     def _finish_flags(self, flags: list[str], goal: np.ndarray, x: np.ndarray, dt: float) -> None:
-        distance_to_goal = float(np.linalg.norm(goal - x))
+        d = goal - x
+        distance_to_goal = math.sqrt(float(d @ d))
         if distance_to_goal <= self.config.goal_tolerance_m:
             flags.insert(0, STATUS_GOAL)
         elif self._stagnation.update(distance_to_goal, dt):
