@@ -250,6 +250,8 @@ class Samples:
     """Timings (s) and active distance rows of one method at one obstacle count."""
 
     times: list[float] = field(default_factory=list)
+    #: per call: True on the first tick of a scene (a controller fresh from reset)
+    first: list[bool] = field(default_factory=list)
     rows: list[int] = field(default_factory=list)
     stages: dict[str, list[float]] = field(default_factory=dict)
     failures: int = 0
@@ -257,10 +259,14 @@ class Samples:
 
     def summary(self) -> dict[str, object]:
         t = np.array(self.times) * 1e6
+        first = np.array(self.first, dtype=bool)
         out: dict[str, object] = {
             "calls": int(t.size),
             "median_us": float(np.median(t)),
             "p99_us": float(np.percentile(t, 99)),
+            # the same without the first tick of every scene (a new scene per rollout)
+            "p99_later_us": float(np.percentile(t[~first], 99)),
+            "first_median_us": float(np.median(t[first])),
             "mean_us": float(np.mean(t)),
             "active_rows_mean": float(np.mean(self.rows)),
             "active_rows_max": int(np.max(self.rows)),
@@ -303,7 +309,9 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
     last_raw: list[swqp.Command] = []
 
     def swqp_call(ctrl: swqp.Controller, name: str) -> Callable[..., None]:
-        def call(q: np.ndarray, scene: Scene, centers: np.ndarray, record: bool) -> None:
+        def call(
+            q: np.ndarray, scene: Scene, centers: np.ndarray, record: bool, first: bool
+        ) -> None:
             t0 = time.perf_counter()
             cmd = ctrl.step(q, scene.goal, list(scene.obstacles), DT_S)
             elapsed = time.perf_counter() - t0
@@ -312,6 +320,7 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
             if record:
                 s = samples[name]
                 s.times.append(elapsed)
+                s.first.append(first)
                 s.rows.append(cmd.active_pairs)
                 s.failures += cmd.status == "solver_failure"
                 for k, v in cmd.timings.items():
@@ -320,7 +329,9 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
         return call
 
     def mink_call(step: MinkStep, name: str) -> Callable[..., None]:
-        def call(q: np.ndarray, scene: Scene, centers: np.ndarray, record: bool) -> None:
+        def call(
+            q: np.ndarray, scene: Scene, centers: np.ndarray, record: bool, first: bool
+        ) -> None:
             failed = False
             t0 = time.perf_counter()
             try:
@@ -331,6 +342,7 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
             if record:
                 s = samples[name]
                 s.times.append(elapsed)
+                s.first.append(first)
                 s.rows.append(step.active_rows())
                 s.failures += failed
 
@@ -353,14 +365,14 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
             m.set_obstacles(scene.obstacles)
         centers = np.array([s.center for s in scene.obstacles])
         q = scene.q0.copy()
-        for _ in range(ticks):
+        for i in range(ticks):
             if not warm and recorded >= calls:
                 break
             record = not warm
             last_raw.clear()
             shift = tick % len(methods)
             for _, call in methods[shift:] + methods[:shift]:
-                call(q, scene, centers, record)
+                call(q, scene, centers, record, i == 0)
             # swqp's raw command drives the rollout; every method saw this same q
             q = np.clip(q + last_raw[0].qdot * DT_S, robot.q_min, robot.q_max)
             tick += 1
@@ -404,7 +416,7 @@ def simulation_speed() -> dict[str, float] | None:
 def print_table(results: dict[int, dict[str, dict]]) -> None:
     head = (
         f"{'obst':>4} {'method':<15} {'median us':>10} {'p99 us':>9} {'x med':>6} {'x p99':>6} "
-        f"{'rows':>11} {'QP rows':>7} {'fail':>4}"
+        f"{'rows':>11} {'QP rows':>7} {'fail':>4} {'1st med':>8} {'p99 later':>9}"
     )
     print(head)
     print("-" * len(head))
@@ -416,7 +428,8 @@ def print_table(results: dict[int, dict[str, dict]]) -> None:
             print(
                 f"{count:>4} {name:<15} {s['median_us']:>10.0f} {s['p99_us']:>9.0f} "
                 f"{s['median_us'] / base['median_us']:>6.2f} {s['p99_us'] / base['p99_us']:>6.2f} "
-                f"{rows:>11} {qp_rows!s:>7} {s['failures']:>4}"
+                f"{rows:>11} {qp_rows!s:>7} {s['failures']:>4} {s['first_median_us']:>8.0f}"
+                f" {s['p99_later_us']:>9.0f}"
             )
         print()
     print("stage medians (us) of swqp's cmd.timings:")
@@ -478,16 +491,24 @@ def main(argv: list[str] | None = None) -> dict:
         "x med / x p99 = ratio to swqp raw of the same count. swqp times are the full "
         "step (inflation + modulation + QP); mink's are update + target + solve_ik only."
     )
+    print(
+        "1st med = median of the first tick of every scene (a controller fresh from "
+        f"reset, every {TICKS_PER_SCENE} ticks); p99 later = p99 without those ticks."
+    )
     if TARGET_COUNT in results:
-        base = results[TARGET_COUNT][BASELINE]
         mo = results[TARGET_COUNT].get("mink osqp")
-        ok = base["p99_us"] <= TARGET_P99_US and (mo is None or base["p99_us"] < mo["p99_us"])
-        print(
-            f"target (issue): swqp full step p99 <= {TARGET_P99_US:.0f} us at {TARGET_COUNT} "
-            f"obstacles and faster than mink + OSQP: p99 {base['p99_us']:.0f} us"
-            + (f" vs mink osqp p99 {mo['p99_us']:.0f} us" if mo else "")
-            + (" -> met" if ok else " -> NOT met")
-        )
+        # the issue's step is the star-world one (star world + modulation + QP)
+        for name in ("swqp starworld", BASELINE):
+            s = results[TARGET_COUNT].get(name)
+            if s is None:
+                continue
+            ok = s["p99_us"] <= TARGET_P99_US and (mo is None or s["p99_us"] < mo["p99_us"])
+            print(
+                f"target (issue), {name}: p99 <= {TARGET_P99_US:.0f} us at {TARGET_COUNT} "
+                f"obstacles and faster than mink + OSQP: p99 {s['p99_us']:.0f} us"
+                + (f" vs mink osqp p99 {mo['p99_us']:.0f} us" if mo else "")
+                + (" -> met" if ok else " -> NOT met")
+            )
     else:
         print(
             f"target (issue): swqp full step p99 <= {TARGET_P99_US:.0f} us at "
