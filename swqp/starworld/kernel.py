@@ -267,6 +267,118 @@ def sphere_clearance(
     return SphereShadows(best, valid, cos_psi, zhat, u0, cos_h, sin_h)
 
 
+#: margin of the lower bound that skips a (member, point, candidate) walk, m (rounding)
+_SKIP_MARGIN = 1e-9
+
+
+@dataclass(frozen=True)
+class CappedClearance:
+    """Shadow clearances of candidates, exact wherever they can limit the kernel radius.
+
+    Made by :func:`capped_clearance`. Attributes:
+        clearance: (c,) ``m_c`` with ``min(cap, m_c / 2)`` equal to ``min(cap, mu_c / 2)``,
+            ``mu_c`` the min over (member, excluded point) of the clearances of
+            :func:`shadow_clearance` (``+inf`` without constrained pairs).
+        valid: (P, q) False where x̄_q lies inside member p (not constrained).
+    """
+
+    clearance: np.ndarray
+    valid: np.ndarray
+    _table: ObstacleTable
+    _members: np.ndarray
+    _candidates: np.ndarray
+    _u0: np.ndarray  # (P, q, n) walk starts
+    _ok0: np.ndarray  # (P, q) starts with g(u0) <= -tol
+
+    def direction(self, w: int) -> np.ndarray:
+        """(P, q, n) certificates u of candidate ``w`` (those of :func:`shadow_clearance`).
+
+        For a cluster of boxes or of ellipsoids the test ``g(z/|z|) <= -tol`` is made
+        for all members at once with matrix products, whose rounding (~1e-16) differs
+        from the row-wise evaluation: the two can only disagree on a u whose margin is
+        within rounding of the tolerance, and either choice is a valid certificate.
+        """
+        t, members, u0 = self._table, self._members, self._u0
+        P, q, n = u0.shape
+        x = t.excluded
+        zhat, length = _unit(self._candidates[w] - x)  # (q, n)
+        kind = t.uniform_kind
+        if kind == -1:  # the kind the members share, if they do
+            kinds = t.kind[members]
+            kind = int(kinds[0]) if bool((kinds == kinds[0]).all()) else -1
+        if kind in (BOX, ELLIPSOID):
+            # g(z/|z|) = z/|z| . x + h(-z/|z|) of every member at once (Box/Ellipsoid._support)
+            d = -zhat
+            body = (d @ t.frame[members]) * t.size[members][:, None, :]  # (P, q, n)
+            if kind == BOX:
+                h = t.centers[members] @ d.T + np.abs(body).sum(axis=2)
+            else:
+                h = t.centers[members] @ d.T + np.sqrt(np.einsum("pqk,pqk->pq", body, body))
+            g = np.einsum("qn,qn->q", zhat, x)[None, :] + h
+            full = (g <= -_POLAR_TOL) & (length > 1e-12)[None, :]
+            u = np.where(full[..., None], zhat[None], u0)
+            todo = ~full & self._ok0
+            if todo.any():
+                pi, qi = np.nonzero(todo)
+                u[pi, qi] = _arc_end(t, members[pi], u0[pi, qi], zhat[qi], x[qi])
+            return u
+        obs = np.repeat(members, q)
+        xr = np.broadcast_to(x, (P, q, n)).reshape(-1, n)
+        zr = np.broadcast_to(zhat, (P, q, n)).reshape(-1, n)
+        full = _polar_ok(t, obs, zr, xr) & np.tile(length > 1e-12, P)
+        start = u0.reshape(-1, n)
+        u = np.where(full[:, None], zr, start)
+        todo = ~full & self._ok0.reshape(-1)
+        if todo.any():
+            u[todo] = _arc_end(t, obs[todo], start[todo], zr[todo], xr[todo])
+        return u.reshape(P, q, n)
+
+
+def capped_clearance(
+    table: ObstacleTable, members: np.ndarray, candidates: np.ndarray, cap: float
+) -> CappedClearance:
+    """The kernel-radius part of :func:`shadow_clearance` for clusters without spheres.
+
+    The radius of a kernel ball is ``min(cap, clearance / 2)``, so a clearance of at
+    least ``2 cap`` never limits it. Along the walk from u0 toward z/|z| the angle to z
+    decreases, so ``u0 . z`` is a lower bound of the certified clearance (and ``|z|``,
+    the clearance of z/|z| itself, is larger still): the walk (support evaluations,
+    arc ends) is made only for the triples whose bound is below ``2 cap`` (few: an
+    excluded point is seldom that close to a kernel candidate), with the excluded
+    points bound to ``table``; the other triples keep their bound, which is at least
+    ``2 cap`` and so gives the same radius. The certificates are made only for the
+    chosen candidate (:meth:`CappedClearance.direction`).
+    """
+    x = table.excluded
+    valid = table.outside[members]
+    u0, g0 = table.polar_starts(members)
+    ok0 = g0 <= -_POLAR_TOL  # implies valid (rows of points not outside have g0 = 1)
+    z = candidates[None, :, :] - x[:, None, :]  # (q, c, n)
+    # one matrix product per excluded point (einsum is ~10x slower on large clusters);
+    # its rounding does not matter: the bound only skips triples at least _SKIP_MARGIN
+    # beyond 2 cap, and as a value it never limits a radius (see the docstring)
+    lower = np.matmul(u0.transpose(1, 0, 2), z.transpose(0, 2, 1)).transpose(1, 0, 2)
+    clearance = np.where(ok0[..., None], lower, -np.inf)
+    need = (lower < 2.0 * cap + _SKIP_MARGIN) & ok0[..., None]
+    if need.any():
+        pi, qi, ci = np.nonzero(need)
+        zr = z[qi, ci]
+        zhat, length = _unit(zr)
+        obs, xr, start = members[pi], x[qi], u0[pi, qi]
+        full = _polar_ok(table, obs, zhat, xr) & (length > 1e-12)
+        u = np.where(full[:, None], zhat, start)
+        todo = ~full
+        if todo.any():
+            u[todo] = _arc_end(table, obs[todo], start[todo], zhat[todo], xr[todo])
+        clearance[pi, qi, ci] = np.einsum("rn,rn->r", u, zr)
+    clearance = np.where(valid[..., None], clearance, np.inf).reshape(-1, candidates.shape[0])
+    if clearance.shape[0]:
+        best = np.minimum.reduce(clearance, axis=0)
+    else:
+        best = np.full(candidates.shape[0], np.inf)
+    return CappedClearance(best, valid, table, members, candidates, u0, ok0)
+
+
 def _generic_clearance(
     table: ObstacleTable,
     indices: np.ndarray,
@@ -334,20 +446,8 @@ def _arc_end(
     bisection for the other shapes and wherever the closed form's point fails the
     exact test.
     """
-    m = obs.size
-    s = np.full(m, -1.0)  # -1: not solved in closed form
-    kinds = table.kind[obs]
     step = goal - start
-    rel = x - table.centers[obs]
-    for kind, solve in ((BOX, _box_arc), (ELLIPSOID, _ellipsoid_arc)):
-        sel = kinds == kind
-        if sel.any():
-            rot = table.frame[obs[sel]]
-            w0 = np.einsum("rn,rnk->rk", start[sel], rot)
-            dw = np.einsum("rn,rnk->rk", step[sel], rot)
-            l0 = np.einsum("rn,rn->r", start[sel], rel[sel])
-            dl = np.einsum("rn,rn->r", step[sel], rel[sel])
-            s[sel] = solve(w0, dw, l0, dl, table.size[obs[sel]])
+    s = _arc_roots(table, obs, start, step, x - table.centers[obs])
     u = _unit(start + np.maximum(s, 0.0)[:, None] * step)[0]
     redo = s < 0.0
     closed = ~redo
@@ -356,6 +456,35 @@ def _arc_end(
     if redo.any():
         u[redo] = _bisect_arc(table, obs[redo], start[redo], goal[redo], x[redo])
     return u
+
+
+def _arc_roots(
+    table: ObstacleTable, obs: np.ndarray, start: np.ndarray, step: np.ndarray, rel: np.ndarray
+) -> np.ndarray:
+    """(m,) closed-form s* of :func:`_arc_end` per row (-1 where there is none).
+
+    ``rel`` (m, n) is x̄ - c. The chord and the offset are taken to the body frame of
+    each box or ellipsoid, with one batch per kind.
+    """
+    uniform = table.uniform_kind
+    if uniform in (BOX, ELLIPSOID):  # one kind: no masks
+        groups: list[tuple[int, slice | np.ndarray]] = [(uniform, slice(None))]
+        s = np.empty(obs.size)
+    else:
+        kinds = table.kind[obs]
+        groups = [(k, kinds == k) for k in (BOX, ELLIPSOID)]
+        s = np.full(obs.size, -1.0)
+    for kind, sel in groups:
+        if isinstance(sel, np.ndarray) and not sel.any():
+            continue
+        rot = table.frame[obs[sel]]
+        w0 = np.einsum("rn,rnk->rk", start[sel], rot)
+        dw = np.einsum("rn,rnk->rk", step[sel], rot)
+        l0 = np.einsum("rn,rn->r", start[sel], rel[sel])
+        dl = np.einsum("rn,rn->r", step[sel], rel[sel])
+        solve = _box_arc if kind == BOX else _ellipsoid_arc
+        s[sel] = solve(w0, dw, l0, dl, table.size[obs[sel]])
+    return s
 
 
 def _box_arc(

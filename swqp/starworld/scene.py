@@ -202,9 +202,13 @@ class ObstacleTable:
             self._polar_u0[:, :, 0] = 1.0
             self._polar_g0 = np.ones((count, q))  # points not outside: no certificate
             self._polar_done = np.zeros(count, dtype=bool)
-        todo = indices[~self._polar_done[indices]]
-        if todo.size:
-            todo = np.unique(todo)
+        fresh = ~self._polar_done[indices]
+        if fresh.any():
+            # with them, every other obstacle with a reduced inflation (a cluster of its
+            # own that needs a kernel search): one batch instead of one call each
+            mask = (self.shrink > 0.0) & ~self.is_sphere & ~self._polar_done
+            mask[indices[fresh]] = True
+            todo = np.flatnonzero(mask)  # np.unique, cheaper
             self._polar_done[todo] = True
             rows, cols = np.nonzero(self.outside[todo])
             if rows.size:
@@ -242,6 +246,12 @@ class ObstacleTable:
 
         As :meth:`support_rows`, with one batched matrix product per kind.
         """
+        if self.uniform_kind in (BOX, ELLIPSOID):  # one kind: no masks, no copies
+            lin = (directions @ self.centers[indices][:, :, None])[..., 0]
+            body = (directions @ self.frame[indices]) * self.size[indices][:, None, :]
+            if self.uniform_kind == BOX:
+                return lin + np.abs(body).sum(axis=2)
+            return lin + np.sqrt(np.einsum("gmk,gmk->gm", body, body))
         kinds = self.kind[indices]
         out = np.empty(directions.shape[:2])
         groups = (
@@ -284,6 +294,11 @@ class ObstacleTable:
         equation for ellipsoids (the method of :class:`~swqp.Ellipsoid`, outside
         branch), the obstacle's own ``_normal`` otherwise.
         """
+        if self.uniform_kind in (BOX, ELLIPSOID):  # one kind: no masks
+            rot = self.frame[indices]
+            z = np.einsum("rn,rnk->rk", points - self.centers[indices], rot)
+            solve = _box_normal_outside if self.uniform_kind == BOX else _ellipsoid_normal_outside
+            return np.einsum("rnk,rk->rn", rot, solve(z, self.size[indices]))
         out = np.empty_like(points)
         kinds = self.kind[indices]
         diff = points - self.centers[indices]
@@ -455,9 +470,12 @@ def _ellipsoid_normal_outside(z: np.ndarray, a: np.ndarray) -> np.ndarray:
     lo = np.maximum(np.max(np.sqrt(w) - delta, axis=1), hi - delta.max(axis=1))
     u = np.clip(lo, 0.0, hi)
     active = np.ones(u.shape[0], dtype=bool)
+    # u never decreases (g < 0 steps up, g >= 0 stays): u > 0 at the start keeps den > 0
+    positive = bool((u > 0.0).all())
     for _ in range(_NEWTON_STEPS):
         den = u[:, None] + delta
-        den = np.where(den > 0.0, den, 1.0)  # den = 0 only where w = 0
+        if not positive:
+            den = np.where(den > 0.0, den, 1.0)  # den = 0 only where w = 0
         r = w / den**2
         s = r.sum(axis=1)
         g = s**-0.5 - 1.0

@@ -53,6 +53,8 @@ from swqp.starworld.cache import CachedProxy, ProxyCache
 from swqp.starworld.directions import DirectionSet, direction_set
 from swqp.starworld.hull import Proxy
 from swqp.starworld.kernel import (
+    CappedClearance,
+    capped_clearance,
     kernel_points,
     regular_simplex,
     shadow_clearance,
@@ -740,8 +742,17 @@ class _Builder:
         ia = sa[owner] + local // width
         ib = sb[owner] + local % width
         base = np.concatenate(blocks)
-        s = base[ia] + base[:, self.dirs.opposite][ib]
-        apart = np.minimum.reduce(s, axis=1) < -1e-9  # as _proxies_intersect
+        opp = self.dirs.opposite
+        # probe first the shared direction nearest to the line between the reference
+        # points (it separates most pairs); a probe below the threshold is an entry of
+        # the full test, so only the pairs it leaves need all directions
+        line = np.array([pb.reference_point - pa.reference_point for pa, pb in todo])
+        j = np.argmax(line @ self.dirs.directions.T, axis=1)[owner]
+        apart = base[ia, j] + base[ib, opp[j]] < -1e-9
+        rest = np.flatnonzero(~apart)
+        if rest.size:
+            s = base[ia[rest]] + base[ib[rest]][:, opp]
+            apart[rest] = np.minimum.reduce(s, axis=1) < -1e-9  # as _proxies_intersect
         undecided = np.bincount(owner[~apart], minlength=len(todo))
         for k in np.flatnonzero(undecided == 0).tolist():
             pa, pb = todo[k]
@@ -880,8 +891,13 @@ class _Builder:
         base = self.dirs.directions
         P = members.size
         K = kernel_points(kernel.center, kernel.radius)
-        if self.params.sphere_path and bool(np.all(t.is_sphere[members])):
+        if t.uniform_kind in (BOX, ELLIPSOID):
+            return self._convex_star_hull(members, kernel, K)
+        kinds = t.kind[members]
+        if self.params.sphere_path and bool(np.all(kinds == SPHERE)):
             return self._sphere_star_hull(members, kernel, K)
+        if bool(np.all((kinds == BOX) | (kinds == ELLIPSOID))):
+            return self._convex_star_hull(members, kernel, K)
         # per piece: body axes (boxes get their own faces), the cap toward the kernel
         # and one separating face per excluded point (the kernel certificates)
         axes = np.transpose(t.frame[members], (0, 2, 1))  # rows: body axes of boxes, ellipsoids
@@ -926,6 +942,53 @@ class _Builder:
             kernel=K,
             member_velocities=t.velocities[members],
             shrink=tuple(float(t.shrink[m]) for m in members),
+            exact_radius=exact_radius,
+            dirs=self.dirs,
+        )
+
+    def _convex_star_hull(self, members: np.ndarray, kernel: _Kernel, K: np.ndarray) -> Proxy:
+        """:meth:`_star_hull` for a cluster of boxes and ellipsoids (same faces and offsets).
+
+        The same arithmetic as the general case without its per-kind masks, the faces
+        written into preallocated arrays: shared directions, body axes and opposites,
+        the tip toward the kernel, one separating face per excluded point.
+        """
+        t = self.table
+        dim = self.dim
+        base = self.dirs.directions
+        N = base.shape[0]
+        P = members.size
+        q = kernel.separators.shape[1]
+        to_kernel = kernel.center - t.centers[members]  # (P, n)
+        nk = _row_norm(to_kernel)
+        extra = np.empty((P, 2 * dim + 1 + q, dim))
+        extra[:, :dim] = np.transpose(t.frame[members], (0, 2, 1))  # rows: the body axes
+        np.negative(extra[:, :dim], out=extra[:, dim : 2 * dim])
+        far = nk > 1e-12
+        extra[:, 2 * dim] = np.where(
+            far[:, None], to_kernel / np.where(far, nk, 1.0)[:, None], base[0]
+        )
+        extra[:, 2 * dim + 1 :] = np.where(kernel.valid[..., None], kernel.separators, base[0])
+        h_extra = t.support_many(members, extra)
+        shrink = t.shrink[members]
+        A = np.empty((P, N + extra.shape[1], dim))
+        A[:, :N] = base
+        A[:, N:] = extra
+        b = np.empty(A.shape[:2])
+        # b = max(h_O - shrink, max_k a.k), as in _star_hull
+        k_base = np.maximum.reduce(base @ K.T, axis=1) + _K_PAD
+        np.maximum(t.support[members] - shrink[:, None], k_base, out=b[:, :N])
+        k_extra = np.maximum.reduce(extra @ K.T, axis=2) + _K_PAD
+        np.maximum(h_extra - shrink[:, None], k_extra, out=b[:, N:])
+        exact_radius = max(kernel.radius, float((nk + t.radii[members] + kernel.radius).max()))
+        return Proxy.star_hull(
+            members=tuple(members.tolist()),
+            A=A,
+            b=b,
+            base_count=N,
+            kernel=K,
+            member_velocities=t.velocities[members],
+            shrink=tuple(shrink.tolist()),
             exact_radius=exact_radius,
             dirs=self.dirs,
         )
@@ -988,8 +1051,13 @@ class _Builder:
         certificates use the exact shapes), and costs no closest-point search.
         """
         t = self.table
-        out = np.empty((members.size, points.shape[0]))
+        if self._without_balls(members):  # no masks: the polytope depth of all members
+            return (
+                _polytope_depth(points @ self.dirs.directions.T, t.support[members])
+                + t.shrink[members][:, None]
+            )
         sph = t.is_sphere[members]
+        out = np.empty((members.size, points.shape[0]))
         if np.any(sph):
             idx = members[sph]
             diff = points[None, :, :] - t.centers[idx][:, None, :]
@@ -1010,8 +1078,10 @@ class _Builder:
         """
         t = self.table
         a = self.dirs.directions
-        sph = t.is_sphere[members]
         shrink = t.shrink[members]
+        if self._without_balls(members):
+            return _polytope_deepest_point(a, t.support[members] - shrink[:, None], y, depth)
+        sph = t.is_sphere[members]
         gen = ~sph
         any_sph, all_sph = bool(sph.any()), not gen.any()
         if not all_sph:
@@ -1096,10 +1166,20 @@ class _Builder:
         d = t.centers[j] - t.centers[i]
         nd = _row_norm(d)
         e = d / np.where(nd > 1e-12, nd, 1.0)[:, None]
+        # along the centre line from c_i: O_i reaches h_i(e) and O_j starts at -h_j(-e)
+        if self._without_balls(members):  # no masks
+            h = t.support_rows(np.concatenate([i, j]), np.concatenate([e, -e]))
+            far_i = h[: i.size] - t.shrink[i]
+            near_j = -h[i.size :] + t.shrink[j]
+            keep = (near_j <= far_i) & (nd > 1e-12)
+            base = t.centers[i] - np.einsum("kn,kn->k", e, t.centers[i])[:, None] * e
+            pts = base + (0.5 * (far_i + near_j))[:, None] * e
+            if keep.all():
+                return pts
+            return np.vstack([pts[keep], t.centers[i[nd <= 1e-12]]])
         far_i = np.empty(i.size)
         near_j = np.empty(i.size)
         both = t.is_sphere[i] & t.is_sphere[j]
-        # along the centre line from c_i: O_i reaches h_i(e) and O_j starts at -h_j(-e)
         far_i[both] = np.einsum("kn,kn->k", e[both], t.centers[i[both]]) + t.sphere_radius[i[both]]
         near_j[both] = np.einsum("kn,kn->k", e[both], t.centers[j[both]]) - t.sphere_radius[j[both]]
         if not both.all():
@@ -1126,23 +1206,29 @@ class _Builder:
         """
         t = self.table
         s_max = np.full(dirs.shape[0], np.inf)
-        sph = t.is_sphere[members]
-        if np.any(sph):
-            idx = members[sph]
-            r = t.sphere_radius[idx] - t.shrink[idx] - depth  # (S,)
-            w = t.centers[idx] - origin  # (S, n)
-            proj = dirs @ w.T  # (d, S)
-            disc = proj**2 - np.sum(w**2, axis=1)[None, :] + r[None, :] ** 2
-            s_sph = np.where(disc >= 0.0, proj + np.sqrt(np.maximum(disc, 0.0)), 0.0)
-            s_max = np.minimum(s_max, np.min(s_sph, axis=1))
-        gen = members[~sph]
+        gen = members
+        if not self._without_balls(members):
+            sph = t.is_sphere[members]
+            if sph.any():
+                idx = members[sph]
+                r = t.sphere_radius[idx] - t.shrink[idx] - depth  # (S,)
+                w = t.centers[idx] - origin  # (S, n)
+                proj = dirs @ w.T  # (d, S)
+                disc = proj**2 - np.sum(w**2, axis=1)[None, :] + r[None, :] ** 2
+                s_sph = np.where(disc >= 0.0, proj + np.sqrt(np.maximum(disc, 0.0)), 0.0)
+                s_max = np.minimum(s_max, np.min(s_sph, axis=1))
+            gen = members[~sph]
         if gen.size:
             a = self.dirs.directions
-            slack = t.support[gen] - t.shrink[gen][:, None] - depth - (a @ origin)[None, :]
+            # the tightest member per face first: min_g (s_g / ae) = (min_g s_g) / ae for
+            # ae > 0, in floating point too (rounding is monotone)
+            slack = np.minimum.reduce(t.support[gen] - t.shrink[gen][:, None] - depth, axis=0) - (
+                a @ origin
+            )
             ae = dirs @ a.T  # (d, D)
             pos = ae > 1e-12
-            ratio = np.where(pos[None], slack[:, None, :] / np.where(pos, ae, 1.0)[None], np.inf)
-            s_max = np.minimum(s_max, np.min(ratio, axis=(0, 2)))
+            ratio = np.where(pos, slack[None, :] / np.where(pos, ae, 1.0), np.inf)
+            s_max = np.minimum(s_max, np.minimum.reduce(ratio, axis=1))
         return np.maximum(s_max, 0.0)
 
     def _cluster_side(
@@ -1162,9 +1248,13 @@ class _Builder:
         # how far the cluster reaches to each side of the axis: the kernel goes to
         # the far side, so that the robot takes the short detour
         foot = origin + axis * float((centroid - origin) @ axis)
+        if self._without_balls(members):  # no masks
+            h_side = t.support_many(members, np.broadcast_to(perps, (members.size,) + perps.shape))
+            extent = np.maximum.reduce(h_side - t.shrink[members][:, None], axis=0) - perps @ foot
+            return self._best_side(perps, extent)
         centers = t.centers[members]
-        h_side = np.empty((members.size, perps.shape[0]))
         sph = t.is_sphere[members]
+        h_side = np.empty((members.size, perps.shape[0]))
         h_side[sph] = centers[sph] @ perps.T + t.sphere_radius[members[sph]][:, None]
         if not sph.all():
             gen = members[~sph]
@@ -1188,12 +1278,23 @@ class _Builder:
     def _kernel_radii(
         self, members: np.ndarray, cand: np.ndarray, with_directions: bool
     ) -> tuple[np.ndarray, np.ndarray, object]:
-        """Certified radii rho (c,), member depths (P, c) and the shadow certificates."""
+        """Certified radii rho (c,), member depths (P, c) and the shadow certificates.
+
+        Clusters without balls use :func:`~swqp.starworld.kernel.capped_clearance`: the
+        same radii, with the walks made only where they can limit a radius and the
+        certificates made for the chosen candidate only (``with_directions`` is then
+        moot).
+        """
         p = self.params
         rho_t = p.kernel_radius_m
-        sc = None
-        if self.excluded.shape[0]:
-            sc = shadow_clearance(self.table, members, self.excluded, cand, with_directions)
+        sc: object = None
+        t = self.table
+        if self.excluded.shape[0] and self._without_balls(members):
+            # only the clearances that can limit the radius, certificates of the winner
+            sc = capped_clearance(t, members, cand, rho_t)
+            clearance = sc.clearance
+        elif self.excluded.shape[0]:
+            sc = shadow_clearance(t, members, self.excluded, cand, with_directions)
             clearance = np.min(sc.clearance, axis=(0, 1))
         else:
             clearance = np.full(cand.shape[0], np.inf)
@@ -1210,6 +1311,9 @@ class _Builder:
         if sc is None:
             seps = np.zeros((members.size, q, self.dim))
             valid = np.zeros((members.size, q), dtype=bool)
+        elif isinstance(sc, CappedClearance):
+            seps = -sc.direction(w)
+            valid = sc.valid
         else:
             seps = -sc.direction[:, :, w, :]  # type: ignore[attr-defined]
             valid = sc.valid  # type: ignore[attr-defined]
@@ -1257,7 +1361,7 @@ class _Builder:
         radius_c = float(np.max(_row_norm(centers - centroid) + t.radii[members]))
         lens = self._lens_points(members)
         # deepest common point: averaged projections onto the members eroded by rho_t
-        y = lens.mean(axis=0) if lens.size else centroid.copy()
+        y = np.add.reduce(lens, axis=0) / lens.shape[0] if lens.size else centroid.copy()
         common = self._deepest_point(members, y, rho_t) if members.size > 1 else y
 
         cands = [common[None, :], lens, centers]
@@ -1267,25 +1371,25 @@ class _Builder:
             if np.max(self._member_depth(members, common[None, :])) < -p.min_kernel_radius_m:
                 reach = self._ray_depth_exit(members, common, dirs, rho_t)
                 cands.append(common + 0.85 * reach[:, None] * dirs)
-            cands.append(common + np.array([0.25, 0.5, 0.75])[:, None] * radius_c * side)
+            cands.append(common + _PUSHES * radius_c * side)
             cands.append(centers + 0.5 * t.radii[members][:, None] * side)
-        cand = np.vstack(cands)
+        cand = np.concatenate(cands)
 
         # certification: clearance from every (member, excluded point) shadow
         rho, depth, sc = self._kernel_radii(members, cand, True)
         ok = rho >= p.min_kernel_radius_m
         if not np.any(ok):
             return None
-        cost = np.sum(np.maximum(depth + rho[None, :], 0.0), axis=0)  # hull growth, m
+        cost = np.add.reduce(np.maximum(depth + rho[None, :], 0.0), axis=0)  # hull growth, m
         if side is not None:
             origin, axis = frame  # type: ignore[misc]
-            seg_len = float(np.linalg.norm(self.goal - origin))
             rel = cand - origin
-            along = np.clip(rel @ axis, 0.0, seg_len)
+            along_raw = rel @ axis
+            along = np.minimum(np.maximum(along_raw, 0.0), self._segment_length())  # np.clip
             d_axis = _row_norm(rel - along[:, None] * axis)
             off = max(p.axis_clearance * radius_c, 1e-9)
             cost += p.axis_weight * radius_c * np.maximum(0.0, 1.0 - d_axis / off)
-            lateral = rel - (rel @ axis)[:, None] * axis
+            lateral = rel - along_raw[:, None] * axis
             cost += p.side_weight * np.maximum(0.0, -(lateral @ side))
         cost += 1e-6 * _row_norm(cand - common)  # deterministic tie-break
         cost = np.where(ok, cost, np.inf)
@@ -1439,6 +1543,13 @@ class _Builder:
         extent = np.maximum.reduce(h_side - shrink[:, None], axis=0) - perps @ foot
         return self._best_side(perps, extent)
 
+    def _without_balls(self, members: np.ndarray) -> bool:
+        """True if no member is a :class:`~swqp.Sphere` (a one-kind table needs no array test)."""
+        kind = self.table.uniform_kind
+        if kind != -1:
+            return kind != SPHERE
+        return not self.table.is_sphere[members].any()
+
     def _segment_length(self) -> float:
         """|goal - end effector|, m (one robot-goal segment per build)."""
         if self._seg_len is None:
@@ -1530,6 +1641,56 @@ def _simplex_support(dirs: DirectionSet, dim: int) -> np.ndarray:
         hit.setflags(write=False)
         _SIMPLEX_SUPPORT[key] = hit
     return hit
+
+
+def _polytope_depth(heights: np.ndarray, support: np.ndarray) -> np.ndarray:
+    """(P, m) ``max_j (heights[m, j] - support[p, j])``: the support-polytope depth of m points.
+
+    ``heights`` (m, D) are the points' values ``a_j . y`` on the directions and
+    ``support`` (P, D) the members' support values. The (P, m, D) differences of a
+    large cluster are reduced a few members at a time, in a reused buffer that stays
+    in cache (the same values as one broadcast, about 25 % faster there).
+    """
+    P = support.shape[0]
+    chunk = max(1, _DEPTH_BLOCK // max(heights.size, 1))
+    if chunk >= P:
+        return np.maximum.reduce(heights[None, :, :] - support[:, None, :], axis=2)
+    out = np.empty((P, heights.shape[0]))
+    buf = np.empty((chunk,) + heights.shape)
+    for s in range(0, P, chunk):
+        e = min(s + chunk, P)
+        part = buf[: e - s]
+        np.subtract(heights[None, :, :], support[s:e, None, :], out=part)
+        np.maximum.reduce(part, axis=2, out=out[s:e])
+    return out
+
+
+#: elements of the (members, points, directions) block that _polytope_depth reduces at once
+_DEPTH_BLOCK = 1 << 17
+
+
+def _polytope_deepest_point(
+    a: np.ndarray, support: np.ndarray, y: np.ndarray, depth: float
+) -> np.ndarray:
+    """:meth:`_Builder._deepest_point` of members that are all support polytopes (no ball).
+
+    ``support`` (P, D) holds the reduced support values on the directions ``a`` (D, n);
+    the same steps with fewer array operations (the faces of all violated members).
+    """
+    rows = np.arange(support.shape[0])
+    for _ in range(12):
+        excess = a @ y - support
+        face = np.argmax(excess, axis=1)
+        push = excess[rows, face] + depth
+        viol = push > 0.0
+        if not viol.any():
+            break
+        if viol.all():
+            steps = push[:, None] * a[face]
+        else:
+            steps = push[viol][:, None] * a[face[viol]]
+        y = y - np.add.reduce(steps, axis=0) / steps.shape[0]
+    return y
 
 
 def _pairs_of(count: int) -> tuple[np.ndarray, np.ndarray]:
