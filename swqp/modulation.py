@@ -72,6 +72,11 @@ _MIN_NORMAL_DOT_REFERENCE = 0.05
 _CONTACT_EPS = 1e-12
 #: Speeds below this, m/s, are treated as zero (direction undefined).
 _TINY_SPEED = 1e-12
+#: Up to this many sets within their cut-off (the boundary included), :func:`modulate`
+#: combines them in 3-D on Python floats (:func:`_modulate_few`): on arrays this small each
+#: numpy call costs more than its arithmetic. Measured: ~40 us faster for 1-4 sets, still
+#: ~10 us at 16 (the float path grows by ~4 us a set, the array path by ~2 us).
+_FEW_ROWS = 12
 
 
 # ---------------------------------------------------------------------- parameters
@@ -253,7 +258,8 @@ class WorkspaceBoundary:
             out = np.zeros_like(x)
             out[0] = -1.0
             return float("inf"), out
-        return 1.0 / np.sqrt(q), ad / (-np.sqrt(ad @ ad))
+        # math.sqrt: a float, not a numpy scalar, for the scalar maths downstream
+        return 1.0 / math.sqrt(q), ad / (-math.sqrt(float(ad @ ad)))
 
     def _scaled_norm2(self, points: np.ndarray) -> np.ndarray:
         d = points - self.center
@@ -616,6 +622,136 @@ def _escape(*candidates: np.ndarray) -> np.ndarray:
     return out
 
 
+def _smooth(t: float) -> float:
+    """:func:`_smoothstep` of one float."""
+    t = min(max(t, 0.0), 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+_Vec3 = tuple[float, float, float]
+
+
+def _modulate_few(
+    f: np.ndarray,
+    rows: list[tuple[_Vec3, _Vec3, float, _Vec3, float]],
+    r_is_n: bool,
+    params: ModulationParams,
+) -> tuple[np.ndarray, list[float], float]:
+    r"""The array maths at the end of :func:`modulate` on Python floats: a few sets, 3-D.
+
+    Same formulas in the same order: per set (normal n, reference direction r, Γ,
+    velocity v, cut-off Γ_c) the eigenvalues and :math:`u = M (f - v)`, then the
+    weights of :func:`_raw_weights` and the combination, :func:`_mean_log` and
+    :func:`_exp_map` included. Sums are taken left to right as numpy sums a short
+    row; only those numpy hands to BLAS (``@``) may round differently, in the last bit.
+
+    Returns:
+        the velocity (3,), the weight of every row and the weight left on f.
+    """
+    f0, f1, f2 = f.tolist()
+    blend = params.cutoff_blend
+    tail = not params.tail_effect
+    us, dists, cuts = [], [], []
+    for (n0, n1, n2), (r0, r1, r2), g, (v0, v1, v2), cut in rows:
+        # h = Γ^{-1/ρ} (Huber 2019, Sec. III-B), C1-blended to 0 at Γ_c
+        h = 1.0 / g if params.reactivity == 1.0 else g ** (-1.0 / params.reactivity)
+        start = cut - blend * (cut - 1.0)
+        if g > start:
+            h = h * (1.0 - _smooth((g - start) / (cut - start)))
+        e0, e1, e2 = f0 - v0, f1 - v1, f2 - v2  # f - v
+        nv = n0 * e0 + n1 * e1 + n2 * e2
+        lam_r = 1.0 - h
+        h_e = h
+        if tail and nv >= 0.0:  # moving away: no contraction, the stretch fades out
+            lam_r = 1.0
+            cos_away = nv / max(math.sqrt(e0 * e0 + e1 * e1 + e2 * e2), _TINY_SPEED)
+            h_e = h * (1.0 - _smooth(cos_away / params.tail_blend))
+        lam_e = 1.0 + h_e
+        coef = (lam_r - lam_e) * nv
+        if not r_is_n:
+            nr = n0 * r0 + n1 * r1 + n2 * r2
+            if nr < _MIN_NORMAL_DOT_REFERENCE:
+                tilt = _MIN_NORMAL_DOT_REFERENCE - nr
+                r0, r1, r2 = r0 + tilt * n0, r1 + tilt * n1, r2 + tilt * n2
+                nr = _MIN_NORMAL_DOT_REFERENCE
+            coef = coef / nr
+        us.append((lam_e * e0 + coef * r0, lam_e * e1 + coef * r1, lam_e * e2 + coef * r2))
+        dists.append(g - 1.0)
+        cuts.append(cut)
+
+    if min(dists) <= _CONTACT_EPS:  # _raw_weights
+        contact = [d <= _CONTACT_EPS for d in dists]
+        w = [c / sum(contact) for c in contact]
+    else:
+        raw = [max(1.0 / d - 1.0 / (c - 1.0), 0.0) for d, c in zip(dists, cuts, strict=True)]
+        power = params.weight_power
+        raw = [a * a for a in raw] if power == 2.0 else [a**power for a in raw]
+        total = sum(raw)
+        w = [a / total for a in raw] if total > 1.0 else raw
+    w0 = max(0.0, 1.0 - sum(w))
+
+    if params.combination == "matrix":
+        u_sum = np.array((f0, f1, f2)) * w0 + np.array(w) @ np.array(us)
+        v_rel = np.array((f0, f1, f2)) - np.array([row[3] for row in rows])
+        plain = np.array((f0, f1, f2)) * w0 + np.array(w) @ v_rel
+        target = min(float(np.sqrt(plain @ plain)), params.max_speed_mps)
+        dominant = np.array(rows[w.index(max(w))][0])
+        u_sum = _rescale_keeping_inward(u_sum, target, dominant)
+        return u_sum + np.array(w) @ np.array([row[3] for row in rows]), w, w0
+
+    # directional (Huber 2019, Sec. IV)
+    top = params.max_speed_mps
+    xdot = []
+    for (u0, u1, u2), (_, _, _, (v0, v1, v2), _) in zip(us, rows, strict=True):
+        speed = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        if speed > top:
+            s = top / speed
+            u0, u1, u2 = u0 * s, u1 * s, u2 * s
+        xdot.append((u0 + v0, u1 + v1, u2 + v2))
+    if w0 == 0.0 and max(w) == 1.0:
+        # one obstacle holds all the weight (e.g. on its boundary): exp(log(d)) = d
+        return np.array(xdot[w.index(1.0)]), w, w0
+    mags = [math.sqrt(a * a + b * b + c * c) for a, b, c in xdot]
+    f_speed = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    magnitude = w0 * f_speed + sum([wi * mag for wi, mag in zip(w, mags, strict=True)])
+    if f_speed > _TINY_SPEED:
+        b0, b1, b2 = f0 / f_speed, f1 / f_speed, f2 / f_speed
+    else:
+        m0 = m1 = m2 = 0.0
+        for wi, (a, b, c) in zip(w, xdot, strict=True):
+            m0, m1, m2 = m0 + wi * a, m1 + wi * b, m2 + wi * c
+        mean_norm = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+        if mean_norm <= _TINY_SPEED:
+            return np.array((m0, m1, m2)), w, w0
+        b0, b1, b2 = m0 / mean_norm, m1 / mean_norm, m2 / mean_norm
+    # _mean_log: the weighted mean of the log maps at base of the directions
+    k0 = k1 = k2 = 0.0
+    for wi, (d0, d1, d2), mag in zip(w, xdot, mags, strict=True):
+        if mag > _TINY_SPEED:
+            d0, d1, d2 = d0 / mag, d1 / mag, d2 / mag
+        else:
+            d0, d1, d2 = b0, b1, b2
+        cos = d0 * b0 + d1 * b1 + d2 * b2
+        p0, p1, p2 = d0 - cos * b0, d1 - cos * b1, d2 - cos * b2
+        sin = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+        coef = math.atan2(sin, cos) / max(sin, 1e-300)
+        if cos < -1.0 + 1e-12 and sin < 1e-9:  # antipodal: a fixed perpendicular
+            base = (b0, b1, b2)
+            j = min(range(3), key=lambda i: abs(base[i]))
+            p = [-base[j] * b for b in base]
+            p[j] += 1.0
+            norm = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+            p0, p1, p2 = p[0] / norm, p[1] / norm, p[2] / norm
+            coef = math.pi
+        wc = wi * coef
+        k0, k1, k2 = k0 + wc * p0, k1 + wc * p1, k2 + wc * p2
+    theta = math.sqrt(k0 * k0 + k1 * k1 + k2 * k2)  # _exp_map
+    if theta < 1e-15:
+        return magnitude * np.array((b0, b1, b2)), w, w0
+    c, s = math.cos(theta), math.sin(theta) / theta
+    return magnitude * np.array((c * b0 + s * k0, c * b1 + s * k1, c * b2 + s * k2)), w, w0
+
+
 # ---------------------------------------------------------------------- main entry
 def modulate(
     x: np.ndarray,
@@ -712,12 +848,28 @@ def modulate(
         return result(params.max_speed_mps * direction, np.zeros(k), 0.0, -1, 1.0)
 
     # ------------------------------------------------ far from everything: identity
-    active = np.flatnonzero(gam < params.cutoff_gamma) if k else np.zeros(0, dtype=int)
+    active = (gam < params.cutoff_gamma).nonzero()[0] if k else np.zeros(0, dtype=int)
     b_active = boundary is not None and b_gamma < boundary.cutoff_gamma
     if active.size == 0 and not b_active:
         return result(f, np.zeros(k), 1.0, -1)
 
     n, r, r_is_n = obs.normals(active)
+    if dim == 3 and active.size + b_active <= _FEW_ROWS:
+        rows = [
+            (ni, ri, gi, vi, params.cutoff_gamma)
+            for ni, ri, gi, vi in zip(
+                n.tolist(), r.tolist(), gam[active].tolist(), obs.vel[active].tolist(), strict=True
+            )
+        ]
+        if b_active:
+            rb = boundary.center - x  # type: ignore[union-attr]
+            rb = rb / math.sqrt(float(rb @ rb))
+            cb = boundary.cutoff_gamma  # type: ignore[union-attr]
+            rows.append((b_normal.tolist(), rb.tolist(), b_gamma, [0.0] * dim, cb))
+        velocity, w_few, w0 = _modulate_few(f, rows, r_is_n and not b_active, params)
+        weights = np.zeros(k)
+        weights[active] = w_few[: active.size]
+        return result(velocity, weights, w0, -1, w_few[-1] if b_active else 0.0)
     g = gam[active]
     v_obs = obs.vel[active]
     cut: np.ndarray | float = params.cutoff_gamma

@@ -129,6 +129,7 @@ def segment_sphere_distances(
     length2 = np.einsum("ij,ij->i", seg, seg)
     safe = np.where(length2 > 0.0, length2, 1.0)
     rel = centers[None, :, :] - a[:, None, :]
-    t = np.clip(np.einsum("csk,ck->cs", rel, seg) / safe[:, None], 0.0, 1.0)
+    # np.minimum / np.maximum: np.clip's wrapper costs ~4 us more on arrays this small
+    t = np.minimum(np.maximum(np.einsum("csk,ck->cs", rel, seg) / safe[:, None], 0.0), 1.0)
     diff = t[:, :, None] * seg[:, None, :] - rel
     return np.sqrt(np.einsum("csk,csk->cs", diff, diff)) - radii[None, :], t, diff

@@ -71,7 +71,7 @@ def pair_distances(
         reach_m: keep pairs closer than this, m.
     """
     p0, p1 = segments
-    idx = np.flatnonzero(movable)
+    idx = movable.nonzero()[0]  # methods, not np.* wrappers: ~1-4 us less per call here
     a = p0[idx]
     seg = p1[idx] - a
     r = radii[idx]
@@ -86,25 +86,27 @@ def pair_distances(
         sradii = np.array([obstacles[j].radius for j in spheres])
         dist, t, diff = segment_sphere_distances(a, a + seg, centers, sradii)
         dist = dist - r[:, None]
-        ci, si = np.nonzero(dist < reach_m)
+        ci, si = (dist < reach_m).nonzero()
         if ci.size:
-            norm = dist[ci, si] + r[ci] + sradii[si]
+            close = dist[ci, si]
+            norm = close + r[ci] + sradii[si]
             n = diff[ci, si] / np.maximum(norm, 1e-12)[:, None]
             degenerate = norm <= 1e-12
             if degenerate.any():  # masked assignment of a tuple costs ~5 us even when empty
                 n[degenerate] = (1.0, 0.0, 0.0)
-            parts.append((idx[ci], np.asarray(spheres)[si], dist[ci, si], t[ci, si], n))
+            parts.append((idx[ci], np.array(spheres)[si], close, t[ci, si], n))
     for j in others:
         center, bound = _bounding_ball(obstacles[j])
-        t = np.clip(np.einsum("ij,ij->i", center - a, seg) / safe, 0.0, 1.0)
-        lower = np.linalg.norm(a + t[:, None] * seg - center, axis=1) - bound - r
-        near = np.flatnonzero(lower < reach_m)
+        t = np.minimum(np.maximum(np.einsum("ij,ij->i", center - a, seg) / safe, 0.0), 1.0)
+        gap = a + t[:, None] * seg - center
+        lower = np.sqrt((gap * gap).sum(axis=1)) - bound - r
+        near = (lower < reach_m).nonzero()[0]
         if near.size == 0:
             continue
         result = obstacles[j].segment_distance(a[near], a[near] + seg[near])
         dist = result.distance - r[near]
         keep = dist < reach_m
-        if np.any(keep):
+        if keep.any():
             parts.append(
                 (
                     idx[near[keep]],
@@ -165,33 +167,32 @@ def distance_rows(
     k = len(pairs)
     cap = pairs.capsule
     n = pairs.normal
-    witness = p0[cap] + pairs.t[:, None] * (p1[cap] - p0[cap])
+    start = p0[cap]
+    witness = start + pairs.t[:, None] * (p1[cap] - start)
     batched = getattr(robot, "capsule_jacobians", None)
     if k and callable(batched):
-        # only the bodies of the capsules in the rows: one mj_jacBody each
-        present = np.zeros(int(cap.max()) + 1, dtype=bool)  # np.unique costs ~15 us more
-        present[cap] = True
-        used = np.flatnonzero(present)
-        slot = (np.cumsum(present) - 1)[cap]
-        origins, jv, jw = batched(used)
-        arm = witness - origins[slot]
+        # per row, computed once per body of the rows' capsules
+        origins, jv, jw = batched(cap)
+        arm = witness - origins
         lever = np.empty_like(arm)  # n x arm, written out: np.cross costs ~50 us here
         lever[:, 0] = n[:, 1] * arm[:, 2] - n[:, 2] * arm[:, 1]
         lever[:, 1] = n[:, 2] * arm[:, 0] - n[:, 0] * arm[:, 2]
         lever[:, 2] = n[:, 0] * arm[:, 1] - n[:, 1] * arm[:, 0]
-        matrix = np.einsum("kd,kdj->kj", n, jv[slot]) - np.einsum("kd,kdj->kj", lever, jw[slot])
+        matrix = np.einsum("kd,kdj->kj", n, jv) - np.einsum("kd,kdj->kj", lever, jw)
     else:
         matrix = np.empty((k, robot.nv))
         for row in range(k):
             matrix[row] = n[row] @ robot.point_jacobian(int(cap[row]), witness[row])
     rhs = -gain_mps * (pairs.distance - safety_m) / influence_m
-    if k:
-        velocities = np.array([obstacles[j].velocity for j in pairs.obstacle.tolist()])
+    sets = pairs.obstacle.tolist()
+    # + n^T v_obs, zero unless a set of the rows moves (checked once per set)
+    if any(getattr(obstacles[j], "is_moving", True) for j in set(sets)):
+        velocities = np.array([obstacles[j].velocity for j in sets])
         for j in _mixed_velocity_sets(obstacles, pairs.obstacle):
             # a proxy of members with different velocities: each row moves with
             # the member nearest to its witness point
             rows = pairs.obstacle == j
             velocities[rows] = obstacles[j].velocity_at(witness[rows])
-        if velocities.any():  # + n^T v_obs, zero for static sets
+        if velocities.any():
             rhs = rhs + np.einsum("kd,kd->k", n, velocities)
     return DistanceRows(matrix, rhs, pairs.distance, cap, pairs.obstacle)

@@ -128,5 +128,5 @@ def body_repulsion(
         safety_m, influence_m: d_s and d_i of the dampers, m.
         weight: w, in objective units per (m/s).
     """
-    phi = np.clip(1.0 - (rows.distance - safety_m) / influence_m, 0.0, 1.0)
+    phi = np.minimum(np.maximum(1.0 - (rows.distance - safety_m) / influence_m, 0.0), 1.0)
     return Objective(objective.H, objective.c - weight * (null.T @ (phi @ rows.matrix)))

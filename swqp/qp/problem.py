@@ -85,12 +85,14 @@ class QpProblem:
         Returns:
             (box violation, rad/s; distance-row violation, m/s), both >= 0.
         """
+        # the methods: np.max(..., initial=) costs ~3 us more per call
         box = max(
             0.0,
-            float(np.max(self.bounds.lower - qdot, initial=0.0)),
-            float(np.max(qdot - self.bounds.upper, initial=0.0)),
+            float((self.bounds.lower - qdot).max(initial=0.0)),
+            float((qdot - self.bounds.upper).max(initial=0.0)),
         )
-        if self.distances.count == 0:
+        distances = self.distances
+        if distances.rhs.shape[0] == 0:
             return box, 0.0
-        rows = self.distances.matrix @ qdot + slack - self.distances.rhs
+        rows = distances.matrix @ qdot + slack - distances.rhs
         return box, max(0.0, -float(rows.min()))

@@ -97,7 +97,11 @@ class OsqpWorkspace:
             check_termination=5,
             adaptive_rho_interval=100,
         )
-        self._P_mask = np.tril(np.ones((self.nz, self.nz), dtype=bool))  # transposed triu
+        # Px: the upper triangle of P in CSC order (column by column), as flat indices
+        # into the row-major P
+        rows, cols = np.triu_indices(self.nz)
+        order = np.lexsort((rows, cols))
+        self._P_index = rows[order] * self.nz + cols[order]
         self._setup(capacity)
 
     @property
@@ -113,7 +117,11 @@ class OsqpWorkspace:
         mask = np.zeros_like(self._A, dtype=bool)
         mask[:nz, :nz] = np.eye(nz, dtype=bool)
         mask[nz:, :] = True
-        self._A_mask_T = mask.T.copy()
+        # Ax: the pattern's entries in CSC order (those of mask.T in row-major order),
+        # as flat indices into the row-major A
+        flat_t = np.flatnonzero(mask.T)
+        self._A_index = (flat_t % mask.shape[0]) * nz + flat_t // mask.shape[0]
+        self._rows_used = 0  # distance rows written last solve; those past it are zero
         self._l = np.full(nz + capacity, -_INF)
         self._u = np.full(nz + capacity, _INF)
         self._P = np.eye(nz)
@@ -166,17 +174,18 @@ class OsqpWorkspace:
         A = self._A
         A[nz : nz + k, :nv] = problem.distances.matrix
         A[nz : nz + k, nv] = 1.0
-        A[nz + k :, :] = 0.0
         self._l[:nv] = problem.bounds.lower
         self._u[:nv] = problem.bounds.upper
         self._l[nv] = 0.0
         self._u[nv] = 0.0
         self._l[nz : nz + k] = problem.distances.rhs
-        self._l[nz + k :] = -_INF
-        self._u[nz:] = _INF
+        if self._rows_used > k:  # rows of the last solve not used now: back to zeros, -inf
+            A[nz + k : nz + self._rows_used, :] = 0.0
+            self._l[nz + k : nz + self._rows_used] = -_INF
+        self._rows_used = k
         self._update(
-            Px=P.T[self._P_mask],
-            Ax=A.T[self._A_mask_T],
+            Px=P.take(self._P_index),
+            Ax=A.take(self._A_index),
             q=self._c,
             l=self._l,
             u=self._u,
@@ -223,7 +232,7 @@ def _polish(
     minus_c = -c
     for _ in range(max_changes):
         active = at_lower | at_upper
-        rows = np.flatnonzero(active)
+        rows = active.nonzero()[0]
         A_act = A[rows]
         m = rows.shape[0]
         kkt = np.zeros((n + m, n + m))
@@ -231,10 +240,14 @@ def _polish(
         kkt[:n, n:] = A_act.T
         kkt[n:, :n] = A_act
         # +1 on an active lower bound, -1 on an active upper one
-        sign = at_lower[rows].astype(float) - at_upper[rows]
-        rhs = np.concatenate((minus_c, np.where(sign > 0.0, lower[rows], upper[rows])))
-        # LAPACK gesv straight from scipy: np.linalg.solve costs ~10 us more per call
-        sol, info = _gesv(kkt, rhs)[2:]
+        low_rows = at_lower[rows]
+        sign = low_rows.astype(float) - at_upper[rows]
+        rhs = np.empty(n + m)
+        rhs[:n] = minus_c
+        rhs[n:] = np.where(low_rows, lower[rows], upper[rows])
+        # LAPACK gesv straight from scipy (np.linalg.solve costs ~10 us more per call);
+        # rhs is scratch (and left as is when gesv fails), so it need not be copied
+        sol, info = _gesv(kkt, rhs, overwrite_b=True)[2:]
         if info != 0:
             sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
         if not np.isfinite(sol).all():
@@ -248,11 +261,11 @@ def _polish(
         viol_up = zp - upper - scale
         viol_up[rows] = 0.0
         if m:
-            worst = int(np.argmax(wrong))
+            worst = int(wrong.argmax())  # the methods: np.argmax adds ~2 us a call
             if wrong[worst] > 1e-9:
                 at_lower[rows[worst]] = at_upper[rows[worst]] = False
                 continue
-        i_low, i_up = int(np.argmax(viol_low)), int(np.argmax(viol_up))
+        i_low, i_up = int(viol_low.argmax()), int(viol_up.argmax())
         if viol_low[i_low] <= 0.0 and viol_up[i_up] <= 0.0:
             return xp
         if viol_low[i_low] >= viol_up[i_up]:

@@ -115,7 +115,6 @@ class Panda:
         # Jacobian buffers are (3, model.nv): MuJoCo writes every dof, and the
         # Panda's 7 dofs are the first 7 columns (checked in _check_joints).
         self._jacp = np.zeros((3, model.nv))
-        self._jacr = np.zeros((3, model.nv))
         self._jac_ee = np.zeros((6, model.nv))  # rows 0-2 and 3-5 are C-contiguous views
         self._point = np.zeros(3)
         self.forward(self.q_nominal)
@@ -198,6 +197,12 @@ class Panda:
         self._cap_half = model.geom_size[self._cap_geom, 1].copy()
         self._cap_half[model.geom_type[self._cap_geom] == mujoco.mjtGeom.mjGEOM_SPHERE] = 0.0
         self.capsule_movable: np.ndarray = self._cap_body != base_id
+        # one Jacobian buffer pair per capsule body, and the views MuJoCo writes into,
+        # made once: capsule_jacobians then costs one mj_jacBody per body asked for
+        bodies, self._cap_slot = np.unique(self._cap_body, return_inverse=True)
+        self._jac_bodies: list[int] = bodies.tolist()
+        self._jac_buffer = np.zeros((len(bodies), 2, 3, model.nv))
+        self._jac_views = [(pair[0], pair[1]) for pair in self._jac_buffer]
 
     # ------------------------------------------------------------- kinematics
 
@@ -289,9 +294,10 @@ class Panda:
         """Jacobians of capsule bodies at their origins, for batched point Jacobians.
 
         Args:
-            capsules: (c',) capsule indices to evaluate, in the order wanted;
-                ``None`` = every capsule (c' = c). Asking only for the capsules of
-                the active distance rows saves one ``mj_jacBody`` per other body.
+            capsules: (c',) capsule indices to evaluate, in the order wanted,
+                repeats allowed (e.g. one per distance row); ``None`` = every capsule
+                (c' = c). Each distinct body costs one ``mj_jacBody``, so asking only
+                for the capsules of the active rows saves one per other body.
 
         Returns:
             origins (c', 3), m; jv (c', 3, nv) linear and jw (c', 3, nv) angular
@@ -299,25 +305,13 @@ class Panda:
             body of the i-th requested capsule is ``jv[i] - skew(w - origins[i]) @
             jw[i]``. New arrays.
         """
-        bodies = self._cap_body if capsules is None else self._cap_body[capsules]
-        n_caps = bodies.shape[0]
-        jv = np.empty((n_caps, 3, self.nv))
-        jw = np.empty((n_caps, 3, self.nv))
-        direct = self.model.nv == self.nv  # MuJoCo may write straight into jv[i], jw[i]
-        done: dict[int, int] = {}
-        for i, body in enumerate(bodies.tolist()):
-            j = done.get(body)
-            if j is not None:
-                jv[i], jw[i] = jv[j], jw[j]
-                continue
-            if direct:
-                mujoco.mj_jacBody(self.model, self._data, jv[i], jw[i], body)
-            else:
-                mujoco.mj_jacBody(self.model, self._data, self._jacp, self._jacr, body)
-                jv[i] = self._jacp[:, : self.nv]
-                jw[i] = self._jacr[:, : self.nv]
-            done[body] = i
-        return self._data.xpos[bodies], jv, jw
+        caps = slice(None) if capsules is None else capsules
+        slots = self._cap_slot[caps]
+        for slot in set(slots.tolist()):
+            jacp, jacr = self._jac_views[slot]
+            mujoco.mj_jacBody(self.model, self._data, jacp, jacr, self._jac_bodies[slot])
+        jac = self._jac_buffer[slots, :, :, : self.nv]  # a gather: new arrays
+        return self._data.xpos[self._cap_body[caps]], jac[:, 0], jac[:, 1]
 
     def __repr__(self) -> str:
         return f"Panda(xml_path={str(self.xml_path)!r}, capsules={len(self.capsules)})"

@@ -47,6 +47,8 @@ from swqp.starworld.directions import DirectionSet
 _SEGMENT_GAP_M = 1e-10
 #: cutting-plane steps of segment_distance (each adds an envelope face; ~3-8 needed)
 _MAX_CUTS = 40
+#: faces within this of the envelope at a segment's witness count as active there, m
+_FACE_TIE_M = 1e-12
 #: faces within this fraction of the exit distance take part in the smoothed normal
 _NORMAL_SMOOTHING = 0.03
 
@@ -333,7 +335,7 @@ class Proxy:
         if not float(inv_rho[piece]) > 1e-12:  # ray never exits (degenerate): general path
             return float(self.gamma(x[None, :])[0]), self.normal(x[None, :])[0]
         # faces exited within _NORMAL_SMOOTHING of the first exit, t < (1 + s) rho
-        near = np.flatnonzero(inv_t[piece] * (1.0 + _NORMAL_SMOOTHING) > inv_rho[piece])
+        near = (inv_t[piece] * (1.0 + _NORMAL_SMOOTHING) > inv_rho[piece]).nonzero()[0]
         t = slack[piece, near] / au[piece, near]
         rho = float(t.min())
         n = (1.0 - (t - rho) / (_NORMAL_SMOOTHING * rho)) @ A[piece, near]
@@ -358,64 +360,93 @@ class Proxy:
         min f; f is evaluated there and that point replaces lo or hi. Each step adds
         a face of the envelope, so it ends after a few steps with bound == value
         (tolerance :data:`_SEGMENT_GAP_M`); the reported value is the bound, hence
-        never larger than the true distance. Normal: the face active at the result.
+        never larger than the true distance. Normal: the face active at the result;
+        an interior minimum is a kink where two faces meet, and of those the first
+        (lowest index) is reported, so that rounding does not choose between them.
+
+        The face values at both end points come from one matrix product; the cuts run
+        only for the (piece, segment) entries whose minimum lies inside (0, 1).
         """
         a = self._points(p0)
         bb = self._points(p1)
         if self.obstacle is not None:
             return self.obstacle._segment_distance(a, bb)
         assert self._A is not None and self._b is not None
-        seg = bb - a
-        alpha = np.einsum("pfn,mn->pmf", self._A, a) - self._b[:, None, :]  # (P, m, F)
-        beta = np.einsum("pfn,mn->pmf", self._A, seg)
-
-        def at(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-            """f(t), f'(t) (slope of the active face) and that face, per (piece, segment)."""
-            face = np.argmax(alpha + beta * t[..., None], axis=2)
-            rows = np.arange(face.size)
-            flat = face.ravel()
-            n_f = alpha.shape[2]
-            a_f = alpha.reshape(-1, n_f)[rows, flat].reshape(face.shape)
-            b_f = beta.reshape(-1, n_f)[rows, flat].reshape(face.shape)
-            return a_f + b_f * t, b_f, face
-
-        shape = alpha.shape[:2]
-        lo, hi = np.zeros(shape), np.ones(shape)
-        f_lo, s_lo, face_lo = at(lo)
-        f_hi, s_hi, face_hi = at(hi)
+        n_p, n_f = self._b.shape
+        m = a.shape[0]
+        # a_j.p - b_j at both end points, every piece and face, in one matrix product:
+        # rows of alpha / omega are the entries e = segment * P + piece, columns faces
+        ends = np.concatenate((a, bb)) @ self._A.reshape(-1, a.shape[1]).T
+        ends -= self._b.reshape(-1)
+        alpha = ends[:m].reshape(m * n_p, n_f)  # f_j(0)
+        omega = ends[m:].reshape(m * n_p, n_f)  # f_j(1)
+        rows = np.arange(m * n_p)
+        face_lo = alpha.argmax(axis=1)
+        face_hi = omega.argmax(axis=1)
+        f_lo = alpha[rows, face_lo]
+        f_hi = omega[rows, face_hi]
+        s_lo = omega[rows, face_lo] - f_lo  # slope of the face active at t = 0
+        s_hi = f_hi - alpha[rows, face_hi]
         at_start = s_lo >= 0.0  # increasing from t = 0: the minimum is there
         at_end = ~at_start & (s_hi <= 0.0)
-        inner = ~(at_start | at_end)
         value = np.where(at_start, f_lo, f_hi)
         t = np.where(at_start, 0.0, 1.0)
         face = np.where(at_start, face_lo, face_hi)
-        if inner.any():
-            lo, hi = lo[inner], hi[inner]
-            f_lo, s_lo, f_hi, s_hi = f_lo[inner], s_lo[inner], f_hi[inner], s_hi[inner]
-            alpha, beta = alpha[inner][None], beta[inner][None]
-            for _ in range(_MAX_CUTS):
-                # tangents f_lo + s_lo (t - lo) and f_hi + s_hi (t - hi) cross at tc
-                tc = (f_hi - f_lo + s_lo * lo - s_hi * hi) / (s_lo - s_hi)
-                tc = np.minimum(np.maximum(tc, lo), hi)
-                bound = f_lo + s_lo * (tc - lo)
-                f_c, s_c, _ = at(tc[None])
-                f_c, s_c = f_c[0], s_c[0]
-                if np.all(f_c - bound <= _SEGMENT_GAP_M):
-                    break
-                left = s_c < 0.0  # the minimiser lies right of tc
-                lo = np.where(left, tc, lo)
-                f_lo = np.where(left, f_c, f_lo)
-                s_lo = np.where(left, s_c, s_lo)
-                hi = np.where(left, hi, tc)
-                f_hi = np.where(left, f_hi, f_c)
-                s_hi = np.where(left, s_hi, s_c)
-            # the last cut, from the final bracket: a lower bound of min f
-            tc = (f_hi - f_lo + s_lo * lo - s_hi * hi) / (s_lo - s_hi)
-            tc = np.minimum(np.maximum(tc, lo), hi)
-            value[inner] = f_lo + s_lo * (tc - lo)
-            t[inner] = tc
-            face[inner] = at(tc[None])[2][0]
-        piece = np.argmin(value, axis=0)
-        cols = np.arange(a.shape[0])
-        normal = self._A[piece, face[piece, cols]]
-        return SegmentDistance(value[piece, cols], t[piece, cols], normal.copy())
+        inner = (~(at_start | at_end)).nonzero()[0]
+        if inner.size:
+            value[inner], t[inner], face[inner] = self._cut_segments(
+                alpha[inner], omega[inner], f_lo[inner], s_lo[inner], f_hi[inner], s_hi[inner]
+            )
+        piece = value.reshape(m, n_p).argmin(axis=1)
+        entry = np.arange(m) * n_p + piece
+        return SegmentDistance(value[entry], t[entry], self._A[piece, face[entry]])
+
+    @staticmethod
+    def _cut_segments(
+        al: np.ndarray,
+        om: np.ndarray,
+        f_lo: np.ndarray,
+        s_lo: np.ndarray,
+        f_hi: np.ndarray,
+        s_hi: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Cutting planes of :meth:`segment_distance` for k entries whose minimum is inside.
+
+        Args:
+            al, om: (k, F) face values at t = 0 and t = 1.
+            f_lo, s_lo, f_hi, s_hi: (k,) f and the active slope at t = 0 and t = 1.
+
+        Returns:
+            (k,) certified lower bound of min f, its t, and the face active there.
+        """
+        be = om - al
+        rows = np.arange(al.shape[0])
+
+        def at(tc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            """f(tc), f'(tc) (slope of the active face) and every face's value at tc."""
+            values = al + be * tc[:, None]
+            k = values.argmax(axis=1)
+            b_f = be[rows, k]
+            return al[rows, k] + b_f * tc, b_f, values
+
+        # (t, f, f') at both ends of the bracket, as rows: two np.where per step, not six
+        lo = np.array((np.zeros(rows.size), f_lo, s_lo))
+        hi = np.array((np.ones(rows.size), f_hi, s_hi))
+        for step in range(_MAX_CUTS + 1):
+            (t_lo, f_lo, s_lo), (t_hi, f_hi, s_hi) = lo, hi
+            # tangents f_lo + s_lo (t - t_lo) and f_hi + s_hi (t - t_hi) cross at tc
+            tc = (f_hi - f_lo + s_lo * t_lo - s_hi * t_hi) / (s_lo - s_hi)
+            tc = np.minimum(np.maximum(tc, t_lo), t_hi)
+            bound = f_lo + s_lo * (tc - t_lo)
+            f_c, s_c, at_tc = at(tc)
+            if (f_c - bound).max() <= _SEGMENT_GAP_M or step == _MAX_CUTS:
+                break
+            cut = np.array((tc, f_c, s_c))
+            left = s_c < 0.0  # the minimiser lies right of tc
+            lo = np.where(left, cut, lo)
+            hi = np.where(left, hi, cut)
+        # the bound (the last cut, not f there) is the certified lower bound of min f.
+        # The minimiser is a kink: of the faces active there (to _FACE_TIE_M), the first,
+        # so that rounding does not pick the normal
+        face = (at_tc >= (at_tc.max(axis=1) - _FACE_TIE_M)[:, None]).argmax(axis=1)
+        return bound, tc, face

@@ -1,0 +1,208 @@
+"""The control step's fast paths agree with the reference computations they replace.
+
+* :func:`swqp.modulation.modulate` on a few sets runs on Python floats
+  (``_modulate_few``); with the fast path switched off the array maths must give
+  the same command (to the last bits that BLAS may round differently).
+* :meth:`Proxy.segment_distance` must be the exact minimum over the segment of the
+  piecewise-linear face envelope, found here by brute force over all face pairs.
+* :meth:`Panda.capsule_jacobians` (preallocated per-body buffers) must match
+  MuJoCo's point Jacobians, and hand out new arrays.
+* :class:`OsqpWorkspace` (rows of a longer previous problem reset lazily) must solve
+  each problem as a fresh workspace does.
+* :func:`distance_rows` skips the obstacle-velocity term only for static sets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_starworld_scenes import random_scene
+
+import swqp
+import swqp.modulation as modulation
+from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
+from swqp.qp import DistanceRows, JointBounds, Objective, OsqpWorkspace, QpProblem
+from swqp.qp.distance import distance_rows, pair_distances
+from swqp.starworld import StarWorld
+
+SETTINGS = settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
+)
+
+
+# ------------------------------------------------------------------ modulation
+def _modulation_scene(seed: int) -> tuple[np.ndarray, np.ndarray, list, WorkspaceBoundary | None]:
+    """1-8 obstacles within their cut-off of x (some moving, some not spheres)."""
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(-0.5, 0.5, 3)
+    goal = x + rng.normal(scale=0.4, size=3)
+    obstacles = []
+    for _ in range(int(rng.integers(1, 9))):
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        r = rng.uniform(0.05, 0.2)
+        center = x + u * r * rng.uniform(1.05, 3.0)
+        velocity = rng.normal(scale=0.2, size=3) if rng.uniform() < 0.4 else None
+        if rng.uniform() < 0.15:  # a flat disc with x above its rim: n.r below its floor
+            axes = np.array([r, r, 0.01 * r])
+            center = x - np.array([0.9 * r, 0.0, rng.uniform(2.0, 4.0) * axes[2]])
+            obstacles.append(swqp.Ellipsoid(center, axes, velocity=velocity))
+        elif rng.uniform() < 0.3:  # not a sphere: a normal that is not the reference direction
+            obstacles.append(
+                swqp.Ellipsoid(center, r * rng.uniform(0.6, 1.0, 3), velocity=velocity)
+            )
+        else:
+            obstacles.append(swqp.Sphere(center, r, velocity=velocity))
+    boundary = None
+    if rng.uniform() < 0.5:  # x in the outer part of the ball, where the boundary acts
+        boundary = WorkspaceBoundary(x + rng.normal(scale=0.1, size=3), radius=0.5)
+    return x, goal, obstacles, boundary
+
+
+@SETTINGS
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    combination=st.sampled_from(["directional", "matrix"]),
+    tail_effect=st.booleans(),
+    reactivity=st.sampled_from([1.0, 2.0]),
+    weight_power=st.sampled_from([2.0, 3.0]),
+)
+def test_few_set_modulation_matches_the_array_maths(
+    seed: int,
+    combination: str,
+    tail_effect: bool,
+    reactivity: float,
+    weight_power: float,
+) -> None:
+    x, goal, obstacles, boundary = _modulation_scene(seed)
+    params = ModulationParams(
+        combination=combination,
+        tail_effect=tail_effect,
+        reactivity=reactivity,
+        weight_power=weight_power,
+    )
+    fast = modulate(x, goal, obstacles, params, boundary=boundary)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(modulation, "_FEW_ROWS", 0)  # every call takes the array path
+        reference = modulate(x, goal, obstacles, params, boundary=boundary)
+    assert fast.is_modulated
+    np.testing.assert_allclose(fast.velocity, reference.velocity, rtol=0.0, atol=1e-13)
+    np.testing.assert_allclose(fast.weights, reference.weights, rtol=0.0, atol=1e-13)
+    assert fast.nominal_weight == pytest.approx(reference.nominal_weight, abs=1e-13)
+    assert fast.boundary_weight == pytest.approx(reference.boundary_weight, abs=1e-13)
+
+
+# ------------------------------------------------------------ segment distance
+def _envelope_minimum(alpha: np.ndarray, beta: np.ndarray) -> float:
+    """min over t in [0, 1] of max_j (alpha_j + beta_j t), exactly (any two lines).
+
+    A 1-D LP's optimum is fixed by at most two constraints, so it is the largest,
+    over all pairs of lines, of the minimum over [0, 1] of the pair's maximum, which
+    is attained at 0, at 1 or where the two lines cross.
+    """
+    ai, aj = alpha[:, None], alpha[None, :]
+    bi, bj = beta[:, None], beta[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = np.clip(np.nan_to_num((aj - ai) / (bi - bj), nan=0.0), 0.0, 1.0)
+    best = np.full(cross.shape, np.inf)
+    for t in (np.zeros_like(cross), np.ones_like(cross), cross):
+        best = np.minimum(best, np.maximum(ai + bi * t, aj + bj * t))
+    return float(best.max())
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@settings(max_examples=15, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_proxy_segment_distance_is_the_envelope_minimum(dim: int, seed: int) -> None:
+    obstacles, robot, goal = random_scene(seed, dim, 4)
+    world = StarWorld.build(obstacles, robot=robot, goal=goal, margin=0.1)
+    rng = np.random.default_rng(seed)
+    p0 = rng.uniform(-1.2, 1.2, size=(5, dim))
+    p1 = p0 + rng.normal(scale=0.4, size=(5, dim))
+    p1[0] = p0[0]  # a point: a sphere of the arm
+    hulls = [proxy for proxy in world.proxies if proxy.pieces is not None]
+    for proxy in hulls:
+        A, b = proxy.pieces
+        res = proxy.segment_distance(p0, p1)
+        for s in range(p0.shape[0]):
+            alpha = A @ p0[s] - b  # (P, F): every face at t = 0 and its slope in t
+            beta = A @ (p1[s] - p0[s])
+            exact = [_envelope_minimum(alpha[i], beta[i]) for i in range(A.shape[0])]
+            assert res.distance[s] <= min(exact) + 1e-12, "a lower bound of the envelope"
+            assert res.distance[s] >= min(exact) - 1e-9
+            # the witness attains it, on a piece with that minimum, through the face given
+            piece = int(np.argmin(exact))
+            at_t = alpha[piece] + beta[piece] * res.t[s]
+            assert at_t.max() == pytest.approx(min(exact), abs=1e-9)
+            face = int(np.argmin(np.abs(A[piece] - res.normal[s]).sum(axis=1)))
+            np.testing.assert_allclose(A[piece, face], res.normal[s], atol=1e-15)
+            assert at_t[face] == pytest.approx(at_t.max(), abs=1e-9)
+
+
+# -------------------------------------------------------------- robot Jacobians
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def test_capsule_jacobians_match_point_jacobians_and_are_new_arrays() -> None:
+    robot = swqp.Panda()
+    rng = np.random.default_rng(7)
+    capsules = np.array([3, 3, 9, 1, 9, 5, len(robot.capsules) - 1])  # repeats included
+    for _ in range(5):
+        robot.forward(rng.uniform(robot.q_min, robot.q_max))
+        origins, jv, jw = robot.capsule_jacobians(capsules)
+        assert jv.shape == jw.shape == (capsules.size, 3, robot.nv)
+        for i, c in enumerate(capsules.tolist()):
+            w = origins[i] + rng.normal(scale=0.1, size=3)
+            expected = robot.point_jacobian(c, w)
+            np.testing.assert_allclose(jv[i] - _skew(w - origins[i]) @ jw[i], expected, atol=1e-12)
+        jv[:] = np.nan  # a new array: the next call is unaffected
+        _, again, _ = robot.capsule_jacobians(capsules)
+        assert np.isfinite(again).all()
+    every = robot.capsule_jacobians()
+    assert every[1].shape == (len(robot.capsules), 3, robot.nv)
+
+
+# ----------------------------------------------------------------- the QP solve
+def _problem(rng: np.random.Generator, k: int) -> QpProblem:
+    J = rng.normal(size=(3, 7))
+    H = 2.0 * (J.T @ J + 1e-2 * np.eye(7))
+    c = -2.0 * J.T @ rng.normal(scale=0.3, size=3)
+    bounds = JointBounds(-np.ones(7), np.ones(7), np.zeros(7, bool))
+    # rows that bind: each pushes qdot along its direction at 0.2 rad/s
+    D = rng.normal(size=(k, 7))
+    D /= np.linalg.norm(D, axis=1, keepdims=True)
+    rows = DistanceRows(D, np.full(k, 0.2), np.zeros(k), np.zeros(k, int), np.zeros(k, int))
+    return QpProblem(Objective(H, c), bounds, rows, 1e2)
+
+
+def test_osqp_workspace_forgets_the_rows_of_a_longer_previous_problem() -> None:
+    rng = np.random.default_rng(11)
+    workspace = OsqpWorkspace(7, 1e-7, 1e-7, 4000, capacity=8)
+    for k in (6, 1, 0, 4, 8, 2):
+        problem = _problem(rng, k)
+        reused = workspace.solve(problem)
+        fresh = OsqpWorkspace(7, 1e-7, 1e-7, 4000, capacity=8).solve(problem)
+        assert reused.ok and fresh.ok
+        np.testing.assert_allclose(reused.qdot, fresh.qdot, atol=1e-8)
+        assert max(problem.residuals(reused.qdot, reused.slack)) < 1e-6
+
+
+# ------------------------------------------------------------- distance rows
+def test_only_moving_sets_shift_the_damper_bound() -> None:
+    robot = swqp.Panda()
+    robot.forward(robot.q_nominal)
+    segments = robot.capsule_segments()
+    x = robot.ee_position()
+    velocity = np.array([0.0, 0.3, -0.1])
+    static = [swqp.Sphere(x + [0.0, 0.15, 0.0], 0.05)]
+    moving = [swqp.Sphere(x + [0.0, 0.15, 0.0], 0.05, velocity=velocity)]
+    pairs = pair_distances(segments, robot.capsule_radii, robot.capsule_movable, static, 0.3)
+    assert len(pairs) > 0
+    still = distance_rows(robot, segments, pairs, static, 0.0, 0.15, 0.2)
+    moved = distance_rows(robot, segments, pairs, moving, 0.0, 0.15, 0.2)
+    np.testing.assert_array_equal(still.matrix, moved.matrix)
+    np.testing.assert_allclose(moved.rhs - still.rhs, pairs.normal @ velocity, atol=1e-15)
+    assert np.all(still.rhs == -0.2 * pairs.distance / 0.15)
