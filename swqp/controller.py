@@ -274,8 +274,9 @@ class Controller:
         robot = self.robot
         robot.forward(q)
         x = robot.ee_position()
+        rotation = robot.ee_rotation()
         if self._orientation_target is None:
-            self._orientation_target = robot.ee_rotation()
+            self._orientation_target = rotation
         inflated = self._inflate(obstacles)
         segments = robot.capsule_segments()
 
@@ -288,7 +289,7 @@ class Controller:
                 tool = None
                 if cfg.tool_length_m > 0.0:
                     # the hand reaches back from the TCP against its approach axis
-                    tool = -cfg.tool_length_m * robot.ee_rotation()[:, 2]
+                    tool = -cfg.tool_length_m * rotation[:, 2]
                 self._world = self._updater.update(inflated, robot=excluded, goal=goal, tool=tool)
                 self._since_reshape = 0.0
             world = self._world
@@ -345,7 +346,7 @@ class Controller:
         )
         if bounds.relaxed.any():
             flags.append(STATUS_JOINT_RECOVERY)
-        omega = cfg.orientation_gain * rotation_error(self._orientation_target, robot.ee_rotation())
+        omega = cfg.orientation_gain * rotation_error(self._orientation_target, rotation)
         jacobian = robot.ee_jacobian()
         null = null_space_projector(jacobian[:3])
         objective = tracking_objective(
@@ -394,7 +395,7 @@ class Controller:
             "qp_solve": t_solve - t_build,
             "total": time.perf_counter() - t_start,
         }
-        min_distance = float(np.min(rows.distance)) if rows.count else float("inf")
+        min_distance = float(rows.distance.min()) if rows.count else float("inf")
         return Command(
             qdot=qdot,
             ee_velocity=v_des,
