@@ -68,7 +68,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swqp.starworld.scene import BOX, ELLIPSOID, ObstacleTable
+from swqp.starworld.scene import BOX, ELLIPSOID, ObstacleTable, last_axis_sum
 
 #: tolerance of the polar-cone test g(u) <= -tol, m (strict separation)
 _POLAR_TOL = 1e-9
@@ -127,7 +127,7 @@ def _perpendicular(u: np.ndarray) -> np.ndarray:
     if dim == 2:
         return np.stack([-u[..., 1], u[..., 0]], axis=-1)
     axis = np.zeros_like(u)
-    pick = np.argmin(np.abs(u), axis=-1)
+    pick = np.abs(u).argmin(axis=-1)
     np.put_along_axis(axis, pick[..., None], 1.0, axis=-1)
     return _unit(_cross(u, axis))[0]
 
@@ -170,7 +170,7 @@ def shadow_clearance(
         valid = table.signed_distance(members, excluded) > 1e-9
     z = candidates[None, :, :] - excluded[:, None, :]  # (q, c, n)
     zhat, length = _unit(z)
-    sph = np.flatnonzero(table.is_sphere[members])
+    sph = table.is_sphere[members].nonzero()[0]
     if sph.size:
         idx = members[sph]
         w = table.centers[idx][:, None, :] - excluded[None, :, :]  # (S, q, n)
@@ -190,13 +190,13 @@ def shadow_clearance(
             tang, tnorm = _unit(zhat[None] - cos_psi[..., None] * u0[:, :, None, :])
             # z along u0: the edge direction is only needed outside the polar cone
             degenerate = (tnorm < 1e-12) & ~inside
-            if np.any(degenerate):
+            if degenerate.any():
                 tang[degenerate] = _perpendicular(
                     np.broadcast_to(u0[:, :, None, :], tang.shape)[degenerate]
                 )
             u_edge = cos_h[..., None, None] * u0[:, :, None, :] + sin_h[..., None, None] * tang
             direction[sph] = np.where(inside[..., None], zhat[None], u_edge)
-    gen = np.flatnonzero(~table.is_sphere[members])
+    gen = (~table.is_sphere[members]).nonzero()[0]
     if gen.size:
         lam, u = _generic_clearance(table, members[gen], excluded, z, zhat, length, valid[gen])
         clearance[gen] = lam
@@ -311,7 +311,7 @@ class CappedClearance:
             d = -zhat
             body = (d @ t.frame[members]) * t.size[members][:, None, :]  # (P, q, n)
             if kind == BOX:
-                h = t.centers[members] @ d.T + np.abs(body).sum(axis=2)
+                h = t.centers[members] @ d.T + last_axis_sum(np.abs(body, out=body))
             else:
                 h = t.centers[members] @ d.T + np.sqrt(np.einsum("pqk,pqk->pq", body, body))
             g = np.einsum("qn,qn->q", zhat, x)[None, :] + h
@@ -509,14 +509,14 @@ def _box_arc(
     body = np.abs(w0[:, None, :] + pts[..., None] * dw[:, None, :])
     f = l0[:, None] + pts * dl[:, None] + np.einsum("mpk,mk->mp", body, hg)
     pos = f > 0.0
-    k = np.argmax(pos, axis=1)
+    k = pos.argmax(axis=1)
     rows = np.arange(m)
     prev = np.maximum(k - 1, 0)
     fa, fb = f[rows, prev], f[rows, k]
     pa, pb = pts[rows, prev], pts[rows, k]
     root = pa + (pb - pa) * (-fa / np.where(fb > fa, fb - fa, 1.0))
     root = np.where(pos.any(axis=1), root, 1.0)
-    return np.where(f[:, 0] > 0.0, -1.0, np.clip(root, 0.0, 1.0))
+    return np.where(f[:, 0] > 0.0, -1.0, np.minimum(np.maximum(root, 0.0), 1.0))  # np.clip
 
 
 def _ellipsoid_arc(

@@ -69,18 +69,26 @@ class ObstacleTable:
         ellipsoids = [i for i, k in enumerate(kind) if k == ELLIPSOID]
         others = [i for i, k in enumerate(kind) if k == OTHER]
         eye = _EYE[dim]
-        self.frame = (
-            np.broadcast_to(eye, (count, dim, dim)).copy()
-            if boxes or ellipsoids
-            else np.broadcast_to(eye, (count, dim, dim))  # read-only, never indexed for writing
-        )
-        self.size = np.zeros((count, dim))
-        if boxes:
-            self.frame[boxes] = [self.obstacles[i].rotation for i in boxes]  # type: ignore[attr-defined]
-            self.size[boxes] = [self.obstacles[i].half_extents for i in boxes]  # type: ignore[attr-defined]
-        if ellipsoids:
-            self.frame[ellipsoids] = [self.obstacles[i].rotation for i in ellipsoids]  # type: ignore[attr-defined]
-            self.size[ellipsoids] = [self.obstacles[i].axes for i in ellipsoids]  # type: ignore[attr-defined]
+        if boxes or ellipsoids:
+            # one conversion of the per-obstacle arrays (identity and zeros elsewhere)
+            zero = np.zeros(dim)
+            self.frame = np.array(
+                [
+                    o.rotation if k in (BOX, ELLIPSOID) else eye  # type: ignore[attr-defined]
+                    for o, k in zip(self.obstacles, kind, strict=True)
+                ],
+                dtype=float,
+            )
+            self.size = np.array(
+                [
+                    o.half_extents if k == BOX else o.axes if k == ELLIPSOID else zero  # type: ignore[attr-defined]
+                    for o, k in zip(self.obstacles, kind, strict=True)
+                ],
+                dtype=float,
+            )
+        else:
+            self.frame = np.broadcast_to(eye, (count, dim, dim))  # read-only, never written
+            self.size = np.zeros((count, dim))
         # bounding radii as the classes define them: r, ||h||, max a, else the obstacle's
         radii = self.sphere_radius.copy()
         if boxes:
@@ -93,13 +101,14 @@ class ObstacleTable:
         a = dirs.directions
         support = np.empty((count, a.shape[0]))
         if count:
-            sph = np.flatnonzero(self.is_sphere)
-            support[sph] = self.centers[sph] @ a.T + self.sphere_radius[sph, None]
+            sph = self.is_sphere.nonzero()[0]
+            if sph.size:
+                support[sph] = self.centers[sph] @ a.T + self.sphere_radius[sph, None]
             for k, idx in ((BOX, boxes), (ELLIPSOID, ellipsoids)):
                 if idx:
-                    body = (a @ self.frame[idx]) * self.size[idx][:, None]  # (I, D, n)
-                    h = np.abs(body).sum(axis=2) if k == BOX else np.sqrt((body * body).sum(axis=2))
-                    support[idx] = self.centers[idx] @ a.T + h
+                    support[idx] = self.centers[idx] @ a.T + _body_support(
+                        k, a, self.frame[idx], self.size[idx]
+                    )
             for i in others:
                 support[i] = self.obstacles[i].support(a)
         self.support = support
@@ -171,10 +180,10 @@ class ObstacleTable:
             level = np.einsum("rn,rn->r", za, za)
             far = level > (1.0 + tol / a.min(axis=1)) ** 2  # outside the grown ellipsoid
             inn[ell], out[ell] = level <= 1.0, far
-            for r in np.flatnonzero(ell)[~far & (level > 1.0)].tolist():  # exact distance
+            for r in ell.nonzero()[0][~far & (level > 1.0)].tolist():  # exact distance
                 x = self.excluded[cols[r]][None, :]
                 out[r] = self.obstacles[rows[r]]._signed_distance(x)[0] > tol
-        for r in np.flatnonzero(kind == OTHER).tolist():
+        for r in (kind == OTHER).nonzero()[0].tolist():
             sd = self.obstacles[rows[r]]._signed_distance(self.excluded[cols[r]][None, :])[0]
             inn[r], out[r] = sd <= 0.0, sd > tol
         return inn, out
@@ -208,7 +217,7 @@ class ObstacleTable:
             # own that needs a kernel search): one batch instead of one call each
             mask = (self.shrink > 0.0) & ~self.is_sphere & ~self._polar_done
             mask[indices[fresh]] = True
-            todo = np.flatnonzero(mask)  # np.unique, cheaper
+            todo = mask.nonzero()[0]  # np.unique, cheaper
             self._polar_done[todo] = True
             rows, cols = np.nonzero(self.outside[todo])
             if rows.size:
@@ -234,7 +243,7 @@ class ObstacleTable:
             sel = kinds == k
             if sel.any():
                 out[sel] = self._support_kind(k, indices[sel], directions[sel])
-        other = np.flatnonzero(kinds == OTHER)
+        other = (kinds == OTHER).nonzero()[0]
         if other.size:
             for i in np.unique(indices[other]).tolist():
                 rows = other[indices[other] == i]
@@ -248,10 +257,13 @@ class ObstacleTable:
         """
         if self.uniform_kind in (BOX, ELLIPSOID):  # one kind: no masks, no copies
             lin = (directions @ self.centers[indices][:, :, None])[..., 0]
-            body = (directions @ self.frame[indices]) * self.size[indices][:, None, :]
+            body = directions @ self.frame[indices]
+            body *= self.size[indices][:, None, :]
             if self.uniform_kind == BOX:
-                return lin + np.abs(body).sum(axis=2)
-            return lin + np.sqrt(np.einsum("gmk,gmk->gm", body, body))
+                lin += last_axis_sum(np.abs(body, out=body))
+                return lin
+            lin += np.sqrt(np.einsum("gmk,gmk->gm", body, body))
+            return lin
         kinds = self.kind[indices]
         out = np.empty(directions.shape[:2])
         groups = (
@@ -273,7 +285,7 @@ class ObstacleTable:
                 continue
             body = (d @ self.frame[idx]) * self.size[idx][:, None, :]
             if kind == BOX:
-                out[sel] = lin + np.abs(body).sum(axis=2)
+                out[sel] = lin + last_axis_sum(np.abs(body, out=body))
             else:
                 out[sel] = lin + np.sqrt(np.einsum("gmk,gmk->gm", body, body))
         return out
@@ -284,7 +296,7 @@ class ObstacleTable:
             return lin + self.sphere_radius[indices] * np.sqrt(np.einsum("rn,rn->r", d, d))
         body = np.einsum("rn,rnk->rk", d, self.frame[indices]) * self.size[indices]
         if kind == BOX:  # h(u) = u.c + sum_i h_i |(R^T u)_i|  (Box._support)
-            return lin + np.abs(body).sum(axis=1)
+            return lin + last_axis_sum(np.abs(body, out=body))
         return lin + np.sqrt(np.einsum("rk,rk->r", body, body))  # (Ellipsoid._support)
 
     def normals_rows(self, indices: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -316,7 +328,7 @@ class ObstacleTable:
                 z = np.einsum("rn,rnk->rk", diff[sel], rot)
                 n_local = solve(z, self.size[indices[sel]])
                 out[sel] = np.einsum("rnk,rk->rn", rot, n_local)
-        for r in np.flatnonzero(kinds == OTHER).tolist():
+        for r in (kinds == OTHER).nonzero()[0].tolist():
             out[r] = self.obstacles[indices[r]]._normal(points[r][None, :])[0]
         return out
 
@@ -367,13 +379,13 @@ class ObstacleTable:
         idx = np.asarray(indices, dtype=int)
         out = np.empty((idx.size, points.shape[0]))
         sph = self.is_sphere[idx]
-        if np.any(sph):
+        if sph.any():
             s = idx[sph]
             diff = points[None, :, :] - self.centers[s][:, None, :]
             out[sph] = (
                 np.sqrt(np.einsum("kmn,kmn->km", diff, diff)) - self.sphere_radius[s][:, None]
             )
-        for row in np.flatnonzero(~sph):
+        for row in (~sph).nonzero()[0]:
             out[row] = self.obstacles[idx[row]]._signed_distance(points)
         return out
 
@@ -409,7 +421,7 @@ class ObstacleTable:
         if gen.any():
             gi, gj = i[gen], j[gen]
             opp = self.dirs.opposite
-            sep = np.max(-(self.support[gi] + self.support[gj][:, opp]), axis=1)
+            sep = (-(self.support[gi] + self.support[gj][:, opp])).max(axis=1)
             ng = norm[gen]
             apart = ng > 1e-12
             e = d[gen] / np.where(apart, ng, 1.0)[:, None]
@@ -431,13 +443,40 @@ class ObstacleTable:
             sep = float(np.linalg.norm(d)) - self.sphere_radius[i] - self.sphere_radius[j]
             return sep + self.shrink[i] + self.shrink[j]
         opp = self.dirs.opposite
-        sep = float(np.max(-(self.support[i] + self.support[j][opp])))
+        sep = float((-(self.support[i] + self.support[j][opp])).max())
         norm = float(np.linalg.norm(d))
         if norm > 1e-12:
             e = (d / norm)[None, :]
             line = float(-(self.support_of(i, e)[0] + self.support_of(j, -e)[0]))
             sep = max(sep, line)
         return sep + self.shrink[i] + self.shrink[j]
+
+
+def _body_support(kind: int, a: np.ndarray, frame: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """(I, D) ``h_i(a_j) - a_j . c_i`` of I boxes or ellipsoids on the directions a (D, n).
+
+    ``frame`` (I, n, n) and ``size`` (I, n) as in :class:`ObstacleTable`: the body
+    coordinates ``(a R_i) o s_i``, whose absolute values (box) or squares (ellipsoid)
+    are summed left to right with in-place steps (the values of
+    ``np.abs(body).sum(axis=2)`` and ``np.sqrt((body * body).sum(axis=2))``).
+    """
+    body = a @ frame  # (I, D, n)
+    body *= size[:, None, :]
+    if kind == BOX:
+        return last_axis_sum(np.abs(body, out=body))
+    body *= body
+    h = last_axis_sum(body)
+    return np.sqrt(h, out=h)
+
+
+def last_axis_sum(v: np.ndarray) -> np.ndarray:
+    """``v.sum(axis=-1)``, for a last axis of 2 or 3 in fewer steps (left to right, as numpy)."""
+    if v.shape[-1] not in (2, 3):
+        return v.sum(axis=-1)
+    out = v[..., 0] + v[..., 1]
+    if v.shape[-1] == 3:
+        out += v[..., 2]
+    return out
 
 
 def _box_signed_distance(z: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -465,10 +504,9 @@ def _ellipsoid_normal_outside(z: np.ndarray, a: np.ndarray) -> np.ndarray:
     a2min = a2.min(axis=1)
     delta = a2 - a2min[:, None]
     w = (a * z) ** 2
-    wsum = w.sum(axis=1)
-    hi = np.sqrt(wsum)
-    lo = np.maximum(np.max(np.sqrt(w) - delta, axis=1), hi - delta.max(axis=1))
-    u = np.clip(lo, 0.0, hi)
+    hi = np.sqrt(last_axis_sum(w))
+    lo = np.maximum((np.sqrt(w) - delta).max(axis=1), hi - delta.max(axis=1))
+    u = np.minimum(np.maximum(lo, 0.0), hi)  # np.clip, cheaper
     active = np.ones(u.shape[0], dtype=bool)
     # u never decreases (g < 0 steps up, g >= 0 stays): u > 0 at the start keeps den > 0
     positive = bool((u > 0.0).all())
@@ -477,9 +515,9 @@ def _ellipsoid_normal_outside(z: np.ndarray, a: np.ndarray) -> np.ndarray:
         if not positive:
             den = np.where(den > 0.0, den, 1.0)  # den = 0 only where w = 0
         r = w / den**2
-        s = r.sum(axis=1)
+        s = last_axis_sum(r)
         g = s**-0.5 - 1.0
-        dg = s**-1.5 * np.sum(r / den, axis=1)
+        dg = s**-1.5 * last_axis_sum(r / den)
         new = np.minimum(u - np.minimum(g, 0.0) / dg, hi)
         done = (g >= 0.0) | (new - u <= 1e-15 * np.maximum(u, a2min))
         u = np.where(active, new, u)

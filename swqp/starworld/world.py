@@ -399,7 +399,7 @@ def _excluded_points(
     if goal is not None:
         g = as_vector(goal, "goal", dim)
         pts.append(g[None, :])
-    return (np.vstack(pts) if pts else np.zeros((0, dim))), ee, g
+    return (np.concatenate(pts) if pts else np.zeros((0, dim))), ee, g
 
 
 class _UnionFind:
@@ -451,7 +451,8 @@ class _Builder:
         # table: of these very obstacles, bound to the excluded points, no inflation
         # reduced (StarWorldUpdater reuses its last one); verdicts: reuse certificates
         # already decided this tick, by cache entry id
-        if not all(isinstance(o, Obstacle) for o in obstacles):
+        # one subclass test per type (an ABC instance check per obstacle costs more)
+        if not all(issubclass(k, Obstacle) for k in {type(o) for o in obstacles}):
             raise InvalidInputError("StarWorld.build expects swqp obstacles (Sphere, Box, ...)")
         dims = {o.dim for o in obstacles}
         if len(dims) > 1:
@@ -479,6 +480,7 @@ class _Builder:
         self._inside = self.table.inside
         self._keys: dict[int, tuple[object, ...] | None] = {}
         self._perps: np.ndarray | None = None
+        self._side_h: np.ndarray | None = None  # _side_support
         self._frame: tuple[np.ndarray, np.ndarray] | None | bool = False  # False: not yet made
         self._seg_len: float | None = None
         # pair tests of this build, by proxy identity (the proxies live in self._cache)
@@ -543,7 +545,7 @@ class _Builder:
         for i, j in wide:
             if narrow.find(i) != narrow.find(j):
                 self._reduce_inflation(i, j)
-        if np.any(self.table.shrink > 0):
+        if (self.table.shrink > 0).any():
             self.notes.append(
                 f"gap-aware: {int(np.count_nonzero(self.table.shrink))} obstacles"
                 " with reduced inflation"
@@ -747,14 +749,14 @@ class _Builder:
         # points (it separates most pairs); a probe below the threshold is an entry of
         # the full test, so only the pairs it leaves need all directions
         line = np.array([pb.reference_point - pa.reference_point for pa, pb in todo])
-        j = np.argmax(line @ self.dirs.directions.T, axis=1)[owner]
+        j = (line @ self.dirs.directions.T).argmax(axis=1)[owner]
         apart = base[ia, j] + base[ib, opp[j]] < -1e-9
-        rest = np.flatnonzero(~apart)
+        rest = (~apart).nonzero()[0]
         if rest.size:
             s = base[ia[rest]] + base[ib[rest]][:, opp]
             apart[rest] = np.minimum.reduce(s, axis=1) < -1e-9  # as _proxies_intersect
         undecided = np.bincount(owner[~apart], minlength=len(todo))
-        for k in np.flatnonzero(undecided == 0).tolist():
+        for k in (undecided == 0).nonzero()[0].tolist():
             pa, pb = todo[k]
             self._pairs[(id(pa), id(pb))] = False
             if self.reuse is not None:
@@ -768,12 +770,18 @@ class _Builder:
         if self.reuse is not None:
             hit = self.reuse.pair(pa, pb)
         if hit is None:
-            # proxies rebuilt with the same contents (e.g. a restricted search that picks
-            # the unrestricted kernel) are tested once: the key is all the test reads
-            content = (_test_key(pa), _test_key(pb))
-            hit = self._pair_values.get(content)
-            if hit is None:
-                hit = self._pair_values[content] = _proxies_intersect(pa, pb, self.dirs)
+            separated = _pieces_separated(pa, pb, self.dirs)
+            if separated.all():
+                hit = False  # the first, cheap step of _proxies_intersect decides
+            else:
+                # proxies rebuilt with the same contents (e.g. a restricted search that
+                # picks the unrestricted kernel) are tested once: the key is all the test
+                # reads
+                content = (_test_key(pa), _test_key(pb))
+                hit = self._pair_values.get(content)
+                if hit is None:
+                    hit = _proxies_intersect(pa, pb, self.dirs, separated)
+                    self._pair_values[content] = hit
             if self.reuse is not None:
                 self.reuse.store_pair(pa, pb, hit)
         self._pairs[key] = hit
@@ -901,7 +909,7 @@ class _Builder:
         # per piece: body axes (boxes get their own faces), the cap toward the kernel
         # and one separating face per excluded point (the kernel certificates)
         axes = np.transpose(t.frame[members], (0, 2, 1))  # rows: body axes of boxes, ellipsoids
-        other = np.flatnonzero(t.kind[members] == OTHER)
+        other = (t.kind[members] == OTHER).nonzero()[0]
         if other.size:
             axes = axes.copy()
             for row in other.tolist():
@@ -917,7 +925,7 @@ class _Builder:
         extra = np.concatenate([axes, -axes, tip[:, None, :], seps], axis=1)  # (P, E, n)
         h_extra = np.empty(extra.shape[:2])
         sph = t.is_sphere[members]
-        if np.any(sph):
+        if sph.any():
             idx = members[sph]
             h_extra[sph] = (
                 np.einsum("pen,pn->pe", extra[sph], t.centers[idx]) + t.sphere_radius[idx][:, None]
@@ -927,24 +935,11 @@ class _Builder:
         shrink = t.shrink[members][:, None]
         # b = max(h_O - shrink, max_k a.k): the support values of CH(O_i ∪ K) (hull.py);
         # the kernel term is padded by 1e-12 m so that K is inside despite rounding
-        b_base = np.maximum(
-            t.support[members] - shrink, np.max(base @ K.T, axis=1)[None, :] + _K_PAD
-        )
-        b_extra = np.maximum(h_extra - shrink, np.max(extra @ K.T, axis=2) + _K_PAD)
+        b_base = np.maximum(t.support[members] - shrink, _max_last(base @ K.T)[None, :] + _K_PAD)
+        b_extra = np.maximum(h_extra - shrink, _max_last(extra @ K.T) + _K_PAD)
         A = np.concatenate([np.broadcast_to(base, (P,) + base.shape), extra], axis=1)
         b = np.concatenate([b_base, b_extra], axis=1)
-        exact_radius = max(kernel.radius, float(np.max(nk + t.radii[members] + kernel.radius)))
-        return Proxy.star_hull(
-            members=tuple(int(m) for m in members),
-            A=A,
-            b=b,
-            base_count=base.shape[0],
-            kernel=K,
-            member_velocities=t.velocities[members],
-            shrink=tuple(float(t.shrink[m]) for m in members),
-            exact_radius=exact_radius,
-            dirs=self.dirs,
-        )
+        return self._hull_proxy(members, kernel, K, A, b, nk, t.shrink[members])
 
     def _convex_star_hull(self, members: np.ndarray, kernel: _Kernel, K: np.ndarray) -> Proxy:
         """:meth:`_star_hull` for a cluster of boxes and ellipsoids (same faces and offsets).
@@ -961,7 +956,9 @@ class _Builder:
         q = kernel.separators.shape[1]
         to_kernel = kernel.center - t.centers[members]  # (P, n)
         nk = _row_norm(to_kernel)
-        extra = np.empty((P, 2 * dim + 1 + q, dim))
+        A = np.empty((P, N + 2 * dim + 1 + q, dim))
+        A[:, :N] = base
+        extra = A[:, N:]  # written in place
         extra[:, :dim] = np.transpose(t.frame[members], (0, 2, 1))  # rows: the body axes
         np.negative(extra[:, :dim], out=extra[:, dim : 2 * dim])
         far = nk > 1e-12
@@ -971,27 +968,13 @@ class _Builder:
         extra[:, 2 * dim + 1 :] = np.where(kernel.valid[..., None], kernel.separators, base[0])
         h_extra = t.support_many(members, extra)
         shrink = t.shrink[members]
-        A = np.empty((P, N + extra.shape[1], dim))
-        A[:, :N] = base
-        A[:, N:] = extra
         b = np.empty(A.shape[:2])
         # b = max(h_O - shrink, max_k a.k), as in _star_hull
-        k_base = np.maximum.reduce(base @ K.T, axis=1) + _K_PAD
+        k_base = _max_last(base @ K.T) + _K_PAD
         np.maximum(t.support[members] - shrink[:, None], k_base, out=b[:, :N])
-        k_extra = np.maximum.reduce(extra @ K.T, axis=2) + _K_PAD
+        k_extra = _max_last(extra @ K.T) + _K_PAD
         np.maximum(h_extra - shrink[:, None], k_extra, out=b[:, N:])
-        exact_radius = max(kernel.radius, float((nk + t.radii[members] + kernel.radius).max()))
-        return Proxy.star_hull(
-            members=tuple(members.tolist()),
-            A=A,
-            b=b,
-            base_count=N,
-            kernel=K,
-            member_velocities=t.velocities[members],
-            shrink=tuple(shrink.tolist()),
-            exact_radius=exact_radius,
-            dirs=self.dirs,
-        )
+        return self._hull_proxy(members, kernel, K, A, b, nk, shrink)
 
     def _sphere_star_hull(self, members: np.ndarray, kernel: _Kernel, K: np.ndarray) -> Proxy:
         """:meth:`_star_hull` for a cluster of spheres (same faces and offsets).
@@ -1027,13 +1010,33 @@ class _Builder:
         h_extra = (
             np.einsum("pen,pn->pe", extra, centers) + (t.sphere_radius[members] - shrink)[:, None]
         )
-        np.maximum(h_extra, np.maximum.reduce(extra @ K.T, axis=2) + _K_PAD, out=b[:, N:])
+        np.maximum(h_extra, _max_last(extra @ K.T) + _K_PAD, out=b[:, N:])
+        return self._hull_proxy(members, kernel, K, A, b, nk, shrink)
+
+    def _hull_proxy(
+        self,
+        members: np.ndarray,
+        kernel: _Kernel,
+        K: np.ndarray,
+        A: np.ndarray,
+        b: np.ndarray,
+        nk: np.ndarray,
+        shrink: np.ndarray,
+    ) -> Proxy:
+        """The proxy of the pieces ``{y : A_i y <= b_i}`` that the ``_star_hull`` paths made.
+
+        ``nk`` (P,): distances from the members' centres to the kernel centre, m; the
+        exact pieces lie within ``max_i (nk_i + R_i) + rho`` of it (R_i the bounding
+        radius of member i, rho the kernel radius). ``shrink`` (P,): the members'
+        inflation reductions, m.
+        """
+        t = self.table
         exact_radius = max(kernel.radius, float((nk + t.radii[members] + kernel.radius).max()))
         return Proxy.star_hull(
             members=tuple(members.tolist()),
             A=A,
             b=b,
-            base_count=N,
+            base_count=self.dirs.size,
             kernel=K,
             member_velocities=t.velocities[members],
             shrink=tuple(shrink.tolist()),
@@ -1058,15 +1061,15 @@ class _Builder:
             )
         sph = t.is_sphere[members]
         out = np.empty((members.size, points.shape[0]))
-        if np.any(sph):
+        if sph.any():
             idx = members[sph]
             diff = points[None, :, :] - t.centers[idx][:, None, :]
             dist = np.sqrt(np.einsum("kmn,kmn->km", diff, diff))
             out[sph] = dist - t.sphere_radius[idx][:, None]
-        if not np.all(sph):
+        if not sph.all():
             gen = members[~sph]
             excess = (points @ self.dirs.directions.T)[None, :, :] - t.support[gen][:, None, :]
-            out[~sph] = np.max(excess, axis=2)
+            out[~sph] = excess.max(axis=2)
         return out + t.shrink[members][:, None]
 
     def _deepest_point(self, members: np.ndarray, y: np.ndarray, depth: float) -> np.ndarray:
@@ -1096,7 +1099,7 @@ class _Builder:
         for _ in range(12):
             if not all_sph:
                 excess = a @ y - s_gen
-                face = np.argmax(excess, axis=1)
+                face = excess.argmax(axis=1)
                 d_gen, n_gen = excess[rows, face], a[face]
             if any_sph:
                 diff = y - c_sph
@@ -1142,7 +1145,7 @@ class _Builder:
         else:
             # e1 = axis x (the basis vector of its smallest component), e2 = axis x e1
             ax, ay, az = (float(v) for v in axis)
-            pick = int(np.argmin(np.abs(axis)))
+            pick = int(np.abs(axis).argmin())
             if pick == 0:
                 e1 = np.array([0.0, az, -ay])
             elif pick == 1:
@@ -1176,7 +1179,7 @@ class _Builder:
             pts = base + (0.5 * (far_i + near_j))[:, None] * e
             if keep.all():
                 return pts
-            return np.vstack([pts[keep], t.centers[i[nd <= 1e-12]]])
+            return np.concatenate([pts[keep], t.centers[i[nd <= 1e-12]]])
         far_i = np.empty(i.size)
         near_j = np.empty(i.size)
         both = t.is_sphere[i] & t.is_sphere[j]
@@ -1193,7 +1196,7 @@ class _Builder:
         keep = (near_j <= far_i) & (nd > 1e-12)
         base = t.centers[i] - np.einsum("kn,kn->k", e, t.centers[i])[:, None] * e
         pts = base + (0.5 * (far_i + near_j))[:, None] * e
-        return np.vstack([pts[keep], t.centers[i[nd <= 1e-12]]])
+        return np.concatenate([pts[keep], t.centers[i[nd <= 1e-12]]])
 
     def _ray_depth_exit(
         self, members: np.ndarray, origin: np.ndarray, dirs: np.ndarray, depth: float
@@ -1216,7 +1219,7 @@ class _Builder:
                 proj = dirs @ w.T  # (d, S)
                 disc = proj**2 - np.sum(w**2, axis=1)[None, :] + r[None, :] ** 2
                 s_sph = np.where(disc >= 0.0, proj + np.sqrt(np.maximum(disc, 0.0)), 0.0)
-                s_max = np.minimum(s_max, np.min(s_sph, axis=1))
+                s_max = np.minimum(s_max, s_sph.min(axis=1))
             gen = members[~sph]
         if gen.size:
             a = self.dirs.directions
@@ -1249,7 +1252,12 @@ class _Builder:
         # the far side, so that the robot takes the short detour
         foot = origin + axis * float((centroid - origin) @ axis)
         if self._without_balls(members):  # no masks
-            h_side = t.support_many(members, np.broadcast_to(perps, (members.size,) + perps.shape))
+            if t.uniform_kind in (BOX, ELLIPSOID):
+                h_side = self._side_support(perps)[members]
+            else:
+                h_side = t.support_many(
+                    members, np.broadcast_to(perps, (members.size,) + perps.shape)
+                )
             extent = np.maximum.reduce(h_side - t.shrink[members][:, None], axis=0) - perps @ foot
             return self._best_side(perps, extent)
         centers = t.centers[members]
@@ -1259,8 +1267,23 @@ class _Builder:
         if not sph.all():
             gen = members[~sph]
             h_side[~sph] = t.support_many(gen, np.broadcast_to(perps, (gen.size,) + perps.shape))
-        extent = np.max(h_side - t.shrink[members][:, None], axis=0) - perps @ foot
+        extent = (h_side - t.shrink[members][:, None]).max(axis=0) - perps @ foot
         return self._best_side(perps, extent)
+
+    def _side_support(self, perps: np.ndarray) -> np.ndarray:
+        """(N, s) support values of every obstacle on the side directions ``perps`` (s, n).
+
+        One batch per build for a table of boxes or of ellipsoids (the robot-goal axis,
+        hence ``perps``, is that of the build): the values
+        :meth:`ObstacleTable.support_many` gives for any subset.
+        """
+        if self._side_h is None:
+            t = self.table
+            every = np.arange(len(t))
+            self._side_h = t.support_many(
+                every, np.broadcast_to(perps, (every.size,) + perps.shape)
+            )
+        return self._side_h
 
     def _best_side(self, perps: np.ndarray, extent: np.ndarray) -> np.ndarray:
         """The side of ``perps`` with the largest reach ``extent``, biased by the tool.
@@ -1273,7 +1296,7 @@ class _Builder:
             extent = extent + 1e-6 * (perps @ np.asarray(pref, dtype=float))
         if self.tool is not None:
             extent = extent - perps @ self.tool
-        return perps[int(np.argmax(extent - 1e-9 * np.arange(perps.shape[0])))]
+        return perps[int((extent - 1e-9 * np.arange(perps.shape[0])).argmax())]
 
     def _kernel_radii(
         self, members: np.ndarray, cand: np.ndarray, with_directions: bool
@@ -1295,11 +1318,11 @@ class _Builder:
             clearance = sc.clearance
         elif self.excluded.shape[0]:
             sc = shadow_clearance(t, members, self.excluded, cand, with_directions)
-            clearance = np.min(sc.clearance, axis=(0, 1))
+            clearance = sc.clearance.min(axis=(0, 1))
         else:
             clearance = np.full(cand.shape[0], np.inf)
         depth = self._member_depth(members, cand)
-        worst = np.max(depth, axis=0)
+        worst = depth.max(axis=0)
         rho = np.minimum(rho_t, 0.5 * clearance)
         rho = np.where(worst < 0.0, np.minimum(rho, np.maximum(-worst, 0.25 * rho_t)), rho)
         return rho, depth, sc
@@ -1325,7 +1348,9 @@ class _Builder:
         """Candidate search of DESIGN 3.1, scored; the winner's ball is certified.
 
         A remembered kernel centre that is still admissible is kept without a search
-        (it would win any search: temporal coherence).
+        (it would win any search: temporal coherence). When the first candidate, the
+        common point, would score 0 it is returned without scoring the others
+        (:meth:`_common_kernel`).
         """
         p = self.params
         t = self.table
@@ -1358,7 +1383,7 @@ class _Builder:
                 kernel.side = side_vec
                 return kernel
 
-        radius_c = float(np.max(_row_norm(centers - centroid) + t.radii[members]))
+        radius_c = float((_row_norm(centers - centroid) + t.radii[members]).max())
         lens = self._lens_points(members)
         # deepest common point: averaged projections onto the members eroded by rho_t
         y = np.add.reduce(lens, axis=0) / lens.shape[0] if lens.size else centroid.copy()
@@ -1366,9 +1391,14 @@ class _Builder:
 
         cands = [common[None, :], lens, centers]
         if side is not None:
+            depth_c = float(self._member_depth(members, common[None, :]).max())
+            kernel = self._common_kernel(members, common, side, frame, radius_c, depth_c)  # type: ignore[arg-type]
+            if kernel is not None:
+                kernel.side = side_vec
+                return kernel
             # pushes inside the common intersection, then outside it (hull growth)
-            dirs = np.vstack([side[None, :], self._perpendiculars(frame[1])])  # type: ignore[index]
-            if np.max(self._member_depth(members, common[None, :])) < -p.min_kernel_radius_m:
+            dirs = np.concatenate([side[None, :], self._perpendiculars(frame[1])])  # type: ignore[index]
+            if depth_c < -p.min_kernel_radius_m:
                 reach = self._ray_depth_exit(members, common, dirs, rho_t)
                 cands.append(common + 0.85 * reach[:, None] * dirs)
             cands.append(common + _PUSHES * radius_c * side)
@@ -1378,7 +1408,7 @@ class _Builder:
         # certification: clearance from every (member, excluded point) shadow
         rho, depth, sc = self._kernel_radii(members, cand, True)
         ok = rho >= p.min_kernel_radius_m
-        if not np.any(ok):
+        if not ok.any():
             return None
         cost = np.add.reduce(np.maximum(depth + rho[None, :], 0.0), axis=0)  # hull growth, m
         if side is not None:
@@ -1393,10 +1423,63 @@ class _Builder:
             cost += p.side_weight * np.maximum(0.0, -(lateral @ side))
         cost += 1e-6 * _row_norm(cand - common)  # deterministic tie-break
         cost = np.where(ok, cost, np.inf)
-        w = int(np.argmin(cost))
+        w = int(cost.argmin())
         kernel = self._kernel_at(members, cand, w, rho, sc)
         kernel.side = side_vec
         return kernel
+
+    def _common_kernel(
+        self,
+        members: np.ndarray,
+        common: np.ndarray,
+        side: np.ndarray,
+        frame: tuple[np.ndarray, np.ndarray],
+        radius_c: float,
+        depth_c: float,
+    ) -> _Kernel | None:
+        """The kernel of :meth:`_select_kernel`'s search when its first candidate wins, or ``None``.
+
+        Every score of the search is >= 0 (non-negative weights), and the first
+        candidate, the common point, scores exactly 0 when it is deeper than the
+        largest kernel radius in every member (``depth_c``: its member depth, m; no
+        hull growth, and its radius is not limited by the depth), at least the axis
+        clearance away from the robot-goal segment and not on the wrong side (the
+        tie-break is its distance to itself): the search then picks it (the first of
+        equal scores), with the radius and certificates it would compute (per
+        candidate, see :func:`~swqp.starworld.kernel.capped_clearance`). The tests
+        keep a margin of :data:`_WIN_MARGIN` over the search's rounding; clusters
+        with balls and other cases are left to the search.
+        """
+        p = self.params
+        if (
+            not depth_c < -(p.kernel_radius_m + _WIN_MARGIN)
+            or not 0.0 <= p.axis_weight < np.inf
+            or not 0.0 <= p.side_weight < np.inf
+            or not self._without_balls(members)
+        ):
+            return None
+        origin, axis = frame
+        rel = common - origin
+        along_raw = float(rel @ axis)
+        along = min(max(along_raw, 0.0), self._segment_length())
+        off = max(p.axis_clearance * radius_c, 1e-9)
+        gap = rel - along * axis
+        if not float(np.sqrt(gap @ gap)) > off + _WIN_MARGIN:
+            return None  # an axis penalty
+        if not float((rel - along_raw * axis) @ side) > _WIN_MARGIN:
+            return None  # a side penalty
+        # the radius of _kernel_radii: min(cap, clearance / 2), which the depth (below
+        # -cap) does not limit
+        cand = common[None, :]
+        sc: CappedClearance | None = None
+        clearance = np.full(1, np.inf)
+        if self.excluded.shape[0]:
+            sc = capped_clearance(self.table, members, cand, p.kernel_radius_m)
+            clearance = sc.clearance
+        rho = np.minimum(p.kernel_radius_m, 0.5 * clearance)
+        if not rho[0] >= p.min_kernel_radius_m:
+            return None
+        return self._kernel_at(members, cand, 0, rho, sc)
 
     def _select_sphere_kernel(
         self,
@@ -1521,7 +1604,7 @@ class _Builder:
             cost += p.side_weight * np.maximum(0.0, -(lateral @ side))
         cost += 1e-6 * _row_norm(cand - common)  # deterministic tie-break
         cost = np.where(ok, cost, np.inf)
-        return kernel_at(cand, int(np.argmin(cost)), rho, sc)
+        return kernel_at(cand, int(cost.argmin()), rho, sc)
 
     def _sphere_side(
         self,
@@ -1562,21 +1645,23 @@ class _Builder:
         t = self.table
         out = np.empty((members.size, self.dim))
         sph = t.is_sphere[members]
-        if np.any(sph):
+        if sph.any():
             diff = y - t.centers[members[sph]]
             norm = _row_norm(diff)[:, None]
             unit = diff / np.where(norm > 1e-15, norm, 1.0)
             unit[norm[:, 0] <= 1e-15] = np.eye(self.dim)[0]
             out[sph] = unit
-        if not np.all(sph):
+        if not sph.all():
             # the face of the support polytope that defines the depth (_member_depth)
             gen = members[~sph]
             a = self.dirs.directions
-            face = np.argmax(a @ y - t.support[gen], axis=1)
+            face = (a @ y - t.support[gen]).argmax(axis=1)
             out[~sph] = a[face]
         return out
 
 
+#: margin of the tests of _Builder._common_kernel over the search's rounding, m
+_WIN_MARGIN = 1e-12
 #: outward padding of the kernel points' support values in the hull pieces, m
 _K_PAD = 1e-12
 #: the 8 side directions about the robot-goal axis (3-D), cosines and sines
@@ -1627,7 +1712,7 @@ def _certified(
         kernel = entry.kernel
         assert isinstance(kernel, _Kernel)
         sc = shadow_clearance(table, members, excluded[partial], kernel.center[None, :], False)
-        if float(np.min(sc.clearance)) < 2.0 * kernel.radius:
+        if float(sc.clearance.min()) < 2.0 * kernel.radius:
             return False
     return True
 
@@ -1637,7 +1722,7 @@ def _simplex_support(dirs: DirectionSet, dim: int) -> np.ndarray:
     key = (dim, dirs.size)  # direction_set is deterministic in (dim, size)
     hit = _SIMPLEX_SUPPORT.get(key)
     if hit is None:
-        hit = np.max(dirs.directions @ regular_simplex(dim).T, axis=1)
+        hit = (dirs.directions @ regular_simplex(dim).T).max(axis=1)
         hit.setflags(write=False)
         _SIMPLEX_SUPPORT[key] = hit
     return hit
@@ -1680,7 +1765,7 @@ def _polytope_deepest_point(
     rows = np.arange(support.shape[0])
     for _ in range(12):
         excess = a @ y - support
-        face = np.argmax(excess, axis=1)
+        face = excess.argmax(axis=1)
         push = excess[rows, face] + depth
         viol = push > 0.0
         if not viol.any():
@@ -1705,18 +1790,40 @@ def _pairs_of(count: int) -> tuple[np.ndarray, np.ndarray]:
     return hit
 
 
+def _max_last(v: np.ndarray) -> np.ndarray:
+    """``v.max(axis=-1)`` for a short last axis (the n + 1 kernel points).
+
+    One elementwise maximum per entry: a reduction over a short last axis is slow.
+    """
+    out = np.maximum(v[..., 0], v[..., 1])
+    for k in range(2, v.shape[-1]):
+        np.maximum(out, v[..., k], out=out)
+    return out
+
+
 def _row_norm(v: np.ndarray) -> np.ndarray:
     """(m,) Euclidean norms of the rows of (m, n) v."""
     return np.sqrt(np.einsum("mn,mn->m", v, v))
 
 
-def _proxies_intersect(pa: Proxy, pb: Proxy, dirs: DirectionSet) -> bool:
-    """Conservative: False only when the stored representations are certainly disjoint."""
-    ba, bb = pa.base_support, pb.base_support
-    s = ba[:, None, :] + bb[:, dirs.opposite][None, :, :]
-    separated = np.min(s, axis=2) < -1e-9  # (Pa, Pb)
-    if np.all(separated):
+def _pieces_separated(pa: Proxy, pb: Proxy, dirs: DirectionSet) -> np.ndarray:
+    """(Pa, Pb) True for the pairs of pieces that a shared direction separates."""
+    s = pa.base_support[:, None, :] + pb.base_support[:, dirs.opposite][None, :, :]
+    return s.min(axis=2) < -1e-9
+
+
+def _proxies_intersect(
+    pa: Proxy, pb: Proxy, dirs: DirectionSet, separated: np.ndarray | None = None
+) -> bool:
+    """Conservative: False only when the stored representations are certainly disjoint.
+
+    ``separated``: :func:`_pieces_separated` of the pair, when the caller has it.
+    """
+    if separated is None:
+        separated = _pieces_separated(pa, pb, dirs)
+    if separated.all():
         return False
+    ba, bb = pa.base_support, pb.base_support
     a_pieces = _pieces_for_lp(pa, dirs)
     b_pieces = _pieces_for_lp(pb, dirs)
     base = dirs.size
@@ -1794,11 +1901,11 @@ def _extra_axis_separates(
             same = np.all(b_rows[None, :, :] == -a_rows[:, None, :], axis=2)  # (ma, mb)
             exact = np.where(same, b_off[None, :], np.inf).min(axis=1)
             h = np.minimum(h, exact)
-        if np.any(a_off + h < -1e-9):
+        if (a_off + h < -1e-9).any():
             return True
     if b_rows.shape[0]:
         h = _support_bound(dirs, a_base, -b_rows, a_reach)
-        if np.any(b_off + h < -1e-9):
+        if (b_off + h < -1e-9).any():
             return True
     return False
 
@@ -1817,11 +1924,11 @@ def _common_point(A: np.ndarray, b: np.ndarray, start: np.ndarray, steps: int = 
     y = start.copy()
     for _ in range(steps):
         excess = A @ y - b
-        j = int(np.argmax(excess))
+        j = int(excess.argmax())
         if excess[j] <= 0.0:
             return True
         y = y - (_RELAX * excess[j] + 1e-12) * A[j]  # unit rows: past that face
-    return bool(np.max(A @ y - b) <= 0.0)
+    return bool((A @ y - b).max() <= 0.0)
 
 
 #: over-relaxation of the witness search's projections (in (1, 2): still convergent)
