@@ -897,7 +897,6 @@ class _Builder:
         t = self.table
         dim = self.dim
         base = self.dirs.directions
-        P = members.size
         K = kernel_points(kernel.center, kernel.radius)
         if t.uniform_kind in (BOX, ELLIPSOID):
             return self._convex_star_hull(members, kernel, K)
@@ -916,13 +915,8 @@ class _Builder:
                 rot = getattr(t.obstacles[int(members[row])], "rotation", None)
                 if rot is not None and np.shape(rot) == (dim, dim):
                     axes[row] = np.asarray(rot, dtype=float).T
-        to_kernel = kernel.center - t.centers[members]  # (P, n)
-        nk = np.sqrt(np.einsum("pn,pn->p", to_kernel, to_kernel))
-        tip = np.where(
-            (nk > 1e-12)[:, None], to_kernel / np.where(nk > 1e-12, nk, 1.0)[:, None], base[0]
-        )
-        seps = np.where(kernel.valid[..., None], kernel.separators, base[0])  # (P, q, n)
-        extra = np.concatenate([axes, -axes, tip[:, None, :], seps], axis=1)  # (P, E, n)
+        A, nk = self._piece_faces(members, kernel, axes)
+        extra = A[:, base.shape[0] :]  # (P, E, n)
         h_extra = np.empty(extra.shape[:2])
         sph = t.is_sphere[members]
         if sph.any():
@@ -937,9 +931,34 @@ class _Builder:
         # the kernel term is padded by 1e-12 m so that K is inside despite rounding
         b_base = np.maximum(t.support[members] - shrink, _max_last(base @ K.T)[None, :] + _K_PAD)
         b_extra = np.maximum(h_extra - shrink, _max_last(extra @ K.T) + _K_PAD)
-        A = np.concatenate([np.broadcast_to(base, (P,) + base.shape), extra], axis=1)
         b = np.concatenate([b_base, b_extra], axis=1)
         return self._hull_proxy(members, kernel, K, A, b, nk, t.shrink[members])
+
+    def _piece_faces(
+        self, members: np.ndarray, kernel: _Kernel, axes: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(P, F, n) face normals of the pieces and (P,) member-centre-to-kernel distances.
+
+        Per piece: the shared directions, the body axes ``axes`` ((P, n, n) or (n, n)
+        rows) and their opposites, the tip toward the kernel, one separating face per
+        excluded point (the kernel certificates; a shared direction where invalid).
+        """
+        dim = self.dim
+        base = self.dirs.directions
+        N = base.shape[0]
+        q = kernel.separators.shape[1]
+        to_kernel = kernel.center - self.table.centers[members]  # (P, n)
+        nk = _row_norm(to_kernel)
+        A = np.empty((members.size, N + 2 * dim + 1 + q, dim))
+        A[:, :N] = base
+        A[:, N : N + dim] = axes
+        np.negative(A[:, N : N + dim], out=A[:, N + dim : N + 2 * dim])
+        far = nk > 1e-12
+        A[:, N + 2 * dim] = np.where(
+            far[:, None], to_kernel / np.where(far, nk, 1.0)[:, None], base[0]
+        )
+        A[:, N + 2 * dim + 1 :] = np.where(kernel.valid[..., None], kernel.separators, base[0])
+        return A, nk
 
     def _convex_star_hull(self, members: np.ndarray, kernel: _Kernel, K: np.ndarray) -> Proxy:
         """:meth:`_star_hull` for a cluster of boxes and ellipsoids (same faces and offsets).
@@ -949,23 +968,11 @@ class _Builder:
         the tip toward the kernel, one separating face per excluded point.
         """
         t = self.table
-        dim = self.dim
         base = self.dirs.directions
         N = base.shape[0]
-        P = members.size
-        q = kernel.separators.shape[1]
-        to_kernel = kernel.center - t.centers[members]  # (P, n)
-        nk = _row_norm(to_kernel)
-        A = np.empty((P, N + 2 * dim + 1 + q, dim))
-        A[:, :N] = base
-        extra = A[:, N:]  # written in place
-        extra[:, :dim] = np.transpose(t.frame[members], (0, 2, 1))  # rows: the body axes
-        np.negative(extra[:, :dim], out=extra[:, dim : 2 * dim])
-        far = nk > 1e-12
-        extra[:, 2 * dim] = np.where(
-            far[:, None], to_kernel / np.where(far, nk, 1.0)[:, None], base[0]
-        )
-        extra[:, 2 * dim + 1 :] = np.where(kernel.valid[..., None], kernel.separators, base[0])
+        # rows of the body axes: the frames' columns
+        A, nk = self._piece_faces(members, kernel, np.transpose(t.frame[members], (0, 2, 1)))
+        extra = A[:, N:]
         h_extra = t.support_many(members, extra)
         shrink = t.shrink[members]
         b = np.empty(A.shape[:2])
@@ -987,19 +994,8 @@ class _Builder:
         dim = self.dim
         base = self.dirs.directions
         N = base.shape[0]
-        P = members.size
-        q = kernel.separators.shape[1]
         centers = t.centers[members]
-        to_kernel = kernel.center - centers  # (P, n)
-        nk = _row_norm(to_kernel)
-        A = np.empty((P, N + 2 * dim + 1 + q, dim))
-        A[:, :N] = base
-        A[:, N : N + 2 * dim] = _AXES[dim]
-        far = nk > 1e-12
-        A[:, N + 2 * dim] = np.where(
-            far[:, None], to_kernel / np.where(far, nk, 1.0)[:, None], base[0]
-        )
-        A[:, N + 2 * dim + 1 :] = np.where(kernel.valid[..., None], kernel.separators, base[0])
+        A, nk = self._piece_faces(members, kernel, _EYE[dim])
         extra = A[:, N:]
         shrink = t.shrink[members]
         b = np.empty(A.shape[:2])
@@ -1672,8 +1668,8 @@ _EMPTY = {n: (np.zeros((1, 0, n)), np.zeros((1, 0), bool), np.zeros(n)) for n in
 for _arrays in _EMPTY.values():
     for _arr in _arrays:
         _arr.setflags(write=False)
-#: the body axes and their opposites, the first extra faces of a piece (_star_hull)
-_AXES = {n: np.concatenate([np.eye(n), -np.eye(n)]) for n in (2, 3)}
+#: the body axes of a ball (the first extra faces of a piece, then their opposites)
+_EYE = {n: np.eye(n) for n in (2, 3)}
 #: candidate kernels pushed from the common point toward the side, in cluster radii
 _PUSHES = np.array([0.25, 0.5, 0.75])[:, None]
 #: first basis vector (the normal used at a ball's centre)
