@@ -502,3 +502,30 @@ def test_world_reuse_gives_the_world_a_full_build_makes(dim: int, seed: int) -> 
         check_invariants(a, obstacles, points, goal)
     assert building.world_reuses == 0
     assert 0 < reusing.world_reuses < 19
+
+
+def test_cache_keeps_unused_entries_for_keep_builds_builds() -> None:
+    """An entry not used by a build survives ``keep_builds`` builds, then goes.
+
+    ``entries()`` lists only the last build's entries (what the world reuse must
+    re-certify); lookups see every retained one.
+    """
+    obstacles, goal = _cluster_scene()
+    world = StarWorld.build(obstacles, robot=np.array([[-0.2, 0.0, 0.4]]), goal=goal, margin=M)
+    proxy = next(p for p in world.proxies if not p.is_exact)
+    cluster = frozenset(proxy.members)
+    keys = tuple(("k", m) for m in sorted(cluster))
+    split = tuple(0.05 for _ in cluster)
+    whole = tuple(0.0 for _ in cluster)
+    for keep in (1, 3):
+        cache = ProxyCache(keep_builds=keep)
+        cache.store(cluster, False, CachedProxy(keys, split, proxy, None))
+        cache.advance()
+        for build in range(1, 5):
+            cache.store(cluster, False, CachedProxy(keys, whole, proxy, None))
+            cache.advance()
+            assert [e.shrink for e in cache.entries()] == [whole]
+            kept = cache.lookup(cluster, False, keys, split)
+            assert (kept is not None) == (build < keep), (keep, build)
+    with pytest.raises(ValueError):
+        ProxyCache(keep_builds=0)

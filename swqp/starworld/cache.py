@@ -74,15 +74,20 @@ class CachedProxy:
 
 
 class ProxyCache:
-    """Proxies and pair tests of the previous build, for :class:`StarWorldUpdater`.
+    """Proxies and pair tests of recent builds, for :class:`StarWorldUpdater`.
 
-    Each build reads the entries of the previous build and writes the ones it uses
-    or makes; :meth:`advance` then drops everything the last build did not touch, so
-    the cache never grows beyond one build's proxies.
+    Each build reads the retained entries and writes the ones it uses or makes;
+    :meth:`advance` then drops the entries that none of the last ``keep_builds``
+    builds touched, so the cache holds at most that many builds' proxies. Keeping
+    more than the last build's serves scenes that alternate between two
+    clusterings, e.g. a cluster whose kernel is empty on some ticks only: its
+    members' reduced-inflation proxies are reused when the split comes back.
 
     Args:
         failure_tolerance_m: how far any excluded point may move, m, before a failed
             kernel search of unchanged members is run again.
+        keep_builds: builds an entry survives without being used (1: only the
+            last build's).
 
     Attributes:
         hits: proxies reused since the last :meth:`clear`.
@@ -90,11 +95,17 @@ class ProxyCache:
         failure_hits: failed kernel searches not run again since the last :meth:`clear`.
     """
 
-    def __init__(self, failure_tolerance_m: float = 1e-3) -> None:
+    def __init__(self, failure_tolerance_m: float = 1e-3, keep_builds: int = 8) -> None:
+        if int(keep_builds) < 1:
+            raise ValueError("keep_builds must be >= 1")
         self.failure_tolerance_m = float(failure_tolerance_m)
+        self.keep_builds = int(keep_builds)
         # keyed by cluster, restriction and the members' inflation reductions: a build
         # that splits a cluster with reduced inflation and merges it again looks up both
         self._entries: dict[tuple[frozenset[int], bool, tuple], CachedProxy] = {}
+        self._age: dict[tuple[frozenset[int], bool, tuple], int] = {}  # build last used
+        self._last: list[tuple[frozenset[int], bool, tuple]] = []  # keys of the last build
+        self._builds = 0
         self._next: dict[tuple[frozenset[int], bool, tuple], CachedProxy] = {}
         self._pairs: dict[tuple[int, int], tuple[Proxy, Proxy, bool]] = {}
         self._next_pairs: dict[tuple[int, int], tuple[Proxy, Proxy, bool]] = {}
@@ -104,7 +115,7 @@ class ProxyCache:
 
     def clear(self) -> None:
         """Forget everything."""
-        self.__init__(self.failure_tolerance_m)  # type: ignore[misc]
+        self.__init__(self.failure_tolerance_m, self.keep_builds)  # type: ignore[misc]
 
     def failure_holds(self, entry: CachedProxy, excluded: np.ndarray) -> bool:
         """Whether a failed search of ``entry`` stands for these excluded points."""
@@ -115,12 +126,12 @@ class ProxyCache:
 
     def entries(self) -> list[CachedProxy]:
         """The entries the last build used or made."""
-        return list(self._entries.values())
+        return [self._entries[k] for k in self._last]
 
     def lookup(
         self, cluster: frozenset[int], restricted: bool, keys: tuple[object, ...], shrink: tuple
     ) -> CachedProxy | None:
-        """The previous entry of ``cluster`` if its members are the same values, else ``None``."""
+        """A retained entry of ``cluster`` if its members are the same values, else ``None``."""
         entry = self._entries.get((cluster, restricted, shrink))
         if entry is None or None in keys or entry.keys != keys:
             return None
@@ -144,8 +155,16 @@ class ProxyCache:
         self._next_pairs[(id(pa), id(pb))] = (pa, pb, value)
 
     def advance(self) -> None:
-        """End of a build: keep only what it used or made."""
-        self._entries, self._next = self._next, {}
+        """End of a build: keep what it used or made, and what the builds before it did."""
+        self._builds += 1
+        for key, entry in self._next.items():
+            self._entries[key] = entry
+            self._age[key] = self._builds
+        self._last = list(self._next)
+        self._next = {}
+        for key in [k for k, age in self._age.items() if self._builds - age >= self.keep_builds]:
+            del self._entries[key], self._age[key]
         live = {id(e.proxy) for e in self._entries.values() if e.proxy is not None}
-        self._pairs = {k: v for k, v in self._next_pairs.items() if k[0] in live and k[1] in live}
+        pairs = {**self._pairs, **self._next_pairs}
+        self._pairs = {k: v for k, v in pairs.items() if k[0] in live and k[1] in live}
         self._next_pairs = {}
