@@ -26,7 +26,8 @@ and no excluded point moved more than :attr:`ProxyCache.failure_tolerance_m`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -50,7 +51,13 @@ class CachedProxy:
     proxy: Proxy | None
     kernel: object
     excluded: np.ndarray | None = None
-    _faces: list = field(default_factory=list, repr=False, compare=False)
+
+    @cached_property
+    def _faces(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n, P F) face normals of all pieces, transposed, and their (P F,) offsets."""
+        assert self.proxy is not None and self.proxy.pieces is not None
+        A, b = self.proxy.pieces
+        return np.ascontiguousarray(A.reshape(-1, A.shape[2]).T), b.ravel()
 
     def outside(self, points: np.ndarray) -> bool:
         """True if every (m, n) point is outside every piece of the proxy by > 1e-12 m.
@@ -60,15 +67,10 @@ class CachedProxy:
         :meth:`Proxy.distance`, so a certified point is never ``contains``'d); the faces
         of all pieces are kept transposed, one (m, P F) product per call.
         """
-        proxy = self.proxy
-        assert proxy is not None and proxy.pieces is not None
-        if not self._faces:
-            A, b = proxy.pieces
-            self._faces.append((np.ascontiguousarray(A.reshape(-1, A.shape[2]).T), b.ravel()))
-        AT, b = self._faces[0]
+        AT, b = self._faces
         excess = points @ AT
         excess -= b
-        P = len(proxy.members)
+        P = len(self.proxy.members)  # type: ignore[union-attr]
         separated = np.maximum.reduce(excess.reshape(points.shape[0], P, -1), axis=2) > 1e-12
         return bool(separated.all())
 
