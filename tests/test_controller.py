@@ -182,7 +182,9 @@ def test_other_backends_solve_the_same_problems(panda, solver):
     assert np.all(np.isfinite(cmd.qdot))
 
 
-def test_step_never_returns_nan_when_the_solver_fails(panda):
+def test_step_never_returns_nan_when_the_solver_fails(panda, monkeypatch):
+    # one OSQP iteration, and no polish that could still certify the optimum
+    monkeypatch.setattr("swqp.qp.solver._polish", lambda *args, **kwargs: None)
     ctrl = Controller(panda, mode="raw", config=ControllerConfig(max_iter=1))
     q = panda.q_nominal.copy()
     panda.forward(q)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import qpsolvers
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -115,6 +116,94 @@ def test_slack_appears_only_when_rows_conflict():
     solution = OsqpWorkspace(7, 1e-7, 1e-7, 4000).solve(hard)
     assert solution.ok
     assert solution.slack == pytest.approx(0.1, abs=1e-4)
+
+
+def _near_conflict_problem(rng, demand):
+    """Rows asking the arm to move away along three random directions at once.
+
+    ``demand`` scales the right-hand sides: small ones fit in the joint box,
+    large ones do not; in between the hard rows are barely feasible.
+    """
+    problem = _random_problem(rng, 0)
+    D = rng.normal(size=(3, 7))
+    rhs = demand * rng.uniform(0.5, 1.0, 3)
+    rows = DistanceRows(D, rhs, np.zeros(3), np.zeros(3, int), np.zeros(3, int))
+    return QpProblem(problem.objective, problem.bounds, rows, 1e2)
+
+
+def _hard_feasible(problem):
+    """The largest margin t of D qdot >= r + t inside the box (an LP, by DAQP on a QP)."""
+    b = problem.bounds
+    D, r = problem.distances.matrix, problem.distances.rhs
+    nv = D.shape[1]
+    P = np.diag(np.r_[np.full(nv, 1e-9), 1e-9])
+    c = np.r_[np.zeros(nv), -1.0]
+    G = np.hstack([-D, np.ones((D.shape[0], 1))])
+    x = qpsolvers.solve_qp(
+        P, c, G, -r, lb=np.r_[b.lower, -10.0], ub=np.r_[b.upper, 10.0], solver="daqp"
+    )
+    return float(x[-1])
+
+
+def test_slack_is_used_exactly_when_the_hard_rows_are_infeasible():
+    """Near the feasibility boundary: slack 0 and the hard optimum when the rows can be met,
+    positive slack only when they cannot (decided here by an LP on the same rows)."""
+    rng = np.random.default_rng(11)
+    ws = OsqpWorkspace(7, 1e-4, 1e-4, 4000)  # the controller's tolerances
+    daqp = QpsolversBackend("daqp")
+    seen = {"feasible": 0, "infeasible": 0}
+    for _ in range(120):
+        problem = _near_conflict_problem(rng, rng.uniform(0.2, 3.0))
+        margin = _hard_feasible(problem)
+        if abs(margin) < 1e-3:
+            continue  # too close to call for either side
+        solution = ws.solve(problem)
+        assert solution.ok
+        box, rows = problem.residuals(solution.qdot, solution.slack)
+        assert box < 1e-6 and rows < 1e-6
+        if margin > 0.0:
+            seen["feasible"] += 1
+            assert solution.slack < 1e-12
+            hard = QpProblem(problem.objective, problem.bounds, problem.distances, 1e9)
+            assert np.allclose(solution.qdot, daqp.solve(hard).qdot, atol=1e-6)
+        else:
+            seen["infeasible"] += 1
+            assert solution.slack > 0.0
+    assert min(seen.values()) >= 20, seen
+
+
+def test_polish_ends_the_solve_once_the_active_set_is_right():
+    """A one-iteration cap still gives the exact optimum when the polish certifies it,
+    and nothing when it cannot (then the caller falls back)."""
+    rng = np.random.default_rng(12)
+    exact = QpsolversBackend("daqp")
+    certified = 0
+    for _ in range(20):
+        problem = _random_problem(rng, k=6)
+        capped = OsqpWorkspace(7, 1e-4, 1e-4, max_iter=1).solve(problem)
+        if capped.ok:
+            certified += 1
+            assert np.allclose(capped.qdot, exact.solve(problem).qdot, atol=1e-8)
+        else:
+            assert np.all(capped.qdot == 0.0)
+    assert certified >= 5
+
+
+def test_farkas_certificate_is_checked_not_trusted():
+    """The infeasibility proof holds for conflicting rows and fails for compatible ones."""
+    rng = np.random.default_rng(13)
+    problem = _random_problem(rng, 1)
+    d = problem.distances.matrix[0]
+    for rhs, infeasible in (([0.2, 0.2], True), ([-0.2, -0.2], False)):
+        rows = DistanceRows(
+            np.vstack([d, -d]), np.array(rhs), np.zeros(2), np.zeros(2, int), np.zeros(2, int)
+        )
+        ws = OsqpWorkspace(7, 1e-4, 1e-4, 4000)
+        solution = ws.solve(QpProblem(problem.objective, problem.bounds, rows, 1e2))
+        assert solution.ok
+        assert (solution.slack > 0.0) == infeasible
+        if infeasible:
+            assert solution.slack == pytest.approx(0.2, abs=1e-6)
 
 
 def test_unknown_backend_is_a_clear_error():

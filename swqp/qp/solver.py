@@ -15,9 +15,20 @@ primal feasible and its multipliers have the right signs -- then it is the
 exact optimum of the convex QP. Otherwise OSQP's own iterate stands. Every
 solution is checked against the constraints by the caller as well.
 
+OSQP runs in chunks of ``_CHUNK`` iterations and the iterate is polished
+after each: the first certified polish ends the solve. Most ticks need one
+chunk; a tick whose rows are nearly in conflict no longer waits for OSQP's
+residuals (and its infeasibility detection, often 1000-2000 iterations) once
+the active set is right.
+
 The slack is first fixed at zero (which keeps the problem well conditioned:
-~50 ADMM iterations instead of ~300); only if that problem is infeasible is
-it solved again with the slack free.
+~50 ADMM iterations instead of ~300). If that problem is not solved in the
+first chunk (OSQP finds it infeasible, or has not converged), it is solved
+again with the slack free. The relaxed optimum is the hard one if it does not
+use the slack; if it does, it is returned when OSQP found the hard problem
+infeasible or the relaxed multipliers prove it infeasible (a Farkas
+certificate over the joint box); otherwise the hard problem is iterated
+further from there, as before.
 """
 
 from __future__ import annotations
@@ -39,6 +50,35 @@ _BACKEND_OPTIONS: dict[str, dict[str, float]] = {
 }
 #: tiny quadratic weight on the slack keeps P positive definite
 _SLACK_CURVATURE = 1e-2
+
+
+#: OSQP's status when it stopped at its iteration cap (here: one chunk)
+_UNFINISHED = "maximum iterations reached"
+#: OSQP iterations between two polishing attempts
+_CHUNK = 100
+
+
+@dataclass(frozen=True)
+class _Attempt:
+    """Where one problem (hard or relaxed) stands after some OSQP chunks.
+
+    ``exact``: ``x`` is the polished, KKT-certified optimum and ``y`` its
+    multipliers (OSQP's sign convention); otherwise both are OSQP's iterate.
+    """
+
+    status: str
+    iterations: int
+    x: np.ndarray | None
+    y: np.ndarray | None
+    exact: bool
+
+    @property
+    def ok(self) -> bool:
+        return self.x is not None and (self.exact or self.status in _SOLVED)
+
+
+#: OSQP statuses whose iterate is accepted unpolished
+_SOLVED = ("solved", "solved inaccurate")
 
 
 @dataclass(frozen=True)
@@ -80,13 +120,15 @@ class OsqpWorkspace:
         self._osqp = osqp
         self.nv = nv
         self.nz = nv + 1
+        self._max_iter = max_iter
+        self._chunk = min(max_iter, _CHUNK)
         self._settings = dict(
             verbose=False,
             eps_abs=eps_abs,
             eps_rel=eps_rel,
             eps_prim_inf=1e-6,
             eps_dual_inf=1e-6,
-            max_iter=max_iter,
+            max_iter=min(max_iter, _CHUNK),
             polishing=False,
             warm_starting=True,
             adaptive_rho=True,
@@ -161,6 +203,56 @@ class OsqpWorkspace:
         solution = ext.solution
         return str(info.status), int(info.iter), solution.x, solution.y
 
+    def _iterate(self, rows: int, budget: int, before: int = 0) -> _Attempt:
+        """OSQP chunk by chunk from the current iterate, polished after each chunk.
+
+        Stops at the first chunk whose iterate polishes to the exact optimum, or
+        when OSQP ends by itself (solved, infeasible, ...), or after ``budget``
+        iterations; ``before`` iterations are added to the count.
+        """
+        A, lower, upper = self._A[:rows], self._l[:rows], self._u[:rows]
+        iterations = before
+        spent = 0
+        while True:
+            status, more, x, y = self._run()
+            iterations += more
+            spent += more
+            if x is None or y is None or not np.isfinite(x).all():
+                return _Attempt(status, iterations, None, None, False)
+            # an infeasibility certificate is no iterate to polish
+            if "infeasible" not in status:
+                polished = _polish(self._P, self._c, A, lower, upper, x, y[:rows])
+                if polished is not None:
+                    return _Attempt(status, iterations, polished[0], polished[1], True)
+            if status != _UNFINISHED or spent >= budget or more == 0:
+                return _Attempt(status, iterations, x, y[:rows], False)
+
+    def _infeasible(self, relaxed: _Attempt, k: int) -> bool:
+        """Whether the relaxed solution's row multipliers prove the hard rows infeasible.
+
+        Farkas: multipliers ``lam >= 0`` of ``D qdot >= r`` with
+        ``lam^T r > max over the box of lam^T D qdot`` leave no qdot in the box
+        that meets every row.
+        """
+        nz = self.nz
+        lam = np.maximum(-relaxed.y[nz : nz + k], 0.0)
+        D = self._A[nz : nz + k, : self.nv]
+        g = lam @ D
+        lo, up = self._l[: self.nv], self._u[: self.nv]
+        best = np.maximum(g * lo, g * up)
+        demand = lam @ self._l[nz : nz + k]
+        margin = 1e-9 * (float(np.abs(best).sum()) + abs(demand)) + 1e-12
+        return bool(demand > best.sum() + margin)
+
+    def _solution(self, attempt: _Attempt) -> QpSolution:
+        nv = self.nv
+        if not attempt.ok:
+            return QpSolution(np.zeros(nv), 0.0, False, attempt.status, attempt.iterations)
+        x = attempt.x
+        return QpSolution(
+            x[:nv].copy(), float(max(x[nv], 0.0)), True, attempt.status, attempt.iterations
+        )
+
     def solve(self, problem: QpProblem) -> QpSolution:
         nv, nz = self.nv, self.nz
         k = problem.distances.count
@@ -190,19 +282,30 @@ class OsqpWorkspace:
             l=self._l,
             u=self._u,
         )
-        status, iterations, x, y = self._run()
-        if status != "solved" and k > 0:
-            self._u[nv] = _INF  # let the distance rows give way, at a price
-            self._update(u=self._u)
-            status, more, x, y = self._run()
-            iterations += more
-        ok = status in ("solved", "solved inaccurate") and x is not None and y is not None
-        ok = ok and bool(np.isfinite(x).all())
-        if not ok:
-            return QpSolution(np.zeros(nv), 0.0, False, status, iterations)
         rows = nz + k
-        x = _polish(P, self._c, A[:rows], self._l[:rows], self._u[:rows], x, y[:rows])
-        return QpSolution(x[:nv].copy(), float(max(x[nv], 0.0)), True, status, iterations)
+        # the hard problem (slack fixed at zero), first chunk only: most ticks end here
+        hard = self._iterate(rows, self._chunk)
+        if hard.exact or hard.status == "solved" or k == 0:
+            if not hard.exact and hard.status != "solved":  # k == 0: no slack to free
+                hard = self._iterate(rows, self._max_iter - self._chunk, hard.iterations)
+            return self._solution(hard)
+        # OSQP found the hard rows infeasible, or has not converged yet: free the slack
+        self._u[nv] = _INF  # let the distance rows give way, at a price
+        self._update(u=self._u)
+        relaxed = self._iterate(rows, self._max_iter, hard.iterations)
+        if relaxed.ok:
+            if relaxed.x[nv] <= 0.0:
+                # the relaxation's optimum does not use the slack: it is the hard optimum
+                return self._solution(relaxed)
+            if hard.status == "primal infeasible" or self._infeasible(relaxed, k):
+                return self._solution(relaxed)
+        # not proven infeasible: go on with the hard problem, from where the relaxed one is
+        self._u[nv] = 0.0
+        self._update(u=self._u)
+        resumed = self._iterate(rows, self._max_iter - self._chunk, relaxed.iterations)
+        if resumed.exact or resumed.status == "solved" or not relaxed.ok:
+            return self._solution(resumed)
+        return self._solution(relaxed)
 
 
 def _polish(
@@ -214,7 +317,7 @@ def _polish(
     x: np.ndarray,
     y: np.ndarray,
     max_changes: int = 12,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Exact optimum on an active set guessed from an ADMM iterate (x, y).
 
     OSQP's convention: y < 0 on active lower bounds, y > 0 on active upper ones.
@@ -223,7 +326,8 @@ def _polish(
     worst offender enters or leaves the set (a few primal-dual active-set
     corrections, started from OSQP's guess). Returns the polished x once it is
     feasible with consistent multipliers -- the exact optimum of the convex
-    QP -- else ``x`` unchanged.
+    QP -- with its multipliers ``y`` (OSQP's sign convention, zero on the
+    inactive rows), else None.
     """
     z = A @ x
     at_lower = (z - lower) < -y
@@ -245,13 +349,18 @@ def _polish(
         rhs = np.empty(n + m)
         rhs[:n] = minus_c
         rhs[n:] = np.where(low_rows, lower[rows], upper[rows])
-        # LAPACK gesv straight from scipy (np.linalg.solve costs ~10 us more per call);
-        # rhs is scratch (and left as is when gesv fails), so it need not be copied
+        wanted = rhs.copy()
+        # LAPACK gesv straight from scipy (np.linalg.solve costs ~10 us more per call)
         sol, info = _gesv(kkt, rhs, overwrite_b=True)[2:]
         if info != 0:
-            sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
+            sol = np.linalg.lstsq(kkt, wanted, rcond=None)[0]
         if not np.isfinite(sol).all():
-            return x
+            return None
+        # a nearly singular set (dependent active rows) can come back from gesv
+        # without an error but not solved: only a solution of its own system counts
+        residual = np.abs(kkt @ sol - wanted)
+        if (residual > 1e-9 * (np.abs(kkt) @ np.abs(sol) + np.abs(wanted)) + 1e-12).any():
+            return None
         xp = sol[:n]
         wrong = sign * sol[n:]  # a multiplier of the wrong sign is > 0
         zp = A @ xp
@@ -267,12 +376,14 @@ def _polish(
                 continue
         i_low, i_up = int(viol_low.argmax()), int(viol_up.argmax())
         if viol_low[i_low] <= 0.0 and viol_up[i_up] <= 0.0:
-            return xp
+            multipliers = np.zeros(lower.shape[0])
+            multipliers[rows] = sol[n:]
+            return xp, multipliers
         if viol_low[i_low] >= viol_up[i_up]:
             at_lower[i_low] = True
         else:
             at_upper[i_up] = True
-    return x
+    return None
 
 
 class QpsolversBackend:
