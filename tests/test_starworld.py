@@ -504,6 +504,38 @@ def test_world_reuse_gives_the_world_a_full_build_makes(dim: int, seed: int) -> 
     assert 0 < reusing.world_reuses < 19
 
 
+@pytest.mark.parametrize(("dim", "seed"), [(2, 51), (3, 50), (3, 51)])
+def test_certificate_skips_give_the_world_a_full_build_makes(dim: int, seed: int) -> None:
+    """Small steps: most reuses skip the certificates (points within the margin of the
+    last re-certification), and every world is still the one a full build makes, up to
+    the tick where the points enter a proxy's hull growth and the proxy is rebuilt."""
+    obstacles, robot, goal = random_scene(seed, dim, 6, robot_points=4)
+    first = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M)
+    rng = np.random.default_rng(seed)
+    gap = np.zeros((0, dim))
+    for proxy in (p for p in first.proxies if len(p.members) > 1):
+        center, radius = proxy.bounding_ball()
+        cand = center + rng.uniform(-radius, radius, size=(4000, dim))
+        free = np.all([o.signed_distance(cand) > 0.0 for o in obstacles], axis=0)
+        gap = np.vstack([gap, cand[proxy.contains(cand) & free]])
+    assert gap.size
+    reusing, building = StarWorldUpdater(margin=M), StarWorldUpdater(margin=M)
+    ticks = 0
+    # there and back: the certificate fails on the way in, holds again on the way out
+    for t in np.r_[np.linspace(0.0, 1.0, 120), np.linspace(1.0, 0.0, 120)]:
+        points = robot + t * (gap[0] - robot[0])
+        free = np.all([o.signed_distance(points) > 0.0 for o in obstacles], axis=0)
+        points = points[free]
+        copies = [o.translated(np.zeros(dim)) for o in obstacles]
+        a = reusing.update(obstacles, robot=points, goal=goal)
+        b = building.update(copies, robot=points, goal=goal)
+        assert same_world(a, b), t
+        np.testing.assert_array_equal(a.excluded, b.excluded)
+        ticks += 1
+    assert reusing.certificate_skips > ticks // 4, reusing.certificate_skips
+    assert reusing.world_reuses < ticks - 1  # rebuilt on the way
+
+
 def test_cache_keeps_unused_entries_for_keep_builds_builds() -> None:
     """An entry not used by a build survives ``keep_builds`` builds, then goes.
 

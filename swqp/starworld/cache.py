@@ -74,6 +74,25 @@ class CachedProxy:
         separated = np.maximum.reduce(excess.reshape(points.shape[0], P, -1), axis=2) > 1e-12
         return bool(separated.all())
 
+    @cached_property
+    def _face_scale(self) -> float:
+        """Largest face-normal norm of the pieces: ``a.x - b`` moves by at most this per metre."""
+        AT, _ = self._faces
+        return float(np.sqrt(np.einsum("nf,nf->f", AT, AT).max()))
+
+    def face_clearance(self, points: np.ndarray) -> float:
+        """How far every (m, n) point can move and stay :meth:`outside`, m (<= 0: none).
+
+        ``(min over points and pieces of max over faces (a.x - b)) - 1e-12``, divided
+        by the largest face-normal norm.
+        """
+        AT, b = self._faces
+        excess = points @ AT
+        excess -= b
+        P = len(self.proxy.members)  # type: ignore[union-attr]
+        worst = float(np.maximum.reduce(excess.reshape(points.shape[0], P, -1), axis=2).min())
+        return (worst - 1e-12) / max(self._face_scale, 1e-300)
+
 
 class ProxyCache:
     """Proxies and pair tests of recent builds, for :class:`StarWorldUpdater`.

@@ -82,6 +82,8 @@ class Proxy:
         "_b",
         "_base_b",
         "_member_velocities",
+        "_moving",
+        "_mixed",
         "_ball",
         "_slack",
     )
@@ -103,12 +105,15 @@ class Proxy:
         self.kernel_points = kernel_points
         self.reference_point = reference_point
         self._member_velocities = member_velocities
-        if not member_velocities.any() or np.all(
+        # asked for every distance row of every tick: decided once here
+        self._moving = bool(member_velocities.any())
+        self._mixed = self._moving and not np.all(
             np.abs(member_velocities - member_velocities[0]) <= 1e-12
-        ):
-            self.velocity = member_velocities[0].copy()
-        else:
+        )
+        if self._mixed:
             self.velocity = member_velocities.mean(axis=0)
+        else:
+            self.velocity = member_velocities[0].copy()
         self.shrink = shrink
         self.obstacle = obstacle
         self._A = A
@@ -203,13 +208,12 @@ class Proxy:
     @property
     def mixed_velocities(self) -> bool:
         """True when the members move with different velocities (:meth:`velocity_at`)."""
-        mv = self._member_velocities
-        return mv.shape[0] > 1 and bool(np.any(np.abs(mv - mv[0]) > 1e-12))
+        return self._mixed
 
     @property
     def is_moving(self) -> bool:
         """True when any member moves."""
-        return bool(np.any(self._member_velocities != 0.0))
+        return self._moving
 
     @property
     def pieces(self) -> tuple[np.ndarray, np.ndarray] | None:

@@ -119,6 +119,7 @@ class ObstacleTable:
         self.excluded = np.zeros((0, dim))
         self.inside = np.zeros((count, 0), dtype=bool)
         self.outside = np.zeros((count, 0), dtype=bool)
+        self.ball_gap: np.ndarray | None = None
         self._polar_u0: np.ndarray | None = None
         self._polar_g0 = np.zeros((count, 0))
         self._polar_done = np.zeros(count, dtype=bool)
@@ -127,8 +128,10 @@ class ObstacleTable:
     def bind_excluded(self, excluded: np.ndarray, tol: float = 1e-9) -> None:
         """Classify the (q, n) excluded points of this build against every obstacle once.
 
-        Sets ``inside`` (N, q): signed distance <= 0, and ``outside`` (N, q): signed
-        distance > ``tol`` (the pairs the admissible kernel must respect). Points
+        Sets ``inside`` (N, q): signed distance <= 0, ``outside`` (N, q): signed
+        distance > ``tol`` (the pairs the admissible kernel must respect), and
+        ``ball_gap`` (N, q): |x - c| - R, a lower bound of the signed distance (exact
+        for balls), or None without obstacles or points. Points
         farther than ``tol`` from an obstacle's bounding ball are outside without a
         distance evaluation (|x - c| - R is a lower bound of the distance).
         """
@@ -138,9 +141,11 @@ class ObstacleTable:
         self._polar_u0 = None  # made by the first polar_starts of this binding
         inside = np.zeros((count, q), dtype=bool)
         outside = np.ones((count, q), dtype=bool)
+        self.ball_gap = None
         if count and q:
             diff = excluded[None, :, :] - self.centers[:, None, :]
             gap = np.sqrt(np.einsum("iqn,iqn->iq", diff, diff)) - self.radii[:, None]
+            self.ball_gap = gap
             rows, cols = np.nonzero(gap <= tol)
             if rows.size:
                 if self.uniform_kind == SPHERE:  # exact for balls

@@ -246,8 +246,14 @@ class StarWorldUpdater:
         self.cache = ProxyCache()
         self.world: StarWorld | None = None
         self._last: _LastBuild | None = None
+        #: excluded points of the last full re-certification, and how far every point
+        #: may move from them before the certificate must be checked again, m
+        self._anchor: tuple[np.ndarray, float] | None = None
         #: updates that returned the previous world re-certified (:meth:`update`)
         self.world_reuses = 0
+        #: of those, the ones whose points stayed within the margin of the last
+        #: re-certification, so that no certificate was evaluated
+        self.certificate_skips = 0
 
     def reset(self) -> None:
         """Forget the previous star world."""
@@ -255,6 +261,7 @@ class StarWorldUpdater:
         self.cache.clear()
         self.world = None
         self._last = None
+        self._anchor = None
 
     def turn_sides(self, axis: np.ndarray, angle_rad: float = np.pi) -> int:
         """Send the robot around every remembered cluster on another side (deadlock recovery).
@@ -289,6 +296,7 @@ class StarWorldUpdater:
         self.cache.clear()
         self.world = None
         self._last = None
+        self._anchor = None
         return count
 
     def update(
@@ -319,8 +327,10 @@ class StarWorldUpdater:
         ):
             table = last.table
             excluded, _, _ = _excluded_points(robot, goal, table.dim)
-            table.bind_excluded(excluded)
-            world = self._reused(table, excluded, verdicts)
+            world = self._near_anchor(excluded)
+            if world is None:
+                table.bind_excluded(excluded)
+                world = self._reused(table, excluded, verdicts)
             if world is not None:
                 self.world_reuses += 1
                 self.world = world
@@ -342,7 +352,30 @@ class StarWorldUpdater:
         self._memory = dict(world.memory)
         self.world = world
         self._last = _LastBuild(tuple(builder.table.obstacles), builder.table, world)
+        self._anchor = None
         return world
+
+    def _near_anchor(self, excluded: np.ndarray) -> StarWorld | None:
+        """The previous world without re-certification, if no point moved far enough.
+
+        After a full re-certification, :func:`_reuse_margin` gives a distance mu such
+        that any point within mu of a point of that tick passes every certificate it
+        passed (the bounds used are 1-Lipschitz or scaled to be). If every new excluded
+        point is within mu of the anchor point of its index -- any pairing would do --
+        the certificates hold without evaluating them.
+        """
+        anchor = self._anchor
+        if anchor is None or anchor[0].shape != excluded.shape:
+            return None
+        points, margin = anchor
+        moved = excluded - points
+        if float(np.einsum("qn,qn->q", moved, moved).max()) >= margin * margin:
+            return None
+        last = self._last
+        assert last is not None
+        self.cache.hits += len(self.cache.entries())
+        self.certificate_skips += 1
+        return _with_excluded(last.world, excluded)
 
     def _reused(
         self, table: ObstacleTable, excluded: np.ndarray, verdicts: dict[int, bool]
@@ -372,7 +405,9 @@ class StarWorldUpdater:
                 return None
         cache.hits += len(entries) - failed
         cache.failure_hits += failed
-        return replace(last.world, excluded=excluded)
+        margin = 0.0 if failed else _reuse_margin(table, excluded, entries)
+        self._anchor = (excluded.copy(), margin) if margin > 0.0 else None
+        return _with_excluded(last.world, excluded)
 
 
 # ---------------------------------------------------------------------- internals
@@ -1711,6 +1746,58 @@ def _certified(
         if float(sc.clearance.min()) < 2.0 * kernel.radius:
             return False
     return True
+
+
+#: safety subtracted from a reuse margin, m: covers the rounding of the bounds
+_MARGIN_ROUNDING_M = 1e-9
+
+
+def _reuse_margin(table: ObstacleTable, excluded: np.ndarray, entries: list[CachedProxy]) -> float:
+    """How far every excluded point may move and still pass :func:`_certified`, m (0: none).
+
+    Only for entries whose members contain no excluded point (then every point is
+    free): a point keeps that while it moves less than its signed distance to each
+    member (1-Lipschitz; bounded below by the gap to the member's bounding ball,
+    evaluated exactly only where that gap is not positive); beyond the proxy's
+    bounding ball it stays beyond while it moves less than its gap to the ball;
+    inside the ball its certificate is ``min over pieces of max over faces
+    (a.x - b) > 1e-12``, which moves by at most ``max |a|`` per metre. The margin
+    is the smallest of these, less
+    :data:`_MARGIN_ROUNDING_M`.
+    """
+    margin = np.inf
+    for entry in entries:
+        proxy = entry.proxy
+        assert proxy is not None
+        if proxy.is_exact:
+            continue
+        members = np.array(proxy.members)
+        if table.inside[members].any():
+            return 0.0
+        # the bounding-ball gaps bound the members' signed distances from below;
+        # a member with a point inside its ball is asked for the exact ones
+        gaps = table.ball_gap[members]
+        low = gaps.min(axis=1)
+        for row in (low <= 0.0).nonzero()[0]:
+            low[row] = table.obstacles[proxy.members[row]]._signed_distance(excluded).min()
+        margin = min(margin, float(low.min()))
+        center, radius = proxy.bounding_ball()
+        diff = excluded - center
+        gap = np.sqrt(np.einsum("qn,qn->q", diff, diff)) - radius
+        near = gap <= 0.0
+        if near.any():
+            margin = min(margin, entry.face_clearance(excluded[near]))
+        if not near.all():
+            margin = min(margin, float(gap[~near].min()))
+    return max(margin - _MARGIN_ROUNDING_M, 0.0) if np.isfinite(margin) else 0.0
+
+
+def _with_excluded(world: StarWorld, excluded: np.ndarray) -> StarWorld:
+    """``world`` with other excluded points (``dataclasses.replace`` costs ~15 us more)."""
+    copy = object.__new__(StarWorld)
+    copy.__dict__.update(world.__dict__)
+    object.__setattr__(copy, "excluded", excluded)
+    return copy
 
 
 def _simplex_support(dirs: DirectionSet, dim: int) -> np.ndarray:
