@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swqp._kernels import warm_up as kernels_warm_up
 from swqp._validation import as_positive, as_vector
 from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError
@@ -183,6 +184,9 @@ class Controller:
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
 
             self._updater = StarWorldUpdater(margin=cfg.margin_m)
+            # the compiled proxy queries: loaded (or compiled, the first time on this
+            # machine) now, not in the first control tick
+            kernels_warm_up()
         self.reset()
 
     def reset(self) -> None:

@@ -3,8 +3,9 @@
 * :func:`swqp.modulation.modulate` on a few sets runs on Python floats
   (``_modulate_few``); with the fast path switched off the array maths must give
   the same command (to the last bits that BLAS may round differently).
-* :meth:`Proxy.segment_distance` must be the exact minimum over the segment of the
-  piecewise-linear face envelope, found here by brute force over all face pairs.
+* :meth:`Proxy.segment_distance` (the compiled kernel, and its numpy reference) must
+  be the exact minimum over the segment of the piecewise-linear face envelope, found
+  here by brute force over all face pairs.
 * :meth:`Panda.capsule_jacobians` (preallocated per-body buffers) must match
   MuJoCo's point Jacobians, and hand out new arrays.
 * :class:`OsqpWorkspace` (rows of a longer previous problem reset lazily) must solve
@@ -112,10 +113,14 @@ def _envelope_minimum(alpha: np.ndarray, beta: np.ndarray) -> float:
     return float(best.max())
 
 
+@pytest.mark.parametrize("compiled", [True, False], ids=["kernel", "numpy"])
 @pytest.mark.parametrize("dim", [2, 3])
 @settings(max_examples=15, deadline=None, derandomize=True)
 @given(seed=st.integers(0, 2**31 - 1))
-def test_proxy_segment_distance_is_the_envelope_minimum(dim: int, seed: int) -> None:
+def test_proxy_segment_distance_is_the_envelope_minimum(
+    dim: int, compiled: bool, seed: int
+) -> None:
+    """Both implementations (the compiled kernel and the numpy reference)."""
     obstacles, robot, goal = random_scene(seed, dim, 4)
     world = StarWorld.build(obstacles, robot=robot, goal=goal, margin=0.1)
     rng = np.random.default_rng(seed)
@@ -125,7 +130,10 @@ def test_proxy_segment_distance_is_the_envelope_minimum(dim: int, seed: int) -> 
     hulls = [proxy for proxy in world.proxies if proxy.pieces is not None]
     for proxy in hulls:
         A, b = proxy.pieces
-        res = proxy.segment_distance(p0, p1)
+        if compiled:
+            res = proxy.segment_distance(p0, p1)
+        else:
+            res = proxy._segment_distance_vectorised(p0, p1)
         for s in range(p0.shape[0]):
             alpha = A @ p0[s] - b  # (P, F): every face at t = 0 and its slope in t
             beta = A @ (p1[s] - p0[s])

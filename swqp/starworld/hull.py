@@ -40,6 +40,7 @@ import math
 
 import numpy as np
 
+from swqp._kernels import polytope_segment_distance
 from swqp.geometry.base import Obstacle, SegmentDistance
 from swqp.starworld.directions import DirectionSet
 
@@ -368,13 +369,36 @@ class Proxy:
         an interior minimum is a kink where two faces meet, and of those the first
         (lowest index) is reported, so that rounding does not choose between them.
 
-        The face values at both end points come from one matrix product; the cuts run
-        only for the (piece, segment) entries whose minimum lies inside (0, 1).
+        Computed entry by entry by the compiled :func:`swqp._kernels.polytope_segment_distance`
+        (a few us instead of ~60 us of small numpy operations per call);
+        :meth:`_segment_distance_vectorised` is the same computation in numpy.
         """
         a = self._points(p0)
         bb = self._points(p1)
         if self.obstacle is not None:
             return self.obstacle._segment_distance(a, bb)
+        assert self._A is not None and self._b is not None
+        # contiguous float64 inputs: the one signature compiled (and warmed up)
+        value, t, piece, face = polytope_segment_distance(
+            self._A,
+            self._b,
+            np.ascontiguousarray(a, dtype=float),
+            np.ascontiguousarray(bb, dtype=float),
+            _SEGMENT_GAP_M,
+            _MAX_CUTS,
+            _FACE_TIE_M,
+        )
+        return SegmentDistance(value, t, self._A[piece, face])
+
+    def _segment_distance_vectorised(self, a: np.ndarray, bb: np.ndarray) -> SegmentDistance:
+        """:meth:`segment_distance` of a hull proxy in numpy, all entries at once.
+
+        The face values at both end points come from one matrix product; the cuts run
+        only for the (piece, segment) entries whose minimum lies inside (0, 1), all
+        of them until the last has converged (so an entry may get a few more cuts
+        than in the compiled kernel, which stops each one at once: the bounds agree
+        to the cut tolerance).
+        """
         assert self._A is not None and self._b is not None
         n_p, n_f = self._b.shape
         m = a.shape[0]

@@ -1756,13 +1756,15 @@ def _reuse_margin(table: ObstacleTable, excluded: np.ndarray, entries: list[Cach
     """How far every excluded point may move and still pass :func:`_certified`, m (0: none).
 
     Only for entries whose members contain no excluded point (then every point is
-    free): a point keeps that while it moves less than its signed distance to each
-    member (1-Lipschitz; bounded below by the gap to the member's bounding ball,
-    evaluated exactly only where that gap is not positive); beyond the proxy's
-    bounding ball it stays beyond while it moves less than its gap to the ball;
-    inside the ball its certificate is ``min over pieces of max over faces
-    (a.x - b) > 1e-12``, which moves by at most ``max |a|`` per metre. The margin
-    is the smallest of these, less
+    free): beyond the proxy's bounding ball a point stays beyond while it moves
+    less than its gap to the ball; inside the ball its certificate is ``min over
+    pieces of max over faces (a.x - b) > 1e-12``, which moves by at most
+    ``max |a|`` per metre. Both bound the distance to the proxy, hence to its
+    members, which it contains, so the points also stay free. Members held with
+    reduced inflation (``shrink``) may reach out of the proxy: then also the
+    signed distance to each (1-Lipschitz; bounded below by the gap to the
+    member's bounding ball, evaluated exactly only where that gap is not
+    positive). The margin is the smallest of these, less
     :data:`_MARGIN_ROUNDING_M`.
     """
     margin = np.inf
@@ -1774,13 +1776,16 @@ def _reuse_margin(table: ObstacleTable, excluded: np.ndarray, entries: list[Cach
         members = np.array(proxy.members)
         if table.inside[members].any():
             return 0.0
-        # the bounding-ball gaps bound the members' signed distances from below;
-        # a member with a point inside its ball is asked for the exact ones
-        gaps = table.ball_gap[members]
-        low = gaps.min(axis=1)
-        for row in (low <= 0.0).nonzero()[0]:
-            low[row] = table.obstacles[proxy.members[row]]._signed_distance(excluded).min()
-        margin = min(margin, float(low.min()))
+        if any(entry.shrink):
+            # members held with reduced inflation: the proxy need not contain the
+            # members as the table has them. Their bounding-ball gaps bound their
+            # signed distances from below; where a gap is not positive, exactly
+            gaps = table.ball_gap[members]
+            low = gaps.min(axis=1)
+            for row in (low <= 0.0).nonzero()[0]:
+                low[row] = table.obstacles[proxy.members[row]]._signed_distance(excluded).min()
+            margin = min(margin, float(low.min()))
+        # (else the proxy contains the members: the bounds below hold for them too)
         center, radius = proxy.bounding_ball()
         diff = excluded - center
         gap = np.sqrt(np.einsum("qn,qn->q", diff, diff)) - radius

@@ -1,0 +1,136 @@
+"""Compiled inner loops of the control step (numba), for the few queries whose cost
+is the per-call overhead of many small numpy operations.
+
+Each kernel here has a vectorised numpy counterpart that states the algorithm (and
+is what the tests compare against); the kernel computes the same quantity entry by
+entry, stopping each entry as soon as it has converged. Compilation happens once
+per machine: ``cache=True`` keeps the machine code next to this file (or in
+numba's user cache when that is not writable), and :func:`warm_up` -- called when
+a :class:`~swqp.controller.Controller` is made -- loads or compiles every kernel
+then, so that no control tick waits for the compiler.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def polytope_segment_distance(
+    A: np.ndarray,
+    b: np.ndarray,
+    p0: np.ndarray,
+    p1: np.ndarray,
+    gap_m: float,
+    max_cuts: int,
+    tie_m: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Certified lower bound of the distance from m segments to a union of polytopes.
+
+    Per piece ``P_i = {y : A_i y <= b_i}`` and segment ``p(t) = p0 + t (p1 - p0)``,
+    ``f(t) = max_j (a_ij . p(t) - b_ij)`` is convex and piecewise linear; its minimum
+    over [0, 1] is bracketed by the tangents at both ends and refined by cutting
+    planes until the cut's bound is within ``gap_m`` of f (at most ``max_cuts``
+    cuts). The segment's value is the smallest over the pieces (first on ties).
+
+    Args:
+        A: (P, F, n) face normals; b: (P, F) offsets.
+        p0, p1: (m, n) segment end points.
+        gap_m: convergence tolerance of the cuts, m.
+        max_cuts: cap on the cuts per (segment, piece).
+        tie_m: faces within this of the envelope at the minimiser count as active;
+            the first of them gives the normal.
+
+    Returns:
+        (m,) bound, (m,) witness parameter t, (m,) piece and (m,) face of the normal.
+    """
+    n_p, n_f, dim = A.shape
+    m = p0.shape[0]
+    value = np.empty(m)
+    t_out = np.empty(m)
+    piece_out = np.zeros(m, dtype=np.int64)
+    face_out = np.zeros(m, dtype=np.int64)
+    alpha = np.empty(n_f)  # f_j(0)
+    omega = np.empty(n_f)  # f_j(1)
+    beta = np.empty(n_f)  # slopes
+    for s in range(m):
+        best = np.inf
+        for p in range(n_p):
+            # face values at both ends, and their slopes along the segment
+            for f in range(n_f):
+                lo_v = -b[p, f]
+                hi_v = -b[p, f]
+                for d in range(dim):
+                    lo_v += A[p, f, d] * p0[s, d]
+                    hi_v += A[p, f, d] * p1[s, d]
+                alpha[f] = lo_v
+                omega[f] = hi_v
+                beta[f] = hi_v - lo_v
+            face_lo = 0
+            face_hi = 0
+            for f in range(1, n_f):
+                if alpha[f] > alpha[face_lo]:
+                    face_lo = f
+                if omega[f] > omega[face_hi]:
+                    face_hi = f
+            f_lo = alpha[face_lo]
+            s_lo = omega[face_lo] - f_lo
+            f_hi = omega[face_hi]
+            s_hi = f_hi - alpha[face_hi]
+            if s_lo >= 0.0:  # increasing from t = 0: the minimum is there
+                val, tt, face = f_lo, 0.0, face_lo
+            elif s_hi <= 0.0:  # still decreasing at t = 1
+                val, tt, face = f_hi, 1.0, face_hi
+            else:
+                t_lo, t_hi = 0.0, 1.0
+                tc = 0.0
+                bound = f_lo
+                for step in range(max_cuts + 1):
+                    # tangents at both bracket ends cross at tc; bound = their height
+                    tc = (f_hi - f_lo + s_lo * t_lo - s_hi * t_hi) / (s_lo - s_hi)
+                    tc = min(max(tc, t_lo), t_hi)
+                    bound = f_lo + s_lo * (tc - t_lo)
+                    k = 0
+                    top = alpha[0] + beta[0] * tc
+                    for f in range(1, n_f):
+                        v = alpha[f] + beta[f] * tc
+                        if v > top:
+                            top = v
+                            k = f
+                    f_c = alpha[k] + beta[k] * tc
+                    s_c = beta[k]
+                    if f_c - bound <= gap_m or step == max_cuts:
+                        break
+                    if s_c < 0.0:  # the minimiser lies right of tc
+                        t_lo, f_lo, s_lo = tc, f_c, s_c
+                    else:
+                        t_hi, f_hi, s_hi = tc, f_c, s_c
+                # the first face active at the kink, so that rounding does not choose
+                top = alpha[0] + beta[0] * tc
+                for f in range(1, n_f):
+                    top = max(top, alpha[f] + beta[f] * tc)
+                face = 0
+                for f in range(n_f):
+                    if alpha[f] + beta[f] * tc >= top - tie_m:
+                        face = f
+                        break
+                val, tt = bound, tc
+            if val < best:
+                best = val
+                value[s] = val
+                t_out[s] = tt
+                piece_out[s] = p
+                face_out[s] = face
+    return value, t_out, piece_out, face_out
+
+
+def warm_up() -> None:
+    """Load (or compile, the first time on this machine) every kernel of this module."""
+    A = np.zeros((1, 2, 3))
+    A[0, 0, 0] = 1.0
+    A[0, 1, 0] = -1.0
+    b = np.ones((1, 2))
+    p0 = np.array([[-2.0, 0.0, 0.0]])
+    p1 = np.array([[2.0, 0.0, 0.0]])
+    polytope_segment_distance(A, b, p0, p1, 1e-10, 40, 1e-12)
