@@ -125,6 +125,97 @@ def polytope_segment_distance(
     return value, t_out, piece_out, face_out
 
 
+@njit(cache=True, nogil=True)
+def capsule_sphere_pairs(
+    a: np.ndarray,
+    seg: np.ndarray,
+    capsule_radii: np.ndarray,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    reach_m: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(capsule, sphere) pairs whose surface distance is below ``reach_m``, closed form.
+
+    Segment i is ``a[i] + t seg[i]``, t in [0, 1]; the witness t is the projection
+    of the centre, clamped. Normals point from the centre to the witness ((1, 0, 0)
+    when they coincide). Pairs come capsule by capsule, spheres in order.
+
+    Returns:
+        (k,) capsule rows, (k,) sphere rows, (k,) distances, (k,) t, (k, n) normals.
+    """
+    c, dim = a.shape
+    s = centers.shape[0]
+    rows_c = np.empty(c * s, dtype=np.int64)
+    rows_s = np.empty(c * s, dtype=np.int64)
+    dist = np.empty(c * s)
+    t_out = np.empty(c * s)
+    normal = np.zeros((c * s, dim))
+    diff = np.empty(dim)
+    k = 0
+    for i in range(c):
+        length2 = 0.0
+        for d in range(dim):
+            length2 += seg[i, d] * seg[i, d]
+        safe = length2 if length2 > 0.0 else 1.0
+        for j in range(s):
+            dot = 0.0
+            for d in range(dim):
+                dot += (centers[j, d] - a[i, d]) * seg[i, d]
+            t = min(max(dot / safe, 0.0), 1.0)
+            norm2 = 0.0
+            for d in range(dim):
+                diff[d] = t * seg[i, d] - (centers[j, d] - a[i, d])
+                norm2 += diff[d] * diff[d]
+            norm = np.sqrt(norm2)
+            close = norm - radii[j] - capsule_radii[i]
+            if close < reach_m:
+                rows_c[k] = i
+                rows_s[k] = j
+                dist[k] = close
+                t_out[k] = t
+                if norm > 1e-12:
+                    for d in range(dim):
+                        normal[k, d] = diff[d] / norm
+                else:
+                    normal[k, 0] = 1.0
+                k += 1
+    return rows_c[:k], rows_s[:k], dist[:k], t_out[:k], normal[:k]
+
+
+@njit(cache=True, nogil=True)
+def capsules_near_ball(
+    a: np.ndarray,
+    seg: np.ndarray,
+    capsule_radii: np.ndarray,
+    center: np.ndarray,
+    radius: float,
+    reach_m: float,
+) -> np.ndarray:
+    """Rows of the capsules whose surface comes closer than ``reach_m`` to a ball.
+
+    A lower bound of the distance to any set inside the ball (the cull before a
+    set's own, costlier, segment distance).
+    """
+    c, dim = a.shape
+    out = np.empty(c, dtype=np.int64)
+    k = 0
+    for i in range(c):
+        length2 = 0.0
+        dot = 0.0
+        for d in range(dim):
+            length2 += seg[i, d] * seg[i, d]
+            dot += (center[d] - a[i, d]) * seg[i, d]
+        t = min(max(dot / (length2 if length2 > 0.0 else 1.0), 0.0), 1.0)
+        gap2 = 0.0
+        for d in range(dim):
+            g = a[i, d] + t * seg[i, d] - center[d]
+            gap2 += g * g
+        if np.sqrt(gap2) - radius - capsule_radii[i] < reach_m:
+            out[k] = i
+            k += 1
+    return out[:k]
+
+
 def warm_up() -> None:
     """Load (or compile, the first time on this machine) every kernel of this module."""
     A = np.zeros((1, 2, 3))
@@ -134,3 +225,7 @@ def warm_up() -> None:
     p0 = np.array([[-2.0, 0.0, 0.0]])
     p1 = np.array([[2.0, 0.0, 0.0]])
     polytope_segment_distance(A, b, p0, p1, 1e-10, 40, 1e-12)
+    seg = p1 - p0
+    radii = np.ones(1)
+    capsule_sphere_pairs(p0, seg, radii, p1, radii, 1.0)
+    capsules_near_ball(p0, seg, radii, p1[0], 1.0, 1.0)

@@ -633,6 +633,49 @@ def test_batched_segment_sphere_distances_match_single_queries():
         assert np.allclose(t[:, j], single.t, atol=1e-12)
 
 
+def test_pair_distances_keep_exactly_the_pairs_within_reach():
+    """The compiled sphere pass and ball cull of pair_distances against each set's own
+    segment_distance: same pairs, distances, witnesses and normals (degenerate cases
+    included: a point capsule, a centre on a capsule axis, a pinned capsule)."""
+    from swqp.qp.distance import pair_distances
+
+    rng = np.random.default_rng(12)
+    for trial in range(30):
+        c = 9
+        p0 = rng.normal(scale=0.4, size=(c, 3))
+        p1 = p0 + rng.normal(scale=0.2, size=(c, 3))
+        p1[0] = p0[0]
+        radii = rng.uniform(0.03, 0.08, c)
+        movable = np.ones(c, dtype=bool)
+        movable[1] = False
+        sets: list[Obstacle] = [
+            Sphere(rng.normal(scale=0.4, size=3), rng.uniform(0.05, 0.2)) for _ in range(4)
+        ]
+        sets[0] = Sphere(0.5 * (p0[2] + p1[2]), 0.05)  # its centre on capsule 2's axis
+        sets.append(Box(rng.normal(scale=0.4, size=3), rng.uniform(0.05, 0.2, 3)))
+        sets.append(Ellipsoid(rng.normal(scale=0.4, size=3), rng.uniform(0.05, 0.2, 3)))
+        reach = 0.15
+        pairs = pair_distances((p0, p1), radii, movable, sets, reach)
+        expected = {}
+        for j, obstacle in enumerate(sets):
+            res = obstacle.segment_distance(p0, p1)
+            for i in movable.nonzero()[0]:
+                if res.distance[i] - radii[i] < reach:
+                    expected[(int(i), j)] = (res.distance[i] - radii[i], res.t[i], res.normal[i])
+        got = {
+            (int(i), int(j)): (d, t, n)
+            for i, j, d, t, n in zip(
+                pairs.capsule, pairs.obstacle, pairs.distance, pairs.t, pairs.normal, strict=True
+            )
+        }
+        assert got.keys() == expected.keys(), trial
+        for key, (d, t, n) in got.items():
+            d_ref, t_ref, n_ref = expected[key]
+            assert d == pytest.approx(d_ref, abs=1e-12)
+            assert t == pytest.approx(t_ref, abs=1e-9)
+            assert np.allclose(n, n_ref, atol=1e-9), key
+
+
 # ------------------------------------------- specialised segment distances
 def _special_segments(shape: Obstacle, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Random segments plus the hard cases: through the centre, along a body axis

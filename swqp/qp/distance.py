@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swqp.geometry.sphere import Sphere, segment_sphere_distances
+from swqp._kernels import capsule_sphere_pairs, capsules_near_ball
+from swqp.geometry.sphere import Sphere
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
 
@@ -58,9 +59,10 @@ def pair_distances(
 ) -> Pairs:
     """Every (capsule, set) pair whose surface distance is below ``reach_m``.
 
-    Spheres are handled together in closed form (one vectorised pass over all
-    capsules and spheres); other sets are culled by their bounding ball, then
-    queried with their own ``segment_distance``.
+    Spheres are handled together in closed form (one compiled pass over all
+    capsules and spheres, :func:`swqp._kernels.capsule_sphere_pairs`); other sets
+    are culled by their bounding ball, then queried with their own
+    ``segment_distance``.
 
     Args:
         segments: world end points (c, 3), (c, 3) of the capsule axes.
@@ -76,46 +78,34 @@ def pair_distances(
     seg = p1[idx] - a
     r = radii[idx]
     spheres = [j for j, o in enumerate(obstacles) if type(o) is Sphere]
-    others = [j for j, o in enumerate(obstacles) if type(o) is not Sphere]
-    if others:
-        length2 = np.einsum("ij,ij->i", seg, seg)
-        safe = np.where(length2 > 0.0, length2, 1.0)
     parts: list[tuple[np.ndarray, ...]] = []
     if spheres:
         centers = np.array([obstacles[j].center for j in spheres])  # (s, 3)
         sradii = np.array([obstacles[j].radius for j in spheres])
-        dist, t, diff = segment_sphere_distances(a, a + seg, centers, sradii)
-        dist = dist - r[:, None]
-        ci, si = (dist < reach_m).nonzero()
+        ci, si, close, t, n = capsule_sphere_pairs(a, seg, r, centers, sradii, reach_m)
         if ci.size:
-            close = dist[ci, si]
-            norm = close + r[ci] + sradii[si]
-            n = diff[ci, si] / np.maximum(norm, 1e-12)[:, None]
-            degenerate = norm <= 1e-12
-            if degenerate.any():  # masked assignment of a tuple costs ~5 us even when empty
-                n[degenerate] = (1.0, 0.0, 0.0)
-            parts.append((idx[ci], np.array(spheres)[si], close, t[ci, si], n))
-    for j in others:
-        center, bound = _bounding_ball(obstacles[j])
-        t = np.minimum(np.maximum(np.einsum("ij,ij->i", center - a, seg) / safe, 0.0), 1.0)
-        gap = a + t[:, None] * seg - center
-        lower = np.sqrt((gap * gap).sum(axis=1)) - bound - r
-        near = (lower < reach_m).nonzero()[0]
-        if near.size == 0:
-            continue
-        result = obstacles[j].segment_distance(a[near], a[near] + seg[near])
-        dist = result.distance - r[near]
-        keep = dist < reach_m
-        if keep.any():
-            parts.append(
-                (
-                    idx[near[keep]],
-                    np.full(int(keep.sum()), j),
-                    dist[keep],
-                    result.t[keep],
-                    result.normal[keep],
+            parts.append((idx[ci], np.array(spheres)[si], close, t, n))
+    if len(spheres) < len(obstacles):
+        for j, obstacle in enumerate(obstacles):
+            if type(obstacle) is Sphere:
+                continue
+            center, bound = _bounding_ball(obstacle)
+            near = capsules_near_ball(a, seg, r, np.asarray(center, dtype=float), bound, reach_m)
+            if near.size == 0:
+                continue
+            result = obstacle.segment_distance(a[near], a[near] + seg[near])
+            dist = result.distance - r[near]
+            keep = dist < reach_m
+            if keep.any():
+                parts.append(
+                    (
+                        idx[near[keep]],
+                        np.full(int(keep.sum()), j),
+                        dist[keep],
+                        result.t[keep],
+                        result.normal[keep],
+                    )
                 )
-            )
     if not parts:
         return Pairs(np.zeros(0, int), np.zeros(0, int), np.zeros(0), np.zeros(0), np.zeros((0, 3)))
     if len(parts) == 1:  # e.g. spheres only: nothing to concatenate
