@@ -216,6 +216,86 @@ def capsules_near_ball(
     return out[:k]
 
 
+@njit(cache=True, nogil=True)
+def polish_active_set(
+    P: np.ndarray,
+    c: np.ndarray,
+    A: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    max_changes: int,
+) -> tuple[bool, np.ndarray, np.ndarray]:
+    """The active-set polish of :func:`swqp.qp.solver._polish`, compiled (see there).
+
+    The KKT solves are LAPACK's gesv (as there), so the same active set gives the
+    same bits. Returns (certified, x, multipliers in OSQP's sign convention).
+    """
+    n = x.shape[0]
+    rows_total = lower.shape[0]
+    z = A @ x
+    at_lower = (z - lower) < -y
+    at_upper = ((upper - z) < y) & ~at_lower
+    for _ in range(max_changes):
+        rows = np.nonzero(at_lower | at_upper)[0]
+        m = rows.shape[0]
+        kkt = np.zeros((n + m, n + m))
+        kkt[:n, :n] = P
+        wanted = np.empty(n + m)
+        wanted[:n] = -c
+        sign = np.empty(m)
+        for k in range(m):
+            r = rows[k]
+            for j in range(n):
+                kkt[j, n + k] = A[r, j]
+                kkt[n + k, j] = A[r, j]
+            if at_lower[r]:
+                wanted[n + k] = lower[r]
+                sign[k] = 1.0 - (1.0 if at_upper[r] else 0.0)
+            else:
+                wanted[n + k] = upper[r]
+                sign[k] = -1.0
+        try:
+            sol = np.linalg.solve(kkt, wanted)
+        except Exception:  # noqa: BLE001 - singular: least squares, checked below
+            sol = np.linalg.lstsq(kkt, wanted)[0]
+        if not np.isfinite(sol).all():
+            return False, x, y
+        # a nearly singular set can come back solved badly: only a solution of its
+        # own system counts
+        residual = np.abs(kkt @ sol - wanted)
+        if (residual > 1e-9 * (np.abs(kkt) @ np.abs(sol) + np.abs(wanted)) + 1e-12).any():
+            return False, x, y
+        xp = sol[:n].copy()
+        zp = A @ xp
+        scale = 1e-9 * (1.0 + np.abs(zp))
+        viol_low = lower - zp - scale
+        viol_up = zp - upper - scale
+        for k in range(m):
+            viol_low[rows[k]] = 0.0
+            viol_up[rows[k]] = 0.0
+        if m:
+            wrong = sign * sol[n:]  # a multiplier of the wrong sign is > 0
+            worst = int(np.argmax(wrong))
+            if wrong[worst] > 1e-9:
+                at_lower[rows[worst]] = False
+                at_upper[rows[worst]] = False
+                continue
+        i_low = int(np.argmax(viol_low))
+        i_up = int(np.argmax(viol_up))
+        if viol_low[i_low] <= 0.0 and viol_up[i_up] <= 0.0:
+            multipliers = np.zeros(rows_total)
+            for k in range(m):
+                multipliers[rows[k]] = sol[n + k]
+            return True, xp, multipliers
+        if viol_low[i_low] >= viol_up[i_up]:
+            at_lower[i_low] = True
+        else:
+            at_upper[i_up] = True
+    return False, x, y
+
+
 def warm_up() -> None:
     """Load (or compile, the first time on this machine) every kernel of this module."""
     A = np.zeros((1, 2, 3))
@@ -229,3 +309,5 @@ def warm_up() -> None:
     radii = np.ones(1)
     capsule_sphere_pairs(p0, seg, radii, p1, radii, 1.0)
     capsules_near_ball(p0, seg, radii, p1[0], 1.0, 1.0)
+    eye = np.eye(2)
+    polish_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)

@@ -189,6 +189,48 @@ def test_polish_ends_the_solve_once_the_active_set_is_right():
     assert certified >= 5
 
 
+def test_compiled_polish_is_the_numpy_polish():
+    """The compiled active-set polish gives the numpy reference's answer, bit for bit
+    (the same LAPACK solves), from early and late ADMM iterates, certified or not."""
+    import osqp
+    import scipy.sparse as sp
+
+    from swqp.qp.solver import _polish, _polish_numpy
+
+    rng = np.random.default_rng(14)
+    outcomes = {"certified": 0, "not": 0}
+    for _ in range(40):
+        problem = _near_conflict_problem(rng, rng.uniform(0.2, 3.0))
+        H, c = problem.objective.H, problem.objective.c
+        D, r = problem.distances.matrix, problem.distances.rhs
+        A = np.vstack([np.eye(7), D])
+        lower = np.r_[problem.bounds.lower, r]
+        upper = np.r_[problem.bounds.upper, np.full(r.shape[0], 1e30)]
+        for iterations in (2, 10, 50):
+            solver = osqp.OSQP()
+            solver.setup(
+                sp.csc_matrix(np.triu(H)),
+                c,
+                sp.csc_matrix(A),
+                lower,
+                upper,
+                verbose=False,
+                max_iter=iterations,
+                polishing=False,
+            )
+            res = solver.solve(raise_error=False)
+            args = (H, c, A, lower, upper, res.x, res.y)
+            a, b = _polish(*args), _polish_numpy(*args)
+            assert (a is None) == (b is None)
+            if a is None:
+                outcomes["not"] += 1
+                continue
+            outcomes["certified"] += 1
+            np.testing.assert_array_equal(a[0], b[0])
+            np.testing.assert_array_equal(a[1], b[1])
+    assert min(outcomes.values()) >= 5, outcomes
+
+
 def test_farkas_certificate_is_checked_not_trusted():
     """The infeasibility proof holds for conflicting rows and fails for compatible ones."""
     rng = np.random.default_rng(13)

@@ -39,6 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg.lapack import dgesv as _gesv
 
+from swqp._kernels import polish_active_set
 from swqp.errors import SolverError
 from swqp.qp.problem import QpProblem
 
@@ -54,8 +55,11 @@ _SLACK_CURVATURE = 1e-2
 
 #: OSQP's status when it stopped at its iteration cap (here: one chunk)
 _UNFINISHED = "maximum iterations reached"
-#: OSQP iterations between two polishing attempts
+#: OSQP iterations between two polishing attempts (at least OSQP's
+#: adaptive_rho_interval: the count restarts with every solve call)
 _CHUNK = 100
+#: OSQP iterations before the first polishing attempt
+_PROBE = 10
 
 
 @dataclass(frozen=True)
@@ -122,6 +126,7 @@ class OsqpWorkspace:
         self.nz = nv + 1
         self._max_iter = max_iter
         self._chunk = min(max_iter, _CHUNK)
+        self._probe = min(max_iter, _PROBE)
         self._settings = dict(
             verbose=False,
             eps_abs=eps_abs,
@@ -173,6 +178,7 @@ class OsqpWorkspace:
         self._solver = self._osqp.OSQP()
         # the structural ones are placeholders: every solve writes the real values
         self._solver.setup(P, self._c, A, self._l, self._u, **self._settings)
+        self._cap = self._settings["max_iter"]
         # The compiled solver behind osqp's Python wrapper: its update / solve skip
         # the wrapper's per-call bookkeeping (constant lookups, clipping to
         # OSQP_INFTY, which our +-1e30 bounds already are, derivative caches, and a
@@ -192,6 +198,18 @@ class OsqpWorkspace:
         if "Px" in data or "Ax" in data:
             ext.update_data_mat(P_x=data.get("Px"), P_i=None, A_x=data.get("Ax"), A_i=None)
 
+    def _set_cap(self, cap: int) -> None:
+        """OSQP's iteration cap for the next solves."""
+        if cap == self._cap:
+            return
+        self._cap = cap
+        if self._ext is None or not hasattr(self._ext, "update_settings"):
+            self._solver.update_settings(max_iter=cap)
+            return
+        settings = self._solver.settings
+        settings.max_iter = cap
+        self._ext.update_settings(settings)
+
     def _run(self) -> tuple[str, int, np.ndarray | None, np.ndarray | None]:
         """Solve from the current warm start: (status text, iterations, x, y)."""
         ext = self._ext
@@ -203,14 +221,16 @@ class OsqpWorkspace:
         solution = ext.solution
         return str(info.status), int(info.iter), solution.x, solution.y
 
-    def _iterate(self, rows: int, budget: int, before: int = 0) -> _Attempt:
+    def _iterate(self, rows: int, budget: int, before: int = 0, chunk: int = 0) -> _Attempt:
         """OSQP chunk by chunk from the current iterate, polished after each chunk.
 
         Stops at the first chunk whose iterate polishes to the exact optimum, or
         when OSQP ends by itself (solved, infeasible, ...), or after ``budget``
-        iterations; ``before`` iterations are added to the count.
+        iterations; ``before`` iterations are added to the count. Chunks of
+        ``chunk`` iterations (default: ``_CHUNK``).
         """
         A, lower, upper = self._A[:rows], self._l[:rows], self._u[:rows]
+        self._set_cap(chunk or self._chunk)
         iterations = before
         spent = 0
         while True:
@@ -283,8 +303,11 @@ class OsqpWorkspace:
             u=self._u,
         )
         rows = nz + k
-        # the hard problem (slack fixed at zero), first chunk only: most ticks end here
-        hard = self._iterate(rows, self._chunk)
+        # the hard problem (slack fixed at zero): a short probe, where most ticks end,
+        # then one chunk
+        hard = self._iterate(rows, self._probe, chunk=self._probe)
+        if not hard.exact and hard.status == _UNFINISHED:
+            hard = self._iterate(rows, self._chunk, hard.iterations)
         if hard.exact or hard.status == "solved" or k == 0:
             if not hard.exact and hard.status != "solved":  # k == 0: no slack to free
                 hard = self._iterate(rows, self._max_iter - self._chunk, hard.iterations)
@@ -309,6 +332,34 @@ class OsqpWorkspace:
 
 
 def _polish(
+    P: np.ndarray,
+    c: np.ndarray,
+    A: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    max_changes: int = 12,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Exact optimum on an active set guessed from an ADMM iterate (x, y), or None.
+
+    :func:`_polish_numpy`, compiled (:func:`swqp._kernels.polish_active_set`; the
+    same LAPACK solves, ~5 us instead of ~30 us a call).
+    """
+    certified, xp, multipliers = polish_active_set(
+        P,
+        c,
+        np.ascontiguousarray(A),
+        lower,
+        upper,
+        np.ascontiguousarray(x, dtype=float),
+        np.ascontiguousarray(y, dtype=float),
+        max_changes,
+    )
+    return (xp, multipliers) if certified else None
+
+
+def _polish_numpy(
     P: np.ndarray,
     c: np.ndarray,
     A: np.ndarray,
