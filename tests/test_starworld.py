@@ -19,6 +19,7 @@ from swqp.modulation import ModulationParams, modulate
 from swqp.starworld import StarWorld, StarWorldUpdater, shadow_clearance
 from swqp.starworld.cache import CachedProxy, ProxyCache
 from swqp.starworld.directions import direction_set
+from swqp.starworld.kernel import ball_growth
 from swqp.starworld.scene import ObstacleTable
 
 M = 0.1
@@ -63,14 +64,18 @@ def test_shadow_clearance_is_conservative(dim: int, seed: int) -> None:
 
 
 def test_sphere_shadow_clearance_is_exact() -> None:
-    """For a sphere the certified clearance equals the distance to the shadow cone."""
+    """For a sphere the certified clearance equals the distance to the shadow cone of
+    the ball grown by ``ball_growth`` (1 mm here): a little below the true distance."""
     sphere = swqp.Sphere([0.0, 0.0, 0.0], 0.5)
     table = ObstacleTable([sphere], direction_set(3))
     x = np.array([[1.0, 0.0, 0.0]])
-    # shadow: cone with apex x, axis +x, half-angle asin(0.5) = 30 deg
-    k = np.array([[1.0, 1.0, 0.0]])  # 90 deg off the axis: distance = sin(60 deg)
+    grown = 0.5 + float(ball_growth(np.array(1.0), np.array(0.5)))
+    assert grown == pytest.approx(0.501)
+    # shadow: cone with apex x, axis +x, half-angle asin(0.501) (30 deg for the ball)
+    k = np.array([[1.0, 1.0, 0.0]])  # 90 deg off the axis: distance = cos(half-angle)
     lam = shadow_clearance(table, [0], x, k).clearance[0, 0, 0]
-    assert lam == pytest.approx(np.sin(np.pi / 3))
+    assert lam == pytest.approx(np.sqrt(1.0 - grown**2), rel=1e-12)
+    assert lam < np.sin(np.pi / 3)
     behind = np.array([[2.0, 0.1, 0.0]])
     assert shadow_clearance(table, [0], x, behind).clearance[0, 0, 0] <= 0.0
     front = np.array([[-0.5, 0.0, 0.0]])  # toward the sphere: apex is the closest shadow point

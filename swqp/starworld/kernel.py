@@ -72,6 +72,19 @@ from swqp.starworld.scene import BOX, ELLIPSOID, ObstacleTable, last_axis_sum
 
 #: tolerance of the polar-cone test g(u) <= -tol, m (strict separation)
 _POLAR_TOL = 1e-9
+#: the certificates of a ball are those of the ball grown by up to this much (half
+#: the point's distance to it, and at least _POLAR_TOL), m: the stored separating
+#: face then keeps the point that far outside, so that a robot point moving toward
+#: the hull still passes the reuse certificate on the next ticks
+_BALL_FACE_MARGIN_M = 1e-3
+
+
+def ball_growth(distance: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Growth of a ball (radius ``radius``) for the certificates of points at centre
+    distance ``distance`` (:data:`_BALL_FACE_MARGIN_M`), m."""
+    return np.minimum(np.maximum(0.5 * (distance - radius), _POLAR_TOL), _BALL_FACE_MARGIN_M)
+
+
 #: bisection steps of the great-circle walk (angular precision ~ angle / 2^steps)
 _ARC_STEPS = 14
 
@@ -176,8 +189,9 @@ def shadow_clearance(
         w = table.centers[idx][:, None, :] - excluded[None, :, :]  # (S, q, n)
         u0, dist_c = _unit(w)
         # polar cone of a ball: a circular cone about u0 of half-angle acos(r / D); the
-        # ball of radius r + tol gives certificates with g(u) <= -tol (module docstring)
-        radius = table.sphere_radius[idx][:, None] + _POLAR_TOL
+        # ball grown by tau >= tol gives certificates with g(u) <= -tau (module docstring)
+        radius = table.sphere_radius[idx][:, None]
+        radius = radius + ball_growth(dist_c, radius)
         cos_h = np.clip(radius / np.maximum(dist_c, 1e-15), -1.0, 1.0)
         sin_h = np.sqrt(1.0 - cos_h**2)
         cos_psi = np.clip(np.einsum("qcn,sqn->sqc", zhat, u0), -1.0, 1.0)
@@ -248,7 +262,7 @@ def sphere_clearance(
     precomputed once per build (:meth:`ObstacleTable.sphere_polar`); certificates
     are made only for the chosen candidate (:meth:`SphereShadows.direction`).
     """
-    u0_all, cos_all, sin_all = table.sphere_polar(_POLAR_TOL)
+    u0_all, cos_all, sin_all = table.sphere_polar(ball_growth)
     u0, cos_h, sin_h = u0_all[members], cos_all[members], sin_all[members]
     valid = table.outside[members]
     z = candidates[None, :, :] - table.excluded[:, None, :]  # (q, c, n)

@@ -10,7 +10,7 @@ other :class:`~swqp.Obstacle` is queried through its own methods.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -123,7 +123,7 @@ class ObstacleTable:
         self._polar_u0: np.ndarray | None = None
         self._polar_g0 = np.zeros((count, 0))
         self._polar_done = np.zeros(count, dtype=bool)
-        self._sphere_polar: tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
+        self._sphere_polar: tuple[object, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     def bind_excluded(self, excluded: np.ndarray, tol: float = 1e-9) -> None:
         """Classify the (q, n) excluded points of this build against every obstacle once.
@@ -337,22 +337,25 @@ class ObstacleTable:
             out[r] = self.obstacles[indices[r]]._normal(points[r][None, :])[0]
         return out
 
-    def sphere_polar(self, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def sphere_polar(
+        self, growth: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Polar cones of every obstacle's *ball* at the bound excluded points, once per build.
 
         Returns (N, q, n) unit axes ``u0 = (c - x̄)/|c - x̄|`` and (N, q) cosine and sine
-        of the half-angle ``acos((r + tol) / |c - x̄|)`` (:mod:`swqp.starworld.kernel`:
-        the polar cone of the shadow of a ball, of the ball grown by the polar-cone
-        tolerance ``tol``, m). Only the rows of spheres are meaningful.
+        of the half-angle ``acos((r + tau) / |c - x̄|)`` (:mod:`swqp.starworld.kernel`:
+        the polar cone of the shadow of a ball, of the ball grown by
+        ``tau = growth(|c - x̄|, r)``, m). Only the rows of spheres are meaningful.
         """
         hit = self._sphere_polar
-        if hit is None or hit[0] != tol:
+        if hit is None or hit[0] is not growth:
             w = self.centers[:, None, :] - self.excluded[None, :, :]
             dist = np.sqrt(np.einsum("kqn,kqn->kq", w, w))
             u0 = w / np.where(dist > 1e-15, dist, 1.0)[..., None]
-            radius = self.sphere_radius[:, None] + tol
+            radius = self.sphere_radius[:, None]
+            radius = radius + growth(dist, radius)
             cos_h = np.clip(radius / np.maximum(dist, 1e-15), -1.0, 1.0)
-            hit = (tol, (u0, cos_h, np.sqrt(1.0 - cos_h**2)))
+            hit = (growth, (u0, cos_h, np.sqrt(1.0 - cos_h**2)))
             self._sphere_polar = hit
         return hit[1]
 
