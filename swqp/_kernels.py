@@ -296,6 +296,56 @@ def polish_active_set(
     return False, x, y
 
 
+@njit(cache=True, nogil=True)
+def free_point_certificate(
+    points: np.ndarray,
+    skip: np.ndarray,
+    center: np.ndarray,
+    radius: float,
+    A: np.ndarray,
+    b: np.ndarray,
+    face_scale: float,
+) -> tuple[bool, float]:
+    """Reuse certificate of a hull proxy's stored polytopes for its free excluded points.
+
+    Every point not in ``skip`` must be beyond the bounding ball (center, radius) or
+    outside every piece ``{y : A_i y <= b_i}`` by more than 1e-12 (some face with
+    ``a.x - b > 1e-12``). Also returns how far the points may move and still pass:
+    the smallest of the gaps to the ball and of ``(min over pieces of max over faces
+    (a.x - b) - 1e-12) / face_scale`` (``face_scale``: the largest face-normal norm).
+
+    Returns:
+        (certified, margin in m; 0 when not certified, inf without free points).
+    """
+    q, dim = points.shape
+    n_p, n_f, _ = A.shape
+    margin = np.inf
+    r2 = radius * radius
+    for i in range(q):
+        if skip[i]:
+            continue
+        d2 = 0.0
+        for d in range(dim):
+            g = points[i, d] - center[d]
+            d2 += g * g
+        if d2 > r2:
+            margin = min(margin, np.sqrt(d2) - radius)
+            continue
+        worst = np.inf
+        for p in range(n_p):
+            best = -np.inf
+            for f in range(n_f):
+                e = -b[p, f]
+                for d in range(dim):
+                    e += A[p, f, d] * points[i, d]
+                best = max(best, e)
+            worst = min(worst, best)
+        if not worst > 1e-12:
+            return False, 0.0
+        margin = min(margin, (worst - 1e-12) / face_scale)
+    return True, margin
+
+
 def warm_up() -> None:
     """Load (or compile, the first time on this machine) every kernel of this module."""
     A = np.zeros((1, 2, 3))
@@ -309,5 +359,6 @@ def warm_up() -> None:
     radii = np.ones(1)
     capsule_sphere_pairs(p0, seg, radii, p1, radii, 1.0)
     capsules_near_ball(p0, seg, radii, p1[0], 1.0, 1.0)
+    free_point_certificate(p0, np.zeros(1, dtype=np.bool_), p1[0], 1.0, A, b, 1.0)
     eye = np.eye(2)
     polish_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)

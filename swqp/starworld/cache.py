@@ -53,45 +53,11 @@ class CachedProxy:
     excluded: np.ndarray | None = None
 
     @cached_property
-    def _faces(self) -> tuple[np.ndarray, np.ndarray]:
-        """(n, P F) face normals of all pieces, transposed, and their (P F,) offsets."""
-        assert self.proxy is not None and self.proxy.pieces is not None
-        A, b = self.proxy.pieces
-        return np.ascontiguousarray(A.reshape(-1, A.shape[2]).T), b.ravel()
-
-    def outside(self, points: np.ndarray) -> bool:
-        """True if every (m, n) point is outside every piece of the proxy by > 1e-12 m.
-
-        The reuse certificate of free points. Each piece must have a face
-        ``a.x - b > 1e-12`` (the margin is far above the rounding of
-        :meth:`Proxy.distance`, so a certified point is never ``contains``'d); the faces
-        of all pieces are kept transposed, one (m, P F) product per call.
-        """
-        AT, b = self._faces
-        excess = points @ AT
-        excess -= b
-        P = len(self.proxy.members)  # type: ignore[union-attr]
-        separated = np.maximum.reduce(excess.reshape(points.shape[0], P, -1), axis=2) > 1e-12
-        return bool(separated.all())
-
-    @cached_property
-    def _face_scale(self) -> float:
+    def face_scale(self) -> float:
         """Largest face-normal norm of the pieces: ``a.x - b`` moves by at most this per metre."""
-        AT, _ = self._faces
-        return float(np.sqrt(np.einsum("nf,nf->f", AT, AT).max()))
-
-    def face_clearance(self, points: np.ndarray) -> float:
-        """How far every (m, n) point can move and stay :meth:`outside`, m (<= 0: none).
-
-        ``(min over points and pieces of max over faces (a.x - b)) - 1e-12``, divided
-        by the largest face-normal norm.
-        """
-        AT, b = self._faces
-        excess = points @ AT
-        excess -= b
-        P = len(self.proxy.members)  # type: ignore[union-attr]
-        worst = float(np.maximum.reduce(excess.reshape(points.shape[0], P, -1), axis=2).min())
-        return (worst - 1e-12) / max(self._face_scale, 1e-300)
+        assert self.proxy is not None and self.proxy.pieces is not None
+        A = self.proxy.pieces[0]
+        return float(np.sqrt(np.einsum("pfn,pfn->pf", A, A).max()))
 
 
 class ProxyCache:

@@ -46,6 +46,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.optimize import linprog
 
+from swqp._kernels import free_point_certificate
 from swqp._validation import as_points, as_vector
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
@@ -358,7 +359,7 @@ class StarWorldUpdater:
     def _near_anchor(self, excluded: np.ndarray) -> StarWorld | None:
         """The previous world without re-certification, if no point moved far enough.
 
-        After a full re-certification, :func:`_reuse_margin` gives a distance mu such
+        After a full re-certification, :func:`_certificate` gives a distance mu such
         that any point within mu of a point of that tick passes every certificate it
         passed (the bounds used are 1-Lipschitz or scaled to be). If every new excluded
         point is within mu of the anchor point of its index -- any pairing would do --
@@ -393,20 +394,22 @@ class StarWorldUpdater:
         cache = self.cache
         entries = cache.entries()
         failed = 0
+        margin = np.inf
         for entry in entries:
             if entry.proxy is None:
                 if not cache.failure_holds(entry, excluded):
                     return None
                 failed += 1
                 continue
-            ok = _certified(table, excluded, np.array(entry.proxy.members), entry)
+            ok, entry_margin = _certificate(table, excluded, np.array(entry.proxy.members), entry)
             verdicts[id(entry)] = ok
             if not ok:
                 return None
+            margin = min(margin, entry_margin)
         cache.hits += len(entries) - failed
         cache.failure_hits += failed
-        margin = 0.0 if failed else _reuse_margin(table, excluded, entries)
-        self._anchor = (excluded.copy(), margin) if margin > 0.0 else None
+        margin = 0.0 if failed else max(margin - _MARGIN_ROUNDING_M, 0.0)
+        self._anchor = (excluded.copy(), margin) if np.isfinite(margin) and margin > 0.0 else None
         return _with_excluded(last.world, excluded)
 
 
@@ -1718,83 +1721,62 @@ _SIMPLEX_SUPPORT: dict[tuple[int, int], np.ndarray] = {}
 def _certified(
     table: ObstacleTable, excluded: np.ndarray, members: np.ndarray, entry: CachedProxy
 ) -> bool:
-    """:meth:`_Builder._still_certified` on a table bound to ``excluded``.
-
-    Free points (outside every member) beyond the proxy's bounding ball are outside
-    its stored polytopes without evaluating them; the others must be outside by more
-    than 1e-12 m (:meth:`CachedProxy.outside`).
-    """
-    proxy = entry.proxy
-    assert proxy is not None
-    if proxy.is_exact or not excluded.shape[0]:
-        return True
-    inside = table.inside[members]
-    some = np.logical_or.reduce(inside, axis=0)
-    free = ~some
-    if free.any():
-        x = excluded[free]
-        center, radius = proxy.bounding_ball()
-        diff = x - center
-        near = np.einsum("qn,qn->q", diff, diff) <= radius * radius
-        if near.any() and not entry.outside(x[near]):
-            return False
-    partial = some & ~np.logical_and.reduce(inside, axis=0)
-    if partial.any():
-        kernel = entry.kernel
-        assert isinstance(kernel, _Kernel)
-        sc = shadow_clearance(table, members, excluded[partial], kernel.center[None, :], False)
-        if float(sc.clearance.min()) < 2.0 * kernel.radius:
-            return False
-    return True
+    """:meth:`_Builder._still_certified` on a table bound to ``excluded`` (:func:`_certificate`)."""
+    return _certificate(table, excluded, members, entry)[0]
 
 
 #: safety subtracted from a reuse margin, m: covers the rounding of the bounds
 _MARGIN_ROUNDING_M = 1e-9
 
 
-def _reuse_margin(table: ObstacleTable, excluded: np.ndarray, entries: list[CachedProxy]) -> float:
-    """How far every excluded point may move and still pass :func:`_certified`, m (0: none).
+def _certificate(
+    table: ObstacleTable, excluded: np.ndarray, members: np.ndarray, entry: CachedProxy
+) -> tuple[bool, float]:
+    """Whether a proxy stands for these excluded points, and how far they may move.
 
-    Only for entries whose members contain no excluded point (then every point is
-    free): beyond the proxy's bounding ball a point stays beyond while it moves
-    less than its gap to the ball; inside the ball its certificate is ``min over
-    pieces of max over faces (a.x - b) > 1e-12``, which moves by at most
-    ``max |a|`` per metre. Both bound the distance to the proxy, hence to its
+    Free points (outside every member) beyond the proxy's bounding ball are outside
+    its stored polytopes without evaluating them; the others must be outside by more
+    than 1e-12 m (:func:`swqp._kernels.free_point_certificate`, which also gives the
+    reuse margin). Points inside some members only are certified by the shadow
+    clearance of the kernel ball.
+
+    The margin (m; 0: none) is how far every point may move and still pass: beyond
+    the ball a point stays beyond while it moves less than its gap to the ball;
+    inside it, ``min over pieces of max over faces (a.x - b) > 1e-12`` moves by at
+    most ``max |a|`` per metre. Both bound the distance to the proxy, hence to its
     members, which it contains, so the points also stay free. Members held with
-    reduced inflation (``shrink``) may reach out of the proxy: then also the
-    signed distance to each (1-Lipschitz; bounded below by the gap to the
-    member's bounding ball, evaluated exactly only where that gap is not
-    positive). The margin is the smallest of these, less
-    :data:`_MARGIN_ROUNDING_M`.
+    reduced inflation (``shrink``) may reach out of the proxy: then also the signed
+    distance to each (1-Lipschitz; bounded below by the gap to the member's
+    bounding ball, evaluated exactly only where that gap is not positive). Points
+    inside members give no margin.
     """
-    margin = np.inf
-    for entry in entries:
-        proxy = entry.proxy
-        assert proxy is not None
-        if proxy.is_exact:
-            continue
-        members = np.array(proxy.members)
-        if table.inside[members].any():
-            return 0.0
-        if any(entry.shrink):
-            # members held with reduced inflation: the proxy need not contain the
-            # members as the table has them. Their bounding-ball gaps bound their
-            # signed distances from below; where a gap is not positive, exactly
-            gaps = table.ball_gap[members]
-            low = gaps.min(axis=1)
-            for row in (low <= 0.0).nonzero()[0]:
-                low[row] = table.obstacles[proxy.members[row]]._signed_distance(excluded).min()
-            margin = min(margin, float(low.min()))
-        # (else the proxy contains the members: the bounds below hold for them too)
-        center, radius = proxy.bounding_ball()
-        diff = excluded - center
-        gap = np.sqrt(np.einsum("qn,qn->q", diff, diff)) - radius
-        near = gap <= 0.0
-        if near.any():
-            margin = min(margin, entry.face_clearance(excluded[near]))
-        if not near.all():
-            margin = min(margin, float(gap[~near].min()))
-    return max(margin - _MARGIN_ROUNDING_M, 0.0) if np.isfinite(margin) else 0.0
+    proxy = entry.proxy
+    assert proxy is not None
+    if proxy.is_exact or not excluded.shape[0]:
+        return True, np.inf
+    inside = table.inside[members]
+    some = np.logical_or.reduce(inside, axis=0)
+    center, radius = proxy.bounding_ball()
+    A, b = proxy.pieces  # type: ignore[misc]
+    ok, margin = free_point_certificate(excluded, some, center, radius, A, b, entry.face_scale)
+    if not ok:
+        return False, 0.0
+    if some.any():
+        partial = some & ~np.logical_and.reduce(inside, axis=0)
+        if partial.any():
+            kernel = entry.kernel
+            assert isinstance(kernel, _Kernel)
+            sc = shadow_clearance(table, members, excluded[partial], kernel.center[None, :], False)
+            if float(sc.clearance.min()) < 2.0 * kernel.radius:
+                return False, 0.0
+        return True, 0.0
+    if any(entry.shrink):
+        gaps = table.ball_gap[members]
+        low = gaps.min(axis=1)
+        for row in (low <= 0.0).nonzero()[0]:
+            low[row] = table.obstacles[proxy.members[row]]._signed_distance(excluded).min()
+        margin = min(margin, float(low.min()))
+    return True, margin
 
 
 def _with_excluded(world: StarWorld, excluded: np.ndarray) -> StarWorld:
