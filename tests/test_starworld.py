@@ -475,6 +475,28 @@ def test_cache_keeps_a_cluster_with_and_without_reduced_inflation() -> None:
     assert cache.lookup(cluster, True, keys, full) is None
 
 
+def _hull_growth_walk(dim: int, seed: int) -> tuple[list, np.ndarray, np.ndarray, np.ndarray]:
+    """A scene, its robot points and goal, and points in the hull growth of its proxies
+    (inside a merged proxy, outside every obstacle): where a walking robot point
+    makes the reuse certificate fail."""
+    obstacles, robot, goal = random_scene(seed, dim, 6, robot_points=4)
+    first = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M)
+    rng = np.random.default_rng(seed)
+    gap = np.zeros((0, dim))
+    for proxy in (p for p in first.proxies if len(p.members) > 1):
+        center, radius = proxy.bounding_ball()
+        cand = center + rng.uniform(-radius, radius, size=(4000, dim))
+        gap = np.vstack([gap, _free_points(cand[proxy.contains(cand)], obstacles)])
+    assert gap.size
+    return obstacles, robot, goal, gap
+
+
+def _free_points(points: np.ndarray, obstacles: list) -> np.ndarray:
+    """The points outside every obstacle."""
+    free = np.all([o.signed_distance(points) > 0.0 for o in obstacles], axis=0)
+    return points[free]
+
+
 @pytest.mark.parametrize(("dim", "seed"), [(2, 51), (2, 55), (3, 50), (3, 51)])
 def test_world_reuse_gives_the_world_a_full_build_makes(dim: int, seed: int) -> None:
     """Same obstacle objects every tick: the re-certified previous world is the built one.
@@ -484,24 +506,14 @@ def test_world_reuse_gives_the_world_a_full_build_makes(dim: int, seed: int) -> 
     tick). The robot point walks into the hull growth of a proxy (outside every
     member, inside the proxy), so that the reuse certificate fails on the way.
     """
-    obstacles, robot, goal = random_scene(seed, dim, 6, robot_points=4)
-    first = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M)
-    rng = np.random.default_rng(seed)
-    gap = np.zeros((0, dim))
-    for proxy in (p for p in first.proxies if len(p.members) > 1):
-        center, radius = proxy.bounding_ball()
-        cand = center + rng.uniform(-radius, radius, size=(4000, dim))
-        free = np.all([o.signed_distance(cand) > 0.0 for o in obstacles], axis=0)
-        gap = np.vstack([gap, cand[proxy.contains(cand) & free]])
-    assert gap.size
+    obstacles, robot, goal, gap = _hull_growth_walk(dim, seed)
     reusing, building = StarWorldUpdater(margin=M), StarWorldUpdater(margin=M)
     for t in np.linspace(0.0, 1.0, 20):
-        points = robot + t * (gap[0] - robot[0])
-        free = np.all([o.signed_distance(points) > 0.0 for o in obstacles], axis=0)
-        points = points[free]
-        copies = [o.translated(np.zeros(dim)) for o in obstacles]
+        points = _free_points(robot + t * (gap[0] - robot[0]), obstacles)
         a = reusing.update(obstacles, robot=points, goal=goal)
-        b = building.update(copies, robot=points, goal=goal)
+        b = building.update(
+            [o.translated(np.zeros(dim)) for o in obstacles], robot=points, goal=goal
+        )
         assert same_world(a, b), t
         np.testing.assert_array_equal(a.excluded, b.excluded)
         check_invariants(a, obstacles, points, goal)
@@ -514,26 +526,16 @@ def test_certificate_skips_give_the_world_a_full_build_makes(dim: int, seed: int
     """Small steps: most reuses skip the certificates (points within the margin of the
     last re-certification), and every world is still the one a full build makes, up to
     the tick where the points enter a proxy's hull growth and the proxy is rebuilt."""
-    obstacles, robot, goal = random_scene(seed, dim, 6, robot_points=4)
-    first = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M)
-    rng = np.random.default_rng(seed)
-    gap = np.zeros((0, dim))
-    for proxy in (p for p in first.proxies if len(p.members) > 1):
-        center, radius = proxy.bounding_ball()
-        cand = center + rng.uniform(-radius, radius, size=(4000, dim))
-        free = np.all([o.signed_distance(cand) > 0.0 for o in obstacles], axis=0)
-        gap = np.vstack([gap, cand[proxy.contains(cand) & free]])
-    assert gap.size
+    obstacles, robot, goal, gap = _hull_growth_walk(dim, seed)
     reusing, building = StarWorldUpdater(margin=M), StarWorldUpdater(margin=M)
     ticks = 0
     # there and back: the certificate fails on the way in, holds again on the way out
     for t in np.r_[np.linspace(0.0, 1.0, 120), np.linspace(1.0, 0.0, 120)]:
-        points = robot + t * (gap[0] - robot[0])
-        free = np.all([o.signed_distance(points) > 0.0 for o in obstacles], axis=0)
-        points = points[free]
-        copies = [o.translated(np.zeros(dim)) for o in obstacles]
+        points = _free_points(robot + t * (gap[0] - robot[0]), obstacles)
         a = reusing.update(obstacles, robot=points, goal=goal)
-        b = building.update(copies, robot=points, goal=goal)
+        b = building.update(
+            [o.translated(np.zeros(dim)) for o in obstacles], robot=points, goal=goal
+        )
         assert same_world(a, b), t
         np.testing.assert_array_equal(a.excluded, b.excluded)
         ticks += 1
