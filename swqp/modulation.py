@@ -60,6 +60,7 @@ from typing import Protocol
 
 import numpy as np
 
+from swqp._modulation_kernels import modulate_sets, set_gammas
 from swqp._validation import as_points, as_positive, as_rotation, as_vector
 from swqp.errors import InvalidInputError
 from swqp.geometry.sphere import Sphere
@@ -72,11 +73,12 @@ _MIN_NORMAL_DOT_REFERENCE = 0.05
 _CONTACT_EPS = 1e-12
 #: Speeds below this, m/s, are treated as zero (direction undefined).
 _TINY_SPEED = 1e-12
-#: Up to this many sets within their cut-off (the boundary included), :func:`modulate`
-#: combines them in 3-D on Python floats (:func:`_modulate_few`): on arrays this small each
-#: numpy call costs more than its arithmetic. Measured: ~40 us faster for 1-4 sets, still
-#: ~10 us at 16 (the float path grows by ~4 us a set, the array path by ~2 us).
-_FEW_ROWS = 12
+#: Up to this many sets (the boundary included), :func:`modulate` combines them in the
+#: compiled :func:`swqp._modulation_kernels.modulate_sets`, beyond in numpy arrays
+#: (:func:`_modulate_sets_vectorised`, its reference). On arrays this small each numpy call
+#: costs more than its arithmetic, so the kernel is the faster at every size: no bound,
+#: but lowering it selects the reference (the tests do).
+_FEW_ROWS: float = math.inf
 
 
 # ---------------------------------------------------------------------- parameters
@@ -426,42 +428,63 @@ def _point(value: object, name: str, size: int | None = None) -> np.ndarray:
 
 
 class _Obstacles:
-    """Γ, reference points and velocities of all obstacles at one point x.
+    """Γ, reference points, velocities and normals of all obstacles at one point x.
 
-    Spheres are evaluated together in closed form; anything else through its own
-    ``gamma`` / ``normal`` methods. Normals are only asked for where needed.
+    Spheres are evaluated together in closed form (their normal is the reference
+    direction); hull proxies answer Γ and normal in one compiled ray cast; anything
+    else through its own ``gamma`` / ``normal`` methods, its normal asked for only
+    where needed (:meth:`complete_normals`).
+
+    Attributes:
+        gamma: (k,) Γ; ref, rel, vel: (k, n) reference points, x minus them, m, and
+            velocities, m/s.
+        normal: (k, n) outward unit normals where ``own_normal`` (k,) is True and the
+            normal has been computed; rows of spheres are not used.
     """
 
-    __slots__ = ("x", "obstacles", "gamma", "ref", "vel", "_rel", "_dist", "_generic", "_normal")
+    __slots__ = ("x", "obstacles", "gamma", "ref", "vel", "normal", "own_normal", "rel", "_pending")
 
     def __init__(self, x: np.ndarray, obstacles: Sequence[StarShaped]) -> None:
         dim = x.shape[0]
         k = len(obstacles)
         self.x = x
         self.obstacles = obstacles
-        generic = [i for i, ob in enumerate(obstacles) if type(ob) is not Sphere]
-        self._generic = generic
-        self._normal: dict[int, np.ndarray] = {}  # normals computed along with Γ
+        self._pending: list[int] = []  # generic rows whose normal is not computed yet
+        self.normal = np.zeros((k, dim))
         if not k:
-            self.ref = np.empty((0, dim))
-            self.vel = np.empty((0, dim))
-            radii = np.empty(0)
-        elif not generic:
-            self.ref = self._stack([ob.center for ob in obstacles], dim)  # type: ignore[attr-defined]
-            self.vel = self._stack([ob.velocity for ob in obstacles], dim)  # type: ignore[attr-defined]
+            self.ref = self.vel = self.rel = np.empty((0, dim))
+            self.gamma = np.empty(0)
+            self.own_normal = np.zeros(0, dtype=bool)
+            return
+        if all(type(ob) is Sphere for ob in obstacles):
+            rows = self._stack(
+                [ob.center for ob in obstacles] + [ob.velocity for ob in obstacles],  # type: ignore[attr-defined]
+                dim,
+            )
             radii = np.array([ob.radius for ob in obstacles])  # type: ignore[attr-defined]
+            self.own_normal = np.zeros(k, dtype=bool)
+            self.gamma = np.empty(k)
         else:
-            self.ref = np.empty((k, dim))
-            self.vel = np.zeros((k, dim))
-            radii = np.ones(k)
-            gam_generic = np.empty(len(generic))
-            for j, i in enumerate(generic):
-                ob = obstacles[i]
-                if type(ob) is Proxy and ob.obstacle is None:
-                    gam_generic[j], self._normal[i] = ob.gamma_normal_at(x)
-                    self.ref[i] = ob.reference_point
-                    self.vel[i] = ob.velocity
+            # one pass, rows gathered in lists: a numpy row assignment costs ~0.3 us
+            refs: list[np.ndarray] = []
+            vels: list[np.ndarray] = []
+            radius: list[float] = []  # 0 for a set that is not a sphere
+            gam: list[float] = []  # Γ of the sets that are not spheres (spheres: filled later)
+            for i, ob in enumerate(obstacles):
+                if type(ob) is Sphere:
+                    refs.append(ob.center)
+                    vels.append(ob.velocity)
+                    radius.append(ob.radius)
+                    gam.append(0.0)
                     continue
+                radius.append(0.0)
+                if type(ob) is Proxy and ob.obstacle is None:
+                    g, self.normal[i] = ob.gamma_normal_at(x)
+                    gam.append(g)
+                    refs.append(ob.reference_point)
+                    vels.append(ob.velocity)
+                    continue
+                self._pending.append(i)
                 try:
                     g = ob.gamma(x[None, :])
                     rp = ob.reference_point
@@ -470,30 +493,21 @@ class _Obstacles:
                         f"obstacle {i} ({type(ob).__name__}) must expose reference_point, "
                         "gamma(points) and normal(points)"
                     ) from exc
-                gam_generic[j] = np.asarray(g, dtype=float).reshape(-1)[0]
-                self.ref[i] = np.asarray(rp, dtype=float).reshape(-1)
+                gam.append(np.asarray(g, dtype=float).reshape(-1)[0])
+                refs.append(np.asarray(rp, dtype=float).reshape(-1))
                 v = getattr(ob, "velocity", None)
-                if v is not None:
-                    self.vel[i] = np.asarray(v, dtype=float).reshape(-1)
-            for i, ob in enumerate(obstacles):
-                if type(ob) is Sphere:
-                    self.ref[i] = ob.center
-                    self.vel[i] = ob.velocity
-                    radii[i] = ob.radius
-        if k:
-            rel = x - self.ref
-            self._rel = rel
-            self._dist = np.sqrt((rel * rel).sum(axis=1))
-            self.gamma = self._dist / radii
-            if generic:
-                # spheres are validated on construction; other shapes are checked here
-                self.gamma[generic] = gam_generic
-                if not (np.isfinite(self.gamma).all() and np.isfinite(self.vel).all()):
-                    raise InvalidInputError("an obstacle returned a non-finite gamma or velocity")
-        else:
-            self.gamma = np.empty(0)
-            self._rel = np.empty((0, dim))
-            self._dist = np.empty(0)
+                vels.append(np.zeros(dim) if v is None else np.asarray(v, dtype=float).reshape(-1))
+            rows = self._stack(refs + vels, dim)
+            radii = np.array(radius)
+            self.own_normal = radii == 0.0
+            self.gamma = np.array(gam)
+        self.ref = rows[:k]
+        self.vel = rows[k:]
+        # Γ of the spheres in closed form; spheres are validated on construction, the
+        # other sets' Γ and velocity are checked here
+        self.rel, finite = set_gammas(x, self.ref, self.vel, radii, self.own_normal, self.gamma)
+        if not finite:
+            raise InvalidInputError("an obstacle returned a non-finite gamma or velocity")
 
     @staticmethod
     def _stack(rows: list[np.ndarray], dim: int) -> np.ndarray:
@@ -505,35 +519,26 @@ class _Obstacles:
             raise InvalidInputError(f"obstacles are {out.shape[1]}-D but x has length {dim}")
         return out
 
-    def normals(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-        """Outward normals n and reference directions r, (m, n) each, at x for ``rows``.
-
-        The flag is True when r is n (spheres only), so that n.r = 1 need not be
-        computed. Rows must have x away from the reference point (Γ > 0).
-        """
-        r = self._rel[rows] / self._dist[rows, None]
-        if not self._generic:
-            return r, r, True
-        nrm = r.copy()
-        for j, i in enumerate(rows):
-            ob = self.obstacles[i]
-            if type(ob) is not Sphere:
-                cached = self._normal.get(int(i))
-                if cached is None:
-                    cached = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
-                nrm[j] = cached
-        if not np.isfinite(nrm).all():
-            raise InvalidInputError("an obstacle returned a non-finite normal")
-        return nrm, r, False
+    def complete_normals(self, cutoff: float) -> None:
+        """Asks the generic obstacles with Γ < ``cutoff`` for their normal at x."""
+        pending = []
+        for i in self._pending:
+            if self.gamma[i] < cutoff:
+                ob = self.obstacles[i]
+                self.normal[i] = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
+            else:
+                pending.append(i)
+        self._pending = pending
 
     def escape_normal(self, i: int) -> np.ndarray:
         """Outward normal of obstacle ``i`` at x, possibly degenerate (x at x_r)."""
         ob = self.obstacles[i]
         if type(ob) is Sphere:
-            return self._rel[i]
-        nv = self._normal.get(i)
-        if nv is None:
+            return self.rel[i]
+        if i in self._pending:
             nv = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
+        else:
+            nv = self.normal[i]
         return nv if np.isfinite(nv).all() else np.zeros_like(nv)
 
 
@@ -622,134 +627,148 @@ def _escape(*candidates: np.ndarray) -> np.ndarray:
     return out
 
 
-def _smooth(t: float) -> float:
-    """:func:`_smoothstep` of one float."""
-    t = min(max(t, 0.0), 1.0)
-    return t * t * (3.0 - 2.0 * t)
+def _set_gammas_vectorised(
+    x: np.ndarray,
+    reference: np.ndarray,
+    velocity: np.ndarray,
+    radius: np.ndarray,
+    given: np.ndarray,
+    gamma: np.ndarray,
+) -> tuple[np.ndarray, bool]:
+    """The compiled :func:`swqp._modulation_kernels.set_gammas` in numpy: its reference."""
+    rel = x - reference
+    sphere = ~given
+    gamma[sphere] = np.sqrt((rel[sphere] * rel[sphere]).sum(axis=1)) / radius[sphere]
+    return rel, bool(np.isfinite(gamma[given]).all() and np.isfinite(velocity[given]).all())
 
 
-_Vec3 = tuple[float, float, float]
-
-
-def _modulate_few(
-    f: np.ndarray,
-    rows: list[tuple[_Vec3, _Vec3, float, _Vec3, float]],
-    r_is_n: bool,
+def _kernel_params(
     params: ModulationParams,
-) -> tuple[np.ndarray, list[float], float]:
-    r"""The array maths at the end of :func:`modulate` on Python floats: a few sets, 3-D.
+) -> tuple[float, float, bool, float, float, float, bool]:
+    """The fields of ``params`` as the trailing arguments of the compiled kernels."""
+    return (
+        params.reactivity,
+        params.cutoff_blend,
+        params.tail_effect,
+        params.tail_blend,
+        params.weight_power,
+        params.max_speed_mps,
+        params.combination == "matrix",
+    )
 
-    Same formulas in the same order: per set (normal n, reference direction r, Γ,
-    velocity v, cut-off Γ_c) the eigenvalues and :math:`u = M (f - v)`, then the
-    weights of :func:`_raw_weights` and the combination, :func:`_mean_log` and
-    :func:`_exp_map` included. Sums are taken left to right as numpy sums a short
-    row; only those numpy hands to BLAS (``@``) may round differently, in the last bit.
 
-    Returns:
-        the velocity (3,), the weight of every row and the weight left on f.
+def _modulate_sets_vectorised(
+    f: np.ndarray,
+    rel: np.ndarray,
+    normal: np.ndarray,
+    own_normal: np.ndarray,
+    gamma: np.ndarray,
+    velocity: np.ndarray,
+    cutoff: float,
+    b_direction: np.ndarray,
+    b_normal: np.ndarray,
+    b_gamma: float,
+    b_cutoff: float,
+    params: ModulationParams,
+) -> tuple[np.ndarray, np.ndarray, float, float, bool]:
+    r"""The compiled :func:`swqp._modulation_kernels.modulate_sets` in numpy: its reference.
+
+    Same arguments (``params`` in place of its fields) and results: the modulated
+    velocity at x, the weights of the sets, the weight left on f, the boundary's
+    weight, and False when a normal the combination reads is not finite. Rows are the
+    sets with :math:`\Gamma < \Gamma_c`, then the boundary when ``b_gamma < b_cutoff``
+    (an inverted obstacle: reference direction toward its centre, inward normal).
     """
-    f0, f1, f2 = f.tolist()
-    blend = params.cutoff_blend
-    tail = not params.tail_effect
-    us, dists, cuts = [], [], []
-    for (n0, n1, n2), (r0, r1, r2), g, (v0, v1, v2), cut in rows:
-        # h = Γ^{-1/ρ} (Huber 2019, Sec. III-B), C1-blended to 0 at Γ_c
-        h = 1.0 / g if params.reactivity == 1.0 else g ** (-1.0 / params.reactivity)
-        start = cut - blend * (cut - 1.0)
-        if g > start:
-            h = h * (1.0 - _smooth((g - start) / (cut - start)))
-        e0, e1, e2 = f0 - v0, f1 - v1, f2 - v2  # f - v
-        nv = n0 * e0 + n1 * e1 + n2 * e2
-        lam_r = 1.0 - h
-        h_e = h
-        if tail and nv >= 0.0:  # moving away: no contraction, the stretch fades out
-            lam_r = 1.0
-            cos_away = nv / max(math.sqrt(e0 * e0 + e1 * e1 + e2 * e2), _TINY_SPEED)
-            h_e = h * (1.0 - _smooth(cos_away / params.tail_blend))
-        lam_e = 1.0 + h_e
-        coef = (lam_r - lam_e) * nv
-        if not r_is_n:
-            nr = n0 * r0 + n1 * r1 + n2 * r2
-            if nr < _MIN_NORMAL_DOT_REFERENCE:
-                tilt = _MIN_NORMAL_DOT_REFERENCE - nr
-                r0, r1, r2 = r0 + tilt * n0, r1 + tilt * n1, r2 + tilt * n2
-                nr = _MIN_NORMAL_DOT_REFERENCE
-            coef = coef / nr
-        us.append((lam_e * e0 + coef * r0, lam_e * e1 + coef * r1, lam_e * e2 + coef * r2))
-        dists.append(g - 1.0)
-        cuts.append(cut)
+    k = gamma.shape[0]
+    active = (gamma < cutoff).nonzero()[0]
+    b_active = b_gamma < b_cutoff
+    if active.size == 0 and not b_active:
+        return f.copy(), np.zeros(k), 1.0, 0.0, True
+    rel = rel[active]
+    r = rel / np.sqrt((rel * rel).sum(axis=1))[:, None]
+    n = np.where(own_normal[active, None], normal[active], r)
+    r_is_n = not own_normal.any()
+    g = gamma[active]
+    v_obs = velocity[active]
+    cut: np.ndarray | float = cutoff
+    if b_active:
+        n = np.vstack((n, b_normal))
+        r = np.vstack((r, b_direction / math.sqrt(float(b_direction @ b_direction))))
+        r_is_n = False
+        g = np.append(g, b_gamma)
+        v_obs = np.vstack((v_obs, np.zeros_like(f)))
+        cut = np.append(np.full(active.size, cutoff), b_cutoff)
+    if not np.isfinite(n).all():
+        return f.copy(), np.zeros(k), 0.0, 0.0, False
 
-    if min(dists) <= _CONTACT_EPS:  # _raw_weights
-        contact = [d <= _CONTACT_EPS for d in dists]
-        w = [c / sum(contact) for c in contact]
-    else:
-        raw = [max(1.0 / d - 1.0 / (c - 1.0), 0.0) for d, c in zip(dists, cuts, strict=True)]
-        power = params.weight_power
-        raw = [a * a for a in raw] if power == 2.0 else [a**power for a in raw]
-        total = sum(raw)
-        w = [a / total for a in raw] if total > 1.0 else raw
-    w0 = max(0.0, 1.0 - sum(w))
+    # eigenvalue offset h = Γ^{-1/ρ} (Huber 2019, Sec. III-B), C1-blended to 0 at Γ_c
+    h = 1.0 / g if params.reactivity == 1.0 else g ** (-1.0 / params.reactivity)
+    blend_start = cut - params.cutoff_blend * (cut - 1.0)
+    if (g > blend_start).any():
+        h = h * (1.0 - _smoothstep((g - blend_start) / (cut - blend_start)))
+
+    v_rel = f - v_obs
+    nv = (n * v_rel).sum(axis=1)
+    lam_r = 1.0 - h
+    h_e = h
+    if not params.tail_effect and nv.max() >= 0.0:
+        # Huber 2019, Sec. III-D: no radial contraction when moving away (n.v >= 0);
+        # the tangential stretch fades to 1 over tail_blend so that M stays continuous.
+        away = nv >= 0.0
+        speed_rel = np.sqrt((v_rel * v_rel).sum(axis=1))
+        cos_away = nv / np.maximum(speed_rel, _TINY_SPEED)
+        lam_r = np.where(away, 1.0, lam_r)
+        h_e = np.where(away, h * (1.0 - _smoothstep(cos_away / params.tail_blend)), h)
+    lam_e = 1.0 + h_e
+
+    # M v = λ_e v + (λ_r - λ_e) (n.v / n.r) r; n.r is kept >= _MIN_NORMAL_DOT_REFERENCE
+    # by tilting r toward n, which leaves n.(M v) = λ_r n.v unchanged.
+    coef = (lam_r - lam_e) * nv
+    if not r_is_n:
+        nr = (n * r).sum(axis=1)
+        if nr.min() < _MIN_NORMAL_DOT_REFERENCE:
+            r = r + np.maximum(_MIN_NORMAL_DOT_REFERENCE - nr, 0.0)[:, None] * n
+            nr = np.maximum(nr, _MIN_NORMAL_DOT_REFERENCE)
+        coef = coef / nr
+    u = lam_e[:, None] * v_rel + coef[:, None] * r
+
+    w = _raw_weights(g, cut, params.weight_power)
+    w0 = max(0.0, 1.0 - float(w.sum()))
+    weights = np.zeros(k)
+    weights[active] = w[: active.size]
+    wb = float(w[-1]) if b_active else 0.0
 
     if params.combination == "matrix":
-        u_sum = np.array((f0, f1, f2)) * w0 + np.array(w) @ np.array(us)
-        v_rel = np.array((f0, f1, f2)) - np.array([row[3] for row in rows])
-        plain = np.array((f0, f1, f2)) * w0 + np.array(w) @ v_rel
+        u_sum = w0 * f + w @ u
+        plain = w0 * f + w @ v_rel
         target = min(float(np.sqrt(plain @ plain)), params.max_speed_mps)
-        dominant = np.array(rows[w.index(max(w))][0])
-        u_sum = _rescale_keeping_inward(u_sum, target, dominant)
-        return u_sum + np.array(w) @ np.array([row[3] for row in rows]), w, w0
+        u_sum = _rescale_keeping_inward(u_sum, target, n[int(np.argmax(w))])
+        return u_sum + w @ v_obs, weights, w0, wb, True
 
     # directional (Huber 2019, Sec. IV)
-    top = params.max_speed_mps
-    xdot = []
-    for (u0, u1, u2), (_, _, _, (v0, v1, v2), _) in zip(us, rows, strict=True):
-        speed = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-        if speed > top:
-            s = top / speed
-            u0, u1, u2 = u0 * s, u1 * s, u2 * s
-        xdot.append((u0 + v0, u1 + v1, u2 + v2))
-    if w0 == 0.0 and max(w) == 1.0:
+    u_speed = np.sqrt((u * u).sum(axis=1))
+    if u_speed.max() > params.max_speed_mps:
+        u = u * np.minimum(1.0, params.max_speed_mps / u_speed)[:, None]
+    xdot = u + v_obs
+    if w0 == 0.0 and w.max() == 1.0:
         # one obstacle holds all the weight (e.g. on its boundary): exp(log(d)) = d
-        return np.array(xdot[w.index(1.0)]), w, w0
-    mags = [math.sqrt(a * a + b * b + c * c) for a, b, c in xdot]
-    f_speed = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
-    magnitude = w0 * f_speed + sum([wi * mag for wi, mag in zip(w, mags, strict=True)])
+        return xdot[int(np.argmax(w))], weights, w0, wb, True
+    mags = np.sqrt((xdot * xdot).sum(axis=1))
+    f_speed = float(np.sqrt(f @ f))
+    magnitude = w0 * f_speed + float(w @ mags)
     if f_speed > _TINY_SPEED:
-        b0, b1, b2 = f0 / f_speed, f1 / f_speed, f2 / f_speed
+        base = f / f_speed
     else:
-        m0 = m1 = m2 = 0.0
-        for wi, (a, b, c) in zip(w, xdot, strict=True):
-            m0, m1, m2 = m0 + wi * a, m1 + wi * b, m2 + wi * c
-        mean_norm = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+        mean = w @ xdot
+        mean_norm = float(np.sqrt(mean @ mean))
         if mean_norm <= _TINY_SPEED:
-            return np.array((m0, m1, m2)), w, w0
-        b0, b1, b2 = m0 / mean_norm, m1 / mean_norm, m2 / mean_norm
-    # _mean_log: the weighted mean of the log maps at base of the directions
-    k0 = k1 = k2 = 0.0
-    for wi, (d0, d1, d2), mag in zip(w, xdot, mags, strict=True):
-        if mag > _TINY_SPEED:
-            d0, d1, d2 = d0 / mag, d1 / mag, d2 / mag
-        else:
-            d0, d1, d2 = b0, b1, b2
-        cos = d0 * b0 + d1 * b1 + d2 * b2
-        p0, p1, p2 = d0 - cos * b0, d1 - cos * b1, d2 - cos * b2
-        sin = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-        coef = math.atan2(sin, cos) / max(sin, 1e-300)
-        if cos < -1.0 + 1e-12 and sin < 1e-9:  # antipodal: a fixed perpendicular
-            base = (b0, b1, b2)
-            j = min(range(3), key=lambda i: abs(base[i]))
-            p = [-base[j] * b for b in base]
-            p[j] += 1.0
-            norm = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
-            p0, p1, p2 = p[0] / norm, p[1] / norm, p[2] / norm
-            coef = math.pi
-        wc = wi * coef
-        k0, k1, k2 = k0 + wc * p0, k1 + wc * p1, k2 + wc * p2
-    theta = math.sqrt(k0 * k0 + k1 * k1 + k2 * k2)  # _exp_map
-    if theta < 1e-15:
-        return magnitude * np.array((b0, b1, b2)), w, w0
-    c, s = math.cos(theta), math.sin(theta) / theta
-    return magnitude * np.array((c * b0 + s * k0, c * b1 + s * k1, c * b2 + s * k2)), w, w0
+            return mean, weights, w0, wb, True
+        base = mean / mean_norm
+    dirs = xdot / np.maximum(mags, _TINY_SPEED)[:, None]
+    still = mags <= _TINY_SPEED
+    if still.any():
+        dirs[still] = base
+    return magnitude * _exp_map(base, _mean_log(base, dirs, w)), weights, w0, wb, True
 
 
 # ---------------------------------------------------------------------- main entry
@@ -837,7 +856,8 @@ def modulate(
         return Modulation(velocity, f, gam, weights, w0, inside, b_gamma, wb, b_gamma < 1.0)
 
     # ------------------------------------------------ inside an obstacle / outside boundary
-    if k and float(gam.min()) < 1.0:
+    nearest = float(gam.min()) if k else math.inf
+    if nearest < 1.0:
         i = int(np.argmin(gam))
         direction = _escape(obs.escape_normal(i), x - obs.ref[i], f)
         weights = np.zeros(k)
@@ -848,118 +868,22 @@ def modulate(
         return result(params.max_speed_mps * direction, np.zeros(k), 0.0, -1, 1.0)
 
     # ------------------------------------------------ far from everything: identity
-    active = (gam < params.cutoff_gamma).nonzero()[0] if k else np.zeros(0, dtype=int)
+    cutoff = params.cutoff_gamma
     b_active = boundary is not None and b_gamma < boundary.cutoff_gamma
-    if active.size == 0 and not b_active:
+    if nearest >= cutoff and not b_active:
         return result(f, np.zeros(k), 1.0, -1)
 
-    n, r, r_is_n = obs.normals(active)
-    if dim == 3 and active.size + b_active <= _FEW_ROWS:
-        rows = [
-            (ni, ri, gi, vi, params.cutoff_gamma)
-            for ni, ri, gi, vi in zip(
-                n.tolist(), r.tolist(), gam[active].tolist(), obs.vel[active].tolist(), strict=True
-            )
-        ]
-        if b_active:
-            rb = boundary.center - x  # type: ignore[union-attr]
-            rb = rb / math.sqrt(float(rb @ rb))
-            cb = boundary.cutoff_gamma  # type: ignore[union-attr]
-            rows.append((b_normal.tolist(), rb.tolist(), b_gamma, [0.0] * dim, cb))
-        velocity, w_few, w0 = _modulate_few(f, rows, r_is_n and not b_active, params)
-        weights = np.zeros(k)
-        weights[active] = w_few[: active.size]
-        return result(velocity, weights, w0, -1, w_few[-1] if b_active else 0.0)
-    g = gam[active]
-    v_obs = obs.vel[active]
-    cut: np.ndarray | float = params.cutoff_gamma
-    if b_active:
-        # inverted obstacle: reference direction toward the centre, inward normal
-        # one more row each, filled in place (np.vstack / np.append cost ~3 us a call)
-        a = active.size
-        rb = boundary.center - x  # type: ignore[union-attr]
-        n_all = np.empty((a + 1, dim))
-        n_all[:a] = n
-        n_all[a] = b_normal
-        r_all = np.empty((a + 1, dim))
-        r_all[:a] = r
-        r_all[a] = rb / math.sqrt(float(rb @ rb))
-        n, r, r_is_n = n_all, r_all, False
-        g_all = np.empty(a + 1)
-        g_all[:a] = g
-        g_all[a] = b_gamma
-        g = g_all
-        v_all = np.zeros((a + 1, dim))
-        v_all[:a] = v_obs
-        v_obs = v_all
-        cut = np.full(a + 1, cut)
-        cut[a] = boundary.cutoff_gamma  # type: ignore[union-attr]
-
-    # eigenvalue offset h = Γ^{-1/ρ} (Huber 2019, Sec. III-B), C1-blended to 0 at Γ_c
-    h = 1.0 / g if params.reactivity == 1.0 else g ** (-1.0 / params.reactivity)
-    blend_start = cut - params.cutoff_blend * (cut - 1.0)
-    if (g > blend_start).any():
-        h = h * (1.0 - _smoothstep((g - blend_start) / (cut - blend_start)))
-
-    v_rel = f - v_obs
-    nv = (n * v_rel).sum(axis=1)
-    lam_r = 1.0 - h
-    h_e = h
-    if not params.tail_effect and nv.max() >= 0.0:
-        # Huber 2019, Sec. III-D: no radial contraction when moving away (n.v >= 0);
-        # the tangential stretch fades to 1 over tail_blend so that M stays continuous.
-        away = nv >= 0.0
-        speed_rel = np.sqrt((v_rel * v_rel).sum(axis=1))
-        cos_away = nv / np.maximum(speed_rel, _TINY_SPEED)
-        lam_r = np.where(away, 1.0, lam_r)
-        h_e = np.where(away, h * (1.0 - _smoothstep(cos_away / params.tail_blend)), h)
-    lam_e = 1.0 + h_e
-
-    # M v = λ_e v + (λ_r - λ_e) (n.v / n.r) r; n.r is kept >= _MIN_NORMAL_DOT_REFERENCE
-    # by tilting r toward n, which leaves n.(M v) = λ_r n.v unchanged.
-    coef = (lam_r - lam_e) * nv
-    if not r_is_n:
-        nr = (n * r).sum(axis=1)
-        if nr.min() < _MIN_NORMAL_DOT_REFERENCE:
-            r = r + np.maximum(_MIN_NORMAL_DOT_REFERENCE - nr, 0.0)[:, None] * n
-            nr = np.maximum(nr, _MIN_NORMAL_DOT_REFERENCE)
-        coef = coef / nr
-    u = lam_e[:, None] * v_rel + coef[:, None] * r
-
-    w = _raw_weights(g, cut, params.weight_power)
-    w0 = max(0.0, 1.0 - float(w.sum()))
-    weights = np.zeros(k)
-    weights[active] = w[: active.size]
-    wb = float(w[-1]) if b_active else 0.0
-
-    if params.combination == "matrix":
-        u_sum = w0 * f + w @ u
-        plain = w0 * f + w @ v_rel
-        target = min(float(np.sqrt(plain @ plain)), params.max_speed_mps)
-        u_sum = _rescale_keeping_inward(u_sum, target, n[int(np.argmax(w))])
-        return result(u_sum + w @ v_obs, weights, w0, -1, wb)
-
-    # directional (Huber 2019, Sec. IV)
-    u_speed = np.sqrt((u * u).sum(axis=1))
-    if u_speed.max() > params.max_speed_mps:
-        u = u * np.minimum(1.0, params.max_speed_mps / u_speed)[:, None]
-    xdot = u + v_obs
-    if w0 == 0.0 and w.max() == 1.0:
-        # one obstacle holds all the weight (e.g. on its boundary): exp(log(d)) = d
-        return result(xdot[int(np.argmax(w))], weights, w0, -1, wb)
-    mags = np.sqrt((xdot * xdot).sum(axis=1))
-    f_speed = float(np.sqrt(f @ f))
-    magnitude = w0 * f_speed + float(w @ mags)
-    if f_speed > _TINY_SPEED:
-        base = f / f_speed
+    obs.complete_normals(cutoff)
+    if boundary is None:
+        b_direction, b_normal, b_cutoff = f, f, 1.0  # read only when b_gamma < b_cutoff
     else:
-        mean = w @ xdot
-        mean_norm = float(np.sqrt(mean @ mean))
-        if mean_norm <= _TINY_SPEED:
-            return result(mean, weights, w0, -1, wb)
-        base = mean / mean_norm
-    dirs = xdot / np.maximum(mags, _TINY_SPEED)[:, None]
-    still = mags <= _TINY_SPEED
-    if still.any():
-        dirs[still] = base
-    return result(magnitude * _exp_map(base, _mean_log(base, dirs, w)), weights, w0, -1, wb)
+        b_direction, b_cutoff = boundary.center - x, boundary.cutoff_gamma
+    sets = (f, obs.rel, obs.normal, obs.own_normal, gam, obs.vel, cutoff)
+    sets += (b_direction, b_normal, b_gamma, b_cutoff)
+    if k + (boundary is not None) <= _FEW_ROWS:
+        velocity, weights, w0, wb, finite = modulate_sets(*sets, *_kernel_params(params))
+    else:
+        velocity, weights, w0, wb, finite = _modulate_sets_vectorised(*sets, params)
+    if not finite:
+        raise InvalidInputError("an obstacle returned a non-finite normal")
+    return result(velocity, weights, w0, -1, wb)

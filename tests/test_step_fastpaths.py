@@ -1,8 +1,9 @@
 """The control step's fast paths agree with the reference computations they replace.
 
-* :func:`swqp.modulation.modulate` on a few sets runs on Python floats
-  (``_modulate_few``); with the fast path switched off the array maths must give
-  the same command (to the last bits that BLAS may round differently).
+* :func:`swqp.modulation.modulate` runs on compiled kernels
+  (:mod:`swqp._modulation_kernels`); with them switched off (``_FEW_ROWS = 0``) the
+  numpy path must give the same command (to the last bits that BLAS may round
+  differently).
 * :meth:`Proxy.segment_distance` (the compiled kernel, and its numpy reference) must
   be the exact minimum over the segment of the piecewise-linear face envelope, found
   here by brute force over all face pairs.

@@ -41,6 +41,7 @@ import math
 import numpy as np
 
 from swqp._kernels import polytope_segment_distance
+from swqp._modulation_kernels import hull_gamma_normal
 from swqp.geometry.base import Obstacle, SegmentDistance
 from swqp.starworld.directions import DirectionSet
 
@@ -320,9 +321,24 @@ class Proxy:
         s_{ij} / a_{ij} u`, :math:`\Gamma = \|x - x_r\| / \rho`), sharing the ray cast
         and skipping the batch bookkeeping: the modulation asks both at one point.
         An exact proxy answers through its obstacle.
+
+        Computed face by face by the compiled :func:`swqp._modulation_kernels.hull_gamma_normal`
+        (~2 us instead of ~15 us of small numpy operations on a 3-piece hull);
+        :meth:`_gamma_normal_at_vectorised` is the same computation in numpy.
         """
         if self.obstacle is not None:
             return float(self.gamma(x[None, :])[0]), self.normal(x[None, :])[0]
+        assert self._A is not None and self._slack is not None
+        # x - x_r: a new contiguous float64 array, the signature compiled (and warmed up)
+        gamma, n, exits = hull_gamma_normal(
+            self._A, self._slack, x - self.reference_point, _NORMAL_SMOOTHING
+        )
+        if not exits:  # ray never exits (degenerate): general path
+            return float(self.gamma(x[None, :])[0]), self.normal(x[None, :])[0]
+        return gamma, n
+
+    def _gamma_normal_at_vectorised(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """:meth:`gamma_normal_at` of a hull proxy in numpy, the kernel's reference."""
         A = self._A
         slack = self._slack
         rel = x - self.reference_point

@@ -1,0 +1,491 @@
+"""Compiled inner loops of the modulation (numba): the velocity target at one point.
+
+:func:`swqp.modulation.modulate` runs once per control tick on a handful of sets, so
+its cost is the per-call overhead of many small numpy operations (a few microseconds
+each, on arrays of 3 to 40 numbers), not arithmetic. The kernels here compute the
+same quantities entry by entry; each has a numpy counterpart that states the
+algorithm and that the tests compare against:
+
+* :func:`hull_gamma_normal` -- :meth:`swqp.starworld.hull.Proxy.gamma_normal_at`
+  (reference :meth:`~swqp.starworld.hull.Proxy._gamma_normal_at_vectorised`);
+* :func:`modulate_sets` -- the combination at the end of
+  :func:`~swqp.modulation.modulate` (reference
+  :func:`swqp.modulation._modulate_sets_vectorised`).
+
+As in :mod:`swqp._kernels`, ``cache=True`` keeps the machine code next to this file
+(or in numba's user cache when that is not writable), and :func:`warm_up` loads or
+compiles every kernel with arguments of exactly the production types, so that no
+control tick waits for the compiler.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: the constants of :mod:`swqp.modulation`, repeated: numba freezes module globals
+#: at compile time, and importing them from there would be circular
+_MIN_NORMAL_DOT_REFERENCE = 0.05
+_CONTACT_EPS = 1e-12
+_TINY_SPEED = 1e-12
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _face_dot(A: np.ndarray, p: int, f: int, u: np.ndarray) -> float:
+    """a_pf . u; spelled out in 3-D, where the loop over 3 entries costs twice as much."""
+    if A.shape[2] == 3:
+        return A[p, f, 0] * u[0] + A[p, f, 1] * u[1] + A[p, f, 2] * u[2]
+    total = 0.0
+    for d in range(A.shape[2]):
+        total += A[p, f, d] * u[d]
+    return total
+
+
+@njit(cache=True, nogil=True)
+def hull_gamma_normal(
+    A: np.ndarray, slack: np.ndarray, rel: np.ndarray, smoothing: float
+) -> tuple[float, np.ndarray, bool]:
+    r"""Γ and the smoothed outward normal of a union of polytopes, seen from x_r.
+
+    The ray from the reference point along :math:`u = rel / \|rel\|` (:math:`e_0` at
+    the reference point) leaves piece i at :math:`\rho_i = \min_{j: a_{ij} u > 0}
+    s_{ij} / a_{ij} u` and the union at :math:`\rho = \max_i \rho_i`; the piece is
+    chosen on :math:`1/\rho_i = \max_j a_{ij} u / s_{ij}` (first on ties).
+    :math:`\Gamma = \|rel\| / \rho`. The normal averages the faces of that piece
+    whose exit distance t is within ``smoothing`` of :math:`\rho`, weighted
+    :math:`1 - (t - \rho) / (\text{smoothing}\,\rho)`.
+
+    Args:
+        A: (P, F, n) unit face normals; slack: (P, F) ``b - A x_r``, all > 0.
+        rel: (n,) x - x_r, m.
+        smoothing: relative width of the normal's smoothing.
+
+    Returns:
+        Γ, the (n,) unit normal, and whether the ray exits at all (when it does not,
+        Γ is NaN and the normal zero: the caller takes its general path).
+    """
+    n_p, n_f, dim = A.shape
+    norm2 = 0.0
+    for d in range(dim):
+        norm2 += rel[d] * rel[d]
+    norm = math.sqrt(norm2)
+    u = np.zeros(dim)
+    if norm > 0.0:
+        for d in range(dim):
+            u[d] = rel[d] / norm
+    else:
+        u[0] = 1.0
+    normal = np.zeros(dim)
+    # the piece with the smallest 1/rho_i = max_j a_ij.u / s_ij (first on ties); a scan
+    # stops once it exceeds the best so far, and faces with a.u <= 0 (never exited) are
+    # skipped: when a piece has none other, 1/rho_i = 0 and the ray does not exit
+    piece = 0
+    inv_rho = np.inf
+    for p in range(n_p):
+        top = 0.0
+        for f in range(n_f):
+            au = _face_dot(A, p, f, u)
+            if au > top * slack[p, f]:
+                top = au / slack[p, f]
+                if top >= inv_rho:
+                    break
+        if top < inv_rho:
+            inv_rho = top
+            piece = p
+    if not inv_rho > 1e-12:
+        return np.nan, normal, False
+    # faces exited within `smoothing` of the first exit, t < (1 + smoothing) rho, where
+    # t = s / a.u; their weights fall linearly from 1 at the first exit to 0 there
+    near = np.empty(n_f, dtype=np.int64)
+    t = np.empty(n_f)
+    count = 0
+    rho = np.inf
+    for f in range(n_f):
+        au = _face_dot(A, piece, f, u)
+        if au > 0.0 and au * (1.0 + smoothing) > inv_rho * slack[piece, f]:
+            near[count] = f
+            t[count] = slack[piece, f] / au
+            rho = min(rho, t[count])
+            count += 1
+    for j in range(count):
+        weight = 1.0 - (t[j] - rho) / (smoothing * rho)
+        for d in range(dim):
+            normal[d] += weight * A[piece, near[j], d]
+    length2 = 0.0
+    for d in range(dim):
+        length2 += normal[d] * normal[d]
+    length = math.sqrt(length2)
+    for d in range(dim):
+        normal[d] /= length
+    return (norm / rho if norm > 0.0 else 0.0), normal, True
+
+
+@njit(cache=True, nogil=True)
+def set_gammas(
+    x: np.ndarray,
+    reference: np.ndarray,
+    velocity: np.ndarray,
+    radius: np.ndarray,
+    given: np.ndarray,
+    gamma: np.ndarray,
+) -> tuple[np.ndarray, bool]:
+    r"""x minus every reference point, and Γ of the spheres, in place.
+
+    Rows where ``given`` is False are spheres: :math:`\Gamma = \|x - c\| / r`. The
+    other rows keep the Γ they hold (from their own set), which, with their
+    velocity, must be finite.
+
+    Args:
+        x: (n,) m; reference, velocity: (k, n) m and m/s; radius: (k,) m;
+        given: (k,) bool; gamma: (k,) written where not ``given``.
+
+    Returns:
+        (k, n) x - x_r, and False when a given Γ or its set's velocity is not finite.
+    """
+    k, dim = reference.shape
+    rel = np.empty((k, dim))
+    finite = True
+    for i in range(k):
+        dist2 = 0.0
+        for d in range(dim):
+            rel[i, d] = x[d] - reference[i, d]
+            dist2 += rel[i, d] * rel[i, d]
+        if given[i]:
+            finite = finite and math.isfinite(gamma[i])
+            for d in range(dim):
+                finite = finite and math.isfinite(velocity[i, d])
+        else:
+            gamma[i] = math.sqrt(dist2) / radius[i]
+    return rel, finite
+
+
+@njit(cache=True, nogil=True)
+def _smoothstep(t: float) -> float:
+    """C1 step 3t^2 - 2t^3 of t clipped to [0, 1]."""
+    t = min(max(t, 0.0), 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+@njit(cache=True, nogil=True)
+def _norm(v: np.ndarray) -> float:
+    total = 0.0
+    for d in range(v.shape[0]):
+        total += v[d] * v[d]
+    return math.sqrt(total)
+
+
+@njit(cache=True, nogil=True)
+def _rescale_keeping_inward(u: np.ndarray, target: float, normal: np.ndarray) -> np.ndarray:
+    """:func:`swqp.modulation._rescale_keeping_inward`, in place on ``u``."""
+    dim = u.shape[0]
+    speed = _norm(u)
+    if speed <= _TINY_SPEED:
+        return u
+    if speed >= target:
+        scale = target / speed
+        for d in range(dim):
+            u[d] *= scale
+        return u
+    nu = 0.0
+    for d in range(dim):
+        nu += normal[d] * u[d]
+    inward = np.empty(dim)
+    rest = np.empty(dim)
+    for d in range(dim):
+        inward[d] = min(nu, 0.0) * normal[d]
+        rest[d] = u[d] - inward[d]
+    rest_speed = _norm(rest)
+    if rest_speed <= _TINY_SPEED:
+        return u
+    in2 = 0.0
+    for d in range(dim):
+        in2 += inward[d] * inward[d]
+    scale = math.sqrt(max(target * target - in2, 0.0)) / rest_speed
+    for d in range(dim):
+        u[d] = inward[d] + rest[d] * scale
+    return u
+
+
+@njit(cache=True, nogil=True)
+def modulate_sets(
+    f: np.ndarray,
+    rel: np.ndarray,
+    normal: np.ndarray,
+    own_normal: np.ndarray,
+    gamma: np.ndarray,
+    velocity: np.ndarray,
+    cutoff: float,
+    b_direction: np.ndarray,
+    b_normal: np.ndarray,
+    b_gamma: float,
+    b_cutoff: float,
+    reactivity: float,
+    cutoff_blend: float,
+    tail_effect: bool,
+    tail_blend: float,
+    weight_power: float,
+    max_speed: float,
+    matrix: bool,
+) -> tuple[np.ndarray, np.ndarray, float, float, bool]:
+    r"""The modulated velocity at x from every set's Γ, reference point, velocity, normal.
+
+    The maths of :func:`swqp.modulation.modulate` once x is known to lie outside every
+    set and inside the boundary (Huber 2019, Sec. III-V): the rows are the sets with
+    :math:`\Gamma < \Gamma_c` in order, then the boundary when
+    ``b_gamma < b_cutoff``; per row :math:`u = M (f - v)` with
+    :math:`M v = \lambda_e v + (\lambda_r - \lambda_e) (n.v / n.r) r`, the weights of
+    :func:`~swqp.modulation._raw_weights`, and the directional (tangent-space mean)
+    or matrix combination.
+
+    Args:
+        f: (n,) the nominal velocity at x, m/s.
+        rel: (k, n) x minus the reference points, m; the reference direction is
+            :math:`(x - x_r)/\|x - x_r\|`.
+        normal: (k, n) outward unit normals, read only where ``own_normal``; the
+            other rows (spheres) take the reference direction.
+        own_normal: (k,) bool.
+        gamma: (k,) Γ, all >= 1.
+        velocity: (k, n) m/s.
+        cutoff: Γ_c of the sets.
+        b_direction, b_normal: (n,) the boundary's centre minus x, m, and its inward
+            normal at x.
+        b_gamma, b_cutoff: its Γ_b at x (inf without a boundary) and its Γ_c.
+        reactivity ... matrix: the fields of
+            :class:`~swqp.modulation.ModulationParams` (``matrix``: combination is
+            ``"matrix"``).
+
+    Returns:
+        (n,) velocity, (k,) weights of the sets (0 beyond the cut-off), the weight
+        left on f, the boundary's weight, and False when a normal the combination
+        reads is not finite (the result is then meaningless).
+    """
+    k, dim = rel.shape
+    b_active = b_gamma < b_cutoff
+    r_is_n = not b_active  # n.r = 1 need not be computed (spheres only)
+    rows = np.empty(k, dtype=np.int64)
+    a = 0
+    for i in range(k):
+        if own_normal[i]:
+            r_is_n = False
+        if gamma[i] < cutoff:
+            rows[a] = i
+            a += 1
+    m = a + 1 if b_active else a
+    weights = np.zeros(k)
+    if m == 0:
+        return f.copy(), weights, 1.0, 0.0, True
+    n = np.empty((m, dim))
+    r = np.empty((m, dim))
+    g = np.empty(m)
+    v = np.zeros((m, dim))
+    cut = np.full(m, cutoff)
+    finite = True
+    for j in range(a):
+        i = rows[j]
+        dist2 = 0.0
+        for d in range(dim):
+            r[j, d] = rel[i, d]
+            dist2 += r[j, d] * r[j, d]
+        dist = math.sqrt(dist2)
+        for d in range(dim):
+            r[j, d] /= dist
+            n[j, d] = normal[i, d] if own_normal[i] else r[j, d]
+            finite = finite and math.isfinite(n[j, d])
+            v[j, d] = velocity[i, d]
+        g[j] = gamma[i]
+    if b_active:
+        # inverted obstacle: reference direction toward the centre, inward normal
+        dist2 = 0.0
+        for d in range(dim):
+            r[a, d] = b_direction[d]
+            dist2 += r[a, d] * r[a, d]
+        dist = math.sqrt(dist2)
+        for d in range(dim):
+            r[a, d] /= dist
+            n[a, d] = b_normal[d]
+        g[a] = b_gamma
+        cut[a] = b_cutoff
+    if not finite:
+        return f.copy(), weights, 0.0, 0.0, False
+
+    u = np.empty((m, dim))
+    v_rel = np.empty((m, dim))
+    for j in range(m):
+        # eigenvalue offset h = Γ^{-1/ρ} (Huber 2019, Sec. III-B), C1-blended to 0 at Γ_c
+        h = 1.0 / g[j] if reactivity == 1.0 else g[j] ** (-1.0 / reactivity)
+        start = cut[j] - cutoff_blend * (cut[j] - 1.0)
+        if g[j] > start:
+            h = h * (1.0 - _smoothstep((g[j] - start) / (cut[j] - start)))
+        nv = 0.0
+        for d in range(dim):
+            v_rel[j, d] = f[d] - v[j, d]
+            nv += n[j, d] * v_rel[j, d]
+        lam_r = 1.0 - h
+        h_e = h
+        if not tail_effect and nv >= 0.0:
+            # Huber 2019, Sec. III-D: no radial contraction when moving away; the
+            # tangential stretch fades to 1 over tail_blend
+            lam_r = 1.0
+            cos_away = nv / max(_norm(v_rel[j]), _TINY_SPEED)
+            h_e = h * (1.0 - _smoothstep(cos_away / tail_blend))
+        lam_e = 1.0 + h_e
+        # n.r is kept >= _MIN_NORMAL_DOT_REFERENCE by tilting r toward n
+        coef = (lam_r - lam_e) * nv
+        if not r_is_n:
+            nr = 0.0
+            for d in range(dim):
+                nr += n[j, d] * r[j, d]
+            if nr < _MIN_NORMAL_DOT_REFERENCE:
+                tilt = _MIN_NORMAL_DOT_REFERENCE - nr
+                for d in range(dim):
+                    r[j, d] += tilt * n[j, d]
+                nr = _MIN_NORMAL_DOT_REFERENCE
+            coef = coef / nr
+        for d in range(dim):
+            u[j, d] = lam_e * v_rel[j, d] + coef * r[j, d]
+
+    # weights (Huber 2022, Sec. IV) with the per-row C1 cut-off: _raw_weights
+    w = np.empty(m)
+    closest = np.inf
+    for j in range(m):
+        closest = min(closest, g[j] - 1.0)
+    if closest <= _CONTACT_EPS:
+        contacts = 0
+        for j in range(m):
+            if g[j] - 1.0 <= _CONTACT_EPS:
+                contacts += 1
+        for j in range(m):
+            w[j] = (1.0 if g[j] - 1.0 <= _CONTACT_EPS else 0.0) / contacts
+    else:
+        total = 0.0
+        for j in range(m):
+            raw = max(1.0 / (g[j] - 1.0) - 1.0 / (cut[j] - 1.0), 0.0)
+            w[j] = raw * raw if weight_power == 2.0 else raw**weight_power
+            total += w[j]
+        if total > 1.0:
+            for j in range(m):
+                w[j] /= total
+    w_sum = 0.0
+    dominant = 0
+    for j in range(m):
+        w_sum += w[j]
+        if w[j] > w[dominant]:
+            dominant = j
+    w0 = max(0.0, 1.0 - w_sum)
+    for j in range(a):
+        weights[rows[j]] = w[j]
+    wb = w[a] if b_active else 0.0
+
+    out = np.empty(dim)
+    if matrix:
+        # seed paper: sum_i w_i M_i (f - v_i), rescaled to the unmodulated speed
+        plain = np.empty(dim)
+        for d in range(dim):
+            wu = 0.0
+            wv = 0.0
+            for j in range(m):
+                wu += w[j] * u[j, d]
+                wv += w[j] * v_rel[j, d]
+            out[d] = w0 * f[d] + wu
+            plain[d] = w0 * f[d] + wv
+        out = _rescale_keeping_inward(out, min(_norm(plain), max_speed), n[dominant])
+        for d in range(dim):
+            wv = 0.0
+            for j in range(m):
+                wv += w[j] * v[j, d]
+            out[d] += wv
+        return out, weights, w0, wb, True
+
+    # directional (Huber 2019, Sec. IV): u saturated, then xdot = u + v
+    xdot = np.empty((m, dim))
+    mags = np.empty(m)
+    for j in range(m):
+        speed = _norm(u[j])
+        scale = max_speed / speed if speed > max_speed else 1.0
+        for d in range(dim):
+            xdot[j, d] = u[j, d] * scale + v[j, d]
+        mags[j] = _norm(xdot[j])
+    if w0 == 0.0 and w[dominant] == 1.0:
+        # one set holds all the weight (e.g. on its boundary): exp(log(d)) = d
+        return xdot[dominant].copy(), weights, w0, wb, True
+    f_speed = _norm(f)
+    w_mags = 0.0
+    for j in range(m):
+        w_mags += w[j] * mags[j]
+    magnitude = w0 * f_speed + w_mags
+    base = np.empty(dim)
+    if f_speed > _TINY_SPEED:
+        for d in range(dim):
+            base[d] = f[d] / f_speed
+    else:
+        for d in range(dim):
+            out[d] = 0.0
+            for j in range(m):
+                out[d] += w[j] * xdot[j, d]
+        mean_norm = _norm(out)
+        if mean_norm <= _TINY_SPEED:
+            return out, weights, w0, wb, True
+        for d in range(dim):
+            base[d] = out[d] / mean_norm
+    # the weighted mean of the log maps at base of the directions (_mean_log)
+    kappa = np.zeros(dim)
+    direction = np.empty(dim)
+    perp = np.empty(dim)
+    for j in range(m):
+        for d in range(dim):
+            direction[d] = xdot[j, d] / mags[j] if mags[j] > _TINY_SPEED else base[d]
+        cos = 0.0
+        for d in range(dim):
+            cos += direction[d] * base[d]
+        for d in range(dim):
+            perp[d] = direction[d] - cos * base[d]
+        sin = _norm(perp)
+        coef = math.atan2(sin, cos) / max(sin, 1e-300)
+        if cos < -1.0 + 1e-12 and sin < 1e-9:  # antipodal: a fixed perpendicular
+            jj = 0
+            for d in range(1, dim):
+                if abs(base[d]) < abs(base[jj]):
+                    jj = d
+            for d in range(dim):
+                perp[d] = -base[jj] * base[d]
+            perp[jj] += 1.0
+            length = _norm(perp)
+            for d in range(dim):
+                perp[d] /= length
+            coef = math.pi
+        for d in range(dim):
+            kappa[d] += w[j] * coef * perp[d]
+    # the exponential map at base (_exp_map)
+    theta = _norm(kappa)
+    if theta < 1e-15:
+        for d in range(dim):
+            out[d] = magnitude * base[d]
+        return out, weights, w0, wb, True
+    c = math.cos(theta)
+    s = math.sin(theta) / theta
+    for d in range(dim):
+        out[d] = magnitude * (c * base[d] + s * kappa[d])
+    return out, weights, w0, wb, True
+
+
+def warm_up() -> None:
+    """Load (or compile, the first time on this machine) every kernel of this module."""
+    A = np.zeros((1, 2, 3))
+    A[0, 0, 0] = 1.0
+    A[0, 1, 0] = -1.0
+    slack = np.ones((1, 2))
+    x = np.array([0.5, 0.0, 0.0])
+    hull_gamma_normal(A, slack, x, 0.03)
+    set_gammas(x, A[0], A[0], slack[0], np.zeros(2, dtype=np.bool_), np.ones(2))
+    rel = x[None, :].copy()
+    normal = np.array([[1.0, 0.0, 0.0]])
+    own_normal = np.ones(1, dtype=np.bool_)
+    gamma = np.full(1, 2.0)
+    velocity = np.zeros((1, 3))
+    f = np.array([-0.1, 0.0, 0.0])
+    modulate_sets(
+        f, rel, normal, own_normal, gamma, velocity, 5.0,
+        -x, f, 1.2, 1.5, 1.0, 0.5, False, 0.2, 2.0, 0.25, False,
+    )  # fmt: skip
