@@ -346,6 +346,87 @@ def free_point_certificate(
     return True, margin
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def ellipsoid_closest(
+    z: np.ndarray, axes: np.ndarray, max_iter: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`swqp.Ellipsoid._closest` compiled: signed distance and outward normal of
+    body-frame points ``z`` (m, n) to the ellipsoid of semi-axes ``axes`` (see there for
+    the bracketed Newton iteration and the degenerate closed form). Each point stops
+    when its own step is below 1e-14 relative (the numpy version iterates all points
+    until the last has converged: the results agree to rounding).
+    """
+    m, dim = z.shape
+    a2 = axes * axes
+    a2min = a2.min()
+    delta = a2 - a2min
+    dmax = delta.max()
+    floor = 1e-100 * a2min
+    shortest = 0
+    while delta[shortest] != 0.0:
+        shortest += 1
+    sd = np.empty(m)
+    normal = np.empty((m, dim))
+    w = np.empty(dim)
+    y = np.empty(dim)
+    for i in range(m):
+        wsum = 0.0
+        level = 0.0
+        lo = -np.inf
+        for k in range(dim):
+            w[k] = (axes[k] * z[i, k]) ** 2
+            wsum += w[k]
+            level += z[i, k] * z[i, k] / a2[k]
+            lo = max(lo, np.sqrt(w[k]) - delta[k])
+        root_wsum = np.sqrt(wsum)
+        hi = a2min if level <= 1.0 else max(root_wsum, floor)
+        lo = min(max(max(lo, root_wsum - dmax), floor), hi)
+        u = hi
+        for _ in range(max_iter):
+            s = 0.0
+            t = 0.0
+            for k in range(dim):
+                den = u + delta[k]
+                r = w[k] / (den * den)
+                s += r
+                t += r / den
+            new = u + s * (np.sqrt(s) - 1.0) / t
+            if not new >= lo:  # also NaN (w = 0 at the centre), as np.fmax
+                new = lo
+            step = new - u
+            u = new
+            if abs(step) <= 1e-14 * u:
+                break
+        if u <= floor:  # no root in u > 0: the medial disc of the shortest axes
+            rest = 1.0
+            for k in range(dim):
+                if delta[k] != 0.0:
+                    y[k] = a2[k] * z[i, k] / delta[k]
+                    rest -= (y[k] / axes[k]) ** 2
+                else:
+                    y[k] = 0.0
+            y[shortest] = axes[shortest] * np.sqrt(max(rest, 0.0))
+            dist2 = 0.0
+            nrm2 = 0.0
+            for k in range(dim):
+                dist2 += (z[i, k] - y[k]) ** 2
+                nrm2 += (y[k] / a2[k]) ** 2
+            sd[i] = -np.sqrt(dist2)
+            nrm = np.sqrt(nrm2)
+            for k in range(dim):
+                normal[i, k] = y[k] / a2[k] / nrm if nrm > 1e-15 else (1.0 if k == 0 else 0.0)
+            continue
+        nrm2 = 0.0
+        for k in range(dim):
+            y[k] = z[i, k] / (u + delta[k])
+            nrm2 += y[k] * y[k]
+        nrm = np.sqrt(nrm2)
+        sd[i] = (u - a2min) * nrm
+        for k in range(dim):
+            normal[i, k] = y[k] / nrm
+    return sd, normal
+
+
 def warm_up() -> None:
     """Load (or compile, the first time on this machine) every kernel of this module."""
     A = np.zeros((1, 2, 3))
@@ -359,6 +440,7 @@ def warm_up() -> None:
     radii = np.ones(1)
     capsule_sphere_pairs(p0, seg, radii, p1, radii, 1.0)
     capsules_near_ball(p0, seg, radii, p1[0], 1.0, 1.0)
+    ellipsoid_closest(p0, np.ones(3), 60)
     free_point_certificate(p0, np.zeros(1, dtype=np.bool_), p1[0], 1.0, A, b, 1.0)
     eye = np.eye(2)
     polish_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swqp._kernels import warm_up as kernels_warm_up
+from swqp._modulation_kernels import warm_up as modulation_kernels_warm_up
 from swqp._validation import as_positive, as_vector
 from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError
@@ -184,9 +185,11 @@ class Controller:
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
 
             self._updater = StarWorldUpdater(margin=cfg.margin_m)
-            # the compiled proxy queries: loaded (or compiled, the first time on this
-            # machine) now, not in the first control tick
-            kernels_warm_up()
+        # the compiled kernels (QP polish, distances, modulation, proxy queries):
+        # loaded (or compiled, the first time on this machine) now, not in the
+        # first control tick
+        kernels_warm_up()
+        modulation_kernels_warm_up()
         self.reset()
 
     def reset(self) -> None:

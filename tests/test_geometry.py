@@ -633,6 +633,29 @@ def test_batched_segment_sphere_distances_match_single_queries():
         assert np.allclose(t[:, j], single.t, atol=1e-12)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_compiled_ellipsoid_closest_point_is_the_numpy_one(dim: int) -> None:
+    """The compiled closest-point solve against its numpy reference: random points,
+    the centre, points on the medial disc of the shortest axes (the degenerate closed
+    form), on the surface, and spheroids / circles (equal shortest axes)."""
+    rng = np.random.default_rng(13 + dim)
+    for trial in range(60):
+        axes = rng.uniform(0.02, 0.4, dim)
+        if trial % 4 == 0:
+            axes[1] = axes[0]  # two equal axes
+        e = Ellipsoid(np.zeros(dim), axes)
+        short = int(np.argmin(axes))
+        z = rng.normal(scale=0.4, size=(24, dim))
+        z[0] = 0.0
+        z[1] = 0.3 * rng.uniform(-1, 1, dim) * axes
+        z[1, short] = 0.0  # on the medial disc
+        z[2] = axes * np.eye(dim)[int(np.argmax(axes))]  # on the surface
+        sd, n = e._closest(z)
+        sd_ref, n_ref = e._closest_numpy(z)
+        np.testing.assert_allclose(sd, sd_ref, rtol=0.0, atol=1e-13)
+        np.testing.assert_allclose(n, n_ref, rtol=0.0, atol=1e-12)
+
+
 def test_pair_distances_keep_exactly_the_pairs_within_reach():
     """The compiled sphere pass and ball cull of pair_distances against each set's own
     segment_distance: same pairs, distances, witnesses and normals (degenerate cases

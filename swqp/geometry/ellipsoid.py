@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from swqp._kernels import ellipsoid_closest
 from swqp.geometry.base import (
     Obstacle,
     SdNormal,
@@ -250,7 +251,15 @@ class Ellipsoid(Obstacle):
         return (points - self.center) @ self.rotation
 
     def _closest(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Signed distance (m,) and outward normal (m, n), body frame, of local points z."""
+        """Signed distance (m,) and outward normal (m, n), body frame, of local points z.
+
+        Compiled (:func:`swqp._kernels.ellipsoid_closest`); :meth:`_closest_numpy`
+        is the same computation in numpy.
+        """
+        return ellipsoid_closest(np.ascontiguousarray(z, dtype=float), self.axes, _MAX_ITER)
+
+    def _closest_numpy(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_closest` with numpy, all points at once."""
         a = self.axes
         a2 = a * a
         a2min = float(a2.min())
