@@ -15,15 +15,17 @@ primal feasible and its multipliers have the right signs -- then it is the
 exact optimum of the convex QP. Otherwise OSQP's own iterate stands. Every
 solution is checked against the constraints by the caller as well.
 
-OSQP runs in chunks of ``_CHUNK`` iterations and the iterate is polished
-after each: the first certified polish ends the solve. Most ticks need one
-chunk; a tick whose rows are nearly in conflict no longer waits for OSQP's
-residuals (and its infeasibility detection, often 1000-2000 iterations) once
-the active set is right.
+OSQP runs a probe of ``_PROBE`` iterations, then chunks of ``_CHUNK``, and the
+iterate is polished after each: the first certified polish ends the solve
+(the polish is compiled, :func:`swqp._kernels.polish_active_set`, ~10 us, so
+polishing early is cheap). Most ticks end after the probe; a tick whose rows
+are nearly in conflict no longer waits for OSQP's residuals (and its
+infeasibility detection, often 1000-2000 iterations) once the active set is
+right.
 
 The slack is first fixed at zero (which keeps the problem well conditioned:
-~50 ADMM iterations instead of ~300). If that problem is not solved in the
-first chunk (OSQP finds it infeasible, or has not converged), it is solved
+~50 ADMM iterations instead of ~300). If that problem is not solved by the
+probe and one chunk (OSQP finds it infeasible, or has not converged), it is solved
 again with the slack free. The relaxed optimum is the hard one if it does not
 use the slack; if it does, it is returned when OSQP found the hard problem
 infeasible or the relaxed multipliers prove it infeasible (a Farkas
