@@ -497,6 +497,23 @@ def _free_points(points: np.ndarray, obstacles: list) -> np.ndarray:
     return points[free]
 
 
+def _reused_equals_built(
+    reusing: StarWorldUpdater,
+    building: StarWorldUpdater,
+    obstacles: list,
+    points: np.ndarray,
+    goal: np.ndarray,
+) -> StarWorld:
+    """One tick for both updaters: ``reusing`` gets the very obstacle objects, ``building``
+    equal copies (so it builds in full); their worlds must be the same."""
+    a = reusing.update(obstacles, robot=points, goal=goal)
+    copies = [o.translated(np.zeros(o.dim)) for o in obstacles]
+    b = building.update(copies, robot=points, goal=goal)
+    assert same_world(a, b)
+    np.testing.assert_array_equal(a.excluded, b.excluded)
+    return a
+
+
 @pytest.mark.parametrize(("dim", "seed"), [(2, 51), (2, 55), (3, 50), (3, 51)])
 def test_world_reuse_gives_the_world_a_full_build_makes(dim: int, seed: int) -> None:
     """Same obstacle objects every tick: the re-certified previous world is the built one.
@@ -510,12 +527,7 @@ def test_world_reuse_gives_the_world_a_full_build_makes(dim: int, seed: int) -> 
     reusing, building = StarWorldUpdater(margin=M), StarWorldUpdater(margin=M)
     for t in np.linspace(0.0, 1.0, 20):
         points = _free_points(robot + t * (gap[0] - robot[0]), obstacles)
-        a = reusing.update(obstacles, robot=points, goal=goal)
-        b = building.update(
-            [o.translated(np.zeros(dim)) for o in obstacles], robot=points, goal=goal
-        )
-        assert same_world(a, b), t
-        np.testing.assert_array_equal(a.excluded, b.excluded)
+        a = _reused_equals_built(reusing, building, obstacles, points, goal)
         check_invariants(a, obstacles, points, goal)
     assert building.world_reuses == 0
     assert 0 < reusing.world_reuses < 19
@@ -532,12 +544,7 @@ def test_certificate_skips_give_the_world_a_full_build_makes(dim: int, seed: int
     # there and back: the certificate fails on the way in, holds again on the way out
     for t in np.r_[np.linspace(0.0, 1.0, 120), np.linspace(1.0, 0.0, 120)]:
         points = _free_points(robot + t * (gap[0] - robot[0]), obstacles)
-        a = reusing.update(obstacles, robot=points, goal=goal)
-        b = building.update(
-            [o.translated(np.zeros(dim)) for o in obstacles], robot=points, goal=goal
-        )
-        assert same_world(a, b), t
-        np.testing.assert_array_equal(a.excluded, b.excluded)
+        _reused_equals_built(reusing, building, obstacles, points, goal)
         ticks += 1
     assert reusing.certificate_skips > ticks // 4, reusing.certificate_skips
     assert reusing.world_reuses < ticks - 1  # rebuilt on the way
