@@ -440,7 +440,12 @@ def warm_up() -> None:
     radii = np.ones(1)
     capsule_sphere_pairs(p0, seg, radii, p1, radii, 1.0)
     capsules_near_ball(p0, seg, radii, p1[0], 1.0, 1.0)
-    ellipsoid_closest(p0, np.ones(3), 60)
+    frozen = p1[0].copy()
+    frozen.setflags(write=False)  # an obstacle's centre (a proxy's is writable)
+    capsules_near_ball(p0, seg, radii, frozen, 1.0, 1.0)
+    axes = np.ones(3)
+    axes.setflags(write=False)  # as an Ellipsoid's
+    ellipsoid_closest(p0, axes, 60)
     free_point_certificate(p0, np.zeros(1, dtype=np.bool_), p1[0], 1.0, A, b, 1.0)
     eye = np.eye(2)
     polish_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)

@@ -183,8 +183,12 @@ class Controller:
         self._points = np.empty((1 + 3 * self._movable.size, 3))  # _excluded_points
         if mode == "starworld":
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
+            from swqp.starworld.directions import direction_set  # noqa: PLC0415
 
             self._updater = StarWorldUpdater(margin=cfg.margin_m)
+            # the direction set of 3-D hulls (made once per process, ~50 ms): now, not
+            # in the first control tick
+            direction_set(3, self._updater.params.direction_count)
         # the compiled kernels (QP polish, distances, modulation, proxy queries):
         # loaded (or compiled, the first time on this machine) now, not in the
         # first control tick

@@ -282,14 +282,28 @@ def test_a_non_finite_normal_beyond_the_cut_off_is_never_read() -> None:
 
 # ------------------------------------------------------------------ warm-up
 def test_warm_up_compiles_every_signature_production_uses() -> None:
+    """After a Controller is made, its ticks compile nothing (both kernel modules, a
+    scene of every shape: spheres in a hull proxy, a box, an ellipsoid, a cylinder)."""
+    import swqp._kernels as step_kernels
+
     kernels.warm_up()
-    compiled = [kernels.hull_gamma_normal, kernels.set_gammas, kernels.modulate_sets]
+    step_kernels.warm_up()
+    compiled = [
+        k
+        for module in (kernels, step_kernels)
+        for k in vars(module).values()
+        if hasattr(k, "signatures")
+    ]
+    assert len(compiled) >= 9
     before = [set(k.signatures) for k in compiled]
     robot = swqp.Panda()
     obstacles = [
         Sphere([0.45, 0.0, 0.45], 0.08),
         Sphere([0.45, 0.12, 0.45], 0.08),  # overlaps the first: a hull proxy
         Sphere([0.3, -0.3, 0.6], 0.05),
+        swqp.Box([0.3, 0.3, 0.3], [0.05, 0.05, 0.05]),
+        swqp.Ellipsoid([0.3, -0.3, 0.4], [0.05, 0.08, 0.1]),
+        swqp.Cylinder([0.2, -0.4, 0.3], 0.05, 0.1),
     ]
     for mode in ("starworld", "raw"):
         ctrl = swqp.Controller(robot, mode=mode)
