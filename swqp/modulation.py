@@ -73,12 +73,11 @@ _MIN_NORMAL_DOT_REFERENCE = 0.05
 _CONTACT_EPS = 1e-12
 #: Speeds below this, m/s, are treated as zero (direction undefined).
 _TINY_SPEED = 1e-12
-#: Up to this many sets (the boundary included), :func:`modulate` combines them in the
-#: compiled :func:`swqp._modulation_kernels.modulate_sets`, beyond in numpy arrays
-#: (:func:`_modulate_sets_vectorised`, its reference). On arrays this small each numpy call
-#: costs more than its arithmetic, so the kernel is the faster at every size: no bound,
-#: but lowering it selects the reference (the tests do).
-_FEW_ROWS: float = math.inf
+#: :func:`modulate` combines the sets in the compiled
+#: :func:`swqp._modulation_kernels.modulate_sets`; False selects its numpy reference,
+#: :func:`_modulate_sets_vectorised` (the tests compare the two). On arrays this small
+#: each numpy call costs more than its arithmetic, so the kernel is faster at every size.
+_COMPILED = True
 
 
 # ---------------------------------------------------------------------- parameters
@@ -880,7 +879,7 @@ def modulate(
         b_direction, b_cutoff = boundary.center - x, boundary.cutoff_gamma
     sets = (f, obs.rel, obs.normal, obs.own_normal, gam, obs.vel, cutoff)
     sets += (b_direction, b_normal, b_gamma, b_cutoff)
-    if k + (boundary is not None) <= _FEW_ROWS:
+    if _COMPILED:
         velocity, weights, w0, wb, finite = modulate_sets(*sets, *_kernel_params(params))
     else:
         velocity, weights, w0, wb, finite = _modulate_sets_vectorised(*sets, params)

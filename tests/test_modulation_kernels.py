@@ -229,7 +229,7 @@ def test_star_world_modulation_matches_the_numpy_path(combination: str, seed: in
     for x in robot[0] + rng.normal(scale=0.3, size=(25, 3)):
         fast = modulate(x, goal, sets, params, boundary=boundary)
         with pytest.MonkeyPatch.context() as patch:
-            patch.setattr(modulation, "_FEW_ROWS", 0)  # the numpy path
+            patch.setattr(modulation, "_COMPILED", False)  # the numpy path
             patch.setattr(Proxy, "gamma_normal_at", Proxy._gamma_normal_at_vectorised)
             reference = modulate(x, goal, sets, params, boundary=boundary)
         np.testing.assert_allclose(fast.gammas, reference.gammas, rtol=1e-12)
@@ -269,7 +269,7 @@ def test_non_finite_answers_raise(gamma, normal, velocity, numpy_path: bool) -> 
     sets = [Sphere([-0.5, 0.0, 0.0], 0.1), _Broken(gamma, normal, velocity)]
     with pytest.MonkeyPatch.context() as patch:
         if numpy_path:
-            patch.setattr(modulation, "_FEW_ROWS", 0)
+            patch.setattr(modulation, "_COMPILED", False)
         with pytest.raises(InvalidInputError, match="non-finite"):
             modulate(np.zeros(3), np.array([0.0, 1.0, 0.0]), sets)
 

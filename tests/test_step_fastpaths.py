@@ -1,7 +1,7 @@
 """The control step's fast paths agree with the reference computations they replace.
 
 * :func:`swqp.modulation.modulate` runs on compiled kernels
-  (:mod:`swqp._modulation_kernels`); with them switched off (``_FEW_ROWS = 0``) the
+  (:mod:`swqp._modulation_kernels`); with them switched off (``_COMPILED = False``) the
   numpy path must give the same command (to the last bits that BLAS may round
   differently).
 * :meth:`Proxy.segment_distance` (the compiled kernel, and its numpy reference) must
@@ -87,7 +87,7 @@ def test_few_set_modulation_matches_the_array_maths(
     )
     fast = modulate(x, goal, obstacles, params, boundary=boundary)
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(modulation, "_FEW_ROWS", 0)  # every call takes the array path
+        patch.setattr(modulation, "_COMPILED", False)  # every call takes the array path
         reference = modulate(x, goal, obstacles, params, boundary=boundary)
     assert fast.is_modulated
     np.testing.assert_allclose(fast.velocity, reference.velocity, rtol=0.0, atol=1e-13)

@@ -135,7 +135,7 @@ class OsqpWorkspace:
             eps_rel=eps_rel,
             eps_prim_inf=1e-6,
             eps_dual_inf=1e-6,
-            max_iter=min(max_iter, _CHUNK),
+            max_iter=self._chunk,
             polishing=False,
             warm_starting=True,
             adaptive_rho=True,
@@ -186,7 +186,14 @@ class OsqpWorkspace:
         # OSQP_INFTY, which our +-1e30 bounds already are, derivative caches, and a
         # namespace rebuilt from the info struct), ~40 us a tick. Wrapper if absent.
         ext = getattr(self._solver, "_solver", None)
-        needed = ("update_data_vec", "update_data_mat", "solve", "info", "solution")
+        needed = (
+            "update_data_vec",
+            "update_data_mat",
+            "update_settings",
+            "solve",
+            "info",
+            "solution",
+        )
         self._ext = ext if all(hasattr(ext, name) for name in needed) else None
 
     def _update(self, **data: np.ndarray) -> None:
@@ -205,7 +212,7 @@ class OsqpWorkspace:
         if cap == self._cap:
             return
         self._cap = cap
-        if self._ext is None or not hasattr(self._ext, "update_settings"):
+        if self._ext is None:
             self._solver.update_settings(max_iter=cap)
             return
         settings = self._solver.settings

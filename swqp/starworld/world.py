@@ -1722,7 +1722,7 @@ def _certified(
     table: ObstacleTable, excluded: np.ndarray, members: np.ndarray, entry: CachedProxy
 ) -> bool:
     """:meth:`_Builder._still_certified` on a table bound to ``excluded`` (:func:`_certificate`)."""
-    return _certificate(table, excluded, members, entry)[0]
+    return _certificate(table, excluded, members, entry, with_margin=False)[0]
 
 
 #: safety subtracted from a reuse margin, m: covers the rounding of the bounds
@@ -1730,7 +1730,11 @@ _MARGIN_ROUNDING_M = 1e-9
 
 
 def _certificate(
-    table: ObstacleTable, excluded: np.ndarray, members: np.ndarray, entry: CachedProxy
+    table: ObstacleTable,
+    excluded: np.ndarray,
+    members: np.ndarray,
+    entry: CachedProxy,
+    with_margin: bool = True,
 ) -> tuple[bool, float]:
     """Whether a proxy stands for these excluded points, and how far they may move.
 
@@ -1748,7 +1752,8 @@ def _certificate(
     reduced inflation (``shrink``) may reach out of the proxy: then also the signed
     distance to each (1-Lipschitz; bounded below by the gap to the member's
     bounding ball, evaluated exactly only where that gap is not positive). Points
-    inside members give no margin.
+    inside members give no margin. Without ``with_margin`` the members' distances are
+    not evaluated (the margin returned is then only the proxy's).
     """
     proxy = entry.proxy
     assert proxy is not None
@@ -1770,7 +1775,7 @@ def _certificate(
             if float(sc.clearance.min()) < 2.0 * kernel.radius:
                 return False, 0.0
         return True, 0.0
-    if any(entry.shrink):
+    if with_margin and any(entry.shrink):
         gaps = table.ball_gap[members]
         low = gaps.min(axis=1)
         for row in (low <= 0.0).nonzero()[0]:
