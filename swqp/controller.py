@@ -48,6 +48,7 @@ from swqp.qp import (
     tracking_objective,
 )
 from swqp.robots.base import RobotModel
+from swqp.starworld._build_kernels import warm_up as build_kernels_warm_up
 
 MODES = ("raw", "starworld")
 #: execution layers: our whole-body QP, or the paper's IK + null-space APF
@@ -189,11 +190,12 @@ class Controller:
             # the direction set of 3-D hulls (made once per process, ~50 ms): now, not
             # in the first control tick
             direction_set(3, self._updater.params.direction_count)
-        # the compiled kernels (QP polish, distances, modulation, proxy queries):
-        # loaded (or compiled, the first time on this machine) now, not in the
-        # first control tick
+        # the compiled kernels (QP polish, distances, modulation, proxy queries, the
+        # star-world builds): loaded (or compiled, the first time on this machine)
+        # now, not in the first control tick
         kernels_warm_up()
         modulation_kernels_warm_up()
+        build_kernels_warm_up()
         self.reset()
 
     def reset(self) -> None:

@@ -50,6 +50,7 @@ from swqp._kernels import free_point_certificate
 from swqp._validation import as_points, as_vector
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
+from swqp.starworld import _build_kernels as _bk
 from swqp.starworld.cache import CachedProxy, ProxyCache
 from swqp.starworld.directions import DirectionSet, direction_set
 from swqp.starworld.hull import Proxy
@@ -1006,6 +1007,12 @@ class _Builder:
         the tip toward the kernel, one separating face per excluded point.
         """
         t = self.table
+        if _COMPILED_SEARCH:
+            A, b, nk = _bk.hull_faces(
+                self.dirs.directions, t.support, t.shrink, t.kind, t.centers, t.frame, t.size,
+                members, kernel.center, K, kernel.separators, kernel.valid, _K_PAD,
+            )  # fmt: skip
+            return self._hull_proxy(members, kernel, K, A, b, nk, t.shrink[members])
         base = self.dirs.directions
         N = base.shape[0]
         # rows of the body axes: the frames' columns
@@ -1089,6 +1096,9 @@ class _Builder:
         """
         t = self.table
         if self._without_balls(members):  # no masks: the polytope depth of all members
+            if _COMPILED_SEARCH:
+                a = self.dirs.directions
+                return _bk.polytope_depth(a, t.support, t.shrink, members, points)
             return (
                 _polytope_depth(points @ self.dirs.directions.T, t.support[members])
                 + t.shrink[members][:, None]
@@ -1418,25 +1428,60 @@ class _Builder:
                 return kernel
 
         radius_c = float((_row_norm(centers - centroid) + t.radii[members]).max())
-        lens = self._lens_points(members)
-        # deepest common point: averaged projections onto the members eroded by rho_t
-        y = np.add.reduce(lens, axis=0) / lens.shape[0] if lens.size else centroid.copy()
-        common = self._deepest_point(members, y, rho_t) if members.size > 1 else y
+        # clusters of support polytopes: the compiled steps (_build_kernels)
+        compiled = _COMPILED_SEARCH and self._without_balls(members)
+        depth_c: float | None = None
+        if compiled and self._convex_members(members):
+            common, lens, depth_c = _bk.common_point(
+                self.dirs.directions, t.support, t.shrink, t.kind, t.centers, t.frame, t.size,
+                members, centroid, rho_t,
+            )  # fmt: skip
+        else:
+            lens = self._lens_points(members)
+            # deepest common point: averaged projections onto the members eroded by rho_t
+            y = np.add.reduce(lens, axis=0) / lens.shape[0] if lens.size else centroid.copy()
+            common = self._deepest_point(members, y, rho_t) if members.size > 1 else y
 
         cands = [common[None, :], lens, centers]
+        side_dirs = _NO_ROWS[self.dim]
         if side is not None:
-            depth_c = float(self._member_depth(members, common[None, :]).max())
+            if depth_c is None:
+                depth_c = float(self._member_depth(members, common[None, :]).max())
             kernel = self._common_kernel(members, common, side, frame, radius_c, depth_c)  # type: ignore[arg-type]
             if kernel is not None:
                 kernel.side = side_vec
                 return kernel
             # pushes inside the common intersection, then outside it (hull growth)
-            dirs = np.concatenate([side[None, :], self._perpendiculars(frame[1])])  # type: ignore[index]
-            if depth_c < -p.min_kernel_radius_m:
-                reach = self._ray_depth_exit(members, common, dirs, rho_t)
-                cands.append(common + 0.85 * reach[:, None] * dirs)
-            cands.append(common + _PUSHES * radius_c * side)
-            cands.append(centers + 0.5 * t.radii[members][:, None] * side)
+            side_dirs = np.concatenate([side[None, :], self._perpendiculars(frame[1])])  # type: ignore[index]
+            if not compiled:
+                if depth_c < -p.min_kernel_radius_m:
+                    reach = self._ray_depth_exit(members, common, side_dirs, rho_t)
+                    cands.append(common + 0.85 * reach[:, None] * side_dirs)
+                cands.append(common + _PUSHES * radius_c * side)
+                cands.append(centers + 0.5 * t.radii[members][:, None] * side)
+        if compiled:
+            cand, depth = _bk.candidates(
+                self.dirs.directions, t.support, t.shrink, t.centers, t.radii, members, common,
+                lens, side_dirs, _PUSH_STEPS, radius_c, 0.0 if depth_c is None else depth_c,
+                rho_t, p.min_kernel_radius_m,
+            )  # fmt: skip
+            sc = None
+            if self.excluded.shape[0]:
+                sc = capped_clearance(t, members, cand, rho_t)
+                clearance = sc.clearance
+            else:
+                clearance = np.full(cand.shape[0], np.inf)
+            origin, axis = frame if frame is not None else (common, common)
+            w, rho = _bk.score(
+                cand, depth, clearance, common, origin, axis, side_vec, side is not None,
+                self._segment_length() if side is not None else 0.0, radius_c, rho_t,
+                p.min_kernel_radius_m, p.axis_clearance, p.axis_weight, p.side_weight,
+            )  # fmt: skip
+            if w < 0:
+                return None
+            kernel = self._kernel_at(members, cand, w, rho, sc)
+            kernel.side = side_vec
+            return kernel
         cand = np.concatenate(cands)
 
         # certification: clearance from every (member, excluded point) shadow
@@ -1660,6 +1705,14 @@ class _Builder:
         extent = np.maximum.reduce(h_side - shrink[:, None], axis=0) - perps @ foot
         return self._best_side(perps, extent)
 
+    def _convex_members(self, members: np.ndarray) -> bool:
+        """True if every member is a :class:`~swqp.Box` or an :class:`~swqp.Ellipsoid`."""
+        kind = self.table.uniform_kind
+        if kind != -1:
+            return kind in (BOX, ELLIPSOID)
+        kinds = self.table.kind[members]
+        return bool(np.logical_or(kinds == BOX, kinds == ELLIPSOID).all())
+
     def _without_balls(self, members: np.ndarray) -> bool:
         """True if no member is a :class:`~swqp.Sphere` (a one-kind table needs no array test)."""
         kind = self.table.uniform_kind
@@ -1694,6 +1747,11 @@ class _Builder:
         return out
 
 
+#: the compiled steps of the kernel search and the star hull (_build_kernels) for
+#: clusters without balls; False: their numpy reference, here
+_COMPILED_SEARCH = True
+#: no side directions (a search without a side), per dimension
+_NO_ROWS = {n: np.zeros((0, n)) for n in (2, 3)}
 #: margin of the tests of _Builder._common_kernel over the search's rounding, m
 _WIN_MARGIN = 1e-12
 #: outward padding of the kernel points' support values in the hull pieces, m
@@ -1710,6 +1768,7 @@ for _arrays in _EMPTY.values():
 _EYE = {n: np.eye(n) for n in (2, 3)}
 #: candidate kernels pushed from the common point toward the side, in cluster radii
 _PUSHES = np.array([0.25, 0.5, 0.75])[:, None]
+_PUSH_STEPS = np.ascontiguousarray(_PUSHES[:, 0])
 #: first basis vector (the normal used at a ball's centre)
 _E0 = np.array([1.0, 0.0, 0.0])
 _PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}

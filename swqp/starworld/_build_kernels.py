@@ -1,0 +1,466 @@
+"""Compiled steps of the kernel search and the star hull for clusters of boxes and ellipsoids.
+
+:meth:`StarWorld.build` spends most of its time in the per-call overhead of many small
+numpy operations (a 7-obstacle build makes about 1,300 of them). The steps here are
+those of :class:`swqp.starworld.world._Builder` for a cluster whose members are boxes
+and ellipsoids (no ball, no other shape), each one compiled call with the arithmetic
+of its numpy counterpart, which stays in ``world.py`` as the reference the tests
+compare against (switch: ``world._COMPILED_SEARCH``):
+
+- :func:`common_point`: the lens points between members and the deepest common point
+  (``_lens_points``, ``_polytope_deepest_point``) and the common point's member depth;
+- :func:`candidates`: the candidate kernel centres of the scored search and their
+  member depths (``_select_kernel``, ``_ray_depth_exit``, ``_member_depth``);
+- :func:`score`: the certified radii and the scores of the candidates, and the winner;
+- :func:`polytope_depth`: ``_member_depth`` of points;
+- :func:`hull_faces`: the faces and offsets of the star hull's pieces
+  (``_convex_star_hull``, ``_piece_faces``).
+
+Shape kinds are those of :mod:`swqp.starworld.scene` (``BOX = 1``, ``ELLIPSOID = 2``).
+Compilation is cached next to this file; :func:`warm_up` loads or compiles every
+signature that production code uses (called when a controller is made).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_BOX = 1
+
+
+@njit(cache=True, nogil=True)
+def _dot(u: np.ndarray, v: np.ndarray) -> float:
+    s = 0.0
+    for k in range(u.shape[0]):
+        s += u[k] * v[k]
+    return s
+
+
+@njit(cache=True, nogil=True)
+def _support(
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    frames: np.ndarray,
+    sizes: np.ndarray,
+    i: int,
+    d: np.ndarray,
+    sign: float,
+) -> float:
+    """Support value of box or ellipsoid ``i`` in direction ``sign * d``.
+
+    The arithmetic of ``ObstacleTable._support_kind``.
+    """
+    dim = d.shape[0]
+    lin = 0.0
+    for k in range(dim):
+        lin += sign * d[k] * centers[i, k]
+    acc = 0.0
+    for k in range(dim):
+        body = 0.0
+        for m in range(dim):
+            body += sign * d[m] * frames[i, m, k]
+        body *= sizes[i, k]
+        if kinds[i] == _BOX:
+            acc += abs(body)
+        else:
+            acc += body * body
+    if kinds[i] == _BOX:
+        return lin + acc
+    return lin + np.sqrt(acc)
+
+
+@njit(cache=True, nogil=True)
+def _excess_max(a: np.ndarray, support: np.ndarray, p: int, y: np.ndarray) -> tuple[float, int]:
+    """``max_j (a_j . y - support[p, j])`` and its first maximiser."""
+    best = -np.inf
+    face = 0
+    for j in range(a.shape[0]):
+        v = _dot(a[j], y) - support[p, j]
+        if v > best:
+            best = v
+            face = j
+    return best, face
+
+
+@njit(cache=True, nogil=True)
+def common_point(
+    a: np.ndarray,
+    support: np.ndarray,
+    shrink: np.ndarray,
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    frames: np.ndarray,
+    sizes: np.ndarray,
+    members: np.ndarray,
+    centroid: np.ndarray,
+    depth: float,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Lens points, deepest common point and its member depth of one cluster.
+
+    Args:
+        a: (D, n) shared directions; support (N, D) and shrink (N,) of the table.
+        kinds, centers, frames, sizes: the table's shape arrays (boxes, ellipsoids).
+        members: (P,) the cluster's obstacles.
+        centroid: (n,) mean of the members' centres (the start without lens points).
+        depth: erosion of the deepest point's search (the kernel radius cap), m.
+
+    Returns:
+        (k, n) lens points (``_Builder._lens_points``), (n,) the deepest common point
+        (``_polytope_deepest_point`` from their mean; the mean itself for one
+        member) and its member depth ``max_p (max_j (a_j.y - h_p(a_j)) + shrink_p)``.
+    """
+    P = members.shape[0]
+    dim = centroid.shape[0]
+    pairs = P * (P - 1) // 2
+    pts = np.empty((pairs, dim))
+    coincide = np.zeros(pairs, dtype=np.bool_)
+    keep = np.zeros(pairs, dtype=np.bool_)
+    e = np.empty(dim)
+    r = 0
+    for ia in range(P):
+        i = members[ia]
+        for ib in range(ia + 1, P):
+            j = members[ib]
+            nd2 = 0.0
+            for k in range(dim):
+                e[k] = centers[j, k] - centers[i, k]
+                nd2 += e[k] * e[k]
+            nd = np.sqrt(nd2)
+            scale = nd if nd > 1e-12 else 1.0
+            for k in range(dim):
+                e[k] = e[k] / scale
+            far_i = _support(kinds, centers, frames, sizes, i, e, 1.0) - shrink[i]
+            near_j = -_support(kinds, centers, frames, sizes, j, e, -1.0) + shrink[j]
+            keep[r] = near_j <= far_i and nd > 1e-12
+            coincide[r] = nd <= 1e-12
+            ec = _dot(e, centers[i])
+            mid = 0.5 * (far_i + near_j)
+            for k in range(dim):
+                pts[r, k] = (centers[i, k] - ec * e[k]) + mid * e[k]
+            r += 1
+    count = 0
+    for r in range(pairs):
+        count += keep[r] + coincide[r]
+    lens = np.empty((count, dim))
+    w = 0
+    for r in range(pairs):
+        if keep[r]:
+            lens[w] = pts[r]
+            w += 1
+    r = 0
+    for ia in range(P):
+        for _ib in range(ia + 1, P):
+            if coincide[r]:
+                lens[w] = centers[members[ia]]
+                w += 1
+            r += 1
+    y = np.empty(dim)
+    if count:
+        for k in range(dim):
+            y[k] = 0.0
+        for m in range(count):
+            for k in range(dim):
+                y[k] += lens[m, k]
+        for k in range(dim):
+            y[k] = y[k] / count
+    else:
+        y[:] = centroid
+    if P > 1:
+        reduced = np.empty((P, a.shape[0]))
+        for p in range(P):
+            for j in range(a.shape[0]):
+                reduced[p, j] = support[members[p], j] - shrink[members[p]]
+        step = np.empty(dim)
+        for _ in range(12):
+            viol = 0
+            for k in range(dim):
+                step[k] = 0.0
+            for p in range(P):
+                ex, face = _excess_max(a, reduced, p, y)
+                push = ex + depth
+                if push > 0.0:
+                    viol += 1
+                    for k in range(dim):
+                        step[k] += push * a[face, k]
+            if viol == 0:
+                break
+            for k in range(dim):
+                y[k] = y[k] - step[k] / viol
+    worst = -np.inf
+    for p in range(P):
+        ex, _ = _excess_max(a, support, members[p], y)
+        worst = max(worst, ex + shrink[members[p]])
+    return y, lens, worst
+
+
+@njit(cache=True, nogil=True)
+def polytope_depth(
+    a: np.ndarray, support: np.ndarray, shrink: np.ndarray, members: np.ndarray, points: np.ndarray
+) -> np.ndarray:
+    """(P, m) ``max_j (a_j.y - h_p(a_j)) + shrink_p`` (``_Builder._member_depth`` without balls)."""
+    P, m, D = members.shape[0], points.shape[0], a.shape[0]
+    heights = np.empty(D)
+    out = np.empty((P, m))
+    for c in range(m):
+        for j in range(D):
+            heights[j] = _dot(a[j], points[c])
+        for p in range(P):
+            best = -np.inf
+            for j in range(D):
+                best = max(best, heights[j] - support[members[p], j])
+            out[p, c] = best + shrink[members[p]]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def candidates(
+    a: np.ndarray,
+    support: np.ndarray,
+    shrink: np.ndarray,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    members: np.ndarray,
+    common: np.ndarray,
+    lens: np.ndarray,
+    side_dirs: np.ndarray,
+    pushes: np.ndarray,
+    radius_c: float,
+    depth_c: float,
+    rho_t: float,
+    min_radius: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate kernel centres of the scored search and their (P, c) member depths.
+
+    The rows of ``_Builder._select_kernel`` with a side: the common point, the lens
+    points, the members' centres, (when the common point is deeper than
+    ``min_radius``) 0.85 of the way to the exit of the common point's rays along
+    ``side_dirs`` (the side, then the perpendiculars) from the members' support
+    polytopes eroded by ``rho_t`` (``_ray_depth_exit``), the common point pushed
+    toward the side by ``pushes`` cluster radii, and the centres pushed by half their
+    bounding radii. ``side_dirs`` with no rows: no side (the first three groups).
+    """
+    P, dim, D = members.shape[0], common.shape[0], a.shape[0]
+    has_side = side_dirs.shape[0] > 0
+    ray = has_side and depth_c < -min_radius
+    count = 1 + lens.shape[0] + P
+    if has_side:
+        count += pushes.shape[0] + P
+        if ray:
+            count += side_dirs.shape[0]
+    cand = np.empty((count, dim))
+    cand[0] = common
+    w = 1
+    for m in range(lens.shape[0]):
+        cand[w] = lens[m]
+        w += 1
+    for p in range(P):
+        cand[w] = centers[members[p]]
+        w += 1
+    if has_side:
+        side = side_dirs[0]
+        if ray:
+            # the tightest member per face first (as _ray_depth_exit)
+            slack = np.empty(D)
+            for j in range(D):
+                low = np.inf
+                for p in range(P):
+                    low = min(low, support[members[p], j] - shrink[members[p]] - rho_t)
+                slack[j] = low - _dot(a[j], common)
+            for s in range(side_dirs.shape[0]):
+                reach = np.inf
+                for j in range(D):
+                    ae = _dot(side_dirs[s], a[j])
+                    if ae > 1e-12:
+                        reach = min(reach, slack[j] / ae)
+                reach = max(reach, 0.0)
+                for k in range(dim):
+                    cand[w, k] = common[k] + 0.85 * reach * side_dirs[s, k]
+                w += 1
+        for s in range(pushes.shape[0]):
+            for k in range(dim):
+                cand[w, k] = common[k] + pushes[s] * radius_c * side[k]
+            w += 1
+        for p in range(P):
+            for k in range(dim):
+                cand[w, k] = centers[members[p], k] + 0.5 * radii[members[p]] * side[k]
+            w += 1
+    return cand, polytope_depth(a, support, shrink, members, cand)
+
+
+@njit(cache=True, nogil=True)
+def score(
+    cand: np.ndarray,
+    depth: np.ndarray,
+    clearance: np.ndarray,
+    common: np.ndarray,
+    frame_origin: np.ndarray,
+    frame_axis: np.ndarray,
+    side: np.ndarray,
+    has_side: bool,
+    segment_length: float,
+    radius_c: float,
+    rho_t: float,
+    min_radius: float,
+    axis_clearance: float,
+    axis_weight: float,
+    side_weight: float,
+) -> tuple[int, np.ndarray]:
+    """Radii and scores of the candidates (``_Builder._kernel_radii``, ``_select_kernel``).
+
+    Radius ``min(rho_t, clearance / 2)``, limited by the depth where the candidate is
+    inside every member; score = hull growth + axis and side penalties (with a side)
+    + 1e-6 x the distance to the common point. Returns the first best candidate
+    among those with a radius >= ``min_radius`` (-1 if none) and the (c,) radii.
+    """
+    P, c = depth.shape
+    dim = cand.shape[1]
+    rho = np.empty(c)
+    best = np.inf
+    win = -1
+    off = max(axis_clearance * radius_c, 1e-9)
+    seg = segment_length
+    for w in range(c):
+        worst = -np.inf
+        for p in range(P):
+            worst = max(worst, depth[p, w])
+        r = min(rho_t, 0.5 * clearance[w])
+        if worst < 0.0:
+            r = min(r, max(-worst, 0.25 * rho_t))
+        rho[w] = r
+        if not r >= min_radius:
+            continue
+        cost = 0.0
+        for p in range(P):
+            cost += max(depth[p, w] + r, 0.0)
+        if has_side:
+            along_raw = 0.0
+            for k in range(dim):
+                along_raw += (cand[w, k] - frame_origin[k]) * frame_axis[k]
+            along = min(max(along_raw, 0.0), seg)
+            d2 = 0.0
+            lat = 0.0
+            for k in range(dim):
+                rel = cand[w, k] - frame_origin[k]
+                g = rel - along * frame_axis[k]
+                d2 += g * g
+                lat += (rel - along_raw * frame_axis[k]) * side[k]
+            cost += axis_weight * radius_c * max(0.0, 1.0 - np.sqrt(d2) / off)
+            cost += side_weight * max(0.0, -lat)
+        t2 = 0.0
+        for k in range(dim):
+            t = cand[w, k] - common[k]
+            t2 += t * t
+        cost += 1e-6 * np.sqrt(t2)
+        if cost < best:
+            best = cost
+            win = w
+    return win, rho
+
+
+@njit(cache=True, nogil=True)
+def hull_faces(
+    a: np.ndarray,
+    support: np.ndarray,
+    shrink: np.ndarray,
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    frames: np.ndarray,
+    sizes: np.ndarray,
+    members: np.ndarray,
+    kernel_center: np.ndarray,
+    K: np.ndarray,
+    separators: np.ndarray,
+    valid: np.ndarray,
+    pad: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Faces (P, F, n), offsets (P, F) and centre-to-kernel distances (P,) of the star hull.
+
+    Per piece CH(O_p ∪ K) of a box or ellipsoid (``_Builder._convex_star_hull``): the
+    shared directions ``a``, the body axes and their opposites, the tip toward the
+    kernel centre, one separating face per excluded point (the kernel certificates
+    ``separators``, where ``valid``; else ``a[0]``); offsets
+    ``max(h_p(a) - shrink_p, max_k a.K_k + pad)``.
+    """
+    P, dim, D = members.shape[0], kernel_center.shape[0], a.shape[0]
+    q = separators.shape[1]
+    F = D + 2 * dim + 1 + q
+    A = np.empty((P, F, dim))
+    b = np.empty((P, F))
+    nk = np.empty(P)
+    k_base = np.empty(D)
+    for j in range(D):
+        top = -np.inf
+        for m in range(K.shape[0]):
+            top = max(top, _dot(a[j], K[m]))
+        k_base[j] = top + pad
+    for p in range(P):
+        i = members[p]
+        for j in range(D):
+            A[p, j] = a[j]
+            b[p, j] = max(support[i, j] - shrink[i], k_base[j])
+        for k in range(dim):
+            for m in range(dim):
+                A[p, D + k, m] = frames[i, m, k]
+                A[p, D + dim + k, m] = -frames[i, m, k]
+        n2 = 0.0
+        for m in range(dim):
+            t = kernel_center[m] - centers[i, m]
+            n2 += t * t
+        nk[p] = np.sqrt(n2)
+        tip = D + 2 * dim
+        for m in range(dim):
+            if nk[p] > 1e-12:
+                A[p, tip, m] = (kernel_center[m] - centers[i, m]) / nk[p]
+            else:
+                A[p, tip, m] = a[0, m]
+        for s in range(q):
+            for m in range(dim):
+                A[p, tip + 1 + s, m] = separators[p, s, m] if valid[p, s] else a[0, m]
+        for f in range(D, F):
+            top = -np.inf
+            for m in range(K.shape[0]):
+                top = max(top, _dot(A[p, f], K[m]))
+            h = _support(kinds, centers, frames, sizes, i, A[p, f], 1.0)
+            b[p, f] = max(h - shrink[i], top + pad)
+    return A, b, nk
+
+
+def warm_up() -> None:
+    """Load (or compile, the first time on this machine) every kernel of this module."""
+    for dim in (2, 3):
+        rng = np.random.default_rng(0)
+        a = rng.normal(size=(8, dim))
+        a /= np.linalg.norm(a, axis=1)[:, None]
+        frozen = a.copy()
+        frozen.setflags(write=False)  # a direction set's rows are read-only
+        N = 3
+        support = rng.uniform(0.5, 1.0, (N, 8))
+        shrink = np.zeros(N)
+        kinds = np.array([1, 2, 1], dtype=np.int64)
+        centers = rng.normal(size=(N, dim)) * 0.1
+        frames = np.stack([np.eye(dim)] * N)
+        sizes = np.full((N, dim), 0.3)
+        members = np.arange(N, dtype=np.int64)
+        for dirs in (a, frozen):
+            y, lens, depth_c = common_point(
+                dirs, support, shrink, kinds, centers, frames, sizes, members, centers[0], 0.05
+            )
+            radii = np.ones(N)
+            pushes = np.array([0.25, 0.5])
+            for side_dirs in (dirs[:3].copy(), np.zeros((0, dim))):
+                cand, depth = candidates(
+                    dirs, support, shrink, centers, radii, members, y, lens, side_dirs,
+                    pushes, 1.0, depth_c, 0.05, 0.01,
+                )  # fmt: skip
+                score(
+                    cand, depth, np.ones(cand.shape[0]), y, centers[0], dirs[0], dirs[1], True,
+                    1.0, 1.0, 0.05, 0.01, 0.3, 2.0, 0.25,
+                )  # fmt: skip
+            polytope_depth(dirs, support, shrink, members, centers)
+            K = centers[: dim + 1].copy() if N > dim else np.zeros((dim + 1, dim))
+            seps = np.zeros((N, 2, dim))
+            hull_faces(
+                dirs, support, shrink, kinds, centers, frames, sizes, members, y, K, seps,
+                np.ones((N, 2), dtype=np.bool_), 1e-12,
+            )  # fmt: skip
