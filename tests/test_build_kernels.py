@@ -137,12 +137,34 @@ def test_hull_faces_are_the_numpy_ones() -> None:
         assert got.bounding_ball()[1] == pytest.approx(ref.bounding_ball()[1], abs=1e-13)
 
 
+def test_sphere_hull_faces_are_the_numpy_ones() -> None:
+    checked = 0
+    for dim in (2, 3):
+        for s in range(10):
+            obs, robot, goal = random_scene(70 + s, dim, 7, ["sphere"], robot_points=10)
+            b = _Builder(list(obs), robot, goal, StarWorldParams(margin=0.1), {}, None, None)
+            for proxy in b.run().proxies:
+                if proxy.is_exact:
+                    continue
+                members = np.array(proxy.members)
+                kernel = b._kernels[frozenset(proxy.members)]
+                K = world.kernel_points(kernel.center, kernel.radius)
+                got = b._sphere_star_hull(members, kernel, K)
+                with pytest.MonkeyPatch.context() as patch:
+                    patch.setattr(world, "_COMPILED_SEARCH", False)
+                    ref = b._sphere_star_hull(members, kernel, K)
+                for x, y in zip(got.pieces, ref.pieces, strict=True):
+                    np.testing.assert_allclose(x, y, rtol=0, atol=1e-13)
+                checked += 1
+    assert checked >= 10
+
+
 def test_compiled_worlds_keep_the_invariants() -> None:
     """Worlds built with the compiled steps are valid star worlds (the checks of the
     invariant tests) on the same scenes."""
     from test_starworld_scenes import check_invariants
 
-    for f, (dim, kinds) in enumerate(FAMILIES):
+    for f, (dim, kinds) in enumerate([*FAMILIES, (3, ["sphere"]), (3, ["sphere", "box"])]):
         for s in range(6):
             obs, robot, goal = random_scene(900 * f + s, dim, 7, kinds, robot_points=10)
             built = swqp.StarWorld.build(obs, robot=robot, goal=goal, margin=0.1)
@@ -154,6 +176,9 @@ def test_warm_up_covers_the_signatures_builds_use() -> None:
     compiled = [k for k in vars(bk).values() if hasattr(k, "signatures")]
     before = [set(k.signatures) for k in compiled]
     _clusters(numpy_path=False)
+    for dim in (2, 3):
+        obs, robot, goal = random_scene(71, dim, 7, ["sphere"], robot_points=10)
+        swqp.StarWorld.build(obs, robot=robot, goal=goal, margin=0.1)
     updater = swqp.StarWorldUpdater(margin=0.1)
     for s in range(3):
         obs, robot, goal = random_scene(50 + s, 3, 7, ["box", "ellipsoid"], robot_points=10)

@@ -359,6 +359,63 @@ def score(
 
 
 @njit(cache=True, nogil=True)
+def _piece_faces(
+    a: np.ndarray,
+    axes: np.ndarray,
+    axis_rows: np.ndarray,
+    centers: np.ndarray,
+    members: np.ndarray,
+    kernel_center: np.ndarray,
+    separators: np.ndarray,
+    valid: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Faces (P, F, n) of the hull pieces and centre-to-kernel distances (P,) (``_piece_faces``).
+
+    Per piece: the shared directions ``a``, the body axes (rows of ``axes[i]``, the
+    frame's columns) and their opposites, the tip toward the kernel centre, one
+    separating face per excluded point (the kernel certificates ``separators``
+    where ``valid``, else ``a[0]``).
+    """
+    P, dim, D = members.shape[0], kernel_center.shape[0], a.shape[0]
+    q = separators.shape[1]
+    F = D + 2 * dim + 1 + q
+    A = np.empty((P, F, dim))
+    nk = np.empty(P)
+    tip = D + 2 * dim
+    for p in range(P):
+        i, r = members[p], axis_rows[p]
+        for j in range(D):
+            A[p, j] = a[j]
+        for k in range(dim):
+            for m in range(dim):
+                A[p, D + k, m] = axes[r, m, k]
+                A[p, D + dim + k, m] = -axes[r, m, k]
+        n2 = 0.0
+        for m in range(dim):
+            t = kernel_center[m] - centers[i, m]
+            n2 += t * t
+        nk[p] = np.sqrt(n2)
+        for m in range(dim):
+            if nk[p] > 1e-12:
+                A[p, tip, m] = (kernel_center[m] - centers[i, m]) / nk[p]
+            else:
+                A[p, tip, m] = a[0, m]
+        for s in range(q):
+            for m in range(dim):
+                A[p, tip + 1 + s, m] = separators[p, s, m] if valid[p, s] else a[0, m]
+    return A, nk
+
+
+@njit(cache=True, nogil=True)
+def _kernel_top(row: np.ndarray, K: np.ndarray) -> float:
+    """``max_k row . K_k``: the support of the kernel points."""
+    top = -np.inf
+    for m in range(K.shape[0]):
+        top = max(top, _dot(row, K[m]))
+    return top
+
+
+@njit(cache=True, nogil=True)
 def hull_faces(
     a: np.ndarray,
     support: np.ndarray,
@@ -377,52 +434,65 @@ def hull_faces(
     """Faces (P, F, n), offsets (P, F) and centre-to-kernel distances (P,) of the star hull.
 
     Per piece CH(O_p ∪ K) of a box or ellipsoid (``_Builder._convex_star_hull``): the
-    shared directions ``a``, the body axes and their opposites, the tip toward the
-    kernel centre, one separating face per excluded point (the kernel certificates
-    ``separators``, where ``valid``; else ``a[0]``); offsets
+    faces of :func:`_piece_faces` (body axes: the frames' columns) and the offsets
     ``max(h_p(a) - shrink_p, max_k a.K_k + pad)``.
     """
-    P, dim, D = members.shape[0], kernel_center.shape[0], a.shape[0]
-    q = separators.shape[1]
-    F = D + 2 * dim + 1 + q
-    A = np.empty((P, F, dim))
+    A, nk = _piece_faces(a, frames, members, centers, members, kernel_center, separators, valid)
+    P, F, D = A.shape[0], A.shape[1], a.shape[0]
     b = np.empty((P, F))
-    nk = np.empty(P)
     k_base = np.empty(D)
     for j in range(D):
-        top = -np.inf
-        for m in range(K.shape[0]):
-            top = max(top, _dot(a[j], K[m]))
-        k_base[j] = top + pad
+        k_base[j] = _kernel_top(a[j], K) + pad
     for p in range(P):
         i = members[p]
         for j in range(D):
-            A[p, j] = a[j]
             b[p, j] = max(support[i, j] - shrink[i], k_base[j])
-        for k in range(dim):
-            for m in range(dim):
-                A[p, D + k, m] = frames[i, m, k]
-                A[p, D + dim + k, m] = -frames[i, m, k]
-        n2 = 0.0
-        for m in range(dim):
-            t = kernel_center[m] - centers[i, m]
-            n2 += t * t
-        nk[p] = np.sqrt(n2)
-        tip = D + 2 * dim
-        for m in range(dim):
-            if nk[p] > 1e-12:
-                A[p, tip, m] = (kernel_center[m] - centers[i, m]) / nk[p]
-            else:
-                A[p, tip, m] = a[0, m]
-        for s in range(q):
-            for m in range(dim):
-                A[p, tip + 1 + s, m] = separators[p, s, m] if valid[p, s] else a[0, m]
         for f in range(D, F):
-            top = -np.inf
-            for m in range(K.shape[0]):
-                top = max(top, _dot(A[p, f], K[m]))
             h = _support(kinds, centers, frames, sizes, i, A[p, f], 1.0)
-            b[p, f] = max(h - shrink[i], top + pad)
+            b[p, f] = max(h - shrink[i], _kernel_top(A[p, f], K) + pad)
+    return A, b, nk
+
+
+@njit(cache=True, nogil=True)
+def sphere_hull_faces(
+    a: np.ndarray,
+    support: np.ndarray,
+    shrink: np.ndarray,
+    sphere_radius: np.ndarray,
+    centers: np.ndarray,
+    eye: np.ndarray,
+    members: np.ndarray,
+    kernel_center: np.ndarray,
+    kernel_radius: float,
+    simplex_support: np.ndarray,
+    K: np.ndarray,
+    separators: np.ndarray,
+    valid: np.ndarray,
+    pad: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`hull_faces` for a cluster of spheres (``_Builder._sphere_star_hull``).
+
+    Body axes: the identity ``eye`` (1, n, n) (one frame for every piece); the kernel's
+    support on the shared directions is ``a.c + rho max_k a.s_k`` (``simplex_support``
+    (D,): the unit simplex's), that of a ball on a unit face ``e.c + r - shrink``.
+    """
+    rows = np.zeros(members.shape[0], dtype=np.int64)
+    A, nk = _piece_faces(a, eye, rows, centers, members, kernel_center, separators, valid)
+    P, F, D = A.shape[0], A.shape[1], a.shape[0]
+    dim = kernel_center.shape[0]
+    b = np.empty((P, F))
+    k_base = np.empty(D)
+    for j in range(D):
+        k_base[j] = (_dot(a[j], kernel_center) + kernel_radius * simplex_support[j]) + pad
+    for p in range(P):
+        i = members[p]
+        for j in range(D):
+            b[p, j] = max(support[i, j] - shrink[i], k_base[j])
+        for f in range(D, F):
+            lin = 0.0
+            for m in range(dim):
+                lin += A[p, f, m] * centers[i, m]
+            b[p, f] = max(lin + (sphere_radius[i] - shrink[i]), _kernel_top(A[p, f], K) + pad)
     return A, b, nk
 
 
@@ -432,8 +502,7 @@ def warm_up() -> None:
         rng = np.random.default_rng(0)
         a = rng.normal(size=(8, dim))
         a /= np.linalg.norm(a, axis=1)[:, None]
-        frozen = a.copy()
-        frozen.setflags(write=False)  # a direction set's rows are read-only
+        frozen = frozen_copy(a)  # a direction set's rows are read-only
         N = 3
         support = rng.uniform(0.5, 1.0, (N, 8))
         shrink = np.zeros(N)
@@ -460,7 +529,21 @@ def warm_up() -> None:
             polytope_depth(dirs, support, shrink, members, centers)
             K = centers[: dim + 1].copy() if N > dim else np.zeros((dim + 1, dim))
             seps = np.zeros((N, 2, dim))
+            valid = np.ones((N, 2), dtype=np.bool_)
             hull_faces(
                 dirs, support, shrink, kinds, centers, frames, sizes, members, y, K, seps,
-                np.ones((N, 2), dtype=np.bool_), 1e-12,
+                valid, 1e-12,
             )  # fmt: skip
+            simplex = np.ones(8)
+            for simplex_support in (simplex, frozen_copy(simplex)):
+                sphere_hull_faces(
+                    dirs, support, shrink, radii, centers, np.eye(dim)[None], members, y, 0.05,
+                    simplex_support, K, seps, valid, 1e-12,
+                )  # fmt: skip
+
+
+def frozen_copy(v: np.ndarray) -> np.ndarray:
+    """A read-only copy of ``v`` (a memoised array's signature)."""
+    out = v.copy()
+    out.setflags(write=False)
+    return out

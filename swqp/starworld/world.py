@@ -1037,6 +1037,13 @@ class _Builder:
         """
         t = self.table
         dim = self.dim
+        if _COMPILED_SEARCH:
+            A, b, nk = _bk.sphere_hull_faces(
+                self.dirs.directions, t.support, t.shrink, t.sphere_radius, t.centers,
+                _FRAME[dim], members, kernel.center, kernel.radius,
+                _simplex_support(self.dirs, dim), K, kernel.separators, kernel.valid, _K_PAD,
+            )  # fmt: skip
+            return self._hull_proxy(members, kernel, K, A, b, nk, t.shrink[members])
         base = self.dirs.directions
         N = base.shape[0]
         centers = t.centers[members]
@@ -1766,6 +1773,8 @@ for _arrays in _EMPTY.values():
         _arr.setflags(write=False)
 #: the body axes of a ball (the first extra faces of a piece, then their opposites)
 _EYE = {n: np.eye(n) for n in (2, 3)}
+#: the same as one (1, n, n) frame (_build_kernels.sphere_hull_faces)
+_FRAME = {n: np.eye(n)[None] for n in (2, 3)}
 #: candidate kernels pushed from the common point toward the side, in cluster radii
 _PUSHES = np.array([0.25, 0.5, 0.75])[:, None]
 _PUSH_STEPS = np.ascontiguousarray(_PUSHES[:, 0])
