@@ -137,6 +137,53 @@ def test_hull_faces_are_the_numpy_ones() -> None:
         assert got.bounding_ball()[1] == pytest.approx(ref.bounding_ball()[1], abs=1e-13)
 
 
+def test_cluster_side_is_the_numpy_one() -> None:
+    """Also with a preferred side and a tool (the terms of _best_side)."""
+    checked = 0
+    rng = np.random.default_rng(5)
+    for b, members in CLUSTERS:
+        frame = b._axis_frame()
+        assert frame is not None
+        centroid = b.table.centers[members].mean(axis=0)
+        for pref, tool in ((None, None), (rng.normal(size=b.dim), rng.normal(size=b.dim))):
+            b.params = StarWorldParams(
+                margin=0.1, preferred_side=None if pref is None else tuple(pref)
+            )
+            b.tool = tool
+            got = b._cluster_side(members, centroid, None, frame)
+            with pytest.MonkeyPatch.context() as patch:
+                patch.setattr(world, "_COMPILED_SEARCH", False)
+                ref = b._cluster_side(members, centroid, None, frame)
+            np.testing.assert_array_equal(got, ref)
+            checked += 1
+        b.params, b.tool = StarWorldParams(margin=0.1), None
+    assert checked >= 80
+
+
+def test_piece_and_point_separation_are_the_numpy_ones() -> None:
+    seen = {True: 0, False: 0}
+    for b, members in CLUSTERS:
+        kernel = b._select_kernel(members, frozenset(members.tolist()), False)
+        proxy = b._star_hull(members, kernel)
+        others = [p for c, p in b._cache.items() if p is not None and p is not proxy and not c[1]]
+        for other in others:
+            got = bk.pieces_separated(proxy.base_support, other.base_support, b.dirs.opposite)
+            np.testing.assert_array_equal(got, world._pieces_separated(proxy, other, b.dirs))
+        # a certificate dropped for some pairs: not separated by this cheap test
+        dropped = world._Kernel(
+            kernel.center, kernel.radius, kernel.separators, kernel.valid.copy(), kernel.side
+        )
+        dropped.valid[0, :3] = False
+        for free in (np.ones(b.excluded.shape[0], dtype=bool), b.excluded[:, 0] > 0):
+            for k in (kernel, dropped):
+                got = b._separated(proxy, k, free)
+                with pytest.MonkeyPatch.context() as patch:
+                    patch.setattr(world, "_COMPILED_SEARCH", False)
+                    assert got == b._separated(proxy, k, free)
+                seen[got] += 1
+    assert min(seen.values()) >= 5
+
+
 def test_sphere_hull_faces_are_the_numpy_ones() -> None:
     checked = 0
     for dim in (2, 3):

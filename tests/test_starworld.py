@@ -357,9 +357,10 @@ def test_pair_test_shortcuts_agree_with_the_lp(dim: int, seed: int) -> None:
 def test_sphere_path_gives_the_generic_result(dim: int, seed: int, count: int) -> None:
     """All-sphere clusters: the closed-form path picks the same kernels and faces.
 
-    Same partition, status and kernel points bit for bit, the same face normals, and
-    offsets equal up to rounding (the kernel's support values are computed
-    differently, within the 1e-12 m padding); the invariants hold.
+    Same partition, status and kernel points bit for bit, and face normals and offsets
+    equal up to rounding (the compiled faces sum in another order; the kernel's
+    support values are computed differently, within the 1e-12 m padding); the
+    invariants hold.
     """
     obstacles, robot, goal = random_scene(seed, dim, count, ["sphere"], robot_points=6)
     fast = StarWorld.build(obstacles, robot=robot, goal=goal, margin=M)
@@ -373,7 +374,7 @@ def test_sphere_path_gives_the_generic_result(dim: int, seed: int, count: int) -
             assert pg.pieces is None
             continue
         assert pg.pieces is not None
-        assert np.array_equal(pf.pieces[0], pg.pieces[0])
+        np.testing.assert_allclose(pf.pieces[0], pg.pieces[0], rtol=0.0, atol=1e-14)
         np.testing.assert_allclose(pf.pieces[1], pg.pieces[1], rtol=0.0, atol=1e-12)
     check_invariants(fast, obstacles, robot, goal, seed)
 

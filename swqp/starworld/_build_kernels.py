@@ -496,6 +496,95 @@ def sphere_hull_faces(
     return A, b, nk
 
 
+@njit(cache=True, nogil=True)
+def cluster_side(
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    frames: np.ndarray,
+    sizes: np.ndarray,
+    shrink: np.ndarray,
+    members: np.ndarray,
+    perps: np.ndarray,
+    origin: np.ndarray,
+    axis: np.ndarray,
+    centroid: np.ndarray,
+    preference: np.ndarray,
+    tool: np.ndarray,
+) -> int:
+    """Index of the side in ``perps`` (s, n) the kernel goes to (``_cluster_side``, ``_best_side``).
+
+    The far side of the cluster from the robot-goal axis (``origin``, unit ``axis``):
+    reach ``max_p (h_p(s) - shrink_p) - s . foot`` (foot: the centroid's projection
+    on the axis), plus ``preference[s]`` (the preferred-side tie-break), minus
+    ``tool[s]`` (s . tool), then the first of equal scores after ``- 1e-9 s``.
+    """
+    dim = origin.shape[0]
+    along = 0.0
+    for k in range(dim):
+        along += (centroid[k] - origin[k]) * axis[k]
+    foot = np.empty(dim)
+    for k in range(dim):
+        foot[k] = origin[k] + axis[k] * along
+    best = -np.inf
+    win = 0
+    for s in range(perps.shape[0]):
+        reach = -np.inf
+        for p in range(members.shape[0]):
+            i = members[p]
+            h = _support(kinds, centers, frames, sizes, i, perps[s], 1.0)
+            reach = max(reach, h - shrink[i])
+        score = (((reach - _dot(perps[s], foot)) + preference[s]) - tool[s]) - 1e-9 * s
+        if score > best:
+            best = score
+            win = s
+    return win
+
+
+@njit(cache=True, nogil=True)
+def pieces_separated(base_a: np.ndarray, base_b: np.ndarray, opposite: np.ndarray) -> np.ndarray:
+    """(Pa, Pb) True for the piece pairs a shared direction separates (``_pieces_separated``).
+
+    Pieces ``{y : a_j.y <= base[j]}``; separated when ``min_j base_a[j] + base_b[opp(j)]``
+    is below -1e-9 m.
+    """
+    Pa, Pb, D = base_a.shape[0], base_b.shape[0], base_a.shape[1]
+    out = np.empty((Pa, Pb), dtype=np.bool_)
+    for i in range(Pa):
+        for k in range(Pb):
+            apart = False
+            for j in range(D):
+                if base_a[i, j] + base_b[k, opposite[j]] < -1e-9:
+                    apart = True
+                    break
+            out[i, k] = apart
+    return out
+
+
+@njit(cache=True, nogil=True)
+def points_separated(
+    A: np.ndarray, b: np.ndarray, points: np.ndarray, free: np.ndarray, valid: np.ndarray
+) -> bool:
+    """True if every piece's own separating face puts each free point strictly outside.
+
+    ``_Builder._separated``: the last q faces of each piece (P, F, n), offsets (P, F),
+    are the separating faces of the q excluded points (q, n); for every free point
+    and piece where the certificate is ``valid``, ``a.x - b > 1e-12``.
+    """
+    P, F, dim = A.shape
+    q = points.shape[0]
+    for p in range(P):
+        for s in range(q):
+            if not free[s]:
+                continue
+            f = F - q + s
+            excess = 0.0
+            for m in range(dim):
+                excess += A[p, f, m] * points[s, m]
+            if not (excess - b[p, f] > 1e-12 and valid[p, s]):
+                return False
+    return True
+
+
 def warm_up() -> None:
     """Load (or compile, the first time on this machine) every kernel of this module."""
     for dim in (2, 3):
@@ -534,6 +623,15 @@ def warm_up() -> None:
                 dirs, support, shrink, kinds, centers, frames, sizes, members, y, K, seps,
                 valid, 1e-12,
             )  # fmt: skip
+            for perps in (dirs[:4].copy(), frozen_copy(dirs[:4])):
+                zero = np.zeros(4)
+                cluster_side(
+                    kinds, centers, frames, sizes, shrink, members, perps, y, dirs[0], y, zero,
+                    zero,
+                )  # fmt: skip
+            opposite = np.arange(8)[::-1].copy()
+            pieces_separated(support, support, opposite)
+            pieces_separated(support, support, frozen_copy(opposite))
             simplex = np.ones(8)
             for simplex_support in (simplex, frozen_copy(simplex)):
                 sphere_hull_faces(

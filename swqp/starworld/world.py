@@ -809,7 +809,12 @@ class _Builder:
         if self.reuse is not None:
             hit = self.reuse.pair(pa, pb)
         if hit is None:
-            separated = _pieces_separated(pa, pb, self.dirs)
+            if _COMPILED_SEARCH:
+                separated = _bk.pieces_separated(
+                    pa.base_support, pb.base_support, self.dirs.opposite
+                )
+            else:
+                separated = _pieces_separated(pa, pb, self.dirs)
             if separated.all():
                 hit = False  # the first, cheap step of _proxies_intersect decides
             else:
@@ -926,6 +931,8 @@ class _Builder:
         if pieces is None or kernel.valid.shape != (len(proxy.members), q):
             return False
         A, b = pieces
+        if _COMPILED_SEARCH:
+            return _bk.points_separated(A, b, self.excluded, free, kernel.valid)
         x = self.excluded[free]
         excess = np.einsum("pqn,qn->pq", A[:, -q:][:, free], x) - b[:, -q:][:, free]
         # 1e-12 m: far above the rounding of Proxy.distance, far below the certificates'
@@ -1299,6 +1306,15 @@ class _Builder:
         kept = _kept_side(prev_side, axis)
         if kept is not None:
             return kept
+        if _COMPILED_SEARCH and self._convex_members(members):
+            pref = self.params.preferred_side
+            zero = _ZEROS[perps.shape[0]]
+            w = _bk.cluster_side(
+                t.kind, t.centers, t.frame, t.size, t.shrink, members, perps, origin, axis,
+                centroid, zero if pref is None else 1e-6 * (perps @ np.asarray(pref, dtype=float)),
+                zero if self.tool is None else perps @ self.tool,
+            )  # fmt: skip
+            return perps[w]
         # how far the cluster reaches to each side of the axis: the kernel goes to
         # the far side, so that the robot takes the short detour
         foot = origin + axis * float((centroid - origin) @ axis)
@@ -1757,6 +1773,8 @@ class _Builder:
 #: the compiled steps of the kernel search and the star hull (_build_kernels) for
 #: clusters without balls; False: their numpy reference, here
 _COMPILED_SEARCH = True
+#: zero side terms, per number of sides (2-D: 2, 3-D: 8)
+_ZEROS = {k: np.zeros(k) for k in (2, 8)}
 #: no side directions (a search without a side), per dimension
 _NO_ROWS = {n: np.zeros((0, n)) for n in (2, 3)}
 #: margin of the tests of _Builder._common_kernel over the search's rounding, m
