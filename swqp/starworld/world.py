@@ -51,6 +51,7 @@ from swqp._validation import as_points, as_vector
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
 from swqp.starworld import _build_kernels as _bk
+from swqp.starworld import _sphere_search
 from swqp.starworld.cache import CachedProxy, ProxyCache
 from swqp.starworld.directions import DirectionSet, direction_set
 from swqp.starworld.hull import Proxy
@@ -1599,10 +1600,61 @@ class _Builder:
         exact distance to a circular cone, :func:`~swqp.starworld.kernel.sphere_clearance`),
         computed on arrays gathered once per cluster, with few array operations; the
         certificate directions are made for the winning candidate only.
+
+        With :data:`swqp.starworld._sphere_search._COMPILED` the whole search is one
+        compiled call (:func:`~swqp.starworld._sphere_search.sphere_kernel_search`);
+        the numpy code below is its reference.
         """
         p = self.params
         t = self.table
         rho_t = p.kernel_radius_m
+        if _sphere_search._COMPILED:
+            dim = self.dim
+            no_vector = _sphere_search.NO_VECTOR[dim]
+            with_side = frame is not None and not restricted
+            if frame is None:
+                origin = axis = no_vector
+                perps, seg_len = _sphere_search.NO_PERPS[dim], 0.0
+            else:
+                origin, axis = frame
+                perps = self._perpendiculars(axis)
+                seg_len = self._segment_length()
+            prev = None if mem is None else mem.center
+            pref = p.preferred_side
+            tol, face_margin = _sphere_search.GROWTH_BOUNDS
+            found, center, radius_k, seps, valid, side_k = _sphere_search.sphere_kernel_search(
+                members,
+                t.centers,
+                t.sphere_radius,
+                t.radii,
+                t.shrink,
+                t.outside,
+                t.excluded,
+                tol,
+                face_margin,
+                centroid,
+                no_vector if prev is None else prev,
+                prev is not None,
+                no_vector if prev_side is None else prev_side,
+                prev_side is not None,
+                with_side,
+                origin,
+                axis,
+                perps,
+                seg_len,
+                no_vector if pref is None else np.asarray(pref, dtype=float),
+                pref is not None,
+                no_vector if self.tool is None else self.tool,
+                self.tool is not None,
+                rho_t,
+                p.min_kernel_radius_m,
+                p.axis_clearance,
+                p.axis_weight,
+                p.side_weight,
+                _PUSHES,
+                _E0,
+            )
+            return _Kernel(center, radius_k, seps, valid, side_k) if found else None
         centers = t.centers[members]  # (P, n)
         radius = t.sphere_radius[members]
         shrink = t.shrink[members]
