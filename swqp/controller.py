@@ -49,6 +49,7 @@ from swqp.qp import (
 )
 from swqp.robots.base import RobotModel
 from swqp.starworld._build_kernels import warm_up as build_kernels_warm_up
+from swqp.starworld._shadow_kernels import warm_up as shadow_kernels_warm_up
 from swqp.starworld._sphere_search import warm_up as sphere_search_warm_up
 
 MODES = ("raw", "starworld")
@@ -198,6 +199,7 @@ class Controller:
         modulation_kernels_warm_up()
         build_kernels_warm_up()
         sphere_search_warm_up()
+        shadow_kernels_warm_up()
         self.reset()
 
     def reset(self) -> None:

@@ -60,6 +60,11 @@ point is then checked with the exact support function (:math:`g \le -\tau`) and
 bisected like other shapes in the rare case it fails. In 2-D the walk from
 :math:`u_0` is optimal (the polar cone is a wedge), so these certificates are the
 exact distance to the shadow of the grown shape.
+
+For members that are all boxes and ellipsoids the walks (starts, closed-form ends,
+exact checks, bisection) run compiled, row by row
+(:mod:`swqp.starworld._shadow_kernels`; the numpy code here is the reference,
+``_shadow_kernels.COMPILED = False``).
 """
 
 from __future__ import annotations
@@ -68,6 +73,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swqp.starworld import _shadow_kernels
 from swqp.starworld.scene import BOX, ELLIPSOID, ObstacleTable, last_axis_sum
 
 #: tolerance of the polar-cone test g(u) <= -tol, m (strict separation)
@@ -211,7 +217,14 @@ def shadow_clearance(
             u_edge = cos_h[..., None, None] * u0[:, :, None, :] + sin_h[..., None, None] * tang
             direction[sph] = np.where(inside[..., None], zhat[None], u_edge)
     gen = (~table.is_sphere[members]).nonzero()[0]
-    if gen.size:
+    if gen.size and _shadow_kernels.COMPILED and table.boxes_or_ellipsoids(members[gen]):
+        lam, u = _compiled_walks(
+            table, members[gen], excluded, candidates, valid[gen], with_directions
+        )
+        clearance[gen] = lam
+        if with_directions:
+            direction[gen] = u
+    elif gen.size:
         lam, u = _generic_clearance(table, members[gen], excluded, z, zhat, length, valid[gen])
         clearance[gen] = lam
         if with_directions:
@@ -307,12 +320,20 @@ class CappedClearance:
     def direction(self, w: int) -> np.ndarray:
         """(P, q, n) certificates u of candidate ``w`` (those of :func:`shadow_clearance`).
 
-        For a cluster of boxes or of ellipsoids the test ``g(z/|z|) <= -tol`` is made
-        for all members at once with matrix products, whose rounding (~1e-16) differs
-        from the row-wise evaluation: the two can only disagree on a u whose margin is
-        within rounding of the tolerance, and either choice is a valid certificate.
+        For boxes and ellipsoids this is one compiled call
+        (:func:`swqp.starworld._shadow_kernels.certificates`, row by row as
+        :func:`capped_clearance`). The numpy path makes the test ``g(z/|z|) <= -tol``
+        of a one-kind cluster for all members at once with matrix products, whose
+        rounding (~1e-16) differs from the row-wise evaluation: the two can only
+        disagree on a u whose margin is within rounding of the tolerance, and either
+        choice is a valid certificate.
         """
         t, members, u0 = self._table, self._members, self._u0
+        if _shadow_kernels.COMPILED and t.boxes_or_ellipsoids(members):
+            return _shadow_kernels.certificates(
+                t.kind, t.centers, t.frame, t.size, members, t.excluded, self._candidates, w,
+                u0, self._ok0,
+            )  # fmt: skip
         P, q, n = u0.shape
         x = t.excluded
         zhat, length = _unit(self._candidates[w] - x)  # (q, n)
@@ -361,12 +382,19 @@ def capped_clearance(
     excluded point is seldom that close to a kernel candidate), with the excluded
     points bound to ``table``; the other triples keep their bound, which is at least
     ``2 cap`` and so gives the same radius. The certificates are made only for the
-    chosen candidate (:meth:`CappedClearance.direction`).
+    chosen candidate (:meth:`CappedClearance.direction`). Boxes and ellipsoids: one
+    compiled call (:func:`swqp.starworld._shadow_kernels.capped_clearance`).
     """
     x = table.excluded
     valid = table.outside[members]
     u0, g0 = table.polar_starts(members)
     ok0 = g0 <= -_POLAR_TOL  # implies valid (rows of points not outside have g0 = 1)
+    if _shadow_kernels.COMPILED and table.boxes_or_ellipsoids(members):
+        best = _shadow_kernels.capped_clearance(
+            table.kind, table.centers, table.frame, table.size, members, x, candidates, cap,
+            u0, ok0, valid,
+        )  # fmt: skip
+        return CappedClearance(best, valid, table, members, candidates, u0, ok0)
     z = candidates[None, :, :] - x[:, None, :]  # (q, c, n)
     # one matrix product per excluded point (einsum is ~10x slower on large clusters);
     # its rounding does not matter: the bound only skips triples at least _SKIP_MARGIN
@@ -442,6 +470,36 @@ def _generic_clearance(
     clearance = np.einsum("gqcn,qcn->gqc", u, z)
     # a shape whose normal is not the exact distance gradient: no certificate
     return np.where(ok0[:, :, None], clearance, -np.inf), u
+
+
+def _compiled_walks(
+    table: ObstacleTable,
+    indices: np.ndarray,
+    excluded: np.ndarray,
+    candidates: np.ndarray,
+    valid: np.ndarray,
+    with_directions: bool,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_generic_clearance` of boxes and ellipsoids, compiled
+    (:func:`swqp.starworld._shadow_kernels.shadow_walks`)."""
+    t = table
+    candidates = np.ascontiguousarray(candidates, dtype=float)  # the compiled signature
+    if excluded is t.excluded:
+        u0, g0 = t.polar_starts(indices)  # cached per build
+    else:
+        excluded = np.ascontiguousarray(excluded, dtype=float)
+        G, q = valid.shape
+        u0 = np.zeros((G, q, t.dim))
+        u0[..., 0] = 1.0
+        g0 = np.ones((G, q))
+        slots = np.arange(G)
+        _shadow_kernels.polar_starts(
+            t.kind, t.centers, t.frame, t.size, excluded, valid, indices, slots, u0, g0
+        )
+    return _shadow_kernels.shadow_walks(
+        t.kind, t.centers, t.frame, t.size, indices, excluded, candidates, u0,
+        g0 <= -_POLAR_TOL, with_directions,
+    )  # fmt: skip
 
 
 def _polar_ok(table: ObstacleTable, obs: np.ndarray, u: np.ndarray, x: np.ndarray) -> np.ndarray:

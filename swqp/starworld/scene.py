@@ -18,6 +18,7 @@ from swqp.geometry.base import Obstacle
 from swqp.geometry.box import Box
 from swqp.geometry.ellipsoid import Ellipsoid
 from swqp.geometry.sphere import Sphere
+from swqp.starworld import _shadow_kernels
 from swqp.starworld.directions import DirectionSet
 
 #: shape kinds with closed forms in the table (:attr:`ObstacleTable.kind`)
@@ -208,7 +209,8 @@ class ObstacleTable:
         u0 is the outward normal's opposite at the points outside (by the
         classification tolerance) and ``g0 = u0.x + h(-u0)`` the polar-cone function
         there (``= -sd(x)`` for an exact normal); rows of points that are not outside
-        are ``e_0`` with ``g0 = 1`` (no certificate).
+        are ``e_0`` with ``g0 = 1`` (no certificate). Boxes and ellipsoids in one
+        compiled call (:func:`swqp.starworld._shadow_kernels.polar_starts`).
         """
         if self._polar_u0 is None:
             count, q = len(self.obstacles), self.excluded.shape[0]
@@ -224,14 +226,32 @@ class ObstacleTable:
             mask[indices[fresh]] = True
             todo = mask.nonzero()[0]  # np.unique, cheaper
             self._polar_done[todo] = True
-            rows, cols = np.nonzero(self.outside[todo])
-            if rows.size:
-                obs = todo[rows]
-                x = self.excluded[cols]
-                u = -self.normals_rows(obs, x)
-                self._polar_u0[obs, cols] = u
-                self._polar_g0[obs, cols] = np.einsum("rn,rn->r", u, x) + self.support_rows(obs, -u)
+            if _shadow_kernels.COMPILED and self.boxes_or_ellipsoids(todo):
+                _shadow_kernels.polar_starts(
+                    self.kind, self.centers, self.frame, self.size, self.excluded,
+                    self.outside, todo, todo, self._polar_u0, self._polar_g0,
+                )  # fmt: skip
+            else:
+                self._numpy_polar_starts(todo)
         return self._polar_u0[indices], self._polar_g0[indices]
+
+    def _numpy_polar_starts(self, todo: np.ndarray) -> None:
+        """The starts of obstacles ``todo`` with numpy (any shape; the compiled reference)."""
+        rows, cols = np.nonzero(self.outside[todo])
+        if rows.size:
+            obs = todo[rows]
+            x = self.excluded[cols]
+            u = -self.normals_rows(obs, x)
+            self._polar_u0[obs, cols] = u
+            self._polar_g0[obs, cols] = np.einsum("rn,rn->r", u, x) + self.support_rows(obs, -u)
+
+    def boxes_or_ellipsoids(self, indices: np.ndarray) -> bool:
+        """True when every obstacle ``indices`` is a :class:`~swqp.Box` or an
+        :class:`~swqp.Ellipsoid` (the compiled walks of :mod:`swqp.starworld._shadow_kernels`)."""
+        if self.uniform_kind in (BOX, ELLIPSOID):
+            return True
+        kinds = self.kind[indices]
+        return bool(((kinds == BOX) | (kinds == ELLIPSOID)).all())
 
     def support_rows(self, indices: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """(r,) support value of obstacle ``indices[k]`` in direction ``directions[k]`` (r, n).
