@@ -152,11 +152,12 @@ def main() -> None:
                 for s in range(args.repeats)
             ]
             StarWorld.build(*scenes[0][:1], robot=scenes[0][1], goal=scenes[0][2])  # warm caches
-            worlds = []
+            statuses = []  # not the worlds: a growing heap would time the garbage collector
 
-            def build(k: int, scenes=scenes, worlds=worlds) -> None:
+            def build(k: int, scenes=scenes, statuses=statuses) -> None:
                 obstacles, robot, goal = scenes[k]
-                worlds.append(StarWorld.build(obstacles, robot=robot, goal=goal, margin=0.1))
+                world = StarWorld.build(obstacles, robot=robot, goal=goal, margin=0.1)
+                statuses.append(world.status)
 
             def raw(k: int, scenes=scenes) -> None:
                 obstacles, robot, goal = scenes[k]
@@ -165,8 +166,8 @@ def main() -> None:
             t_build = np.min([_time(build, args.repeats) for _ in range(args.min_of)], axis=0)
             t_raw = np.min([_time(raw, args.repeats) for _ in range(args.min_of)], axis=0)
             fallbacks = sum(
-                w.status != "ok" and not w.status.startswith("gap-aware")
-                for w in worlds[: args.repeats]  # the first pass (later ones repeat it)
+                status != "ok" and not status.startswith("gap-aware")
+                for status in statuses[: args.repeats]  # the first pass (later ones repeat it)
             )
             med, p99, base = np.median(t_build), np.percentile(t_build, 99), np.median(t_raw)
             print(
