@@ -17,6 +17,9 @@ compare against (switch: ``world._COMPILED_SEARCH``):
   (``_convex_star_hull``, ``_piece_faces``).
 
 Shape kinds are those of :mod:`swqp.starworld.scene` (``BOX = 1``, ``ELLIPSOID = 2``).
+The small helpers (:func:`_dot`, :func:`_support`) repeat those of the other kernel
+modules on purpose: numba's on-disk cache of a function does not notice a change in
+a compiled function it calls from another file.
 Compilation is cached next to this file; :func:`warm_up` loads or compiles every
 signature that production code uses (called when a controller is made).
 """
