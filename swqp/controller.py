@@ -51,6 +51,7 @@ from swqp.robots.base import RobotModel
 from swqp.starworld._build_kernels import warm_up as build_kernels_warm_up
 from swqp.starworld._shadow_kernels import warm_up as shadow_kernels_warm_up
 from swqp.starworld._sphere_search import warm_up as sphere_search_warm_up
+from swqp.starworld._table_kernels import warm_up as table_kernels_warm_up
 
 MODES = ("raw", "starworld")
 #: execution layers: our whole-body QP, or the paper's IK + null-space APF
@@ -200,6 +201,7 @@ class Controller:
         build_kernels_warm_up()
         sphere_search_warm_up()
         shadow_kernels_warm_up()
+        table_kernels_warm_up()
         self.reset()
 
     def reset(self) -> None:

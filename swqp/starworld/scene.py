@@ -18,7 +18,7 @@ from swqp.geometry.base import Obstacle
 from swqp.geometry.box import Box
 from swqp.geometry.ellipsoid import Ellipsoid
 from swqp.geometry.sphere import Sphere
-from swqp.starworld import _shadow_kernels
+from swqp.starworld import _shadow_kernels, _table_kernels
 from swqp.starworld.directions import DirectionSet
 
 #: shape kinds with closed forms in the table (:attr:`ObstacleTable.kind`)
@@ -26,6 +26,8 @@ SPHERE, BOX, ELLIPSOID, OTHER = 0, 1, 2, 3
 #: Newton steps of the batched ellipsoid closest point (as Ellipsoid._closest)
 _NEWTON_STEPS = 60
 _EYE = {n: np.eye(n) for n in (2, 3)}
+_KINDS = {Sphere: SPHERE, Box: BOX, Ellipsoid: ELLIPSOID}
+_IDENTITY_FRAMES: dict[tuple[int, int], np.ndarray] = {}
 for _eye in _EYE.values():
     _eye.setflags(write=False)
 
@@ -50,73 +52,51 @@ class ObstacleTable:
     """
 
     def __init__(self, obstacles: Sequence[Obstacle], dirs: DirectionSet) -> None:
-        self.obstacles = list(obstacles)
+        self.obstacles = obs = list(obstacles)
         self.dirs = dirs
-        count = len(self.obstacles)
-        dim = dirs.directions.shape[1]
+        count = len(obs)
+        a = dirs.directions
+        dim = a.shape[1]
         self.dim = dim
-        kinds = {Sphere: SPHERE, Box: BOX, Ellipsoid: ELLIPSOID}
-        kind = [kinds.get(type(o), OTHER) for o in self.obstacles]
+        # one pass over the obstacles gathers what every kind has
+        kinds = _KINDS
+        kind, centers, velocities = [], [], []
+        for o in obs:
+            kind.append(kinds.get(type(o), OTHER))
+            centers.append(o.center)
+            velocities.append(o.velocity)
         self.kind = np.array(kind, dtype=int)
         self.is_sphere = self.kind == SPHERE
         present = set(kind)
         #: the kind of every obstacle when they share one, else -1 (skips the masks)
-        self.uniform_kind = present.pop() if len(present) == 1 else -1
-        self.centers = np.array([o.center for o in self.obstacles], dtype=float).reshape(count, dim)
-        self.sphere_radius = np.array(
-            [o.radius if k == SPHERE else 0.0 for o, k in zip(self.obstacles, kind, strict=True)]  # type: ignore[attr-defined]
-        )
-        boxes = [i for i, k in enumerate(kind) if k == BOX]
-        ellipsoids = [i for i, k in enumerate(kind) if k == ELLIPSOID]
-        others = [i for i, k in enumerate(kind) if k == OTHER]
-        eye = _EYE[dim]
-        if boxes or ellipsoids:
-            # one conversion of the per-obstacle arrays (identity and zeros elsewhere)
-            zero = np.zeros(dim)
-            self.frame = np.array(
-                [
-                    o.rotation if k in (BOX, ELLIPSOID) else eye  # type: ignore[attr-defined]
-                    for o, k in zip(self.obstacles, kind, strict=True)
-                ],
-                dtype=float,
-            )
-            self.size = np.array(
-                [
-                    o.half_extents if k == BOX else o.axes if k == ELLIPSOID else zero  # type: ignore[attr-defined]
-                    for o, k in zip(self.obstacles, kind, strict=True)
-                ],
-                dtype=float,
-            )
-        else:
-            self.frame = np.broadcast_to(eye, (count, dim, dim))  # read-only, never written
+        self.uniform_kind = uniform = next(iter(present)) if len(present) == 1 else -1
+        #: no shape without closed forms: the compiled steps of :mod:`._table_kernels` apply
+        self.closed_forms = OTHER not in present
+        self.centers = np.array(centers, dtype=float).reshape(count, dim)
+        self.velocities = np.array(velocities, dtype=float).reshape(count, dim)
+        if uniform == SPHERE:  # the paper's scenes: no frames, no masks
+            self.sphere_radius = np.array([o.radius for o in obs], dtype=float)  # type: ignore[attr-defined]
+            self.frame = _identity_frames(count, dim)
             self.size = np.zeros((count, dim))
-        # bounding radii as the classes define them: r, ||h||, max a, else the obstacle's
-        radii = self.sphere_radius.copy()
-        if boxes:
-            radii[boxes] = np.sqrt(np.einsum("in,in->i", self.size[boxes], self.size[boxes]))
-        if ellipsoids:
-            radii[ellipsoids] = self.size[ellipsoids].max(axis=1)
-        for i in others:
-            radii[i] = float(self.obstacles[i].bounding_radius)
-        self.radii = radii
-        a = dirs.directions
-        support = np.empty((count, a.shape[0]))
-        if count:
-            sph = self.is_sphere.nonzero()[0]
-            if sph.size:
-                support[sph] = self.centers[sph] @ a.T + self.sphere_radius[sph, None]
-            for k, idx in ((BOX, boxes), (ELLIPSOID, ellipsoids)):
-                if idx:
-                    support[idx] = self.centers[idx] @ a.T + _body_support(
-                        k, a, self.frame[idx], self.size[idx]
-                    )
-            for i in others:
-                support[i] = self.obstacles[i].support(a)
-        self.support = support
+            self.radii = self.sphere_radius.copy()
+            self.support = self.centers @ a.T
+            self.support += self.sphere_radius[:, None]  # in place: no (N, D) temporary
+        elif uniform in (BOX, ELLIPSOID):  # the same arithmetic as below, without the gathers
+            self.sphere_radius = np.zeros(count)
+            self.frame = np.array([o.rotation for o in obs], dtype=float)  # type: ignore[attr-defined]
+            sizes = (
+                [o.half_extents for o in obs]  # type: ignore[attr-defined]
+                if uniform == BOX
+                else [o.axes for o in obs]  # type: ignore[attr-defined]
+            )
+            self.size = size = np.array(sizes, dtype=float)
+            self.radii = (
+                np.sqrt(np.einsum("in,in->i", size, size)) if uniform == BOX else size.max(axis=1)
+            )
+            self.support = _body_support(uniform, a, self.centers, self.frame, size)
+        else:
+            self._mixed_init(kind, a)
         self.shrink = np.zeros(count)
-        self.velocities = np.array([o.velocity for o in self.obstacles], dtype=float).reshape(
-            count, dim
-        )
         self.excluded = np.zeros((0, dim))
         self.inside = np.zeros((count, 0), dtype=bool)
         self.outside = np.zeros((count, 0), dtype=bool)
@@ -126,6 +106,62 @@ class ObstacleTable:
         self._polar_done = np.zeros(count, dtype=bool)
         self._sphere_polar: tuple[object, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
+    def _mixed_init(self, kind: list[int], a: np.ndarray) -> None:
+        """sphere_radius, frame, size, radii and support of a table of several kinds."""
+        count, dim = len(kind), self.dim
+        obs = self.obstacles
+        self.sphere_radius = np.array(
+            [o.radius if k == SPHERE else 0.0 for o, k in zip(obs, kind, strict=True)]  # type: ignore[attr-defined]
+        )
+        boxes, ellipsoids, others = [], [], []
+        rows = {BOX: boxes, ELLIPSOID: ellipsoids, OTHER: others}
+        for i, k in enumerate(kind):
+            if k != SPHERE:
+                rows[k].append(i)
+        eye = _EYE[dim]
+        if boxes or ellipsoids:
+            # one conversion of the per-obstacle arrays (identity and zeros elsewhere)
+            zero = np.zeros(dim)
+            self.frame = np.array(
+                [
+                    o.rotation if k in (BOX, ELLIPSOID) else eye  # type: ignore[attr-defined]
+                    for o, k in zip(obs, kind, strict=True)
+                ],
+                dtype=float,
+            )
+            self.size = np.array(
+                [
+                    o.half_extents if k == BOX else o.axes if k == ELLIPSOID else zero  # type: ignore[attr-defined]
+                    for o, k in zip(obs, kind, strict=True)
+                ],
+                dtype=float,
+            )
+        else:
+            self.frame = _identity_frames(count, dim)
+            self.size = np.zeros((count, dim))
+        # bounding radii as the classes define them: r, ||h||, max a, else the obstacle's
+        radii = self.sphere_radius.copy()
+        if boxes:
+            radii[boxes] = np.sqrt(np.einsum("in,in->i", self.size[boxes], self.size[boxes]))
+        if ellipsoids:
+            radii[ellipsoids] = self.size[ellipsoids].max(axis=1)
+        for i in others:
+            radii[i] = float(obs[i].bounding_radius)
+        self.radii = radii
+        support = np.empty((count, a.shape[0]))
+        if count:
+            sph = self.is_sphere.nonzero()[0]
+            if sph.size:
+                support[sph] = self.centers[sph] @ a.T + self.sphere_radius[sph, None]
+            for k, idx in ((BOX, boxes), (ELLIPSOID, ellipsoids)):
+                if idx:
+                    support[idx] = _body_support(
+                        k, a, self.centers[idx], self.frame[idx], self.size[idx]
+                    )
+            for i in others:
+                support[i] = obs[i].support(a)
+        self.support = support
+
     def bind_excluded(self, excluded: np.ndarray, tol: float = 1e-9) -> None:
         """Classify the (q, n) excluded points of this build against every obstacle once.
 
@@ -134,15 +170,19 @@ class ObstacleTable:
         ``ball_gap`` (N, q): |x - c| - R, a lower bound of the signed distance (exact
         for balls), or None without obstacles or points. Points
         farther than ``tol`` from an obstacle's bounding ball are outside without a
-        distance evaluation (|x - c| - R is a lower bound of the distance).
+        distance evaluation (|x - c| - R is a lower bound of the distance). One
+        compiled call without other shapes (:meth:`_compiled_classify`).
         """
         self.excluded = excluded
         self._sphere_polar = None
         count, q = len(self.obstacles), excluded.shape[0]
         self._polar_u0 = None  # made by the first polar_starts of this binding
+        self.ball_gap = None
+        if count and q and _table_kernels.COMPILED and self.closed_forms:
+            self._compiled_classify(excluded, tol)
+            return
         inside = np.zeros((count, q), dtype=bool)
         outside = np.ones((count, q), dtype=bool)
-        self.ball_gap = None
         if count and q:
             diff = excluded[None, :, :] - self.centers[:, None, :]
             gap = np.sqrt(np.einsum("iqn,iqn->iq", diff, diff)) - self.radii[:, None]
@@ -158,6 +198,23 @@ class ObstacleTable:
                 outside[rows, cols] = out
         self.inside = inside
         self.outside = outside
+
+    def _compiled_classify(self, excluded: np.ndarray, tol: float) -> None:
+        """The classification of :meth:`bind_excluded` in one compiled call.
+
+        :func:`swqp.starworld._table_kernels.classify` flags the ellipsoid pairs between
+        the level sets; their exact distance is the obstacle's, as in :meth:`_classify`.
+        """
+        gap, self.inside, outside, band = _table_kernels.classify(
+            self.kind, self.centers, self.radii, self.frame, self.size, excluded, tol
+        )
+        self.ball_gap = gap
+        self.outside = outside
+        if self.uniform_kind in (SPHERE, BOX):
+            return
+        rows, cols = band.nonzero()
+        for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
+            outside[r, c] = self.obstacles[r]._signed_distance(excluded[c][None, :])[0] > tol
 
     def _classify(
         self, rows: np.ndarray, cols: np.ndarray, diff: np.ndarray, gap: np.ndarray, tol: float
@@ -440,8 +497,14 @@ class ObstacleTable:
         """(k,) :meth:`separation` of the pairs (i[k], j[k]) of the *unreduced* obstacles.
 
         The same bounds as :meth:`separation` without the ``shrink`` terms, for many
-        pairs at once.
+        pairs at once; one compiled call
+        (:func:`swqp.starworld._table_kernels.separations`) without other shapes.
         """
+        if _table_kernels.COMPILED and self.closed_forms:
+            return _table_kernels.separations(
+                self.kind, self.centers, self.sphere_radius, self.frame, self.size,
+                self.support, self.dirs.opposite, i, j,
+            )  # fmt: skip
         d = self.centers[j] - self.centers[i]
         norm = np.sqrt(np.einsum("kn,kn->k", d, d))
         out = norm - self.sphere_radius[i] - self.sphere_radius[j]
@@ -480,21 +543,40 @@ class ObstacleTable:
         return sep + self.shrink[i] + self.shrink[j]
 
 
-def _body_support(kind: int, a: np.ndarray, frame: np.ndarray, size: np.ndarray) -> np.ndarray:
-    """(I, D) ``h_i(a_j) - a_j . c_i`` of I boxes or ellipsoids on the directions a (D, n).
+def _body_support(
+    kind: int, a: np.ndarray, centers: np.ndarray, frame: np.ndarray, size: np.ndarray
+) -> np.ndarray:
+    """(I, D) support values ``h_i(a_j)`` of I boxes or ellipsoids on the directions a (D, n).
 
-    ``frame`` (I, n, n) and ``size`` (I, n) as in :class:`ObstacleTable`: the body
-    coordinates ``(a R_i) o s_i``, whose absolute values (box) or squares (ellipsoid)
-    are summed left to right with in-place steps (the values of
-    ``np.abs(body).sum(axis=2)`` and ``np.sqrt((body * body).sum(axis=2))``).
+    ``centers`` (I, n), ``frame`` (I, n, n) and ``size`` (I, n) as in
+    :class:`ObstacleTable`: ``a_j . c_i`` plus the body term of the body coordinates
+    ``(a R_i) o s_i``, whose absolute values (box) or squares (ellipsoid) are summed
+    left to right with in-place steps (the values of ``np.abs(body).sum(axis=2)`` and
+    ``np.sqrt((body * body).sum(axis=2))``).
     """
+    lin = centers @ a.T
     body = a @ frame  # (I, D, n)
+    if _table_kernels.COMPILED:  # the steps below in one call
+        return _table_kernels.body_support(kind, body, size, lin)
     body *= size[:, None, :]
     if kind == BOX:
-        return last_axis_sum(np.abs(body, out=body))
+        return lin + last_axis_sum(np.abs(body, out=body))
     body *= body
     h = last_axis_sum(body)
-    return np.sqrt(h, out=h)
+    return lin + np.sqrt(h, out=h)
+
+
+def _identity_frames(count: int, dim: int) -> np.ndarray:
+    """(count, dim, dim) identity frames of a table without boxes and ellipsoids.
+
+    A read-only broadcast (never written), memoised per shape: ``np.broadcast_to``
+    costs more than the rest of a table of balls.
+    """
+    key = (count, dim)
+    frames = _IDENTITY_FRAMES.get(key)
+    if frames is None:
+        frames = _IDENTITY_FRAMES[key] = np.broadcast_to(_EYE[dim], (count, dim, dim))
+    return frames
 
 
 def last_axis_sum(v: np.ndarray) -> np.ndarray:
