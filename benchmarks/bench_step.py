@@ -10,21 +10,13 @@ configuration (inside its limits, links above the floor), a goal 0.2-0.4 m from
 the tool centre point, and ``n`` static spheres (radius 3-10 cm) placed 3-35 cm
 from a random link capsule, so that (capsule, sphere) pairs enter the distance
 constraints. Each scene is a short rollout: swqp's raw controller drives
-``q <- q + qdot dt`` at 100 Hz and every method is timed at the same states
-(except ``swqp starworld``, below).
+``q <- q + qdot dt`` at 100 Hz and every method is timed at the same states.
 
 Methods (every call timed as a control loop would make it):
 
 * ``swqp raw``: ``Controller(Panda(), mode="raw").step(q, goal, obstacles, dt)``:
   inflation, modulation, distance rows, QP with the persistent OSQP workspace.
-* ``swqp starworld``: the same with ``mode="starworld"`` (skipped if it raises), in
-  its own closed loop: from each scene's start its commands drive its joint
-  positions, as on a robot (the issue's target is on this row).
-* ``sw on raw's q``: the star-world controller at raw's states instead. raw's
-  commands bring links into the proxies, which raw does not know, so this
-  controller finds its distance rows infeasible and uses the slack on about a fifth
-  of these ticks (its own loop: 0.04 % of the campaign's ticks), each a longer OSQP
-  solve; shown for the paired comparison with the other methods.
+* ``swqp starworld``: the same with ``mode="starworld"`` (skipped if it raises).
 * ``mink osqp`` / ``mink daqp``: copy the obstacle poses into the configuration's
   ``MjData``, ``configuration.update(q)``, set the frame target from the nominal
   attractor velocity, ``mink.solve_ik(..., solver=...)``. The model is the Panda
@@ -64,7 +56,6 @@ SEED = 20240607
 TARGET_P99_US = 1000.0
 TARGET_COUNT = 7
 BASELINE = "swqp raw"
-PAIRED = "sw on raw's q"
 
 #: OSQP through qpsolvers at swqp's tolerances (ControllerConfig.eps_abs/eps_rel)
 MINK_SOLVER_OPTIONS: dict[str, dict[str, float]] = {
@@ -307,36 +298,25 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
 
     raw = swqp.Controller(swqp.Panda(), mode="raw")
     star = _starworld_controller(swqp.Panda(), scenes[0])
-    # the same controller on raw's trajectory: links that raw's commands bring into the
-    # proxies (raw does not know them) make its distance rows infeasible far more often
-    # than its own loop does (slack ticks: ~20 % here, 0.04 % of star world + QP's
-    # closed-loop ticks in the campaign)
-    star_paired = _starworld_controller(swqp.Panda(), scenes[0])
     minks = {f"mink {s}": MinkStep(count, s, robot) for s in ("osqp", "daqp")}
 
     samples: dict[str, Samples] = {BASELINE: Samples()}
     if star is not None:
         samples["swqp starworld"] = Samples()
-        samples[PAIRED] = Samples()
     for name, m in minks.items():
         samples[name] = Samples(qp_rows=m.qp_rows)
 
     last_raw: list[swqp.Command] = []
-    own_q: list[np.ndarray] = []  # the star-world controller's own joint positions
 
-    def swqp_call(ctrl: swqp.Controller, name: str, own: bool = False) -> Callable[..., None]:
+    def swqp_call(ctrl: swqp.Controller, name: str) -> Callable[..., None]:
         def call(
             q: np.ndarray, scene: Scene, centers: np.ndarray, record: bool, first: bool
         ) -> None:
-            if own:
-                q = own_q[0]
             t0 = time.perf_counter()
             cmd = ctrl.step(q, scene.goal, list(scene.obstacles), DT_S)
             elapsed = time.perf_counter() - t0
             if ctrl is raw:
                 last_raw.append(cmd)
-            if own:
-                own_q[0] = np.clip(q + cmd.qdot * DT_S, robot.q_min, robot.q_max)
             if record:
                 s = samples[name]
                 s.times.append(elapsed)
@@ -369,9 +349,8 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
         return call
 
     methods = [(BASELINE, swqp_call(raw, BASELINE))]
-    if star is not None and star_paired is not None:
-        methods.append(("swqp starworld", swqp_call(star, "swqp starworld", own=True)))
-        methods.append((PAIRED, swqp_call(star_paired, PAIRED)))
+    if star is not None:
+        methods.append(("swqp starworld", swqp_call(star, "swqp starworld")))
     methods += [(name, mink_call(m, name)) for name, m in minks.items()]
 
     tick = 0
@@ -379,10 +358,9 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
     for k, scene in enumerate(scenes):
         warm = k == 0
         ticks = WARMUP_TICKS if warm else TICKS_PER_SCENE
-        for ctrl in (raw, star, star_paired):
+        for ctrl in (raw, star):
             if ctrl is not None:
                 ctrl.reset()
-        own_q[:] = [scene.q0.copy()]
         for m in minks.values():
             m.set_obstacles(scene.obstacles)
         centers = np.array([s.center for s in scene.obstacles])
