@@ -48,10 +48,6 @@ from swqp.qp import (
     tracking_objective,
 )
 from swqp.robots.base import RobotModel
-from swqp.starworld._build_kernels import warm_up as build_kernels_warm_up
-from swqp.starworld._shadow_kernels import warm_up as shadow_kernels_warm_up
-from swqp.starworld._sphere_search import warm_up as sphere_search_warm_up
-from swqp.starworld._table_kernels import warm_up as table_kernels_warm_up
 
 MODES = ("raw", "starworld")
 #: execution layers: our whole-body QP, or the paper's IK + null-space APF
@@ -187,21 +183,19 @@ class Controller:
         self._points = np.empty((1 + 3 * self._movable.size, 3))  # _excluded_points
         if mode == "starworld":
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
+            from swqp.starworld import warm_up as starworld_warm_up  # noqa: PLC0415
             from swqp.starworld.directions import direction_set  # noqa: PLC0415
 
             self._updater = StarWorldUpdater(margin=cfg.margin_m)
-            # the direction set of 3-D hulls (made once per process, ~50 ms): now, not
-            # in the first control tick
+            # the direction set of 3-D hulls (made once per process, ~50 ms) and the
+            # builds' compiled kernels: now, not in the first control tick
             direction_set(3, self._updater.params.direction_count)
-        # the compiled kernels (QP polish, distances, modulation, proxy queries, the
-        # star-world builds): loaded (or compiled, the first time on this machine)
-        # now, not in the first control tick
+            starworld_warm_up()
+        # the compiled kernels (QP polish, distances, modulation, proxy queries):
+        # loaded (or compiled, the first time on this machine) now, not in the first
+        # control tick
         kernels_warm_up()
         modulation_kernels_warm_up()
-        build_kernels_warm_up()
-        sphere_search_warm_up()
-        shadow_kernels_warm_up()
-        table_kernels_warm_up()
         self.reset()
 
     def reset(self) -> None:

@@ -7,7 +7,13 @@
 
 from swqp.starworld.hull import Proxy
 from swqp.starworld.kernel import ShadowClearance, kernel_points, regular_simplex, shadow_clearance
-from swqp.starworld.world import KernelMemory, StarWorld, StarWorldParams, StarWorldUpdater
+from swqp.starworld.world import (
+    KernelMemory,
+    StarWorld,
+    StarWorldParams,
+    StarWorldUpdater,
+    warm_up,
+)
 
 __all__ = [
     "KernelMemory",
@@ -19,4 +25,5 @@ __all__ = [
     "kernel_points",
     "regular_simplex",
     "shadow_clearance",
+    "warm_up",
 ]

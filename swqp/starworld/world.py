@@ -51,7 +51,7 @@ from swqp._validation import as_points, as_vector
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
 from swqp.starworld import _build_kernels as _bk
-from swqp.starworld import _sphere_search
+from swqp.starworld import _shadow_kernels, _sphere_search, _table_kernels
 from swqp.starworld.cache import CachedProxy, ProxyCache
 from swqp.starworld.directions import DirectionSet, direction_set
 from swqp.starworld.hull import Proxy
@@ -1307,7 +1307,7 @@ class _Builder:
         kept = _kept_side(prev_side, axis)
         if kept is not None:
             return kept
-        if _COMPILED_SEARCH and self._convex_members(members):
+        if _COMPILED_SEARCH and t.boxes_or_ellipsoids(members):
             pref = self.params.preferred_side
             zero = _ZEROS[perps.shape[0]]
             w = _bk.cluster_side(
@@ -1379,13 +1379,11 @@ class _Builder:
         p = self.params
         rho_t = p.kernel_radius_m
         sc: object = None
-        t = self.table
-        if self.excluded.shape[0] and self._without_balls(members):
+        if self._without_balls(members):
             # only the clearances that can limit the radius, certificates of the winner
-            sc = capped_clearance(t, members, cand, rho_t)
-            clearance = sc.clearance
+            clearance, sc = self._capped_clearance(members, cand)
         elif self.excluded.shape[0]:
-            sc = shadow_clearance(t, members, self.excluded, cand, with_directions)
+            sc = shadow_clearance(self.table, members, self.excluded, cand, with_directions)
             clearance = sc.clearance.min(axis=(0, 1))
         else:
             clearance = np.full(cand.shape[0], np.inf)
@@ -1394,6 +1392,16 @@ class _Builder:
         rho = np.minimum(rho_t, 0.5 * clearance)
         rho = np.where(worst < 0.0, np.minimum(rho, np.maximum(-worst, 0.25 * rho_t)), rho)
         return rho, depth, sc
+
+    def _capped_clearance(
+        self, members: np.ndarray, cand: np.ndarray
+    ) -> tuple[np.ndarray, CappedClearance | None]:
+        """(c,) clearances of :func:`~swqp.starworld.kernel.capped_clearance` of a cluster
+        without balls, and the certificates' source (``inf`` and None without points)."""
+        if not self.excluded.shape[0]:
+            return np.full(cand.shape[0], np.inf), None
+        sc = capped_clearance(self.table, members, cand, self.params.kernel_radius_m)
+        return sc.clearance, sc
 
     def _kernel_at(
         self, members: np.ndarray, cand: np.ndarray, w: int, rho: np.ndarray, sc: object
@@ -1455,7 +1463,7 @@ class _Builder:
         # clusters of support polytopes: the compiled steps (_build_kernels)
         compiled = _COMPILED_SEARCH and self._without_balls(members)
         depth_c: float | None = None
-        if compiled and self._convex_members(members):
+        if compiled and t.boxes_or_ellipsoids(members):
             common, lens, depth_c = _bk.common_point(
                 self.dirs.directions, t.support, t.shrink, t.kind, t.centers, t.frame, t.size,
                 members, centroid, rho_t,
@@ -1466,7 +1474,6 @@ class _Builder:
             y = np.add.reduce(lens, axis=0) / lens.shape[0] if lens.size else centroid.copy()
             common = self._deepest_point(members, y, rho_t) if members.size > 1 else y
 
-        cands = [common[None, :], lens, centers]
         side_dirs = _NO_ROWS[self.dim]
         if side is not None:
             if depth_c is None:
@@ -1477,24 +1484,13 @@ class _Builder:
                 return kernel
             # pushes inside the common intersection, then outside it (hull growth)
             side_dirs = np.concatenate([side[None, :], self._perpendiculars(frame[1])])  # type: ignore[index]
-            if not compiled:
-                if depth_c < -p.min_kernel_radius_m:
-                    reach = self._ray_depth_exit(members, common, side_dirs, rho_t)
-                    cands.append(common + 0.85 * reach[:, None] * side_dirs)
-                cands.append(common + _PUSHES * radius_c * side)
-                cands.append(centers + 0.5 * t.radii[members][:, None] * side)
         if compiled:
             cand, depth = _bk.candidates(
                 self.dirs.directions, t.support, t.shrink, t.centers, t.radii, members, common,
                 lens, side_dirs, _PUSH_STEPS, radius_c, 0.0 if depth_c is None else depth_c,
                 rho_t, p.min_kernel_radius_m,
             )  # fmt: skip
-            sc = None
-            if self.excluded.shape[0]:
-                sc = capped_clearance(t, members, cand, rho_t)
-                clearance = sc.clearance
-            else:
-                clearance = np.full(cand.shape[0], np.inf)
+            clearance, sc = self._capped_clearance(members, cand)
             origin, axis = frame if frame is not None else (common, common)
             w, rho = _bk.score(
                 cand, depth, clearance, common, origin, axis, side_vec, side is not None,
@@ -1506,6 +1502,14 @@ class _Builder:
             kernel = self._kernel_at(members, cand, w, rho, sc)
             kernel.side = side_vec
             return kernel
+        cands = [common[None, :], lens, centers]
+        if side is not None:
+            assert depth_c is not None
+            if depth_c < -p.min_kernel_radius_m:
+                reach = self._ray_depth_exit(members, common, side_dirs, rho_t)
+                cands.append(common + 0.85 * reach[:, None] * side_dirs)
+            cands.append(common + _PUSHES * radius_c * side)
+            cands.append(centers + 0.5 * t.radii[members][:, None] * side)
         cand = np.concatenate(cands)
 
         # certification: clearance from every (member, excluded point) shadow
@@ -1574,11 +1578,7 @@ class _Builder:
         # the radius of _kernel_radii: min(cap, clearance / 2), which the depth (below
         # -cap) does not limit
         cand = common[None, :]
-        sc: CappedClearance | None = None
-        clearance = np.full(1, np.inf)
-        if self.excluded.shape[0]:
-            sc = capped_clearance(self.table, members, cand, p.kernel_radius_m)
-            clearance = sc.clearance
+        clearance, sc = self._capped_clearance(members, cand)
         rho = np.minimum(p.kernel_radius_m, 0.5 * clearance)
         if not rho[0] >= p.min_kernel_radius_m:
             return None
@@ -1779,14 +1779,6 @@ class _Builder:
         h_side = centers @ perps.T + radius[:, None]
         extent = np.maximum.reduce(h_side - shrink[:, None], axis=0) - perps @ foot
         return self._best_side(perps, extent)
-
-    def _convex_members(self, members: np.ndarray) -> bool:
-        """True if every member is a :class:`~swqp.Box` or an :class:`~swqp.Ellipsoid`."""
-        kind = self.table.uniform_kind
-        if kind != -1:
-            return kind in (BOX, ELLIPSOID)
-        kinds = self.table.kind[members]
-        return bool(np.logical_or(kinds == BOX, kinds == ELLIPSOID).all())
 
     def _without_balls(self, members: np.ndarray) -> bool:
         """True if no member is a :class:`~swqp.Sphere` (a one-kind table needs no array test)."""
@@ -2166,7 +2158,15 @@ def _pieces_for_lp(p: Proxy, dirs: DirectionSet) -> tuple[np.ndarray, np.ndarray
     return dirs.directions[None, :, :], p.base_support
 
 
-__all__ = ["KernelMemory", "StarWorld", "StarWorldParams", "StarWorldUpdater"]
+def warm_up() -> None:
+    """Load (or compile, the first time on this machine) every compiled kernel of a build."""
+    _bk.warm_up()
+    _sphere_search.warm_up()
+    _shadow_kernels.warm_up()
+    _table_kernels.warm_up()
+
+
+__all__ = ["KernelMemory", "StarWorld", "StarWorldParams", "StarWorldUpdater", "warm_up"]
 
 
 def _kept_side(prev_side: np.ndarray | None, axis: np.ndarray) -> np.ndarray | None:
