@@ -248,6 +248,100 @@ def test_farkas_certificate_is_checked_not_trusted():
             assert solution.slack == pytest.approx(0.2, abs=1e-6)
 
 
+def _drifting(problem, rng, scale):
+    """``problem`` with its data moved a little, as from one control tick to the next."""
+    o, b, d = problem.objective, problem.bounds, problem.distances
+    rows = DistanceRows(
+        d.matrix + scale * rng.normal(size=d.matrix.shape),
+        d.rhs + scale * rng.normal(size=d.rhs.shape),
+        d.distance,
+        d.capsule,
+        d.obstacle,
+    )
+    objective = Objective(o.H, o.c + scale * rng.normal(size=o.c.shape))
+    return QpProblem(objective, b, rows, problem.slack_weight)
+
+
+def _binding_problem(rng, k):
+    """``k`` random rows that bind at the optimum, met with a margin inside the box."""
+    while True:
+        base = _random_problem(rng, 0)
+        D = rng.normal(size=(k, 7))
+        rows = DistanceRows(
+            D, rng.uniform(0.1, 0.6, k), np.zeros(k), np.zeros(k, int), np.zeros(k, int)
+        )
+        problem = QpProblem(base.objective, base.bounds, rows, 1e2)
+        if _hard_feasible(problem) > 0.05:
+            return problem
+
+
+def test_last_active_set_ends_a_smooth_sequence_without_osqp():
+    """Ticks of a smooth motion end on the last answer's active set (no OSQP iteration),
+    with the exact optimum; a jump falls back to OSQP, warm started from that answer."""
+    from swqp.qp.solver import _GUESSED
+
+    rng = np.random.default_rng(21)
+    ws = OsqpWorkspace(7, 1e-4, 1e-4, 4000)  # the controller's tolerances
+    exact = QpsolversBackend("daqp")
+    outcomes = {"guessed": 0, "jump solved by OSQP": 0}
+    for _ in range(12):
+        problem = _binding_problem(rng, 7)  # a jump: new rows, new objective
+        for tick in range(10):
+            solution = ws.solve(problem)
+            assert solution.ok and solution.slack < 1e-12
+            assert max(problem.residuals(solution.qdot, solution.slack)) < 1e-9
+            hard = QpProblem(problem.objective, problem.bounds, problem.distances, 1e9)
+            np.testing.assert_allclose(solution.qdot, exact.solve(hard).qdot, atol=1e-7)
+            if solution.status == _GUESSED:
+                assert solution.iterations == 0
+                outcomes["guessed"] += 1
+            elif tick == 0:
+                assert solution.iterations > 0
+                outcomes["jump solved by OSQP"] += 1
+            problem = _drifting(problem, rng, 1e-4)
+    assert outcomes["guessed"] >= 90 and outcomes["jump solved by OSQP"] >= 4, outcomes
+
+
+def test_slack_continues_on_the_last_active_set():
+    """Conflicting rows tick after tick: the relaxed problem is polished from the last
+    answer (Farkas-checked) instead of first iterating on the infeasible hard one; when
+    the rows become compatible again, a relaxed answer that still uses the slack is not
+    taken (the hard optimum is)."""
+    from swqp.qp.solver import _GUESSED
+
+    rng = np.random.default_rng(22)
+    problem = _random_problem(rng, 1)
+    d = problem.distances.matrix[0]
+    ws = OsqpWorkspace(7, 1e-4, 1e-4, 4000)
+    for tick in range(10):
+        demand = 0.2 + 0.01 * tick
+        rows = DistanceRows(
+            np.vstack([d, -d]),
+            np.array([demand, demand]),
+            np.zeros(2),
+            np.zeros(2, int),
+            np.zeros(2, int),
+        )
+        solution = ws.solve(QpProblem(problem.objective, problem.bounds, rows, 1e2))
+        assert solution.ok
+        assert solution.slack == pytest.approx(demand, abs=1e-6)
+        assert (solution.status == _GUESSED) == (tick > 0), (tick, solution.status)
+    # compatible rows, and a slack so cheap that the relaxation would rather use it
+    rows = DistanceRows(
+        np.vstack([d, -d]),
+        np.array([0.2, -0.3]),
+        np.zeros(2),
+        np.zeros(2, int),
+        np.zeros(2, int),
+    )
+    cheap = QpProblem(problem.objective, problem.bounds, rows, 1e-6)
+    assert QpsolversBackend("daqp").solve(cheap).slack > 0.01  # the relaxation's optimum
+    solution = ws.solve(cheap)
+    assert solution.ok and solution.slack < 1e-9
+    hard = QpProblem(problem.objective, problem.bounds, rows, 1e9)
+    np.testing.assert_allclose(solution.qdot, QpsolversBackend("daqp").solve(hard).qdot, atol=1e-6)
+
+
 def test_unknown_backend_is_a_clear_error():
     with pytest.raises(SolverError, match="not available"):
         make_backend("no-such-solver", 7, 1e-6, 1e-6, 100)

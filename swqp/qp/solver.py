@@ -23,6 +23,15 @@ are nearly in conflict no longer waits for OSQP's residuals (and its
 infeasibility detection, often 1000-2000 iterations) once the active set is
 right.
 
+Before any OSQP iteration, the last answer's active set is polished on this
+tick's data (the same certified polish, from the last answer's x and
+multipliers): in a smooth motion the active set rarely changes from one tick to
+the next, so most ticks end there, in ~10 us, without OSQP's factorisation. When
+the last answer needed the slack, its active set is tried on the relaxed problem
+too, kept only under the rules below (no slack used, or a Farkas certificate).
+Otherwise OSQP runs as follows, warm started from its own last iterate (from
+the last answer if the last tick ended without OSQP).
+
 The slack is first fixed at zero (which keeps the problem well conditioned:
 ~50 ADMM iterations instead of ~300). If that problem is not solved by the
 probe and one chunk (OSQP finds it infeasible, or has not converged), it is solved
@@ -55,6 +64,8 @@ _BACKEND_OPTIONS: dict[str, dict[str, float]] = {
 _SLACK_CURVATURE = 1e-2
 
 
+#: status of an answer polished from the last tick's active set, without OSQP
+_GUESSED = "solved (active set of the last answer)"
 #: OSQP's status when it stopped at its iteration cap (here: one chunk)
 _UNFINISHED = "maximum iterations reached"
 #: OSQP iterations between two polishing attempts (at least OSQP's
@@ -171,6 +182,13 @@ class OsqpWorkspace:
         flat_t = np.flatnonzero(mask.T)
         self._A_index = (flat_t % mask.shape[0]) * nz + flat_t // mask.shape[0]
         self._rows_used = 0  # distance rows written last solve; those past it are zero
+        # the last answer's exact optimum (x, multipliers y) when it was certified, the
+        # guess of the next active set (see solve); ``_osqp_stale``: OSQP's own iterate
+        # is older than that answer (the tick ended without running OSQP)
+        self._guess_x = np.zeros(nz)
+        self._guess_y = np.zeros(nz + capacity)
+        self._guessed_rows = 0
+        self._osqp_stale = False
         self._l = np.full(nz + capacity, -_INF)
         self._u = np.full(nz + capacity, _INF)
         self._P = np.eye(nz)
@@ -218,6 +236,13 @@ class OsqpWorkspace:
         settings = self._solver.settings
         settings.max_iter = cap
         self._ext.update_settings(settings)
+
+    def _warm_start(self) -> None:
+        """Start OSQP's next iterations from the last answer."""
+        if self._ext is None:
+            self._solver.warm_start(x=self._guess_x, y=self._guess_y)
+        else:
+            self._ext.warm_start(self._guess_x, self._guess_y)
 
     def _run(self) -> tuple[str, int, np.ndarray | None, np.ndarray | None]:
         """Solve from the current warm start: (status text, iterations, x, y)."""
@@ -273,8 +298,37 @@ class OsqpWorkspace:
         margin = 1e-9 * (float(np.abs(best).sum()) + abs(demand)) + 1e-12
         return bool(demand > best.sum() + margin)
 
-    def _solution(self, attempt: _Attempt) -> QpSolution:
+    def _from_guess(self, rows: int) -> _Attempt | None:
+        """This tick's exact optimum by the active-set polish from the last answer, or None.
+
+        The polish certifies what it returns (primal feasible, multipliers of the right
+        signs), so a wrong guess costs only the attempt (a few KKT solves, ~10 us).
+        """
+        polished = _polish(
+            self._P,
+            self._c,
+            self._A[:rows],
+            self._l[:rows],
+            self._u[:rows],
+            self._guess_x,
+            self._guess_y[:rows],
+        )
+        if polished is None:
+            return None
+        return _Attempt(_GUESSED, 0, polished[0], polished[1], True)
+
+    def _solution(self, attempt: _Attempt, rows: int) -> QpSolution:
+        """The answer of ``attempt``, kept as the next tick's active-set guess."""
         nv = self.nv
+        guess_y = self._guess_y
+        guess_y[rows : rows + self._guessed_rows] = 0.0
+        if attempt.x is None:
+            self._guess_x[:] = 0.0
+            guess_y[:rows] = 0.0
+        else:
+            self._guess_x[:] = attempt.x
+            guess_y[:rows] = attempt.y
+        self._guessed_rows = rows
         if not attempt.ok:
             return QpSolution(np.zeros(nv), 0.0, False, attempt.status, attempt.iterations)
         x = attempt.x
@@ -312,6 +366,24 @@ class OsqpWorkspace:
             u=self._u,
         )
         rows = nz + k
+        # the last answer's active set, polished on this tick's data: where most
+        # ticks of a smooth motion end, without OSQP
+        guessed = self._from_guess(rows)
+        if guessed is None and k and self._guess_x[nv] > 0.0:
+            # the last answer needed the slack: try its active set on the relaxed
+            # problem, kept if it does not use the slack (then it is the hard optimum)
+            # or if its multipliers prove the hard rows infeasible
+            self._u[nv] = _INF
+            guessed = self._from_guess(rows)
+            if guessed is not None and guessed.x[nv] > 0.0 and not self._infeasible(guessed, k):
+                guessed = None
+            self._u[nv] = 0.0
+        if guessed is not None:
+            self._osqp_stale = True
+            return self._solution(guessed, rows)
+        if self._osqp_stale:  # OSQP's iterate is older than the last answer
+            self._warm_start()
+        self._osqp_stale = False
         # the hard problem (slack fixed at zero): a short probe, where most ticks end,
         # then one chunk
         hard = self._iterate(rows, self._probe, chunk=self._probe)
@@ -320,7 +392,7 @@ class OsqpWorkspace:
         if hard.exact or hard.status == "solved" or k == 0:
             if not hard.exact and hard.status != "solved":  # k == 0: no slack to free
                 hard = self._iterate(rows, self._max_iter - self._chunk, hard.iterations)
-            return self._solution(hard)
+            return self._solution(hard, rows)
         # OSQP found the hard rows infeasible, or has not converged yet: free the slack
         self._u[nv] = _INF  # let the distance rows give way, at a price
         self._update(u=self._u)
@@ -328,16 +400,16 @@ class OsqpWorkspace:
         if relaxed.ok:
             if relaxed.x[nv] <= 0.0:
                 # the relaxation's optimum does not use the slack: it is the hard optimum
-                return self._solution(relaxed)
+                return self._solution(relaxed, rows)
             if hard.status == "primal infeasible" or self._infeasible(relaxed, k):
-                return self._solution(relaxed)
+                return self._solution(relaxed, rows)
         # not proven infeasible: go on with the hard problem, from where the relaxed one is
         self._u[nv] = 0.0
         self._update(u=self._u)
         resumed = self._iterate(rows, self._max_iter - self._chunk, relaxed.iterations)
         if resumed.exact or resumed.status == "solved" or not relaxed.ok:
-            return self._solution(resumed)
-        return self._solution(relaxed)
+            return self._solution(resumed, rows)
+        return self._solution(relaxed, rows)
 
 
 def _polish(
