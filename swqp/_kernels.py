@@ -17,6 +17,122 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
+def _pieces_minimum(
+    A: np.ndarray,
+    b: np.ndarray,
+    starts: np.ndarray,
+    first: int,
+    last: int,
+    x0: np.ndarray,
+    x1: np.ndarray,
+    gap_m: float,
+    max_cuts: int,
+    tie_m: float,
+    alpha: np.ndarray,
+    omega: np.ndarray,
+    beta: np.ndarray,
+) -> tuple[float, float, int, int]:
+    """Certified lower bound of the distance from one segment [x0, x1] to pieces
+    ``first .. last - 1`` of a flat face list (piece p: faces ``starts[p] .. starts[p+1]``
+    of ``A`` (faces, n) and ``b`` (faces,)); see :func:`polytope_segment_distance`.
+
+    ``alpha``, ``omega``, ``beta``: scratch of at least the largest face count.
+
+    Returns:
+        bound, witness t, piece (index into ``starts``), face (within the piece).
+    """
+    dim = A.shape[1]
+    best = np.inf
+    best_t = 0.0
+    best_piece = first
+    best_face = 0
+    for p in range(first, last):
+        f0 = starts[p]
+        n_f = starts[p + 1] - f0
+        # face values at both ends, and their slopes along the segment
+        if dim == 3:  # written out (the same sums, in the same order): ~2x faster
+            x00, x01, x02 = x0[0], x0[1], x0[2]
+            x10, x11, x12 = x1[0], x1[1], x1[2]
+            for f in range(n_f):
+                row = f0 + f
+                a0, a1, a2 = A[row, 0], A[row, 1], A[row, 2]
+                lo_v = -b[row] + a0 * x00
+                lo_v += a1 * x01
+                lo_v += a2 * x02
+                hi_v = -b[row] + a0 * x10
+                hi_v += a1 * x11
+                hi_v += a2 * x12
+                alpha[f] = lo_v
+                omega[f] = hi_v
+                beta[f] = hi_v - lo_v
+        else:
+            for f in range(n_f):
+                lo_v = -b[f0 + f]
+                hi_v = -b[f0 + f]
+                for d in range(dim):
+                    lo_v += A[f0 + f, d] * x0[d]
+                    hi_v += A[f0 + f, d] * x1[d]
+                alpha[f] = lo_v
+                omega[f] = hi_v
+                beta[f] = hi_v - lo_v
+        face_lo = 0
+        face_hi = 0
+        for f in range(1, n_f):
+            if alpha[f] > alpha[face_lo]:
+                face_lo = f
+            if omega[f] > omega[face_hi]:
+                face_hi = f
+        f_lo = alpha[face_lo]
+        s_lo = omega[face_lo] - f_lo
+        f_hi = omega[face_hi]
+        s_hi = f_hi - alpha[face_hi]
+        if s_lo >= 0.0:  # increasing from t = 0: the minimum is there
+            val, tt, face = f_lo, 0.0, face_lo
+        elif s_hi <= 0.0:  # still decreasing at t = 1
+            val, tt, face = f_hi, 1.0, face_hi
+        else:
+            t_lo, t_hi = 0.0, 1.0
+            tc = 0.0
+            bound = f_lo
+            for step in range(max_cuts + 1):
+                # tangents at both bracket ends cross at tc; bound = their height
+                tc = (f_hi - f_lo + s_lo * t_lo - s_hi * t_hi) / (s_lo - s_hi)
+                tc = min(max(tc, t_lo), t_hi)
+                bound = f_lo + s_lo * (tc - t_lo)
+                k = 0
+                top = alpha[0] + beta[0] * tc
+                for f in range(1, n_f):
+                    v = alpha[f] + beta[f] * tc
+                    if v > top:
+                        top = v
+                        k = f
+                f_c = alpha[k] + beta[k] * tc
+                s_c = beta[k]
+                if f_c - bound <= gap_m or step == max_cuts:
+                    break
+                if s_c < 0.0:  # the minimiser lies right of tc
+                    t_lo, f_lo, s_lo = tc, f_c, s_c
+                else:
+                    t_hi, f_hi, s_hi = tc, f_c, s_c
+            # the first face active at the kink, so that rounding does not choose
+            top = alpha[0] + beta[0] * tc
+            for f in range(1, n_f):
+                top = max(top, alpha[f] + beta[f] * tc)
+            face = 0
+            for f in range(n_f):
+                if alpha[f] + beta[f] * tc >= top - tie_m:
+                    face = f
+                    break
+            val, tt = bound, tc
+        if val < best:
+            best = val
+            best_t = tt
+            best_piece = p
+            best_face = face
+    return best, best_t, best_piece, best_face
+
+
+@njit(cache=True, nogil=True)
 def polytope_segment_distance(
     A: np.ndarray,
     b: np.ndarray,
@@ -47,6 +163,9 @@ def polytope_segment_distance(
     """
     n_p, n_f, dim = A.shape
     m = p0.shape[0]
+    flat_a = np.ascontiguousarray(A).reshape((n_p * n_f, dim))
+    flat_b = np.ascontiguousarray(b).reshape(n_p * n_f)
+    starts = np.arange(n_p + 1) * n_f
     value = np.empty(m)
     t_out = np.empty(m)
     piece_out = np.zeros(m, dtype=np.int64)
@@ -55,74 +174,99 @@ def polytope_segment_distance(
     omega = np.empty(n_f)  # f_j(1)
     beta = np.empty(n_f)  # slopes
     for s in range(m):
-        best = np.inf
-        for p in range(n_p):
-            # face values at both ends, and their slopes along the segment
-            for f in range(n_f):
-                lo_v = -b[p, f]
-                hi_v = -b[p, f]
-                for d in range(dim):
-                    lo_v += A[p, f, d] * p0[s, d]
-                    hi_v += A[p, f, d] * p1[s, d]
-                alpha[f] = lo_v
-                omega[f] = hi_v
-                beta[f] = hi_v - lo_v
-            face_lo = 0
-            face_hi = 0
-            for f in range(1, n_f):
-                if alpha[f] > alpha[face_lo]:
-                    face_lo = f
-                if omega[f] > omega[face_hi]:
-                    face_hi = f
-            f_lo = alpha[face_lo]
-            s_lo = omega[face_lo] - f_lo
-            f_hi = omega[face_hi]
-            s_hi = f_hi - alpha[face_hi]
-            if s_lo >= 0.0:  # increasing from t = 0: the minimum is there
-                val, tt, face = f_lo, 0.0, face_lo
-            elif s_hi <= 0.0:  # still decreasing at t = 1
-                val, tt, face = f_hi, 1.0, face_hi
-            else:
-                t_lo, t_hi = 0.0, 1.0
-                tc = 0.0
-                bound = f_lo
-                for step in range(max_cuts + 1):
-                    # tangents at both bracket ends cross at tc; bound = their height
-                    tc = (f_hi - f_lo + s_lo * t_lo - s_hi * t_hi) / (s_lo - s_hi)
-                    tc = min(max(tc, t_lo), t_hi)
-                    bound = f_lo + s_lo * (tc - t_lo)
-                    k = 0
-                    top = alpha[0] + beta[0] * tc
-                    for f in range(1, n_f):
-                        v = alpha[f] + beta[f] * tc
-                        if v > top:
-                            top = v
-                            k = f
-                    f_c = alpha[k] + beta[k] * tc
-                    s_c = beta[k]
-                    if f_c - bound <= gap_m or step == max_cuts:
-                        break
-                    if s_c < 0.0:  # the minimiser lies right of tc
-                        t_lo, f_lo, s_lo = tc, f_c, s_c
-                    else:
-                        t_hi, f_hi, s_hi = tc, f_c, s_c
-                # the first face active at the kink, so that rounding does not choose
-                top = alpha[0] + beta[0] * tc
-                for f in range(1, n_f):
-                    top = max(top, alpha[f] + beta[f] * tc)
-                face = 0
-                for f in range(n_f):
-                    if alpha[f] + beta[f] * tc >= top - tie_m:
-                        face = f
-                        break
-                val, tt = bound, tc
-            if val < best:
-                best = val
-                value[s] = val
-                t_out[s] = tt
-                piece_out[s] = p
-                face_out[s] = face
+        value[s], t_out[s], piece_out[s], face_out[s] = _pieces_minimum(
+            flat_a,
+            flat_b,
+            starts,
+            0,
+            n_p,
+            p0[s],
+            p1[s],
+            gap_m,
+            max_cuts,
+            tie_m,
+            alpha,
+            omega,
+            beta,
+        )
     return value, t_out, piece_out, face_out
+
+
+@njit(cache=True, nogil=True)
+def hull_capsule_pairs(
+    a: np.ndarray,
+    seg: np.ndarray,
+    capsule_radii: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    starts: np.ndarray,
+    pieces: np.ndarray,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    reach_m: float,
+    gap_m: float,
+    max_cuts: int,
+    tie_m: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(capsule, hull) pairs closer than ``reach_m``, for several unions of polytopes at once.
+
+    Hull h is pieces ``pieces[h] .. pieces[h+1]`` of the flat face list (``A``
+    (faces, n), ``b`` (faces,), piece p = faces ``starts[p] .. starts[p+1]``) inside
+    the ball (``centers[h]``, ``radii[h]``). Per hull, the capsules the ball test
+    (:func:`capsules_near_ball`) keeps get the certified segment bound of
+    :func:`polytope_segment_distance` to segment ``a[i] + t seg[i]``, minus the
+    capsule radius. Pairs come hull by hull, capsules in order: the same values, in
+    the same order, as those two kernels called hull by hull.
+
+    Returns:
+        (k,) capsule rows, (k,) hull rows, (k,) distances, (k,) t, (k, n) normals.
+    """
+    c, dim = a.shape
+    h_count = centers.shape[0]
+    most = 1
+    for p in range(starts.shape[0] - 1):
+        most = max(most, starts[p + 1] - starts[p])
+    alpha = np.empty(most)
+    omega = np.empty(most)
+    beta = np.empty(most)
+    end = np.empty(dim)
+    rows_c = np.empty(c * h_count, dtype=np.int64)
+    rows_h = np.empty(c * h_count, dtype=np.int64)
+    dist = np.empty(c * h_count)
+    t_out = np.empty(c * h_count)
+    normal = np.empty((c * h_count, dim))
+    k = 0
+    for h in range(h_count):
+        for i in range(c):
+            if not _near_ball(a, seg, capsule_radii, i, centers[h], radii[h], reach_m):
+                continue
+            for d in range(dim):
+                end[d] = a[i, d] + seg[i, d]
+            val, tt, piece, face = _pieces_minimum(
+                A,
+                b,
+                starts,
+                pieces[h],
+                pieces[h + 1],
+                a[i],
+                end,
+                gap_m,
+                max_cuts,
+                tie_m,
+                alpha,
+                omega,
+                beta,
+            )
+            gap = val - capsule_radii[i]
+            if gap < reach_m:
+                rows_c[k] = i
+                rows_h[k] = h
+                dist[k] = gap
+                t_out[k] = tt
+                for d in range(dim):
+                    normal[k, d] = A[starts[piece] + face, d]
+                k += 1
+    return rows_c[:k], rows_h[:k], dist[:k], t_out[:k], normal[:k]
 
 
 @njit(cache=True, nogil=True)
@@ -196,24 +340,39 @@ def capsules_near_ball(
     A lower bound of the distance to any set inside the ball (the cull before a
     set's own, costlier, segment distance).
     """
-    c, dim = a.shape
+    c = a.shape[0]
     out = np.empty(c, dtype=np.int64)
     k = 0
     for i in range(c):
-        length2 = 0.0
-        dot = 0.0
-        for d in range(dim):
-            length2 += seg[i, d] * seg[i, d]
-            dot += (center[d] - a[i, d]) * seg[i, d]
-        t = min(max(dot / (length2 if length2 > 0.0 else 1.0), 0.0), 1.0)
-        gap2 = 0.0
-        for d in range(dim):
-            g = a[i, d] + t * seg[i, d] - center[d]
-            gap2 += g * g
-        if np.sqrt(gap2) - radius - capsule_radii[i] < reach_m:
+        if _near_ball(a, seg, capsule_radii, i, center, radius, reach_m):
             out[k] = i
             k += 1
     return out[:k]
+
+
+@njit(cache=True, nogil=True)
+def _near_ball(
+    a: np.ndarray,
+    seg: np.ndarray,
+    capsule_radii: np.ndarray,
+    i: int,
+    center: np.ndarray,
+    radius: float,
+    reach_m: float,
+) -> bool:
+    """Whether capsule i's surface comes closer than ``reach_m`` to the ball."""
+    dim = a.shape[1]
+    length2 = 0.0
+    dot = 0.0
+    for d in range(dim):
+        length2 += seg[i, d] * seg[i, d]
+        dot += (center[d] - a[i, d]) * seg[i, d]
+    t = min(max(dot / (length2 if length2 > 0.0 else 1.0), 0.0), 1.0)
+    gap2 = 0.0
+    for d in range(dim):
+        g = a[i, d] + t * seg[i, d] - center[d]
+        gap2 += g * g
+    return np.sqrt(gap2) - radius - capsule_radii[i] < reach_m
 
 
 @njit(cache=True, nogil=True)
@@ -438,6 +597,10 @@ def warm_up() -> None:
     polytope_segment_distance(A, b, p0, p1, 1e-10, 40, 1e-12)
     seg = p1 - p0
     radii = np.ones(1)
+    starts = np.array([0, 2])
+    hull_capsule_pairs(
+        p0, seg, radii, A[0], b[0], starts, np.array([0, 1]), p1, radii, 1.0, 1e-10, 40, 1e-12
+    )
     capsule_sphere_pairs(p0, seg, radii, p1, radii, 1.0)
     capsules_near_ball(p0, seg, radii, p1[0], 1.0, 1.0)
     frozen = p1[0].copy()

@@ -150,6 +150,34 @@ def test_proxy_segment_distance_is_the_envelope_minimum(
             assert at_t[face] == pytest.approx(at_t.max(), abs=1e-9)
 
 
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 2**31 - 1), count=st.integers(2, 9))
+def test_hull_pairs_in_one_pass_are_the_hull_by_hull_pairs(seed: int, count: int) -> None:
+    """pair_distances with every hull proxy in one compiled pass gives the pairs of the
+    hull-by-hull path bit for bit, in the same order, also with other sets between
+    the hulls (exact proxies, spheres, boxes) and with the pack of the last hulls reused."""
+    obstacles, robot, goal = random_scene(seed, 3, count)
+    world = StarWorld.build(obstacles, robot=robot, goal=goal, margin=0.1)
+    sets = [p.obstacle if p.obstacle is not None else p for p in world.proxies]
+    rng = np.random.default_rng(seed)
+    if rng.uniform() < 0.5:  # other kinds between the hulls
+        for o in obstacles[: int(rng.integers(1, 3))]:
+            sets.insert(int(rng.integers(len(sets) + 1)), o)
+    c = 9
+    p0 = rng.uniform(-1.0, 1.0, size=(c, 3))
+    p1 = p0 + rng.normal(scale=0.3, size=(c, 3))
+    radii = rng.uniform(0.03, 0.08, c)
+    movable = rng.uniform(size=c) < 0.85
+    reach = float(rng.uniform(0.05, 0.4))
+    for _ in range(2):  # the second call reuses the packed hulls
+        batched = pair_distances((p0, p1), radii, movable, sets, reach)
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr("swqp.qp.distance._BATCHED_HULLS", False)
+            reference = pair_distances((p0, p1), radii, movable, sets, reach)
+        for name in ("capsule", "obstacle", "distance", "t", "normal"):
+            np.testing.assert_array_equal(getattr(batched, name), getattr(reference, name))
+
+
 # -------------------------------------------------------------- robot Jacobians
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])

@@ -27,6 +27,11 @@ from swqp._kernels import capsule_sphere_pairs, capsules_near_ball
 from swqp.geometry.sphere import Sphere
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
+from swqp.starworld.hull import Proxy, hull_segment_pairs
+
+#: hull proxies in one compiled pass (False: each by its own segment_distance, the
+#: reference that the tests compare against)
+_BATCHED_HULLS = True
 
 
 @dataclass(frozen=True)
@@ -60,9 +65,12 @@ def pair_distances(
     """Every (capsule, set) pair whose surface distance is below ``reach_m``.
 
     Spheres are handled together in closed form (one compiled pass over all
-    capsules and spheres, :func:`swqp._kernels.capsule_sphere_pairs`); other sets
-    are culled by their bounding ball, then queried with their own
-    ``segment_distance``.
+    capsules and spheres, :func:`swqp._kernels.capsule_sphere_pairs`), and so are
+    the star world's hull proxies (one compiled pass over all capsules and hulls,
+    :func:`swqp.starworld.hull.hull_segment_pairs`, the same values as the hull by
+    hull path with ``_BATCHED_HULLS = False``); other sets are culled by their
+    bounding ball, then queried with their own ``segment_distance``. Pairs come
+    spheres first, then the other sets in the order of ``obstacles``.
 
     Args:
         segments: world end points (c, 3), (c, 3) of the capsule axes.
@@ -85,9 +93,40 @@ def pair_distances(
         ci, si, close, t, n = capsule_sphere_pairs(a, seg, r, centers, sradii, reach_m)
         if ci.size:
             parts.append((idx[ci], np.array(spheres)[si], close, t, n))
-    if len(spheres) < len(obstacles):
+    others = len(obstacles) - len(spheres)
+    hulls = (
+        [j for j, o in enumerate(obstacles) if type(o) is Proxy and o.pieces is not None]
+        if _BATCHED_HULLS
+        else []
+    )
+    rows_of: dict[int, slice] = {}
+    if hulls:  # every hull proxy in one compiled pass, pairs hull by hull
+        hc, hh, hd, ht, hn = hull_segment_pairs(
+            tuple(obstacles[j] for j in hulls), a, seg, r, reach_m
+        )
+        if len(hulls) == others:  # nothing else to place between them
+            if hc.size:
+                parts.append((idx[hc], np.array(hulls)[hh], hd, ht, hn))
+            others = 0
+        else:  # each hull's rows, placed in obstacle order below
+            ends = np.searchsorted(hh, np.arange(len(hulls) + 1))
+            rows_of = {j: slice(ends[h], ends[h + 1]) for h, j in enumerate(hulls)}
+    if others:
         for j, obstacle in enumerate(obstacles):
             if type(obstacle) is Sphere:
+                continue
+            rows = rows_of.get(j)
+            if rows is not None:
+                if rows.start < rows.stop:
+                    parts.append(
+                        (
+                            idx[hc[rows]],
+                            np.full(rows.stop - rows.start, j),
+                            hd[rows],
+                            ht[rows],
+                            hn[rows],
+                        )
+                    )
                 continue
             center, bound = _bounding_ball(obstacle)
             near = capsules_near_ball(a, seg, r, np.asarray(center, dtype=float), bound, reach_m)

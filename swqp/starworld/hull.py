@@ -40,7 +40,7 @@ import math
 
 import numpy as np
 
-from swqp._kernels import polytope_segment_distance
+from swqp._kernels import hull_capsule_pairs, polytope_segment_distance
 from swqp._modulation_kernels import hull_gamma_normal
 from swqp.geometry.base import Obstacle, SegmentDistance
 from swqp.starworld.directions import DirectionSet
@@ -494,3 +494,71 @@ class Proxy:
         # so that rounding does not pick the normal
         face = (at_tc >= (at_tc.max(axis=1) - _FACE_TIE_M)[:, None]).argmax(axis=1)
         return bound, tc, face
+
+
+#: the last set of hulls packed by :func:`hull_segment_pairs` (they are immutable:
+#: a static scene hands the same proxies every tick), with its packed arrays
+_PACKED: list[tuple[tuple[Proxy, ...], tuple[np.ndarray, ...]] | None] = [None]
+
+
+def _packed(hulls: tuple[Proxy, ...]) -> tuple[np.ndarray, ...]:
+    """Faces, offsets, piece ranges and bounding balls of ``hulls`` as flat arrays."""
+    last = _PACKED[0]
+    if last is not None and len(last[0]) == len(hulls):
+        if all(x is y for x, y in zip(last[0], hulls, strict=True)):
+            return last[1]
+    dim = hulls[0]._A.shape[2]  # type: ignore[union-attr]
+    faces = [h._A.reshape(-1, dim) for h in hulls]  # type: ignore[union-attr]
+    offsets = [h._b.reshape(-1) for h in hulls]  # type: ignore[union-attr]
+    counts = [h._b.shape for h in hulls]  # type: ignore[union-attr]
+    starts = np.zeros(sum(p for p, _ in counts) + 1, dtype=np.int64)
+    pieces = np.zeros(len(hulls) + 1, dtype=np.int64)
+    row = 0
+    for h, (n_p, n_f) in enumerate(counts):
+        starts[row + 1 : row + n_p + 1] = starts[row] + n_f * np.arange(1, n_p + 1)
+        row += n_p
+        pieces[h + 1] = row
+    centers = np.array([h._ball[0] for h in hulls], dtype=float)
+    radii = np.array([h._ball[1] for h in hulls], dtype=float)
+    packed = (np.concatenate(faces), np.concatenate(offsets), starts, pieces, centers, radii)
+    _PACKED[0] = (hulls, packed)
+    return packed
+
+
+def hull_segment_pairs(
+    hulls: tuple[Proxy, ...],
+    a: np.ndarray,
+    seg: np.ndarray,
+    radii: np.ndarray,
+    reach_m: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(capsule, hull) pairs closer than ``reach_m``, every hull proxy in one compiled pass.
+
+    The same pairs, values and order as culling each hull by its bounding ball and
+    calling its :meth:`Proxy.segment_distance` on segments ``a[i] + t seg[i]``
+    (minus the capsule radius ``radii[i]``), hull by hull.
+
+    Args:
+        hulls: proxies that are not exact (``pieces`` is not None).
+        a, seg: (c, n) capsule axis starts and directions, m; radii: (c,) m.
+
+    Returns:
+        (k,) capsule rows, (k,) rows into ``hulls``, (k,) surface distances, m,
+        (k,) witness t, (k, n) unit normals.
+    """
+    faces, offsets, starts, pieces, centers, balls = _packed(hulls)
+    return hull_capsule_pairs(
+        np.ascontiguousarray(a, dtype=float),
+        np.ascontiguousarray(seg, dtype=float),
+        np.ascontiguousarray(radii, dtype=float),
+        faces,
+        offsets,
+        starts,
+        pieces,
+        centers,
+        balls,
+        reach_m,
+        _SEGMENT_GAP_M,
+        _MAX_CUTS,
+        _FACE_TIE_M,
+    )
