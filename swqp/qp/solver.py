@@ -358,16 +358,9 @@ class OsqpWorkspace:
             A[nz + k : nz + self._rows_used, :] = 0.0
             self._l[nz + k : nz + self._rows_used] = -_INF
         self._rows_used = k
-        self._update(
-            Px=P.take(self._P_index),
-            Ax=A.take(self._A_index),
-            q=self._c,
-            l=self._l,
-            u=self._u,
-        )
         rows = nz + k
         # the last answer's active set, polished on this tick's data: where most
-        # ticks of a smooth motion end, without OSQP
+        # ticks of a smooth motion end, without OSQP (whose data is then not updated)
         guessed = self._from_guess(rows)
         if guessed is None and k and self._guess_x[nv] > 0.0:
             # the last answer needed the slack: try its active set on the relaxed
@@ -381,6 +374,13 @@ class OsqpWorkspace:
         if guessed is not None:
             self._osqp_stale = True
             return self._solution(guessed, rows)
+        self._update(
+            Px=P.take(self._P_index),
+            Ax=A.take(self._A_index),
+            q=self._c,
+            l=self._l,
+            u=self._u,
+        )
         if self._osqp_stale:  # OSQP's iterate is older than the last answer
             self._warm_start()
         self._osqp_stale = False
