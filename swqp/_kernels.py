@@ -376,6 +376,48 @@ def _near_ball(
 
 
 @njit(cache=True, nogil=True)
+def robot_points(
+    x: np.ndarray,
+    p0: np.ndarray,
+    p1: np.ndarray,
+    movable: np.ndarray,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    points: np.ndarray,
+    keep: np.ndarray,
+) -> None:
+    """The end effector and three points per movable capsule axis, and which lie outside
+    every sphere.
+
+    Writes ``points`` (1 + 3m, n): ``x``, then the axis starts, mid-points and ends of
+    capsules ``movable`` (m,); ``keep[p]``: point p is strictly outside every sphere
+    (``centers`` (s, n), ``radii`` (s,)); the end effector is always kept.
+    """
+    m = movable.shape[0]
+    dim = x.shape[0]
+    for d in range(dim):
+        points[0, d] = x[d]
+    for k in range(m):
+        c = movable[k]
+        for d in range(dim):
+            points[1 + k, d] = p0[c, d]
+            points[1 + 2 * m + k, d] = p1[c, d]
+            points[1 + m + k, d] = (p0[c, d] + p1[c, d]) * 0.5
+    keep[0] = True
+    for p in range(1, points.shape[0]):
+        outside = True
+        for j in range(centers.shape[0]):
+            norm2 = 0.0
+            for d in range(dim):
+                g = points[p, d] - centers[j, d]
+                norm2 += g * g
+            if not np.sqrt(norm2) - radii[j] > 0.0:
+                outside = False
+                break
+        keep[p] = outside
+
+
+@njit(cache=True, nogil=True)
 def polish_active_set(
     P: np.ndarray,
     c: np.ndarray,
@@ -612,3 +654,13 @@ def warm_up() -> None:
     free_point_certificate(p0, np.zeros(1, dtype=np.bool_), p1[0], 1.0, A, b, 1.0)
     eye = np.eye(2)
     polish_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)
+    robot_points(
+        p0[0],
+        p0,
+        p1,
+        np.zeros(1, dtype=np.int64),
+        p1,
+        radii,
+        np.empty((4, 3)),
+        np.empty(4, np.bool_),
+    )

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swqp._kernels import robot_points
 from swqp._kernels import warm_up as kernels_warm_up
 from swqp._modulation_kernels import warm_up as modulation_kernels_warm_up
 from swqp._validation import as_positive, as_vector
@@ -181,6 +182,7 @@ class Controller:
         self._updater = None
         self._movable = np.flatnonzero(robot.capsule_movable)
         self._points = np.empty((1 + 3 * self._movable.size, 3))  # _excluded_points
+        self._keep = np.empty(self._points.shape[0], dtype=bool)
         if mode == "starworld":
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
             from swqp.starworld import warm_up as starworld_warm_up  # noqa: PLC0415
@@ -209,7 +211,7 @@ class Controller:
         self._last_problem: QpProblem | None = None
         self._inflation: dict[int, tuple[Obstacle, Obstacle]] = {}
         # ids, the objects, centres and radii of the inflated spheres (_excluded_points)
-        self._sphere_table: tuple = ((), (), None, None)
+        self._sphere_table: tuple = ((), (), np.zeros((0, 3)), np.zeros(0))
         self._since_reshape = np.inf
         self._turns = 0
         self._since_turn = np.inf
@@ -537,29 +539,21 @@ class Controller:
         excluded from a set that contains it.
         """
         p0, p1 = segments
-        movable = self._movable
-        m = movable.size
         points = self._points  # the EE, then per movable capsule: p0, mid-point, p1
-        points[0] = x
-        np.take(p0, movable, axis=0, out=points[1 : 1 + m])
-        np.take(p1, movable, axis=0, out=points[1 + 2 * m :])
-        np.add(points[1 : 1 + m], points[1 + 2 * m :], out=points[1 + m : 1 + 2 * m])
-        points[1 + m : 1 + 2 * m] *= 0.5
-        keep = np.ones(points.shape[0], dtype=bool)
+        keep = self._keep
         spheres = [o for o in inflated if type(o) is Sphere]
-        if spheres:  # all spheres in one pass: Sphere._signed_distance, batched
-            key = tuple(map(id, spheres))
-            if self._sphere_table[0] != key:  # the same objects every tick in a static scene
-                centers = np.array([o.center for o in spheres])
-                radii = np.array([o.radius for o in spheres])
-                # the table holds the spheres, so that their ids are not reused meanwhile
-                self._sphere_table = (key, tuple(spheres), centers, radii)
-            _, _, centers, radii = self._sphere_table
-            diff = points[:, None, :] - centers[None, :, :]
-            gap = np.sqrt(np.einsum("pkn,pkn->pk", diff, diff)) - radii
-            keep &= np.logical_and.reduce(gap > 0.0, axis=1)
-        for obstacle in inflated:
-            if type(obstacle) is not Sphere:
-                keep &= obstacle._signed_distance(points) > 0.0
-        keep[0] = True
+        key = tuple(map(id, spheres))
+        if self._sphere_table[0] != key:  # the same objects every tick in a static scene
+            centers = np.array([o.center for o in spheres], dtype=float).reshape(-1, 3)
+            radii = np.array([o.radius for o in spheres], dtype=float)
+            # the table holds the spheres, so that their ids are not reused meanwhile
+            self._sphere_table = (key, tuple(spheres), centers, radii)
+        _, _, centers, radii = self._sphere_table
+        # the points, and which are outside every sphere (Sphere._signed_distance), compiled
+        robot_points(x, p0, p1, self._movable, centers, radii, points, keep)
+        if len(spheres) < len(inflated):
+            for obstacle in inflated:
+                if type(obstacle) is not Sphere:
+                    keep &= obstacle._signed_distance(points) > 0.0
+            keep[0] = True
         return points[keep]  # a new array: the buffer never leaves this method

@@ -178,6 +178,39 @@ def test_hull_pairs_in_one_pass_are_the_hull_by_hull_pairs(seed: int, count: int
             np.testing.assert_array_equal(getattr(batched, name), getattr(reference, name))
 
 
+def test_excluded_robot_points_are_the_axis_points_outside_every_obstacle() -> None:
+    """Controller._excluded_points (compiled, swqp._kernels.robot_points): the end effector
+    and each movable capsule's axis start, mid-point and end, less the points inside an
+    inflated obstacle, as Obstacle.signed_distance says; spheres, boxes, none."""
+    robot = swqp.Panda()
+    ctrl = swqp.Controller(swqp.Panda(), mode="starworld")
+    rng = np.random.default_rng(5)
+    movable = np.flatnonzero(robot.capsule_movable)
+    dropped = 0
+    for trial in range(30):
+        q = rng.uniform(robot.q_min, robot.q_max)
+        robot.forward(q)
+        x = robot.ee_position()
+        p0, p1 = robot.capsule_segments()
+        axis = np.vstack([x[None, :], p0[movable], 0.5 * (p0[movable] + p1[movable]), p1[movable]])
+        obstacles = []
+        for _ in range(int(rng.integers(0, 6))):
+            near = axis[int(rng.integers(1, axis.shape[0]))] + rng.normal(scale=0.05, size=3)
+            if rng.uniform() < 0.6:
+                obstacles.append(swqp.Sphere(near, rng.uniform(0.02, 0.12)))
+            else:
+                obstacles.append(swqp.Box(near, rng.uniform(0.02, 0.1, 3)))
+        inflated = [o.inflated(0.1) for o in obstacles]
+        outside = np.ones(axis.shape[0], dtype=bool)
+        for o in inflated:
+            outside &= o.signed_distance(axis) > 0.0
+        outside[0] = True
+        got = ctrl._excluded_points(x, (p0, p1), inflated)
+        np.testing.assert_array_equal(got, axis[outside])
+        dropped += int((~outside).sum())
+    assert dropped >= 30  # points inside obstacles were seen, and left out
+
+
 # -------------------------------------------------------------- robot Jacobians
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
