@@ -26,9 +26,10 @@ right.
 Before any OSQP iteration, the last answer's active set is polished on this
 tick's data (the same certified polish, from the last answer's x and
 multipliers): in a smooth motion the active set rarely changes from one tick to
-the next, so most ticks end there, in ~10 us, without OSQP's factorisation. When
-the last answer needed the slack, its active set is tried on the relaxed problem
-too, kept only under the rules below (no slack used, or a Farkas certificate).
+the next, so most ticks end there, in ~10-40 us, without OSQP's data update and
+factorisation. When the last answer needed the slack, its active set is tried on
+the relaxed problem first, kept only under the rules below (no slack used, or a
+Farkas certificate), then on the hard one.
 Otherwise OSQP runs as follows, warm started from its own last iterate (from
 the last answer if the last tick ended without OSQP).
 
@@ -361,16 +362,19 @@ class OsqpWorkspace:
         rows = nz + k
         # the last answer's active set, polished on this tick's data: where most
         # ticks of a smooth motion end, without OSQP (whose data is then not updated)
-        guessed = self._from_guess(rows)
-        if guessed is None and k and self._guess_x[nv] > 0.0:
-            # the last answer needed the slack: try its active set on the relaxed
-            # problem, kept if it does not use the slack (then it is the hard optimum)
-            # or if its multipliers prove the hard rows infeasible
+        guessed = None
+        if k and self._guess_x[nv] > 0.0:
+            # the last answer needed the slack, and so, probably, does this tick: its
+            # active set on the relaxed problem first, kept if it does not use the
+            # slack (then it is the hard optimum: the same KKT system) or if its
+            # multipliers prove the hard rows infeasible
             self._u[nv] = _INF
             guessed = self._from_guess(rows)
             if guessed is not None and guessed.x[nv] > 0.0 and not self._infeasible(guessed, k):
                 guessed = None
             self._u[nv] = 0.0
+        if guessed is None:
+            guessed = self._from_guess(rows)
         if guessed is not None:
             self._osqp_stale = True
             return self._solution(guessed, rows)
