@@ -558,6 +558,58 @@ def test_shapes_are_immutable_values(shape: Obstacle) -> None:
     assert shape.is_moving == bool(np.any(shape.velocity))
 
 
+@pytest.mark.parametrize("kind", ["Sphere", "Box", "Ellipsoid", "Cylinder", "Capsule"])
+def test_obstacles_copy_the_arrays_they_are_given(kind: str) -> None:
+    """An obstacle keeps read-only copies: the caller's arrays stay writable (and its
+    later changes do not move the obstacle), also through moved_to."""
+    center = np.array([0.1, 0.2, 0.3])
+    velocity = np.array([0.0, 0.1, 0.0])
+    rotation = _rotation_3d([1.0, 0.2, 0.3, 0.4])
+    build = {
+        "Sphere": lambda: Sphere(center, 0.1, velocity=velocity),
+        "Box": lambda: Box(center, [0.1, 0.2, 0.3], rotation, velocity=velocity),
+        "Ellipsoid": lambda: Ellipsoid(center, [0.1, 0.2, 0.3], rotation, velocity=velocity),
+        "Cylinder": lambda: Cylinder(center, 0.1, 0.2, rotation, velocity=velocity),
+        "Capsule": lambda: Capsule(center, 0.1, 0.2, rotation, velocity=velocity),
+    }[kind]
+    shape = build()
+    moved = shape.moved_to(center + 1.0, velocity)
+    for arr in (center, velocity, rotation):
+        assert arr.flags.writeable
+    center += 5.0
+    velocity *= 0.0
+    np.testing.assert_array_equal(shape.center, [0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(moved.velocity, [0.0, 0.1, 0.0])
+
+
+@pytest.mark.parametrize("kind", ["Sphere", "Box", "Ellipsoid", "Cylinder", "Capsule"])
+def test_moved_to_validates_the_new_pose_and_keeps_the_shape(kind: str) -> None:
+    rotation = _rotation_3d([1.0, 0.2, 0.3, 0.4])
+    shape = {
+        "Sphere": Sphere([0.0, 0.0, 1.0], 0.1),
+        "Box": Box([0.0, 0.0, 1.0], [0.1, 0.2, 0.3], rotation),
+        "Ellipsoid": Ellipsoid([0.0, 0.0, 1.0], [0.1, 0.2, 0.3], rotation),
+        "Cylinder": Cylinder([0.0, 0.0, 1.0], 0.1, 0.2, rotation),
+        "Capsule": Capsule([0.0, 0.0, 1.0], 0.1, 0.2, rotation),
+    }[kind]
+    moved = shape.moved_to([1.0, 2.0, 3.0], [0.5, 0.0, 0.0])
+    assert type(moved) is type(shape) and moved.is_moving
+    again = eval(
+        repr(moved),
+        {k: getattr(swqp, k) for k in ("Sphere", "Box", "Ellipsoid", "Cylinder", "Capsule")},
+    )  # noqa: S307, E501
+    pts = moved.center + np.random.default_rng(2).normal(scale=0.3, size=(50, 3))
+    np.testing.assert_array_equal(again.signed_distance(pts), moved.signed_distance(pts))
+    np.testing.assert_array_equal(moved.moved_to(moved.center).velocity, moved.velocity)
+    for center, velocity in (
+        ([1.0, 2.0], None),
+        ([np.nan, 0.0, 0.0], None),
+        ([0.0, 0.0, 0.0], [1.0, 0.0]),
+    ):
+        with pytest.raises(InvalidObstacleError):
+            shape.moved_to(np.array(center), velocity)
+
+
 def test_capsule_from_endpoints() -> None:
     for p0, p1 in [
         ([0.0, 0.0, 0.0], [1.0, 2.0, -0.5]),

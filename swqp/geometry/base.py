@@ -332,6 +332,40 @@ def _minimise_on_segment(
     return (hi, f_hi, *n_hi) if f_hi <= f_lo else (lo, f_lo, *n_lo)
 
 
+def _pose(
+    kind: str, center: object, velocity: object, dims: tuple[int, ...] = (2, 3)
+) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a shape's centre and velocity; bad input raises :class:`InvalidObstacleError`.
+
+    Args:
+        kind: class name used in messages, e.g. ``"Box"``.
+        center: (n,) centre, m; n must be one of ``dims``.
+        velocity: (n,) constant velocity, m/s, or ``None`` (static).
+
+    Returns:
+        Read-only copies (centre, velocity): the caller's arrays stay writable.
+    """
+    try:
+        c = np.array(as_vector(center, f"{kind} center"))
+        if c.shape[0] not in dims:
+            allowed = " or ".join(str(d) for d in dims)
+            raise InvalidObstacleError(
+                f"{kind} center must have {allowed} coordinates, got {c.shape[0]}"
+            )
+        v = (
+            np.zeros_like(c)
+            if velocity is None
+            else np.array(as_vector(velocity, f"{kind} velocity", c.shape[0]))
+        )
+    except InvalidObstacleError:
+        raise
+    except InvalidInputError as exc:
+        raise InvalidObstacleError(str(exc)) from exc
+    c.setflags(write=False)
+    v.setflags(write=False)
+    return c, v
+
+
 def _obstacle_frame(
     kind: str,
     center: object,
@@ -348,29 +382,31 @@ def _obstacle_frame(
         velocity: (n,) constant velocity, m/s, or ``None`` (static).
 
     Returns:
-        Read-only (centre, rotation, velocity) arrays.
+        Read-only (centre, rotation, velocity) arrays (copies).
     """
+    c, v = _pose(kind, center, velocity, dims)
     try:
-        c = as_vector(center, f"{kind} center")
-        if c.shape[0] not in dims:
-            allowed = " or ".join(str(d) for d in dims)
-            raise InvalidObstacleError(
-                f"{kind} center must have {allowed} coordinates, got {c.shape[0]}"
-            )
         rot = as_rotation(rotation, c.shape[0], f"{kind} rotation")
-        v = (
-            np.zeros_like(c)
-            if velocity is None
-            else as_vector(velocity, f"{kind} velocity", c.shape[0])
-        )
-    except InvalidObstacleError:
-        raise
     except InvalidInputError as exc:
         raise InvalidObstacleError(str(exc)) from exc
     rot = np.array(rot, dtype=float)
-    for arr in (c, rot, v):
-        arr.setflags(write=False)
+    rot.setflags(write=False)
     return c, rot, v
+
+
+def _moved(obstacle: Obstacle, center: object, velocity: object) -> Obstacle:
+    """``obstacle`` at another centre, with ``velocity`` (its own if ``None``).
+
+    Only the new centre and velocity are validated (they must have the obstacle's
+    dimension); the shape's other fields are shared, already validated, so that a
+    moving obstacle re-made every tick does not check its rotation again each time.
+    """
+    kind = type(obstacle).__name__
+    vel = obstacle.velocity if velocity is None else velocity  # type: ignore[attr-defined]
+    c, v = _pose(kind, center, vel, (obstacle.dim,))
+    fields = {name: getattr(obstacle, name) for name in type(obstacle).__slots__}
+    fields["center"], fields["velocity"] = c, v
+    return _rebuilt(type(obstacle), **fields)  # type: ignore[return-value]
 
 
 def _rebuilt(cls: type, **fields: object) -> object:

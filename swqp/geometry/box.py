@@ -11,6 +11,7 @@ from swqp.geometry.base import (
     Obstacle,
     SegmentDistance,
     _margin,
+    _moved,
     _obstacle_frame,
     _positive_sizes,
     _rebuilt,
@@ -114,8 +115,7 @@ class Box(Obstacle):
         )
 
     def moved_to(self, center: np.ndarray, velocity: np.ndarray | None = None) -> Box:
-        vel = self.velocity if velocity is None else velocity
-        return Box(center, self.half_extents, self.rotation, vel)
+        return _moved(self, center, velocity)  # type: ignore[return-value]
 
     # ---------------------------------------------------------------- geometry
     def _local(self, points: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ from swqp.geometry.base import (
     Obstacle,
     SegmentDistance,
     _margin,
+    _moved,
     _obstacle_frame,
     _positive_scalar,
 )
@@ -183,8 +184,7 @@ class Capsule(Obstacle):
         return Capsule(self.center, self.radius + m, self.half_length, self.rotation, self.velocity)
 
     def moved_to(self, center: np.ndarray, velocity: np.ndarray | None = None) -> Capsule:
-        vel = self.velocity if velocity is None else velocity
-        return Capsule(center, self.radius, self.half_length, self.rotation, vel)
+        return _moved(self, center, velocity)  # type: ignore[return-value]
 
     # ---------------------------------------------------------------- geometry
     def _core_offset(self, points: np.ndarray) -> np.ndarray:

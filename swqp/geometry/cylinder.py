@@ -11,6 +11,7 @@ from swqp.geometry.base import (
     SegmentDistance,
     _convex_segment_minimum,
     _margin,
+    _moved,
     _obstacle_frame,
     _positive_scalar,
     _rebuilt,
@@ -102,8 +103,7 @@ class Cylinder(Obstacle):
         )
 
     def moved_to(self, center: np.ndarray, velocity: np.ndarray | None = None) -> Cylinder:
-        vel = self.velocity if velocity is None else velocity
-        return Cylinder(center, self.radius, self.half_height, self.rotation, vel)
+        return _moved(self, center, velocity)  # type: ignore[return-value]
 
     # ---------------------------------------------------------------- geometry
     def _local(self, points: np.ndarray) -> np.ndarray:

@@ -36,6 +36,7 @@ from swqp.geometry.base import (
     SegmentDistance,
     _convex_segment_minimum,
     _margin,
+    _moved,
     _obstacle_frame,
     _positive_sizes,
     _rebuilt,
@@ -243,8 +244,7 @@ class Ellipsoid(Obstacle):
         )
 
     def moved_to(self, center: np.ndarray, velocity: np.ndarray | None = None) -> Ellipsoid:
-        vel = self.velocity if velocity is None else velocity
-        return Ellipsoid(center, self.axes, self.rotation, vel)
+        return _moved(self, center, velocity)  # type: ignore[return-value]
 
     # ---------------------------------------------------------------- geometry
     def _local(self, points: np.ndarray) -> np.ndarray:

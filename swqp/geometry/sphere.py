@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from swqp._validation import as_positive, as_vector
+from swqp._validation import as_positive
 from swqp.errors import InvalidObstacleError
-from swqp.geometry.base import Obstacle, SegmentDistance
+from swqp.geometry.base import Obstacle, SegmentDistance, _pose
 
 
 def _unit_or_x(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -31,22 +31,11 @@ class Sphere(Obstacle):
     __slots__ = ("center", "radius", "velocity")
 
     def __init__(self, center: object, radius: object, velocity: object = None) -> None:
-        c = as_vector(center, "Sphere center")
-        if c.shape[0] not in (2, 3):
-            raise InvalidObstacleError(
-                f"Sphere center must have 2 or 3 coordinates, got {c.shape[0]}"
-            )
+        c, v = _pose("Sphere", center, velocity)
         try:
             r = as_positive(radius, "Sphere radius")
         except ValueError as exc:
             raise InvalidObstacleError(str(exc)) from exc
-        v = (
-            np.zeros_like(c)
-            if velocity is None
-            else as_vector(velocity, "Sphere velocity", c.shape[0])
-        )
-        c.setflags(write=False)
-        v.setflags(write=False)
         object.__setattr__(self, "center", c)
         object.__setattr__(self, "radius", r)
         object.__setattr__(self, "velocity", v)
