@@ -457,49 +457,6 @@ def hull_faces(
 
 
 @njit(cache=True, nogil=True)
-def sphere_hull_faces(
-    a: np.ndarray,
-    support: np.ndarray,
-    shrink: np.ndarray,
-    sphere_radius: np.ndarray,
-    centers: np.ndarray,
-    eye: np.ndarray,
-    members: np.ndarray,
-    kernel_center: np.ndarray,
-    kernel_radius: float,
-    simplex_support: np.ndarray,
-    K: np.ndarray,
-    separators: np.ndarray,
-    valid: np.ndarray,
-    pad: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`hull_faces` for a cluster of spheres (``_Builder._sphere_star_hull``).
-
-    Body axes: the identity ``eye`` (1, n, n) (one frame for every piece); the kernel's
-    support on the shared directions is ``a.c + rho max_k a.s_k`` (``simplex_support``
-    (D,): the unit simplex's), that of a ball on a unit face ``e.c + r - shrink``.
-    """
-    rows = np.zeros(members.shape[0], dtype=np.int64)
-    A, nk = _piece_faces(a, eye, rows, centers, members, kernel_center, separators, valid)
-    P, F, D = A.shape[0], A.shape[1], a.shape[0]
-    dim = kernel_center.shape[0]
-    b = np.empty((P, F))
-    k_base = np.empty(D)
-    for j in range(D):
-        k_base[j] = (_dot(a[j], kernel_center) + kernel_radius * simplex_support[j]) + pad
-    for p in range(P):
-        i = members[p]
-        for j in range(D):
-            b[p, j] = max(support[i, j] - shrink[i], k_base[j])
-        for f in range(D, F):
-            lin = 0.0
-            for m in range(dim):
-                lin += A[p, f, m] * centers[i, m]
-            b[p, f] = max(lin + (sphere_radius[i] - shrink[i]), _kernel_top(A[p, f], K) + pad)
-    return A, b, nk
-
-
-@njit(cache=True, nogil=True)
 def cluster_side(
     kinds: np.ndarray,
     centers: np.ndarray,
@@ -635,12 +592,6 @@ def warm_up() -> None:
             opposite = np.arange(8)[::-1].copy()
             pieces_separated(support, support, opposite)
             pieces_separated(support, support, frozen_copy(opposite))
-            simplex = np.ones(8)
-            for simplex_support in (simplex, frozen_copy(simplex)):
-                sphere_hull_faces(
-                    dirs, support, shrink, radii, centers, np.eye(dim)[None], members, y, 0.05,
-                    simplex_support, K, seps, valid, 1e-12,
-                )  # fmt: skip
 
 
 def frozen_copy(v: np.ndarray) -> np.ndarray:

@@ -59,7 +59,13 @@ NO_PERPS = {n: np.zeros((1, n)) for n in (2, 3)}
 #: the bounds of kernel.ball_growth, m (arguments: numba would freeze them in its cache)
 GROWTH_BOUNDS = (_POLAR_TOL, _BALL_FACE_MARGIN_M)
 
-__all__ = ["GROWTH_BOUNDS", "sphere_kernel_search", "warm_up"]
+__all__ = [
+    "GROWTH_BOUNDS",
+    "sphere_cluster_proxy",
+    "sphere_hull_faces",
+    "sphere_kernel_search",
+    "warm_up",
+]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -476,12 +482,233 @@ def sphere_kernel_search(
     return True, center, best_rho, seps, valid, side
 
 
-def warm_up() -> None:
-    """Load (or compile, the first time on this machine) :func:`sphere_kernel_search`.
+@njit(cache=True, nogil=True, inline="always")
+def _dot(u: np.ndarray, v: np.ndarray) -> float:
+    """u . v summed from 0.0 in index order (as ``_build_kernels._dot``)."""
+    s = 0.0
+    for k in range(u.shape[0]):
+        s += u[k] * v[k]
+    return s
 
-    With the argument types of ``_Builder._select_sphere_kernel``: writable C arrays
-    (the table's arrays, the frame and the memory are all made by the build), int64
-    members and Python floats and booleans; 2-D and 3-D scenes share the signature.
+
+@njit(cache=True, nogil=True)
+def sphere_hull_faces(
+    a: np.ndarray,
+    support: np.ndarray,
+    shrink: np.ndarray,
+    sphere_radius: np.ndarray,
+    centers: np.ndarray,
+    members: np.ndarray,
+    kernel_center: np.ndarray,
+    kernel_radius: float,
+    simplex_support: np.ndarray,
+    K: np.ndarray,
+    separators: np.ndarray,
+    valid: np.ndarray,
+    pad: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Faces (P, F, n), offsets (P, F) and centre-to-kernel distances (P,) of the star
+    hull of a cluster of spheres (``_Builder._sphere_star_hull``).
+
+    Per piece CH(O_p ∪ K): the shared directions ``a`` (D, n), the body axes (the
+    identity) and their opposites, the tip toward the kernel centre, one separating
+    face per excluded point (``separators`` where ``valid``, else ``a[0]``). Offsets
+    ``max(h_p(a) - shrink_p, h_K(a) + pad)``: the support of the kernel on the shared
+    directions is ``a.c + rho max_k a.s_k`` (``simplex_support`` (D,): the unit
+    simplex's), that of a ball on a unit face ``e.c + r - shrink``.
+    """
+    P, dim, D = members.shape[0], kernel_center.shape[0], a.shape[0]
+    q = separators.shape[1]
+    F = D + 2 * dim + 1 + q
+    tip = D + 2 * dim
+    A = np.empty((P, F, dim))
+    nk = np.empty(P)
+    for p in range(P):
+        i = members[p]
+        for j in range(D):
+            A[p, j] = a[j]
+        for k in range(dim):
+            for m in range(dim):
+                unit = 1.0 if m == k else 0.0
+                A[p, D + k, m] = unit
+                A[p, D + dim + k, m] = -unit  # -0.0 off the diagonal, as np.negative
+        n2 = 0.0
+        for m in range(dim):
+            t = kernel_center[m] - centers[i, m]
+            n2 += t * t
+        nk[p] = np.sqrt(n2)
+        for m in range(dim):
+            if nk[p] > 1e-12:
+                A[p, tip, m] = (kernel_center[m] - centers[i, m]) / nk[p]
+            else:
+                A[p, tip, m] = a[0, m]
+        for s in range(q):
+            for m in range(dim):
+                A[p, tip + 1 + s, m] = separators[p, s, m] if valid[p, s] else a[0, m]
+    b = np.empty((P, F))
+    k_base = np.empty(D)
+    for j in range(D):
+        k_base[j] = (_dot(a[j], kernel_center) + kernel_radius * simplex_support[j]) + pad
+    for p in range(P):
+        i = members[p]
+        for j in range(D):
+            b[p, j] = max(support[i, j] - shrink[i], k_base[j])
+        for f in range(D, F):
+            lin = 0.0
+            for m in range(dim):
+                lin += A[p, f, m] * centers[i, m]
+            top = -np.inf  # the support of the kernel points
+            for k in range(K.shape[0]):
+                top = max(top, _dot(A[p, f], K[k]))
+            b[p, f] = max(lin + (sphere_radius[i] - shrink[i]), top + pad)
+    return A, b, nk
+
+
+@njit(cache=True, nogil=True)
+def sphere_cluster_proxy(
+    members: np.ndarray,
+    centers: np.ndarray,
+    ball_radius: np.ndarray,
+    bound_radius: np.ndarray,
+    shrink: np.ndarray,
+    outside: np.ndarray,
+    inside: np.ndarray,
+    excluded: np.ndarray,
+    support: np.ndarray,
+    velocities: np.ndarray,
+    directions: np.ndarray,
+    simplex: np.ndarray,
+    simplex_support: np.ndarray,
+    prev_center: np.ndarray,
+    has_prev_center: bool,
+    prev_side: np.ndarray,
+    has_prev_side: bool,
+    with_side: bool,
+    origin: np.ndarray,
+    axis: np.ndarray,
+    perps: np.ndarray,
+    pref: np.ndarray,
+    has_pref: bool,
+    tool: np.ndarray,
+    has_tool: bool,
+    pushes: np.ndarray,
+    e0: np.ndarray,
+    scalars: np.ndarray,
+) -> tuple:
+    """The kernel search and the star hull of a cluster of spheres, in one call.
+
+    The steps of ``_Builder._fresh_proxy`` for a cluster of spheres, in their order:
+    the members' centroid, :func:`sphere_kernel_search`, the kernel points (the unit
+    ``simplex`` (n+1, n) scaled and moved to the kernel ball), :func:`sphere_hull_faces`,
+    what :meth:`~swqp.starworld.hull.Proxy.star_hull` derives from them (reference
+    point, base offsets, bounding radius) and the safety net's cheap test
+    (``_Builder._separated``). Arguments as :func:`sphere_kernel_search` and
+    :func:`sphere_hull_faces`, plus the table's ``inside`` (N, q) and ``velocities``
+    (N, n); ``scalars``: polar_tol, face_margin, seg_len, rho_t, rho_min,
+    axis_clearance, axis_weight, side_weight, pad and the cosine of the direction
+    set's covering angle.
+
+    Returns:
+        found, the kernel centre, radius, separators, valid pairs and side (as
+        :func:`sphere_kernel_search`); the kernel points K, faces A, offsets b, the
+        reference point (the mean of K), the base offsets (a copy of the first D
+        columns of b), the bounding-ball radius, m; whether every free excluded
+        point is outside by its own separating face (else the full containment test
+        decides); the members' velocities (P, n), whether any moves, whether they
+        differ, and the first member's velocity. Without a kernel the arrays after
+        the search's are empty.
+    """
+    P, dim, D = members.shape[0], centers.shape[1], directions.shape[0]
+    centroid = np.empty(dim)
+    for d in range(dim):  # np.add.reduce over the rows, then / P
+        total = centers[members[0], d]
+        for p in range(1, P):
+            total += centers[members[p], d]
+        centroid[d] = total / P
+    polar_tol, face_margin, seg_len, rho_t, rho_min = (
+        scalars[0], scalars[1], scalars[2], scalars[3], scalars[4],
+    )  # fmt: skip
+    axis_clearance, axis_weight, side_weight, pad, cos_cover = (
+        scalars[5], scalars[6], scalars[7], scalars[8], scalars[9],
+    )  # fmt: skip
+    found, center, radius, seps, valid, side = sphere_kernel_search(
+        members, centers, ball_radius, bound_radius, shrink, outside, excluded, polar_tol,
+        face_margin, centroid, prev_center, has_prev_center, prev_side, has_prev_side,
+        with_side, origin, axis, perps, seg_len, pref, has_pref, tool, has_tool, rho_t,
+        rho_min, axis_clearance, axis_weight, side_weight, pushes, e0,
+    )  # fmt: skip
+    if not found:
+        none2, none1 = np.empty((0, dim)), np.empty(0)
+        return (
+            found, center, radius, seps, valid, side, none2, np.empty((0, 0, dim)),
+            np.empty((0, 0)), none1, np.empty((0, 0)), 0.0, True, none2, False, False, none1,
+        )  # fmt: skip
+    # the kernel points: center + radius * simplex (kernel.kernel_points)
+    K = np.empty((dim + 1, dim))
+    for k in range(dim + 1):
+        for d in range(dim):
+            K[k, d] = center[d] + radius * simplex[k, d]
+    A, b, nk = sphere_hull_faces(
+        directions, support, shrink, ball_radius, centers, members, center, radius,
+        simplex_support, K, seps, valid, pad,
+    )  # fmt: skip
+    ref = np.empty(dim)
+    for d in range(dim):  # the centroid of K: np.add.reduce over the rows, then / (n + 1)
+        total = K[0, d]
+        for k in range(1, dim + 1):
+            total += K[k, d]
+        ref[d] = total / (dim + 1)
+    reach = -np.inf  # max_p (nk_p + R_p) + rho: the exact pieces' reach from the centre
+    for p in range(P):
+        reach = max(reach, (nk[p] + bound_radius[members[p]]) + radius)
+    exact_radius = max(radius, reach)
+    base_b = b[:, :D].copy()
+    # the safety net's cheap test: every piece's separating face of each free point
+    F, q_count = A.shape[1], excluded.shape[0]
+    separated = True
+    for s in range(q_count):
+        free = True
+        for p in range(P):
+            if inside[members[p], s]:
+                free = False
+                break
+        if not free:
+            continue
+        for p in range(P):
+            f = F - q_count + s
+            excess = 0.0
+            for m in range(dim):
+                excess += A[p, f, m] * excluded[s, m]
+            if not (excess - b[p, f] > 1e-12 and valid[p, s]):
+                separated = False
+    member_velocities = np.empty((P, dim))
+    moving = False
+    for p in range(P):
+        for d in range(dim):
+            v = velocities[members[p], d]
+            member_velocities[p, d] = v
+            moving = moving or v != 0.0
+    mixed = False
+    if moving:
+        for p in range(P):
+            for d in range(dim):
+                if not abs(member_velocities[p, d] - member_velocities[0, d]) <= 1e-12:
+                    mixed = True
+    return (
+        found, center, radius, seps, valid, side, K, A, b, ref, base_b,
+        exact_radius / cos_cover, separated, member_velocities, moving, mixed,
+        member_velocities[0].copy(),
+    )  # fmt: skip
+
+
+def warm_up() -> None:
+    """Load (or compile, the first time on this machine) every kernel of this module.
+
+    With the argument types of ``_Builder._select_sphere_kernel``,
+    ``_Builder._sphere_star_hull`` and ``_Builder._sphere_proxy``: writable C arrays
+    (the table's arrays, the frame and the memory are all made by the build) but the
+    read-only direction set, unit simplex and its support values, int64 members and
+    Python floats and booleans; 2-D and 3-D scenes share the signatures.
     """
     centers = np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0]])
     radius = np.array([0.2, 0.2])
@@ -518,3 +745,27 @@ def warm_up() -> None:
         np.array([0.25, 0.5, 0.75])[:, None],
         np.array([1.0, 0.0, 0.0]),
     )
+    directions = _frozen(np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
+    simplex = _frozen(np.eye(4, 3))
+    simplex_support = _frozen(np.ones(3))
+    support = np.ones((2, 3))
+    members = np.arange(2, dtype=np.int64)
+    seps = np.zeros((2, 2, 3))
+    valid = np.ones((2, 2), dtype=np.bool_)
+    sphere_hull_faces(
+        directions, support, np.zeros(2), radius, centers, members, centers[0].copy(), 0.01,
+        simplex_support, centers[:1].copy(), seps, valid, 1e-12,
+    )  # fmt: skip
+    sphere_cluster_proxy(
+        members, centers, radius, radius.copy(), np.zeros(2), valid, ~valid, excluded, support,
+        np.zeros((2, 3)), directions, simplex, simplex_support, vector, False, vector, False,
+        True, excluded[0].copy(), np.array([1.0, 0.0, 0.0]), np.zeros((2, 3)), vector, False,
+        vector, False, np.array([0.25, 0.5, 0.75])[:, None], np.array([1.0, 0.0, 0.0]),
+        np.array([*GROWTH_BOUNDS, 1.0, 0.01, 1e-4, 0.3, 2.0, 0.25, 1e-12, 0.9]),
+    )  # fmt: skip
+
+
+def _frozen(v: np.ndarray) -> np.ndarray:
+    """``v`` made read-only (the memoised arrays' signature)."""
+    v.setflags(write=False)
+    return v

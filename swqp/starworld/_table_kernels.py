@@ -10,7 +10,9 @@ the per-call overhead, not the arithmetic:
 * :func:`classify` -- :meth:`ObstacleTable.bind_excluded`, the ball gaps of the
   excluded points and their inside / outside classification (spheres and boxes
   exactly, ellipsoids by their level sets, the band between them flagged for the
-  exact distance that the caller evaluates).
+  exact distance that the caller evaluates);
+* :func:`touching_pairs` -- the pairs of bounding balls that touch (the candidate
+  pairs of a build, the proxy pairs worth an intersection test).
 
 Rows of spheres, boxes and ellipsoids only (:data:`SPHERE`, :data:`BOX`,
 :data:`ELLIPSOID`); tables with other shapes take the numpy code, which stays the
@@ -197,6 +199,35 @@ def classify(
     return gap, inside, outside, band
 
 
+@njit(cache=True, nogil=True)
+def touching_pairs(
+    centers: np.ndarray, radii: np.ndarray, slack: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs i < j (row-major) of balls with ``|c_i - c_j| <= (r_i + r_j) + slack``.
+
+    The numpy steps of ``_Builder._candidate_pairs`` and ``_Builder._proxy_edges``:
+    ``d = sqrt(sum((c[a] - c[b]) ** 2, axis=1))`` over the pairs of
+    ``np.triu_indices(N, 1)`` (the squares summed left to right, as numpy sums a
+    short last axis), then ``d <= r[a] + r[b] + slack``. Returns the (k,) int64 rows
+    i and j of the pairs that touch.
+    """
+    count, dim = centers.shape
+    first = np.empty(count * (count - 1) // 2, dtype=np.int64)
+    second = np.empty_like(first)
+    k = 0
+    for i in range(count):
+        for j in range(i + 1, count):
+            total = 0.0
+            for n in range(dim):
+                t = centers[i, n] - centers[j, n]
+                total = t * t if n == 0 else total + t * t
+            if np.sqrt(total) <= (radii[i] + radii[j]) + slack:
+                first[k] = i
+                second[k] = j
+                k += 1
+    return first[:k], second[:k]
+
+
 def warm_up() -> None:
     """Load (or compile, the first time on this machine) every signature of this module.
 
@@ -229,3 +260,4 @@ def warm_up() -> None:
         body = np.ones((3, 4, dim))
         for shape in (BOX, ELLIPSOID):
             body_support(shape, body, size, np.zeros((3, 4)))
+        touching_pairs(centers, radius, 1e-9)

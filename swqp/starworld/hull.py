@@ -186,6 +186,52 @@ class Proxy:
             b=b,
         )
 
+    @classmethod
+    def from_pieces(
+        cls,
+        members: tuple[int, ...],
+        A: np.ndarray,
+        b: np.ndarray,
+        base_b: np.ndarray,
+        kernel: np.ndarray,
+        reference_point: np.ndarray,
+        bounding_radius: float,
+        member_velocities: np.ndarray,
+        moving: bool,
+        mixed: bool,
+        velocity: np.ndarray,
+        shrink: tuple[float, ...],
+    ) -> Proxy:
+        """The proxy :meth:`star_hull` makes, from the parts it derives computed elsewhere.
+
+        A compiled build step (:func:`swqp.starworld._sphere_search.sphere_cluster_proxy`)
+        gives, with the pieces ``A``, ``b`` and the ``kernel`` points, what
+        :meth:`star_hull` and ``__init__`` would compute from them: the
+        ``reference_point`` (the mean of the kernel points), ``base_b`` (a copy of the
+        first ``base_count`` columns of ``b``), the bounding radius about the
+        reference point, whether any member moves and whether their velocities
+        differ, and the first member's ``velocity`` (a copy). Only the face slacks
+        are computed here (a matrix product, as in ``__init__``).
+        """
+        self = object.__new__(cls)
+        self.members = members
+        self.kernel_points = kernel
+        self.reference_point = reference_point
+        self._member_velocities = member_velocities
+        self._moving = moving
+        self._mixed = mixed
+        self.velocity = member_velocities.mean(axis=0) if mixed else velocity
+        self.shrink = shrink
+        self.obstacle = None
+        self._A = A
+        self._b = b
+        self._base_b = base_b
+        self._ball = (reference_point.copy(), bounding_radius)
+        self._slack = b - A @ reference_point
+        for arr in (kernel, reference_point, self.velocity, base_b):
+            arr.setflags(write=False)
+        return self
+
     # ------------------------------------------------------------------ basics
     @property
     def is_exact(self) -> bool:

@@ -28,6 +28,8 @@ _NEWTON_STEPS = 60
 _EYE = {n: np.eye(n) for n in (2, 3)}
 _KINDS = {Sphere: SPHERE, Box: BOX, Ellipsoid: ELLIPSOID}
 _IDENTITY_FRAMES: dict[tuple[int, int], np.ndarray] = {}
+#: the ``__slots__`` names of a geometry class and its bases (ObstacleTable.value_key)
+_SLOT_NAMES: dict[type, tuple[str, ...]] = {}
 for _eye in _EYE.values():
     _eye.setflags(write=False)
 
@@ -105,6 +107,7 @@ class ObstacleTable:
         self._polar_g0 = np.zeros((count, 0))
         self._polar_done = np.zeros(count, dtype=bool)
         self._sphere_polar: tuple[object, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
+        self._value_keys: list[tuple[object, ...] | None] | None = None
 
     def _mixed_init(self, kind: list[int], a: np.ndarray) -> None:
         """sphere_radius, frame, size, radii and support of a table of several kinds."""
@@ -443,10 +446,15 @@ class ObstacleTable:
         for an obstacle without slots (it is then never matched).
         """
         o = self.obstacles[index]
-        names = [n for cls in type(o).__mro__ for n in getattr(cls, "__slots__", ())]
+        cls = type(o)
+        names = _SLOT_NAMES.get(cls)
+        if names is None:
+            names = _SLOT_NAMES[cls] = tuple(
+                n for c in cls.__mro__ for n in getattr(c, "__slots__", ())
+            )
         if not names or getattr(o, "__dict__", None):
             return None
-        parts: list[object] = [type(o)]
+        parts: list[object] = [cls]
         for n in names:
             v = getattr(o, n, None)
             if isinstance(v, np.ndarray):
@@ -454,6 +462,14 @@ class ObstacleTable:
             else:
                 parts.append(v)
         return tuple(parts)
+
+    def value_keys(self) -> list[tuple[object, ...] | None]:
+        """:meth:`value_key` of every obstacle, made once per table (the obstacles are
+        immutable values; a table reused for the same obstacles keeps them)."""
+        keys = self._value_keys
+        if keys is None:
+            keys = self._value_keys = [self.value_key(i) for i in range(len(self.obstacles))]
+        return keys
 
     def __len__(self) -> int:
         return len(self.obstacles)

@@ -39,6 +39,7 @@ Fallbacks, all reported in :attr:`StarWorld.status` (never an exception):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
@@ -56,6 +57,7 @@ from swqp.starworld.cache import CachedProxy, ProxyCache
 from swqp.starworld.directions import DirectionSet, direction_set
 from swqp.starworld.hull import Proxy
 from swqp.starworld.kernel import (
+    _SIMPLEX,
     CappedClearance,
     capped_clearance,
     kernel_points,
@@ -518,11 +520,11 @@ class _Builder:
         self._kernels: dict[frozenset[int], _Kernel] = {}
         self._sep: dict[tuple[int, int], float] = {}
         self._inside = self.table.inside
-        self._keys: dict[int, tuple[object, ...] | None] = {}
         self._perps: np.ndarray | None = None
         self._side_h: np.ndarray | None = None  # _side_support
         self._frame: tuple[np.ndarray, np.ndarray] | None | bool = False  # False: not yet made
         self._seg_len: float | None = None
+        self._sphere_args: tuple[object, ...] | None = None  # _sphere_constants
         # pair tests of this build, by proxy identity (the proxies live in self._cache)
         self._pairs: dict[tuple[int, int], bool] = {}
         # the same tests by the proxies' contents (_test_key)
@@ -839,18 +841,15 @@ class _Builder:
             self._cache[key] = self._build_proxy(cluster, restricted)
         return self._cache[key]
 
-    def _value_key(self, index: int) -> tuple[object, ...] | None:
-        if index not in self._keys:
-            self._keys[index] = self.table.value_key(index)
-        return self._keys[index]
-
     def _build_proxy(self, cluster: frozenset[int], restricted: bool) -> Proxy | None:
-        members = np.array(sorted(cluster), dtype=int)
+        ordered = sorted(cluster)
+        members = np.array(ordered, dtype=int)
         reuse = self.reuse
         if reuse is None:
             return self._fresh_proxy(members, cluster, restricted)
-        keys = tuple(self._value_key(int(m)) for m in members)
-        shrink = tuple(float(self.table.shrink[m]) for m in members)
+        value_keys = self.table.value_keys()
+        keys = tuple([value_keys[m] for m in ordered])
+        shrink = tuple(self.table.shrink[members].tolist())
         entry = reuse.lookup(cluster, restricted, keys, shrink)
         if entry is not None and entry.proxy is None:
             # a failed search (the fallback needs no certificate): not retried until
@@ -908,6 +907,15 @@ class _Builder:
             empty_seps, empty_valid, no_side = _EMPTY[self.dim]
             self._kernels[cluster] = _Kernel(center, radius, empty_seps, empty_valid, no_side)
             return Proxy.exact(i, obstacle, t.support[i], kernel)
+        if (
+            _FUSED_SPHERE_PROXY
+            and _sphere_search._COMPILED
+            and _COMPILED_SEARCH
+            and self.params.sphere_path
+            and self.excluded.shape[0]
+            and (t.uniform_kind == SPHERE or t.is_sphere[members].all())
+        ):
+            return self._sphere_proxy(members, cluster, restricted)
         kernel = self._select_kernel(members, cluster, restricted)
         if kernel is None:
             return None
@@ -920,6 +928,81 @@ class _Builder:
             if proxy.contains(self.excluded[free]).any():
                 return None
         return proxy
+
+    def _sphere_proxy(
+        self, members: np.ndarray, cluster: frozenset[int], restricted: bool
+    ) -> Proxy | None:
+        """:meth:`_fresh_proxy` of a cluster of spheres in one compiled call.
+
+        :meth:`_select_sphere_kernel`, :meth:`_sphere_star_hull` and the safety net's
+        cheap test (:meth:`_separated`) with their compiled steps, run together by
+        :func:`~swqp.starworld._sphere_search.sphere_cluster_proxy`, which also
+        derives what :meth:`Proxy.star_hull` would: the same kernel record and proxy
+        (:data:`_FUSED_SPHERE_PROXY` False: those calls one by one).
+        """
+        t = self.table
+        mem, prev_side = self._remembered(cluster)
+        with_frame, origin, axis, perps, pref, tool, scalars = self._sphere_constants()
+        no_vector = _sphere_search.NO_VECTOR[self.dim]
+        prev = None if mem is None else mem.center
+        (found, center, radius, seps, valid, side, K, A, b, ref, base_b, ball_radius, separated,
+         velocities, moving, mixed, velocity) = _sphere_search.sphere_cluster_proxy(
+            members, t.centers, t.sphere_radius, t.radii, t.shrink, t.outside, t.inside,
+            t.excluded, t.support, t.velocities, self.dirs.directions, _SIMPLEX[self.dim],
+            _simplex_support(self.dirs, self.dim), no_vector if prev is None else prev,
+            prev is not None, no_vector if prev_side is None else prev_side,
+            prev_side is not None, with_frame and not restricted, origin, axis, perps, pref,
+            self.params.preferred_side is not None, tool, self.tool is not None, _PUSHES, _E0,
+            scalars,
+        )  # fmt: skip
+        if not found:
+            return None
+        self._kernels[cluster] = _Kernel(center, radius, seps, valid, side)
+        proxy = Proxy.from_pieces(
+            tuple(members.tolist()), A, b, base_b, K, ref, ball_radius, velocities, moving,
+            mixed, velocity, tuple(t.shrink[members].tolist()),
+        )  # fmt: skip
+        if not separated:  # the full test of the safety net (_fresh_proxy)
+            free = ~self._inside[members].any(axis=0)
+            if proxy.contains(self.excluded[free]).any():
+                return None
+        return proxy
+
+    def _sphere_constants(self) -> tuple:
+        """The arguments of :meth:`_sphere_proxy` that are the same for every cluster of
+        the build: whether there is a robot-goal frame, its origin, axis and side
+        directions, the preferred side, the tool and the scalars of the search."""
+        if self._sphere_args is None:
+            p = self.params
+            no_vector = _sphere_search.NO_VECTOR[self.dim]
+            frame = self._axis_frame()
+            if frame is None:
+                origin = axis = no_vector
+                perps, seg_len = _sphere_search.NO_PERPS[self.dim], 0.0
+            else:
+                origin, axis = frame
+                perps = self._perpendiculars(axis)
+                seg_len = self._segment_length()
+            pref = p.preferred_side
+            tol, face_margin = _sphere_search.GROWTH_BOUNDS
+            scalars = np.array(
+                [
+                    tol, face_margin, seg_len, p.kernel_radius_m, p.min_kernel_radius_m,
+                    p.axis_clearance, p.axis_weight, p.side_weight, _K_PAD,
+                    math.cos(self.dirs.covering_angle),
+                ],
+                dtype=float,
+            )  # fmt: skip
+            self._sphere_args = (
+                frame is not None,
+                origin,
+                axis,
+                perps,
+                no_vector if pref is None else np.asarray(pref, dtype=float),
+                no_vector if self.tool is None else self.tool,
+                scalars,
+            )
+        return self._sphere_args
 
     def _separated(self, proxy: Proxy, kernel: _Kernel, free: np.ndarray) -> bool:
         """True if every piece's own separating face puts each ``free`` point strictly outside.
@@ -1046,9 +1129,9 @@ class _Builder:
         t = self.table
         dim = self.dim
         if _COMPILED_SEARCH:
-            A, b, nk = _bk.sphere_hull_faces(
+            A, b, nk = _sphere_search.sphere_hull_faces(
                 self.dirs.directions, t.support, t.shrink, t.sphere_radius, t.centers,
-                _FRAME[dim], members, kernel.center, kernel.radius,
+                members, kernel.center, kernel.radius,
                 _simplex_support(self.dirs, dim), K, kernel.separators, kernel.valid, _K_PAD,
             )  # fmt: skip
             return self._hull_proxy(members, kernel, K, A, b, nk, t.shrink[members])
@@ -1190,7 +1273,8 @@ class _Builder:
         if self.ee is None or self.goal is None:
             return None
         a = self.goal - self.ee
-        length = float(np.linalg.norm(a))
+        length = math.sqrt(a @ a)  # np.linalg.norm: the root of the same dot product
+        self._seg_len = length  # _segment_length
         if length < 1e-9:
             return None
         return self.ee, a / length
@@ -1203,18 +1287,18 @@ class _Builder:
             self._perps = np.stack([e, -e])
         else:
             # e1 = axis x (the basis vector of its smallest component), e2 = axis x e1
-            ax, ay, az = (float(v) for v in axis)
-            pick = int(np.abs(axis).argmin())
+            ax, ay, az = axis.tolist()
+            size = (abs(ax), abs(ay), abs(az))
+            pick = min(range(3), key=size.__getitem__)  # the first smallest, as argmin
             if pick == 0:
                 e1 = np.array([0.0, az, -ay])
             elif pick == 1:
                 e1 = np.array([-az, 0.0, ax])
             else:
                 e1 = np.array([ay, -ax, 0.0])
-            e1 /= float(np.sqrt(e1 @ e1))
-            e2 = np.array(
-                [ay * e1[2] - az * e1[1], az * e1[0] - ax * e1[2], ax * e1[1] - ay * e1[0]]
-            )
+            e1 /= math.sqrt(e1 @ e1)
+            x1, y1, z1 = e1.tolist()
+            e2 = np.array([ay * z1 - az * y1, az * x1 - ax * z1, ax * y1 - ay * x1])
             self._perps = _RING_COS * e1 + _RING_SIN * e2
         return self._perps
 
@@ -1433,16 +1517,7 @@ class _Builder:
         centers = t.centers[members]
         centroid = np.add.reduce(centers, axis=0) / centers.shape[0]  # the mean, cheaper
         rho_t = p.kernel_radius_m
-        mem = self.memory.get(cluster)
-        prev_side = None
-        if mem is None:
-            best_overlap = 0
-            for key, value in self.memory.items():
-                overlap = len(key & cluster)
-                if overlap > best_overlap:
-                    best_overlap, prev_side = overlap, value.side
-        else:
-            prev_side = mem.side
+        mem, prev_side = self._remembered(cluster)
         frame = self._axis_frame()
         if p.sphere_path and self.excluded.shape[0] and t.is_sphere[members].all():
             return self._select_sphere_kernel(members, centroid, mem, prev_side, frame, restricted)
@@ -1534,6 +1609,22 @@ class _Builder:
         kernel = self._kernel_at(members, cand, w, rho, sc)
         kernel.side = side_vec
         return kernel
+
+    def _remembered(
+        self, cluster: frozenset[int]
+    ) -> tuple[KernelMemory | None, np.ndarray | None]:
+        """The memory of ``cluster`` and the side it remembers: its own, else that of
+        the remembered cluster sharing most members with it (or ``None``)."""
+        mem = self.memory.get(cluster)
+        if mem is not None:
+            return mem, mem.side
+        prev_side = None
+        best_overlap = 0
+        for key, value in self.memory.items():
+            overlap = len(key & cluster)
+            if overlap > best_overlap:
+                best_overlap, prev_side = overlap, value.side
+        return None, prev_side
 
     def _common_kernel(
         self,
@@ -1817,6 +1908,9 @@ class _Builder:
 #: the compiled steps of the kernel search and the star hull (_build_kernels) for
 #: clusters without balls; False: their numpy reference, here
 _COMPILED_SEARCH = True
+#: the kernel search and star hull of a cluster of spheres in one compiled call
+#: (_Builder._sphere_proxy); False: the compiled steps one by one
+_FUSED_SPHERE_PROXY = True
 #: zero side terms, per number of sides (2-D: 2, 3-D: 8)
 _ZEROS = {k: np.zeros(k) for k in (2, 8)}
 #: no side directions (a search without a side), per dimension
@@ -1835,8 +1929,6 @@ for _arrays in _EMPTY.values():
         _arr.setflags(write=False)
 #: the body axes of a ball (the first extra faces of a piece, then their opposites)
 _EYE = {n: np.eye(n) for n in (2, 3)}
-#: the same as one (1, n, n) frame (_build_kernels.sphere_hull_faces)
-_FRAME = {n: np.eye(n)[None] for n in (2, 3)}
 #: candidate kernels pushed from the common point toward the side, in cluster radii
 _PUSHES = np.array([0.25, 0.5, 0.75])[:, None]
 _PUSH_STEPS = np.ascontiguousarray(_PUSHES[:, 0])
