@@ -63,6 +63,7 @@ import numpy as np
 from swqp._modulation_kernels import modulate_sets, set_gammas
 from swqp._validation import as_points, as_positive, as_rotation, as_vector
 from swqp.errors import InvalidInputError
+from swqp.geometry.base import Obstacle
 from swqp.geometry.sphere import Sphere
 from swqp.starworld.hull import Proxy
 
@@ -484,6 +485,11 @@ class _Obstacles:
                     vels.append(ob.velocity)
                     continue
                 self._pending.append(i)
+                if isinstance(ob, Obstacle) and ob.dim == dim:  # x is validated: skip it
+                    gam.append(float(ob._gamma(x[None, :])[0]))
+                    refs.append(ob.center)
+                    vels.append(ob.velocity)
+                    continue
                 try:
                     g = ob.gamma(x[None, :])
                     rp = ob.reference_point
@@ -524,7 +530,10 @@ class _Obstacles:
         for i in self._pending:
             if self.gamma[i] < cutoff:
                 ob = self.obstacles[i]
-                self.normal[i] = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
+                if isinstance(ob, Obstacle):  # of x's dimension (checked in __init__)
+                    self.normal[i] = ob._normal(self.x[None, :])[0]
+                else:
+                    self.normal[i] = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
             else:
                 pending.append(i)
         self._pending = pending

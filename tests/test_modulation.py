@@ -174,6 +174,32 @@ def test_generic_obstacle_path_matches_sphere_fast_path() -> None:
             assert a.inside == b.inside
 
 
+def test_library_shapes_skip_only_the_validation_of_the_generic_path() -> None:
+    """Boxes, ellipsoids, cylinders and capsules are asked for Γ and normal without
+    re-validating x (already checked): the same velocity, bit for bit, as through their
+    public gamma / normal behind the generic interface."""
+    rng = np.random.default_rng(3)
+    shapes = [
+        swqp.Box([0.3, 0.0, 0.0], [0.1, 0.2, 0.15], velocity=[0.0, 0.05, 0.0]),
+        swqp.Ellipsoid([-0.2, 0.3, 0.1], [0.15, 0.1, 0.2]),
+        swqp.Cylinder([0.0, -0.3, 0.0], 0.1, 0.2),
+        swqp.Capsule([0.1, 0.1, 0.4], 0.08, 0.15),
+        Sphere([0.5, 0.4, 0.0], 0.1),
+    ]
+    wrapped = [WrappedSphere(o) for o in shapes]  # the generic interface, whatever the shape
+    for mode in MODES:
+        p = ModulationParams(combination=mode)
+        for _ in range(60):
+            x = rng.uniform(-0.6, 0.8, 3)
+            goal = rng.uniform(-1, 1, 3)
+            a = modulate(x, goal, shapes, p)
+            b = modulate(x, goal, wrapped, p)
+            np.testing.assert_array_equal(a.velocity, b.velocity)
+            assert a.inside == b.inside
+    with pytest.raises(swqp.InvalidInputError):
+        modulate(np.zeros(2), np.ones(2), shapes, ModulationParams())
+
+
 class WrappedProxy:
     """A star-hull proxy seen only through ``gamma`` / ``normal`` (the generic path)."""
 

@@ -187,7 +187,7 @@ def test_excluded_robot_points_are_the_axis_points_outside_every_obstacle() -> N
     rng = np.random.default_rng(5)
     movable = np.flatnonzero(robot.capsule_movable)
     dropped = 0
-    for trial in range(30):
+    for _ in range(30):
         q = rng.uniform(robot.q_min, robot.q_max)
         robot.forward(q)
         x = robot.ee_position()

@@ -175,7 +175,10 @@ class Obstacle(abc.ABC):
         Γ = 1 on the boundary, < 1 inside, > 1 outside; x_r is the centre and ρ the
         radial function. Points at the centre give Γ = 0.
         """
-        p = as_points(points, "points", self.dim)
+        return self._gamma(as_points(points, "points", self.dim))
+
+    def _gamma(self, p: np.ndarray) -> np.ndarray:
+        """:meth:`gamma` of validated (m, n) points."""
         rel = p - self.center
         norm = np.linalg.norm(rel, axis=1)
         safe = np.where(norm > 0.0, norm, 1.0)
