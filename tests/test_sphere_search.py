@@ -269,8 +269,9 @@ def test_warm_up_compiles_every_signature_production_uses() -> None:
     """After warm_up, builds of sphere clusters compile nothing: 2-D and 3-D, with and
     without a goal, memory, a tool, the updater, and a Controller's ticks."""
     search.warm_up()
-    before = set(search.sphere_kernel_search.signatures)
-    assert before
+    kernels = (search.sphere_kernel_search, search.sphere_cluster_proxy, search.sphere_hull_faces)
+    before = [set(k.signatures) for k in kernels]
+    assert all(before)
     for dim in (2, 3):
         obstacles, robot, goal = random_scene(5 + dim, dim, 7, ["sphere"], spread=0.3)
         for g in (goal, None):
@@ -292,4 +293,4 @@ def test_warm_up_compiles_every_signature_production_uses() -> None:
     for _ in range(3):
         cmd = ctrl.step(q, np.array([0.45, 0.1, 0.3]), spheres, 0.01)
         q = np.clip(q + 0.01 * cmd.qdot, panda.q_min, panda.q_max)
-    assert set(search.sphere_kernel_search.signatures) == before
+    assert [set(k.signatures) for k in kernels] == before

@@ -204,7 +204,7 @@ def test_the_constants_are_the_scenes() -> None:
 def test_warm_up_compiles_every_signature_production_uses() -> None:
     """After warm_up, builds of every family and controller ticks compile nothing here."""
     _table_kernels.warm_up()
-    names = ("body_support", "separations", "classify")  # the entry points (helpers inline)
+    names = ("body_support", "separations", "classify", "touching_pairs")  # (helpers inline)
     compiled = [getattr(_table_kernels, name) for name in names]
     before = [set(k.signatures) for k in compiled]
     for dim, kinds in FAMILIES:

@@ -521,6 +521,23 @@ def pieces_separated(base_a: np.ndarray, base_b: np.ndarray, opposite: np.ndarra
 
 
 @njit(cache=True, nogil=True)
+def all_pieces_separated(base_a: np.ndarray, base_b: np.ndarray, opposite: np.ndarray) -> bool:
+    """``pieces_separated(base_a, base_b, opposite).all()``, stopping at the first pair of
+    pieces that no shared direction separates."""
+    Pa, Pb, D = base_a.shape[0], base_b.shape[0], base_a.shape[1]
+    for i in range(Pa):
+        for k in range(Pb):
+            apart = False
+            for j in range(D):
+                if base_a[i, j] + base_b[k, opposite[j]] < -1e-9:
+                    apart = True
+                    break
+            if not apart:
+                return False
+    return True
+
+
+@njit(cache=True, nogil=True)
 def points_separated(
     A: np.ndarray, b: np.ndarray, points: np.ndarray, free: np.ndarray, valid: np.ndarray
 ) -> bool:
@@ -592,6 +609,9 @@ def warm_up() -> None:
             opposite = np.arange(8)[::-1].copy()
             pieces_separated(support, support, opposite)
             pieces_separated(support, support, frozen_copy(opposite))
+            for base in (support, frozen_copy(support)):  # a proxy's base support: read-only
+                pieces_separated(base, base, frozen_copy(opposite))
+                all_pieces_separated(base, base, frozen_copy(opposite))
 
 
 def frozen_copy(v: np.ndarray) -> np.ndarray:

@@ -23,6 +23,16 @@ same search entry by entry, in the same order of operations:
    point as a tie-break) and the first candidate of least score;
 6. the winner's certificate directions (:meth:`~swqp.starworld.kernel.SphereShadows.direction`).
 
+Two shortcuts leave the winner and its numbers unchanged: a candidate's radius is
+not computed when the terms of its score that do not depend on it already reach the
+best score (the hull growth, >= 0, only adds to them), and the clearances of a
+candidate stop as soon as half of the smallest so far is below the smallest radius
+(it is rejected whatever the others are).
+
+:func:`sphere_cluster_proxy` runs the search and then the star hull of the cluster
+(:func:`sphere_hull_faces`) in one call, with what the proxy derives from them
+(``_Builder._sphere_proxy``, the first build of a scene makes a few of them).
+
 Rounding. A projection step of (3) lands on the boundary of an eroded ball, so the
 next step's violation test ``d + rho > 0`` compares a rounding-level number with 0,
 and the path of the iteration depends on the last bit. The sums of products that
@@ -104,6 +114,7 @@ def _radius(
     valid: np.ndarray,
     excluded: np.ndarray,
     rho_t: float,
+    rho_min: float,
     depth: np.ndarray,
     z: np.ndarray,
 ) -> float:
@@ -111,7 +122,9 @@ def _radius(
 
     The members' (P, n) centres, (P,) radii and shrink, their polar cones (P, q, n),
     (P, q), (P, q) and (P, q) valid pairs. Fills ``depth`` (P,) with the member
-    depths of ``c``; ``z`` is (n,) scratch.
+    depths of ``c``; ``z`` is (n,) scratch. As soon as half the clearance so far is
+    below ``rho_min`` the radius is too (it is at most that): then that half is
+    returned, without the remaining clearances and the depths.
     """
     dim = c.shape[0]
     best = np.inf
@@ -131,6 +144,8 @@ def _radius(
                 edge = cos_psi * cos_h[p, q] + math.sqrt(1.0 - cos_psi * cos_psi) * sin_h[p, q]
                 value = length * edge
             best = min(best, value)
+            if 0.5 * best < rho_min:  # rejected: the radius is at most 0.5 * best
+                return 0.5 * best
     worst = -np.inf
     for p in range(ctr.shape[0]):
         _diff(c, ctr[p], z)
@@ -329,8 +344,9 @@ def sphere_kernel_search(
     # 2. the remembered centre, kept if still admissible
     if has_prev_center:
         rho = _radius(
-            prev_center, ctr, rad, shr, u0, cos_h, sin_h, valid, excluded, rho_t, depth, z
-        )
+            prev_center, ctr, rad, shr, u0, cos_h, sin_h, valid, excluded, rho_t, rho_min,
+            depth, z,
+        )  # fmt: skip
         if rho >= rho_min:
             seps = _separators(prev_center, u0, cos_h, sin_h, excluded)
             return True, prev_center.copy(), rho, seps, valid, side
@@ -452,12 +468,12 @@ def sphere_kernel_search(
     best_cost = np.inf
     best_rho = 0.0
     for c in range(at):
-        rho = _radius(cand[c], ctr, rad, shr, u0, cos_h, sin_h, valid, excluded, rho_t, depth, z)
-        if not rho >= rho_min:
-            continue
-        cost = max(depth[0] + rho, 0.0)  # hull growth, m
-        for p in range(1, P):
-            cost += max(depth[p] + rho, 0.0)
+        # the score is hull growth (>= 0) + axis + side penalties + tie-break, summed in
+        # that order; the terms after the growth do not depend on the radius. Rounding
+        # is monotone, so the sum without the growth bounds the score from below: a
+        # candidate whose bound is not below the best score cannot win (the first of
+        # equal scores does), and its radius is not needed
+        axis_pen = side_pen = 0.0
         if with_side:
             _diff(cand[c], origin, z)  # rel
             along_raw = _mdot(z, axis)
@@ -465,12 +481,32 @@ def sphere_kernel_search(
             for d in range(dim):
                 z2[d] = z[d] - along * axis[d]
             d_axis = math.sqrt(_esum(z2, z2))
-            cost += axis_scale * max(0.0, 1.0 - d_axis / off)
+            axis_pen = axis_scale * max(0.0, 1.0 - d_axis / off)
             for d in range(dim):
                 z2[d] = z[d] - along_raw * axis[d]  # lateral
-            cost += side_weight * max(0.0, -_mdot(z2, side))
+            side_pen = side_weight * max(0.0, -_mdot(z2, side))
         _diff(cand[c], common, z)
-        cost += 1e-6 * math.sqrt(_esum(z, z))  # deterministic tie-break
+        tie = 1e-6 * math.sqrt(_esum(z, z))  # deterministic tie-break
+        if best_w >= 0:
+            low = 0.0
+            if with_side:
+                low += axis_pen
+                low += side_pen
+            low += tie
+            if not low < best_cost:
+                continue
+        rho = _radius(
+            cand[c], ctr, rad, shr, u0, cos_h, sin_h, valid, excluded, rho_t, rho_min, depth, z
+        )
+        if not rho >= rho_min:
+            continue
+        cost = max(depth[0] + rho, 0.0)  # hull growth, m
+        for p in range(1, P):
+            cost += max(depth[p] + rho, 0.0)
+        if with_side:
+            cost += axis_pen
+            cost += side_pen
+        cost += tie
         if best_w < 0 or cost < best_cost:  # the first of equal costs (argmin)
             best_w, best_cost, best_rho = c, cost, rho
     if best_w < 0:
@@ -523,10 +559,12 @@ def sphere_hull_faces(
     tip = D + 2 * dim
     A = np.empty((P, F, dim))
     nk = np.empty(P)
+    # element by element (a row assignment costs more than its few elements here)
     for p in range(P):
         i = members[p]
         for j in range(D):
-            A[p, j] = a[j]
+            for m in range(dim):
+                A[p, j, m] = a[j, m]
         for k in range(dim):
             for m in range(dim):
                 unit = 1.0 if m == k else 0.0
@@ -548,19 +586,26 @@ def sphere_hull_faces(
     b = np.empty((P, F))
     k_base = np.empty(D)
     for j in range(D):
-        k_base[j] = (_dot(a[j], kernel_center) + kernel_radius * simplex_support[j]) + pad
+        dot = 0.0  # a_j . c summed from 0.0 in index order (_dot)
+        for m in range(dim):
+            dot += a[j, m] * kernel_center[m]
+        k_base[j] = (dot + kernel_radius * simplex_support[j]) + pad
     for p in range(P):
         i = members[p]
         for j in range(D):
             b[p, j] = max(support[i, j] - shrink[i], k_base[j])
+        ball = sphere_radius[i] - shrink[i]
         for f in range(D, F):
             lin = 0.0
             for m in range(dim):
                 lin += A[p, f, m] * centers[i, m]
-            top = -np.inf  # the support of the kernel points
+            top = -np.inf  # the support of the kernel points, max_k a . K_k (_dot)
             for k in range(K.shape[0]):
-                top = max(top, _dot(A[p, f], K[k]))
-            b[p, f] = max(lin + (sphere_radius[i] - shrink[i]), top + pad)
+                dot = 0.0
+                for m in range(dim):
+                    dot += A[p, f, m] * K[k, m]
+                top = max(top, dot)
+            b[p, f] = max(lin + ball, top + pad)
     return A, b, nk
 
 

@@ -144,14 +144,16 @@ class ProxyCache:
     def advance(self) -> None:
         """End of a build: keep what it used or made, and what the builds before it did."""
         self._builds += 1
-        for key, entry in self._next.items():
-            self._entries[key] = entry
-            self._age[key] = self._builds
-        self._last = list(self._next)
+        made = self._next
+        self._entries.update(made)
+        self._age.update(dict.fromkeys(made, self._builds))
+        self._last = list(made)
         self._next = {}
-        for key in [k for k, age in self._age.items() if self._builds - age >= self.keep_builds]:
+        oldest = self._builds - self.keep_builds  # entries last used then or before go
+        for key in [k for k, age in self._age.items() if age <= oldest]:
             del self._entries[key], self._age[key]
-        live = {id(e.proxy) for e in self._entries.values() if e.proxy is not None}
-        pairs = {**self._pairs, **self._next_pairs}
-        self._pairs = {k: v for k, v in pairs.items() if k[0] in live and k[1] in live}
-        self._next_pairs = {}
+        if self._pairs or self._next_pairs:
+            live = {id(e.proxy) for e in self._entries.values() if e.proxy is not None}
+            pairs = {**self._pairs, **self._next_pairs}
+            self._pairs = {k: v for k, v in pairs.items() if k[0] in live and k[1] in live}
+            self._next_pairs = {}

@@ -107,8 +107,9 @@ class Proxy:
         self.kernel_points = kernel_points
         self.reference_point = reference_point
         self._member_velocities = member_velocities
-        # asked for every distance row of every tick: decided once here
-        self._moving = bool(member_velocities.any())
+        # asked for every distance row of every tick: decided once here (count_nonzero:
+        # the same test as .any(), without its Python wrapper)
+        self._moving = bool(np.count_nonzero(member_velocities))
         self._mixed = self._moving and not np.all(
             np.abs(member_velocities - member_velocities[0]) <= 1e-12
         )
@@ -133,15 +134,16 @@ class Proxy:
         cls, index: int, obstacle: Obstacle, base_support: np.ndarray, kernel: np.ndarray
     ) -> Proxy:
         """A proxy that is ``obstacle`` itself (isolated obstacle, no reshaping)."""
+        center = np.array(obstacle.center, dtype=float)
         return cls(
-            members=(int(index),),
-            kernel_points=kernel,
-            reference_point=np.array(obstacle.center, dtype=float),
-            member_velocities=np.array(obstacle.velocity, dtype=float)[None, :],
-            shrink=(0.0,),
-            base_b=np.asarray(base_support, dtype=float)[None, :],
-            ball=(np.array(obstacle.center, dtype=float), float(obstacle.bounding_radius)),
-            obstacle=obstacle,
+            (int(index),),
+            kernel,
+            center,
+            np.array(obstacle.velocity, dtype=float)[None, :],
+            (0.0,),
+            np.asarray(base_support, dtype=float)[None, :],
+            (center.copy(), float(obstacle.bounding_radius)),
+            obstacle,
         )
 
     @classmethod

@@ -115,7 +115,7 @@ for _simplex in _SIMPLEX.values():
 
 def kernel_points(center: np.ndarray, radius: float) -> np.ndarray:
     """(n+1, n) kernel points K: a regular simplex inscribed in B(center, radius)."""
-    return center[None, :] + radius * _SIMPLEX[center.shape[0]]
+    return center + radius * _SIMPLEX[center.shape[0]]  # broadcast over the n + 1 rows
 
 
 @dataclass(frozen=True)

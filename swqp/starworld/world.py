@@ -431,6 +431,19 @@ def _excluded_points(
     robot: np.ndarray | None, goal: np.ndarray | None, dim: int
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     """(q, n) excluded points (robot points, then the goal), end effector and goal."""
+    if (
+        type(robot) is np.ndarray
+        and type(goal) is np.ndarray
+        and robot.dtype == np.float64
+        and goal.dtype == np.float64
+        and robot.ndim == 2
+        and robot.shape[1] == dim
+        and goal.shape == (dim,)
+    ):
+        # the arrays as_points and as_vector would return, checked finite in one pass
+        pts = np.concatenate((robot, goal[None, :]))
+        if np.count_nonzero(np.isfinite(pts)) == pts.size:
+            return pts, robot[0], goal
     pts = []
     ee = None
     if robot is not None:
@@ -531,15 +544,18 @@ class _Builder:
         self._pair_values: dict[tuple[tuple[object, ...], tuple[object, ...]], bool] = {}
 
     # ----------------------------------------------------------- obstacle pairs
-    def _candidate_pairs(self) -> list[tuple[int, int]]:
+    def _candidate_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(k,) rows i < j (row-major) of the obstacles whose bounding balls touch (1e-9 m)."""
         c, r = self.table.centers, self.table.radii
         n = len(self.table)
         if n < 2:
-            return []
+            return _NO_PAIRS
+        if _table_kernels.COMPILED:
+            return _table_kernels.touching_pairs(c, r, 1e-9)
         a, b = _pairs_of(n)  # row-major i < j, the order of np.nonzero(np.triu(...))
         d = np.sqrt(np.sum((c[a] - c[b]) ** 2, axis=1))
         close = d <= r[a] + r[b] + 1e-9
-        return list(zip(a[close].tolist(), b[close].tolist(), strict=True))
+        return a[close], b[close]
 
     def _raw_separation(self, i: int, j: int) -> float:
         key = (i, j)
@@ -569,9 +585,9 @@ class _Builder:
     def run(self) -> StarWorld:
         p = self.params
         n = len(self.table)
-        pairs = self._candidate_pairs()
+        a, b = self._candidate_pairs()
+        pairs = list(zip(a.tolist(), b.tolist(), strict=True))
         if pairs:  # the separation bounds of all close pairs in one batch (no shrink yet)
-            a, b = np.array(pairs).T
             self._sep.update(zip(pairs, self.table.separations(a, b).tolist(), strict=True))
         # gap-aware merging: touching pairs with a wide uninflated passage are kept apart,
         # unless narrow contacts put them in one cluster anyway
@@ -587,7 +603,7 @@ class _Builder:
         for i, j in wide:
             if narrow.find(i) != narrow.find(j):
                 self._reduce_inflation(i, j)
-        if (self.table.shrink > 0).any():
+        if np.count_nonzero(self.table.shrink > 0):
             self.notes.append(
                 f"gap-aware: {int(np.count_nonzero(self.table.shrink))} obstacles"
                 " with reduced inflation"
@@ -721,11 +737,15 @@ class _Builder:
         balls = [items[a].bounding_ball() for a in live]  # type: ignore[union-attr]
         centers = np.array([bc for bc, _ in balls])
         radii = np.array([br for _, br in balls])
-        pa_idx, pb_idx = _pairs_of(len(live))  # row-major, as np.nonzero(np.triu(...))
-        d = np.sqrt(np.sum((centers[pa_idx] - centers[pb_idx]) ** 2, axis=1))
-        near = d <= radii[pa_idx] + radii[pb_idx]
+        if _table_kernels.COMPILED:
+            near_a, near_b = _table_kernels.touching_pairs(centers, radii, 0.0)
+        else:
+            pa_idx, pb_idx = _pairs_of(len(live))  # row-major, as np.nonzero(np.triu(...))
+            d = np.sqrt(np.sum((centers[pa_idx] - centers[pb_idx]) ** 2, axis=1))
+            near = d <= radii[pa_idx] + radii[pb_idx]
+            near_a, near_b = pa_idx[near], pb_idx[near]
         tests: list[tuple[int, int, Proxy, Proxy]] = []
-        for ia, ib in zip(pa_idx[near].tolist(), pb_idx[near].tolist(), strict=True):
+        for ia, ib in zip(near_a.tolist(), near_b.tolist(), strict=True):
             a, b = live[ia], live[ib]
             pa, pb = items[a], items[b]
             assert pa is not None and pb is not None
@@ -751,6 +771,8 @@ class _Builder:
         a shared direction, ``b_p[j] + b_q[opposite[j]] < 0``) for all pairs at once;
         the other pairs are left to :meth:`_pair_intersects`.
         """
+        if len(pairs) < 8:  # fewer to test (see below): _pair_intersects looks them up
+            return
         todo = []
         for pa, pb in pairs:
             key = (id(pa), id(pb))
@@ -812,14 +834,17 @@ class _Builder:
         if self.reuse is not None:
             hit = self.reuse.pair(pa, pb)
         if hit is None:
+            # the first, cheap step of _proxies_intersect: a shared direction separates
+            # every pair of pieces (the matrix of pairs is made only when one is not)
             if _COMPILED_SEARCH:
-                separated = _bk.pieces_separated(
-                    pa.base_support, pb.base_support, self.dirs.opposite
-                )
+                ba, bb, opposite = pa.base_support, pb.base_support, self.dirs.opposite
+                apart = _bk.all_pieces_separated(ba, bb, opposite)
+                separated = None if apart else _bk.pieces_separated(ba, bb, opposite)
             else:
                 separated = _pieces_separated(pa, pb, self.dirs)
-            if separated.all():
-                hit = False  # the first, cheap step of _proxies_intersect decides
+                apart = bool(separated.all())
+            if apart:
+                hit = False
             else:
                 # proxies rebuilt with the same contents (e.g. a restricted search that
                 # picks the unrestricted kernel) are tested once: the key is all the test
@@ -849,7 +874,8 @@ class _Builder:
             return self._fresh_proxy(members, cluster, restricted)
         value_keys = self.table.value_keys()
         keys = tuple([value_keys[m] for m in ordered])
-        shrink = tuple(self.table.shrink[members].tolist())
+        reduced = self.table.shrink
+        shrink = tuple([reduced.item(m) for m in ordered])  # Python floats
         entry = reuse.lookup(cluster, restricted, keys, shrink)
         if entry is not None and entry.proxy is None:
             # a failed search (the fallback needs no certificate): not retried until
@@ -1273,7 +1299,7 @@ class _Builder:
         if self.ee is None or self.goal is None:
             return None
         a = self.goal - self.ee
-        length = math.sqrt(a @ a)  # np.linalg.norm: the root of the same dot product
+        length = math.sqrt(a.dot(a))  # np.linalg.norm(a): the root of a.dot(a)
         self._seg_len = length  # _segment_length
         if length < 1e-9:
             return None
@@ -1610,9 +1636,7 @@ class _Builder:
         kernel.side = side_vec
         return kernel
 
-    def _remembered(
-        self, cluster: frozenset[int]
-    ) -> tuple[KernelMemory | None, np.ndarray | None]:
+    def _remembered(self, cluster: frozenset[int]) -> tuple[KernelMemory | None, np.ndarray | None]:
         """The memory of ``cluster`` and the side it remembers: its own, else that of
         the remembered cluster sharing most members with it (or ``None``)."""
         mem = self.memory.get(cluster)
@@ -1935,6 +1959,8 @@ _PUSH_STEPS = np.ascontiguousarray(_PUSHES[:, 0])
 #: first basis vector (the normal used at a ball's centre)
 _E0 = np.array([1.0, 0.0, 0.0])
 _PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+#: no pairs (_Builder._candidate_pairs of fewer than two obstacles)
+_NO_PAIRS = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
 
 
 _SIMPLEX_SUPPORT: dict[tuple[int, int], np.ndarray] = {}
