@@ -49,6 +49,7 @@ from swqp.qp import (
     tracking_objective,
 )
 from swqp.robots.base import RobotModel
+from swqp.starworld.hull import HullPack
 
 MODES = ("raw", "starworld")
 #: execution layers: our whole-body QP, or the paper's IK + null-space APF
@@ -183,6 +184,7 @@ class Controller:
         self._movable = np.flatnonzero(robot.capsule_movable)
         self._points = np.empty((1 + 3 * self._movable.size, 3))  # _excluded_points
         self._keep = np.empty(self._points.shape[0], dtype=bool)
+        self._hull_pack = HullPack()  # the link rows' packed hull proxies (pair_distances)
         if mode == "starworld":
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
             from swqp.starworld import warm_up as starworld_warm_up  # noqa: PLC0415
@@ -344,6 +346,7 @@ class Controller:
             robot.capsule_movable,
             link_sets,
             safety + cfg.influence_distance_m,
+            self._hull_pack,
         )
         rows = distance_rows(
             robot, segments, pairs, link_sets, safety, cfg.influence_distance_m, cfg.damper_gain

@@ -28,6 +28,7 @@ from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
 from swqp.qp import DistanceRows, JointBounds, Objective, OsqpWorkspace, QpProblem
 from swqp.qp.distance import distance_rows, pair_distances
 from swqp.starworld import StarWorld
+from swqp.starworld.hull import HullPack
 
 SETTINGS = settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
@@ -169,11 +170,15 @@ def test_hull_pairs_in_one_pass_are_the_hull_by_hull_pairs(seed: int, count: int
     radii = rng.uniform(0.03, 0.08, c)
     movable = rng.uniform(size=c) < 0.85
     reach = float(rng.uniform(0.05, 0.4))
-    for _ in range(2):  # the second call reuses the packed hulls
-        batched = pair_distances((p0, p1), radii, movable, sets, reach)
+    pack = HullPack()
+    # the second call reuses the pack; the third packs a set without the first hull
+    hull_rows = [j for j, o in enumerate(sets) if o.__class__.__name__ == "Proxy"]
+    fewer = [o for j, o in enumerate(sets) if j not in hull_rows[:1]]
+    for query in (sets, sets, fewer):
+        batched = pair_distances((p0, p1), radii, movable, query, reach, pack)
         with pytest.MonkeyPatch.context() as mp:
             mp.setattr("swqp.qp.distance._BATCHED_HULLS", False)
-            reference = pair_distances((p0, p1), radii, movable, sets, reach)
+            reference = pair_distances((p0, p1), radii, movable, query, reach)
         for name in ("capsule", "obstacle", "distance", "t", "normal"):
             np.testing.assert_array_equal(getattr(batched, name), getattr(reference, name))
 

@@ -27,7 +27,7 @@ from swqp._kernels import capsule_sphere_pairs, capsules_near_ball
 from swqp.geometry.sphere import Sphere
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
-from swqp.starworld.hull import Proxy, hull_segment_pairs
+from swqp.starworld.hull import HullPack, Proxy, hull_segment_pairs
 
 #: hull proxies in one compiled pass (False: each by its own segment_distance, the
 #: reference that the tests compare against)
@@ -61,6 +61,7 @@ def pair_distances(
     movable: np.ndarray,
     obstacles: Sequence,
     reach_m: float,
+    pack: HullPack | None = None,
 ) -> Pairs:
     """Every (capsule, set) pair whose surface distance is below ``reach_m``.
 
@@ -79,6 +80,8 @@ def pair_distances(
         obstacles: sets with ``segment_distance`` and a bounding ball
             (``bounding_ball()`` or ``center`` + ``bounding_radius``).
         reach_m: keep pairs closer than this, m.
+        pack: a :class:`~swqp.starworld.hull.HullPack` kept between calls (the hull
+            proxies' flat arrays are then made once per set of hulls), or None.
     """
     p0, p1 = segments
     idx = movable.nonzero()[0]  # methods, not np.* wrappers: ~1-4 us less per call here
@@ -102,7 +105,7 @@ def pair_distances(
     rows_of: dict[int, slice] = {}
     if hulls:  # every hull proxy in one compiled pass, pairs hull by hull
         hc, hh, hd, ht, hn = hull_segment_pairs(
-            tuple(obstacles[j] for j in hulls), a, seg, r, reach_m
+            tuple(obstacles[j] for j in hulls), a, seg, r, reach_m, pack
         )
         if len(hulls) == others:  # nothing else to place between them
             if hc.size:

@@ -544,33 +544,43 @@ class Proxy:
         return bound, tc, face
 
 
-#: the last set of hulls packed by :func:`hull_segment_pairs` (they are immutable:
-#: a static scene hands the same proxies every tick), with its packed arrays
-_PACKED: list[tuple[tuple[Proxy, ...], tuple[np.ndarray, ...]] | None] = [None]
+class HullPack:
+    """Hull proxies as the flat arrays of :func:`hull_segment_pairs`, for the last set asked.
 
+    Proxies are immutable and a static scene hands the same ones every tick, so the
+    pack of the last set is kept (with the proxies, so that their ids are not reused)
+    and made again only for another set. A controller owns one.
+    """
 
-def _packed(hulls: tuple[Proxy, ...]) -> tuple[np.ndarray, ...]:
-    """Faces, offsets, piece ranges and bounding balls of ``hulls`` as flat arrays."""
-    last = _PACKED[0]
-    if last is not None and len(last[0]) == len(hulls):
-        if all(x is y for x, y in zip(last[0], hulls, strict=True)):
-            return last[1]
-    dim = hulls[0]._A.shape[2]  # type: ignore[union-attr]
-    faces = [h._A.reshape(-1, dim) for h in hulls]  # type: ignore[union-attr]
-    offsets = [h._b.reshape(-1) for h in hulls]  # type: ignore[union-attr]
-    counts = [h._b.shape for h in hulls]  # type: ignore[union-attr]
-    starts = np.zeros(sum(p for p, _ in counts) + 1, dtype=np.int64)
-    pieces = np.zeros(len(hulls) + 1, dtype=np.int64)
-    row = 0
-    for h, (n_p, n_f) in enumerate(counts):
-        starts[row + 1 : row + n_p + 1] = starts[row] + n_f * np.arange(1, n_p + 1)
-        row += n_p
-        pieces[h + 1] = row
-    centers = np.array([h._ball[0] for h in hulls], dtype=float)
-    radii = np.array([h._ball[1] for h in hulls], dtype=float)
-    packed = (np.concatenate(faces), np.concatenate(offsets), starts, pieces, centers, radii)
-    _PACKED[0] = (hulls, packed)
-    return packed
+    __slots__ = ("_hulls", "_arrays")
+
+    def __init__(self) -> None:
+        self._hulls: tuple[Proxy, ...] = ()
+        self._arrays: tuple[np.ndarray, ...] = ()
+
+    def arrays(self, hulls: tuple[Proxy, ...]) -> tuple[np.ndarray, ...]:
+        """Faces (F, n), offsets (F,), piece starts, hull piece ranges, ball centres, radii."""
+        last = self._hulls
+        if len(last) == len(hulls) and all(x is y for x, y in zip(last, hulls, strict=True)):
+            return self._arrays
+        dim = hulls[0]._A.shape[2]  # type: ignore[union-attr]
+        faces = [h._A.reshape(-1, dim) for h in hulls]  # type: ignore[union-attr]
+        offsets = [h._b.reshape(-1) for h in hulls]  # type: ignore[union-attr]
+        counts = [h._b.shape for h in hulls]  # type: ignore[union-attr]
+        starts = np.zeros(sum(p for p, _ in counts) + 1, dtype=np.int64)
+        pieces = np.zeros(len(hulls) + 1, dtype=np.int64)
+        row = 0
+        for h, (n_p, n_f) in enumerate(counts):
+            starts[row + 1 : row + n_p + 1] = starts[row] + n_f * np.arange(1, n_p + 1)
+            row += n_p
+            pieces[h + 1] = row
+        centers = np.array([h._ball[0] for h in hulls], dtype=float)
+        radii = np.array([h._ball[1] for h in hulls], dtype=float)
+        self._hulls = hulls
+        self._arrays = (
+            np.concatenate(faces), np.concatenate(offsets), starts, pieces, centers, radii
+        )  # fmt: skip
+        return self._arrays
 
 
 def hull_segment_pairs(
@@ -579,6 +589,7 @@ def hull_segment_pairs(
     seg: np.ndarray,
     radii: np.ndarray,
     reach_m: float,
+    pack: HullPack | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(capsule, hull) pairs closer than ``reach_m``, every hull proxy in one compiled pass.
 
@@ -589,12 +600,14 @@ def hull_segment_pairs(
     Args:
         hulls: proxies that are not exact (``pieces`` is not None).
         a, seg: (c, n) capsule axis starts and directions, m; radii: (c,) m.
+        pack: the caller's :class:`HullPack` (reused while the hulls are the same),
+            or None for a pack made for this call.
 
     Returns:
         (k,) capsule rows, (k,) rows into ``hulls``, (k,) surface distances, m,
         (k,) witness t, (k, n) unit normals.
     """
-    faces, offsets, starts, pieces, centers, balls = _packed(hulls)
+    faces, offsets, starts, pieces, centers, balls = (pack or HullPack()).arrays(hulls)
     return hull_capsule_pairs(
         np.ascontiguousarray(a, dtype=float),
         np.ascontiguousarray(seg, dtype=float),
