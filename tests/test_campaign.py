@@ -5,6 +5,11 @@ from __future__ import annotations
 import csv
 import importlib.util
 import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -318,6 +323,54 @@ def test_tiny_real_campaign_on_a_process_pool(tmp_path) -> None:
         for seed in range(2):
             a, b = (by_key[(family, seed, m)] for m in methods)
             assert a["straight_distance"] == pytest.approx(b["straight_distance"], abs=1e-9)
+
+
+def _children(pid: int) -> set[int]:
+    """Child process ids of ``pid`` (Linux /proc)."""
+    out: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        out |= {int(c) for c in (task / "children").read_text().split()}
+    return out
+
+
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    return "State:\tZ" not in status
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+def test_sigterm_stops_the_campaign_and_its_workers(tmp_path) -> None:
+    """A campaign killed with SIGTERM (e.g. by a job scheduler) stops its worker
+    processes instead of leaving them behind, and keeps the rows already written."""
+    out = tmp_path / "killed.jsonl"
+    command = [sys.executable, "-m", "swqp.cli", "campaign", "--n", "20", "--families",
+               "cluttered", "--methods", "raw+qp", "--workers", "2", "--out", str(out),
+               "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120.0
+        workers: set[int] = set()
+        while time.monotonic() < deadline and proc.poll() is None:
+            workers = _children(proc.pid)
+            if len(workers) >= 2 and out.exists() and out.stat().st_size > 0:
+                break  # both workers up and a first episode written
+            time.sleep(0.2)
+        assert proc.poll() is None and len(workers) >= 2, "the campaign did not get going"
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30.0) != 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and any(_running(w) for w in workers):
+        time.sleep(0.1)
+    alive = [w for w in workers if _running(w)]
+    assert not alive, f"worker processes left running: {alive}"
+    assert out.read_text().count("\n") >= 1  # what was written stays
 
 
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed")

@@ -18,14 +18,17 @@ is replaced and its episodes retried once, then recorded as failures.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import datetime
 import multiprocessing
 import os
+import signal
 import socket
 import sys
+import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -300,7 +303,10 @@ def _run_pool(
     context = multiprocessing.get_context("spawn")
     while queue:
         broken: list[Episode] = []
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        with (
+            cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool,
+            _sigterm_as_exit(),
+        ):
             running: dict[cf.Future, Episode] = {}
             try:
                 while queue or running:
@@ -319,8 +325,12 @@ def _run_pool(
                         except Exception as exc:  # noqa: BLE001  (e.g. an unpicklable result)
                             sink(_crash_row(episode, timeout_s, f"{type(exc).__name__}: {exc}"))
             except BaseException:
+                # interrupted (Ctrl-C, SIGTERM): the rows written so far stay, the
+                # episodes in flight are dropped (a rerun runs them) and the workers
+                # stop now instead of finishing them
                 for future in running:
                     future.cancel()
+                _stop_workers(pool)
                 raise
         for episode in broken:
             crashes[episode] = crashes.get(episode, 0) + 1
@@ -328,6 +338,35 @@ def _run_pool(
                 sink(_crash_row(episode, timeout_s, "worker process died (e.g. a segfault)"))
             else:
                 queue.append(episode)
+
+
+@contextlib.contextmanager
+def _sigterm_as_exit() -> Iterator[None]:
+    """Within the block, SIGTERM raises SystemExit (main thread only), so that an
+    interrupted campaign stops its worker processes instead of leaving them behind."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def _exit(signum: int, frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, _exit)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _stop_workers(pool: cf.ProcessPoolExecutor) -> None:
+    """Cancel what is queued and terminate the pool's worker processes."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    # the executor has no public way to stop running workers before Python 3.14
+    processes = list(getattr(pool, "_processes", {}).values())
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=5.0)
 
 
 def _run_ray(
