@@ -350,7 +350,9 @@ def test_sigterm_stops_the_campaign_and_its_workers(tmp_path) -> None:
     command = [sys.executable, "-m", "swqp.cli", "campaign", "--n", "20", "--families",
                "cluttered", "--methods", "raw+qp", "--workers", "2", "--out", str(out),
                "--no-progress"]  # fmt: skip
-    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    errors = tmp_path / "stderr.txt"
+    with errors.open("w") as stderr:
+        proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=stderr)
     try:
         deadline = time.monotonic() + 120.0
         workers: set[int] = set()
@@ -361,7 +363,7 @@ def test_sigterm_stops_the_campaign_and_its_workers(tmp_path) -> None:
             time.sleep(0.2)
         assert proc.poll() is None and len(workers) >= 2, "the campaign did not get going"
         proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=30.0) != 0
+        assert proc.wait(timeout=30.0) == 128 + signal.SIGTERM
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -371,6 +373,7 @@ def test_sigterm_stops_the_campaign_and_its_workers(tmp_path) -> None:
     alive = [w for w in workers if _running(w)]
     assert not alive, f"worker processes left running: {alive}"
     assert out.read_text().count("\n") >= 1  # what was written stays
+    assert "Traceback" not in errors.read_text()
 
 
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed")

@@ -360,9 +360,10 @@ def _sigterm_as_exit() -> Iterator[None]:
 
 def _stop_workers(pool: cf.ProcessPoolExecutor) -> None:
     """Cancel what is queued and terminate the pool's worker processes."""
-    pool.shutdown(wait=False, cancel_futures=True)
     # the executor has no public way to stop running workers before Python 3.14
-    processes = list(getattr(pool, "_processes", {}).values())
+    # (and forgets them on shutdown: take them first)
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         process.terminate()
     for process in processes:
