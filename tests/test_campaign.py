@@ -325,6 +325,29 @@ def test_tiny_real_campaign_on_a_process_pool(tmp_path) -> None:
             assert a["straight_distance"] == pytest.approx(b["straight_distance"], abs=1e-9)
 
 
+def test_small_campaign_of_every_family_and_method(tmp_path) -> None:
+    """The issue's CI campaign: N = 3 seeds of every family with every method, on a
+    process pool (short trials): every episode runs, once, paired across methods."""
+    out = tmp_path / "small.jsonl"
+    result = run_campaign(
+        out, list(FAMILIES), 3, list(METHODS), workers=2, timeout_s=0.5, progress=False
+    )
+    expected = {(f, seed, m) for f in FAMILIES for seed in range(3) for m in METHODS}
+    keys = [(r["family"], r["seed"], r["method"]) for r in result.rows]
+    assert result.ran == len(expected) == 84 and sorted(keys) == sorted(expected)
+    assert all(r["status"] == "ok" for r in result.rows), [r.get("error") for r in result.rows]
+    assert all(r["sim_time"] <= 0.5 + 0.02 and r["num_ticks"] > 0 for r in result.rows)
+    for family in FAMILIES:  # paired: every method saw the same instance of each seed
+        for seed in range(3):
+            goals = {r["straight_distance"] for r in result.rows if r["family"] == family
+                     and r["seed"] == seed}  # fmt: skip
+            assert len(goals) == 1
+    groups = {(g.family, g.method): g for g in summarize(result.rows)}
+    assert all(groups[(f, m)].episodes == 3 for f in FAMILIES for m in METHODS)
+    assert all(groups[("all", m)].episodes == 21 for m in METHODS)
+    assert len(EpisodeStore(out).load()) == 84  # every row on disk
+
+
 def _children(pid: int) -> set[int]:
     """Child process ids of ``pid`` (Linux /proc)."""
     out: set[int] = set()
