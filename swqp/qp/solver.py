@@ -183,12 +183,11 @@ class OsqpWorkspace:
         flat_t = np.flatnonzero(mask.T)
         self._A_index = (flat_t % mask.shape[0]) * nz + flat_t // mask.shape[0]
         self._rows_used = 0  # distance rows written last solve; those past it are zero
-        # the last answer's exact optimum (x, multipliers y) when it was certified, the
-        # guess of the next active set (see solve); ``_osqp_stale``: OSQP's own iterate
-        # is older than that answer (the tick ended without running OSQP)
+        # the last answer (x, multipliers y; exact when it was certified): the guess of
+        # the next active set (see solve); ``_osqp_stale``: OSQP's own iterate is older
+        # than that answer (the tick ended without running OSQP)
         self._guess_x = np.zeros(nz)
         self._guess_y = np.zeros(nz + capacity)
-        self._guessed_rows = 0
         self._osqp_stale = False
         self._l = np.full(nz + capacity, -_INF)
         self._u = np.full(nz + capacity, _INF)
@@ -322,14 +321,13 @@ class OsqpWorkspace:
         """The answer of ``attempt``, kept as the next tick's active-set guess."""
         nv = self.nv
         guess_y = self._guess_y
-        guess_y[rows : rows + self._guessed_rows] = 0.0
+        guess_y[rows:] = 0.0  # rows not in this problem: inactive
         if attempt.x is None:
             self._guess_x[:] = 0.0
             guess_y[:rows] = 0.0
         else:
             self._guess_x[:] = attempt.x
             guess_y[:rows] = attempt.y
-        self._guessed_rows = rows
         if not attempt.ok:
             return QpSolution(np.zeros(nv), 0.0, False, attempt.status, attempt.iterations)
         x = attempt.x

@@ -660,7 +660,7 @@ def sphere_cluster_proxy(
         columns of b), the bounding-ball radius, m; whether every free excluded
         point is outside by its own separating face (else the full containment test
         decides); the members' velocities (P, n), whether any moves, whether they
-        differ, and the first member's velocity. Without a kernel the arrays after
+        differ. Without a kernel the arrays after
         the search's are empty.
     """
     P, dim, D = members.shape[0], centers.shape[1], directions.shape[0]
@@ -686,7 +686,7 @@ def sphere_cluster_proxy(
         none2, none1 = np.empty((0, dim)), np.empty(0)
         return (
             found, center, radius, seps, valid, side, none2, np.empty((0, 0, dim)),
-            np.empty((0, 0)), none1, np.empty((0, 0)), 0.0, True, none2, False, False, none1,
+            np.empty((0, 0)), none1, np.empty((0, 0)), 0.0, True, none2, False, False,
         )  # fmt: skip
     # the kernel points: center + radius * simplex (kernel.kernel_points)
     K = np.empty((dim + 1, dim))
@@ -742,7 +742,6 @@ def sphere_cluster_proxy(
     return (
         found, center, radius, seps, valid, side, K, A, b, ref, base_b,
         exact_radius / cos_cover, separated, member_velocities, moving, mixed,
-        member_velocities[0].copy(),
     )  # fmt: skip
 
 

@@ -102,17 +102,22 @@ class Proxy:
         obstacle: Obstacle | None = None,
         A: np.ndarray | None = None,
         b: np.ndarray | None = None,
+        *,
+        moving: bool | None = None,
+        mixed: bool | None = None,
     ) -> None:
         self.members = members
         self.kernel_points = kernel_points
         self.reference_point = reference_point
         self._member_velocities = member_velocities
-        # asked for every distance row of every tick: decided once here (count_nonzero:
-        # the same test as .any(), without its Python wrapper)
-        self._moving = bool(np.count_nonzero(member_velocities))
-        self._mixed = self._moving and not np.all(
-            np.abs(member_velocities - member_velocities[0]) <= 1e-12
-        )
+        # asked for every distance row of every tick: decided once here, unless the
+        # caller has (count_nonzero: the same test as .any(), without its Python wrapper)
+        if moving is None:
+            moving = bool(np.count_nonzero(member_velocities))
+        if mixed is None:
+            mixed = moving and not np.all(np.abs(member_velocities - member_velocities[0]) <= 1e-12)
+        self._moving = moving
+        self._mixed = mixed
         if self._mixed:
             self.velocity = member_velocities.mean(axis=0)
         else:
@@ -201,7 +206,6 @@ class Proxy:
         member_velocities: np.ndarray,
         moving: bool,
         mixed: bool,
-        velocity: np.ndarray,
         shrink: tuple[float, ...],
     ) -> Proxy:
         """The proxy :meth:`star_hull` makes, from the parts it derives computed elsewhere.
@@ -212,27 +216,13 @@ class Proxy:
         ``reference_point`` (the mean of the kernel points), ``base_b`` (a copy of the
         first ``base_count`` columns of ``b``), the bounding radius about the
         reference point, whether any member moves and whether their velocities
-        differ, and the first member's ``velocity`` (a copy). Only the face slacks
-        are computed here (a matrix product, as in ``__init__``).
+        differ.
         """
-        self = object.__new__(cls)
-        self.members = members
-        self.kernel_points = kernel
-        self.reference_point = reference_point
-        self._member_velocities = member_velocities
-        self._moving = moving
-        self._mixed = mixed
-        self.velocity = member_velocities.mean(axis=0) if mixed else velocity
-        self.shrink = shrink
-        self.obstacle = None
-        self._A = A
-        self._b = b
-        self._base_b = base_b
-        self._ball = (reference_point.copy(), bounding_radius)
-        self._slack = b - A @ reference_point
-        for arr in (kernel, reference_point, self.velocity, base_b):
-            arr.setflags(write=False)
-        return self
+        ball = (reference_point.copy(), bounding_radius)
+        return cls(
+            members, kernel, reference_point, member_velocities, shrink, base_b, ball,
+            A=A, b=b, moving=moving, mixed=mixed,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ basics
     @property

@@ -972,7 +972,7 @@ class _Builder:
         no_vector = _sphere_search.NO_VECTOR[self.dim]
         prev = None if mem is None else mem.center
         (found, center, radius, seps, valid, side, K, A, b, ref, base_b, ball_radius, separated,
-         velocities, moving, mixed, velocity) = _sphere_search.sphere_cluster_proxy(
+         velocities, moving, mixed) = _sphere_search.sphere_cluster_proxy(
             members, t.centers, t.sphere_radius, t.radii, t.shrink, t.outside, t.inside,
             t.excluded, t.support, t.velocities, self.dirs.directions, _SIMPLEX[self.dim],
             _simplex_support(self.dirs, self.dim), no_vector if prev is None else prev,
@@ -986,7 +986,7 @@ class _Builder:
         self._kernels[cluster] = _Kernel(center, radius, seps, valid, side)
         proxy = Proxy.from_pieces(
             tuple(members.tolist()), A, b, base_b, K, ref, ball_radius, velocities, moving,
-            mixed, velocity, tuple(t.shrink[members].tolist()),
+            mixed, tuple(t.shrink[members].tolist()),
         )  # fmt: skip
         if not separated:  # the full test of the safety net (_fresh_proxy)
             free = ~self._inside[members].any(axis=0)
