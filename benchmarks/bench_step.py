@@ -17,6 +17,9 @@ Methods (every call timed as a control loop would make it):
 * ``swqp raw``: ``Controller(Panda(), mode="raw").step(q, goal, obstacles, dt)``:
   inflation, modulation, distance rows, QP with the persistent OSQP workspace.
 * ``swqp starworld``: the same with ``mode="starworld"`` (skipped if it raises).
+* ``swqp sw+osqp``: the same with ``ControllerConfig(active_set_start=False)``: OSQP
+  solves every tick (the default solves from the last answer by an exact active-set
+  method and runs OSQP only where that fails).
 * ``mink osqp`` / ``mink daqp``: copy the obstacle poses into the configuration's
   ``MjData``, ``configuration.update(q)``, set the frame target from the nominal
   attractor velocity, ``mink.solve_ik(..., solver=...)``. The model is the Panda
@@ -56,6 +59,8 @@ SEED = 20240607
 TARGET_P99_US = 1000.0
 TARGET_COUNT = 7
 BASELINE = "swqp raw"
+#: swqp starworld with ControllerConfig(active_set_start=False): OSQP solves every tick
+OSQP_EVERY_TICK = "swqp sw+osqp"
 
 #: OSQP through qpsolvers at swqp's tolerances (ControllerConfig.eps_abs/eps_rel)
 MINK_SOLVER_OPTIONS: dict[str, dict[str, float]] = {
@@ -279,9 +284,11 @@ class Samples:
         return out
 
 
-def _starworld_controller(robot: swqp.Panda, scene: Scene) -> swqp.Controller | None:
+def _starworld_controller(
+    robot: swqp.Panda, scene: Scene, config: swqp.ControllerConfig | None = None
+) -> swqp.Controller | None:
     try:
-        ctrl = swqp.Controller(robot, mode="starworld")
+        ctrl = swqp.Controller(robot, mode="starworld", config=config)
         ctrl.step(scene.q0, scene.goal, list(scene.obstacles), DT_S)
         ctrl.reset()
         return ctrl
@@ -298,11 +305,17 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
 
     raw = swqp.Controller(swqp.Panda(), mode="raw")
     star = _starworld_controller(swqp.Panda(), scenes[0])
+    # the same step with OSQP on every tick (no active-set start from the last answer)
+    star_osqp = _starworld_controller(
+        swqp.Panda(), scenes[0], swqp.ControllerConfig(active_set_start=False)
+    )
     minks = {f"mink {s}": MinkStep(count, s, robot) for s in ("osqp", "daqp")}
 
     samples: dict[str, Samples] = {BASELINE: Samples()}
     if star is not None:
         samples["swqp starworld"] = Samples()
+    if star_osqp is not None:
+        samples[OSQP_EVERY_TICK] = Samples()
     for name, m in minks.items():
         samples[name] = Samples(qp_rows=m.qp_rows)
 
@@ -351,6 +364,8 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
     methods = [(BASELINE, swqp_call(raw, BASELINE))]
     if star is not None:
         methods.append(("swqp starworld", swqp_call(star, "swqp starworld")))
+    if star_osqp is not None:
+        methods.append((OSQP_EVERY_TICK, swqp_call(star_osqp, OSQP_EVERY_TICK)))
     methods += [(name, mink_call(m, name)) for name, m in minks.items()]
 
     tick = 0
@@ -358,7 +373,7 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
     for k, scene in enumerate(scenes):
         warm = k == 0
         ticks = WARMUP_TICKS if warm else TICKS_PER_SCENE
-        for ctrl in (raw, star):
+        for ctrl in (raw, star, star_osqp):
             if ctrl is not None:
                 ctrl.reset()
         for m in minks.values():
@@ -492,13 +507,18 @@ def main(argv: list[str] | None = None) -> dict:
         "step (inflation + modulation + QP); mink's are update + target + solve_ik only."
     )
     print(
+        f"{OSQP_EVERY_TICK} = swqp starworld with ControllerConfig(active_set_start=False): "
+        "OSQP on every tick, instead of the exact active-set method from the last answer "
+        "with OSQP only where that fails."
+    )
+    print(
         "1st med = median of the first tick of every scene (a controller fresh from "
         f"reset, every {TICKS_PER_SCENE} ticks); p99 later = p99 without those ticks."
     )
     if TARGET_COUNT in results:
         mo = results[TARGET_COUNT].get("mink osqp")
         # the step is the star-world one (star world + modulation + QP)
-        for name in ("swqp starworld", BASELINE):
+        for name in ("swqp starworld", OSQP_EVERY_TICK, BASELINE):
             s = results[TARGET_COUNT].get(name)
             if s is None:
                 continue

@@ -497,6 +497,223 @@ def polish_active_set(
     return False, x, y
 
 
+#: dual_active_set's outcomes
+DUAL_OPTIMAL = 1
+DUAL_INFEASIBLE = -1
+DUAL_FAILED = 0
+
+
+@njit(cache=True, nogil=True)
+def _side(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, j: int, rows: int, x: np.ndarray):
+    """One-sided constraint j of ``lower <= A x <= upper`` as ``n.x >= b``: (sign, b, n.x - b).
+
+    j < rows: the lower side of row j (sign +1); else the upper side of row j - rows
+    (sign -1: ``-a.x >= -u``).
+    """
+    r = j if j < rows else j - rows
+    sign = 1.0 if j < rows else -1.0
+    bound = lower[r] if j < rows else -upper[r]
+    value = 0.0
+    for i in range(x.shape[0]):
+        value += A[r, i] * x[i]
+    return sign, bound, sign * value - bound
+
+
+@njit(cache=True, nogil=True)
+def dual_active_set(
+    P: np.ndarray,
+    c: np.ndarray,
+    A: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    x_guess: np.ndarray,
+    y_guess: np.ndarray,
+    max_steps: int,
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """The strictly convex QP ``min 1/2 x'Px + c'x  s.t.  lower <= A x <= upper``, by
+    the dual active-set method of Goldfarb and Idnani (1983), started from a guess.
+
+    Each two-sided row is two one-sided constraints ``n.x >= b`` (bounds beyond
+    +-1e29 are absent). The method keeps x the optimum of the problem restricted
+    to an active set W of linearly independent constraints, with multipliers
+    ``u >= 0``; each step takes the most violated constraint p and moves x and u
+    along the primal and dual directions of W + p until p is met (p joins W) or
+    a multiplier of W reaches zero (that constraint leaves, the step goes on). It
+    ends at the optimum when nothing is violated, or proves the problem
+    infeasible when p can be met by neither (p depends on W with multipliers of
+    the wrong sign: a Farkas certificate, checked here over the bounded variables).
+
+    The start: W is the guess's active set (x_guess, y_guess in OSQP's sign
+    convention, as :func:`polish_active_set` reads them); constraints whose
+    multipliers come out negative leave one by one, and a singular start is
+    replaced by the empty set (the unconstrained optimum), so the start is
+    always dual feasible. From the last tick's answer most ticks end at the start.
+
+    Returns:
+        (outcome, x, y): ``DUAL_OPTIMAL`` with the optimum and its multipliers (OSQP's
+        convention: < 0 on a lower bound, > 0 on an upper one), ``DUAL_INFEASIBLE``,
+        or ``DUAL_FAILED`` (``max_steps`` reached, or numerically singular), with
+        x_guess, y_guess.
+    """
+    n = c.shape[0]
+    rows = lower.shape[0]
+    big = 1e29
+    H = np.linalg.inv(P)  # P: n x n, positive definite
+    x_unc = -(H @ c)
+    # the active set: one-sided constraint ids and their multipliers
+    act = np.empty(n, np.int64)
+    u = np.zeros(n)
+    q = 0
+    z0 = A @ x_guess
+    for r in range(rows):
+        if q == n:
+            break
+        if lower[r] > -big and (z0[r] - lower[r]) < -y_guess[r]:
+            act[q] = r
+            q += 1
+        elif upper[r] < big and (upper[r] - z0[r]) < y_guess[r]:
+            act[q] = rows + r
+            q += 1
+    N = np.empty((n, n))  # rows 0..q-1: the active normals
+    x = x_unc.copy()
+    # start: the optimum on W, dropping negative multipliers (and a singular W)
+    while q > 0:
+        for k in range(q):
+            j = act[k]
+            r = j if j < rows else j - rows
+            sign = 1.0 if j < rows else -1.0
+            for i in range(n):
+                N[k, i] = sign * A[r, i]
+        Nq = N[:q]
+        HN = H @ Nq.T
+        M = Nq @ HN
+        gap = np.empty(q)
+        for k in range(q):
+            j = act[k]
+            r = j if j < rows else j - rows
+            bound = lower[r] if j < rows else -upper[r]
+            gap[k] = bound - Nq[k] @ x_unc
+        try:
+            lam = np.linalg.solve(M, gap)
+        except Exception:  # noqa: BLE001 - dependent guessed rows: start empty
+            q = 0
+            break
+        if not np.isfinite(lam).all():
+            q = 0
+            break
+        worst = int(np.argmin(lam))
+        if lam[worst] >= 0.0:
+            x = x_unc + HN @ lam
+            for k in range(q):
+                u[k] = lam[k]
+            break
+        act[worst] = act[q - 1]
+        q -= 1
+    if q == 0:
+        x = x_unc.copy()
+    for _ in range(max_steps):
+        # the most violated constraint (relative to its scale)
+        p = -1
+        worst_s = 0.0
+        for j in range(2 * rows):
+            r = j if j < rows else j - rows
+            if (j < rows and lower[r] <= -big) or (j >= rows and upper[r] >= big):
+                continue
+            inside = False
+            for k in range(q):
+                if act[k] == j:
+                    inside = True
+                    break
+            if inside:
+                continue
+            sign, bound, s = _side(A, lower, upper, j, rows, x)
+            tol = 1e-9 * (1.0 + abs(bound))
+            if s < -tol and s < worst_s:
+                worst_s = s
+                p = j
+        if p < 0:
+            y = np.zeros(rows)
+            for k in range(q):
+                j = act[k]
+                if j < rows:
+                    y[j] = -u[k]
+                else:
+                    y[j - rows] = u[k]
+            return DUAL_OPTIMAL, x, y
+        rp = p if p < rows else p - rows
+        sign_p = 1.0 if p < rows else -1.0
+        normal = np.empty(n)
+        for i in range(n):
+            normal[i] = sign_p * A[rp, i]
+        u_p = 0.0
+        added = False
+        for _inner in range(n + 1):
+            Hn = H @ normal
+            if q > 0:
+                Nq = N[:q]
+                HN = H @ Nq.T
+                M = Nq @ HN
+                try:
+                    r_dir = np.linalg.solve(M, Nq @ Hn)
+                except Exception:  # noqa: BLE001
+                    return DUAL_FAILED, x_guess, y_guess
+                z = Hn - HN @ r_dir
+            else:
+                r_dir = np.zeros(0)
+                z = Hn
+            zn = z @ normal
+            _, bound_p, s_p = _side(A, lower, upper, p, rows, x)
+            t2 = np.inf
+            # p's step length; none when p depends on W (z = 0, always so for q = n)
+            if q < n and zn > 1e-10 * (normal @ Hn):
+                t2 = -s_p / zn
+            t1 = np.inf
+            k_out = -1
+            for k in range(q):
+                if r_dir[k] > 1e-12:
+                    ratio = u[k] / r_dir[k]
+                    if ratio < t1:
+                        t1 = ratio
+                        k_out = k
+            if t1 == np.inf and t2 == np.inf:
+                # p = N' r with r <= 0: check the certificate lam = (1 on p, -r on W)
+                g = normal.copy()
+                demand = bound_p
+                for k in range(q):
+                    j = act[k]
+                    g -= r_dir[k] * N[k]
+                    r = j if j < rows else j - rows
+                    demand -= r_dir[k] * (lower[r] if j < rows else -upper[r])
+                # max of g.x over the box rows (the first n rows bound every variable)
+                reach = 0.0
+                for i in range(n):
+                    reach += max(g[i] * lower[i], g[i] * upper[i])
+                if rows >= n and demand > reach + 1e-9 * (1.0 + abs(demand)):
+                    return DUAL_INFEASIBLE, x_guess, y_guess
+                return DUAL_FAILED, x_guess, y_guess
+            t = min(t1, t2)
+            if t2 < np.inf:
+                x = x + t * z
+            for k in range(q):
+                u[k] -= t * r_dir[k]
+            u_p += t
+            if t2 <= t1:
+                act[q] = p
+                u[q] = u_p
+                N[q] = normal
+                q += 1
+                added = True
+                break
+            # a multiplier of W reached zero: that constraint leaves, the step goes on
+            q -= 1
+            act[k_out] = act[q]
+            u[k_out] = u[q]
+            N[k_out] = N[q]
+        if not added:
+            return DUAL_FAILED, x_guess, y_guess
+    return DUAL_FAILED, x_guess, y_guess
+
+
 @njit(cache=True, nogil=True)
 def free_point_certificate(
     points: np.ndarray,
@@ -654,6 +871,7 @@ def warm_up() -> None:
     free_point_certificate(p0, np.zeros(1, dtype=np.bool_), p1[0], 1.0, A, b, 1.0)
     eye = np.eye(2)
     polish_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)
+    dual_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)
     robot_points(
         p0[0],
         p0,

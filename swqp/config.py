@@ -69,6 +69,11 @@ class ControllerConfig:
             be met (only used when qdot = 0 is itself infeasible).
         solver: ``"osqp"`` (persistent workspace) or any qpsolvers back-end
             name (``"daqp"``, ``"proxqp"``, ...).
+        active_set_start: with ``solver="osqp"``, solve each tick first by an
+            exact active-set method from the last tick's answer (the polish of
+            its active set, then the dual active-set method of Goldfarb and
+            Idnani, which also proves infeasible rows), and run OSQP only when
+            that fails; ``False``: OSQP every tick (warm started, polished).
         eps_abs, eps_rel: OSQP tolerances; the active-set polish then makes
             the solution exact whenever the guessed active set is right.
         max_iter: OSQP iteration cap.
@@ -110,6 +115,7 @@ class ControllerConfig:
     damping_weight: float = 1e-3
     slack_weight: float = 1e2
     solver: str = "osqp"
+    active_set_start: bool = True
     eps_abs: float = 1e-4
     eps_rel: float = 1e-4
     max_iter: int = 4000

@@ -169,7 +169,9 @@ class Controller:
         self._apf = ApfIk(robot) if ik == "apf" else None
         self.config = config or ControllerConfig()
         cfg = self.config
-        self._backend = make_backend(cfg.solver, robot.nv, cfg.eps_abs, cfg.eps_rel, cfg.max_iter)
+        self._backend = make_backend(
+            cfg.solver, robot.nv, cfg.eps_abs, cfg.eps_rel, cfg.max_iter, cfg.active_set_start
+        )
         self._params = ModulationParams.from_config(cfg)
         center = getattr(robot, "workspace_center", None)
         if (
@@ -203,7 +205,7 @@ class Controller:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the previous command, orientation target and star world."""
+        """Forget the previous command, orientation target, star world and QP answer."""
         self._qdot_prev = np.zeros(self.robot.nv)
         self._orientation_target: np.ndarray | None = None
         self._stagnation = _Stagnation(
@@ -218,6 +220,9 @@ class Controller:
         self._turns = 0
         self._since_turn = np.inf
         self._links_on_members = False
+        reset_backend = getattr(self._backend, "reset", None)
+        if reset_backend is not None:  # the QP's last answer (its next active-set guess)
+            reset_backend()
         if self._updater is not None:
             self._updater.reset()
         if self._apf is not None:

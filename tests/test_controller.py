@@ -182,6 +182,52 @@ def test_other_backends_solve_the_same_problems(panda, solver):
     assert np.all(np.isfinite(cmd.qdot))
 
 
+def test_osqp_every_tick_gives_the_active_set_answers(panda):
+    """``active_set_start=False`` (OSQP on every tick) reaches the same commands as the
+    default, which solves from the last answer by the exact active-set method."""
+    rng = np.random.default_rng(8)
+    q = panda.q_nominal.copy()
+    panda.forward(q)
+    x = panda.ee_position()
+    obstacles = [Sphere(x + rng.uniform(-0.3, 0.3, 3), 0.07) for _ in range(6)]
+    goal = x + np.array([0.1, 0.3, -0.15])
+    fast = Controller(panda, mode="starworld")
+    plain = Controller(panda, mode="starworld", config=ControllerConfig(active_set_start=False))
+    assert fast._backend.active_set_start and not plain._backend.active_set_start
+    for _ in range(30):
+        a = fast.step(q, goal, obstacles, DT)
+        b = plain.step(q, goal, obstacles, DT)
+        assert a.status == b.status
+        np.testing.assert_allclose(a.qdot, b.qdot, atol=1e-6)
+        q = q + a.qdot * DT
+
+
+def test_reset_starts_the_qp_as_a_fresh_controller_does(panda):
+    """After reset, the QP does not start from the last motion's answer: the next motion's
+    commands are a fresh controller's, bit for bit."""
+    rng = np.random.default_rng(9)
+
+    def motion(ctrl, seed_q, goal, obstacles, ticks):
+        q, out = seed_q.copy(), []
+        for _ in range(ticks):
+            cmd = ctrl.step(q, goal, obstacles, DT)
+            out.append(cmd.qdot)
+            q = q + cmd.qdot * DT
+        return np.array(out)
+
+    used = Controller(panda, mode="starworld")
+    for trial in range(4):
+        q0 = rng.uniform(panda.q_min + 0.4, panda.q_max - 0.4)
+        panda.forward(q0)
+        x = panda.ee_position()
+        obstacles = [Sphere(x + rng.uniform(-0.3, 0.3, 3), 0.06) for _ in range(5)]
+        goal = x + rng.uniform(-0.2, 0.2, 3)
+        used.reset()
+        again = motion(used, q0, goal, obstacles, 8)
+        fresh = motion(Controller(panda, mode="starworld"), q0, goal, obstacles, 8)
+        assert np.array_equal(again, fresh), trial
+
+
 def test_step_never_returns_nan_when_the_solver_fails(panda, monkeypatch):
     # one OSQP iteration, and no polish that could still certify the optimum
     monkeypatch.setattr("swqp.qp.solver._polish", lambda *args, **kwargs: None)

@@ -89,9 +89,10 @@ def _random_problem(rng, k):
     return QpProblem(Objective(H, c), JointBounds(lower, upper, np.zeros(7, bool)), rows, 1e2)
 
 
-def test_osqp_workspace_matches_daqp_and_meets_constraints():
+@pytest.mark.parametrize("dual", [True, False], ids=["dual active set", "osqp only"])
+def test_osqp_workspace_matches_daqp_and_meets_constraints(dual):
     rng = np.random.default_rng(3)
-    osqp_ws = OsqpWorkspace(7, 1e-7, 1e-7, 4000, capacity=4)
+    osqp_ws = OsqpWorkspace(7, 1e-7, 1e-7, 4000, capacity=4, active_set_start=dual)
     daqp = QpsolversBackend("daqp")
     for trial in range(60):
         problem = _random_problem(rng, k=int(rng.integers(0, 12)))  # grows past capacity
@@ -145,11 +146,12 @@ def _hard_feasible(problem):
     return float(x[-1])
 
 
-def test_slack_is_used_exactly_when_the_hard_rows_are_infeasible():
+@pytest.mark.parametrize("dual", [True, False], ids=["dual active set", "osqp only"])
+def test_slack_is_used_exactly_when_the_hard_rows_are_infeasible(dual):
     """Near the feasibility boundary: slack 0 and the hard optimum when the rows can be met,
     positive slack only when they cannot (decided here by an LP on the same rows)."""
     rng = np.random.default_rng(11)
-    ws = OsqpWorkspace(7, 1e-4, 1e-4, 4000)  # the controller's tolerances
+    ws = OsqpWorkspace(7, 1e-4, 1e-4, 4000, active_set_start=dual)  # the controller's tolerances
     daqp = QpsolversBackend("daqp")
     seen = {"feasible": 0, "infeasible": 0}
     for _ in range(120):
@@ -275,15 +277,18 @@ def _binding_problem(rng, k):
             return problem
 
 
-def test_last_active_set_ends_a_smooth_sequence_without_osqp():
-    """Ticks of a smooth motion end on the last answer's active set (no OSQP iteration),
-    with the exact optimum; a jump falls back to OSQP, warm started from that answer."""
+@pytest.mark.parametrize("dual", [True, False], ids=["dual active set", "osqp only"])
+def test_smooth_sequences_and_jumps_end_at_the_exact_optimum(dual):
+    """Ticks of a smooth motion, and jumps (new rows, new objective): the dual active-set
+    method from the last answer ends them without OSQP, at the exact optimum; with the
+    method off (``active_set_start=False``), OSQP solves every tick, warm started, to
+    the same optimum."""
     from swqp.qp.solver import _GUESSED
 
     rng = np.random.default_rng(21)
-    ws = OsqpWorkspace(7, 1e-4, 1e-4, 4000)  # the controller's tolerances
+    ws = OsqpWorkspace(7, 1e-4, 1e-4, 4000, active_set_start=dual)
     exact = QpsolversBackend("daqp")
-    outcomes = {"guessed": 0, "jump solved by OSQP": 0}
+    outcomes = {"without osqp": 0, "jump without osqp": 0, "osqp": 0}
     for _ in range(12):
         problem = _binding_problem(rng, 7)  # a jump: new rows, new objective
         for tick in range(10):
@@ -294,16 +299,20 @@ def test_last_active_set_ends_a_smooth_sequence_without_osqp():
             np.testing.assert_allclose(solution.qdot, exact.solve(hard).qdot, atol=1e-7)
             if solution.status == _GUESSED:
                 assert solution.iterations == 0
-                outcomes["guessed"] += 1
-            elif tick == 0:
+                outcomes["without osqp"] += 1
+                outcomes["jump without osqp"] += tick == 0
+            else:
                 assert solution.iterations > 0
-                outcomes["jump solved by OSQP"] += 1
+                outcomes["osqp"] += 1
             problem = _drifting(problem, rng, 1e-4)
-    assert outcomes["guessed"] >= 90 and outcomes["jump solved by OSQP"] >= 4, outcomes
+    if dual:
+        assert outcomes["without osqp"] >= 114 and outcomes["jump without osqp"] >= 10, outcomes
+    else:
+        assert outcomes["osqp"] == 120, outcomes
 
 
 def test_slack_continues_on_the_last_active_set():
-    """Conflicting rows tick after tick: the relaxed problem is polished from the last
+    """Conflicting rows tick after tick: the relaxed problem is solved from the last
     answer (Farkas-checked) instead of first iterating on the infeasible hard one; when
     the rows become compatible again, a relaxed answer that still uses the slack is not
     taken (the hard optimum is)."""
@@ -325,7 +334,8 @@ def test_slack_continues_on_the_last_active_set():
         solution = ws.solve(QpProblem(problem.objective, problem.bounds, rows, 1e2))
         assert solution.ok
         assert solution.slack == pytest.approx(demand, abs=1e-6)
-        assert (solution.status == _GUESSED) == (tick > 0), (tick, solution.status)
+        # the first tick too: the dual method proves the hard rows infeasible
+        assert solution.status == _GUESSED, (tick, solution.status)
     # compatible rows, and a slack so cheap that the relaxation would rather use it
     rows = DistanceRows(
         np.vstack([d, -d]),
@@ -345,3 +355,78 @@ def test_slack_continues_on_the_last_active_set():
 def test_unknown_backend_is_a_clear_error():
     with pytest.raises(SolverError, match="not available"):
         make_backend("no-such-solver", 7, 1e-6, 1e-6, 100)
+
+
+def test_dual_active_set_is_the_optimum_or_a_true_infeasibility_proof():
+    """The compiled dual active-set method against DAQP on random strictly convex QPs
+    (a box, one- and two-sided rows, a variable fixed like the hard problem's slack), from
+    an empty start and from random guesses: its optimum is DAQP's, and it calls a
+    problem infeasible only when DAQP finds no solution either."""
+    from swqp._kernels import DUAL_INFEASIBLE, DUAL_OPTIMAL, dual_active_set
+
+    rng = np.random.default_rng(5)
+    seen = {DUAL_OPTIMAL: 0, DUAL_INFEASIBLE: 0}
+    for trial in range(400):
+        n, k = 8, int(rng.integers(0, 25))
+        R = rng.normal(size=(n, n))
+        P = R @ R.T + 1e-2 * np.eye(n)
+        c = 3.0 * rng.normal(size=n)
+        D = rng.normal(size=(k, n))
+        A = np.vstack([np.eye(n), D])
+        shift = -0.5 if trial % 2 else 0.0  # mostly feasible / mostly infeasible
+        lower = np.r_[-rng.uniform(0.05, 1.0, n), rng.normal(size=k) + shift]
+        two_sided = rng.uniform(size=k) < 0.3
+        upper = np.r_[
+            rng.uniform(0.05, 1.0, n),
+            np.where(two_sided, lower[n:] + rng.uniform(0.1, 2.0, k), 1e30),
+        ]
+        if trial % 3 == 0:
+            lower[n - 1] = upper[n - 1] = 0.0  # the hard problem's slack
+        if trial % 4 == 0:
+            x0, y0 = np.zeros(n), np.zeros(n + k)
+        else:
+            x0, y0 = 0.3 * rng.normal(size=n), rng.normal(size=n + k)
+        outcome, x, y = dual_active_set(P, c, A, lower, upper, x0, y0, 60)
+        fixed = lower[:n] == upper[:n]  # DAQP takes a fixed variable as an equality
+        reference = qpsolvers.solve_qp(
+            P,
+            c,
+            np.vstack([-D, D[two_sided]]) if k else None,
+            np.r_[-lower[n:], upper[n:][two_sided]] if k else None,
+            A=np.eye(n)[fixed] if fixed.any() else None,
+            b=lower[:n][fixed] if fixed.any() else None,
+            lb=np.where(fixed, -1.0, lower[:n]),
+            ub=np.where(fixed, 1.0, upper[:n]),
+            solver="daqp",
+        )
+        assert outcome in seen, trial
+        seen[outcome] += 1
+        if outcome == DUAL_OPTIMAL:
+            assert reference is not None, trial
+            np.testing.assert_allclose(x, reference, atol=1e-7)
+            z = A @ x
+            assert (z >= lower - 1e-9).all() and (z <= upper + 1e-9).all()
+            # OSQP's sign convention: y < 0 on active lower bounds, > 0 on upper ones
+            assert (y[z > lower + 1e-7] >= 0.0).all() and (y[z < upper - 1e-7] <= 0.0).all()
+            np.testing.assert_allclose(P @ x + c + A.T @ y, 0.0, atol=1e-8)
+        else:
+            assert reference is None, trial
+    assert min(seen.values()) >= 100, seen
+
+
+@pytest.mark.parametrize("dual", [True, False], ids=["dual active set", "osqp only"])
+def test_reset_makes_the_workspace_as_new(dual):
+    """After other problems (more rows than the initial capacity, slack ticks), reset
+    gives a fresh workspace's answers: the same status, iterations and bits."""
+    rng = np.random.default_rng(23)
+    used = OsqpWorkspace(7, 1e-4, 1e-4, 4000, capacity=4, active_set_start=dual)
+    for _ in range(6):
+        used.solve(_near_conflict_problem(rng, 3.0))
+        used.solve(_random_problem(rng, 9))
+    used.reset()
+    fresh = OsqpWorkspace(7, 1e-4, 1e-4, 4000, capacity=4, active_set_start=dual)
+    for _ in range(5):
+        problem = _drifting(_binding_problem(rng, 5), rng, 1e-3)
+        a, b = used.solve(problem), fresh.solve(problem)
+        assert (a.status, a.iterations, a.slack) == (b.status, b.iterations, b.slack)
+        assert np.array_equal(a.qdot, b.qdot)

@@ -23,15 +23,22 @@ are nearly in conflict no longer waits for OSQP's residuals (and its
 infeasibility detection, often 1000-2000 iterations) once the active set is
 right.
 
-Before any OSQP iteration, the last answer's active set is polished on this
-tick's data (the same certified polish, from the last answer's x and
-multipliers): in a smooth motion the active set rarely changes from one tick to
-the next, so most ticks end there, in ~10-40 us, without OSQP's data update and
-factorisation. When the last answer needed the slack, its active set is tried on
-the relaxed problem first, kept only under the rules below (no slack used, or a
-Farkas certificate), then on the hard one.
-Otherwise OSQP runs as follows, warm started from its own last iterate (from
-the last answer if the last tick ended without OSQP).
+Before any OSQP iteration, the tick is solved from the last answer (x and
+multipliers) by an exact active-set method on this tick's data. First the plain
+polish with at most two changes of the last active set (in a smooth motion the
+set rarely changes from one tick to the next: ~10 us). Then, if that does not
+certify, the dual active-set method of Goldfarb and Idnani
+(:func:`swqp._kernels.dual_active_set`), started from the last answer's set.
+It ends at the optimum, certified by the same polish, or proves the hard rows
+infeasible; then the relaxed problem is solved the same way and is the answer.
+:meth:`OsqpWorkspace.reset` (called by the controller's reset) forgets the last
+answer and OSQP's state, so a new motion starts as in a fresh workspace.
+When the last answer needed the slack, the relaxed problem is tried first. Its
+answer is kept when it does not use the slack, or when a Farkas certificate
+proves the hard rows infeasible; otherwise the hard problem follows.
+OSQP runs only when the active-set method fails (step cap, or a numerically
+singular set), warm started from its own last iterate (from the last answer
+if the last tick ended without OSQP), as follows.
 
 The slack is first fixed at zero (which keeps the problem well conditioned:
 ~50 ADMM iterations instead of ~300). If that problem is not solved by the
@@ -51,7 +58,13 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg.lapack import dgesv as _gesv
 
-from swqp._kernels import polish_active_set
+from swqp._kernels import (
+    DUAL_FAILED,
+    DUAL_INFEASIBLE,
+    DUAL_OPTIMAL,
+    dual_active_set,
+    polish_active_set,
+)
 from swqp.errors import SolverError
 from swqp.qp.problem import QpProblem
 
@@ -66,7 +79,11 @@ _SLACK_CURVATURE = 1e-2
 
 
 #: status of an answer polished from the last tick's active set, without OSQP
-_GUESSED = "solved (active set of the last answer)"
+_GUESSED = "solved (dual active set from the last answer)"
+#: step cap of the dual active-set method (each adds or drops one constraint)
+_DUAL_STEPS = 40
+#: active-set changes the plain polish of the last answer may make before the dual method
+_QUICK_CHANGES = 2
 #: OSQP's status when it stopped at its iteration cap (here: one chunk)
 _UNFINISHED = "maximum iterations reached"
 #: OSQP iterations between two polishing attempts (at least OSQP's
@@ -126,16 +143,25 @@ class OsqpWorkspace:
         eps_abs, eps_rel: OSQP tolerances.
         max_iter: iteration cap.
         capacity: initial number of distance rows.
+        active_set_start: solve from the last answer by the active-set method
+            first, OSQP only when it fails (else OSQP every solve).
     """
 
     def __init__(
-        self, nv: int, eps_abs: float, eps_rel: float, max_iter: int, capacity: int = 16
+        self,
+        nv: int,
+        eps_abs: float,
+        eps_rel: float,
+        max_iter: int,
+        capacity: int = 16,
+        active_set_start: bool = True,
     ) -> None:
         try:
             import osqp  # noqa: PLC0415
         except ImportError as exc:  # pragma: no cover - osqp is a dependency
             raise SolverError("osqp is not installed: pip install osqp") from exc
         self._osqp = osqp
+        self.active_set_start = active_set_start
         self.nv = nv
         self.nz = nv + 1
         self._max_iter = max_iter
@@ -163,6 +189,7 @@ class OsqpWorkspace:
         rows, cols = np.triu_indices(self.nz)
         order = np.lexsort((rows, cols))
         self._P_index = rows[order] * self.nz + cols[order]
+        self._initial_capacity = capacity
         self._setup(capacity)
 
     @property
@@ -189,6 +216,7 @@ class OsqpWorkspace:
         self._guess_x = np.zeros(nz)
         self._guess_y = np.zeros(nz + capacity)
         self._osqp_stale = False
+        self._osqp_ran = False  # OSQP has iterated since this set-up (see reset)
         self._l = np.full(nz + capacity, -_INF)
         self._u = np.full(nz + capacity, _INF)
         self._P = np.eye(nz)
@@ -237,6 +265,19 @@ class OsqpWorkspace:
         settings.max_iter = cap
         self._ext.update_settings(settings)
 
+    def reset(self) -> None:
+        """Forget the last answer and OSQP's state: the workspace is as new.
+
+        The next solve starts from x = 0 without multipliers, and OSQP from zero with
+        its initial rho: OSQP is set up again (~1 ms) if it has run or the capacity has
+        grown since it was set up, else only the last answer is cleared.
+        """
+        if self._osqp_ran or self._capacity != self._initial_capacity:
+            self._setup(self._initial_capacity)
+            return
+        self._guess_x[:] = 0.0
+        self._guess_y[:] = 0.0
+
     def _warm_start(self) -> None:
         """Start OSQP's next iterations from the last answer."""
         if self._ext is None:
@@ -246,6 +287,7 @@ class OsqpWorkspace:
 
     def _run(self) -> tuple[str, int, np.ndarray | None, np.ndarray | None]:
         """Solve from the current warm start: (status text, iterations, x, y)."""
+        self._osqp_ran = True
         ext = self._ext
         if ext is None:
             result = self._solver.solve(raise_error=False)
@@ -298,24 +340,31 @@ class OsqpWorkspace:
         margin = 1e-9 * (float(np.abs(best).sum()) + abs(demand)) + 1e-12
         return bool(demand > best.sum() + margin)
 
-    def _from_guess(self, rows: int) -> _Attempt | None:
-        """This tick's exact optimum by the active-set polish from the last answer, or None.
+    def _from_guess(self, rows: int) -> tuple[int, _Attempt | None]:
+        """This tick's exact optimum by the dual active-set method from the last answer.
 
-        The polish certifies what it returns (primal feasible, multipliers of the right
-        signs), so a wrong guess costs only the attempt (a few KKT solves, ~10 us).
+        :func:`swqp._kernels.dual_active_set` starts from the last answer's active set
+        (x and multipliers) on this tick's data and ends at the optimum, or with a
+        proof that the rows cannot all be met (``DUAL_INFEASIBLE``); the optimum is
+        then certified by the polish (the KKT system of its active set, primal
+        feasible, multipliers of the right signs). Returns (outcome, attempt or None).
         """
+        A, lower, upper = self._A[:rows], self._l[:rows], self._u[:rows]
+        # most ticks: the last active set, or one change of it, is already right
         polished = _polish(
-            self._P,
-            self._c,
-            self._A[:rows],
-            self._l[:rows],
-            self._u[:rows],
-            self._guess_x,
-            self._guess_y[:rows],
+            self._P, self._c, A, lower, upper, self._guess_x, self._guess_y[:rows], _QUICK_CHANGES
         )
+        if polished is not None:
+            return DUAL_OPTIMAL, _Attempt(_GUESSED, 0, polished[0], polished[1], True)
+        outcome, x, y = dual_active_set(
+            self._P, self._c, A, lower, upper, self._guess_x, self._guess_y[:rows], _DUAL_STEPS
+        )
+        if outcome != DUAL_OPTIMAL:
+            return outcome, None
+        polished = _polish(self._P, self._c, A, lower, upper, x, y)
         if polished is None:
-            return None
-        return _Attempt(_GUESSED, 0, polished[0], polished[1], True)
+            return DUAL_FAILED, None
+        return DUAL_OPTIMAL, _Attempt(_GUESSED, 0, polished[0], polished[1], True)
 
     def _solution(self, attempt: _Attempt, rows: int) -> QpSolution:
         """The answer of ``attempt``, kept as the next tick's active-set guess."""
@@ -334,6 +383,11 @@ class OsqpWorkspace:
         return QpSolution(
             x[:nv].copy(), float(max(x[nv], 0.0)), True, attempt.status, attempt.iterations
         )
+
+    def _settled(self, attempt: _Attempt, rows: int) -> QpSolution:
+        """The answer of a tick that ended without OSQP (whose iterate is now stale)."""
+        self._osqp_stale = True
+        return self._solution(attempt, rows)
 
     def solve(self, problem: QpProblem) -> QpSolution:
         nv, nz = self.nv, self.nz
@@ -358,24 +412,43 @@ class OsqpWorkspace:
             self._l[nz + k : nz + self._rows_used] = -_INF
         self._rows_used = k
         rows = nz + k
-        # the last answer's active set, polished on this tick's data: where most
-        # ticks of a smooth motion end, without OSQP (whose data is then not updated)
-        guessed = None
+        # the dual active-set method from the last answer: in a smooth motion the
+        # active set rarely changes from one tick to the next, so most ticks end
+        # here, without OSQP (whose data is then not updated)
+        if not self.active_set_start:
+            return self._osqp_solve(rows, k, False)
+        relaxed = None
         if k and self._guess_x[nv] > 0.0:
-            # the last answer needed the slack, and so, probably, does this tick: its
-            # active set on the relaxed problem first, kept if it does not use the
-            # slack (then it is the hard optimum: the same KKT system) or if its
-            # multipliers prove the hard rows infeasible
+            # the last answer needed the slack, and so, probably, does this tick: the
+            # relaxed problem first, kept if its optimum does not use the slack (then
+            # it is the hard optimum) or if its multipliers prove the hard rows
+            # infeasible
             self._u[nv] = _INF
-            guessed = self._from_guess(rows)
-            if guessed is not None and guessed.x[nv] > 0.0 and not self._infeasible(guessed, k):
-                guessed = None
+            relaxed = self._from_guess(rows)[1]
             self._u[nv] = 0.0
-        if guessed is None:
-            guessed = self._from_guess(rows)
-        if guessed is not None:
-            self._osqp_stale = True
-            return self._solution(guessed, rows)
+            if relaxed is not None and (relaxed.x[nv] <= 0.0 or self._infeasible(relaxed, k)):
+                return self._settled(relaxed, rows)
+        outcome, hard = self._from_guess(rows)
+        if hard is not None:
+            return self._settled(hard, rows)
+        # the method proved the hard rows infeasible: the relaxed optimum is the answer
+        hopeless = outcome == DUAL_INFEASIBLE and k > 0
+        if hopeless:
+            if relaxed is None:
+                self._u[nv] = _INF
+                relaxed = self._from_guess(rows)[1]
+                self._u[nv] = 0.0
+            if relaxed is not None:
+                return self._settled(relaxed, rows)
+        return self._osqp_solve(rows, k, hopeless)
+
+    def _osqp_solve(self, rows: int, k: int, hopeless: bool) -> QpSolution:
+        """This tick by OSQP, warm started from its own last iterate (from the last
+        answer if the last tick ended without OSQP); only the relaxed problem when
+        the hard rows are known to be infeasible (``hopeless``)."""
+        nv = self.nv
+        P, A = self._P, self._A
+        self._u[nv] = _INF if hopeless else 0.0
         self._update(
             Px=P.take(self._P_index),
             Ax=A.take(self._A_index),
@@ -383,9 +456,12 @@ class OsqpWorkspace:
             l=self._l,
             u=self._u,
         )
+        self._u[nv] = 0.0
         if self._osqp_stale:  # OSQP's iterate is older than the last answer
             self._warm_start()
         self._osqp_stale = False
+        if hopeless:
+            return self._solution(self._iterate(rows, self._max_iter), rows)
         # the hard problem (slack fixed at zero): a short probe, where most ticks end,
         # then one chunk
         hard = self._iterate(rows, self._probe, chunk=self._probe)
@@ -560,9 +636,14 @@ class QpsolversBackend:
 
 
 def make_backend(
-    name: str, nv: int, eps_abs: float, eps_rel: float, max_iter: int
+    name: str,
+    nv: int,
+    eps_abs: float,
+    eps_rel: float,
+    max_iter: int,
+    active_set_start: bool = True,
 ) -> OsqpWorkspace | QpsolversBackend:
     """The back-end called ``name``: ``"osqp"`` is the persistent workspace."""
     if name == "osqp":
-        return OsqpWorkspace(nv, eps_abs, eps_rel, max_iter)
+        return OsqpWorkspace(nv, eps_abs, eps_rel, max_iter, active_set_start=active_set_start)
     return QpsolversBackend(name)
