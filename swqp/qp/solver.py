@@ -5,7 +5,8 @@ identity block for the box over ``[qdot, s]`` stacked on ``capacity`` dense
 distance rows -- and only calls ``update(Px, Ax, q, l, u)`` each step, warm
 started from the previous solution. Unused distance rows hold zeros and
 infinite bounds. The pattern is rebuilt only when more rows are needed than
-the capacity, which then doubles.
+the capacity, which then doubles. OSQP itself is set up (~1 ms) only when it
+first has to run on a pattern: most ticks end without it (below).
 
 OSQP's own polishing is off: osqp 1.1.3 prints "Polishing not needed" even
 with ``verbose=False`` (DESIGN 3.4). We polish ourselves the same way: guess
@@ -198,17 +199,12 @@ class OsqpWorkspace:
         return self._capacity
 
     def _setup(self, capacity: int) -> None:
+        """The workspace's arrays for ``capacity`` distance rows; OSQP is set up lazily
+        (:meth:`_make_osqp`), at its first run: most ticks end without it."""
         nz = self.nz
         self._capacity = capacity
         self._A = np.zeros((nz + capacity, nz))
         self._A[:nz, :nz] = np.eye(nz)
-        mask = np.zeros_like(self._A, dtype=bool)
-        mask[:nz, :nz] = np.eye(nz, dtype=bool)
-        mask[nz:, :] = True
-        # Ax: the pattern's entries in CSC order (those of mask.T in row-major order),
-        # as flat indices into the row-major A
-        flat_t = np.flatnonzero(mask.T)
-        self._A_index = (flat_t % mask.shape[0]) * nz + flat_t // mask.shape[0]
         self._rows_used = 0  # distance rows written last solve; those past it are zero
         # the last answer (x, multipliers y; exact when it was certified): the guess of
         # the next active set (see solve); ``_osqp_stale``: OSQP's own iterate is older
@@ -216,16 +212,31 @@ class OsqpWorkspace:
         self._guess_x = np.zeros(nz)
         self._guess_y = np.zeros(nz + capacity)
         self._osqp_stale = False
-        self._osqp_ran = False  # OSQP has iterated since this set-up (see reset)
+        self._answered = False  # the guess is a last answer (not the zeros of a start)
         self._l = np.full(nz + capacity, -_INF)
         self._u = np.full(nz + capacity, _INF)
         self._P = np.eye(nz)
         self._c = np.zeros(nz)
-        A = sp.csc_matrix(np.where(mask, np.where(self._A != 0, self._A, 1.0), 0.0))
+        self._solver = None
+        self._ext = None
+
+    def _make_osqp(self) -> None:
+        """Set OSQP up on the current pattern (~1 ms), warm started from zero."""
+        nz = self.nz
+        mask = np.zeros_like(self._A, dtype=bool)
+        mask[:nz, :nz] = np.eye(nz, dtype=bool)
+        mask[nz:, :] = True
+        # Ax: the pattern's entries in CSC order (those of mask.T in row-major order),
+        # as flat indices into the row-major A
+        flat_t = np.flatnonzero(mask.T)
+        self._A_index = (flat_t % mask.shape[0]) * nz + flat_t // mask.shape[0]
+        # the structural ones are placeholders: every run writes the real values
+        A = sp.csc_matrix(mask.astype(float))
         P = sp.csc_matrix(np.triu(np.ones((nz, nz))))
         self._solver = self._osqp.OSQP()
-        # the structural ones are placeholders: every solve writes the real values
-        self._solver.setup(P, self._c, A, self._l, self._u, **self._settings)
+        lower = np.full(self._l.shape, -_INF)
+        upper = np.full(self._u.shape, _INF)
+        self._solver.setup(P, np.zeros(nz), A, lower, upper, **self._settings)
         self._cap = self._settings["max_iter"]
         # The compiled solver behind osqp's Python wrapper: its update / solve skip
         # the wrapper's per-call bookkeeping (constant lookups, clipping to
@@ -268,15 +279,10 @@ class OsqpWorkspace:
     def reset(self) -> None:
         """Forget the last answer and OSQP's state: the workspace is as new.
 
-        The next solve starts from x = 0 without multipliers, and OSQP from zero with
-        its initial rho: OSQP is set up again (~1 ms) if it has run or the capacity has
-        grown since it was set up, else only the last answer is cleared.
+        The next solve starts from x = 0 without multipliers, at the initial capacity,
+        and OSQP, if it runs, is set up again (from zero, with its initial rho).
         """
-        if self._osqp_ran or self._capacity != self._initial_capacity:
-            self._setup(self._initial_capacity)
-            return
-        self._guess_x[:] = 0.0
-        self._guess_y[:] = 0.0
+        self._setup(self._initial_capacity)
 
     def _warm_start(self) -> None:
         """Start OSQP's next iterations from the last answer."""
@@ -287,7 +293,6 @@ class OsqpWorkspace:
 
     def _run(self) -> tuple[str, int, np.ndarray | None, np.ndarray | None]:
         """Solve from the current warm start: (status text, iterations, x, y)."""
-        self._osqp_ran = True
         ext = self._ext
         if ext is None:
             result = self._solver.solve(raise_error=False)
@@ -350,12 +355,20 @@ class OsqpWorkspace:
         feasible, multipliers of the right signs). Returns (outcome, attempt or None).
         """
         A, lower, upper = self._A[:rows], self._l[:rows], self._u[:rows]
-        # most ticks: the last active set, or one change of it, is already right
-        polished = _polish(
-            self._P, self._c, A, lower, upper, self._guess_x, self._guess_y[:rows], _QUICK_CHANGES
-        )
-        if polished is not None:
-            return DUAL_OPTIMAL, _Attempt(_GUESSED, 0, polished[0], polished[1], True)
+        if self._answered:
+            # most ticks: the last active set, or one change of it, is already right
+            polished = _polish(
+                self._P,
+                self._c,
+                A,
+                lower,
+                upper,
+                self._guess_x,
+                self._guess_y[:rows],
+                _QUICK_CHANGES,
+            )
+            if polished is not None:
+                return DUAL_OPTIMAL, _Attempt(_GUESSED, 0, polished[0], polished[1], True)
         outcome, x, y = dual_active_set(
             self._P, self._c, A, lower, upper, self._guess_x, self._guess_y[:rows], _DUAL_STEPS
         )
@@ -371,6 +384,7 @@ class OsqpWorkspace:
         nv = self.nv
         guess_y = self._guess_y
         guess_y[rows:] = 0.0  # rows not in this problem: inactive
+        self._answered = attempt.x is not None
         if attempt.x is None:
             self._guess_x[:] = 0.0
             guess_y[:rows] = 0.0
@@ -392,8 +406,13 @@ class OsqpWorkspace:
     def solve(self, problem: QpProblem) -> QpSolution:
         nv, nz = self.nv, self.nz
         k = problem.distances.count
-        if k > self._capacity:
+        if k > self._capacity:  # a larger pattern, keeping the last answer
+            guess_x, guess_y = self._guess_x, self._guess_y
+            answered = self._answered
             self._setup(max(k, 2 * self._capacity))
+            self._guess_x[:] = guess_x
+            self._guess_y[: guess_y.shape[0]] = guess_y
+            self._answered = answered
         P = self._P
         P[:nv, :nv] = problem.objective.H
         P[nv, nv] = _SLACK_CURVATURE
@@ -448,6 +467,8 @@ class OsqpWorkspace:
         the hard rows are known to be infeasible (``hopeless``)."""
         nv = self.nv
         P, A = self._P, self._A
+        if self._solver is None:
+            self._make_osqp()
         self._u[nv] = _INF if hopeless else 0.0
         self._update(
             Px=P.take(self._P_index),
