@@ -200,7 +200,8 @@ class OsqpWorkspace:
 
     def _setup(self, capacity: int) -> None:
         """The workspace's arrays for ``capacity`` distance rows; OSQP is set up lazily
-        (:meth:`_make_osqp`), at its first run: most ticks end without it."""
+        (:meth:`_make_osqp`), at its first run, since most ticks end without it
+        (at once with ``active_set_start=False``)."""
         nz = self.nz
         self._capacity = capacity
         self._A = np.zeros((nz + capacity, nz))
@@ -219,6 +220,8 @@ class OsqpWorkspace:
         self._c = np.zeros(nz)
         self._solver = None
         self._ext = None
+        if not self.active_set_start:  # OSQP runs on every solve: set it up now
+            self._make_osqp()
 
     def _make_osqp(self) -> None:
         """Set OSQP up on the current pattern (~1 ms), warm started from zero."""
@@ -280,7 +283,8 @@ class OsqpWorkspace:
         """Forget the last answer and OSQP's state: the workspace is as new.
 
         The next solve starts from x = 0 without multipliers, at the initial capacity,
-        and OSQP, if it runs, is set up again (from zero, with its initial rho).
+        and OSQP, if it runs, is set up again (from zero, with its initial rho; ~1 ms,
+        now with ``active_set_start=False``, else at its first run).
         """
         self._setup(self._initial_capacity)
 
