@@ -497,6 +497,47 @@ def polish_active_set(
     return False, x, y
 
 
+@njit(cache=True, nogil=True)
+def damper_rows(
+    p0: np.ndarray,
+    p1: np.ndarray,
+    capsule: np.ndarray,
+    t: np.ndarray,
+    normal: np.ndarray,
+    origins: np.ndarray,
+    jv: np.ndarray,
+    jw: np.ndarray,
+    witness: np.ndarray,
+    matrix: np.ndarray,
+) -> None:
+    """The distance rows' witness points and ``n^T J_p(w)``, row by row.
+
+    The batched expression of :func:`swqp.qp.distance.distance_rows`, entry by entry
+    in the same order (the same bits): ``w = p0 + t (p1 - p0)`` of the row's capsule,
+    ``n^T J_p(w) = n^T J_v - (n x (w - o))^T J_w``. Writes ``witness`` (k, 3) and
+    ``matrix`` (k, nv).
+    """
+    nv = jv.shape[2]
+    lever = np.empty(3)
+    arm = np.empty(3)
+    for r in range(capsule.shape[0]):
+        c = capsule[r]
+        for d in range(3):
+            start = p0[c, d]
+            witness[r, d] = start + t[r] * (p1[c, d] - start)
+            arm[d] = witness[r, d] - origins[r, d]
+        lever[0] = normal[r, 1] * arm[2] - normal[r, 2] * arm[1]
+        lever[1] = normal[r, 2] * arm[0] - normal[r, 0] * arm[2]
+        lever[2] = normal[r, 0] * arm[1] - normal[r, 1] * arm[0]
+        for j in range(nv):
+            linear = 0.0
+            angular = 0.0
+            for d in range(3):
+                linear += normal[r, d] * jv[r, d, j]
+                angular += lever[d] * jw[r, d, j]
+            matrix[r, j] = linear - angular
+
+
 #: dual_active_set's outcomes
 DUAL_OPTIMAL = 1
 DUAL_INFEASIBLE = -1
@@ -872,6 +913,10 @@ def warm_up() -> None:
     eye = np.eye(2)
     polish_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)
     dual_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)
+    jac = np.zeros((1, 3, 7))
+    damper_rows(
+        p0, p1, np.zeros(1, np.int64), radii, p1, p0, jac, jac, np.empty((1, 3)), np.empty((1, 7))
+    )
     robot_points(
         p0[0],
         p0,

@@ -286,6 +286,33 @@ def test_batched_distance_rows_match_point_jacobians(panda):
             assert abs(rate - fast.matrix[k] @ dq) < 1e-9
 
 
+def test_compiled_distance_rows_are_the_numpy_rows_bit_for_bit(panda, monkeypatch):
+    """One compiled pass (``damper_rows``) gives the numpy expression's rows exactly."""
+    import swqp.qp.distance as distance
+
+    rng = np.random.default_rng(17)
+    checked = 0
+    for _ in range(20):
+        q = rng.uniform(panda.q_min + 0.2, panda.q_max - 0.2)
+        panda.forward(q)
+        x = panda.ee_position()
+        sets = [
+            Sphere(x + rng.uniform(-0.5, 0.5, 3), 0.15, rng.normal(0, 0.1, 3)) for _ in range(6)
+        ]
+        segments = panda.capsule_segments()
+        pairs = distance.pair_distances(
+            segments, panda.capsule_radii, panda.capsule_movable, sets, 0.2
+        )
+        compiled = distance.distance_rows(panda, segments, pairs, sets, -0.08, 0.15, 0.5)
+        monkeypatch.setattr(distance, "_COMPILED_ROWS", False)
+        reference = distance.distance_rows(panda, segments, pairs, sets, -0.08, 0.15, 0.5)
+        monkeypatch.setattr(distance, "_COMPILED_ROWS", True)
+        assert np.array_equal(compiled.matrix, reference.matrix)
+        assert np.array_equal(compiled.rhs, reference.rhs)
+        checked += len(pairs)
+    assert checked >= 60
+
+
 def test_urdf_robot_through_pinocchio_gives_the_same_commands(panda):
     """The controller is robot-agnostic: Pinocchio's URDF Panda matches the MJCF one."""
     urdf = swqp.UrdfRobot.panda_from_example_robot_data()

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swqp._kernels import capsule_sphere_pairs, capsules_near_ball
+from swqp._kernels import capsule_sphere_pairs, capsules_near_ball, damper_rows
 from swqp.geometry.sphere import Sphere
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
@@ -32,6 +32,9 @@ from swqp.starworld.hull import HullPack, Proxy, hull_segment_pairs
 #: hull proxies in one compiled pass (False: each by its own segment_distance, the
 #: reference that the tests compare against)
 _BATCHED_HULLS = True
+#: the rows of a robot with batched Jacobians in one compiled pass (False: the numpy
+#: expression, the reference that the tests compare against)
+_COMPILED_ROWS = True
 
 
 @dataclass(frozen=True)
@@ -199,11 +202,17 @@ def distance_rows(
     k = len(pairs)
     cap = pairs.capsule
     n = pairs.normal
-    start = p0[cap]
-    witness = start + pairs.t[:, None] * (p1[cap] - start)
     batched = getattr(robot, "capsule_jacobians", None)
-    if k and callable(batched):
-        # per row, computed once per body of the rows' capsules
+    if k and callable(batched) and _COMPILED_ROWS:
+        # per row, computed once per body of the rows' capsules; rows in one
+        # compiled pass (the expression below, entry by entry: the same bits)
+        origins, jv, jw = batched(cap)
+        witness = np.empty((k, 3))
+        matrix = np.empty((k, jv.shape[2]))
+        damper_rows(p0, p1, cap, pairs.t, n, origins, jv, jw, witness, matrix)
+    elif k and callable(batched):
+        start = p0[cap]
+        witness = start + pairs.t[:, None] * (p1[cap] - start)
         origins, jv, jw = batched(cap)
         arm = witness - origins
         lever = np.empty_like(arm)  # n x arm, written out: np.cross costs ~50 us here
@@ -212,6 +221,8 @@ def distance_rows(
         lever[:, 2] = n[:, 0] * arm[:, 1] - n[:, 1] * arm[:, 0]
         matrix = np.einsum("kd,kdj->kj", n, jv) - np.einsum("kd,kdj->kj", lever, jw)
     else:
+        start = p0[cap]
+        witness = start + pairs.t[:, None] * (p1[cap] - start)
         matrix = np.empty((k, robot.nv))
         for row in range(k):
             matrix[row] = n[row] @ robot.point_jacobian(int(cap[row]), witness[row])
