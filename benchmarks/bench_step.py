@@ -17,9 +17,10 @@ Methods (every call timed as a control loop would make it):
 * ``swqp raw``: ``Controller(Panda(), mode="raw").step(q, goal, obstacles, dt)``:
   inflation, modulation, distance rows, QP with the persistent OSQP workspace.
 * ``swqp starworld``: the same with ``mode="starworld"`` (skipped if it raises).
-* ``swqp sw+osqp``: the same with ``ControllerConfig(active_set_start=False)``: OSQP
-  solves every tick (the default solves from the last answer by an exact active-set
-  method and runs OSQP only where that fails).
+* ``swqp sw+osqp`` (with ``--osqp-every-tick``): the same with
+  ``ControllerConfig(active_set_start=False)``: OSQP solves every tick (the default
+  solves from the last answer by an exact active-set method and runs OSQP only where
+  that fails).
 * ``mink osqp`` / ``mink daqp``: copy the obstacle poses into the configuration's
   ``MjData``, ``configuration.update(q)``, set the frame target from the nominal
   attractor velocity, ``mink.solve_ik(..., solver=...)``. The model is the Panda
@@ -297,8 +298,11 @@ def _starworld_controller(
         return None
 
 
-def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Samples]:
-    """Time every method on ``ceil(calls / TICKS_PER_SCENE)`` rollouts of ``count`` spheres."""
+def run_count(
+    count: int, calls: int, rng: np.random.Generator, osqp_every_tick: bool = False
+) -> dict[str, Samples]:
+    """Time every method on ``ceil(calls / TICKS_PER_SCENE)`` rollouts of ``count`` spheres
+    (with ``osqp_every_tick``, also the star-world step with OSQP on every tick)."""
     robot = swqp.Panda()
     scenes_needed = -(-calls // TICKS_PER_SCENE) + 1  # + one warm-up scene
     scenes = [make_scene(robot, count, rng) for _ in range(scenes_needed)]
@@ -306,8 +310,12 @@ def run_count(count: int, calls: int, rng: np.random.Generator) -> dict[str, Sam
     raw = swqp.Controller(swqp.Panda(), mode="raw")
     star = _starworld_controller(swqp.Panda(), scenes[0])
     # the same step with OSQP on every tick (no active-set start from the last answer)
-    star_osqp = _starworld_controller(
-        swqp.Panda(), scenes[0], swqp.ControllerConfig(active_set_start=False)
+    star_osqp = (
+        _starworld_controller(
+            swqp.Panda(), scenes[0], swqp.ControllerConfig(active_set_start=False)
+        )
+        if osqp_every_tick
+        else None
     )
     minks = {f"mink {s}": MinkStep(count, s, robot) for s in ("osqp", "daqp")}
 
@@ -464,6 +472,11 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--quick", action="store_true", help="few calls: a smoke run for CI")
     parser.add_argument("--json", metavar="PATH", help="save the results as JSON")
     parser.add_argument("--no-sim", action="store_true", help="skip the simulation-speed line")
+    parser.add_argument(
+        "--osqp-every-tick",
+        action="store_true",
+        help=f"also time {OSQP_EVERY_TICK!r}: the star-world step with OSQP on every tick",
+    )
     args = parser.parse_args(argv)
     counts = [int(c) for c in args.counts.split(",") if c]
     calls = 20 if args.quick else args.calls
@@ -490,7 +503,7 @@ def main(argv: list[str] | None = None) -> dict:
     results: dict[int, dict[str, dict]] = {}
     for count in counts:
         t0 = time.perf_counter()
-        samples = run_count(count, calls, rng)
+        samples = run_count(count, calls, rng, args.osqp_every_tick)
         results[count] = {name: s.summary() for name, s in samples.items()}
         print(f"  {count:>2} obstacles measured in {time.perf_counter() - t0:.1f} s", flush=True)
     print()
@@ -506,11 +519,12 @@ def main(argv: list[str] | None = None) -> dict:
         "x med / x p99 = ratio to swqp raw of the same count. swqp times are the full "
         "step (inflation + modulation + QP); mink's are update + target + solve_ik only."
     )
-    print(
-        f"{OSQP_EVERY_TICK} = swqp starworld with ControllerConfig(active_set_start=False): "
-        "OSQP on every tick, instead of the exact active-set method from the last answer "
-        "with OSQP only where that fails."
-    )
+    if args.osqp_every_tick:
+        print(
+            f"{OSQP_EVERY_TICK} = swqp starworld with ControllerConfig(active_set_start=False): "
+            "OSQP on every tick, instead of the exact active-set method from the last answer "
+            "with OSQP only where that fails."
+        )
     print(
         "1st med = median of the first tick of every scene (a controller fresh from "
         f"reset, every {TICKS_PER_SCENE} ticks); p99 later = p99 without those ticks."

@@ -190,7 +190,6 @@ class OsqpWorkspace:
         rows, cols = np.triu_indices(self.nz)
         order = np.lexsort((rows, cols))
         self._P_index = rows[order] * self.nz + cols[order]
-        self._initial_capacity = capacity
         self._setup(capacity)
 
     @property
@@ -282,11 +281,13 @@ class OsqpWorkspace:
     def reset(self) -> None:
         """Forget the last answer and OSQP's state: the workspace is as new.
 
-        The next solve starts from x = 0 without multipliers, at the initial capacity,
-        and OSQP, if it runs, is set up again (from zero, with its initial rho; ~1 ms,
-        now with ``active_set_start=False``, else at its first run).
+        The next solve starts from x = 0 without multipliers, and OSQP, if it runs, is
+        set up again (from zero, with its initial rho; ~1 ms, now with
+        ``active_set_start=False``, else at its first run). The pattern keeps its
+        capacity, so that the next motion does not grow it again: its unused rows
+        (zeros, infinite bounds) change no answer (tested against a fresh workspace).
         """
-        self._setup(self._initial_capacity)
+        self._setup(self._capacity)
 
     def _warm_start(self) -> None:
         """Start OSQP's next iterations from the last answer."""
