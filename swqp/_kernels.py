@@ -561,6 +561,57 @@ def _side(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, j: int, rows: int
 
 
 @njit(cache=True, nogil=True)
+def _gram_solve(
+    N: np.ndarray, H: np.ndarray, q: int, rhs: np.ndarray, HN: np.ndarray, L: np.ndarray
+) -> tuple[bool, np.ndarray]:
+    """Solve ``(N_q H N_q^T) r = rhs`` for the first q rows of N, by Cholesky: (ok, r).
+
+    Also leaves ``HN[:, :q] = H N_q^T``. Not ok when the Gram matrix is not
+    numerically positive definite (the rows are dependent). Small dense loops: q, n
+    <= ~10.
+    """
+    n = H.shape[0]
+    for i in range(n):
+        for k in range(q):
+            acc = 0.0
+            for j in range(n):
+                acc += H[i, j] * N[k, j]
+            HN[i, k] = acc
+    for a in range(q):
+        for b in range(a + 1):
+            acc = 0.0
+            for j in range(n):
+                acc += N[a, j] * HN[j, b]
+            L[a, b] = acc
+    scale = 0.0
+    r = np.empty(q)
+    for a in range(q):
+        scale = max(scale, L[a, a])
+    for a in range(q):  # in place: L[a, :a + 1] becomes the Cholesky factor's row
+        for b in range(a + 1):
+            acc = L[a, b]
+            for m in range(b):
+                acc -= L[a, m] * L[b, m]
+            if a == b:
+                if acc <= 1e-13 * scale:
+                    return False, r
+                L[a, a] = np.sqrt(acc)
+            else:
+                L[a, b] = acc / L[b, b]
+    for a in range(q):
+        acc = rhs[a]
+        for m in range(a):
+            acc -= L[a, m] * r[m]
+        r[a] = acc / L[a, a]
+    for a in range(q - 1, -1, -1):
+        acc = r[a]
+        for m in range(a + 1, q):
+            acc -= L[m, a] * r[m]
+        r[a] = acc / L[a, a]
+    return True, r
+
+
+@njit(cache=True, nogil=True)
 def dual_active_set(
     P: np.ndarray,
     c: np.ndarray,
@@ -583,6 +634,8 @@ def dual_active_set(
     ends at the optimum when nothing is violated, or proves the problem
     infeasible when p can be met by neither (p depends on W with multipliers of
     the wrong sign: a Farkas certificate, checked here over the bounded variables).
+    The directions come from the Cholesky factor of ``N H N^T`` (N: W's normals,
+    H = P^-1), recomputed per step: W holds at most n constraints, n ~ 8 here.
 
     The start: W is the guess's active set (x_guess, y_guess in OSQP's sign
     convention, as :func:`polish_active_set` reads them); constraints whose
@@ -600,51 +653,56 @@ def dual_active_set(
     rows = lower.shape[0]
     big = 1e29
     H = np.linalg.inv(P)  # P: n x n, positive definite
-    x_unc = -(H @ c)
-    # the active set: one-sided constraint ids and their multipliers
+    x_unc = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc -= H[i, j] * c[j]
+        x_unc[i] = acc
+    # the active set: one-sided constraint ids, their normals (rows of N) and multipliers
     act = np.empty(n, np.int64)
+    N = np.empty((n, n))
     u = np.zeros(n)
+    HN = np.empty((n, n))
+    L = np.empty((n, n))
     q = 0
-    z0 = A @ x_guess
     for r in range(rows):
         if q == n:
             break
-        if lower[r] > -big and (z0[r] - lower[r]) < -y_guess[r]:
+        z = 0.0
+        for i in range(n):
+            z += A[r, i] * x_guess[i]
+        if lower[r] > -big and (z - lower[r]) < -y_guess[r]:
             act[q] = r
             q += 1
-        elif upper[r] < big and (upper[r] - z0[r]) < y_guess[r]:
+        elif upper[r] < big and (upper[r] - z) < y_guess[r]:
             act[q] = rows + r
             q += 1
-    N = np.empty((n, n))  # rows 0..q-1: the active normals
     x = x_unc.copy()
     # start: the optimum on W, dropping negative multipliers (and a singular W)
+    gap = np.empty(n)
     while q > 0:
         for k in range(q):
             j = act[k]
             r = j if j < rows else j - rows
             sign = 1.0 if j < rows else -1.0
+            bound = lower[r] if j < rows else -upper[r]
+            acc = bound
             for i in range(n):
                 N[k, i] = sign * A[r, i]
-        Nq = N[:q]
-        HN = H @ Nq.T
-        M = Nq @ HN
-        gap = np.empty(q)
-        for k in range(q):
-            j = act[k]
-            r = j if j < rows else j - rows
-            bound = lower[r] if j < rows else -upper[r]
-            gap[k] = bound - Nq[k] @ x_unc
-        try:
-            lam = np.linalg.solve(M, gap)
-        except Exception:  # noqa: BLE001 - dependent guessed rows: start empty
-            q = 0
-            break
-        if not np.isfinite(lam).all():
+                acc -= N[k, i] * x_unc[i]
+            gap[k] = acc
+        ok, lam = _gram_solve(N, H, q, gap, HN, L)
+        if not ok:  # dependent guessed rows: start empty
             q = 0
             break
         worst = int(np.argmin(lam))
         if lam[worst] >= 0.0:
-            x = x_unc + HN @ lam
+            for i in range(n):
+                acc = x_unc[i]
+                for k in range(q):
+                    acc += HN[i, k] * lam[k]
+                x[i] = acc
             for k in range(q):
                 u[k] = lam[k]
             break
@@ -652,6 +710,10 @@ def dual_active_set(
         q -= 1
     if q == 0:
         x = x_unc.copy()
+    normal = np.empty(n)
+    Hn = np.empty(n)
+    z = np.empty(n)
+    w = np.empty(n)
     for _ in range(max_steps):
         # the most violated constraint (relative to its scale)
         p = -1
@@ -683,30 +745,44 @@ def dual_active_set(
             return DUAL_OPTIMAL, x, y
         rp = p if p < rows else p - rows
         sign_p = 1.0 if p < rows else -1.0
-        normal = np.empty(n)
         for i in range(n):
             normal[i] = sign_p * A[rp, i]
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += H[i, j] * normal[j]
+            Hn[i] = acc
+        nHn = 0.0
+        for i in range(n):
+            nHn += normal[i] * Hn[i]
         u_p = 0.0
         added = False
         for _inner in range(n + 1):
-            Hn = H @ normal
             if q > 0:
-                Nq = N[:q]
-                HN = H @ Nq.T
-                M = Nq @ HN
-                try:
-                    r_dir = np.linalg.solve(M, Nq @ Hn)
-                except Exception:  # noqa: BLE001
+                for k in range(q):
+                    acc = 0.0
+                    for i in range(n):
+                        acc += N[k, i] * Hn[i]
+                    w[k] = acc
+                ok, r_dir = _gram_solve(N, H, q, w, HN, L)
+                if not ok:
                     return DUAL_FAILED, x_guess, y_guess
-                z = Hn - HN @ r_dir
+                for i in range(n):
+                    acc = Hn[i]
+                    for k in range(q):
+                        acc -= HN[i, k] * r_dir[k]
+                    z[i] = acc
             else:
                 r_dir = np.zeros(0)
-                z = Hn
-            zn = z @ normal
+                for i in range(n):
+                    z[i] = Hn[i]
+            zn = 0.0
+            for i in range(n):
+                zn += z[i] * normal[i]
             _, bound_p, s_p = _side(A, lower, upper, p, rows, x)
             t2 = np.inf
             # p's step length; none when p depends on W (z = 0, always so for q = n)
-            if q < n and zn > 1e-10 * (normal @ Hn):
+            if q < n and zn > 1e-10 * nHn:
                 t2 = -s_p / zn
             t1 = np.inf
             k_out = -1
@@ -722,7 +798,8 @@ def dual_active_set(
                 demand = bound_p
                 for k in range(q):
                     j = act[k]
-                    g -= r_dir[k] * N[k]
+                    for i in range(n):
+                        g[i] -= r_dir[k] * N[k, i]
                     r = j if j < rows else j - rows
                     demand -= r_dir[k] * (lower[r] if j < rows else -upper[r])
                 # max of g.x over the box rows (the first n rows bound every variable)
@@ -734,14 +811,16 @@ def dual_active_set(
                 return DUAL_FAILED, x_guess, y_guess
             t = min(t1, t2)
             if t2 < np.inf:
-                x = x + t * z
+                for i in range(n):
+                    x[i] += t * z[i]
             for k in range(q):
                 u[k] -= t * r_dir[k]
             u_p += t
             if t2 <= t1:
                 act[q] = p
                 u[q] = u_p
-                N[q] = normal
+                for i in range(n):
+                    N[q, i] = normal[i]
                 q += 1
                 added = True
                 break
@@ -749,7 +828,8 @@ def dual_active_set(
             q -= 1
             act[k_out] = act[q]
             u[k_out] = u[q]
-            N[k_out] = N[q]
+            for i in range(n):
+                N[k_out, i] = N[q, i]
         if not added:
             return DUAL_FAILED, x_guess, y_guess
     return DUAL_FAILED, x_guess, y_guess
