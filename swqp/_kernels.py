@@ -538,6 +538,47 @@ def damper_rows(
             matrix[r, j] = linear - angular
 
 
+@njit(cache=True, nogil=True)
+def joint_box(
+    q: np.ndarray,
+    qdot_prev: np.ndarray,
+    dt: float,
+    q_min: np.ndarray,
+    q_max: np.ndarray,
+    v_max: np.ndarray,
+    a_max: np.ndarray,
+    margin_rad: float,
+    gain: float,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    relaxed: np.ndarray,
+) -> None:
+    """The joint-velocity box of :func:`swqp.qp.limits.joint_velocity_bounds`, joint by
+    joint with the same operations in the same order (the same bits). Writes
+    ``lower``, ``upper`` and ``relaxed`` (nv,)."""
+    for j in range(q.shape[0]):
+        hard = np.empty(2)
+        for side in range(2):
+            room = (q_max[j] - margin_rad) - q[j] if side == 0 else q[j] - (q_min[j] + margin_rad)
+            brake = np.sqrt(2.0 * a_max[j] * max(room, 0.0))
+            closing = gain * room / dt
+            toward = min(closing, brake)
+            if room < 0.0:  # inside the margin band: push back out, at most v_max
+                toward = max(closing, -v_max[j])
+            hard[side] = min(toward, v_max[j])
+        hard_upper = hard[0]
+        hard_lower = -hard[1]
+        low = max(hard_lower, qdot_prev[j] - a_max[j] * dt)
+        up = min(hard_upper, qdot_prev[j] + a_max[j] * dt)
+        relaxed[j] = low > up
+        if low > up:  # acceleration gives way
+            nearest = min(max(qdot_prev[j], hard_lower), hard_upper)
+            low = min(nearest, hard_upper)
+            up = max(nearest, hard_lower)
+        lower[j] = low
+        upper[j] = up
+
+
 #: dual_active_set's outcomes
 DUAL_OPTIMAL = 1
 DUAL_INFEASIBLE = -1
@@ -993,6 +1034,21 @@ def warm_up() -> None:
     eye = np.eye(2)
     polish_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)
     dual_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)
+    box = np.zeros(2)
+    joint_box(
+        box,
+        box,
+        0.01,
+        box - 1.0,
+        box + 1.0,
+        box + 1.0,
+        box + 1.0,
+        0.0,
+        0.5,
+        box.copy(),
+        box.copy(),
+        np.zeros(2, np.bool_),
+    )
     jac = np.zeros((1, 3, 7))
     damper_rows(
         p0, p1, np.zeros(1, np.int64), radii, p1, p0, jac, jac, np.empty((1, 3)), np.empty((1, 7))

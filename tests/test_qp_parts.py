@@ -430,3 +430,26 @@ def test_reset_makes_the_workspace_as_new(dual):
         a, b = used.solve(problem), fresh.solve(problem)
         assert (a.status, a.iterations, a.slack) == (b.status, b.iterations, b.slack)
         assert np.array_equal(a.qdot, b.qdot)
+
+
+def test_compiled_joint_box_is_the_numpy_box_bit_for_bit(monkeypatch):
+    """The compiled box (``_kernels.joint_box``) equals the numpy expression exactly, also
+    inside the margin band and where the acceleration limit gives way."""
+    import swqp.qp.limits as limits
+
+    rng = np.random.default_rng(29)
+    relaxed = 0
+    for _ in range(2000):
+        q = rng.uniform(Q_MIN - 0.1, Q_MAX + 0.1)  # some inside the margin band, or past it
+        qdot_prev = rng.normal(size=7) * rng.choice([0.1, 1.0, 3.0])
+        dt = float(rng.choice([0.001, 0.01, 0.03]))
+        args = (q, qdot_prev, dt, Q_MIN, Q_MAX, V_MAX, PANDA_A_MAX, MARGIN, 0.5)
+        compiled = limits.joint_velocity_bounds(*args)
+        monkeypatch.setattr(limits, "_COMPILED", False)
+        reference = limits.joint_velocity_bounds(*args)
+        monkeypatch.setattr(limits, "_COMPILED", True)
+        assert np.array_equal(compiled.lower, reference.lower)
+        assert np.array_equal(compiled.upper, reference.upper)
+        assert np.array_equal(compiled.relaxed, reference.relaxed)
+        relaxed += bool(reference.relaxed.any())
+    assert relaxed >= 200

@@ -21,7 +21,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from swqp._kernels import joint_box
 from swqp.qp.problem import JointBounds
+
+#: the box in one compiled pass (False: the numpy expression below, the reference the
+#: tests compare against)
+_COMPILED = True
 
 
 def joint_velocity_bounds(
@@ -44,6 +49,14 @@ def joint_velocity_bounds(
         margin_rad: the position limits are kept this far inside, rad.
         gain: fraction in (0, 1] of the distance to a limit closed per step.
     """
+    if _COMPILED:  # the same maths joint by joint, compiled (the same bits)
+        lower = np.empty(q.shape[0])
+        upper = np.empty(q.shape[0])
+        relaxed = np.empty(q.shape[0], dtype=bool)
+        joint_box(
+            q, qdot_prev, dt, q_min, q_max, v_max, a_max, margin_rad, gain, lower, upper, relaxed
+        )
+        return JointBounds(lower, upper, relaxed)
     # Both sides at once, as speeds toward the limit: row 0 the upper limit, row 1
     # the lower one negated (negation is exact, so this is the one-sided maths).
     room = np.empty((2, q.shape[0]))
