@@ -562,8 +562,34 @@ def points_separated(
     return True
 
 
+@njit(cache=True, nogil=True)
+def ring_perpendiculars(
+    axis: np.ndarray, e1: np.ndarray, e1_norm: float, ring_cos: np.ndarray, ring_sin: np.ndarray
+) -> np.ndarray:
+    """(R, 3) side directions about a 3-D unit ``axis``: ``cos_r e1 + sin_r e2``.
+
+    The arithmetic of ``_Builder._perpendiculars`` after its one dot product: ``e1``
+    (3,) is the axis crossed with a basis vector and ``e1_norm`` its length (numpy's
+    dot, BLAS, stays with the caller); ``e1`` is normalised here, ``e2 = axis x e1``,
+    and each row is ``ring_cos[r] * e1 + ring_sin[r] * e2`` (R,) with one rounding per
+    product and per sum, as numpy's broadcast.
+    """
+    x1, y1, z1 = e1[0] / e1_norm, e1[1] / e1_norm, e1[2] / e1_norm
+    ax, ay, az = axis[0], axis[1], axis[2]
+    x2, y2, z2 = ay * z1 - az * y1, az * x1 - ax * z1, ax * y1 - ay * x1
+    out = np.empty((ring_cos.shape[0], 3))
+    for r in range(ring_cos.shape[0]):
+        c, s = ring_cos[r], ring_sin[r]
+        out[r, 0] = c * x1 + s * x2
+        out[r, 1] = c * y1 + s * y2
+        out[r, 2] = c * z1 + s * z2
+    return out
+
+
 def warm_up() -> None:
     """Load (or compile, the first time on this machine) every kernel of this module."""
+    ring = frozen_copy(np.ones(8))  # the module constants of world.py are read-only
+    ring_perpendiculars(np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]), 1.0, ring, ring)
     for dim in (2, 3):
         rng = np.random.default_rng(0)
         a = rng.normal(size=(8, dim))
@@ -612,6 +638,11 @@ def warm_up() -> None:
             for base in (support, frozen_copy(support)):  # a proxy's base support: read-only
                 pieces_separated(base, base, frozen_copy(opposite))
                 all_pieces_separated(base, base, frozen_copy(opposite))
+            # the safety net's cheap test (_Builder._separated) of a cluster's pieces
+            points_separated(
+                np.zeros((N, 2, dim)), np.zeros((N, 2)), centers[:1].copy(),
+                np.ones(1, dtype=np.bool_), np.ones((N, 1), dtype=np.bool_),
+            )  # fmt: skip
 
 
 def frozen_copy(v: np.ndarray) -> np.ndarray:

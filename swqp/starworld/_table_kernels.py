@@ -12,7 +12,9 @@ the per-call overhead, not the arithmetic:
   exactly, ellipsoids by their level sets, the band between them flagged for the
   exact distance that the caller evaluates);
 * :func:`touching_pairs` -- the pairs of bounding balls that touch (the candidate
-  pairs of a build, the proxy pairs worth an intersection test).
+  pairs of a build, the proxy pairs worth an intersection test);
+* :func:`close_pairs` -- the candidate pairs and their separations in one call
+  (:meth:`ObstacleTable.close_pairs`).
 
 Rows of spheres, boxes and ellipsoids only (:data:`SPHERE`, :data:`BOX`,
 :data:`ELLIPSOID`); tables with other shapes take the numpy code, which stays the
@@ -228,6 +230,18 @@ def touching_pairs(
     return first[:k], second[:k]
 
 
+@njit(cache=True, nogil=True)
+def close_pairs(
+    kind: np.ndarray, centers: np.ndarray, radii: np.ndarray, sphere_radius: np.ndarray,
+    frame: np.ndarray, size: np.ndarray, support: np.ndarray, opposite: np.ndarray,
+    slack: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """:func:`touching_pairs` of the bounding balls, then the :func:`separations` of
+    those pairs: (k,) rows i, j and (k,) bounds, one call instead of two."""
+    i, j = touching_pairs(centers, radii, slack)
+    return i, j, separations(kind, centers, sphere_radius, frame, size, support, opposite, i, j)
+
+
 def warm_up() -> None:
     """Load (or compile, the first time on this machine) every signature of this module.
 
@@ -257,6 +271,7 @@ def warm_up() -> None:
                 separations(kind, centers, radius, frame, size, support, opposite, i, j)
             for points in (excluded, frozen):
                 classify(kind, centers, radius + 0.7, frame, size, points, 1e-9)
+            close_pairs(kind, centers, radius + 0.7, radius, frame, size, support, opposite, 1e-9)
         body = np.ones((3, 4, dim))
         for shape in (BOX, ELLIPSOID):
             body_support(shape, body, size, np.zeros((3, 4)))

@@ -26,6 +26,7 @@ and no excluded point moved more than :attr:`ProxyCache.failure_tolerance_m`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -39,18 +40,26 @@ class CachedProxy:
     """One proxy of a previous build and what it was built from.
 
     Attributes:
-        keys: value keys of the members (:meth:`ObstacleTable.value_key`).
+        keys: value keys of the members (:meth:`ObstacleTable.value_key`), or a
+            function that makes them (:attr:`member_keys` calls it once, when a later
+            build first compares them: the first build of a scene makes no keys).
         shrink: the members' inflation reductions, m, bit-for-bit.
         proxy: the proxy, or ``None`` for a failed kernel search.
         kernel: the builder's kernel record (centre, radius, certificates, side).
         excluded: (q, n) the excluded points of a failed search, m (else ``None``).
     """
 
-    keys: tuple[object, ...]
+    keys: tuple[object, ...] | Callable[[], tuple[object, ...]]
     shrink: tuple[float, ...]
     proxy: Proxy | None
     kernel: object
     excluded: np.ndarray | None = None
+
+    @cached_property
+    def member_keys(self) -> tuple[object, ...]:
+        """The value keys of the members (:attr:`keys`, made if it is a function)."""
+        keys = self.keys
+        return keys() if callable(keys) else keys
 
     @cached_property
     def face_scale(self) -> float:
@@ -116,11 +125,23 @@ class ProxyCache:
         return [self._entries[k] for k in self._last]
 
     def lookup(
-        self, cluster: frozenset[int], restricted: bool, keys: tuple[object, ...], shrink: tuple
+        self,
+        cluster: frozenset[int],
+        restricted: bool,
+        keys: tuple[object, ...] | Callable[[], tuple[object, ...]],
+        shrink: tuple,
     ) -> CachedProxy | None:
-        """A retained entry of ``cluster`` if its members are the same values, else ``None``."""
+        """A retained entry of ``cluster`` if its members are the same values, else ``None``.
+
+        ``keys``: the members' value keys, or a function that makes them (called only
+        when an entry of the cluster and reductions is retained).
+        """
         entry = self._entries.get((cluster, restricted, shrink))
-        if entry is None or None in keys or entry.keys != keys:
+        if entry is None:
+            return None
+        if callable(keys):
+            keys = keys()
+        if None in keys or entry.member_keys != keys:
             return None
         return entry
 
@@ -150,8 +171,9 @@ class ProxyCache:
         self._last = list(made)
         self._next = {}
         oldest = self._builds - self.keep_builds  # entries last used then or before go
-        for key in [k for k, age in self._age.items() if age <= oldest]:
-            del self._entries[key], self._age[key]
+        if oldest >= 1:  # builds count from 1: none is that old before
+            for key in [k for k, age in self._age.items() if age <= oldest]:
+                del self._entries[key], self._age[key]
         if self._pairs or self._next_pairs:
             live = {id(e.proxy) for e in self._entries.values() if e.proxy is not None}
             pairs = {**self._pairs, **self._next_pairs}

@@ -144,7 +144,7 @@ class Proxy:
             (int(index),),
             kernel,
             center,
-            np.array(obstacle.velocity, dtype=float)[None, :],
+            np.array(obstacle.velocity, dtype=float, ndmin=2),  # (1, n)
             (0.0,),
             np.asarray(base_support, dtype=float)[None, :],
             (center.copy(), float(obstacle.bounding_radius)),

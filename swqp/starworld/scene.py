@@ -108,6 +108,7 @@ class ObstacleTable:
         self._polar_done = np.zeros(count, dtype=bool)
         self._sphere_polar: tuple[object, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
         self._value_keys: list[tuple[object, ...] | None] | None = None
+        self._close_pairs: tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     def _mixed_init(self, kind: list[int], a: np.ndarray) -> None:
         """sphere_radius, frame, size, radii and support of a table of several kinds."""
@@ -536,6 +537,26 @@ class ObstacleTable:
             line = -(h[: gi.size] + h[gi.size :])
             out[gen] = np.where(apart, np.maximum(sep, line), sep)
         return out
+
+    def close_pairs(self, slack: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(k,) rows i < j (row-major) of the obstacles whose bounding balls touch
+        (``|c_i - c_j| <= (R_i + R_j) + slack``) and their :meth:`separations`.
+
+        One compiled call (:func:`swqp.starworld._table_kernels.close_pairs`), made
+        once per table (neither depends on the excluded points or the reductions);
+        ``None`` where the compiled steps do not apply (other shapes, fewer than two
+        obstacles), for the caller's numpy path.
+        """
+        if not (_table_kernels.COMPILED and self.closed_forms and len(self.obstacles) > 1):
+            return None
+        hit = self._close_pairs
+        if hit is None or hit[0] != slack:
+            pairs = _table_kernels.close_pairs(
+                self.kind, self.centers, self.radii, self.sphere_radius, self.frame, self.size,
+                self.support, self.dirs.opposite, slack,
+            )  # fmt: skip
+            hit = self._close_pairs = (slack, pairs)
+        return hit[1]
 
     def separation(self, i: int, j: int) -> float:
         """Lower bound of the distance between the represented obstacles i and j, m.

@@ -585,10 +585,12 @@ class _Builder:
     def run(self) -> StarWorld:
         p = self.params
         n = len(self.table)
-        a, b = self._candidate_pairs()
+        close = self.table.close_pairs(1e-9)  # as _candidate_pairs, with the bounds
+        a, b = self._candidate_pairs() if close is None else close[:2]
         pairs = list(zip(a.tolist(), b.tolist(), strict=True))
         if pairs:  # the separation bounds of all close pairs in one batch (no shrink yet)
-            self._sep.update(zip(pairs, self.table.separations(a, b).tolist(), strict=True))
+            seps = self.table.separations(a, b) if close is None else close[2]
+            self._sep.update(zip(pairs, seps.tolist(), strict=True))
         # gap-aware merging: touching pairs with a wide uninflated passage are kept apart,
         # unless narrow contacts put them in one cluster anyway
         wide = []
@@ -600,10 +602,13 @@ class _Builder:
                     wide.append((i, j))
                 else:
                     narrow.union(i, j)
+        reduced = False
         for i, j in wide:
             if narrow.find(i) != narrow.find(j):
                 self._reduce_inflation(i, j)
-        if np.count_nonzero(self.table.shrink > 0):
+                reduced = True
+        # the table's reductions start at zero (StarWorldUpdater resets a reused one)
+        if reduced and np.count_nonzero(self.table.shrink > 0):
             self.notes.append(
                 f"gap-aware: {int(np.count_nonzero(self.table.shrink))} obstacles"
                 " with reduced inflation"
@@ -629,9 +634,11 @@ class _Builder:
             proxies = {c: self._proxy(c, c in restricted) for c in clusters}
             edges = self._proxy_edges(clusters, proxies, forbidden)
             if not edges:
+                final = proxies  # these clusters and restrictions: the final proxies
                 break
             if iterations >= p.max_iterations:
                 self.notes.append(f"max_iterations={p.max_iterations} reached, proxies overlap")
+                final = proxies
                 break
             iterations += 1
             uf = _UnionFind(len(clusters))
@@ -663,8 +670,7 @@ class _Builder:
                 self.notes.append(f"overlap: merging {sorted(sorted(c) for c in parts)} {why}")
                 new_clusters.extend(parts)
             clusters = sorted(set(new_clusters), key=lambda c: min(c))
-        proxies = {c: self._proxy(c, c in restricted) for c in clusters}
-        out = [proxies[c] for c in sorted(clusters, key=lambda c: min(c))]
+        out = [final[c] for c in sorted(clusters, key=lambda c: min(c))]
         memory = {}
         for c in clusters:
             k = self._kernels.get(c)
@@ -868,14 +874,18 @@ class _Builder:
 
     def _build_proxy(self, cluster: frozenset[int], restricted: bool) -> Proxy | None:
         ordered = sorted(cluster)
-        members = np.array(ordered, dtype=int)
-        reuse = self.reuse
-        if reuse is None:
-            return self._fresh_proxy(members, cluster, restricted)
-        value_keys = self.table.value_keys()
-        keys = tuple([value_keys[m] for m in ordered])
         reduced = self.table.shrink
         shrink = tuple([reduced.item(m) for m in ordered])  # Python floats
+        reuse = self.reuse
+        if reuse is None:
+            return self._fresh_proxy(ordered, shrink, cluster, restricted)
+        table = self.table
+
+        def keys() -> tuple[object, ...]:
+            # made only when compared with a retained entry's (never in a first build)
+            value_keys = table.value_keys()
+            return tuple([value_keys[m] for m in ordered])
+
         entry = reuse.lookup(cluster, restricted, keys, shrink)
         if entry is not None and entry.proxy is None:
             # a failed search (the fallback needs no certificate): not retried until
@@ -884,13 +894,13 @@ class _Builder:
                 reuse.failure_hits += 1
                 reuse.store(cluster, restricted, entry)
                 return None
-        elif entry is not None and self._still_certified(members, entry):
+        elif entry is not None and self._still_certified(np.array(ordered, dtype=int), entry):
             reuse.hits += 1
             reuse.store(cluster, restricted, entry)
             self._kernels[cluster] = entry.kernel  # type: ignore[assignment]
             return entry.proxy
         reuse.misses += 1
-        proxy = self._fresh_proxy(members, cluster, restricted)
+        proxy = self._fresh_proxy(ordered, shrink, cluster, restricted)
         if proxy is not None:
             reuse.store(
                 cluster, restricted, CachedProxy(keys, shrink, proxy, self._kernels[cluster])
@@ -914,25 +924,17 @@ class _Builder:
         return verdict
 
     def _fresh_proxy(
-        self, members: np.ndarray, cluster: frozenset[int], restricted: bool
+        self,
+        ordered: list[int],
+        shrink: tuple[float, ...],
+        cluster: frozenset[int],
+        restricted: bool,
     ) -> Proxy | None:
+        """A new proxy of ``cluster``: members ``ordered`` ascending, reductions ``shrink``."""
+        if len(ordered) == 1 and shrink[0] == 0.0:
+            return self._exact_proxy(ordered[0], cluster)
         t = self.table
-        if members.size == 1 and t.shrink[members[0]] == 0.0:
-            i = int(members[0])
-            obstacle = t.obstacles[i]
-            center = np.array(obstacle.center, dtype=float)
-            if t.is_sphere[i]:
-                depth = float(t.sphere_radius[i])
-            elif t.kind[i] in (BOX, ELLIPSOID):
-                # the centre's depth: the smallest half-extent (semi-axis), in closed form
-                depth = float(t.size[i].min())
-            else:
-                depth = -float(t.signed_distance([i], center[None, :])[0, 0])
-            radius = min(self.params.kernel_radius_m, 0.5 * max(depth, 0.0))
-            kernel = kernel_points(center, max(radius, 1e-9))
-            empty_seps, empty_valid, no_side = _EMPTY[self.dim]
-            self._kernels[cluster] = _Kernel(center, radius, empty_seps, empty_valid, no_side)
-            return Proxy.exact(i, obstacle, t.support[i], kernel)
+        members = np.array(ordered, dtype=int)
         if (
             _FUSED_SPHERE_PROXY
             and _sphere_search._COMPILED
@@ -941,7 +943,7 @@ class _Builder:
             and self.excluded.shape[0]
             and (t.uniform_kind == SPHERE or t.is_sphere[members].all())
         ):
-            return self._sphere_proxy(members, cluster, restricted)
+            return self._sphere_proxy(members, ordered, shrink, cluster, restricted)
         kernel = self._select_kernel(members, cluster, restricted)
         if kernel is None:
             return None
@@ -955,8 +957,31 @@ class _Builder:
                 return None
         return proxy
 
+    def _exact_proxy(self, i: int, cluster: frozenset[int]) -> Proxy:
+        """The isolated obstacle ``i`` itself, with a kernel ball about its centre."""
+        t = self.table
+        obstacle = t.obstacles[i]
+        center = np.array(obstacle.center, dtype=float)
+        if t.is_sphere[i]:
+            depth = t.sphere_radius.item(i)
+        elif t.kind[i] in (BOX, ELLIPSOID):
+            # the centre's depth: the smallest half-extent (semi-axis), in closed form
+            depth = float(t.size[i].min())
+        else:
+            depth = -float(t.signed_distance([i], center[None, :])[0, 0])
+        radius = min(self.params.kernel_radius_m, 0.5 * max(depth, 0.0))
+        kernel = center + max(radius, 1e-9) * _SIMPLEX[self.dim]  # kernel_points, inlined
+        empty_seps, empty_valid, no_side = _EMPTY[self.dim]
+        self._kernels[cluster] = _Kernel(center, radius, empty_seps, empty_valid, no_side)
+        return Proxy.exact(i, obstacle, t.support[i], kernel)
+
     def _sphere_proxy(
-        self, members: np.ndarray, cluster: frozenset[int], restricted: bool
+        self,
+        members: np.ndarray,
+        ordered: list[int],
+        shrink: tuple[float, ...],
+        cluster: frozenset[int],
+        restricted: bool,
     ) -> Proxy | None:
         """:meth:`_fresh_proxy` of a cluster of spheres in one compiled call.
 
@@ -968,26 +993,24 @@ class _Builder:
         """
         t = self.table
         mem, prev_side = self._remembered(cluster)
-        with_frame, origin, axis, perps, pref, tool, scalars = self._sphere_constants()
-        no_vector = _sphere_search.NO_VECTOR[self.dim]
+        (with_frame, origin, axis, perps, pref, has_pref, tool, has_tool, scalars, directions,
+         simplex, simplex_support, no_vector) = self._sphere_constants()  # fmt: skip
         prev = None if mem is None else mem.center
         (found, center, radius, seps, valid, side, K, A, b, ref, base_b, ball_radius, separated,
          velocities, moving, mixed) = _sphere_search.sphere_cluster_proxy(
             members, t.centers, t.sphere_radius, t.radii, t.shrink, t.outside, t.inside,
-            t.excluded, t.support, t.velocities, self.dirs.directions, _SIMPLEX[self.dim],
-            _simplex_support(self.dirs, self.dim), no_vector if prev is None else prev,
-            prev is not None, no_vector if prev_side is None else prev_side,
-            prev_side is not None, with_frame and not restricted, origin, axis, perps, pref,
-            self.params.preferred_side is not None, tool, self.tool is not None, _PUSHES, _E0,
-            scalars,
+            t.excluded, t.support, t.velocities, directions, simplex, simplex_support,
+            no_vector if prev is None else prev, prev is not None,
+            no_vector if prev_side is None else prev_side, prev_side is not None,
+            with_frame and not restricted, origin, axis, perps, pref, has_pref, tool, has_tool,
+            _PUSHES, _E0, scalars,
         )  # fmt: skip
         if not found:
             return None
         self._kernels[cluster] = _Kernel(center, radius, seps, valid, side)
         proxy = Proxy.from_pieces(
-            tuple(members.tolist()), A, b, base_b, K, ref, ball_radius, velocities, moving,
-            mixed, tuple(t.shrink[members].tolist()),
-        )  # fmt: skip
+            tuple(ordered), A, b, base_b, K, ref, ball_radius, velocities, moving, mixed, shrink
+        )
         if not separated:  # the full test of the safety net (_fresh_proxy)
             free = ~self._inside[members].any(axis=0)
             if proxy.contains(self.excluded[free]).any():
@@ -997,7 +1020,9 @@ class _Builder:
     def _sphere_constants(self) -> tuple:
         """The arguments of :meth:`_sphere_proxy` that are the same for every cluster of
         the build: whether there is a robot-goal frame, its origin, axis and side
-        directions, the preferred side, the tool and the scalars of the search."""
+        directions, the preferred side and the tool (each with whether it is given),
+        the scalars of the search, the directions, the unit simplex and its support
+        values and the stand-in of an absent vector."""
         if self._sphere_args is None:
             p = self.params
             no_vector = _sphere_search.NO_VECTOR[self.dim]
@@ -1025,8 +1050,14 @@ class _Builder:
                 axis,
                 perps,
                 no_vector if pref is None else np.asarray(pref, dtype=float),
+                pref is not None,
                 no_vector if self.tool is None else self.tool,
+                self.tool is not None,
                 scalars,
+                self.dirs.directions,
+                _SIMPLEX[self.dim],
+                _simplex_support(self.dirs, self.dim),
+                no_vector,
             )
         return self._sphere_args
 
@@ -1314,15 +1345,18 @@ class _Builder:
         else:
             # e1 = axis x (the basis vector of its smallest component), e2 = axis x e1
             ax, ay, az = axis.tolist()
-            size = (abs(ax), abs(ay), abs(az))
-            pick = min(range(3), key=size.__getitem__)  # the first smallest, as argmin
-            if pick == 0:
+            sx, sy, sz = abs(ax), abs(ay), abs(az)
+            if sx <= sy and sx <= sz:  # the first smallest, as argmin
                 e1 = np.array([0.0, az, -ay])
-            elif pick == 1:
+            elif sy <= sz:
                 e1 = np.array([-az, 0.0, ax])
             else:
                 e1 = np.array([ay, -ax, 0.0])
-            e1 /= math.sqrt(e1 @ e1)
+            norm = math.sqrt(e1.dot(e1))  # numpy's dot (BLAS), as e1 @ e1
+            if _COMPILED_SEARCH:  # the rest in one call (a few numpy calls cost more)
+                self._perps = _bk.ring_perpendiculars(axis, e1, norm, _RING_COS_1D, _RING_SIN_1D)
+                return self._perps
+            e1 /= norm
             x1, y1, z1 = e1.tolist()
             e2 = np.array([ay * z1 - az * y1, az * x1 - ax * z1, ax * y1 - ay * x1])
             self._perps = _RING_COS * e1 + _RING_SIN * e2
@@ -1946,6 +1980,9 @@ _K_PAD = 1e-12
 #: the 8 side directions about the robot-goal axis (3-D), cosines and sines
 _RING_COS = np.cos(2 * np.pi * np.arange(8) / 8)[:, None]
 _RING_SIN = np.sin(2 * np.pi * np.arange(8) / 8)[:, None]
+_RING_COS_1D, _RING_SIN_1D = _RING_COS[:, 0].copy(), _RING_SIN[:, 0].copy()
+for _ring in (_RING_COS_1D, _RING_SIN_1D):
+    _ring.setflags(write=False)
 #: certificates and side of an exact (isolated) proxy's kernel record, read-only
 _EMPTY = {n: (np.zeros((1, 0, n)), np.zeros((1, 0), bool), np.zeros(n)) for n in (2, 3)}
 for _arrays in _EMPTY.values():
