@@ -282,7 +282,7 @@ class OsqpWorkspace:
         """Forget the last answer and OSQP's state: the workspace is as new.
 
         The next solve starts from x = 0 without multipliers, and OSQP, if it runs, is
-        set up again (from zero, with its initial rho; ~1 ms, now with
+        set up again (from zero, with its initial rho; ~0.5 ms, now with
         ``active_set_start=False``, else at its first run). The pattern keeps its
         capacity, so that the next motion does not grow it again: its unused rows
         (zeros, infinite bounds) change no answer (tested against a fresh workspace).
