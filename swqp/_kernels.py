@@ -556,8 +556,8 @@ def joint_box(
     """The joint-velocity box of :func:`swqp.qp.limits.joint_velocity_bounds`, joint by
     joint with the same operations in the same order (the same bits). Writes
     ``lower``, ``upper`` and ``relaxed`` (nv,)."""
+    hard = np.empty(2)
     for j in range(q.shape[0]):
-        hard = np.empty(2)
         for side in range(2):
             room = (q_max[j] - margin_rad) - q[j] if side == 0 else q[j] - (q_min[j] + margin_rad)
             brake = np.sqrt(2.0 * a_max[j] * max(room, 0.0))
@@ -587,10 +587,10 @@ DUAL_FAILED = 0
 
 @njit(cache=True, nogil=True)
 def _side(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, j: int, rows: int, x: np.ndarray):
-    """One-sided constraint j of ``lower <= A x <= upper`` as ``n.x >= b``: (sign, b, n.x - b).
+    """One-sided constraint j of ``lower <= A x <= upper`` as ``n.x >= b``: (b, n.x - b).
 
-    j < rows: the lower side of row j (sign +1); else the upper side of row j - rows
-    (sign -1: ``-a.x >= -u``).
+    j < rows: the lower side of row j (``a.x >= l``); else the upper side of row
+    j - rows (``-a.x >= -u``).
     """
     r = j if j < rows else j - rows
     sign = 1.0 if j < rows else -1.0
@@ -598,7 +598,7 @@ def _side(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, j: int, rows: int
     value = 0.0
     for i in range(x.shape[0]):
         value += A[r, i] * x[i]
-    return sign, bound, sign * value - bound
+    return bound, sign * value - bound
 
 
 @njit(cache=True, nogil=True)
@@ -770,7 +770,7 @@ def dual_active_set(
                     break
             if inside:
                 continue
-            sign, bound, s = _side(A, lower, upper, j, rows, x)
+            bound, s = _side(A, lower, upper, j, rows, x)
             tol = 1e-9 * (1.0 + abs(bound))
             if s < -tol and s < worst_s:
                 worst_s = s
@@ -820,7 +820,7 @@ def dual_active_set(
             zn = 0.0
             for i in range(n):
                 zn += z[i] * normal[i]
-            _, bound_p, s_p = _side(A, lower, upper, p, rows, x)
+            bound_p, s_p = _side(A, lower, upper, p, rows, x)
             t2 = np.inf
             # p's step length; none when p depends on W (z = 0, always so for q = n)
             if q < n and zn > 1e-10 * nHn:

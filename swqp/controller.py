@@ -220,9 +220,7 @@ class Controller:
         self._turns = 0
         self._since_turn = np.inf
         self._links_on_members = False
-        reset_backend = getattr(self._backend, "reset", None)
-        if reset_backend is not None:  # the QP's last answer (its next active-set guess)
-            reset_backend()
+        self._backend.reset()  # the QP's last answer (its next active-set guess)
         if self._updater is not None:
             self._updater.reset()
         if self._apf is not None:

@@ -203,29 +203,28 @@ def distance_rows(
     cap = pairs.capsule
     n = pairs.normal
     batched = getattr(robot, "capsule_jacobians", None)
-    if k and callable(batched) and _COMPILED_ROWS:
-        # per row, computed once per body of the rows' capsules; rows in one
-        # compiled pass (the expression below, entry by entry: the same bits)
+    by_bodies = bool(k) and callable(batched)
+    if by_bodies:  # per row, computed once per body of the rows' capsules
         origins, jv, jw = batched(cap)
+    if by_bodies and _COMPILED_ROWS:
+        # the rows in one compiled pass: the expression below, entry by entry (same bits)
         witness = np.empty((k, 3))
         matrix = np.empty((k, jv.shape[2]))
         damper_rows(p0, p1, cap, pairs.t, n, origins, jv, jw, witness, matrix)
-    elif k and callable(batched):
-        start = p0[cap]
-        witness = start + pairs.t[:, None] * (p1[cap] - start)
-        origins, jv, jw = batched(cap)
-        arm = witness - origins
-        lever = np.empty_like(arm)  # n x arm, written out: np.cross costs ~50 us here
-        lever[:, 0] = n[:, 1] * arm[:, 2] - n[:, 2] * arm[:, 1]
-        lever[:, 1] = n[:, 2] * arm[:, 0] - n[:, 0] * arm[:, 2]
-        lever[:, 2] = n[:, 0] * arm[:, 1] - n[:, 1] * arm[:, 0]
-        matrix = np.einsum("kd,kdj->kj", n, jv) - np.einsum("kd,kdj->kj", lever, jw)
     else:
         start = p0[cap]
         witness = start + pairs.t[:, None] * (p1[cap] - start)
-        matrix = np.empty((k, robot.nv))
-        for row in range(k):
-            matrix[row] = n[row] @ robot.point_jacobian(int(cap[row]), witness[row])
+        if by_bodies:
+            arm = witness - origins
+            lever = np.empty_like(arm)  # n x arm, written out: np.cross costs ~50 us here
+            lever[:, 0] = n[:, 1] * arm[:, 2] - n[:, 2] * arm[:, 1]
+            lever[:, 1] = n[:, 2] * arm[:, 0] - n[:, 0] * arm[:, 2]
+            lever[:, 2] = n[:, 0] * arm[:, 1] - n[:, 1] * arm[:, 0]
+            matrix = np.einsum("kd,kdj->kj", n, jv) - np.einsum("kd,kdj->kj", lever, jw)
+        else:
+            matrix = np.empty((k, robot.nv))
+            for row in range(k):
+                matrix[row] = n[row] @ robot.point_jacobian(int(cap[row]), witness[row])
     rhs = -gain_mps * (pairs.distance - safety_m) / influence_m
     sets = pairs.obstacle.tolist()
     # + n^T v_obs, zero unless a set of the rows moves (checked once per set)

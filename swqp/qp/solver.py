@@ -436,11 +436,11 @@ class OsqpWorkspace:
             self._l[nz + k : nz + self._rows_used] = -_INF
         self._rows_used = k
         rows = nz + k
+        if not self.active_set_start:
+            return self._osqp_solve(rows, k, False)
         # the dual active-set method from the last answer: in a smooth motion the
         # active set rarely changes from one tick to the next, so most ticks end
         # here, without OSQP (whose data is then not updated)
-        if not self.active_set_start:
-            return self._osqp_solve(rows, k, False)
         relaxed = None
         if k and self._guess_x[nv] > 0.0:
             # the last answer needed the slack, and so, probably, does this tick: the
@@ -635,6 +635,9 @@ class QpsolversBackend:
             )
         self._qpsolvers = qpsolvers
         self.name = name
+
+    def reset(self) -> None:
+        """Nothing to forget: every call sets its problem up anew."""
 
     def solve(self, problem: QpProblem) -> QpSolution:
         nv = problem.nv
