@@ -12,6 +12,8 @@ then, so that no control tick waits for the compiler.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -1007,6 +1009,89 @@ def ellipsoid_closest(
     return sd, normal
 
 
+@njit(cache=True, nogil=True)
+def tick_objective(
+    target: np.ndarray,
+    rotation: np.ndarray,
+    jv: np.ndarray,
+    jw: np.ndarray,
+    v_des: np.ndarray,
+    q: np.ndarray,
+    q_nominal: np.ndarray,
+    weights: np.ndarray,
+    distance: np.ndarray,
+    matrix: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The QP objective of a control tick, as :func:`swqp.qp.objective.tick_objective`
+    composes it from its numpy functions, with the same operations in the same order
+    and the same matrix layouts (so the same BLAS and LAPACK calls: the same bits).
+
+    ``weights``: orientation gain, tracking, orientation, posture weights, posture
+    gain, damping weight, body-repulsion weight, safety and influence distances.
+    ``jv``, ``jw``: (3, nv) C-contiguous rows of the end-effector Jacobian.
+    Returns ``(H, c, ok)``; ``ok`` is False (and H, c unset) when J J^T is not
+    finite, which the numpy path handles.
+    """
+    orientation_gain, tw, ow, pw, pg, dw, bw, safety, influence = (
+        weights[0], weights[1], weights[2], weights[3], weights[4], weights[5], weights[6],
+        weights[7], weights[8],
+    )  # fmt: skip
+    nv = q.shape[0]
+    gram = jv @ jv.T
+    for d in range(3):
+        gram[d, d] += 1e-6
+    for i in range(3):
+        for j in range(3):
+            if not np.isfinite(gram[i, j]):
+                return np.empty((nv, nv)), np.empty(nv), False
+    # tracking_objective
+    H = tw * (jv.T @ jv)
+    g = tw * (jv.T @ v_des)
+    if ow > 0.0:
+        # rotation_error (its result is unused with no orientation weight)
+        rel = target @ rotation.T
+        cos = min(max(0.5 * ((rel[0, 0] + rel[1, 1] + rel[2, 2]) - 1.0), -1.0), 1.0)
+        angle = math.acos(cos)
+        axis = np.empty(3)
+        axis[0] = rel[2, 1] - rel[1, 2]
+        axis[1] = rel[0, 2] - rel[2, 0]
+        axis[2] = rel[1, 0] - rel[0, 1]
+        sin = math.sin(angle)
+        if sin > 1e-6:
+            error = axis * (angle / (2.0 * sin))
+        elif angle < 1e-3:
+            error = 0.5 * axis
+        else:
+            diag = np.empty(3)
+            for d in range(3):
+                diag[d] = math.sqrt(max((rel[d, d] + 1.0) / 2.0, 0.0))
+            i = int(np.argmax(diag))
+            vec = (rel[:, i] + rel[i, :]) / (4.0 * diag[i])
+            vec[i] = diag[i]
+            error = angle * vec / math.sqrt(np.dot(vec, vec))
+        omega = orientation_gain * error
+        H = H + ow * (jw.T @ jw)
+        g = g + ow * (jw.T @ omega)
+    # null_space_projector
+    solved = np.linalg.solve(gram, jv)
+    null = jv.T @ solved
+    null *= -1.0
+    for j in range(nv):
+        null[j, j] += 1.0
+    ntn = null.T @ null
+    H = H + pw * ntn
+    for j in range(nv):
+        H[j, j] += dw
+    g = g + pw * pg * (ntn @ (q_nominal - q))
+    H *= 2.0
+    g *= -2.0
+    # body_repulsion
+    if bw > 0.0 and distance.shape[0]:
+        phi = np.minimum(np.maximum(1.0 - (distance - safety) / influence, 0.0), 1.0)
+        g = g - bw * (null.T @ (phi @ matrix))
+    return H, g, True
+
+
 def warm_up() -> None:
     """Load (or compile, the first time on this machine) every kernel of this module."""
     A = np.zeros((1, 2, 3))
@@ -1052,6 +1137,11 @@ def warm_up() -> None:
     jac = np.zeros((1, 3, 7))
     damper_rows(
         p0, p1, np.zeros(1, np.int64), radii, p1, p0, jac, jac, np.empty((1, 3)), np.empty((1, 7))
+    )
+    eye3 = np.eye(3)
+    jv3 = np.ones((3, 7))
+    tick_objective(
+        eye3, eye3, jv3, jv3, np.ones(3), np.ones(7), np.zeros(7), np.ones(9), radii, jac[0, :1]
     )
     robot_points(
         p0[0],

@@ -39,14 +39,11 @@ from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
 from swqp.qp import (
     JointBounds,
     QpProblem,
-    body_repulsion,
     distance_rows,
     joint_velocity_bounds,
     make_backend,
-    null_space_projector,
     pair_distances,
-    rotation_error,
-    tracking_objective,
+    tick_objective,
 )
 from swqp.robots.base import RobotModel
 from swqp.starworld.hull import HullPack
@@ -187,6 +184,8 @@ class Controller:
         self._points = np.empty((1 + 3 * self._movable.size, 3))  # _excluded_points
         self._keep = np.empty(self._points.shape[0], dtype=bool)
         self._hull_pack = HullPack()  # the link rows' packed hull proxies (pair_distances)
+        self._weights_of: ControllerConfig | None = None  # _objective_weights
+        self._weights = np.zeros(9)
         if mode == "starworld":
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
             from swqp.starworld import warm_up as starworld_warm_up  # noqa: PLC0415
@@ -225,6 +224,26 @@ class Controller:
             self._updater.reset()
         if self._apf is not None:
             self._apf.reset()
+
+    def _objective_weights(self, cfg: ControllerConfig) -> np.ndarray:
+        """The weights of :func:`~swqp.qp.objective.tick_objective` for ``cfg``, made
+        once per configuration (the caller writes the safety distance of the tick)."""
+        if self._weights_of is not cfg:
+            self._weights = np.array(
+                [
+                    cfg.orientation_gain,
+                    cfg.tracking_weight,
+                    cfg.orientation_weight,
+                    cfg.posture_weight,
+                    cfg.posture_gain,
+                    cfg.damping_weight,
+                    cfg.body_repulsion_weight,
+                    0.0,  # safety distance, per tick
+                    cfg.influence_distance_m,
+                ]
+            )
+            self._weights_of = cfg
+        return self._weights
 
     # ------------------------------------------------------------------ checks
     def _validate(
@@ -367,31 +386,18 @@ class Controller:
         )
         if bounds.relaxed.any():
             flags.append(STATUS_JOINT_RECOVERY)
-        omega = cfg.orientation_gain * rotation_error(self._orientation_target, rotation)
-        jacobian = robot.ee_jacobian()
-        null = null_space_projector(jacobian[:3])
-        objective = tracking_objective(
-            jacobian,
+        weights = self._objective_weights(cfg)
+        weights[7] = safety
+        objective = tick_objective(
+            self._orientation_target,
+            rotation,
+            robot.ee_jacobian(),
             v_des,
-            omega,
             q,
             robot.q_nominal,
-            cfg.tracking_weight,
-            cfg.orientation_weight,
-            cfg.posture_weight,
-            cfg.posture_gain,
-            cfg.damping_weight,
-            null,
+            rows,
+            weights,
         )
-        if cfg.body_repulsion_weight > 0.0 and rows.count:
-            objective = body_repulsion(
-                objective,
-                null,
-                rows,
-                safety,
-                cfg.influence_distance_m,
-                cfg.body_repulsion_weight,
-            )
         problem = QpProblem(objective, bounds, rows, cfg.slack_weight)
         self._last_problem = problem
         t_build = time.perf_counter()

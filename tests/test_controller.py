@@ -313,6 +313,66 @@ def test_compiled_distance_rows_are_the_numpy_rows_bit_for_bit(panda, monkeypatc
     assert checked >= 60
 
 
+def _rotation(axis, angle):
+    """Rodrigues: the rotation by ``angle`` about the unit ``axis``."""
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * (k @ k)
+
+
+def test_compiled_objective_is_the_numpy_objective_bit_for_bit(panda, monkeypatch):
+    """One compiled pass (``_kernels.tick_objective``) gives what rotation_error,
+    null_space_projector, tracking_objective and body_repulsion give one by one, bit for
+    bit: general, small (sin < 1e-6) and near-half-turn orientation errors, with and
+    without distance rows, orientation and repulsion weights."""
+    import swqp.qp.objective as objective
+    from swqp.qp.problem import DistanceRows
+
+    rng = np.random.default_rng(41)
+    cfg = ControllerConfig()
+    angles = [0.0, 5e-7, 1e-5, 0.3, 2.0, np.pi - 1e-7, np.pi]
+    branches = set()
+    for trial in range(120):
+        q = rng.uniform(panda.q_min + 0.1, panda.q_max - 0.1)
+        panda.forward(q)
+        rotation = panda.ee_rotation()
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        angle = angles[trial % len(angles)]
+        target = _rotation(axis, angle) @ rotation
+        k = int(rng.integers(0, 6))
+        rows = DistanceRows(
+            rng.normal(size=(k, 7)),
+            rng.normal(size=k),
+            rng.uniform(-0.1, 0.3, k),
+            np.zeros(k, int),
+            np.zeros(k, int),
+        )
+        weights = np.array(
+            [
+                cfg.orientation_gain,
+                cfg.tracking_weight,
+                0.5 if trial % 3 else 0.0,  # the default is 0: orientation free
+                cfg.posture_weight,
+                cfg.posture_gain,
+                cfg.damping_weight,
+                cfg.body_repulsion_weight if trial % 4 else 0.0,
+                -0.05,
+                cfg.influence_distance_m,
+            ]
+        )
+        args = (target, rotation, panda.ee_jacobian(), rng.normal(size=3), q, panda.q_nominal)
+        compiled = objective.tick_objective(*args, rows, weights)
+        monkeypatch.setattr(objective, "_COMPILED", False)
+        reference = objective.tick_objective(*args, rows, weights)
+        monkeypatch.setattr(objective, "_COMPILED", True)
+        assert np.array_equal(compiled.H, reference.H)
+        assert np.array_equal(compiled.c, reference.c)
+        error = objective.rotation_error(target, rotation)
+        sin = np.sin(np.linalg.norm(error))
+        branches.add("general" if sin > 1e-6 else "small" if np.linalg.norm(error) < 1e-3 else "pi")
+    assert branches == {"general", "small", "pi"}
+
+
 def test_urdf_robot_through_pinocchio_gives_the_same_commands(panda):
     """The controller is robot-agnostic: Pinocchio's URDF Panda matches the MJCF one."""
     urdf = swqp.UrdfRobot.panda_from_example_robot_data()

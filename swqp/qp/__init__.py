@@ -6,6 +6,7 @@ from swqp.qp.objective import (
     body_repulsion,
     null_space_projector,
     rotation_error,
+    tick_objective,
     tracking_objective,
 )
 from swqp.qp.problem import DistanceRows, JointBounds, Objective, QpProblem
@@ -27,5 +28,6 @@ __all__ = [
     "null_space_projector",
     "pair_distances",
     "rotation_error",
+    "tick_objective",
     "tracking_objective",
 ]

@@ -15,7 +15,12 @@ import math
 import numpy as np
 from scipy.linalg.lapack import dgesv as _gesv
 
+from swqp import _kernels
 from swqp.qp.problem import DistanceRows, Objective
+
+#: the tick's objective in one compiled pass (False: the numpy functions below one by
+#: one, the reference that the tests compare against)
+_COMPILED = True
 
 
 def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
@@ -130,3 +135,50 @@ def body_repulsion(
     """
     phi = np.minimum(np.maximum(1.0 - (rows.distance - safety_m) / influence_m, 0.0), 1.0)
     return Objective(objective.H, objective.c - weight * (null.T @ (phi @ rows.matrix)))
+
+
+def tick_objective(
+    target: np.ndarray,
+    rotation: np.ndarray,
+    jacobian: np.ndarray,
+    v_des: np.ndarray,
+    q: np.ndarray,
+    q_nominal: np.ndarray,
+    rows: DistanceRows,
+    weights: np.ndarray,
+) -> Objective:
+    """The controller's objective of one tick: tracking, orientation hold toward
+    ``target``, posture and damping, plus the body repulsion of ``rows``.
+
+    It is :func:`tracking_objective` with ``omega_des = k_o``
+    :func:`rotation_error` ``(target, rotation)`` and the projector of
+    :func:`null_space_projector`, then :func:`body_repulsion` (when its weight is
+    positive and there are rows), computed in one compiled pass with the same bits.
+
+    Args:
+        target, rotation: (3, 3) orientation to hold and current orientation.
+        jacobian: (6, nv) end-effector Jacobian, linear rows first.
+        v_des: (3,) end-effector linear velocity target, m/s.
+        q, q_nominal: (nv,) current and nominal postures, rad.
+        rows: the distance rows of the tick.
+        weights: (9,) orientation gain k_o, tracking, orientation and posture
+            weights, posture gain, damping weight, body-repulsion weight, and the
+            dampers' safety and influence distances, m.
+    """
+    jv = jacobian[:3]
+    jw = jacobian[3:]
+    if _COMPILED and jv.flags.c_contiguous and jw.flags.c_contiguous:
+        H, c, ok = _kernels.tick_objective(
+            target, rotation, jv, jw, v_des, q, q_nominal, weights, rows.distance, rows.matrix
+        )
+        if ok:
+            return Objective(H, c)
+    k_o, w_t, w_o, w_p, k_p, w_d, w_b, safety, influence = weights.tolist()
+    null = null_space_projector(jv)
+    objective = tracking_objective(
+        jacobian, v_des, k_o * rotation_error(target, rotation), q, q_nominal,
+        w_t, w_o, w_p, k_p, w_d, null,
+    )  # fmt: skip
+    if w_b > 0.0 and rows.count:
+        objective = body_repulsion(objective, null, rows, safety, influence, w_b)
+    return objective
