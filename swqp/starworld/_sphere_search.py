@@ -687,6 +687,7 @@ def sphere_cluster_proxy(
         return (
             found, center, radius, seps, valid, side, none2, np.empty((0, 0, dim)),
             np.empty((0, 0)), none1, np.empty((0, 0)), 0.0, True, none2, False, False,
+            np.empty((0, 0)),
         )  # fmt: skip
     # the kernel points: center + radius * simplex (kernel.kernel_points)
     K = np.empty((dim + 1, dim))
@@ -703,6 +704,11 @@ def sphere_cluster_proxy(
         for k in range(1, dim + 1):
             total += K[k, d]
         ref[d] = total / (dim + 1)
+    # Proxy's face slacks b - A x_r, piece by piece (the BLAS call of numpy's stacked
+    # product: the same bits)
+    slack = np.empty_like(b)
+    for p in range(P):
+        slack[p] = b[p] - A[p] @ ref
     reach = -np.inf  # max_p (nk_p + R_p) + rho: the exact pieces' reach from the centre
     for p in range(P):
         reach = max(reach, (nk[p] + bound_radius[members[p]]) + radius)
@@ -741,7 +747,7 @@ def sphere_cluster_proxy(
                     mixed = True
     return (
         found, center, radius, seps, valid, side, K, A, b, ref, base_b,
-        exact_radius / cos_cover, separated, member_velocities, moving, mixed,
+        exact_radius / cos_cover, separated, member_velocities, moving, mixed, slack,
     )  # fmt: skip
 
 

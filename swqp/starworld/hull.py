@@ -105,6 +105,7 @@ class Proxy:
         *,
         moving: bool | None = None,
         mixed: bool | None = None,
+        slack: np.ndarray | None = None,
     ) -> None:
         self.members = members
         self.kernel_points = kernel_points
@@ -129,7 +130,9 @@ class Proxy:
         self._base_b = base_b
         self._ball = ball
         # b - A x_r > 0 per face: constant, the numerators of every ray cast from x_r
-        self._slack = None if A is None or b is None else b - A @ reference_point
+        if slack is None and A is not None and b is not None:
+            slack = b - A @ reference_point
+        self._slack = slack
         for arr in (kernel_points, reference_point, self.velocity, base_b):
             arr.setflags(write=False)
 
@@ -207,6 +210,7 @@ class Proxy:
         moving: bool,
         mixed: bool,
         shrink: tuple[float, ...],
+        slack: np.ndarray,
     ) -> Proxy:
         """The proxy :meth:`star_hull` makes, from the parts it derives computed elsewhere.
 
@@ -215,13 +219,13 @@ class Proxy:
         :meth:`star_hull` and ``__init__`` would compute from them: the
         ``reference_point`` (the mean of the kernel points), ``base_b`` (a copy of the
         first ``base_count`` columns of ``b``), the bounding radius about the
-        reference point, whether any member moves and whether their velocities
-        differ.
+        reference point, whether any member moves, whether their velocities differ,
+        and the face slacks ``b - A x_r``.
         """
         ball = (reference_point.copy(), bounding_radius)
         return cls(
             members, kernel, reference_point, member_velocities, shrink, base_b, ball,
-            A=A, b=b, moving=moving, mixed=mixed,
+            A=A, b=b, moving=moving, mixed=mixed, slack=slack,
         )  # fmt: skip
 
     # ------------------------------------------------------------------ basics

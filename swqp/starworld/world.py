@@ -997,7 +997,7 @@ class _Builder:
          simplex, simplex_support, no_vector) = self._sphere_constants()  # fmt: skip
         prev = None if mem is None else mem.center
         (found, center, radius, seps, valid, side, K, A, b, ref, base_b, ball_radius, separated,
-         velocities, moving, mixed) = _sphere_search.sphere_cluster_proxy(
+         velocities, moving, mixed, slack) = _sphere_search.sphere_cluster_proxy(
             members, t.centers, t.sphere_radius, t.radii, t.shrink, t.outside, t.inside,
             t.excluded, t.support, t.velocities, directions, simplex, simplex_support,
             no_vector if prev is None else prev, prev is not None,
@@ -1009,7 +1009,8 @@ class _Builder:
             return None
         self._kernels[cluster] = _Kernel(center, radius, seps, valid, side)
         proxy = Proxy.from_pieces(
-            tuple(ordered), A, b, base_b, K, ref, ball_radius, velocities, moving, mixed, shrink
+            tuple(ordered), A, b, base_b, K, ref, ball_radius, velocities, moving, mixed, shrink,
+            slack,
         )
         if not separated:  # the full test of the safety net (_fresh_proxy)
             free = ~self._inside[members].any(axis=0)
