@@ -1009,7 +1009,17 @@ class _Builder:
             return None
         self._kernels[cluster] = _Kernel(center, radius, seps, valid, side)
         proxy = Proxy.from_pieces(
-            tuple(ordered), A, b, base_b, K, ref, ball_radius, velocities, moving, mixed, shrink,
+            tuple(ordered),
+            A,
+            b,
+            base_b,
+            K,
+            ref,
+            ball_radius,
+            velocities,
+            moving,
+            mixed,
+            shrink,
             slack,
         )
         if not separated:  # the full test of the safety net (_fresh_proxy)
