@@ -558,22 +558,30 @@ class HullPack:
         if len(last) == len(hulls) and all(x is y for x, y in zip(last, hulls, strict=True)):
             return self._arrays
         dim = hulls[0]._A.shape[2]  # type: ignore[union-attr]
-        faces = [h._A.reshape(-1, dim) for h in hulls]  # type: ignore[union-attr]
-        offsets = [h._b.reshape(-1) for h in hulls]  # type: ignore[union-attr]
-        counts = [h._b.shape for h in hulls]  # type: ignore[union-attr]
-        starts = np.zeros(sum(p for p, _ in counts) + 1, dtype=np.int64)
-        pieces = np.zeros(len(hulls) + 1, dtype=np.int64)
-        row = 0
-        for h, (n_p, n_f) in enumerate(counts):
-            starts[row + 1 : row + n_p + 1] = starts[row] + n_f * np.arange(1, n_p + 1)
-            row += n_p
-            pieces[h + 1] = row
-        centers = np.array([h._ball[0] for h in hulls], dtype=float)
-        radii = np.array([h._ball[1] for h in hulls], dtype=float)
+        # one pass in plain Python (numpy calls per hull cost more at these sizes)
+        faces, offsets, centers, radii = [], [], [], []
+        ends, piece_ends = [0], [0]  # piece starts (and the last end); hull piece ranges
+        row_end = 0
+        for h in hulls:
+            A = h._A
+            n_p, n_f = A.shape[0], A.shape[1]  # type: ignore[union-attr]
+            faces.append(A.reshape(-1, dim))  # type: ignore[union-attr]
+            offsets.append(h._b.reshape(-1))  # type: ignore[union-attr]
+            for _ in range(n_p):  # each piece's faces end n_f rows after the last
+                row_end += n_f
+                ends.append(row_end)
+            piece_ends.append(len(ends) - 1)
+            centers.append(h._ball[0])
+            radii.append(h._ball[1])
         self._hulls = hulls
         self._arrays = (
-            np.concatenate(faces), np.concatenate(offsets), starts, pieces, centers, radii
-        )  # fmt: skip
+            np.concatenate(faces),
+            np.concatenate(offsets),
+            np.array(ends, dtype=np.int64),
+            np.array(piece_ends, dtype=np.int64),
+            np.array(centers, dtype=float),
+            np.array(radii, dtype=float),
+        )
         return self._arrays
 
 
