@@ -319,14 +319,35 @@ def _rotation(axis, angle):
     return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * (k @ k)
 
 
+def _numba_blas_is_numpys() -> bool:
+    """Whether numba's BLAS (scipy's) gives numpy's bits for the objective's products.
+
+    They are two builds of OpenBLAS; where they agree (as here), the compiled objective
+    is bit for bit the numpy one, elsewhere it may differ at rounding level."""
+    from numba import njit
+
+    @njit(cache=False)
+    def products(a, n, m, v, w):
+        return a.T @ a, a @ a.T, a.T @ v, n.T @ (w @ m), n @ (w @ m)
+
+    rng = np.random.default_rng(5)
+    a, n, m = rng.normal(size=(3, 7)), rng.normal(size=(7, 7)), rng.normal(size=(4, 7))
+    v, w = rng.normal(size=3), rng.normal(size=4)
+    expected = (a.T @ a, a @ a.T, a.T @ v, n.T @ (w @ m), n @ (w @ m))
+    got = products(a, n, m, v, w)
+    return all(np.array_equal(x, y) for x, y in zip(got, expected, strict=True))
+
+
 def test_compiled_objective_is_the_numpy_objective_bit_for_bit(panda, monkeypatch):
     """One compiled pass (``_kernels.tick_objective``) gives what rotation_error,
     null_space_projector, tracking_objective and body_repulsion give one by one, bit for
-    bit: general, small (sin < 1e-6) and near-half-turn orientation errors, with and
-    without distance rows, orientation and repulsion weights."""
+    bit (to 1e-12 relative where numba's BLAS is another build than numpy's): general,
+    small (sin < 1e-6) and near-half-turn orientation errors, with and without distance
+    rows, orientation and repulsion weights."""
     import swqp.qp.objective as objective
     from swqp.qp.problem import DistanceRows
 
+    same_blas = _numba_blas_is_numpys()
     rng = np.random.default_rng(41)
     cfg = ControllerConfig()
     angles = [0.0, 5e-7, 1e-5, 0.3, 2.0, np.pi - 1e-7, np.pi]
@@ -365,8 +386,11 @@ def test_compiled_objective_is_the_numpy_objective_bit_for_bit(panda, monkeypatc
         monkeypatch.setattr(objective, "_COMPILED", False)
         reference = objective.tick_objective(*args, rows, weights)
         monkeypatch.setattr(objective, "_COMPILED", True)
-        assert np.array_equal(compiled.H, reference.H)
-        assert np.array_equal(compiled.c, reference.c)
+        for got, want in ((compiled.H, reference.H), (compiled.c, reference.c)):
+            if same_blas:
+                assert np.array_equal(got, want)
+            else:  # pragma: no cover - another BLAS build than this machine's
+                np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * abs(want).max())
         error = objective.rotation_error(target, rotation)
         sin = np.sin(np.linalg.norm(error))
         branches.add("general" if sin > 1e-6 else "small" if np.linalg.norm(error) < 1e-3 else "pi")
