@@ -130,6 +130,12 @@ class _Stagnation:
         return history[0][1] - distance < self.progress_m
 
 
+def _plain(vector: np.ndarray) -> np.ndarray:
+    """``vector`` (float) as a C-ordered writable array: itself if it is one, else a copy."""
+    flags = vector.flags
+    return vector if flags.c_contiguous and flags.writeable else vector.copy()
+
+
 class Controller:
     """Reactive whole-body controller of a robot arm.
 
@@ -262,6 +268,10 @@ class Controller:
             )
         g = as_vector(goal, "goal", 3)
         step = as_positive(dt, "dt")
+        # the compiled kernels are loaded for C-ordered writable arrays: a read-only
+        # (e.g. np.frombuffer) or strided input would have them compiled again, for
+        # seconds, inside this tick
+        qv, g = _plain(qv), _plain(g)
         if isinstance(obstacles, Obstacle) or not isinstance(obstacles, Sequence):
             raise InvalidInputError("obstacles must be a list of swqp obstacles")
         known = self._inflation  # last tick's obstacles, checked then (they are immutable)
@@ -343,7 +353,7 @@ class Controller:
         if ee_velocity is None:
             v_des = modulate(x, goal, modulated, self._params, boundary=self._boundary).velocity
         else:
-            v_des = as_vector(ee_velocity, "ee_velocity", 3)
+            v_des = _plain(as_vector(ee_velocity, "ee_velocity", 3))
         t_mod = time.perf_counter()
 
         flags: list[str] = []

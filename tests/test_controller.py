@@ -313,6 +313,58 @@ def test_compiled_distance_rows_are_the_numpy_rows_bit_for_bit(panda, monkeypatc
     assert checked >= 60
 
 
+def test_read_only_or_strided_inputs_compile_nothing_in_the_tick(panda):
+    """A read-only q or goal (``np.frombuffer``, a ROS message) or a strided one (a
+    column of a log) is taken as a copy: the compiled kernels were loaded for
+    C-ordered writable arrays, and another layout would compile them again, for
+    seconds, inside the tick. The commands are the same as with plain arrays."""
+    import swqp._kernels
+    import swqp._modulation_kernels
+    from swqp.starworld import _build_kernels, _shadow_kernels, _sphere_search, _table_kernels
+
+    modules = (
+        swqp._kernels,
+        swqp._modulation_kernels,
+        _build_kernels,
+        _shadow_kernels,
+        _sphere_search,
+        _table_kernels,
+    )
+
+    def signatures():
+        return {
+            (m.__name__, name): len(f.signatures)
+            for m in modules
+            for name, f in vars(m).items()
+            if hasattr(f, "signatures")
+        }
+
+    goal = np.array([0.45, 0.25, 0.45])
+    obstacles = [Sphere([0.45, 0.0, 0.45], 0.08), Sphere([0.5, 0.08, 0.45], 0.08)]
+    q = panda.q_nominal.copy()
+    read_only_q = np.frombuffer(q.tobytes())
+    read_only_goal = np.frombuffer(goal.tobytes())
+    column = np.zeros((7, 2))
+    column[:, 1] = q
+    velocity = np.zeros((3, 2))
+    velocity[:, 0] = [0.05, 0.0, 0.0]
+    for mode in ("raw", "starworld"):
+        plain = Controller(panda, mode=mode)
+        odd = Controller(panda, mode=mode)
+        plain.step(q, goal, obstacles, 0.01)
+        plain.step(q, goal, obstacles, 0.01, ee_velocity=velocity[:, 0].copy())
+        plain.reset()
+        before = signatures()
+        for q_in, goal_in in ((read_only_q, read_only_goal), (column[:, 1], goal)):
+            want = plain.step(q, goal, obstacles, 0.01)
+            got = odd.step(q_in, goal_in, obstacles, 0.01)
+            assert np.array_equal(got.qdot, want.qdot)
+        want = plain.step(q, goal, obstacles, 0.01, ee_velocity=velocity[:, 0].copy())
+        got = odd.step(q, goal, obstacles, 0.01, ee_velocity=velocity[:, 0])
+        assert np.array_equal(got.qdot, want.qdot)
+        assert signatures() == before
+
+
 def _rotation(axis, angle):
     """Rodrigues: the rotation by ``angle`` about the unit ``axis``."""
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
