@@ -417,14 +417,20 @@ def modulation_matrix(
 
 
 def _point(value: object, name: str, size: int | None = None) -> np.ndarray:
-    """Fast check of a 1-D finite float vector (the common case costs ~1 us)."""
+    """Fast check of a 1-D finite float vector (the common case costs ~1 us).
+
+    A read-only or strided vector comes back as a C-ordered writable copy: the
+    compiled kernels are loaded for those, and another layout would compile them
+    again inside the call."""
     if type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1:
         if size is not None and value.shape[0] != size:
             raise InvalidInputError(f"{name} must have length {size}, got {value.shape[0]}")
         if not np.isfinite(value).all():
             raise InvalidInputError(f"{name} contains NaN or inf: {value}")
-        return value
-    return as_vector(value, name, size)
+    else:
+        value = as_vector(value, name, size)
+    flags = value.flags
+    return value if flags.c_contiguous and flags.writeable else value.copy()
 
 
 class _Obstacles:

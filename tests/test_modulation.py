@@ -629,3 +629,31 @@ def test_boundary_alone_without_obstacles_modulates():
     result = modulate(x, np.array([2.0, 0.0, 0.0]), [], ModulationParams(), boundary=boundary)
     assert np.all(np.isfinite(result.velocity))
     assert result.velocity[0] < result.nominal[0]
+
+
+def test_read_only_or_strided_points_compile_nothing():
+    """modulate takes a read-only or strided x or goal as a copy (the compiled kernels
+    are loaded for C-ordered writable arrays; another layout would compile them again
+    inside the call), with the same velocity."""
+    from swqp import _kernels, _modulation_kernels
+
+    def signatures():
+        return {
+            (m.__name__, name): len(f.signatures)
+            for m in (_kernels, _modulation_kernels)
+            for name, f in vars(m).items()
+            if hasattr(f, "signatures")
+        }
+
+    spheres = [Sphere([0.4, 0.0, 0.4], 0.1), Sphere([0.45, 0.05, 0.4], 0.1)]
+    x, goal = np.array([0.25, 0.0, 0.41]), np.array([0.6, 0.1, 0.4])
+    world = swqp.StarWorld.build(spheres, robot=x[None, :], goal=goal)
+    sets = (spheres, world.proxies)
+    want = [modulate(x, goal, s).velocity for s in sets]
+    before = signatures()
+    strided = np.zeros((3, 2))
+    strided[:, 1] = x
+    read_only = np.frombuffer(goal.tobytes())
+    for s, v in zip(sets, want, strict=True):
+        assert np.array_equal(modulate(strided[:, 1], read_only, s).velocity, v)
+    assert signatures() == before
