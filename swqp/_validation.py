@@ -70,3 +70,16 @@ def as_rotation(value: object, dim: int, name: str = "rotation") -> np.ndarray:
     if not np.allclose(rot.T @ rot, np.eye(dim), atol=1e-6) or np.linalg.det(rot) < 0:
         raise InvalidInputError(f"{name} must be a proper rotation (R^T R = I, det R = +1)")
     return rot
+
+
+def plain(array: np.ndarray) -> np.ndarray:
+    """``array`` as a C-ordered, writable float64 array: itself if it is one, else a copy.
+
+    The compiled kernels are loaded for such arrays; a read-only (e.g.
+    ``np.frombuffer`` of a message), strided, Fortran-ordered or float32 one would
+    have numba compile them again, for seconds, inside the call that passes it.
+    """
+    flags = array.flags
+    if array.dtype == np.float64 and flags.c_contiguous and flags.writeable:
+        return array
+    return np.array(array, dtype=np.float64, order="C")

@@ -29,7 +29,7 @@ import numpy as np
 from swqp._kernels import robot_points
 from swqp._kernels import warm_up as kernels_warm_up
 from swqp._modulation_kernels import warm_up as modulation_kernels_warm_up
-from swqp._validation import as_positive, as_vector
+from swqp._validation import as_positive, as_vector, plain
 from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
@@ -128,12 +128,6 @@ class _Stagnation:
         if self.clock < self.window_s:
             return False
         return history[0][1] - distance < self.progress_m
-
-
-def _plain(vector: np.ndarray) -> np.ndarray:
-    """``vector`` (float) as a C-ordered writable array: itself if it is one, else a copy."""
-    flags = vector.flags
-    return vector if flags.c_contiguous and flags.writeable else vector.copy()
 
 
 class Controller:
@@ -268,10 +262,7 @@ class Controller:
             )
         g = as_vector(goal, "goal", 3)
         step = as_positive(dt, "dt")
-        # the compiled kernels are loaded for C-ordered writable arrays: a read-only
-        # (e.g. np.frombuffer) or strided input would have them compiled again, for
-        # seconds, inside this tick
-        qv, g = _plain(qv), _plain(g)
+        qv, g = plain(qv), plain(g)  # a read-only or strided input as a copy (plain)
         if isinstance(obstacles, Obstacle) or not isinstance(obstacles, Sequence):
             raise InvalidInputError("obstacles must be a list of swqp obstacles")
         known = self._inflation  # last tick's obstacles, checked then (they are immutable)
@@ -322,12 +313,15 @@ class Controller:
         cfg = self.config
         robot = self.robot
         robot.forward(q)
-        x = robot.ee_position()
-        rotation = robot.ee_rotation()
+        # the robot model's arrays as the compiled kernels take them (plain: a model
+        # may hand out read-only or Fortran-ordered arrays, e.g. Eigen views)
+        x = plain(robot.ee_position())
+        rotation = plain(robot.ee_rotation())
         if self._orientation_target is None:
             self._orientation_target = rotation
         inflated = self._inflate(obstacles)
-        segments = robot.capsule_segments()
+        p0, p1 = robot.capsule_segments()
+        segments = (plain(p0), plain(p1))
 
         world = None
         if self._updater is not None:
@@ -353,7 +347,7 @@ class Controller:
         if ee_velocity is None:
             v_des = modulate(x, goal, modulated, self._params, boundary=self._boundary).velocity
         else:
-            v_des = _plain(as_vector(ee_velocity, "ee_velocity", 3))
+            v_des = plain(as_vector(ee_velocity, "ee_velocity", 3))
         t_mod = time.perf_counter()
 
         flags: list[str] = []
@@ -387,10 +381,10 @@ class Controller:
             q,
             self._qdot_prev,
             dt,
-            robot.q_min,
-            robot.q_max,
-            robot.v_max,
-            robot.a_max,
+            plain(robot.q_min),
+            plain(robot.q_max),
+            plain(robot.v_max),
+            plain(robot.a_max),
             cfg.joint_margin_rad,
             cfg.joint_limit_gain,
         )
@@ -401,10 +395,10 @@ class Controller:
         objective = tick_objective(
             self._orientation_target,
             rotation,
-            robot.ee_jacobian(),
+            plain(robot.ee_jacobian()),
             v_des,
             q,
-            robot.q_nominal,
+            plain(robot.q_nominal),
             rows,
             weights,
         )

@@ -61,7 +61,7 @@ from typing import Protocol
 import numpy as np
 
 from swqp._modulation_kernels import modulate_sets, set_gammas
-from swqp._validation import as_points, as_positive, as_rotation, as_vector
+from swqp._validation import as_points, as_positive, as_rotation, as_vector, plain
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
 from swqp.geometry.sphere import Sphere
@@ -419,9 +419,7 @@ def modulation_matrix(
 def _point(value: object, name: str, size: int | None = None) -> np.ndarray:
     """Fast check of a 1-D finite float vector (the common case costs ~1 us).
 
-    A read-only or strided vector comes back as a C-ordered writable copy: the
-    compiled kernels are loaded for those, and another layout would compile them
-    again inside the call."""
+    A read-only or strided vector comes back as a copy (:func:`plain`)."""
     if type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1:
         if size is not None and value.shape[0] != size:
             raise InvalidInputError(f"{name} must have length {size}, got {value.shape[0]}")
@@ -429,8 +427,7 @@ def _point(value: object, name: str, size: int | None = None) -> np.ndarray:
             raise InvalidInputError(f"{name} contains NaN or inf: {value}")
     else:
         value = as_vector(value, name, size)
-    flags = value.flags
-    return value if flags.c_contiguous and flags.writeable else value.copy()
+    return plain(value)
 
 
 class _Obstacles:

@@ -313,11 +313,8 @@ def test_compiled_distance_rows_are_the_numpy_rows_bit_for_bit(panda, monkeypatc
     assert checked >= 60
 
 
-def test_read_only_or_strided_inputs_compile_nothing_in_the_tick(panda):
-    """A read-only q or goal (``np.frombuffer``, a ROS message) or a strided one (a
-    column of a log) is taken as a copy: the compiled kernels were loaded for
-    C-ordered writable arrays, and another layout would compile them again, for
-    seconds, inside the tick. The commands are the same as with plain arrays."""
+def _kernel_signatures():
+    """Number of compiled signatures of every numba kernel of swqp, by module and name."""
     import swqp._kernels
     import swqp._modulation_kernels
     from swqp.starworld import _build_kernels, _shadow_kernels, _sphere_search, _table_kernels
@@ -330,15 +327,20 @@ def test_read_only_or_strided_inputs_compile_nothing_in_the_tick(panda):
         _sphere_search,
         _table_kernels,
     )
+    return {
+        (m.__name__, name): len(f.signatures)
+        for m in modules
+        for name, f in vars(m).items()
+        if hasattr(f, "signatures")
+    }
 
-    def signatures():
-        return {
-            (m.__name__, name): len(f.signatures)
-            for m in modules
-            for name, f in vars(m).items()
-            if hasattr(f, "signatures")
-        }
 
+def test_read_only_or_strided_inputs_compile_nothing_in_the_tick(panda):
+    """A read-only q or goal (``np.frombuffer``, a ROS message) or a strided one (a
+    column of a log) is taken as a copy: the compiled kernels were loaded for
+    C-ordered writable arrays, and another layout would compile them again, for
+    seconds, inside the tick. The commands are the same as with plain arrays."""
+    signatures = _kernel_signatures
     goal = np.array([0.45, 0.25, 0.45])
     obstacles = [Sphere([0.45, 0.0, 0.45], 0.08), Sphere([0.5, 0.08, 0.45], 0.08)]
     q = panda.q_nominal.copy()
@@ -363,6 +365,60 @@ def test_read_only_or_strided_inputs_compile_nothing_in_the_tick(panda):
         got = odd.step(q, goal, obstacles, 0.01, ee_velocity=velocity[:, 0])
         assert np.array_equal(got.qdot, want.qdot)
         assert signatures() == before
+
+
+class _OddArrays:
+    """A Panda whose model hands out read-only and Fortran-ordered arrays (as Eigen
+    views or frozen constants would), everything else delegated."""
+
+    def __init__(self, panda):
+        self._panda = panda
+
+    def __getattr__(self, name):
+        value = getattr(self._panda, name)
+        if name in ("q_min", "q_max", "v_max", "a_max", "q_nominal"):
+            frozen = value.copy()
+            frozen.setflags(write=False)
+            return frozen
+        return value
+
+    def ee_position(self):
+        return np.frombuffer(self._panda.ee_position().tobytes())
+
+    def ee_rotation(self):
+        return np.asfortranarray(self._panda.ee_rotation())
+
+    def ee_jacobian(self):
+        return np.asfortranarray(self._panda.ee_jacobian())
+
+    def capsule_segments(self):
+        p0, p1 = self._panda.capsule_segments()
+        return np.asfortranarray(p0), np.asfortranarray(p1)
+
+    def capsule_jacobians(self, capsules):
+        return tuple(np.asfortranarray(a) for a in self._panda.capsule_jacobians(capsules))
+
+
+def test_a_model_with_read_only_or_fortran_arrays_compiles_nothing(panda):
+    """A robot model may hand out read-only or Fortran-ordered arrays; the controller
+    passes them to its compiled kernels as C-ordered copies, so nothing compiles in the
+    tick, and the commands are those of the plain model."""
+    goal = np.array([0.45, 0.25, 0.45])
+    obstacles = [Sphere([0.45, 0.0, 0.45], 0.08), Sphere([0.5, 0.08, 0.45], 0.08)]
+    for mode in ("raw", "starworld"):
+        plain = Controller(panda, mode=mode)
+        plain.step(panda.q_nominal.copy(), goal, obstacles, 0.01)
+        plain.reset()
+        odd = Controller(_OddArrays(swqp.Panda()), mode=mode)
+        before = _kernel_signatures()
+        q = panda.q_nominal.copy()
+        for _ in range(5):
+            want = plain.step(q, goal, obstacles, 0.01)
+            got = odd.step(q, goal, obstacles, 0.01)
+            assert np.array_equal(got.qdot, want.qdot)
+            assert want.active_pairs > 0
+            q = q + want.qdot * 0.01
+        assert _kernel_signatures() == before
 
 
 def _rotation(axis, angle):

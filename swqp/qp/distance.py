@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swqp._kernels import capsule_sphere_pairs, capsules_near_ball, damper_rows
+from swqp._validation import plain
 from swqp.geometry.sphere import Sphere
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
@@ -210,6 +211,7 @@ def distance_rows(
         # the rows in one compiled pass: the expression below, entry by entry (same bits)
         witness = np.empty((k, 3))
         matrix = np.empty((k, jv.shape[2]))
+        origins, jv, jw = plain(origins), plain(jv), plain(jw)  # a model's, as compiled
         damper_rows(p0, p1, cap, pairs.t, n, origins, jv, jw, witness, matrix)
     else:
         start = p0[cap]
