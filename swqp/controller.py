@@ -262,7 +262,6 @@ class Controller:
             )
         g = as_vector(goal, "goal", 3)
         step = as_positive(dt, "dt")
-        qv, g = plain(qv), plain(g)  # a read-only or strided input as a copy (plain)
         if isinstance(obstacles, Obstacle) or not isinstance(obstacles, Sequence):
             raise InvalidInputError("obstacles must be a list of swqp obstacles")
         known = self._inflation  # last tick's obstacles, checked then (they are immutable)
@@ -313,10 +312,11 @@ class Controller:
         cfg = self.config
         robot = self.robot
         robot.forward(q)
-        # the robot model's arrays as the compiled kernels take them (plain: a model
-        # may hand out read-only or Fortran-ordered arrays, e.g. Eigen views)
+        # the robot model's points as the compiled kernels of the excluded points and
+        # link rows take them (plain: a model may hand out read-only or
+        # Fortran-ordered arrays, e.g. Eigen views)
         x = plain(robot.ee_position())
-        rotation = plain(robot.ee_rotation())
+        rotation = robot.ee_rotation()
         if self._orientation_target is None:
             self._orientation_target = rotation
         inflated = self._inflate(obstacles)
@@ -347,7 +347,7 @@ class Controller:
         if ee_velocity is None:
             v_des = modulate(x, goal, modulated, self._params, boundary=self._boundary).velocity
         else:
-            v_des = plain(as_vector(ee_velocity, "ee_velocity", 3))
+            v_des = as_vector(ee_velocity, "ee_velocity", 3)
         t_mod = time.perf_counter()
 
         flags: list[str] = []
@@ -381,10 +381,10 @@ class Controller:
             q,
             self._qdot_prev,
             dt,
-            plain(robot.q_min),
-            plain(robot.q_max),
-            plain(robot.v_max),
-            plain(robot.a_max),
+            robot.q_min,
+            robot.q_max,
+            robot.v_max,
+            robot.a_max,
             cfg.joint_margin_rad,
             cfg.joint_limit_gain,
         )
@@ -395,10 +395,10 @@ class Controller:
         objective = tick_objective(
             self._orientation_target,
             rotation,
-            plain(robot.ee_jacobian()),
+            robot.ee_jacobian(),
             v_des,
             q,
-            plain(robot.q_nominal),
+            robot.q_nominal,
             rows,
             weights,
         )

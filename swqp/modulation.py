@@ -751,8 +751,8 @@ def _modulate_sets_vectorised(
 
     if params.combination == "matrix":
         u_sum = w0 * f + w @ u
-        plain = w0 * f + w @ v_rel
-        target = min(float(np.sqrt(plain @ plain)), params.max_speed_mps)
+        unmodulated = w0 * f + w @ v_rel
+        target = min(float(np.sqrt(unmodulated @ unmodulated)), params.max_speed_mps)
         u_sum = _rescale_keeping_inward(u_sum, target, n[int(np.argmax(w))])
         return u_sum + w @ v_obs, weights, w0, wb, True
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from swqp._kernels import joint_box
+from swqp._validation import plain
 from swqp.qp.problem import JointBounds
 
 #: the box in one compiled pass (False: the numpy expression below, the reference the
@@ -53,6 +54,8 @@ def joint_velocity_bounds(
         lower = np.empty(q.shape[0])
         upper = np.empty(q.shape[0])
         relaxed = np.empty(q.shape[0], dtype=bool)
+        arrays = [plain(a) for a in (q, qdot_prev, q_min, q_max, v_max, a_max)]  # as compiled
+        q, qdot_prev, q_min, q_max, v_max, a_max = arrays
         joint_box(
             q, qdot_prev, dt, q_min, q_max, v_max, a_max, margin_rad, gain, lower, upper, relaxed
         )

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.linalg.lapack import dgesv as _gesv
 
 from swqp import _kernels
+from swqp._validation import plain
 from swqp.qp.problem import DistanceRows, Objective
 
 #: the tick's objective in one compiled pass (False: the numpy functions below one by
@@ -166,11 +167,10 @@ def tick_objective(
             dampers' safety and influence distances, m.
     """
     jv = jacobian[:3]
-    jw = jacobian[3:]
-    if _COMPILED and jv.flags.c_contiguous and jw.flags.c_contiguous:
-        H, c, ok = _kernels.tick_objective(
-            target, rotation, jv, jw, v_des, q, q_nominal, weights, rows.distance, rows.matrix
-        )
+    if _COMPILED:
+        # the arrays as the kernel is compiled for (plain: e.g. a Fortran-ordered Jacobian)
+        args = [plain(a) for a in (target, rotation, jv, jacobian[3:], v_des, q, q_nominal)]
+        H, c, ok = _kernels.tick_objective(*args, weights, rows.distance, rows.matrix)
         if ok:
             return Objective(H, c)
     k_o, w_t, w_o, w_p, k_p, w_d, w_b, safety, influence = weights.tolist()

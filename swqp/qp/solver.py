@@ -403,6 +403,14 @@ class OsqpWorkspace:
             x[:nv].copy(), float(max(x[nv], 0.0)), True, attempt.status, attempt.iterations
         )
 
+    def _relaxed_from_guess(self, rows: int) -> _Attempt | None:
+        """:meth:`_from_guess` of the relaxed problem (the distance rows' slack freed)."""
+        nv = self.nv
+        self._u[nv] = _INF
+        relaxed = self._from_guess(rows)[1]
+        self._u[nv] = 0.0
+        return relaxed
+
     def _settled(self, attempt: _Attempt, rows: int) -> QpSolution:
         """The answer of a tick that ended without OSQP (whose iterate is now stale)."""
         self._osqp_stale = True
@@ -447,9 +455,7 @@ class OsqpWorkspace:
             # relaxed problem first, kept if its optimum does not use the slack (then
             # it is the hard optimum) or if its multipliers prove the hard rows
             # infeasible
-            self._u[nv] = _INF
-            relaxed = self._from_guess(rows)[1]
-            self._u[nv] = 0.0
+            relaxed = self._relaxed_from_guess(rows)
             if relaxed is not None and (relaxed.x[nv] <= 0.0 or self._infeasible(relaxed, k)):
                 return self._settled(relaxed, rows)
         outcome, hard = self._from_guess(rows)
@@ -459,9 +465,7 @@ class OsqpWorkspace:
         hopeless = outcome == DUAL_INFEASIBLE and k > 0
         if hopeless:
             if relaxed is None:
-                self._u[nv] = _INF
-                relaxed = self._from_guess(rows)[1]
-                self._u[nv] = 0.0
+                relaxed = self._relaxed_from_guess(rows)
             if relaxed is not None:
                 return self._settled(relaxed, rows)
         return self._osqp_solve(rows, k, hopeless)
