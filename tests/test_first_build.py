@@ -41,8 +41,13 @@ SLOTS = (
 
 
 def _same(a: object, b: object) -> bool:
-    """Equal bit for bit: arrays of one dtype and shape with the same bytes, and
-    the same values (and types) in tuples."""
+    """Equal bit for bit: arrays of one dtype and shape with the same bytes, the same
+    values (and types) in tuples, and obstacles of one type with the same slots (an
+    exact proxy of a sphere with reduced inflation holds a new, smaller sphere)."""
+    if isinstance(a, swqp.Obstacle) or isinstance(b, swqp.Obstacle):
+        return type(a) is type(b) and all(
+            _same(getattr(a, name), getattr(b, name)) for name in type(a).__slots__
+        )
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return (
             isinstance(a, np.ndarray)
@@ -74,9 +79,9 @@ def _scene(seed: int, dim: int) -> tuple[list[swqp.Obstacle], np.ndarray, np.nda
     for s in spheres:
         roll = rng.random()
         velocity = None
-        if roll < 0.2:
+        if roll < 0.3:
             velocity = np.full(dim, 0.1)  # a common velocity
-        elif roll < 0.35:
+        elif roll < 0.45:
             velocity = rng.normal(size=dim) * 0.1  # different ones
         moving.append(swqp.Sphere(s.center, s.radius, velocity=velocity))
     inside = [s.center + 0.5 * s.radius * rng.uniform(-1, 1, dim) for s in moving[:2]]

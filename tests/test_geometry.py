@@ -501,6 +501,10 @@ def test_inflation_is_exact_for_sphere_and_capsule(
     np.testing.assert_allclose(
         shape.inflated(margin).signed_distance(pts), shape.signed_distance(pts) - margin, atol=1e-12
     )
+    if isinstance(shape, Sphere):  # deflation undoes it (and shares the pose arrays)
+        back = shape.inflated(margin).deflated(margin)
+        assert back.radius == pytest.approx(shape.radius, abs=1e-12)
+        assert back.center is shape.center and back.velocity is shape.velocity
 
 
 def test_naive_ellipsoid_inflation_is_not_conservative() -> None:
@@ -651,6 +655,9 @@ BAD = [
     (lambda: Capsule.from_endpoints([0.0, 0.0], [1.0, 0.0, 0.0], 0.1), "p1"),
     (lambda: Box([0.0, 0.0], [1.0, 1.0]).inflated(-0.1), "margin"),
     (lambda: Ellipsoid([0.0, 0.0], [1.0, 1.0]).inflated(np.nan), "margin"),
+    (lambda: Sphere([0.0, 0.0], 0.3).deflated(0.3), "deflation"),
+    (lambda: Sphere([0.0, 0.0], 0.3).deflated(-0.1), "deflation"),
+    (lambda: Sphere([0.0, 0.0], 0.3).deflated(np.inf), "deflation"),
 ]
 
 

@@ -218,7 +218,7 @@ class WrappedProxy:
 def test_star_hull_fast_path_matches_proxy_gamma_and_normal() -> None:
     from swqp.starworld import StarWorld  # noqa: PLC0415
 
-    spheres = [Sphere([0.4, 0.0, 0.3], 0.1), Sphere([0.4, 0.15, 0.3], 0.1)]
+    spheres = [Sphere([0.4, 0.0, 0.3], 0.1), Sphere([0.4, 0.05, 0.3], 0.1)]  # merged
     far = np.array([0.0, 0.0, 1.0])
     world = StarWorld.build(spheres, robot=far, goal=far)
     proxy = next(p for p in world.proxies if not p.is_exact)

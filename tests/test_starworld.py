@@ -16,7 +16,7 @@ from test_starworld_scenes import (
 
 import swqp
 from swqp.modulation import ModulationParams, modulate
-from swqp.starworld import StarWorld, StarWorldUpdater, shadow_clearance
+from swqp.starworld import StarWorld, StarWorldParams, StarWorldUpdater, shadow_clearance
 from swqp.starworld.cache import CachedProxy, ProxyCache
 from swqp.starworld.directions import direction_set
 from swqp.starworld.kernel import ball_growth
@@ -155,6 +155,34 @@ def test_corridor_is_not_closed_by_merging() -> None:
         else:
             assert len(world.proxies) == 1
             assert "gap-aware" not in world.status
+
+
+def test_an_isolated_sphere_with_reduced_inflation_is_the_smaller_sphere() -> None:
+    """Two inflated spheres touch across a wide uninflated gap: gap-aware merging keeps
+    them apart, and each proxy is exactly its sphere with the inflation reduced."""
+    raw = [swqp.Sphere([0.5, s * 0.18, 0.4], 0.1, velocity=[0.0, 0.0, 0.05 * s]) for s in (1, -1)]
+    inflated = [o.inflated(M) for o in raw]
+    world = StarWorld.build(
+        inflated, robot=np.array([0.0, 0.0, 0.4]), goal=np.array([1.0, 0.0, 0.4]), margin=M
+    )
+    assert "gap-aware" in world.status and len(world.proxies) == 2
+    line = np.stack([np.linspace(0.0, 1.0, 41), np.zeros(41), np.full(41, 0.4)], axis=1)
+    assert not np.any(world.contains(line))
+    dirs = direction_set(3, StarWorldParams().direction_count).directions
+    for p, o in zip(world.proxies, inflated, strict=True):
+        (shrink,) = p.shrink
+        assert p.is_exact and 0.0 < shrink < M
+        sphere = p.obstacle
+        assert isinstance(sphere, swqp.Sphere)
+        assert sphere.radius == pytest.approx(o.radius - shrink, abs=1e-15)
+        np.testing.assert_array_equal(sphere.center, o.center)
+        np.testing.assert_array_equal(sphere.velocity, o.velocity)
+        np.testing.assert_allclose(p.base_support[0], dirs @ o.center + sphere.radius, atol=1e-15)
+        _, ball = p.bounding_ball()
+        assert ball == pytest.approx(sphere.radius)
+        # the proxy's distance is the smaller sphere's, the raw sphere stays inside it
+        assert np.all(p.contains(o.center + (raw[0].radius + 1e-6) * dirs) == (shrink < M))
+        np.testing.assert_allclose(p.distance(line), sphere.signed_distance(line), atol=1e-12)
 
 
 def test_corridor_3d_boxes() -> None:

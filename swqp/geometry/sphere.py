@@ -55,12 +55,24 @@ class Sphere(Obstacle):
         m = float(margin)
         if not (np.isfinite(m) and m >= 0.0):
             raise InvalidObstacleError(f"inflation margin must be finite and >= 0, got {margin!r}")
+        return self._with_radius(self.radius + m)
+
+    def deflated(self, amount: float) -> Sphere:
+        """The sphere with the radius reduced by ``amount``, m (0 <= amount < radius)."""
+        a = float(amount)
+        if not (np.isfinite(a) and 0.0 <= a < self.radius):
+            raise InvalidObstacleError(
+                f"deflation must be finite, >= 0 and < the radius {self.radius:g}, got {amount!r}"
+            )
+        return self._with_radius(self.radius - a)
+
+    def _with_radius(self, radius: float) -> Sphere:
         # centre and velocity are already validated read-only arrays: share them
-        grown = object.__new__(Sphere)
-        object.__setattr__(grown, "center", self.center)
-        object.__setattr__(grown, "radius", self.radius + m)
-        object.__setattr__(grown, "velocity", self.velocity)
-        return grown
+        resized = object.__new__(Sphere)
+        object.__setattr__(resized, "center", self.center)
+        object.__setattr__(resized, "radius", radius)
+        object.__setattr__(resized, "velocity", self.velocity)
+        return resized
 
     def moved_to(self, center: np.ndarray, velocity: np.ndarray | None = None) -> Sphere:
         return Sphere(center, self.radius, self.velocity if velocity is None else velocity)

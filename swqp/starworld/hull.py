@@ -139,16 +139,25 @@ class Proxy:
     # ------------------------------------------------------------ constructors
     @classmethod
     def exact(
-        cls, index: int, obstacle: Obstacle, base_support: np.ndarray, kernel: np.ndarray
+        cls,
+        index: int,
+        obstacle: Obstacle,
+        base_support: np.ndarray,
+        kernel: np.ndarray,
+        shrink: float = 0.0,
     ) -> Proxy:
-        """A proxy that is ``obstacle`` itself (isolated obstacle, no reshaping)."""
+        """A proxy that is ``obstacle`` itself (isolated obstacle, no reshaping).
+
+        ``shrink``: how much gap-aware merging reduced the inflation of the member that
+        ``obstacle`` (already the reduced one) represents, m.
+        """
         center = np.array(obstacle.center, dtype=float)
         return cls(
             (int(index),),
             kernel,
             center,
             np.array(obstacle.velocity, dtype=float, ndmin=2),  # (1, n)
-            (0.0,),
+            (float(shrink),),
             np.asarray(base_support, dtype=float)[None, :],
             (center.copy(), float(obstacle.bounding_radius)),
             obstacle,
@@ -231,7 +240,8 @@ class Proxy:
     # ------------------------------------------------------------------ basics
     @property
     def is_exact(self) -> bool:
-        """True when the proxy is an untouched obstacle (no reshaping)."""
+        """True when the proxy is an obstacle itself: an untouched one, or a sphere with
+        the inflation gap-aware merging reduced (``shrink``), no hull."""
         return self.obstacle is not None
 
     @property

@@ -931,9 +931,11 @@ class _Builder:
         restricted: bool,
     ) -> Proxy | None:
         """A new proxy of ``cluster``: members ``ordered`` ascending, reductions ``shrink``."""
-        if len(ordered) == 1 and shrink[0] == 0.0:
-            return self._exact_proxy(ordered[0], cluster)
         t = self.table
+        if len(ordered) == 1:
+            i, reduced = ordered[0], shrink[0]
+            if reduced == 0.0 or (t.is_sphere[i] and t.sphere_radius[i] > reduced):
+                return self._exact_proxy(i, cluster, reduced)
         members = np.array(ordered, dtype=int)
         if (
             _FUSED_SPHERE_PROXY
@@ -957,13 +959,22 @@ class _Builder:
                 return None
         return proxy
 
-    def _exact_proxy(self, i: int, cluster: frozenset[int]) -> Proxy:
-        """The isolated obstacle ``i`` itself, with a kernel ball about its centre."""
+    def _exact_proxy(self, i: int, cluster: frozenset[int], shrink: float = 0.0) -> Proxy:
+        """The isolated obstacle ``i`` itself, with a kernel ball about its centre.
+
+        An isolated sphere whose inflation gap-aware merging reduced by ``shrink`` is
+        exactly the smaller sphere (no hull of it is needed: it is star-shaped about
+        any point of it, and it excludes more than any hull would).
+        """
         t = self.table
         obstacle = t.obstacles[i]
+        support = t.support[i]
         center = np.array(obstacle.center, dtype=float)
         if t.is_sphere[i]:
-            depth = t.sphere_radius.item(i)
+            depth = t.sphere_radius.item(i) - shrink
+            if shrink:
+                obstacle = obstacle.deflated(shrink)  # type: ignore[attr-defined]
+                support = support - shrink  # the directions are unit vectors
         elif t.kind[i] in (BOX, ELLIPSOID):
             # the centre's depth: the smallest half-extent (semi-axis), in closed form
             depth = float(t.size[i].min())
@@ -973,7 +984,7 @@ class _Builder:
         kernel = center + max(radius, 1e-9) * _SIMPLEX[self.dim]  # kernel_points, inlined
         empty_seps, empty_valid, no_side = _EMPTY[self.dim]
         self._kernels[cluster] = _Kernel(center, radius, empty_seps, empty_valid, no_side)
-        return Proxy.exact(i, obstacle, t.support[i], kernel)
+        return Proxy.exact(i, obstacle, support, kernel, shrink)
 
     def _sphere_proxy(
         self,
