@@ -210,15 +210,19 @@ def hull_capsule_pairs(
     max_cuts: int,
     tie_m: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(capsule, hull) pairs closer than ``reach_m``, for several unions of polytopes at once.
+    """(capsule, piece) pairs closer than ``reach_m``, for several unions of polytopes at once.
 
     Hull h is pieces ``pieces[h] .. pieces[h+1]`` of the flat face list (``A``
     (faces, n), ``b`` (faces,), piece p = faces ``starts[p] .. starts[p+1]``) inside
     the ball (``centers[h]``, ``radii[h]``). Per hull, the capsules the ball test
-    (:func:`capsules_near_ball`) keeps get the certified segment bound of
-    :func:`polytope_segment_distance` to segment ``a[i] + t seg[i]``, minus the
-    capsule radius. Pairs come hull by hull, capsules in order: the same values, in
-    the same order, as those two kernels called hull by hull.
+    (:func:`capsules_near_ball`) keeps get, for every piece, the certified segment
+    bound of :func:`polytope_segment_distance` to segment ``a[i] + t seg[i]``, minus
+    the capsule radius. A union is at least d away exactly when every piece is, so
+    each piece within reach is a pair of its own: one row for the nearest piece only
+    lets two near-tied pieces take turns as the nearest while the other lets the
+    capsule in. Pairs come hull by hull, capsule by capsule, pieces in order: the
+    same values, in the same order, as :func:`polytope_segment_distance` called per
+    piece, hull by hull.
 
     Returns:
         (k,) capsule rows, (k,) hull rows, (k,) distances, (k,) t, (k, n) normals.
@@ -232,11 +236,12 @@ def hull_capsule_pairs(
     omega = np.empty(most)
     beta = np.empty(most)
     end = np.empty(dim)
-    rows_c = np.empty(c * h_count, dtype=np.int64)
-    rows_h = np.empty(c * h_count, dtype=np.int64)
-    dist = np.empty(c * h_count)
-    t_out = np.empty(c * h_count)
-    normal = np.empty((c * h_count, dim))
+    size = c * max(starts.shape[0] - 1, 1)
+    rows_c = np.empty(size, dtype=np.int64)
+    rows_h = np.empty(size, dtype=np.int64)
+    dist = np.empty(size)
+    t_out = np.empty(size)
+    normal = np.empty((size, dim))
     k = 0
     for h in range(h_count):
         for i in range(c):
@@ -244,30 +249,20 @@ def hull_capsule_pairs(
                 continue
             for d in range(dim):
                 end[d] = a[i, d] + seg[i, d]
-            val, tt, piece, face = _pieces_minimum(
-                A,
-                b,
-                starts,
-                pieces[h],
-                pieces[h + 1],
-                a[i],
-                end,
-                gap_m,
-                max_cuts,
-                tie_m,
-                alpha,
-                omega,
-                beta,
-            )
-            gap = val - capsule_radii[i]
-            if gap < reach_m:
-                rows_c[k] = i
-                rows_h[k] = h
-                dist[k] = gap
-                t_out[k] = tt
-                for d in range(dim):
-                    normal[k, d] = A[starts[piece] + face, d]
-                k += 1
+            for p in range(pieces[h], pieces[h + 1]):
+                val, tt, piece, face = _pieces_minimum(
+                    A, b, starts, p, p + 1, a[i], end, gap_m, max_cuts, tie_m, alpha, omega,
+                    beta,
+                )  # fmt: skip
+                gap = val - capsule_radii[i]
+                if gap < reach_m:
+                    rows_c[k] = i
+                    rows_h[k] = h
+                    dist[k] = gap
+                    t_out[k] = tt
+                    for d in range(dim):
+                        normal[k, d] = A[starts[piece] + face, d]
+                    k += 1
     return rows_c[:k], rows_h[:k], dist[:k], t_out[:k], normal[:k]
 
 

@@ -74,8 +74,11 @@ def pair_distances(
     the star world's hull proxies (one compiled pass over all capsules and hulls,
     :func:`swqp.starworld.hull.hull_segment_pairs`, the same values as the hull by
     hull path with ``_BATCHED_HULLS = False``); other sets are culled by their
-    bounding ball, then queried with their own ``segment_distance``. Pairs come
-    spheres first, then the other sets in the order of ``obstacles``.
+    bounding ball, then queried with their own ``segment_distance``. A hull proxy
+    gives a pair per piece within reach (a union of pieces is at least d away
+    exactly when every piece is; with a row for the nearest piece only, two
+    near-tied pieces took turns and let a link creep in). Pairs come spheres
+    first, then the other sets in the order of ``obstacles``.
 
     Args:
         segments: world end points (c, 3), (c, 3) of the capsule axes.
@@ -138,6 +141,17 @@ def pair_distances(
             center, bound = _bounding_ball(obstacle)
             near = capsules_near_ball(a, seg, r, np.asarray(center, dtype=float), bound, reach_m)
             if near.size == 0:
+                continue
+            if type(obstacle) is Proxy and obstacle.pieces is not None:
+                # every piece within reach is a pair (hull_segment_pairs' order)
+                value, t, normal = obstacle.piece_segment_distances(a[near], a[near] + seg[near])
+                gap = value - r[near][:, None]
+                keep = gap < reach_m
+                if keep.any():
+                    rows, _ = keep.nonzero()
+                    parts.append(
+                        (idx[near[rows]], np.full(rows.size, j), gap[keep], t[keep], normal[keep])
+                    )
                 continue
             result = obstacle.segment_distance(a[near], a[near] + seg[near])
             dist = result.distance - r[near]

@@ -458,6 +458,32 @@ class Proxy:
         )
         return SegmentDistance(value, t, self._A[piece, face])
 
+    def piece_segment_distances(
+        self, p0: np.ndarray, p1: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`segment_distance` of a hull proxy to each of its pieces on its own.
+
+        The proxy is at least d from a segment exactly when every piece is, so the
+        link rows take every piece within reach (:func:`hull_segment_pairs`).
+
+        Returns:
+            (m, P) bounds, m, (m, P) witness t and (m, P, n) unit normals.
+        """
+        assert self._A is not None and self._b is not None
+        a = np.ascontiguousarray(self._points(p0), dtype=float)
+        bb = np.ascontiguousarray(self._points(p1), dtype=float)
+        n_p = self._A.shape[0]
+        value = np.empty((a.shape[0], n_p))
+        t = np.empty((a.shape[0], n_p))
+        normal = np.empty((a.shape[0], n_p, a.shape[1]))
+        for p in range(n_p):
+            v, tp, _, face = polytope_segment_distance(
+                self._A[p : p + 1], self._b[p : p + 1], a, bb, _SEGMENT_GAP_M, _MAX_CUTS,
+                _FACE_TIE_M,
+            )  # fmt: skip
+            value[:, p], t[:, p], normal[:, p] = v, tp, self._A[p, face]
+        return value, t, normal
+
     def _segment_distance_vectorised(self, a: np.ndarray, bb: np.ndarray) -> SegmentDistance:
         """:meth:`segment_distance` of a hull proxy in numpy, all entries at once.
 
@@ -603,11 +629,12 @@ def hull_segment_pairs(
     reach_m: float,
     pack: HullPack | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(capsule, hull) pairs closer than ``reach_m``, every hull proxy in one compiled pass.
+    """(capsule, piece) pairs closer than ``reach_m``, every hull proxy in one compiled pass.
 
     The same pairs, values and order as culling each hull by its bounding ball and
-    calling its :meth:`Proxy.segment_distance` on segments ``a[i] + t seg[i]``
-    (minus the capsule radius ``radii[i]``), hull by hull.
+    calling its :meth:`Proxy.piece_segment_distances` on segments ``a[i] + t seg[i]``
+    (minus the capsule radius ``radii[i]``), hull by hull, capsule by capsule, pieces
+    in order: every piece within reach is a pair (a row of its own).
 
     Args:
         hulls: proxies that are not exact (``pieces`` is not None).
