@@ -70,6 +70,45 @@ def test_rows_of_a_proxy_with_mixed_velocities_use_the_nearest_member() -> None:
     assert not np.allclose(rows.rhs, mean)
 
 
+def test_every_piece_of_a_hull_within_reach_is_a_row() -> None:
+    """A union of pieces is at least d away exactly when every piece is, so each piece
+    within reach gets a row (a row for the nearest piece only let two near-tied pieces
+    take turns while the other let a link creep in: 4 mm left in the campaign)."""
+    robot, q, x, obstacles = _arm_and_cluster((0.0, 0.0, 0.0))
+    inflated = [o.inflated(M) for o in obstacles]
+    world = StarWorld.build(inflated, robot=x, goal=x + np.array([0.0, 0.4, 0.0]), margin=M)
+    (proxy,) = world.proxies
+    assert proxy.pieces is not None and proxy.pieces[0].shape[0] == 2
+    segments = robot.capsule_segments()
+    p0, p1 = segments
+    mov = np.flatnonzero(robot.capsule_movable)
+    radii = robot.capsule_radii
+    reach = 0.5
+    pairs = pair_distances(segments, radii, robot.capsule_movable, [proxy], reach)
+    per_piece, _, _ = proxy.piece_segment_distances(p0[mov], p1[mov])
+    gap = per_piece - radii[mov][:, None]
+    rows, pieces = np.nonzero(gap < reach)
+    np.testing.assert_array_equal(pairs.capsule, mov[rows])
+    np.testing.assert_allclose(pairs.distance, gap[rows, pieces], atol=1e-12)
+    both = [c for c in set(pairs.capsule.tolist()) if np.count_nonzero(pairs.capsule == c) == 2]
+    assert both, "some capsule is within reach of both pieces"
+    # per capsule, the nearest piece's row is the proxy's own distance
+    whole = proxy.segment_distance(p0[mov], p1[mov]).distance - radii[mov]
+    for c in set(pairs.capsule.tolist()):
+        i = int(np.flatnonzero(mov == c)[0])
+        assert np.isclose(pairs.distance[pairs.capsule == c].min(), whole[i], atol=1e-9)
+
+
+def test_links_keep_their_clearance_along_a_hull() -> None:
+    """Closed loop, ``wall`` seed 83 of the campaign: with one row per hull the hand's
+    links crept to 5.3 mm from a wall sphere; with a row per piece they keep ~2 cm."""
+    from swqp.campaign.generators import generate  # noqa: PLC0415
+
+    result = swqp.simulate(generate("wall", 83), mode="starworld")
+    assert result.success
+    assert result.min_clearance > 0.019
+
+
 def test_proxy_segment_distance_is_tight() -> None:
     """The cutting-plane minimum is a lower bound (conservative) and also tight."""
     from test_starworld_scenes import random_scene  # noqa: PLC0415
