@@ -340,7 +340,6 @@ def test_read_only_or_strided_inputs_compile_nothing_in_the_tick(panda):
     column of a log) is taken as a copy: the compiled kernels were loaded for
     C-ordered writable arrays, and another layout would compile them again, for
     seconds, inside the tick. The commands are the same as with plain arrays."""
-    signatures = _kernel_signatures
     goal = np.array([0.45, 0.25, 0.45])
     obstacles = [Sphere([0.45, 0.0, 0.45], 0.08), Sphere([0.5, 0.08, 0.45], 0.08)]
     q = panda.q_nominal.copy()
@@ -356,7 +355,7 @@ def test_read_only_or_strided_inputs_compile_nothing_in_the_tick(panda):
         plain.step(q, goal, obstacles, 0.01)
         plain.step(q, goal, obstacles, 0.01, ee_velocity=velocity[:, 0].copy())
         plain.reset()
-        before = signatures()
+        before = _kernel_signatures()
         for q_in, goal_in in ((read_only_q, read_only_goal), (column[:, 1], goal)):
             want = plain.step(q, goal, obstacles, 0.01)
             got = odd.step(q_in, goal_in, obstacles, 0.01)
@@ -364,7 +363,7 @@ def test_read_only_or_strided_inputs_compile_nothing_in_the_tick(panda):
         want = plain.step(q, goal, obstacles, 0.01, ee_velocity=velocity[:, 0].copy())
         got = odd.step(q, goal, obstacles, 0.01, ee_velocity=velocity[:, 0])
         assert np.array_equal(got.qdot, want.qdot)
-        assert signatures() == before
+        assert _kernel_signatures() == before
 
 
 class _OddArrays:
