@@ -11,6 +11,9 @@ the tool centre point, and ``n`` static spheres (radius 3-10 cm) placed 3-35 cm
 from a random link capsule, so that (capsule, sphere) pairs enter the distance
 constraints. Each scene is a short rollout: swqp's raw controller drives
 ``q <- q + qdot dt`` at 100 Hz and every method is timed at the same states.
+With ``--speed V`` the same scenes move: every sphere at V m/s in a random direction
+of its own, handed as new obstacle objects every tick (the star world then rebuilds
+every tick, with the memory of the last one); mink gets the moved centres.
 
 Methods (every call timed as a control loop would make it):
 
@@ -299,10 +302,19 @@ def _starworld_controller(
 
 
 def run_count(
-    count: int, calls: int, rng: np.random.Generator, osqp_every_tick: bool = False
+    count: int,
+    calls: int,
+    rng: np.random.Generator,
+    osqp_every_tick: bool = False,
+    speed: float = 0.0,
 ) -> dict[str, Samples]:
     """Time every method on ``ceil(calls / TICKS_PER_SCENE)`` rollouts of ``count`` spheres
-    (with ``osqp_every_tick``, also the star-world step with OSQP on every tick)."""
+    (with ``osqp_every_tick``, also the star-world step with OSQP on every tick).
+
+    ``speed`` > 0: every sphere moves at that speed (m/s) in a random direction of its
+    own, and every tick hands new sphere objects at the moved centres (as a perception
+    stack would); the scenes themselves are those of ``speed`` 0.
+    """
     robot = swqp.Panda()
     scenes_needed = -(-calls // TICKS_PER_SCENE) + 1  # + one warm-up scene
     scenes = [make_scene(robot, count, rng) for _ in range(scenes_needed)]
@@ -331,10 +343,15 @@ def run_count(
 
     def swqp_call(ctrl: swqp.Controller, name: str) -> Callable[..., None]:
         def call(
-            q: np.ndarray, scene: Scene, centers: np.ndarray, record: bool, first: bool
+            q: np.ndarray,
+            scene: Scene,
+            obstacles: list[swqp.Sphere],
+            centers: np.ndarray,
+            record: bool,
+            first: bool,
         ) -> None:
             t0 = time.perf_counter()
-            cmd = ctrl.step(q, scene.goal, list(scene.obstacles), DT_S)
+            cmd = ctrl.step(q, scene.goal, obstacles, DT_S)
             elapsed = time.perf_counter() - t0
             if ctrl is raw:
                 last_raw.append(cmd)
@@ -351,7 +368,12 @@ def run_count(
 
     def mink_call(step: MinkStep, name: str) -> Callable[..., None]:
         def call(
-            q: np.ndarray, scene: Scene, centers: np.ndarray, record: bool, first: bool
+            q: np.ndarray,
+            scene: Scene,
+            obstacles: list[swqp.Sphere],
+            centers: np.ndarray,
+            record: bool,
+            first: bool,
         ) -> None:
             failed = False
             t0 = time.perf_counter()
@@ -376,9 +398,13 @@ def run_count(
         methods.append((OSQP_EVERY_TICK, swqp_call(star_osqp, OSQP_EVERY_TICK)))
     methods += [(name, mink_call(m, name)) for name, m in minks.items()]
 
+    # the motions come from their own stream: the scenes are the same at any speed
+    motion = np.random.default_rng([SEED, count])
     tick = 0
     recorded = 0
     for k, scene in enumerate(scenes):
+        directions = motion.normal(size=(count, 3))
+        velocities = speed * directions / np.linalg.norm(directions, axis=1, keepdims=True)
         warm = k == 0
         ticks = WARMUP_TICKS if warm else TICKS_PER_SCENE
         for ctrl in (raw, star, star_osqp):
@@ -386,16 +412,23 @@ def run_count(
                 ctrl.reset()
         for m in minks.values():
             m.set_obstacles(scene.obstacles)
-        centers = np.array([s.center for s in scene.obstacles])
+        start = np.array([s.center for s in scene.obstacles])
+        obstacles, centers = list(scene.obstacles), start
         q = scene.q0.copy()
         for i in range(ticks):
             if not warm and recorded >= calls:
                 break
+            if speed > 0.0:  # outside the timing, as a perception stack's output
+                centers = start + velocities * (i * DT_S)
+                obstacles = [
+                    swqp.Sphere(c, s.radius, v)
+                    for c, s, v in zip(centers, scene.obstacles, velocities, strict=True)
+                ]
             record = not warm
             last_raw.clear()
             shift = tick % len(methods)
             for _, call in methods[shift:] + methods[:shift]:
-                call(q, scene, centers, record, i == 0)
+                call(q, scene, obstacles, centers, record, i == 0)
             # swqp's raw command drives the rollout; every method saw this same q
             q = np.clip(q + last_raw[0].qdot * DT_S, robot.q_min, robot.q_max)
             tick += 1
@@ -473,6 +506,14 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--json", metavar="PATH", help="save the results as JSON")
     parser.add_argument("--no-sim", action="store_true", help="skip the simulation-speed line")
     parser.add_argument(
+        "--speed",
+        type=float,
+        default=0.0,
+        metavar="M_PER_S",
+        help="move every sphere at this speed in its own random direction, with new "
+        "obstacle objects every tick (default 0: static scenes)",
+    )
+    parser.add_argument(
         "--osqp-every-tick",
         action="store_true",
         help=f"also time {OSQP_EVERY_TICK!r}: the star-world step with OSQP on every tick",
@@ -480,11 +521,15 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     counts = [int(c) for c in args.counts.split(",") if c]
     calls = 20 if args.quick else args.calls
+    if not (np.isfinite(args.speed) and args.speed >= 0.0):
+        parser.error(f"--speed must be finite and >= 0, got {args.speed}")
 
     warnings.filterwarnings("ignore", module="qpsolvers")
     print(
         f"swqp step vs mink.solve_ik; dt {DT_S * 1e3:.0f} ms; {calls} calls per method and "
-        f"count after {WARMUP_TICKS} warm-up ticks; {os.cpu_count()} cpus; "
+        f"count after {WARMUP_TICKS} warm-up ticks; "
+        + (f"spheres moving at {args.speed:g} m/s; " if args.speed > 0.0 else "static spheres; ")
+        + f"{os.cpu_count()} cpus; "
         f"mink {metadata.version('mink')}, mujoco {mujoco.__version__}, "
         f"osqp {metadata.version('osqp')}, daqp {metadata.version('daqp')}"
     )
@@ -503,7 +548,7 @@ def main(argv: list[str] | None = None) -> dict:
     results: dict[int, dict[str, dict]] = {}
     for count in counts:
         t0 = time.perf_counter()
-        samples = run_count(count, calls, rng, args.osqp_every_tick)
+        samples = run_count(count, calls, rng, args.osqp_every_tick, args.speed)
         results[count] = {name: s.summary() for name, s in samples.items()}
         print(f"  {count:>2} obstacles measured in {time.perf_counter() - t0:.1f} s", flush=True)
     print()
@@ -554,6 +599,7 @@ def main(argv: list[str] | None = None) -> dict:
         "meta": {
             "dt_s": DT_S,
             "calls": calls,
+            "sphere_speed_mps": args.speed,
             "seed": SEED,
             "cpus": os.cpu_count(),
             "python": platform.python_version(),

@@ -270,3 +270,72 @@ def test_warm_up_compiles_the_fused_call() -> None:
         swqp.StarWorld.build(obstacles, robot=robot, goal=None)
     after = {k: set(getattr(search, k).signatures) for k in before}
     assert after == before
+
+
+def test_isolated_spheres_made_at_once_are_the_one_by_one_ones(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """:meth:`_Builder._exact_spheres` makes the proxies, kernel records, memory and cache
+    entries that :meth:`_Builder._exact_proxy` makes one by one, over updater ticks that
+    reuse the world, meet equal values in new objects (cache hits) and moved spheres
+    (misses), with reduced inflation, velocities and boxes among the spheres."""
+    seen = {"batched": 0, "reduced": 0, "moving": 0, "hits": 0, "boxes": 0}
+    mismatches: list[str] = []
+    made = world._Builder._exact_spheres
+
+    def counted(self: _Builder, clusters: list[frozenset[int]]) -> None:
+        before = len(self._cache)
+        made(self, clusters)
+        seen["batched"] += len(self._cache) - before
+
+    monkeypatch.setattr(world._Builder, "_exact_spheres", counted)
+    for seed in range(24):
+        dim = 2 + seed % 2
+        if seed % 3 == 2:
+            obstacles, robot, goal = random_scene(500 + seed, dim, 9, ["sphere", "box"])
+        else:
+            obstacles, robot, goal = _scene(500 + seed, dim)
+        seen["boxes"] += sum(type(o) is swqp.Box for o in obstacles)
+        rng = np.random.default_rng(seed)
+        ticks = {}
+        for batched in (True, False):
+            monkeypatch.setattr(world, "_BATCH_EXACT_SPHERES", batched)
+            updater = StarWorldUpdater(margin=0.1)
+            shown, points, out = list(obstacles), robot.copy(), []
+            for tick in range(6):
+                built = updater.update(shown, robot=points, goal=goal)
+                out.append((built, updater.cache.hits, updater.cache.misses, dict(updater._memory)))
+                points = points + 0.01 * np.random.default_rng(tick).normal(size=points.shape)
+                if tick == 1:
+                    shown = [o.inflated(0.0) for o in shown]  # equal values, new objects
+                elif tick >= 3:  # every sphere moves a little
+                    shown = [
+                        o.moved_to(o.center + 0.003 * rng.normal(size=dim))
+                        if type(o) is swqp.Sphere
+                        else o
+                        for o in shown
+                    ]
+            ticks[batched] = out
+            rng = np.random.default_rng(seed)  # the same motion for the other path
+        for tick, (a, b) in enumerate(zip(ticks[True], ticks[False], strict=True)):
+            (wa, hits_a, misses_a, mem_a), (wb, hits_b, misses_b, mem_b) = a, b
+            where = f"seed {seed} tick {tick}"
+            if (wa.status, hits_a, misses_a) != (wb.status, hits_b, misses_b):
+                mismatches.append(f"{where}: status or cache counts")
+                continue
+            if len(wa.proxies) != len(wb.proxies) or set(mem_a) != set(mem_b):
+                mismatches.append(f"{where}: proxies or memory clusters")
+                continue
+            for p, q in zip(wa.proxies, wb.proxies, strict=True):
+                diff = _proxy_difference(p, q)
+                if diff is not None:
+                    mismatches.append(f"{where}: proxy {p.members}: {diff}")
+            for c, m in mem_a.items():
+                if not (_same(m.center, mem_b[c].center) and _same(m.side, mem_b[c].side)):
+                    mismatches.append(f"{where}: memory {sorted(c)}")
+            exact = [p for p in wa.proxies if p.is_exact]
+            seen["reduced"] += sum(p.shrink[0] > 0.0 for p in exact)
+            seen["moving"] += sum(p.is_moving for p in exact)
+            seen["hits"] += hits_a
+    assert not mismatches, mismatches[:5]
+    assert min(seen.values()) >= 3, seen

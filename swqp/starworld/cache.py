@@ -145,6 +145,10 @@ class ProxyCache:
             return None
         return entry
 
+    def holds(self, cluster: frozenset[int], restricted: bool, shrink: tuple) -> bool:
+        """Whether an entry of ``cluster`` with these reductions is retained (of any values)."""
+        return (cluster, restricted, shrink) in self._entries
+
     def store(self, cluster: frozenset[int], restricted: bool, entry: CachedProxy) -> None:
         """Keep ``entry`` for the next build."""
         self._next[(cluster, restricted, entry.shrink)] = entry

@@ -37,6 +37,7 @@ proxy delegates every query to the obstacle, with the centre as reference point.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -162,6 +163,53 @@ class Proxy:
             (center.copy(), float(obstacle.bounding_radius)),
             obstacle,
         )
+
+    @classmethod
+    def exact_many(
+        cls,
+        indices: Sequence[int],
+        obstacles: Sequence[Obstacle],
+        base_support: np.ndarray,
+        kernels: np.ndarray,
+        velocities: np.ndarray,
+        shrink: Sequence[float],
+    ) -> list[Proxy]:
+        """The proxies :meth:`exact` makes one by one, for several obstacles at once.
+
+        Args:
+            indices: obstacle indices, one per proxy.
+            obstacles: the obstacles themselves (already the reduced ones).
+            base_support: (k, N) their support values on the shared directions, m.
+            kernels: (k, n+1, n) kernel points per obstacle, m.
+            velocities: (k, n) the obstacles' velocities, m/s.
+            shrink: (k,) inflation reductions, m.
+
+        The three arrays become read-only: the proxies hold views of their rows.
+        """
+        for arr in (base_support, kernels, velocities):
+            arr.setflags(write=False)
+        moving = (velocities != 0.0).any(axis=1).tolist()  # count_nonzero(axis=) is slower
+        new = object.__new__
+        out = []
+        for k, index in enumerate(indices):
+            obstacle = obstacles[k]
+            center = np.array(obstacle.center, dtype=float)
+            center.setflags(write=False)
+            proxy = new(cls)
+            proxy.members = (int(index),)
+            proxy.kernel_points = kernels[k]
+            proxy.reference_point = center
+            proxy._member_velocities = velocities[k : k + 1]
+            proxy._moving = moving[k]
+            proxy._mixed = False  # one member
+            proxy.velocity = velocities[k]
+            proxy.shrink = (float(shrink[k]),)
+            proxy.obstacle = obstacle
+            proxy._A = proxy._b = proxy._slack = None
+            proxy._base_b = base_support[k : k + 1]
+            proxy._ball = (center, float(obstacle.bounding_radius))
+            out.append(proxy)
+        return out
 
     @classmethod
     def star_hull(

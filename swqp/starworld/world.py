@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
+from functools import lru_cache, partial
 
 import numpy as np
 from scipy.optimize import linprog
@@ -705,6 +705,7 @@ class _Builder:
 
     def _ensure_kernels(self, clusters: list[frozenset[int]]) -> list[frozenset[int]]:
         """Split clusters without an admissible kernel into members (fallback)."""
+        self._exact_spheres(clusters)
         out: list[frozenset[int]] = []
         changed = False
         for c in clusters:
@@ -879,13 +880,8 @@ class _Builder:
         reuse = self.reuse
         if reuse is None:
             return self._fresh_proxy(ordered, shrink, cluster, restricted)
-        table = self.table
-
-        def keys() -> tuple[object, ...]:
-            # made only when compared with a retained entry's (never in a first build)
-            value_keys = table.value_keys()
-            return tuple([value_keys[m] for m in ordered])
-
+        # made only when compared with a retained entry's (never in a first build)
+        keys = partial(_member_keys, self.table, ordered)
         entry = reuse.lookup(cluster, restricted, keys, shrink)
         if entry is not None and entry.proxy is None:
             # a failed search (the fallback needs no certificate): not retried until
@@ -985,6 +981,61 @@ class _Builder:
         empty_seps, empty_valid, no_side = _EMPTY[self.dim]
         self._kernels[cluster] = _Kernel(center, radius, empty_seps, empty_valid, no_side)
         return Proxy.exact(i, obstacle, support, kernel, shrink)
+
+    def _exact_spheres(self, clusters: list[frozenset[int]]) -> None:
+        """The proxies of the isolated spheres among ``clusters``, made at once.
+
+        They are what :meth:`_proxy` makes of them one by one (:meth:`_exact_proxy`:
+        the same values, kernel records and cache entries), for the spheres that no
+        retained cache entry stands for (those take the cached path: a sphere of the
+        same value).
+        """
+        t = self.table
+        if not _BATCH_EXACT_SPHERES or (t.uniform_kind != SPHERE and not t.is_sphere.any()):
+            return
+        reuse = self.reuse
+        reduced, radii, is_sphere = t.shrink, t.sphere_radius, t.is_sphere
+        cache = self._cache
+        picked: list[tuple[frozenset[int], int, float]] = []
+        for c in clusters:
+            if len(c) != 1 or (c, False) in cache:
+                continue
+            (i,) = c
+            s = reduced.item(i)
+            if not is_sphere[i] or (s and radii.item(i) <= s):
+                continue  # a box, ...; or a sphere reduced to nothing: the search
+            if reuse is not None and reuse.holds(c, False, (s,)):
+                keys = partial(_member_keys, t, [i])
+                if reuse.lookup(c, False, keys, (s,)) is not None:
+                    continue  # the same sphere: the cached proxy (:meth:`_build_proxy`)
+            picked.append((c, i, s))
+        if len(picked) < 2:
+            return
+        idx = np.array([i for _, i, _ in picked])
+        shrink = np.array([s for _, _, s in picked])
+        centers = t.centers[idx]
+        centers.setflags(write=False)
+        radius = np.minimum(self.params.kernel_radius_m, 0.5 * np.maximum(radii[idx] - shrink, 0.0))
+        kernels = centers[:, None, :] + np.maximum(radius, 1e-9)[:, None, None] * _SIMPLEX[self.dim]
+        obstacles = [t.obstacles[i].deflated(s) if s else t.obstacles[i] for _, i, s in picked]
+        proxies = Proxy.exact_many(
+            idx.tolist(),
+            obstacles,
+            t.support[idx] - shrink[:, None],  # the directions are unit vectors
+            kernels,
+            t.velocities[idx],
+            shrink.tolist(),
+        )
+        empty_seps, empty_valid, no_side = _EMPTY[self.dim]
+        rows = zip(picked, proxies, radius.tolist(), strict=True)
+        for k, ((c, i, s), proxy, r) in enumerate(rows):
+            kernel = _Kernel(centers[k], r, empty_seps, empty_valid, no_side)
+            self._kernels[c] = kernel
+            cache[(c, False)] = proxy
+            if reuse is not None:
+                reuse.misses += 1
+                keys = partial(_member_keys, t, [i])
+                reuse.store(c, False, CachedProxy(keys, (s,), proxy, kernel))
 
     def _sphere_proxy(
         self,
@@ -1991,6 +2042,9 @@ _COMPILED_SEARCH = True
 #: the kernel search and star hull of a cluster of spheres in one compiled call
 #: (_Builder._sphere_proxy); False: the compiled steps one by one
 _FUSED_SPHERE_PROXY = True
+#: the exact proxies of a build's isolated spheres made at once (_Builder._exact_spheres);
+#: False: one by one (_Builder._exact_proxy)
+_BATCH_EXACT_SPHERES = True
 #: zero side terms, per number of sides (2-D: 2, 3-D: 8)
 _ZEROS = {k: np.zeros(k) for k in (2, 8)}
 #: no side directions (a search without a side), per dimension
@@ -2023,6 +2077,12 @@ _NO_PAIRS = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
 
 
 _SIMPLEX_SUPPORT: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _member_keys(table: ObstacleTable, ordered: list[int]) -> tuple[object, ...]:
+    """The value keys of the members ``ordered`` (:meth:`ObstacleTable.value_keys`)."""
+    value_keys = table.value_keys()
+    return tuple([value_keys[m] for m in ordered])
 
 
 def _certified(
