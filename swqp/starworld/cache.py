@@ -145,9 +145,12 @@ class ProxyCache:
             return None
         return entry
 
-    def holds(self, cluster: frozenset[int], restricted: bool, shrink: tuple) -> bool:
-        """Whether an entry of ``cluster`` with these reductions is retained (of any values)."""
-        return (cluster, restricted, shrink) in self._entries
+    def retained(
+        self, cluster: frozenset[int], restricted: bool, shrink: tuple
+    ) -> CachedProxy | None:
+        """The retained entry of ``cluster`` with these reductions, of any member values
+        (:meth:`lookup` compares them), or ``None``."""
+        return self._entries.get((cluster, restricted, shrink))
 
     def store(self, cluster: frozenset[int], restricted: bool, entry: CachedProxy) -> None:
         """Keep ``entry`` for the next build."""
