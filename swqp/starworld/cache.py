@@ -136,7 +136,7 @@ class ProxyCache:
         ``keys``: the members' value keys, or a function that makes them (called only
         when an entry of the cluster and reductions is retained).
         """
-        entry = self._entries.get((cluster, restricted, shrink))
+        entry = self.retained(cluster, restricted, shrink)
         if entry is None:
             return None
         if callable(keys):

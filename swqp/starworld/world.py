@@ -994,7 +994,7 @@ class _Builder:
         if not _BATCH_EXACT_SPHERES or (t.uniform_kind != SPHERE and not t.is_sphere.any()):
             return
         reuse = self.reuse
-        reduced, radii, is_sphere, centers = t.shrink, t.sphere_radius, t.is_sphere, t.centers
+        reduced, radii, is_sphere = t.shrink, t.sphere_radius, t.is_sphere
         cache = self._cache
         picked: list[tuple[frozenset[int], int, float]] = []
         for c in clusters:
@@ -1004,24 +1004,14 @@ class _Builder:
             s = reduced.item(i)
             if not is_sphere[i] or (s and radii.item(i) <= s):
                 continue  # a box, ...; or a sphere reduced to nothing: the search
-            entry = None if reuse is None else reuse.retained(c, False, (s,))
-            if entry is not None:
-                old = entry.proxy
-                # a sphere of that entry's value has its centre (a moved one: a miss)
-                if (
-                    old is None
-                    or not old.is_exact
-                    or old.reference_point.tobytes() == centers[i].tobytes()
-                ):
-                    keys = partial(_member_keys, t, [i])
-                    if reuse.lookup(c, False, keys, (s,)) is not None:
-                        continue  # the same sphere: the cached proxy (:meth:`_build_proxy`)
+            if reuse is not None and self._cached_sphere(reuse, c, i, s):
+                continue  # the same sphere: the cached proxy (:meth:`_build_proxy`)
             picked.append((c, i, s))
         if len(picked) < 2:
             return
         idx = np.array([i for _, i, _ in picked])
         shrink = np.array([s for _, _, s in picked])
-        centers = centers[idx]
+        centers = t.centers[idx]
         centers.setflags(write=False)
         radius = np.minimum(self.params.kernel_radius_m, 0.5 * np.maximum(radii[idx] - shrink, 0.0))
         kernels = centers[:, None, :] + np.maximum(radius, 1e-9)[:, None, None] * _SIMPLEX[self.dim]
@@ -1044,6 +1034,19 @@ class _Builder:
                 reuse.misses += 1
                 keys = partial(_member_keys, t, [i])
                 reuse.store(c, False, CachedProxy(keys, (s,), proxy, kernel))
+
+    def _cached_sphere(self, reuse: ProxyCache, c: frozenset[int], i: int, s: float) -> bool:
+        """Whether a retained entry stands for the isolated sphere ``i`` (reduced by ``s``):
+        :meth:`ProxyCache.lookup`, after a test without value keys that an exact entry
+        at another centre (a moved sphere) fails."""
+        entry = reuse.retained(c, False, (s,))
+        if entry is None:
+            return False
+        old = entry.proxy
+        if old is not None and old.is_exact:
+            if old.reference_point.tobytes() != self.table.centers[i].tobytes():
+                return False
+        return reuse.lookup(c, False, partial(_member_keys, self.table, [i]), (s,)) is not None
 
     def _sphere_proxy(
         self,
