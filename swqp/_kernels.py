@@ -580,6 +580,12 @@ def joint_box(
 DUAL_OPTIMAL = 1
 DUAL_INFEASIBLE = -1
 DUAL_FAILED = 0
+#: dual_active_set: the constraint to add counts as dependent on the active set when
+#: its primal direction's curvature ``z.n`` is at most this fraction of ``n' H n``
+#: (for an exactly dependent one, ``z.n`` is rounding: up to ~1e-9 of ``n' H n`` was
+#: measured at Panda vertices with duplicate link rows, where 1e-10 took the
+#: rounding for a step and came back with multipliers ~1e11)
+DEPENDENT_CURVATURE = 1e-8
 
 
 @njit(cache=True, nogil=True)
@@ -820,7 +826,7 @@ def dual_active_set(
             bound_p, s_p = _side(A, lower, upper, p, rows, x)
             t2 = np.inf
             # p's step length; none when p depends on W (z = 0, always so for q = n)
-            if q < n and zn > 1e-10 * nHn:
+            if q < n and zn > DEPENDENT_CURVATURE * nHn:
                 t2 = -s_p / zn
             t1 = np.inf
             k_out = -1

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import qpsolvers
@@ -412,6 +414,54 @@ def test_dual_active_set_is_the_optimum_or_a_true_infeasibility_proof():
         else:
             assert reference is None, trial
     assert min(seen.values()) >= 100, seen
+
+
+def _daqp(P, c, A, lower, upper):
+    """DAQP's answer to ``min 1/2 x'Px + c'x, lower <= A x <= upper`` (A: the box of the
+    n variables, then one-sided rows), or None; a fixed variable as an equality."""
+    n = P.shape[0]
+    fixed = lower[:n] == upper[:n]
+    return qpsolvers.solve_qp(
+        P,
+        c,
+        -A[n:],
+        -lower[n:],
+        A=np.eye(n)[fixed] if fixed.any() else None,
+        b=lower[:n][fixed] if fixed.any() else None,
+        lb=np.where(fixed, -1.0, lower[:n]),
+        ub=np.where(fixed, 1.0, np.minimum(upper[:n], 1e3)),
+        solver="daqp",
+    )
+
+
+def test_degenerate_panda_vertices_are_proven_infeasible_not_solved_badly():
+    """Four hard problems of a moving-sphere rollout (bench_step --speed 0.1), each with
+    the last tick's answer as the guess: the rows the method meets on the way are
+    dependent (two link rows with the slack's bound; rank 6 of 7). Taking the rounding
+    of the dependent row's curvature for a step came back "optimal" with multipliers
+    ~1e11 and rows violated by 5e-4 (or failed), and the tick went on to ~4,000 OSQP
+    iterations. They are infeasible (DAQP agrees): the method proves it, and the
+    relaxed problem is solved by the same method at DAQP's optimum."""
+    from swqp._kernels import DUAL_INFEASIBLE, DUAL_OPTIMAL, dual_active_set
+
+    data = np.load(Path(__file__).parent / "data" / "degenerate_vertices.npz")
+    for m in range(4):
+        P, c, A, lower, upper, x0, y0 = (
+            data[f"{k}_{m}"] for k in ("P", "c", "A", "lower", "upper", "x_guess", "y_guess")
+        )
+        n = P.shape[0]
+        assert lower[n - 1] == upper[n - 1] == 0.0  # the hard problem: the slack fixed
+        assert _daqp(P, c, A, lower, upper) is None, m
+        outcome, _, _ = dual_active_set(P, c, A, lower, upper, x0, y0, 40)
+        assert outcome == DUAL_INFEASIBLE, m
+        relaxed = upper.copy()
+        relaxed[n - 1] = np.inf
+        outcome, x, _ = dual_active_set(P, c, A, lower, relaxed, x0, y0, 40)
+        assert outcome == DUAL_OPTIMAL, m
+        z = A @ x
+        assert (z >= lower - 1e-9).all() and (z <= relaxed + 1e-9).all(), m
+        np.testing.assert_allclose(x, _daqp(P, c, A, lower, relaxed), atol=1e-7)
+        assert x[n - 1] > 1e-4, m  # the slack is needed
 
 
 @pytest.mark.parametrize("dual", [True, False], ids=["dual active set", "osqp only"])
