@@ -656,6 +656,36 @@ def _gram_solve(
 
 
 @njit(cache=True, nogil=True)
+def box_guess(
+    P: np.ndarray,
+    c: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    x_guess: np.ndarray,
+    y_guess: np.ndarray,
+) -> None:
+    """A guess for :func:`dual_active_set` without a last answer: the box's bounds that
+    the unconstrained optimum ``-P^-1 c`` crosses, active.
+
+    Writes ``x_guess`` (n,), that optimum clipped to the box (the first n entries of
+    ``lower``, ``upper``), and ``y_guess[:n]``: -1 where it was below the box, +1
+    above, else 0 (OSQP's sign convention, as dual_active_set reads a guess).
+    """
+    n = c.shape[0]
+    x = np.linalg.solve(P, -c)
+    for i in range(n):
+        if x[i] < lower[i]:
+            x_guess[i] = lower[i]
+            y_guess[i] = -1.0
+        elif x[i] > upper[i]:
+            x_guess[i] = upper[i]
+            y_guess[i] = 1.0
+        else:
+            x_guess[i] = x[i]
+            y_guess[i] = 0.0
+
+
+@njit(cache=True, nogil=True)
 def dual_active_set(
     P: np.ndarray,
     c: np.ndarray,
@@ -1120,6 +1150,7 @@ def warm_up() -> None:
     eye = np.eye(2)
     polish_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)
     dual_active_set(eye, np.ones(2), eye, -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2), 12)
+    box_guess(eye, np.ones(2), -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2))
     box = np.zeros(2)
     joint_box(
         box,

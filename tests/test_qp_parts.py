@@ -416,6 +416,53 @@ def test_dual_active_set_is_the_optimum_or_a_true_infeasibility_proof():
     assert min(seen.values()) >= 100, seen
 
 
+def test_box_guess_is_the_clipped_unconstrained_optimum():
+    """The guess of a fresh workspace: -P^-1 c clipped to the box, the crossed bounds
+    active with OSQP's signs (-1 below, +1 above); the entries past the box untouched."""
+    from swqp._kernels import box_guess
+
+    rng = np.random.default_rng(12)
+    crossed = 0
+    for _ in range(50):
+        n = 8
+        R = rng.normal(size=(n, n))
+        P = R @ R.T + 1e-2 * np.eye(n)
+        c = rng.normal(size=n)
+        lower = np.r_[-rng.uniform(0.0, 1.0, n), -np.ones(3)]
+        upper = np.r_[rng.uniform(0.0, 1.0, n), np.ones(3)]
+        x, y = np.full(n, np.nan), np.full(n + 3, 7.0)
+        box_guess(P, c, lower, upper, x, y)
+        free = np.linalg.solve(P, -c)
+        np.testing.assert_allclose(x, np.clip(free, lower[:n], upper[:n]), rtol=1e-12, atol=1e-12)
+        signs = np.where(free < lower[:n], -1.0, np.where(free > upper[:n], 1.0, 0.0))
+        assert (y[:n] == signs).all()
+        assert (y[n:] == 7.0).all()
+        crossed += int(np.count_nonzero(y[:n]))
+    assert crossed > 50
+
+
+def test_a_fresh_workspace_from_the_box_ends_at_the_optimum_from_nothing(monkeypatch):
+    """The fresh workspace's start (the box the unconstrained optimum crosses) changes
+    where the dual active-set method starts, not where it ends: the same status and
+    answer as a start from nothing, on problems with and without slack."""
+    import swqp.qp.solver as solver
+
+    rng = np.random.default_rng(13)
+    for trial in range(60):
+        if trial % 2:
+            problem = _random_problem(rng, k=int(rng.integers(0, 12)))
+        else:
+            problem = _near_conflict_problem(rng, demand=float(rng.uniform(0.0, 2.0)))
+        answers = []
+        for box in (True, False):
+            monkeypatch.setattr(solver, "_BOX_START", box)
+            answers.append(OsqpWorkspace(7, 1e-7, 1e-7, 4000, capacity=4).solve(problem))
+        a, b = answers
+        assert a.ok and b.ok and a.status == b.status, trial
+        np.testing.assert_allclose(a.qdot, b.qdot, atol=1e-9)
+        assert abs(a.slack - b.slack) <= 1e-9, trial
+
+
 def _daqp(P, c, A, lower, upper):
     """DAQP's answer to ``min 1/2 x'Px + c'x, lower <= A x <= upper`` (A: the box of the
     n variables, then one-sided rows), or None; a fixed variable as an equality."""

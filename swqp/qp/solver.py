@@ -63,6 +63,7 @@ from swqp._kernels import (
     DUAL_FAILED,
     DUAL_INFEASIBLE,
     DUAL_OPTIMAL,
+    box_guess,
     dual_active_set,
     polish_active_set,
 )
@@ -85,6 +86,9 @@ _GUESSED = "solved (dual active set from the last answer)"
 _DUAL_STEPS = 40
 #: active-set changes the plain polish of the last answer may make before the dual method
 _QUICK_CHANGES = 2
+#: a fresh workspace starts the dual active-set method from the box the unconstrained
+#: optimum crosses (:meth:`OsqpWorkspace._box_start`; False: from nothing)
+_BOX_START = True
 #: OSQP's status when it stopped at its iteration cap (here: one chunk)
 _UNFINISHED = "maximum iterations reached"
 #: OSQP iterations between two polishing attempts (at least OSQP's
@@ -374,6 +378,8 @@ class OsqpWorkspace:
             )
             if polished is not None:
                 return DUAL_OPTIMAL, _Attempt(_GUESSED, 0, polished[0], polished[1], True)
+        elif _BOX_START:
+            self._box_start()
         outcome, x, y = dual_active_set(
             self._P, self._c, A, lower, upper, self._guess_x, self._guess_y[:rows], _DUAL_STEPS
         )
@@ -383,6 +389,12 @@ class OsqpWorkspace:
         if polished is None:
             return DUAL_FAILED, None
         return DUAL_OPTIMAL, _Attempt(_GUESSED, 0, polished[0], polished[1], True)
+
+    def _box_start(self) -> None:
+        """A fresh workspace's guess: the bounds of the box that the unconstrained
+        optimum crosses, active (on a first tick from rest most joints end at their
+        acceleration bounds: the method then starts near its end, not from nothing)."""
+        box_guess(self._P, self._c, self._l, self._u, self._guess_x, self._guess_y)
 
     def _solution(self, attempt: _Attempt, rows: int) -> QpSolution:
         """The answer of ``attempt``, kept as the next tick's active-set guess."""
