@@ -25,6 +25,11 @@ class ControllerConfig:
         control_rate_hz: rate at which :meth:`Controller.step` is called in
             simulation, Hz.
         reshape_rate_hz: rate of star-world rebuilds, Hz; ``None`` = every step.
+            Between rebuilds the modulation uses the last build's proxies; on a
+            tick whose obstacles are not the objects of that build (they moved, or
+            a perception stack handed new ones), the link rows are on the current
+            inflated obstacles, as with ``link_constraints="obstacles"``: the old
+            proxies need not contain where the obstacles are now.
         tool_length_m: how far the tool (hand and wrist) reaches back from the
             end effector against its approach axis (the z axis of the end-effector
             frame, as in the URDF's ``panda_hand_tcp``), m; about 0.2 m for the

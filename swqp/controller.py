@@ -216,6 +216,7 @@ class Controller:
         # ids, the objects, centres and radii of the inflated spheres (_excluded_points)
         self._sphere_table: tuple = ((), (), np.zeros((0, 3)), np.zeros(0))
         self._since_reshape = np.inf
+        self._built_from: list[Obstacle] = []  # the inflated obstacles of the last build
         self._turns = 0
         self._since_turn = np.inf
         self._links_on_members = False
@@ -335,13 +336,21 @@ class Controller:
                     tool = -cfg.tool_length_m * rotation[:, 2]
                 self._world = self._updater.update(inflated, robot=excluded, goal=goal, tool=tool)
                 self._since_reshape = 0.0
+                self._built_from = inflated
             world = self._world
+            # between rebuilds (reshape_rate_hz) the proxies are the last build's: once
+            # the obstacles are not the ones it was built from, the link rows go to the
+            # current inflated obstacles, which the old proxies may no longer contain
+            stale = inflated is not self._built_from and not _same_objects(
+                inflated, self._built_from
+            )
             sets = tuple(world.proxies)
             # an exact proxy is its obstacle: hand that over, so that the
             # modulation's closed-form sphere path applies
             modulated = tuple(p.obstacle if p.obstacle is not None else p for p in sets)
         else:
             sets = modulated = tuple(inflated)
+            stale = False
         t_world = time.perf_counter()
 
         if ee_velocity is None:
@@ -359,7 +368,7 @@ class Controller:
         # proxies contain their inflated members, so either choice keeps the
         # links link_clearance_m from the real obstacles
         # (an exact proxy is handed over as its obstacle: same set, closed forms)
-        on_proxies = cfg.link_constraints == "proxies" and not self._links_on_members
+        on_proxies = cfg.link_constraints == "proxies" and not self._links_on_members and not stale
         link_sets = modulated if on_proxies else tuple(inflated)
         if on_proxies and world is not None:
             # gap-aware proxies hold their members with the inflation reduced by
@@ -573,3 +582,8 @@ class Controller:
                     keep &= obstacle._signed_distance(points) > 0.0
             keep[0] = True
         return points[keep]  # a new array: the buffer never leaves this method
+
+
+def _same_objects(a: list[Obstacle], b: list[Obstacle]) -> bool:
+    """Whether two lists hold the very same obstacle objects, in order."""
+    return len(a) == len(b) and all(x is y for x, y in zip(a, b, strict=True))

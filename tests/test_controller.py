@@ -102,6 +102,35 @@ def test_approaching_sphere_pushes_the_arm_away(panda):
     assert clear.min() >= cfg.link_clearance_m - 2e-3
 
 
+@pytest.mark.parametrize("speed", [0.1, 0.3])
+def test_between_rebuilds_the_links_keep_clear_of_moving_obstacles(panda, speed):
+    """reshape_rate_hz = 5 at 100 Hz: 19 of every 20 ticks reuse the last build's
+    proxies. An approaching sphere (new objects every tick, as from a perception stack)
+    leaves its old proxy; the link rows follow the sphere, so the clearance holds, and
+    on the ticks without a rebuild they are those of link_constraints="obstacles"."""
+    cfg = ControllerConfig(reshape_rate_hz=5.0)
+    ctrl = Controller(panda, mode="starworld", config=cfg)
+    on_members = Controller(panda, mode="starworld", config=ControllerConfig(
+        link_constraints="obstacles"))  # fmt: skip
+    q = panda.q_nominal.copy()
+    panda.forward(q)
+    v = np.array([0.0, -speed, 0.0])
+    start = panda.ee_position() + np.array([0.0, 0.45, 0.0])
+    clear, stale = [], 0
+    for k in range(200):
+        obstacles = [Sphere(start + v * (k * DT), 0.08, v)]
+        cmd = ctrl.step(q, np.zeros(3) + 9.0, obstacles, DT, ee_velocity=np.zeros(3))
+        if k % 20 and cmd.active_pairs:
+            ref = on_members.step(q, np.zeros(3) + 9.0, obstacles, DT, ee_velocity=np.zeros(3))
+            assert cmd.min_distance == pytest.approx(ref.min_distance, abs=1e-12), k
+            assert cmd.active_pairs == ref.active_pairs, k
+            stale += 1
+        q = q + cmd.qdot * DT
+        clear.append(clearance(panda, q, obstacles))
+    assert stale > 20, "the sphere came near the arm between rebuilds"
+    assert min(clear) >= cfg.link_clearance_m - 2e-3
+
+
 def test_joint_limits_are_never_crossed(panda):
     ctrl = Controller(panda, mode="raw")
     q0 = panda.q_nominal.copy()
