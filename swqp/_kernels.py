@@ -29,11 +29,10 @@ def _pieces_minimum(
     x1: np.ndarray,
     gap_m: float,
     max_cuts: int,
-    tie_m: float,
     alpha: np.ndarray,
     omega: np.ndarray,
     beta: np.ndarray,
-) -> tuple[float, float, int, int]:
+) -> tuple[float, float, int, int, int, float]:
     """Certified lower bound of the distance from one segment [x0, x1] to pieces
     ``first .. last - 1`` of a flat face list (piece p: faces ``starts[p] .. starts[p+1]``
     of ``A`` (faces, n) and ``b`` (faces,)); see :func:`polytope_segment_distance`.
@@ -41,13 +40,21 @@ def _pieces_minimum(
     ``alpha``, ``omega``, ``beta``: scratch of at least the largest face count.
 
     Returns:
-        bound, witness t, piece (index into ``starts``), face (within the piece).
+        bound, witness t, piece (index into ``starts``), and the bound's gradient as
+        ``mu a_face + (1 - mu) a_other`` (faces within the piece): at an end point
+        the face active there (``other == face``, ``mu = 1``); at an interior
+        minimum, a kink, the two faces whose tangents bound it, weighted so that
+        their slopes along the segment cancel (then the bound moves with a motion of
+        the witness point at exactly that rate, to first order: with one face alone
+        it moved with that face only, and a link could come in along the other).
     """
     dim = A.shape[1]
     best = np.inf
     best_t = 0.0
     best_piece = first
     best_face = 0
+    best_other = 0
+    best_mu = 1.0
     for p in range(first, last):
         f0 = starts[p]
         n_f = starts[p + 1] - f0
@@ -88,12 +95,16 @@ def _pieces_minimum(
         s_lo = omega[face_lo] - f_lo
         f_hi = omega[face_hi]
         s_hi = f_hi - alpha[face_hi]
+        mu = 1.0
         if s_lo >= 0.0:  # increasing from t = 0: the minimum is there
             val, tt, face = f_lo, 0.0, face_lo
+            other = face
         elif s_hi <= 0.0:  # still decreasing at t = 1
             val, tt, face = f_hi, 1.0, face_hi
+            other = face
         else:
             t_lo, t_hi = 0.0, 1.0
+            k_lo, k_hi = face_lo, face_hi  # the faces of the bracket's tangents
             tc = 0.0
             bound = f_lo
             for step in range(max_cuts + 1):
@@ -113,25 +124,22 @@ def _pieces_minimum(
                 if f_c - bound <= gap_m or step == max_cuts:
                     break
                 if s_c < 0.0:  # the minimiser lies right of tc
-                    t_lo, f_lo, s_lo = tc, f_c, s_c
+                    t_lo, f_lo, s_lo, k_lo = tc, f_c, s_c, k
                 else:
-                    t_hi, f_hi, s_hi = tc, f_c, s_c
-            # the first face active at the kink, so that rounding does not choose
-            top = alpha[0] + beta[0] * tc
-            for f in range(1, n_f):
-                top = max(top, alpha[f] + beta[f] * tc)
-            face = 0
-            for f in range(n_f):
-                if alpha[f] + beta[f] * tc >= top - tie_m:
-                    face = f
-                    break
+                    t_hi, f_hi, s_hi, k_hi = tc, f_c, s_c, k
+            # the bound is where the tangents of k_lo (slope s_lo < 0) and k_hi
+            # (s_hi >= 0) cross: its gradient is their combination with no slope in t
+            face, other = k_lo, k_hi
+            mu = s_hi / (s_hi - s_lo)
             val, tt = bound, tc
         if val < best:
             best = val
             best_t = tt
             best_piece = p
             best_face = face
-    return best, best_t, best_piece, best_face
+            best_other = other
+            best_mu = mu
+    return best, best_t, best_piece, best_face, best_other, best_mu
 
 
 @njit(cache=True, nogil=True)
@@ -142,7 +150,6 @@ def polytope_segment_distance(
     p1: np.ndarray,
     gap_m: float,
     max_cuts: int,
-    tie_m: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Certified lower bound of the distance from m segments to a union of polytopes.
 
@@ -157,11 +164,12 @@ def polytope_segment_distance(
         p0, p1: (m, n) segment end points.
         gap_m: convergence tolerance of the cuts, m.
         max_cuts: cap on the cuts per (segment, piece).
-        tie_m: faces within this of the envelope at the minimiser count as active;
-            the first of them gives the normal.
 
     Returns:
-        (m,) bound, (m,) witness parameter t, (m,) piece and (m,) face of the normal.
+        (m,) bound, (m,) witness parameter t, (m,) piece and (m, n) the unit normal
+        of the bound's gradient with respect to a motion of the witness point (a
+        face normal, or at a kink the combination of the two faces there:
+        :func:`_pieces_minimum`, :func:`_combined_normal`).
     """
     n_p, n_f, dim = A.shape
     m = p0.shape[0]
@@ -171,12 +179,12 @@ def polytope_segment_distance(
     value = np.empty(m)
     t_out = np.empty(m)
     piece_out = np.zeros(m, dtype=np.int64)
-    face_out = np.zeros(m, dtype=np.int64)
+    normal = np.empty((m, dim))
     alpha = np.empty(n_f)  # f_j(0)
     omega = np.empty(n_f)  # f_j(1)
     beta = np.empty(n_f)  # slopes
     for s in range(m):
-        value[s], t_out[s], piece_out[s], face_out[s] = _pieces_minimum(
+        val, tt, piece, face, other, mu = _pieces_minimum(
             flat_a,
             flat_b,
             starts,
@@ -186,12 +194,45 @@ def polytope_segment_distance(
             p1[s],
             gap_m,
             max_cuts,
-            tie_m,
             alpha,
             omega,
             beta,
         )
-    return value, t_out, piece_out, face_out
+        value[s], t_out[s], piece_out[s] = val, tt, piece
+        _combined_normal(flat_a, starts[piece], face, other, mu, normal[s])
+    return value, t_out, piece_out, normal
+
+
+#: a kink's combined gradient shorter than this (its faces more than ~150 degrees
+#: apart: the segment runs through the piece) gives its first face as the normal
+KINK_MIN_NORM = 0.25
+
+
+@njit(cache=True, nogil=True)
+def _combined_normal(
+    A: np.ndarray, start: int, face: int, other: int, mu: float, out: np.ndarray
+) -> None:
+    """The unit normal of a bound's gradient ``g = mu A[start + face] + (1 - mu)
+    A[start + other]``: ``g / |g|`` (the face itself when ``face == other``).
+
+    The bound moves at ``|g| <= 1`` times the unit normal's rate, so a link row on the
+    unit normal is conservative while the link approaches (its rate bound is < 0)
+    and still pushes it out inside the safety distance. Below :data:`KINK_MIN_NORM`
+    the direction is ill-defined and the first face is used instead.
+    """
+    dim = out.shape[0]
+    if face != other:
+        norm2 = 0.0
+        for d in range(dim):
+            out[d] = mu * A[start + face, d] + (1.0 - mu) * A[start + other, d]
+            norm2 += out[d] * out[d]
+        norm = np.sqrt(norm2)
+        if norm >= KINK_MIN_NORM:
+            for d in range(dim):
+                out[d] /= norm
+            return
+    for d in range(dim):
+        out[d] = A[start + face, d]
 
 
 @njit(cache=True, nogil=True)
@@ -208,7 +249,6 @@ def hull_capsule_pairs(
     reach_m: float,
     gap_m: float,
     max_cuts: int,
-    tie_m: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(capsule, piece) pairs closer than ``reach_m``, for several unions of polytopes at once.
 
@@ -250,9 +290,8 @@ def hull_capsule_pairs(
             for d in range(dim):
                 end[d] = a[i, d] + seg[i, d]
             for p in range(pieces[h], pieces[h + 1]):
-                val, tt, piece, face = _pieces_minimum(
-                    A, b, starts, p, p + 1, a[i], end, gap_m, max_cuts, tie_m, alpha, omega,
-                    beta,
+                val, tt, piece, face, other, mu = _pieces_minimum(
+                    A, b, starts, p, p + 1, a[i], end, gap_m, max_cuts, alpha, omega, beta,
                 )  # fmt: skip
                 gap = val - capsule_radii[i]
                 if gap < reach_m:
@@ -260,8 +299,7 @@ def hull_capsule_pairs(
                     rows_h[k] = h
                     dist[k] = gap
                     t_out[k] = tt
-                    for d in range(dim):
-                        normal[k, d] = A[starts[piece] + face, d]
+                    _combined_normal(A, starts[piece], face, other, mu, normal[k])
                     k += 1
     return rows_c[:k], rows_h[:k], dist[:k], t_out[:k], normal[:k]
 
@@ -1131,12 +1169,12 @@ def warm_up() -> None:
     b = np.ones((1, 2))
     p0 = np.array([[-2.0, 0.0, 0.0]])
     p1 = np.array([[2.0, 0.0, 0.0]])
-    polytope_segment_distance(A, b, p0, p1, 1e-10, 40, 1e-12)
+    polytope_segment_distance(A, b, p0, p1, 1e-10, 40)
     seg = p1 - p0
     radii = np.ones(1)
     starts = np.array([0, 2])
     hull_capsule_pairs(
-        p0, seg, radii, A[0], b[0], starts, np.array([0, 1]), p1, radii, 1.0, 1e-10, 40, 1e-12
+        p0, seg, radii, A[0], b[0], starts, np.array([0, 1]), p1, radii, 1.0, 1e-10, 40
     )
     capsule_sphere_pairs(p0, seg, radii, p1, radii, 1.0)
     capsules_near_ball(p0, seg, radii, p1[0], 1.0, 1.0)

@@ -109,6 +109,33 @@ def test_links_keep_their_clearance_along_a_hull() -> None:
     assert result.min_clearance > 0.019
 
 
+def test_a_link_along_a_kink_of_a_hull_keeps_its_clearance() -> None:
+    """Kinematic closed loop (q += qdot dt: no tracking error), ``wall`` seed 48: the
+    hand's capsule ran nearly parallel to two faces of a hull piece, where the piece's
+    distance is the kink of the two; its row took the first face alone, which saw the
+    capsule leave (+1.9 cm/s) while the kink came nearer (-1.6 cm/s), and the link
+    reached 1.54 cm from the sphere. With the kink's gradient it keeps the 2 cm."""
+    from swqp.campaign.generators import generate  # noqa: PLC0415
+    from swqp.metrics import CapsuleClearance  # noqa: PLC0415
+
+    scenario = generate("wall", 48)
+    robot, meter = swqp.Panda(), swqp.Panda()
+    cfg = swqp.ControllerConfig()
+    ctrl = swqp.Controller(robot, mode="starworld", config=cfg)
+    q, dt, lowest = scenario.start_q.copy(), 0.01, np.inf
+    for k in range(700):
+        cmd = ctrl.step(q, scenario.goal, scenario.obstacles_at(k * dt), dt)
+        q = np.clip(q + cmd.qdot * dt, robot.q_min, robot.q_max)
+        meter.forward(q)
+        p0, p1 = meter.capsule_segments()
+        clear = CapsuleClearance(scenario.obstacles_at((k + 1) * dt))(p0, p1, meter.capsule_radii)
+        lowest = min(lowest, clear)
+        if cmd.status == "goal_reached":
+            break
+    assert cmd.status == "goal_reached"
+    assert lowest >= cfg.link_clearance_m - 5e-4
+
+
 def test_proxy_segment_distance_is_tight() -> None:
     """The cutting-plane minimum is a lower bound (conservative) and also tight."""
     from test_starworld_scenes import random_scene  # noqa: PLC0415

@@ -115,6 +115,26 @@ def _envelope_minimum(alpha: np.ndarray, beta: np.ndarray) -> float:
     return float(best.max())
 
 
+def _kink_gradient(faces: np.ndarray, slopes: np.ndarray, n: np.ndarray) -> np.ndarray | None:
+    """The gradient ``g = mu a_i + (1 - mu) a_j`` of two active faces with opposite
+    slopes (``mu`` cancelling them) whose direction is the unit normal ``n``; None
+    when ``n`` is an active face of a pair whose ``g`` is shorter than
+    KINK_MIN_NORM (the kernel's fallback). Fails the test when neither."""
+    from swqp._kernels import KINK_MIN_NORM  # noqa: PLC0415
+
+    short = False
+    for i in np.flatnonzero(slopes < 0.0):
+        for j in np.flatnonzero(slopes >= 0.0):
+            mu = slopes[j] / (slopes[j] - slopes[i])
+            g = mu * faces[i] + (1.0 - mu) * faces[j]
+            norm = float(np.sqrt(g @ g))
+            if norm >= KINK_MIN_NORM and np.abs(g / norm - n).max() <= 1e-9:
+                return g
+            short |= norm < KINK_MIN_NORM
+    assert short and np.abs(faces - n).sum(axis=1).min() <= 1e-12, "no kink gives n"
+    return None
+
+
 @pytest.mark.parametrize("compiled", [True, False], ids=["kernel", "numpy"])
 @pytest.mark.parametrize("dim", [2, 3])
 @settings(max_examples=15, deadline=None, derandomize=True)
@@ -122,7 +142,12 @@ def _envelope_minimum(alpha: np.ndarray, beta: np.ndarray) -> float:
 def test_proxy_segment_distance_is_the_envelope_minimum(
     dim: int, compiled: bool, seed: int
 ) -> None:
-    """Both implementations (the compiled kernel and the numpy reference)."""
+    """Both implementations (the compiled kernel and the numpy reference). The normal
+    is the direction of the bound's gradient for a motion of the witness point: a face
+    active there, or at an interior minimum the combination of two active faces
+    without slope along the segment; moving the segment's end points moves the
+    envelope minimum at that gradient's rate (first order; the first face alone, as
+    before, missed it at kinks)."""
     obstacles, robot, goal = random_scene(seed, dim, 4)
     world = StarWorld.build(obstacles, robot=robot, goal=goal, margin=0.1)
     rng = np.random.default_rng(seed)
@@ -142,13 +167,31 @@ def test_proxy_segment_distance_is_the_envelope_minimum(
             exact = [_envelope_minimum(alpha[i], beta[i]) for i in range(A.shape[0])]
             assert res.distance[s] <= min(exact) + 1e-12, "a lower bound of the envelope"
             assert res.distance[s] >= min(exact) - 1e-9
-            # the witness attains it, on a piece with that minimum, through the face given
+            # the witness attains it, on a piece with that minimum
             piece = int(np.argmin(exact))
             at_t = alpha[piece] + beta[piece] * res.t[s]
             assert at_t.max() == pytest.approx(min(exact), abs=1e-9)
-            face = int(np.argmin(np.abs(A[piece] - res.normal[s]).sum(axis=1)))
-            np.testing.assert_allclose(A[piece, face], res.normal[s], atol=1e-15)
-            assert at_t[face] == pytest.approx(at_t.max(), abs=1e-9)
+            n = res.normal[s]
+            assert np.sqrt(n @ n) == pytest.approx(1.0, abs=1e-12)
+            active = np.flatnonzero(at_t >= at_t.max() - 1e-9)
+            grad = n
+            if 0.0 < res.t[s] < 1.0 and abs(beta[piece][active]).max() > 1e-9:
+                # a kink: two active faces, combined without slope along the segment
+                grad = _kink_gradient(A[piece][active], beta[piece][active], n)
+                if grad is None:
+                    continue  # the segment runs through the piece: its first face
+            else:  # an end point (or a face parallel to the segment): a face there
+                gap = np.abs(A[piece][active] - n).sum(axis=1)
+                assert gap.min() <= 1e-12
+            # first order: the minimum moves with the witness point along the gradient
+            d0, d1 = rng.normal(scale=1e-6, size=(2, dim))
+            if s == 0:
+                d1 = d0  # a point (a sphere of the arm) moves as one
+            moved_a, moved_b = A @ (p0[s] + d0) - b, A @ (p1[s] - p0[s] + d1 - d0)
+            moved = [_envelope_minimum(moved_a[i], moved_b[i]) for i in range(A.shape[0])]
+            if int(np.argmin(moved)) == piece:
+                rate = grad @ (d0 + res.t[s] * (d1 - d0))
+                assert min(moved) - min(exact) == pytest.approx(rate, abs=1e-9)
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)

@@ -53,7 +53,9 @@ class SegmentDistance:
         distance: (m,) signed distance, m; negative when the segment penetrates.
         t: (m,) parameter in [0, 1] of the witness point p0 + t (p1 - p0).
         normal: (m, n) unit normal at the witness point, pointing away from the set:
-            moving the segment along it increases the distance at unit rate.
+            moving the segment along it increases the distance at unit rate (for a
+            hull proxy, its certified bound, at a rate <= 1 at a kink of the bound:
+            :meth:`swqp.starworld.Proxy.segment_distance`).
     """
 
     distance: np.ndarray

@@ -41,7 +41,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from swqp._kernels import hull_capsule_pairs, polytope_segment_distance
+from swqp._kernels import KINK_MIN_NORM, hull_capsule_pairs, polytope_segment_distance
 from swqp._modulation_kernels import hull_gamma_normal
 from swqp.geometry.base import Obstacle, SegmentDistance
 from swqp.starworld.directions import DirectionSet
@@ -50,8 +50,6 @@ from swqp.starworld.directions import DirectionSet
 _SEGMENT_GAP_M = 1e-10
 #: cutting-plane steps of segment_distance (each adds an envelope face; ~3-8 needed)
 _MAX_CUTS = 40
-#: faces within this of the envelope at a segment's witness count as active there, m
-_FACE_TIE_M = 1e-12
 #: faces within this fraction of the exit distance take part in the smoothed normal
 _NORMAL_SMOOTHING = 0.03
 
@@ -481,9 +479,16 @@ class Proxy:
         min f; f is evaluated there and that point replaces lo or hi. Each step adds
         a face of the envelope, so it ends after a few steps with bound == value
         (tolerance :data:`_SEGMENT_GAP_M`); the reported value is the bound, hence
-        never larger than the true distance. Normal: the face active at the result;
-        an interior minimum is a kink where two faces meet, and of those the first
-        (lowest index) is reported, so that rounding does not choose between them.
+        never larger than the true distance. Normal: the direction of the bound's
+        gradient with respect to a motion of the witness point (what a link row
+        needs). At an end point it is the face active there; an interior minimum is
+        a kink where the two tangents of the last bracket cross, and the gradient is
+        their combination ``g = mu a_lo + (1 - mu) a_hi`` whose slope along the
+        segment is zero; the normal is ``g / |g|`` (the bound moves at ``|g| <= 1``
+        times its rate: a row on it is conservative while the link approaches), or
+        ``a_lo`` when ``|g| < KINK_MIN_NORM`` (the segment runs through the piece).
+        With ``a_lo`` alone at every kink (before), a capsule nearly parallel to
+        both faces could approach along ``a_hi`` while its row saw it leave.
 
         Computed entry by entry by the compiled :func:`swqp._kernels.polytope_segment_distance`
         (a few us instead of ~60 us of small numpy operations per call);
@@ -495,16 +500,15 @@ class Proxy:
             return self.obstacle._segment_distance(a, bb)
         assert self._A is not None and self._b is not None
         # contiguous float64 inputs: the one signature compiled (and warmed up)
-        value, t, piece, face = polytope_segment_distance(
+        value, t, _, normal = polytope_segment_distance(
             self._A,
             self._b,
             np.ascontiguousarray(a, dtype=float),
             np.ascontiguousarray(bb, dtype=float),
             _SEGMENT_GAP_M,
             _MAX_CUTS,
-            _FACE_TIE_M,
         )
-        return SegmentDistance(value, t, self._A[piece, face])
+        return SegmentDistance(value, t, normal)
 
     def piece_segment_distances(
         self, p0: np.ndarray, p1: np.ndarray
@@ -515,7 +519,8 @@ class Proxy:
         link rows take every piece within reach (:func:`hull_segment_pairs`).
 
         Returns:
-            (m, P) bounds, m, (m, P) witness t and (m, P, n) unit normals.
+            (m, P) bounds, m, (m, P) witness t and (m, P, n) unit normals (as
+            :meth:`segment_distance`'s).
         """
         assert self._A is not None and self._b is not None
         a = np.ascontiguousarray(self._points(p0), dtype=float)
@@ -525,11 +530,10 @@ class Proxy:
         t = np.empty((a.shape[0], n_p))
         normal = np.empty((a.shape[0], n_p, a.shape[1]))
         for p in range(n_p):
-            v, tp, _, face = polytope_segment_distance(
-                self._A[p : p + 1], self._b[p : p + 1], a, bb, _SEGMENT_GAP_M, _MAX_CUTS,
-                _FACE_TIE_M,
-            )  # fmt: skip
-            value[:, p], t[:, p], normal[:, p] = v, tp, self._A[p, face]
+            v, tp, _, n = polytope_segment_distance(
+                self._A[p : p + 1], self._b[p : p + 1], a, bb, _SEGMENT_GAP_M, _MAX_CUTS
+            )
+            value[:, p], t[:, p], normal[:, p] = v, tp, n
         return value, t, normal
 
     def _segment_distance_vectorised(self, a: np.ndarray, bb: np.ndarray) -> SegmentDistance:
@@ -562,14 +566,34 @@ class Proxy:
         value = np.where(at_start, f_lo, f_hi)
         t = np.where(at_start, 0.0, 1.0)
         face = np.where(at_start, face_lo, face_hi)
+        other = face.copy()
+        mu = np.ones(m * n_p)
         inner = (~(at_start | at_end)).nonzero()[0]
         if inner.size:
-            value[inner], t[inner], face[inner] = self._cut_segments(
-                alpha[inner], omega[inner], f_lo[inner], s_lo[inner], f_hi[inner], s_hi[inner]
+            value[inner], t[inner], face[inner], other[inner], mu[inner] = self._cut_segments(
+                alpha[inner],
+                omega[inner],
+                f_lo[inner],
+                s_lo[inner],
+                f_hi[inner],
+                s_hi[inner],
+                face_lo[inner],
+                face_hi[inner],
             )
         piece = value.reshape(m, n_p).argmin(axis=1)
         entry = np.arange(m) * n_p + piece
-        return SegmentDistance(value[entry], t[entry], self._A[piece, face[entry]])
+        f, g, w = face[entry], other[entry], mu[entry]
+        normal = self._A[piece, f]
+        kink = (f != g).nonzero()[0]  # mu a_f + (1 - mu) a_g, as the compiled kernel
+        if kink.size:
+            grad = (
+                w[kink, None] * self._A[piece[kink], f[kink]]
+                + (1.0 - w[kink, None]) * self._A[piece[kink], g[kink]]
+            )
+            norm = np.sqrt(np.einsum("kn,kn->k", grad, grad))
+            unit = norm >= KINK_MIN_NORM  # else the first face (_combined_normal)
+            normal[kink[unit]] = grad[unit] / norm[unit, None]
+        return SegmentDistance(value[entry], t[entry], normal)
 
     @staticmethod
     def _cut_segments(
@@ -579,47 +603,52 @@ class Proxy:
         s_lo: np.ndarray,
         f_hi: np.ndarray,
         s_hi: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        k_lo: np.ndarray,
+        k_hi: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Cutting planes of :meth:`segment_distance` for k entries whose minimum is inside.
 
         Args:
             al, om: (k, F) face values at t = 0 and t = 1.
             f_lo, s_lo, f_hi, s_hi: (k,) f and the active slope at t = 0 and t = 1.
+            k_lo, k_hi: (k,) the faces active there.
 
         Returns:
-            (k,) certified lower bound of min f, its t, and the face active there.
+            (k,) certified lower bound of min f, its t, the faces of the last bracket's
+            tangents (slope < 0, >= 0) and the weight of the first in the gradient.
         """
         be = om - al
         rows = np.arange(al.shape[0])
 
         def at(tc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-            """f(tc), f'(tc) (slope of the active face) and every face's value at tc."""
+            """f(tc), f'(tc) (slope of the active face) and that face."""
             values = al + be * tc[:, None]
             k = values.argmax(axis=1)
             b_f = be[rows, k]
-            return al[rows, k] + b_f * tc, b_f, values
+            return al[rows, k] + b_f * tc, b_f, k
 
-        # (t, f, f') at both ends of the bracket, as rows: two np.where per step, not six
-        lo = np.array((np.zeros(rows.size), f_lo, s_lo))
-        hi = np.array((np.ones(rows.size), f_hi, s_hi))
+        # (t, f, f', face) at both ends of the bracket, as rows: two np.where per step
+        lo = np.array((np.zeros(rows.size), f_lo, s_lo, k_lo))
+        hi = np.array((np.ones(rows.size), f_hi, s_hi, k_hi))
         for step in range(_MAX_CUTS + 1):
-            (t_lo, f_lo, s_lo), (t_hi, f_hi, s_hi) = lo, hi
+            (t_lo, f_lo, s_lo, _), (t_hi, f_hi, s_hi, _) = lo, hi
             # tangents f_lo + s_lo (t - t_lo) and f_hi + s_hi (t - t_hi) cross at tc
             tc = (f_hi - f_lo + s_lo * t_lo - s_hi * t_hi) / (s_lo - s_hi)
             tc = np.minimum(np.maximum(tc, t_lo), t_hi)
             bound = f_lo + s_lo * (tc - t_lo)
-            f_c, s_c, at_tc = at(tc)
+            f_c, s_c, k_c = at(tc)
             if (f_c - bound).max() <= _SEGMENT_GAP_M or step == _MAX_CUTS:
                 break
-            cut = np.array((tc, f_c, s_c))
+            cut = np.array((tc, f_c, s_c, k_c))
             left = s_c < 0.0  # the minimiser lies right of tc
             lo = np.where(left, cut, lo)
             hi = np.where(left, hi, cut)
-        # the bound (the last cut, not f there) is the certified lower bound of min f.
-        # The minimiser is a kink: of the faces active there (to _FACE_TIE_M), the first,
-        # so that rounding does not pick the normal
-        face = (at_tc >= (at_tc.max(axis=1) - _FACE_TIE_M)[:, None]).argmax(axis=1)
-        return bound, tc, face
+        # the bound (the last cut, not f there) is the certified lower bound of min f,
+        # where the tangents of the bracket's faces cross: its gradient is their
+        # combination with no slope along the segment
+        s_lo, s_hi = lo[2], hi[2]
+        mu = s_hi / (s_hi - s_lo)
+        return bound, tc, lo[3].astype(np.int64), hi[3].astype(np.int64), mu
 
 
 class HullPack:
@@ -708,5 +737,4 @@ def hull_segment_pairs(
         reach_m,
         _SEGMENT_GAP_M,
         _MAX_CUTS,
-        _FACE_TIE_M,
     )
