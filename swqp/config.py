@@ -94,7 +94,14 @@ class ControllerConfig:
             the command's flags hold ``"sides_turned"`` on the tick of a turn. The
             first stagnation also moves the link rows from the proxies to the
             inflated obstacles until :meth:`Controller.reset` (a link resting on a
-            proxy may then use the gap the reshaping filled).
+            proxy may then use the gap the reshaping filled), and raises the body
+            repulsion to ``stagnation_body_repulsion_weight``.
+        stagnation_body_repulsion_weight: the body repulsion's weight after the
+            first stagnation of a motion with ``stagnation_recovery`` (star-world
+            mode), until :meth:`Controller.reset`: links pinned at their rows
+            while the end effector still asks for speed are pushed off them in
+            the end effector's null space (at 0.2 instead of 0.05, ``cluttered``
+            seeds 27, 28 and 54 of the campaign leave their stagnation).
     """
 
     margin_m: float = 0.10
@@ -128,6 +135,7 @@ class ControllerConfig:
     stagnation_time_s: float = 3.0
     stagnation_progress_m: float = 0.01
     stagnation_recovery: bool = True
+    stagnation_body_repulsion_weight: float = 0.2
 
     def __post_init__(self) -> None:
         positive = {
@@ -153,6 +161,7 @@ class ControllerConfig:
             "posture_weight": self.posture_weight,
             "damping_weight": self.damping_weight,
             "body_repulsion_weight": self.body_repulsion_weight,
+            "stagnation_body_repulsion_weight": self.stagnation_body_repulsion_weight,
             "eps_rel": self.eps_rel,
         }
         for name, value in non_negative.items():

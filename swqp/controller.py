@@ -400,6 +400,11 @@ class Controller:
         if bounds.relaxed.any():
             flags.append(STATUS_JOINT_RECOVERY)
         weights = self._objective_weights(cfg)
+        weights[6] = (  # raised after the first stagnation (_recover), as the link rows move
+            cfg.stagnation_body_repulsion_weight
+            if self._links_on_members
+            else cfg.body_repulsion_weight
+        )
         weights[7] = safety
         objective = tick_objective(
             self._orientation_target,
@@ -511,7 +516,9 @@ class Controller:
         first stagnation also moves the link rows from the proxies to the inflated
         obstacles for the rest of the motion (until :meth:`reset`): a link resting
         on a proxy may then slide into the gap the reshaping filled, still
-        ``link_clearance_m`` from every real obstacle.
+        ``link_clearance_m`` from every real obstacle; and the body repulsion
+        becomes ``stagnation_body_repulsion_weight``, which pushes pinned links off
+        their rows in the end effector's null space.
         Returns True when sides were turned.
         """
         cfg = self.config
