@@ -195,3 +195,34 @@ def test_stagnation_moves_the_link_rows_to_the_members() -> None:
     )
     last = [off.step(q, goal, obstacles, 0.01).min_distance for _ in range(60)]
     assert np.allclose(last, to_proxy, rtol=0.0, atol=1e-7), "without recovery: proxies"
+
+
+def test_stagnation_raises_the_body_repulsion() -> None:
+    """After the first stagnation the QP's objective is that of a controller whose body
+    repulsion weight is ``stagnation_body_repulsion_weight`` (rows on the members, as
+    ``link_constraints="obstacles"``); before it, and without recovery, the default's."""
+    robot, q, x, obstacles = _arm_and_cluster((0.0, 0.0, 0.0))
+    goal = x + np.array([0.0, 0.4, 0.0])
+    base = swqp.ControllerConfig(stagnation_time_s=0.3)
+    assert base.stagnation_body_repulsion_weight > base.body_repulsion_weight
+
+    def objective_c(config: swqp.ControllerConfig, ticks: int) -> tuple[np.ndarray, str]:
+        ctrl = swqp.Controller(robot, mode="starworld", config=config)
+        for _ in range(ticks):
+            # q is never integrated; a fixed end-effector target (the turned sides
+            # change the modulated one)
+            cmd = ctrl.step(q, goal, obstacles, 0.01, ee_velocity=np.array([0.0, 0.2, 0.0]))
+        return ctrl.last_problem.objective.c.copy(), cmd.status
+
+    stalled, status = objective_c(base, 60)
+    assert status == "stagnation"
+    raised = base.with_(
+        body_repulsion_weight=base.stagnation_body_repulsion_weight,
+        link_constraints="obstacles",
+        stagnation_recovery=False,
+    )
+    reference, _ = objective_c(raised, 60)
+    np.testing.assert_allclose(stalled, reference, rtol=0.0, atol=1e-12)
+    on_members = base.with_(link_constraints="obstacles", stagnation_recovery=False)
+    default, _ = objective_c(on_members, 60)
+    assert np.abs(stalled - default).max() > 1e-6, "the weight must change the objective"
