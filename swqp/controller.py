@@ -228,7 +228,8 @@ class Controller:
 
     def _objective_weights(self, cfg: ControllerConfig) -> np.ndarray:
         """The weights of :func:`~swqp.qp.objective.tick_objective` for ``cfg``, made
-        once per configuration (the caller writes the safety distance of the tick)."""
+        once per configuration (the caller writes the body repulsion's weight and the
+        safety distance of the tick)."""
         if self._weights_of is not cfg:
             self._weights = np.array(
                 [
@@ -238,7 +239,7 @@ class Controller:
                     cfg.posture_weight,
                     cfg.posture_gain,
                     cfg.damping_weight,
-                    cfg.body_repulsion_weight,
+                    0.0,  # body repulsion, per tick (raised after a stagnation)
                     0.0,  # safety distance, per tick
                     cfg.influence_distance_m,
                 ]
@@ -341,9 +342,7 @@ class Controller:
             # between rebuilds (reshape_rate_hz) the proxies are the last build's: once
             # the obstacles are not the ones it was built from, the link rows go to the
             # current inflated obstacles, which the old proxies may no longer contain
-            stale = inflated is not self._built_from and not _same_objects(
-                inflated, self._built_from
-            )
+            stale = not _same_objects(inflated, self._built_from)
             sets = tuple(world.proxies)
             # an exact proxy is its obstacle: hand that over, so that the
             # modulation's closed-form sphere path applies
@@ -593,4 +592,6 @@ class Controller:
 
 def _same_objects(a: list[Obstacle], b: list[Obstacle]) -> bool:
     """Whether two lists hold the very same obstacle objects, in order."""
+    if a is b:  # a rebuild tick: the list the build was made from
+        return True
     return len(a) == len(b) and all(x is y for x, y in zip(a, b, strict=True))

@@ -87,7 +87,7 @@ _DUAL_STEPS = 40
 #: active-set changes the plain polish of the last answer may make before the dual method
 _QUICK_CHANGES = 2
 #: a fresh workspace starts the dual active-set method from the box the unconstrained
-#: optimum crosses (:meth:`OsqpWorkspace._box_start`; False: from nothing)
+#: optimum crosses (:func:`swqp._kernels.box_guess`; False: from nothing)
 _BOX_START = True
 #: OSQP's status when it stopped at its iteration cap (here: one chunk)
 _UNFINISHED = "maximum iterations reached"
@@ -379,7 +379,10 @@ class OsqpWorkspace:
             if polished is not None:
                 return DUAL_OPTIMAL, _Attempt(_GUESSED, 0, polished[0], polished[1], True)
         elif _BOX_START:
-            self._box_start()
+            # a fresh workspace: the bounds of the box that the unconstrained optimum
+            # crosses start active (on a first tick from rest most joints end at their
+            # acceleration bounds: the method starts near its end, not from nothing)
+            box_guess(self._P, self._c, self._l, self._u, self._guess_x, self._guess_y)
         outcome, x, y = dual_active_set(
             self._P, self._c, A, lower, upper, self._guess_x, self._guess_y[:rows], _DUAL_STEPS
         )
@@ -389,12 +392,6 @@ class OsqpWorkspace:
         if polished is None:
             return DUAL_FAILED, None
         return DUAL_OPTIMAL, _Attempt(_GUESSED, 0, polished[0], polished[1], True)
-
-    def _box_start(self) -> None:
-        """A fresh workspace's guess: the bounds of the box that the unconstrained
-        optimum crosses, active (on a first tick from rest most joints end at their
-        acceleration bounds: the method then starts near its end, not from nothing)."""
-        box_guess(self._P, self._c, self._l, self._u, self._guess_x, self._guess_y)
 
     def _solution(self, attempt: _Attempt, rows: int) -> QpSolution:
         """The answer of ``attempt``, kept as the next tick's active-set guess."""
