@@ -33,6 +33,9 @@ from swqp._validation import as_positive, as_vector, plain
 from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
+from swqp.geometry.box import Box
+from swqp.geometry.cylinder import Cylinder
+from swqp.geometry.ellipsoid import Ellipsoid
 from swqp.geometry.sphere import Sphere
 from swqp.ik_apf import ApfIk
 from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
@@ -64,6 +67,9 @@ _TURNS = (np.pi, 0.5 * np.pi)
 STATUS_JOINT_RECOVERY = "joint_limit_recovery"
 STATUS_SLACK = "distance_slack"
 STATUS_FALLBACK = "solver_failure"
+#: shapes whose ``inflated`` is a strict superset of the Minkowski sum with the
+#: margin's ball (the link rows take their real shape and the margin as an offset)
+_GROWN_SUPERSETS = frozenset((Box, Cylinder, Ellipsoid))
 
 
 @dataclass(frozen=True)
@@ -374,6 +380,7 @@ class Controller:
             # up to world.shrink: the links must stay that much farther out
             shrink = world.shrink
             safety += float(shrink.max()) if shrink.size else 0.0
+        link_sets, offsets = self._exact_link_sets(link_sets, inflated, obstacles)
         pairs = pair_distances(
             segments,
             robot.capsule_radii,
@@ -381,6 +388,7 @@ class Controller:
             link_sets,
             safety + cfg.influence_distance_m,
             self._hull_pack,
+            offsets,
         )
         rows = distance_rows(
             robot, segments, pairs, link_sets, safety, cfg.influence_distance_m, cfg.damper_gain
@@ -552,6 +560,41 @@ class Controller:
             out.append(hit[1])
         self._inflation = current
         return out
+
+    def _exact_link_sets(
+        self, link_sets: tuple, inflated: list[Obstacle], obstacles: list[Obstacle]
+    ) -> tuple[tuple, np.ndarray | None]:
+        """The link rows' sets, with each grown box, cylinder or ellipsoid replaced by
+        its real obstacle and the margin as its distance offset (None: no offsets).
+
+        Their ``inflated`` shapes are supersets of the Minkowski sum with the margin's
+        ball (the box's corners, the cylinder's rims): the distance to one is up to
+        ~0.7 margin below ``d - margin`` there, and its normal is not that of ``d``. A
+        row holding the grown shape's distance keeps the links ``link_clearance_m``
+        away, but once a link is inside the safety distance (slack ticks), pushing it
+        off the grown shape can bring it nearer the real one. ``d - margin`` is the
+        exact distance to the Minkowski sum, so rows on it recover the real clearance.
+        Spheres and capsules grow exactly; hull proxies keep their own distance.
+        """
+        index = None
+        out: list | None = None
+        offsets = None
+        for j, s in enumerate(link_sets):
+            if type(s) not in _GROWN_SUPERSETS:
+                continue
+            if index is None:
+                index = {id(o): i for i, o in enumerate(inflated)}
+            i = index.get(id(s))
+            if i is None or inflated[i] is not s:
+                continue  # not one of this tick's inflated obstacles
+            if out is None:
+                out = list(link_sets)
+                offsets = np.zeros(len(link_sets))
+            out[j] = obstacles[i]
+            offsets[j] = self.config.margin_m  # type: ignore[index]
+        if out is None:
+            return link_sets, None
+        return tuple(out), offsets
 
     def _safe_command(self, bounds: JointBounds, dt: float) -> np.ndarray:
         """Decelerate toward rest as fast as the acceleration limits allow, inside the box."""

@@ -66,6 +66,7 @@ def pair_distances(
     obstacles: Sequence,
     reach_m: float,
     pack: HullPack | None = None,
+    offsets: np.ndarray | None = None,
 ) -> Pairs:
     """Every (capsule, set) pair whose surface distance is below ``reach_m``.
 
@@ -89,6 +90,11 @@ def pair_distances(
         reach_m: keep pairs closer than this, m.
         pack: a :class:`~swqp.starworld.hull.HullPack` kept between calls (the hull
             proxies' flat arrays are then made once per set of hulls), or None.
+        offsets: (len(obstacles),) lengths, m, subtracted from the distances of the
+            sets that are neither spheres nor hull proxies (a pair is kept when its
+            distance minus the offset is below ``reach_m``), or None for zeros: the
+            distance to a set grown by a ball of that radius (its Minkowski sum,
+            exactly), from the set itself.
     """
     p0, p1 = segments
     idx = movable.nonzero()[0]  # methods, not np.* wrappers: ~1-4 us less per call here
@@ -138,14 +144,16 @@ def pair_distances(
                         )
                     )
                 continue
+            offset = 0.0 if offsets is None else float(offsets[j])
+            reach = reach_m + offset
             center, bound = _bounding_ball(obstacle)
-            near = capsules_near_ball(a, seg, r, np.asarray(center, dtype=float), bound, reach_m)
+            near = capsules_near_ball(a, seg, r, np.asarray(center, dtype=float), bound, reach)
             if near.size == 0:
                 continue
             if type(obstacle) is Proxy and obstacle.pieces is not None:
                 # every piece within reach is a pair (hull_segment_pairs' order)
                 value, t, normal = obstacle.piece_segment_distances(a[near], a[near] + seg[near])
-                gap = value - r[near][:, None]
+                gap = value - r[near][:, None] - offset
                 keep = gap < reach_m
                 if keep.any():
                     rows, _ = keep.nonzero()
@@ -154,7 +162,7 @@ def pair_distances(
                     )
                 continue
             result = obstacle.segment_distance(a[near], a[near] + seg[near])
-            dist = result.distance - r[near]
+            dist = result.distance - r[near] - offset
             keep = dist < reach_m
             if keep.any():
                 parts.append(
