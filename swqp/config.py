@@ -45,7 +45,11 @@ class ControllerConfig:
         goal_tolerance_m: distance at which the goal counts as reached, m.
         link_clearance_m: hard minimum distance between any link capsule and
             any *uninflated* obstacle, m. Enforced as
-            ``dist(capsule, inflated obstacle or proxy) >= link_clearance_m - margin_m``.
+            ``dist(capsule, inflated obstacle or proxy) >= link_clearance_m - margin_m``,
+            where the distance to an inflated box, cylinder or ellipsoid is
+            ``dist(capsule, obstacle) - margin_m``: the exact distance to the obstacle
+            grown by the margin's ball (their ``inflated`` shapes are larger
+            supersets, with corners and rims).
         link_constraints: what the link capsules are constrained against in
             ``"starworld"`` mode: ``"proxies"`` (default: the star-world proxies,
             which contain their inflated members, so the links also keep out of
