@@ -584,8 +584,8 @@ class Controller:
                 continue
             if index is None:
                 index = {id(o): i for i, o in enumerate(inflated)}
-            i = index.get(id(s))
-            if i is None or inflated[i] is not s:
+            i = index.get(id(s))  # the ids of live objects: no other object has it
+            if i is None:
                 continue  # not one of this tick's inflated obstacles
             if out is None:
                 out = list(link_sets)
