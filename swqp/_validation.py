@@ -1,39 +1,92 @@
 """Input checks shared by the public entry points.
 
 They turn bad input into a clear :class:`~swqp.errors.InvalidInputError` that names
-the argument, so that nothing malformed reaches the control loop.
+the argument, so that nothing malformed reaches the control loop. Only real numbers
+are numbers here: ``bool``, strings, bytes, complex values and objects are refused,
+not converted (``True`` is not a radius, ``"0.01"`` not a period).
+
+Magnitudes are bounded (docs/reliability.md): a coordinate beyond
+:data:`MAX_COORDINATE_M` or a speed beyond :data:`MAX_SPEED_MPS` is an error, so
+that no later product or square can overflow inside a control tick.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
 from swqp.errors import InvalidInputError
 
+#: largest accepted |coordinate| or length, m
+MAX_COORDINATE_M = 100.0
+#: largest accepted |velocity| of an obstacle or the end effector, m/s
+MAX_SPEED_MPS = 100.0
+#: largest accepted control period, s
+MAX_PERIOD_S = 1.0
+#: largest accepted |joint velocity| (a measured one), rad/s
+MAX_JOINT_SPEED = 100.0
 
-def as_vector(value: object, name: str, size: int | None = None) -> np.ndarray:
-    """Return ``value`` as a finite 1-D float array, checking its length."""
+#: numpy dtype kinds of real numbers: signed and unsigned integers, floats
+_REAL_KINDS = "iuf"
+
+
+def _real_array(value: object, name: str) -> np.ndarray:
+    """``value`` as a float array, refusing anything that is not real numbers."""
+    if isinstance(value, (str, bytes)):
+        raise InvalidInputError(f"{name} must be numbers, got the string {value!r}")
     try:
-        arr = np.asarray(value, dtype=float)
+        raw = np.asarray(value)
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"{name} must be an array of numbers, got {value!r}") from exc
+    if raw.dtype.kind not in _REAL_KINDS:
+        if raw.dtype.kind == "O":  # e.g. a list of numbers and objects, or ragged
+            try:
+                items = [v for v in raw.ravel()]
+            except TypeError:  # pragma: no cover - an object array iterates
+                items = []
+            bad = next((v for v in items if not _is_real(v)), value)
+            raise InvalidInputError(f"{name} must hold real numbers only, got {bad!r}")
+        kind = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes"}
+        what = kind.get(raw.dtype.kind, f"{raw.dtype} values")
+        raise InvalidInputError(f"{name} must be real numbers, got {what}: {value!r}")
+    return raw.astype(float, copy=False)
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def as_real(value: object, name: str) -> float:
+    """``value`` as a finite float; bool, str, complex and non-numbers are refused."""
+    if not _is_real(value):
+        raise InvalidInputError(f"{name} must be a real number, got {value!r}")
+    x = float(value)  # type: ignore[arg-type]
+    if not math.isfinite(x):
+        raise InvalidInputError(f"{name} must be finite, got {value!r}")
+    return x
+
+
+def as_vector(
+    value: object, name: str, size: int | None = None, bound: float | None = None
+) -> np.ndarray:
+    """``value`` as a finite 1-D float array of length ``size``, entries within ``bound``."""
+    arr = _real_array(value, name)
     if arr.ndim != 1:
         raise InvalidInputError(f"{name} must be a 1-D array, got shape {arr.shape}")
     if size is not None and arr.shape[0] != size:
         raise InvalidInputError(f"{name} must have length {size}, got {arr.shape[0]}")
     if not np.isfinite(arr).all():
         raise InvalidInputError(f"{name} contains NaN or inf: {arr}")
+    if bound is not None and arr.size and np.abs(arr).max() > bound:
+        raise InvalidInputError(f"{name} must lie within +-{bound:g}, got {arr}")
     return arr
 
 
 def as_points(value: object, name: str, dim: int) -> np.ndarray:
     """Return ``value`` as a finite ``(m, dim)`` float array; a single point gives m = 1."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be an array of numbers, got {value!r}") from exc
+    arr = _real_array(value, name)
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != dim:
@@ -43,15 +96,15 @@ def as_points(value: object, name: str, dim: int) -> np.ndarray:
     return arr
 
 
-def as_positive(value: object, name: str, allow_zero: bool = False) -> float:
-    """Return ``value`` as a finite float > 0 (or >= 0 with ``allow_zero``)."""
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be a number, got {value!r}") from exc
-    if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise InvalidInputError(f"{name} must be finite and {bound}, got {value!r}")
+def as_positive(
+    value: object, name: str, allow_zero: bool = False, bound: float | None = None
+) -> float:
+    """``value`` as a finite float > 0 (or >= 0 with ``allow_zero``), at most ``bound``."""
+    x = as_real(value, name)
+    if x < 0 or (x == 0 and not allow_zero):
+        raise InvalidInputError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+    if bound is not None and x > bound:
+        raise InvalidInputError(f"{name} must be at most {bound:g}, got {value!r}")
     return x
 
 
@@ -59,10 +112,7 @@ def as_rotation(value: object, dim: int, name: str = "rotation") -> np.ndarray:
     """Return a proper rotation matrix of size ``dim`` (identity for ``None``)."""
     if value is None:
         return np.eye(dim)
-    try:
-        rot = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be a {dim}x{dim} matrix") from exc
+    rot = _real_array(value, name)
     if rot.shape != (dim, dim) or not np.all(np.isfinite(rot)):
         raise InvalidInputError(
             f"{name} must be a finite {dim}x{dim} matrix, got shape {rot.shape}"

@@ -65,9 +65,16 @@ class ControllerConfig:
         body_repulsion_weight: weight of the soft term rewarding links for
             moving away from obstacles they approach (secondary to tracking;
             0 disables it), per m/s of distance rate.
-        joint_margin_rad: joint limits are kept this far inside, rad.
-        joint_limit_gain: fraction of the remaining distance to a joint limit
-            that may be closed in one step, in (0, 1].
+        joint_margin_rad: joint limits are kept this far inside, rad: a joint
+            brakes (at ``robot.a_max``) so as to stop this far from its limit, and a
+            joint that starts inside this band may not move deeper.
+        joint_recovery_weight: weight of the soft pull of a joint inside its
+            margin band back to the band's edge (:class:`swqp.qp.tasks.JointRecovery`).
+        joint_recovery_gain: fraction of that depth closed per second, 1/s.
+        jerk_max: optional jerk limit per joint, rad/s^3 (a number for every joint,
+            or one per joint); ``None``: none. With it, the acceleration from one
+            tick to the next changes by at most ``jerk_max * dt``, and the braking
+            distance of the joint limits allows for turning the acceleration around.
         tracking_weight: weight of the EE linear velocity tracking, (s/m)^2.
         orientation_weight: weight of holding the EE orientation (0 = free).
         orientation_gain: gain of the orientation hold, 1/s.
@@ -76,18 +83,11 @@ class ControllerConfig:
         damping_weight: Tikhonov damping of qdot.
         slack_weight: penalty on the slack of distance constraints that cannot
             be met (only used when qdot = 0 is itself infeasible).
-        solver: ``"osqp"`` (persistent workspace) or any qpsolvers back-end
-            name (``"daqp"``, ``"proxqp"``, ...).
-        active_set_start: with ``solver="osqp"``, solve each tick first by an
-            exact active-set method from the last tick's answer (the polish of
-            its active set, then the dual active-set method of Goldfarb and
-            Idnani, which also proves infeasible rows), and run OSQP only when
-            that fails; ``False``: OSQP every tick (warm started, polished).
-        eps_abs, eps_rel: OSQP tolerances; the active-set polish then makes
-            the solution exact whenever the guessed active set is right.
-        max_iter: OSQP iteration cap.
+        solver: ``"daqp"`` (default: DAQP's dual active-set method, exact),
+            ``"osqp"`` (a persistent OSQP workspace) or any other qpsolvers back-end
+            name (``"proxqp"``, ``"clarabel"``, ...): :mod:`swqp.qp.solvers`.
         constraint_tolerance: tolerance of the post-solve check of every
-            constraint; a solution violating more is rejected.
+            constraint, rad/s and m/s; a solution violating more is rejected.
         stagnation_time_s: the status reports stagnation when the distance to
             the goal has not dropped by ``stagnation_progress_m`` in this time, s.
         stagnation_progress_m: see ``stagnation_time_s``, m.
@@ -106,6 +106,16 @@ class ControllerConfig:
             while the end effector still asks for speed are pushed off them in
             the end effector's null space (at 0.2 instead of 0.05, ``cluttered``
             seeds 27, 28 and 54 of the campaign leave their stagnation).
+        settle_after_s: once stagnation has been reported without a break for
+            this long, s, the arm settles: the status says ``"stagnation"`` and
+            the command comes to rest (below). It moves again when the goal moves
+            by more than ``goal_tolerance_m`` or an obstacle moves by more than
+            1 cm (or one is added or removed). ``None``: never.
+        settle_time_s: how long the arm takes to settle, s: the end-effector
+            target and every task's target fade to zero over this time (the joint
+            speeds then decay within the acceleration limits), when the goal is
+            unreachable (status ``"unreachable"``: beyond the arm's reach, or
+            inside an obstacle) or after ``settle_after_s`` of stagnation.
     """
 
     margin_m: float = 0.10
@@ -122,7 +132,9 @@ class ControllerConfig:
     damper_gain: float = 0.5
     body_repulsion_weight: float = 0.05
     joint_margin_rad: float = 0.05
-    joint_limit_gain: float = 0.5
+    joint_recovery_weight: float = 1.0
+    joint_recovery_gain: float = 2.0
+    jerk_max: float | tuple[float, ...] | None = None
     tracking_weight: float = 1.0
     orientation_weight: float = 0.0
     orientation_gain: float = 2.0
@@ -130,16 +142,14 @@ class ControllerConfig:
     posture_gain: float = 1.0
     damping_weight: float = 1e-3
     slack_weight: float = 1e2
-    solver: str = "osqp"
-    active_set_start: bool = True
-    eps_abs: float = 1e-4
-    eps_rel: float = 1e-4
-    max_iter: int = 4000
+    solver: str = "daqp"
     constraint_tolerance: float = 2e-4
     stagnation_time_s: float = 3.0
     stagnation_progress_m: float = 0.01
     stagnation_recovery: bool = True
     stagnation_body_repulsion_weight: float = 0.2
+    settle_after_s: float | None = 10.0
+    settle_time_s: float = 1.0
 
     def __post_init__(self) -> None:
         positive = {
@@ -149,10 +159,11 @@ class ControllerConfig:
             "goal_tolerance_m": self.goal_tolerance_m,
             "influence_distance_m": self.influence_distance_m,
             "damper_gain": self.damper_gain,
-            "joint_limit_gain": self.joint_limit_gain,
             "tracking_weight": self.tracking_weight,
-            "eps_abs": self.eps_abs,
             "stagnation_time_s": self.stagnation_time_s,
+            "settle_time_s": self.settle_time_s,
+            "constraint_tolerance": self.constraint_tolerance,
+            "slack_weight": self.slack_weight,
         }
         for name, value in positive.items():
             if not np.isfinite(value) or value <= 0:
@@ -166,13 +177,22 @@ class ControllerConfig:
             "damping_weight": self.damping_weight,
             "body_repulsion_weight": self.body_repulsion_weight,
             "stagnation_body_repulsion_weight": self.stagnation_body_repulsion_weight,
-            "eps_rel": self.eps_rel,
+            "joint_recovery_weight": self.joint_recovery_weight,
+            "joint_recovery_gain": self.joint_recovery_gain,
+            "link_clearance_m": self.link_clearance_m,
+            "stagnation_progress_m": self.stagnation_progress_m,
         }
         for name, value in non_negative.items():
             if not np.isfinite(value) or value < 0:
                 raise InvalidInputError(f"ControllerConfig.{name} must be >= 0, got {value!r}")
-        if self.joint_limit_gain > 1:
-            raise InvalidInputError("ControllerConfig.joint_limit_gain must be in (0, 1]")
+        if self.jerk_max is not None:
+            jerk = np.atleast_1d(np.asarray(self.jerk_max, dtype=float))
+            if jerk.ndim != 1 or not (np.isfinite(jerk).all() and (jerk > 0).all()):
+                raise InvalidInputError(
+                    f"ControllerConfig.jerk_max must be None or > 0, got {self.jerk_max!r}"
+                )
+        if self.settle_after_s is not None and not self.settle_after_s > 0:
+            raise InvalidInputError("ControllerConfig.settle_after_s must be > 0 or None")
         if self.link_constraints not in ("obstacles", "proxies"):
             raise InvalidInputError(
                 "ControllerConfig.link_constraints must be 'obstacles' or 'proxies', "

@@ -9,7 +9,7 @@ import swqp
 from swqp import Controller, ControllerConfig, Sphere
 from swqp.controller import _Stagnation
 from swqp.errors import InvalidInputError, InvalidObstacleError
-from swqp.qp import QpsolversBackend
+from swqp.qp import make_backend, solve
 
 DT = 0.01
 
@@ -50,9 +50,8 @@ def test_random_states_meet_every_constraint(panda):
             assert np.all(np.abs(cmd.qdot) <= panda.v_max + 1e-9)
             q_next = q + cmd.qdot * DT
             assert np.all(q_next >= panda.q_min) and np.all(q_next <= panda.q_max)
-            if "joint_limit_recovery" not in cmd.flags:
-                assert np.all(np.abs(cmd.qdot - prev) <= panda.a_max * DT + 1e-9)
-            if cmd.status != "solver_failure":
+            assert np.all(np.abs(cmd.qdot - prev) <= panda.a_max * DT + 1e-9)
+            if "solver_failure" not in cmd.flags:
                 box, rows = ctrl.last_problem.residuals(cmd.qdot, cmd.slack)
                 assert box <= 1e-9 and rows <= cfg.constraint_tolerance
             prev = cmd.qdot
@@ -191,11 +190,11 @@ def test_other_backends_solve_the_same_problems(panda, solver):
     obstacles = [Sphere(x + rng.uniform(-0.3, 0.3, 3), 0.07) for _ in range(5)]
     goal = x + np.array([0.1, 0.25, -0.1])
     ref = Controller(panda, mode="raw")
-    backend = QpsolversBackend(solver)
+    backend = make_backend(solver)
     solved = 0
     for _ in range(20):
         a = ref.step(q, goal, obstacles, DT)
-        b = backend.solve(ref.last_problem)
+        b = solve(ref.last_problem, backend)
         if b.ok:
             solved += 1
             box, rows = ref.last_problem.residuals(b.qdot, b.slack)
@@ -211,23 +210,22 @@ def test_other_backends_solve_the_same_problems(panda, solver):
     assert np.all(np.isfinite(cmd.qdot))
 
 
-def test_osqp_every_tick_gives_the_active_set_answers(panda):
-    """``active_set_start=False`` (OSQP on every tick) reaches the same commands as the
-    default, which solves from the last answer by the exact active-set method."""
+def test_osqp_backend_gives_the_default_commands(panda):
+    """``solver="osqp"`` (a persistent OSQP workspace) reaches DAQP's commands in closed
+    loop, tick by tick, to OSQP's accuracy (an ADMM method, polished when it can be)."""
     rng = np.random.default_rng(8)
     q = panda.q_nominal.copy()
     panda.forward(q)
     x = panda.ee_position()
     obstacles = [Sphere(x + rng.uniform(-0.3, 0.3, 3), 0.07) for _ in range(6)]
     goal = x + np.array([0.1, 0.3, -0.15])
-    fast = Controller(panda, mode="starworld")
-    plain = Controller(panda, mode="starworld", config=ControllerConfig(active_set_start=False))
-    assert fast._backend.active_set_start and not plain._backend.active_set_start
+    default = Controller(panda, mode="starworld")
+    osqp = Controller(panda, mode="starworld", config=ControllerConfig(solver="osqp"))
     for _ in range(30):
-        a = fast.step(q, goal, obstacles, DT)
-        b = plain.step(q, goal, obstacles, DT)
-        assert a.status == b.status
-        np.testing.assert_allclose(a.qdot, b.qdot, atol=1e-6)
+        a = default.step(q, goal, obstacles, DT)
+        b = osqp.step(q, goal, obstacles, DT)
+        assert a.flags == b.flags
+        np.testing.assert_allclose(a.qdot, b.qdot, atol=1e-4)
         q = q + a.qdot * DT
 
 
@@ -257,22 +255,29 @@ def test_reset_starts_the_qp_as_a_fresh_controller_does(panda):
         assert np.array_equal(again, fresh), trial
 
 
-def test_step_never_returns_nan_when_the_solver_fails(panda, monkeypatch):
-    # one OSQP iteration, and no polish that could still certify the optimum
-    monkeypatch.setattr("swqp.qp.solver._polish", lambda *args, **kwargs: None)
-    ctrl = Controller(panda, mode="raw", config=ControllerConfig(max_iter=1))
+def test_a_failing_solver_gives_a_braking_command(panda, monkeypatch):
+    """When the back-end fails, the command brakes toward rest within the rate limit and
+    the joint box, and the status says so."""
+    ctrl = Controller(panda, mode="raw")
     q = panda.q_nominal.copy()
     panda.forward(q)
     x = panda.ee_position()
     obstacles = [Sphere(x + np.array([0.0, 0.2, 0.0]), 0.1)]
-    seen = set()
+    goal = x + np.array([0.0, 0.4, 0.0])
+    for _ in range(20):  # get moving
+        previous = ctrl.step(q, goal, obstacles, DT).qdot
+        q = q + previous * DT
+    assert np.abs(previous).max() > 0.05
+    monkeypatch.setattr(ctrl._backend, "solve_qp", lambda *args: (None, "failed: test"))
     for _ in range(30):
-        cmd = ctrl.step(q, x + np.array([0.0, 0.4, 0.0]), obstacles, DT)
+        cmd = ctrl.step(q, goal, obstacles, DT)
+        assert cmd.flags[0] == "solver_failure"
         assert np.all(np.isfinite(cmd.qdot))
-        assert np.all(np.abs(cmd.qdot) <= panda.v_max)
-        seen.add(cmd.status)
+        assert np.all(np.abs(cmd.qdot - previous) <= panda.a_max * DT + 1e-12)
+        assert np.all(np.abs(cmd.qdot) <= np.abs(previous) + 1e-12), "it brakes"
+        previous = cmd.qdot
         q = q + cmd.qdot * DT
-    assert "solver_failure" in seen
+    assert np.abs(previous).max() < 1e-12, "at rest after braking"
 
 
 def test_batched_distance_rows_match_point_jacobians(panda):
@@ -297,8 +302,8 @@ def test_batched_distance_rows_match_point_jacobians(panda):
         ]
         segments = panda.capsule_segments()
         pairs = pair_distances(segments, panda.capsule_radii, panda.capsule_movable, sets, 0.1)
-        fast = distance_rows(panda, segments, pairs, sets, -0.08, 0.15, 0.5)
-        slow = distance_rows(PointOnly(panda), segments, pairs, sets, -0.08, 0.15, 0.5)
+        fast = distance_rows(panda, segments, pairs, sets, -0.08, 0.15, 0.5, DT)
+        slow = distance_rows(PointOnly(panda), segments, pairs, sets, -0.08, 0.15, 0.5, DT)
         assert np.allclose(fast.matrix, slow.matrix, atol=1e-12)
         assert np.allclose(fast.rhs, slow.rhs)
         # rows are distance rates: check against a finite difference of the distance
@@ -313,33 +318,6 @@ def test_batched_distance_rows_match_point_jacobians(panda):
             )
             rate = (moved.distance[same[0]] - pairs.distance[k]) / 1.0
             assert abs(rate - fast.matrix[k] @ dq) < 1e-9
-
-
-def test_compiled_distance_rows_are_the_numpy_rows_bit_for_bit(panda, monkeypatch):
-    """One compiled pass (``damper_rows``) gives the numpy expression's rows exactly."""
-    import swqp.qp.distance as distance
-
-    rng = np.random.default_rng(17)
-    checked = 0
-    for _ in range(20):
-        q = rng.uniform(panda.q_min + 0.2, panda.q_max - 0.2)
-        panda.forward(q)
-        x = panda.ee_position()
-        sets = [
-            Sphere(x + rng.uniform(-0.5, 0.5, 3), 0.15, rng.normal(0, 0.1, 3)) for _ in range(6)
-        ]
-        segments = panda.capsule_segments()
-        pairs = distance.pair_distances(
-            segments, panda.capsule_radii, panda.capsule_movable, sets, 0.2
-        )
-        compiled = distance.distance_rows(panda, segments, pairs, sets, -0.08, 0.15, 0.5)
-        monkeypatch.setattr(distance, "_COMPILED_ROWS", False)
-        reference = distance.distance_rows(panda, segments, pairs, sets, -0.08, 0.15, 0.5)
-        monkeypatch.setattr(distance, "_COMPILED_ROWS", True)
-        assert np.array_equal(compiled.matrix, reference.matrix)
-        assert np.array_equal(compiled.rhs, reference.rhs)
-        checked += len(pairs)
-    assert checked >= 60
 
 
 def _kernel_signatures():
@@ -443,7 +421,7 @@ def test_a_model_with_read_only_or_fortran_arrays_compiles_nothing(panda):
         for _ in range(5):
             want = plain.step(q, goal, obstacles, 0.01)
             got = odd.step(q, goal, obstacles, 0.01)
-            assert np.array_equal(got.qdot, want.qdot)
+            np.testing.assert_allclose(got.qdot, want.qdot, rtol=0.0, atol=1e-12)
             assert want.active_pairs > 0
             q = q + want.qdot * 0.01
         assert _kernel_signatures() == before
@@ -474,63 +452,33 @@ def _numba_blas_is_numpys() -> bool:
     return all(np.array_equal(x, y) for x, y in zip(got, expected, strict=True))
 
 
-def test_compiled_objective_is_the_numpy_objective_bit_for_bit(panda, monkeypatch):
-    """One compiled pass (``_kernels.tick_objective``) gives what rotation_error,
-    null_space_projector, tracking_objective and body_repulsion give one by one, bit for
-    bit (to 1e-12 relative where numba's BLAS is another build than numpy's): general,
-    small (sin < 1e-6) and near-half-turn orientation errors, with and without distance
-    rows, orientation and repulsion weights."""
-    import swqp.qp.objective as objective
-    from swqp.qp.problem import DistanceRows
+def test_objective_tracks_the_target_and_keeps_the_posture_in_the_null_space(panda):
+    """The objective's unconstrained minimiser moves the tool at v_des (up to the small
+    damping), whatever the posture weight: the posture acts in the null space only."""
+    from swqp.qp import (
+        Damping,
+        EndEffectorVelocity,
+        Kinematics,
+        NullSpacePosture,
+        total_objective,
+    )
 
-    same_blas = _numba_blas_is_numpys()
-    rng = np.random.default_rng(41)
-    cfg = ControllerConfig()
-    angles = [0.0, 5e-7, 1e-5, 0.3, 2.0, np.pi - 1e-7, np.pi]
-    branches = set()
-    for trial in range(120):
-        q = rng.uniform(panda.q_min + 0.1, panda.q_max - 0.1)
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q = rng.uniform(panda.q_min + 0.3, panda.q_max - 0.3)
         panda.forward(q)
-        rotation = panda.ee_rotation()
-        axis = rng.normal(size=3)
-        axis /= np.linalg.norm(axis)
-        angle = angles[trial % len(angles)]
-        target = _rotation(axis, angle) @ rotation
-        k = int(rng.integers(0, 6))
-        rows = DistanceRows(
-            rng.normal(size=(k, 7)),
-            rng.normal(size=k),
-            rng.uniform(-0.1, 0.3, k),
-            np.zeros(k, int),
-            np.zeros(k, int),
-        )
-        weights = np.array(
-            [
-                cfg.orientation_gain,
-                cfg.tracking_weight,
-                0.5 if trial % 3 else 0.0,  # the default is 0: orientation free
-                cfg.posture_weight,
-                cfg.posture_gain,
-                cfg.damping_weight,
-                cfg.body_repulsion_weight if trial % 4 else 0.0,
-                -0.05,
-                cfg.influence_distance_m,
-            ]
-        )
-        args = (target, rotation, panda.ee_jacobian(), rng.normal(size=3), q, panda.q_nominal)
-        compiled = objective.tick_objective(*args, rows, weights)
-        monkeypatch.setattr(objective, "_COMPILED", False)
-        reference = objective.tick_objective(*args, rows, weights)
-        monkeypatch.setattr(objective, "_COMPILED", True)
-        for got, want in ((compiled.H, reference.H), (compiled.c, reference.c)):
-            if same_blas:
-                assert np.array_equal(got, want)
-            else:  # pragma: no cover - another BLAS build than this machine's
-                np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * abs(want).max())
-        error = objective.rotation_error(target, rotation)
-        sin = np.sin(np.linalg.norm(error))
-        branches.add("general" if sin > 1e-6 else "small" if np.linalg.norm(error) < 1e-3 else "pi")
-    assert branches == {"general", "small", "pi"}
+        kin = Kinematics.of(q, panda.ee_jacobian(), panda.ee_rotation())
+        v = rng.normal(size=3) * 0.1
+        for posture in (0.0, 0.1, 1.0):
+            tasks = (
+                EndEffectorVelocity(v, 1.0),
+                NullSpacePosture(panda.q_nominal, posture, 1.0),
+                Damping(1e-9),
+            )
+            objective = total_objective(kin, tasks)
+            qdot = np.linalg.solve(objective.H, -objective.c)
+            # the projector is damped (1e-6 m^2): a heavy posture leaks ~1e-6 m/s
+            np.testing.assert_allclose(kin.jacobian[:3] @ qdot, v, atol=1e-5)
 
 
 def test_urdf_robot_through_pinocchio_gives_the_same_commands(panda):
@@ -560,13 +508,14 @@ def test_stagnation_is_reported_when_no_progress_is_possible(panda):
     x = panda.ee_position()
     goal = x + np.array([0.0, 0.3, 0.0])
     cage = [Sphere(goal, 0.12)]  # the goal is inside the obstacle
-    statuses = []
+    flags = []
     for _ in range(300):
         cmd = ctrl.step(q, goal, cage, DT)
-        statuses.append(cmd.status)
+        flags.append(cmd.flags)
         q = q + cmd.qdot * DT
-    assert "stagnation" in statuses[-50:]
-    assert "stagnation" not in statuses[:50], "not while it is still making progress"
+    assert all("unreachable" in f for f in flags), "the goal is inside an obstacle"
+    assert any("stagnation" in f for f in flags[-50:])
+    assert not any("stagnation" in f for f in flags[:50]), "not while it still moves"
 
 
 def test_stagnation_window_maximum_matches_a_scan_of_the_window():

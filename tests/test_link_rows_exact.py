@@ -48,7 +48,7 @@ def test_rows_hold_the_real_distance_minus_the_margin(mode: str) -> None:
     ctrl = swqp.Controller(robot, mode=mode, config=swqp.ControllerConfig(margin_m=M))
     goal = robot.ee_position() + np.array([0.0, 0.0, -0.2])
     cmd = ctrl.step(q, goal, obstacles, 0.01)
-    rows = ctrl.last_problem.distances
+    rows = ctrl.last_problem.rows
     movable = np.flatnonzero(robot.capsule_movable)
     checked = set()
     for k in range(rows.count):

@@ -59,7 +59,7 @@ def test_rows_of_a_proxy_with_mixed_velocities_use_the_nearest_member() -> None:
     pairs = pair_distances(segments, robot.capsule_radii, robot.capsule_movable, [proxy], 0.5)
     assert len(pairs) > 0
     safety, influence, gain = -0.08, 0.15, 0.5
-    rows = distance_rows(robot, segments, pairs, [proxy], safety, influence, gain)
+    rows = distance_rows(robot, segments, pairs, [proxy], safety, influence, gain, 0.01)
     p0, p1 = segments
     witness = p0[pairs.capsule] + pairs.t[:, None] * (p1[pairs.capsule] - p0[pairs.capsule])
     v = proxy.velocity_at(witness)
@@ -130,9 +130,9 @@ def test_a_link_along_a_kink_of_a_hull_keeps_its_clearance() -> None:
         p0, p1 = meter.capsule_segments()
         clear = CapsuleClearance(scenario.obstacles_at((k + 1) * dt))(p0, p1, meter.capsule_radii)
         lowest = min(lowest, clear)
-        if cmd.status == "goal_reached":
+        if "goal_reached" in cmd.flags:
             break
-    assert cmd.status == "goal_reached"
+    assert "goal_reached" in cmd.flags
     assert lowest >= cfg.link_clearance_m - 5e-4
 
 
@@ -212,10 +212,10 @@ def test_stagnation_raises_the_body_repulsion() -> None:
             # q is never integrated; a fixed end-effector target (the turned sides
             # change the modulated one)
             cmd = ctrl.step(q, goal, obstacles, 0.01, ee_velocity=np.array([0.0, 0.2, 0.0]))
-        return ctrl.last_problem.objective.c.copy(), cmd.status
+        return ctrl.last_problem.objective.c.copy(), cmd.flags
 
-    stalled, status = objective_c(base, 60)
-    assert status == "stagnation"
+    stalled, flags = objective_c(base, 60)
+    assert "stagnation" in flags
     raised = base.with_(
         body_repulsion_weight=base.stagnation_body_repulsion_weight,
         link_constraints="obstacles",

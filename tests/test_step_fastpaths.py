@@ -25,7 +25,7 @@ from test_starworld_scenes import random_scene
 import swqp
 import swqp.modulation as modulation
 from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
-from swqp.qp import DistanceRows, JointBounds, Objective, OsqpWorkspace, QpProblem
+from swqp.qp import DistanceRows, JointBox, Objective, QpProblem, make_backend, solve
 from swqp.qp.distance import distance_rows, pair_distances
 from swqp.starworld import StarWorld
 from swqp.starworld.hull import HullPack
@@ -288,23 +288,24 @@ def _problem(rng: np.random.Generator, k: int) -> QpProblem:
     J = rng.normal(size=(3, 7))
     H = 2.0 * (J.T @ J + 1e-2 * np.eye(7))
     c = -2.0 * J.T @ rng.normal(scale=0.3, size=3)
-    bounds = JointBounds(-np.ones(7), np.ones(7), np.zeros(7, bool))
+    bounds = JointBox(-np.ones(7), np.ones(7), np.zeros(7, bool), np.zeros(7))
     # rows that bind: each pushes qdot along its direction at 0.2 rad/s
     D = rng.normal(size=(k, 7))
     D /= np.linalg.norm(D, axis=1, keepdims=True)
-    rows = DistanceRows(D, np.full(k, 0.2), np.zeros(k), np.zeros(k, int), np.zeros(k, int))
+    zeros, index = np.zeros(k), np.zeros(k, int)
+    rows = DistanceRows(D, np.full(k, 0.2), zeros, zeros + np.inf, index, index)
     return QpProblem(Objective(H, c), bounds, rows, 1e2)
 
 
 def test_osqp_workspace_forgets_the_rows_of_a_longer_previous_problem() -> None:
     rng = np.random.default_rng(11)
-    workspace = OsqpWorkspace(7, 1e-7, 1e-7, 4000, capacity=8)
-    for k in (6, 1, 0, 4, 8, 2):
+    workspace = make_backend("osqp")
+    for k in (6, 1, 0, 4, 20, 2):  # 20 grows the workspace past its capacity
         problem = _problem(rng, k)
-        reused = workspace.solve(problem)
-        fresh = OsqpWorkspace(7, 1e-7, 1e-7, 4000, capacity=8).solve(problem)
+        reused = solve(problem, workspace)
+        fresh = solve(problem, make_backend("osqp"))
         assert reused.ok and fresh.ok
-        np.testing.assert_allclose(reused.qdot, fresh.qdot, atol=1e-8)
+        np.testing.assert_allclose(reused.qdot, fresh.qdot, atol=1e-6)
         assert max(problem.residuals(reused.qdot, reused.slack)) < 1e-6
 
 
@@ -319,8 +320,8 @@ def test_only_moving_sets_shift_the_damper_bound() -> None:
     moving = [swqp.Sphere(x + [0.0, 0.15, 0.0], 0.05, velocity=velocity)]
     pairs = pair_distances(segments, robot.capsule_radii, robot.capsule_movable, static, 0.3)
     assert len(pairs) > 0
-    still = distance_rows(robot, segments, pairs, static, 0.0, 0.15, 0.2)
-    moved = distance_rows(robot, segments, pairs, moving, 0.0, 0.15, 0.2)
+    still = distance_rows(robot, segments, pairs, static, 0.0, 0.15, 0.2, 0.01)
+    moved = distance_rows(robot, segments, pairs, moving, 0.0, 0.15, 0.2, 0.01)
     np.testing.assert_array_equal(still.matrix, moved.matrix)
     np.testing.assert_allclose(moved.rhs - still.rhs, pairs.normal @ velocity, atol=1e-15)
     assert np.all(still.rhs == -0.2 * pairs.distance / 0.15)

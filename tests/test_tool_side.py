@@ -92,7 +92,7 @@ def test_a_stalled_controller_turns_the_sides_once_per_two_windows() -> None:
         assert np.all(np.isfinite(cmd.qdot))
         if FLAG_SIDES_TURNED in cmd.flags:
             turned_at.append(k)
-            assert cmd.status == "stagnation"
+            assert "stagnation" in cmd.flags
         refs.append(cmd.world.proxies[0].reference_point - mid)
     # first stagnation after one window (0.5 s), then every 2 windows (1 s)
     assert turned_at == [49, 149, 249]

@@ -28,7 +28,14 @@ from typing import Any
 
 import numpy as np
 
-from swqp._validation import as_points, as_positive, as_rotation, as_vector
+from swqp._validation import (
+    MAX_COORDINATE_M,
+    MAX_SPEED_MPS,
+    as_points,
+    as_positive,
+    as_rotation,
+    as_vector,
+)
 from swqp.errors import InvalidInputError, InvalidObstacleError
 
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
@@ -351,7 +358,7 @@ def _pose(
         Read-only copies (centre, velocity): the caller's arrays stay writable.
     """
     try:
-        c = np.array(as_vector(center, f"{kind} center"))
+        c = np.array(as_vector(center, f"{kind} center", bound=MAX_COORDINATE_M))
         if c.shape[0] not in dims:
             allowed = " or ".join(str(d) for d in dims)
             raise InvalidObstacleError(
@@ -360,7 +367,9 @@ def _pose(
         v = (
             np.zeros_like(c)
             if velocity is None
-            else np.array(as_vector(velocity, f"{kind} velocity", c.shape[0]))
+            else np.array(
+                as_vector(velocity, f"{kind} velocity", c.shape[0], bound=MAX_SPEED_MPS)
+            )
         )
     except InvalidObstacleError:
         raise
@@ -432,7 +441,7 @@ def _rebuilt(cls: type, **fields: object) -> object:
 def _positive_sizes(kind: str, name: str, value: object, size: int) -> np.ndarray:
     """Validate a (size,) array of lengths, m, all finite and > 0; read-only copy."""
     try:
-        arr = np.array(as_vector(value, f"{kind} {name}", size), dtype=float)
+        arr = np.array(as_vector(value, f"{kind} {name}", size, MAX_COORDINATE_M), dtype=float)
     except InvalidInputError as exc:
         raise InvalidObstacleError(str(exc)) from exc
     if np.any(arr <= 0.0):
@@ -444,7 +453,7 @@ def _positive_sizes(kind: str, name: str, value: object, size: int) -> np.ndarra
 def _positive_scalar(kind: str, name: str, value: object, allow_zero: bool = False) -> float:
     """Validate a finite length, m, > 0 (or >= 0 with ``allow_zero``)."""
     try:
-        return as_positive(value, f"{kind} {name}", allow_zero=allow_zero)
+        return as_positive(value, f"{kind} {name}", allow_zero, MAX_COORDINATE_M)
     except InvalidInputError as exc:
         raise InvalidObstacleError(str(exc)) from exc
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swqp._validation import as_positive
+from swqp._validation import MAX_COORDINATE_M, as_positive
 from swqp.errors import InvalidObstacleError
 from swqp.geometry.base import Obstacle, SegmentDistance, _pose
 
@@ -33,7 +33,7 @@ class Sphere(Obstacle):
     def __init__(self, center: object, radius: object, velocity: object = None) -> None:
         c, v = _pose("Sphere", center, velocity)
         try:
-            r = as_positive(radius, "Sphere radius")
+            r = as_positive(radius, "Sphere radius", bound=MAX_COORDINATE_M)
         except ValueError as exc:
             raise InvalidObstacleError(str(exc)) from exc
         object.__setattr__(self, "center", c)

@@ -1,33 +1,52 @@
-"""The whole-body differential-IK QP: objective, joint limits, distance dampers, back-ends."""
+"""The whole-body differential-IK QP: tasks (objective), limits, distance rows, back-ends."""
 
 from swqp.qp.distance import Pairs, distance_rows, pair_distances
-from swqp.qp.limits import joint_velocity_bounds
-from swqp.qp.objective import (
-    body_repulsion,
+from swqp.qp.limits import joint_box
+from swqp.qp.problem import DistanceRows, JointBox, Objective, QpProblem
+from swqp.qp.solvers import (
+    DaqpBackend,
+    OsqpBackend,
+    QpSolution,
+    QpsolversBackend,
+    make_backend,
+    solve,
+)
+from swqp.qp.tasks import (
+    BodyRepulsion,
+    Damping,
+    EndEffectorVelocity,
+    JointRecovery,
+    Kinematics,
+    NullSpacePosture,
+    OrientationHold,
     null_space_projector,
     rotation_error,
-    tick_objective,
-    tracking_objective,
+    total_objective,
 )
-from swqp.qp.problem import DistanceRows, JointBounds, Objective, QpProblem
-from swqp.qp.solver import OsqpWorkspace, QpSolution, QpsolversBackend, make_backend
 
 __all__ = [
+    "BodyRepulsion",
+    "DaqpBackend",
+    "Damping",
     "DistanceRows",
-    "JointBounds",
+    "EndEffectorVelocity",
+    "JointBox",
+    "JointRecovery",
+    "Kinematics",
+    "NullSpacePosture",
     "Objective",
+    "OrientationHold",
+    "OsqpBackend",
     "Pairs",
-    "OsqpWorkspace",
     "QpProblem",
     "QpSolution",
     "QpsolversBackend",
-    "body_repulsion",
     "distance_rows",
-    "joint_velocity_bounds",
+    "joint_box",
     "make_backend",
     "null_space_projector",
     "pair_distances",
     "rotation_error",
-    "tick_objective",
-    "tracking_objective",
+    "solve",
+    "total_objective",
 ]

@@ -23,8 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swqp._kernels import capsule_sphere_pairs, capsules_near_ball, damper_rows
-from swqp._validation import plain
+from swqp._kernels import capsule_sphere_pairs, capsules_near_ball
 from swqp.geometry.sphere import Sphere
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
@@ -33,9 +32,6 @@ from swqp.starworld.hull import HullPack, Proxy, hull_segment_pairs
 #: hull proxies in one compiled pass (False: each by its own segment_distance, the
 #: reference that the tests compare against)
 _BATCHED_HULLS = True
-#: the rows of a robot with batched Jacobians in one compiled pass (False: the numpy
-#: expression, the reference that the tests compare against)
-_COMPILED_ROWS = True
 
 
 @dataclass(frozen=True)
@@ -205,6 +201,7 @@ def distance_rows(
     safety_m: float,
     influence_m: float,
     gain_mps: float,
+    dt: float,
 ) -> DistanceRows:
     r"""Velocity-damper rows of the given pairs (see module docstring).
 
@@ -220,36 +217,32 @@ def distance_rows(
         safety_m: d_s, m (may be negative: inside the inflation layer).
         influence_m: d_i, the damper acts from d_s + d_i down to d_s, m.
         gain_mps: xi, m/s.
+        dt: the period the command is held, s: a relaxed row outside the safety
+            distance may reach it within the tick, no further (``slack_cap``).
     """
     p0, p1 = segments
     k = len(pairs)
+    if k == 0:
+        return DistanceRows.empty(robot.nv)
     cap = pairs.capsule
     n = pairs.normal
+    start = p0[cap]
+    witness = start + pairs.t[:, None] * (p1[cap] - start)
     batched = getattr(robot, "capsule_jacobians", None)
-    by_bodies = bool(k) and callable(batched)
-    if by_bodies:  # per row, computed once per body of the rows' capsules
+    if callable(batched):  # per row, from the Jacobians of the rows' bodies
         origins, jv, jw = batched(cap)
-    if by_bodies and _COMPILED_ROWS:
-        # the rows in one compiled pass: the expression below, entry by entry (same bits)
-        witness = np.empty((k, 3))
-        matrix = np.empty((k, jv.shape[2]))
-        origins, jv, jw = plain(origins), plain(jv), plain(jw)  # a model's, as compiled
-        damper_rows(p0, p1, cap, pairs.t, n, origins, jv, jw, witness, matrix)
+        lever = np.cross(n, witness - origins)
+        matrix = np.einsum("kd,kdj->kj", n, jv) - np.einsum("kd,kdj->kj", lever, jw)
     else:
-        start = p0[cap]
-        witness = start + pairs.t[:, None] * (p1[cap] - start)
-        if by_bodies:
-            arm = witness - origins
-            lever = np.empty_like(arm)  # n x arm, written out: np.cross costs ~50 us here
-            lever[:, 0] = n[:, 1] * arm[:, 2] - n[:, 2] * arm[:, 1]
-            lever[:, 1] = n[:, 2] * arm[:, 0] - n[:, 0] * arm[:, 2]
-            lever[:, 2] = n[:, 0] * arm[:, 1] - n[:, 1] * arm[:, 0]
-            matrix = np.einsum("kd,kdj->kj", n, jv) - np.einsum("kd,kdj->kj", lever, jw)
-        else:
-            matrix = np.empty((k, robot.nv))
-            for row in range(k):
-                matrix[row] = n[row] @ robot.point_jacobian(int(cap[row]), witness[row])
-    rhs = -gain_mps * (pairs.distance - safety_m) / influence_m
+        matrix = np.empty((k, robot.nv))
+        for row in range(k):
+            matrix[row] = n[row] @ robot.point_jacobian(int(cap[row]), witness[row])
+    excess = pairs.distance - safety_m
+    damper = -gain_mps * excess / influence_m
+    # a relaxed row inside d_s keeps its distance (slack up to the damper's push), one
+    # outside may close at most its excess within the tick
+    slack_cap = damper + np.maximum(excess, 0.0) / dt
+    rhs = damper
     sets = pairs.obstacle.tolist()
     # + n^T v_obs, zero unless a set of the rows moves (checked once per set)
     if any(getattr(obstacles[j], "is_moving", True) for j in set(sets)):
@@ -261,4 +254,4 @@ def distance_rows(
             velocities[rows] = obstacles[j].velocity_at(witness[rows])
         if velocities.any():
             rhs = rhs + np.einsum("kd,kd->k", n, velocities)
-    return DistanceRows(matrix, rhs, pairs.distance, cap, pairs.obstacle)
+    return DistanceRows(matrix, rhs, pairs.distance, slack_cap, cap, pairs.obstacle)

@@ -1,36 +1,37 @@
-"""Joint limits as a box on the joint velocity (DESIGN 3.4).
+r"""Joint limits as one box on the joint velocity, rate-limited on every tick.
 
-Three limits are intersected per joint:
+For joint j with previous command (or measured velocity) :math:`p`, period
+:math:`\Delta t` and the limits of the robot, the box is the intersection of
 
-* position, with a margin, turned into a velocity bound two ways: the distance
-  left may be closed by at most ``gain`` per step, and the speed toward a limit
-  never exceeds the speed from which the joint can still brake in time,
-  ``sqrt(2 a_max d)``;
-* the Franka velocity limits ``|qdot| <= v_max``;
-* the acceleration limits relative to the previous command,
-  ``|qdot - qdot_prev| <= a_max dt``.
+* the **rate limit**, always imposed: :math:`|\dot q - p| \le a_{max} \Delta t`
+  (with a jerk limit :math:`j_{max}`, the acceleration may also change by at most
+  :math:`j_{max} \Delta t` from the last tick's);
+* the **velocity limit** :math:`|\dot q| \le v_{max}`;
+* the **position limit over the braking distance**: toward a limit kept
+  ``margin`` inside the joint's range, with room :math:`\rho` left, the speed
+  :math:`v` is held for :math:`\Delta t` and must then be brakeable at
+  :math:`a_{max}` before the limit, :math:`v \tau + v^2 / (2 a_{max}) \le \rho`,
+  so :math:`v \le a_{max}(\sqrt{\tau^2 + 2\rho/a_{max}} - \tau)` with
+  :math:`\tau = \Delta t` (plus :math:`2 a_{max}/j_{max}` with a jerk limit, the time
+  to turn the acceleration around). Inside the margin band (:math:`\rho < 0`) the
+  joint may not move deeper; the objective pulls it back out
+  (:class:`swqp.qp.tasks.JointRecovery`).
 
-``qdot = 0`` satisfies the first two whenever ``q`` is inside its limits with
-margin; with the braking bound the previous command is itself always within
-reach of a feasible box, so a conflict only arises when the state starts in
-the margin band or the previous command came from elsewhere. Then the
-acceleration bound gives way and the joint is flagged.
+The braking bound is consistent with the rate limit: a command allowed on one tick
+can be slowed by :math:`a_{max}\Delta t` on the next and still be allowed. A
+conflict arises only when a tick starts with a velocity the limits did not allow
+(a measured velocity, or a state that was put in the band from outside); then the
+rate limit stands, the joint brakes as hard as it allows, and it is ``pinned``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from swqp._kernels import joint_box
-from swqp._validation import plain
-from swqp.qp.problem import JointBounds
-
-#: the box in one compiled pass (False: the numpy expression below, the reference the
-#: tests compare against)
-_COMPILED = True
+from swqp.qp.problem import JointBox
 
 
-def joint_velocity_bounds(
+def joint_box(
     q: np.ndarray,
     qdot_prev: np.ndarray,
     dt: float,
@@ -39,49 +40,41 @@ def joint_velocity_bounds(
     v_max: np.ndarray,
     a_max: np.ndarray,
     margin_rad: float,
-    gain: float,
-) -> JointBounds:
-    """Box ``lower <= qdot <= upper`` of every joint, rad/s.
+    jerk_max: np.ndarray | None = None,
+    accel_prev: np.ndarray | None = None,
+) -> JointBox:
+    """The box ``lower <= qdot <= upper`` of every joint, rad/s (module docstring).
 
     Args:
-        q, qdot_prev: (nv,) current position, rad, and previous command, rad/s.
-        dt: control period, s.
+        q: (nv,) joint positions, rad.
+        qdot_prev: (nv,) the last command (or the measured velocity), rad/s.
+        dt: period the command is held, s.
         q_min, q_max, v_max, a_max: (nv,) limits, rad, rad/s, rad/s^2.
         margin_rad: the position limits are kept this far inside, rad.
-        gain: fraction in (0, 1] of the distance to a limit closed per step.
+        jerk_max: (nv,) jerk limits, rad/s^3, or None for none.
+        accel_prev: (nv,) the last tick's acceleration, rad/s^2 (with ``jerk_max``).
     """
-    if _COMPILED:  # the same maths joint by joint, compiled (the same bits)
-        lower = np.empty(q.shape[0])
-        upper = np.empty(q.shape[0])
-        relaxed = np.empty(q.shape[0], dtype=bool)
-        arrays = [plain(a) for a in (q, qdot_prev, q_min, q_max, v_max, a_max)]  # as compiled
-        q, qdot_prev, q_min, q_max, v_max, a_max = arrays
-        joint_box(
-            q, qdot_prev, dt, q_min, q_max, v_max, a_max, margin_rad, gain, lower, upper, relaxed
-        )
-        return JointBounds(lower, upper, relaxed)
-    # Both sides at once, as speeds toward the limit: row 0 the upper limit, row 1
-    # the lower one negated (negation is exact, so this is the one-sided maths).
-    room = np.empty((2, q.shape[0]))
-    np.subtract(q_max - margin_rad, q, out=room[0])
-    np.subtract(q, q_min + margin_rad, out=room[1])
-    brake = np.sqrt(2.0 * a_max * np.maximum(room, 0.0))
-    closing = gain * room / dt
-    toward = np.minimum(closing, brake)
-    inside = room < 0.0
-    if inside.any():
-        # inside the margin band the bound pushes back out, never faster than v_max
-        toward = np.where(inside, np.maximum(closing, -v_max), toward)
-    hard = np.minimum(toward, v_max)
-    hard_upper = hard[0]
-    hard_lower = -hard[1]
-    lower = np.maximum(hard_lower, qdot_prev - a_max * dt)
-    upper = np.minimum(hard_upper, qdot_prev + a_max * dt)
-    relaxed = lower > upper
-    if relaxed.any():
-        # acceleration gives way: move as close to the previous command as the
-        # hard box allows
-        nearest = np.clip(qdot_prev, hard_lower, hard_upper)
-        lower = np.where(relaxed, np.minimum(nearest, hard_upper), lower)
-        upper = np.where(relaxed, np.maximum(nearest, hard_lower), upper)
-    return JointBounds(lower, upper, relaxed)
+    accel_low = -a_max
+    accel_high = a_max
+    tau = dt
+    if jerk_max is not None:
+        last = np.zeros_like(q) if accel_prev is None else accel_prev
+        accel_low = np.maximum(accel_low, np.minimum(last - jerk_max * dt, a_max))
+        accel_high = np.minimum(accel_high, np.maximum(last + jerk_max * dt, -a_max))
+        tau = dt + 2.0 * a_max / jerk_max
+    rate_low = qdot_prev + accel_low * dt
+    rate_high = qdot_prev + accel_high * dt
+    # speeds allowed toward the upper (row 0) and the lower (row 1) limit
+    room = np.stack([(q_max - margin_rad) - q, q - (q_min + margin_rad)])
+    brake = a_max * (np.sqrt(tau * tau + 2.0 * np.maximum(room, 0.0) / a_max) - tau)
+    toward = np.minimum(brake, v_max)
+    lower = np.maximum(rate_low, -toward[1])
+    upper = np.minimum(rate_high, toward[0])
+    pinned = lower > upper
+    if pinned.any():
+        # the rate limit stands: brake toward the allowed interval as hard as it allows
+        nearest = np.where(rate_high < -toward[1], rate_high, rate_low)
+        lower = np.where(pinned, nearest, lower)
+        upper = np.where(pinned, nearest, upper)
+    depth = np.maximum(-room[1], 0.0) - np.maximum(-room[0], 0.0)
+    return JointBox(lower, upper, pinned, depth)

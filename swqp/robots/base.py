@@ -84,3 +84,40 @@ class RobotModel(Protocol):
         """(3, nv) translational Jacobian of the world ``point`` (3,) moving rigidly
         with the body of capsule ``capsule_index``."""
         ...
+
+
+def reach_radius(robot: RobotModel, center: np.ndarray, samples: int = 256, seed: int = 0) -> float:
+    """The largest distance from ``center`` (3,) at which the tool point can be, m.
+
+    The maximum of ``|ee(q) - center|`` over the joint ranges, found by sampling
+    configurations and climbing the distance's gradient (``J^T u``) from the best
+    ones inside the limits. A local search: it may miss the maximum by a little,
+    which callers allow for with a margin. Leaves the robot's state at ``q_nominal``.
+    """
+    rng = np.random.default_rng(seed)
+    c = np.asarray(center, dtype=float)
+    low, high = robot.q_min, robot.q_max
+
+    def reach(q: np.ndarray) -> float:
+        robot.forward(q)
+        return float(np.linalg.norm(robot.ee_position() - c))
+
+    starts = low + rng.random((samples, robot.nv)) * (high - low)
+    values = np.array([reach(q) for q in starts])
+    best = 0.0
+    for q in starts[np.argsort(values)[-4:]]:
+        step = 0.2
+        value = reach(q)
+        while step > 1e-3:
+            robot.forward(q)
+            u = robot.ee_position() - c
+            grad = robot.ee_jacobian()[:3].T @ (u / max(np.linalg.norm(u), 1e-12))
+            trial = np.clip(q + step * grad / max(np.linalg.norm(grad), 1e-12), low, high)
+            trial_value = reach(trial)
+            if trial_value > value:
+                q, value = trial, trial_value
+            else:
+                step *= 0.5
+        best = max(best, value)
+    robot.forward(robot.q_nominal)
+    return best

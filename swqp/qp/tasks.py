@@ -1,0 +1,187 @@
+r"""The QP objective, as a sum of tasks (in the spirit of mink's tasks).
+
+Each task is a small value with one method, ``objective(kin)``, that returns its
+:class:`~swqp.qp.problem.Objective` for the tick's kinematics. A least-squares task
+:math:`w \|A \dot q - b\|^2` contributes :math:`H = 2 w A^T A`, :math:`c = -2 w A^T b`.
+
+* :class:`EndEffectorVelocity`: track the modulated end-effector velocity (primary).
+* :class:`OrientationHold`: hold (or reach) a tool orientation, :math:`\omega = k_o
+  \log(R_t R^T)`.
+* :class:`NullSpacePosture`: a posture toward :math:`q_{nom}` in the null space
+  :math:`N` of the end-effector's linear velocity, so it never pulls the tool off
+  its target.
+* :class:`JointRecovery`: pulls a joint inside its margin band back to the band's
+  edge (the joint box only forbids it to go deeper).
+* :class:`Damping`: Tikhonov damping of :math:`\dot q`.
+* :class:`BodyRepulsion`: the paper's null-space potential field inside the QP: a
+  linear reward for links moving away from obstacles they approach.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from swqp.qp.problem import DistanceRows, JointBox, Objective
+
+#: damping of the null-space projector's inverse, m^2
+_PROJECTOR_DAMPING = 1e-6
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """What the tasks read of one tick.
+
+    Attributes:
+        q: (nv,) joint positions, rad.
+        jacobian: (6, nv) end-effector Jacobian, linear rows first.
+        rotation: (3, 3) end-effector orientation.
+        null: (nv, nv) projector onto the null space of ``jacobian[:3]``.
+    """
+
+    q: np.ndarray
+    jacobian: np.ndarray
+    rotation: np.ndarray
+    null: np.ndarray
+
+    @staticmethod
+    def of(q: np.ndarray, jacobian: np.ndarray, rotation: np.ndarray) -> Kinematics:
+        return Kinematics(q, jacobian, rotation, null_space_projector(jacobian[:3]))
+
+
+def null_space_projector(jv: np.ndarray) -> np.ndarray:
+    """Damped projector ``N = I - J^T (J J^T + eps I)^-1 J`` onto the null space of ``jv``."""
+    gram = jv @ jv.T
+    gram.flat[:: gram.shape[0] + 1] += _PROJECTOR_DAMPING
+    out = -(jv.T @ np.linalg.solve(gram, jv))
+    out.flat[:: jv.shape[1] + 1] += 1.0
+    return out
+
+
+def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """World-frame rotation vector log(R_t R_c^T) taking ``current`` to ``target``, rad."""
+    rel = target @ current.T
+    cos = min(max(0.5 * (float(rel.trace()) - 1.0), -1.0), 1.0)
+    angle = math.acos(cos)
+    axis = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
+    sin = math.sin(angle)
+    if sin > 1e-6:
+        return axis * (angle / (2.0 * sin))
+    if angle < 1e-3:  # small angle: log ~ vee(R - R^T) / 2
+        return 0.5 * axis
+    # angle near pi: the axis from the diagonal of (R + I) / 2
+    diag = np.sqrt(np.maximum((np.diag(rel) + 1.0) / 2.0, 0.0))
+    i = int(np.argmax(diag))
+    vec = (rel[:, i] + rel[i, :]) / (4.0 * diag[i])
+    vec[i] = diag[i]
+    return angle * vec / np.linalg.norm(vec)
+
+
+def _least_squares(weight: float, A: np.ndarray, b: np.ndarray) -> Objective:
+    """``weight * |A x - b|^2`` as ``(H, c)``."""
+    return Objective(2.0 * weight * (A.T @ A), -2.0 * weight * (A.T @ b))
+
+
+@dataclass(frozen=True)
+class EndEffectorVelocity:
+    """Track the end-effector's linear velocity ``v_des`` (3,), m/s; weight in (s/m)^2."""
+
+    v_des: np.ndarray
+    weight: float
+
+    def objective(self, kin: Kinematics) -> Objective:
+        return _least_squares(self.weight, kin.jacobian[:3], self.v_des)
+
+
+@dataclass(frozen=True)
+class OrientationHold:
+    """Turn the tool toward ``target`` (3, 3) at ``gain`` (1/s) of the error; weight >= 0."""
+
+    target: np.ndarray
+    weight: float
+    gain: float
+
+    def objective(self, kin: Kinematics) -> Objective:
+        omega = self.gain * rotation_error(self.target, kin.rotation)
+        return _least_squares(self.weight, kin.jacobian[3:], omega)
+
+
+@dataclass(frozen=True)
+class NullSpacePosture:
+    """``weight * |N (qdot - gain (q_nominal - q))|^2``: the posture, in the null space."""
+
+    q_nominal: np.ndarray
+    weight: float
+    gain: float
+
+    def objective(self, kin: Kinematics) -> Objective:
+        target = kin.null @ (self.gain * (self.q_nominal - kin.q))
+        return _least_squares(self.weight, kin.null, target)
+
+
+@dataclass(frozen=True)
+class JointRecovery:
+    """Pull joints in their margin band back toward its edge at ``gain`` (1/s) of the depth.
+
+    ``weight * sum_j (qdot_j - gain * depth_j)^2`` over the joints in the band
+    (``box.band_depth``, rad): the speed that closes ``gain`` of the depth per second.
+    """
+
+    box: JointBox
+    weight: float
+    gain: float
+
+    def objective(self, kin: Kinematics) -> Objective:
+        mask = self.box.recovering.astype(float)
+        H = np.diag(2.0 * self.weight * mask)
+        return Objective(H, -2.0 * self.weight * mask * (self.gain * self.box.band_depth))
+
+
+@dataclass(frozen=True)
+class Damping:
+    """``weight * |qdot|^2``."""
+
+    weight: float
+
+    def objective(self, kin: Kinematics) -> Objective:
+        nv = kin.q.shape[0]
+        return Objective(2.0 * self.weight * np.eye(nv), np.zeros(nv))
+
+
+@dataclass(frozen=True)
+class BodyRepulsion:
+    r"""A linear reward for links moving away from the obstacles of nearby rows.
+
+    .. math:: c = -w N^T \sum_k \phi_k D_k^T, \quad
+              \phi_k = \mathrm{clip}(1 - (d_k - d_s)/d_i, 0, 1)
+
+    ``phi`` grows from 0 at the influence distance to 1 at the safety distance; the
+    reward is projected into the null space N so that it never pulls the tool off
+    its target. Weight ``w`` per m/s of distance rate.
+    """
+
+    rows: DistanceRows
+    weight: float
+    safety_m: float
+    influence_m: float
+
+    def objective(self, kin: Kinematics) -> Objective:
+        nv = kin.q.shape[0]
+        if self.weight <= 0.0 or self.rows.count == 0:
+            return Objective(np.zeros((nv, nv)), np.zeros(nv))
+        phi = np.clip(1.0 - (self.rows.distance - self.safety_m) / self.influence_m, 0.0, 1.0)
+        return Objective(np.zeros((nv, nv)), -self.weight * (kin.null.T @ (phi @ self.rows.matrix)))
+
+
+def total_objective(kin: Kinematics, tasks: tuple) -> Objective:
+    """The sum of the tasks' objectives."""
+    nv = kin.q.shape[0]
+    H = np.zeros((nv, nv))
+    c = np.zeros(nv)
+    for task in tasks:
+        part = task.objective(kin)
+        H += part.H
+        c += part.c
+    return Objective(H, c)
