@@ -40,6 +40,12 @@ def _real_array(value: object, name: str) -> np.ndarray:
         raw = np.asarray(value)
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"{name} must be an array of numbers, got {value!r}") from exc
+    if isinstance(value, (list, tuple)) and raw.dtype.kind in _REAL_KINDS:
+        # numpy turns [True, 0.5] into numbers: look at the elements themselves
+        flat = _flatten(value)
+        bad = next((v for v in flat if not _is_real(v)), None)
+        if bad is not None:
+            raise InvalidInputError(f"{name} must hold real numbers only, got {bad!r}")
     if raw.dtype.kind not in _REAL_KINDS:
         if raw.dtype.kind == "O":  # e.g. a list of numbers and objects, or ragged
             try:
@@ -52,6 +58,13 @@ def _real_array(value: object, name: str) -> np.ndarray:
         what = kind.get(raw.dtype.kind, f"{raw.dtype} values")
         raise InvalidInputError(f"{name} must be real numbers, got {what}: {value!r}")
     return raw.astype(float, copy=False)
+
+
+def _flatten(value: object) -> list:
+    """The leaves of nested lists and tuples."""
+    if isinstance(value, (list, tuple)):
+        return [leaf for item in value for leaf in _flatten(item)]
+    return [value]
 
 
 def _is_real(value: object) -> bool:

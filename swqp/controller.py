@@ -68,6 +68,7 @@ from swqp.qp import (
     QpProblem,
     distance_rows,
     joint_box,
+    link_pairs,
     make_backend,
     pair_distances,
     solve,
@@ -493,7 +494,7 @@ class Controller:
             safety, link_sets, offsets = self._link_sets(
                 world, modulated, inflated, obstacles, stale
             )
-            pairs = pair_distances(
+            pairs = link_pairs(
                 segments, robot.capsule_radii, robot.capsule_movable, link_sets,
                 safety + cfg.influence_distance_m, self._hull_pack, offsets,
             )  # fmt: skip

@@ -180,6 +180,8 @@ class SimResult:
         joint_limit_violation: worst excursion of q outside [q_min, q_max] over
             every physics step, rad, >= 0.
         max_tracking_error: worst |q_ref - q| of the joint tracking law, rad.
+        max_joint_speed_ratio: worst |qdot_j| / v_max_j of the simulated joints
+            over every physics step (1 = a joint at its velocity limit).
         timings: per controller stage, from ``cmd.timings``.
         statuses: how many ticks reported each ``cmd.status``.
         control_rate_hz: controller rate, Hz; physics_rate_hz: physics rate, Hz.
@@ -204,6 +206,7 @@ class SimResult:
     min_clearance: float
     joint_limit_violation: float
     max_tracking_error: float
+    max_joint_speed_ratio: float
     timings: dict[str, StageTiming]
     statuses: dict[str, int]
     control_rate_hz: float
@@ -242,6 +245,7 @@ class SimResult:
             "min_clearance": _finite(self.min_clearance),
             "joint_limit_violation": _finite(self.joint_limit_violation),
             "max_tracking_error": _finite(self.max_tracking_error),
+            "max_joint_speed_ratio": _finite(self.max_joint_speed_ratio),
             "timings": {
                 k: {kk: _finite(vv) for kk, vv in v.to_dict().items()}
                 for k, v in self.timings.items()

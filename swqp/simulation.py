@@ -437,6 +437,7 @@ def simulate(
 
     q_min = np.asarray(robot.q_min, dtype=float)
     q_max = np.asarray(robot.q_max, dtype=float)
+    inverse_v_max = 1.0 / np.asarray(robot.v_max, dtype=float)
     q0 = np.asarray(scenario.start_q, dtype=float)
     if q0.shape != q_min.shape:
         raise InvalidInputError(
@@ -488,6 +489,8 @@ def simulate(
     # running extremes of the joint positions over every physics step
     q_low, q_high = q0.copy(), q0.copy()
     q_steps = np.empty((substeps, q0.size))  # the joint positions of one period's steps
+    speed_steps = np.empty(substeps)  # the worst |qdot| / v_max of each of its steps
+    worst_speed = 0.0
     contiguous = np.array_equal(arm.qpos, np.arange(arm.qpos[0], arm.qpos[0] + arm.qpos.size))
     arm_qpos = slice(int(arm.qpos[0]), int(arm.qpos[-1]) + 1) if contiguous else arm.qpos
 
@@ -577,6 +580,7 @@ def simulate(
                 for k in range(substeps):
                     mujoco.mj_step(model, data)
                     q_steps[k] = data.qpos[arm_qpos]
+                    speed_steps[k] = np.abs(data.qvel[arm.dof] * inverse_v_max).max()
             else:
                 for k in range(substeps):
                     q_next = q_ref + qdot_cmd * dt
@@ -591,6 +595,8 @@ def simulate(
                     )
                     mujoco.mj_step(model, data)
                     q_steps[k] = data.qpos[arm_qpos]
+                    speed_steps[k] = np.abs(data.qvel[arm.dof] * inverse_v_max).max()
+            worst_speed = max(worst_speed, float(speed_steps.max()))
             np.minimum(q_low, np.minimum.reduce(q_steps, axis=0), out=q_low)
             np.maximum(q_high, np.maximum.reduce(q_steps, axis=0), out=q_high)
             # obstacles (visual only) are where their motion says at the new tick
@@ -630,6 +636,7 @@ def simulate(
         min_clearance=min_clear,
         joint_limit_violation=worst_limit,
         max_tracking_error=worst_tracking,
+        max_joint_speed_ratio=worst_speed,
         timings=summarize_timings(timing_samples),
         statuses=dict(statuses),
         control_rate_hz=1.0 / dt_ctrl,

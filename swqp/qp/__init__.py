@@ -1,6 +1,6 @@
 """The whole-body differential-IK QP: tasks (objective), limits, distance rows, back-ends."""
 
-from swqp.qp.distance import Pairs, distance_rows, pair_distances
+from swqp.qp.distance import Pairs, distance_rows, link_pairs, pair_distances
 from swqp.qp.limits import joint_box
 from swqp.qp.problem import DistanceRows, JointBox, Objective, QpProblem
 from swqp.qp.solvers import (
@@ -43,6 +43,7 @@ __all__ = [
     "QpsolversBackend",
     "distance_rows",
     "joint_box",
+    "link_pairs",
     "make_backend",
     "null_space_projector",
     "pair_distances",

@@ -14,6 +14,13 @@ are velocities (m/s), unlike mink's ``CollisionAvoidanceLimit`` whose bound is
 1/dt too loose (DESIGN 3.4). The angular part of the capsule's motion does not
 change the distance to first order, because the surface point lies on n
 through w, so the axis point's Jacobian is the right one.
+
+A capsule nearly parallel to a face or an edge has a witness that jumps from one
+end to the other as the capsule turns: a row at one end lets the other end come
+nearer, and a command that meets every row can leave the real distance where it
+is, tick after tick (seen: a forearm 1.8 cm under a table edge, its planned rate
++7 mm/s, its real rate 0). :func:`link_pairs` therefore also gives a row at each
+end of the capsule's axis that is within reach and is not the witness itself.
 """
 
 from __future__ import annotations
@@ -29,6 +36,8 @@ from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
 from swqp.starworld.hull import HullPack, Proxy, hull_segment_pairs
 
+#: an end of a capsule's axis this close (in t) to a witness is that witness
+_SAME_POINT = 1e-3
 #: hull proxies in one compiled pass (False: each by its own segment_distance, the
 #: reference that the tests compare against)
 _BATCHED_HULLS = True
@@ -175,6 +184,53 @@ def pair_distances(
     if len(parts) == 1:  # e.g. spheres only: nothing to concatenate
         return Pairs(*parts[0])
     return Pairs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
+
+
+def link_pairs(
+    segments: tuple[np.ndarray, np.ndarray],
+    radii: np.ndarray,
+    movable: np.ndarray,
+    obstacles: Sequence,
+    reach_m: float,
+    pack: HullPack | None = None,
+    offsets: np.ndarray | None = None,
+) -> Pairs:
+    """The pairs of :func:`pair_distances`, and those of both ends of each capsule's axis.
+
+    An end's pair (t = 0 or 1 on its capsule) is kept when the capsule has a pair with
+    the same set whose witness is elsewhere on the axis (module docstring).
+    """
+    main = pair_distances(segments, radii, movable, obstacles, reach_m, pack, offsets)
+    if len(main) == 0:
+        return main
+    p0, p1 = segments
+    parts = [main]
+    witnesses: dict[tuple[int, int], list[float]] = {}
+    for c, j, t in zip(main.capsule.tolist(), main.obstacle.tolist(), main.t.tolist(), strict=True):
+        witnesses.setdefault((c, j), []).append(t)
+    for end, point in ((0.0, p0), (1.0, p1)):
+        pairs = pair_distances((point, point), radii, movable, obstacles, reach_m, pack, offsets)
+        ends = zip(pairs.capsule.tolist(), pairs.obstacle.tolist(), strict=True)
+        keep = [
+            k
+            for k, key in enumerate(ends)
+            if key in witnesses and all(abs(t - end) > _SAME_POINT for t in witnesses[key])
+        ]
+        if keep:
+            rows = np.array(keep)
+            parts.append(
+                Pairs(
+                    pairs.capsule[rows],
+                    pairs.obstacle[rows],
+                    pairs.distance[rows],
+                    np.full(rows.size, end),
+                    pairs.normal[rows],
+                )
+            )
+    if len(parts) == 1:
+        return main
+    fields = ((p.capsule, p.obstacle, p.distance, p.t, p.normal) for p in parts)
+    return Pairs(*(np.concatenate(cols) for cols in zip(*fields, strict=True)))
 
 
 def _mixed_velocity_sets(obstacles: Sequence, used: np.ndarray) -> list[int]:
