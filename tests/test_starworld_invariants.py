@@ -11,8 +11,6 @@ the status reports an overlap fallback), and identical output on repeated calls.
 
 from __future__ import annotations
 
-import os
-
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -49,7 +47,6 @@ def test_invariants(dim: int, case: tuple[int, int, bool]) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not os.environ.get("SWQP_SLOW"), reason="set SWQP_SLOW=1 for the 800-scene run")
 @pytest.mark.parametrize("dim", [2, 3])
 @SLOW
 @given(case=st.tuples(st.integers(0, 2**31 - 1), st.integers(1, 15), st.booleans()))
