@@ -21,7 +21,7 @@ Methods (every call timed as a control loop would make it):
   inflation, modulation, distance rows, QP with the persistent OSQP workspace.
 * ``swqp starworld``: the same with ``mode="starworld"`` (skipped if it raises).
 * ``swqp sw+osqp`` (with ``--osqp-every-tick``): the same with
-  ``ControllerConfig(active_set_start=False)``: OSQP solves every tick (the default
+  ``ControllerConfig(solver="osqp")``: OSQP solves every tick (instead of DAQP, the default
   solves from the last answer by an exact active-set method and runs OSQP only where
   that fails).
 * ``mink osqp`` / ``mink daqp``: copy the obstacle poses into the configuration's
@@ -63,7 +63,7 @@ SEED = 20240607
 TARGET_P99_US = 1000.0
 TARGET_COUNT = 7
 BASELINE = "swqp raw"
-#: swqp starworld with ControllerConfig(active_set_start=False): OSQP solves every tick
+#: swqp starworld with ControllerConfig(solver="osqp"): OSQP solves every tick
 OSQP_EVERY_TICK = "swqp sw+osqp"
 
 #: OSQP through qpsolvers at swqp's tolerances (ControllerConfig.eps_abs/eps_rel)
@@ -324,7 +324,7 @@ def run_count(
     # the same step with OSQP on every tick (no active-set start from the last answer)
     star_osqp = (
         _starworld_controller(
-            swqp.Panda(), scenes[0], swqp.ControllerConfig(active_set_start=False)
+            swqp.Panda(), scenes[0], swqp.ControllerConfig(solver="osqp")
         )
         if osqp_every_tick
         else None
@@ -566,7 +566,7 @@ def main(argv: list[str] | None = None) -> dict:
     )
     if args.osqp_every_tick:
         print(
-            f"{OSQP_EVERY_TICK} = swqp starworld with ControllerConfig(active_set_start=False): "
+            f"{OSQP_EVERY_TICK} = swqp starworld with ControllerConfig(solver="osqp"): "
             "OSQP on every tick, instead of the exact active-set method from the last answer "
             "with OSQP only where that fails."
         )

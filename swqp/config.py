@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from swqp._validation import as_real, as_vector
 from swqp.errors import InvalidInputError
 
 #: Franka Panda joint acceleration limits used by default, rad/s^2 (DESIGN 3.4)
@@ -166,7 +167,7 @@ class ControllerConfig:
             "slack_weight": self.slack_weight,
         }
         for name, value in positive.items():
-            if not np.isfinite(value) or value <= 0:
+            if as_real(value, f"ControllerConfig.{name}") <= 0:
                 raise InvalidInputError(f"ControllerConfig.{name} must be > 0, got {value!r}")
         non_negative = {
             "margin_m": self.margin_m,
@@ -183,25 +184,29 @@ class ControllerConfig:
             "stagnation_progress_m": self.stagnation_progress_m,
         }
         for name, value in non_negative.items():
-            if not np.isfinite(value) or value < 0:
+            if as_real(value, f"ControllerConfig.{name}") < 0:
                 raise InvalidInputError(f"ControllerConfig.{name} must be >= 0, got {value!r}")
         if self.jerk_max is not None:
-            jerk = np.atleast_1d(np.asarray(self.jerk_max, dtype=float))
-            if jerk.ndim != 1 or not (np.isfinite(jerk).all() and (jerk > 0).all()):
+            jerk = np.atleast_1d(as_vector(np.ravel(self.jerk_max), "ControllerConfig.jerk_max"))
+            if not (jerk > 0).all():
                 raise InvalidInputError(
                     f"ControllerConfig.jerk_max must be None or > 0, got {self.jerk_max!r}"
                 )
-        if self.settle_after_s is not None and not self.settle_after_s > 0:
-            raise InvalidInputError("ControllerConfig.settle_after_s must be > 0 or None")
+        optional = {"settle_after_s": self.settle_after_s, "reshape_rate_hz": self.reshape_rate_hz,
+                    "workspace_radius_m": self.workspace_radius_m}  # fmt: skip
+        for name, value in optional.items():
+            if value is not None and as_real(value, f"ControllerConfig.{name}") <= 0:
+                raise InvalidInputError(f"ControllerConfig.{name} must be > 0 or None")
+        if not isinstance(self.solver, str):
+            raise InvalidInputError(f"ControllerConfig.solver must be a name, got {self.solver!r}")
+        for name in ("stagnation_recovery",):
+            if not isinstance(getattr(self, name), bool):
+                raise InvalidInputError(f"ControllerConfig.{name} must be True or False")
         if self.link_constraints not in ("obstacles", "proxies"):
             raise InvalidInputError(
                 "ControllerConfig.link_constraints must be 'obstacles' or 'proxies', "
                 f"got {self.link_constraints!r}"
             )
-        if self.workspace_radius_m is not None and not self.workspace_radius_m > 0:
-            raise InvalidInputError("ControllerConfig.workspace_radius_m must be > 0 or None")
-        if self.reshape_rate_hz is not None and self.reshape_rate_hz <= 0:
-            raise InvalidInputError("ControllerConfig.reshape_rate_hz must be > 0 or None")
 
     def with_(self, **changes: object) -> ControllerConfig:
         """A copy with some fields changed."""
