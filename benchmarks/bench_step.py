@@ -566,9 +566,8 @@ def main(argv: list[str] | None = None) -> dict:
     )
     if args.osqp_every_tick:
         print(
-            f"{OSQP_EVERY_TICK} = swqp starworld with ControllerConfig(solver="osqp"): "
-            "OSQP on every tick, instead of the exact active-set method from the last answer "
-            "with OSQP only where that fails."
+            f"{OSQP_EVERY_TICK} = swqp starworld with ControllerConfig(solver='osqp'): "
+            "OSQP on every tick instead of DAQP."
         )
     print(
         "1st med = median of the first tick of every scene (a controller fresh from "
