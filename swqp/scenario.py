@@ -44,6 +44,7 @@ Every motion starts at the obstacle's ``center`` (see :mod:`swqp.motion`).
 from __future__ import annotations
 
 import math
+import stat
 import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
@@ -204,8 +205,17 @@ def scenario_path(name_or_path: str | Path) -> Path:
     )
     if looks_like_path:
         path = Path(name_or_path).expanduser()
-        if not path.is_file():
-            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
+        try:
+            mode = path.stat().st_mode
+        except (FileNotFoundError, NotADirectoryError):
+            raise ScenarioError(f"scenario file {str(path)!r} does not exist") from None
+        except OSError as exc:
+            raise ScenarioError(f"cannot read scenario file {str(path)!r}: {_reason(exc)}") from exc
+        if stat.S_ISDIR(mode):
+            raise ScenarioError(f"scenario file {str(path)!r} is a directory; give a .toml file")
+        if not stat.S_ISREG(mode):
+            # a device or a pipe: reading it could block or never end
+            raise ScenarioError(f"scenario file {str(path)!r} is not a regular file")
         return path
     path = SCENARIO_DIR / f"{text}.toml"
     if not path.is_file():
@@ -220,17 +230,36 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """Read a scenario by name (a file in ``scenarios/``) or from a TOML file path.
 
     Raises:
-        ScenarioError: unknown name, unreadable file, invalid TOML, or a missing /
-            malformed key (the message names the file and the key).
+        ScenarioError: unknown name; a missing file, a directory or another
+            non-regular file; an unreadable, binary or not UTF-8 file; invalid
+            TOML; or a missing / malformed key (the message names the file and
+            what is wrong).
     """
     path = scenario_path(name_or_path)
+    where = repr(str(path))
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        raw = path.read_bytes()
     except OSError as exc:
-        raise ScenarioError(f"cannot read scenario file {str(path)!r}: {exc}") from exc
+        raise ScenarioError(f"cannot read scenario file {where}: {_reason(exc)}") from exc
+    if b"\0" in raw:  # TOML text never holds a NUL byte
+        raise ScenarioError(f"scenario file {where} is a binary file, not TOML text")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"scenario file {where} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
+            f"{exc.start}); TOML files must be saved as UTF-8"
+        ) from exc
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from exc
+        raise ScenarioError(f"scenario file {where} is not valid TOML: {exc}") from exc
     return scenario_from_dict(data, default_name=path.stem, source=str(path))
+
+
+def _reason(exc: OSError) -> str:
+    """``"Permission denied"`` rather than ``"[Errno 13] Permission denied: '...'"``."""
+    return exc.strerror or str(exc)
 
 
 _TOP_KEYS = {
