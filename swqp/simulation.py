@@ -7,7 +7,8 @@ fainter, its inflated shape. Nothing collides; obstacles are what the controller
 avoids, as in the paper.
 
 Timing. Physics runs at :data:`PHYSICS_TIMESTEP_S` (1 kHz). The controller runs
-every ``n = round(physics_rate / control_rate)`` physics steps; it sees the
+every ``n = round(physics_rate / control_rate)`` physics steps (a control rate
+above the physics rate is an error, not rounded to it); it sees the
 measured joint positions and the uninflated obstacles at their current position
 and velocity (:meth:`swqp.Scenario.obstacles_at`). Between two ticks its joint
 velocity command is integrated into a reference
@@ -404,8 +405,8 @@ def simulate(
     Raises:
         ViewerError: ``viewer="passive"`` without a display, or ``viewer="video"``
             without the extra or an OpenGL context (raised before simulating).
-        InvalidInputError: unknown mode / viewer / tracking, or a start outside the
-            joint limits.
+        InvalidInputError: unknown mode / viewer / tracking, a control rate above
+            the physics rate, or a start outside the joint limits.
     """
     if viewer not in VIEWERS:
         raise InvalidInputError(f"viewer must be one of {VIEWERS}, got {viewer!r}")
@@ -470,7 +471,13 @@ def simulate(
 
     dt = model.opt.timestep
     physics_rate = 1.0 / dt
-    substeps = max(1, round(physics_rate / config.control_rate_hz))
+    if config.control_rate_hz > physics_rate:
+        raise InvalidInputError(
+            f"control rate {config.control_rate_hz:g} Hz is above the physics rate of "
+            f"{physics_rate:g} Hz: the controller cannot tick more often than the physics "
+            f"steps; use at most {physics_rate:g} Hz"
+        )
+    substeps = round(physics_rate / config.control_rate_hz)
     dt_ctrl = substeps * dt
     num_ticks_max = math.ceil(scenario.timeout_s / dt_ctrl - 1e-9)
 
