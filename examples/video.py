@@ -9,9 +9,11 @@ Usage::
 Needs the extras ``video`` and ``plot`` (``pip install "swqp[video,plot]"``). Renders
 offscreen: no display is needed (``MUJOCO_GL`` defaults to ``egl`` without one).
 
-Exit status: 0 when the trial ran to its end, whatever its outcome; 2 on bad
-arguments; 1 on any swqp error (missing extra, no OpenGL, unknown scenario), with
-the message on stderr.
+Exit status: 0 when the trial ran to its end, whatever its outcome; 2 on bad or
+out-of-range arguments; 1 on any swqp error (missing extra, no OpenGL, unknown
+or unreadable scenario, an output that cannot be written), with the message on
+stderr. The folder of ``--out STEM`` must exist; only the default ``out/`` is
+created, in the working directory.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ import sys
 from pathlib import Path
 
 import swqp
+from swqp.cli import positive_float
+from swqp.output_paths import output_file, output_folder
 from swqp.plots import plot_run
 from swqp.scenario import list_scenarios, load_scenario
 from swqp.simulation import simulate
@@ -36,14 +40,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help=f"a name ({', '.join(list_scenarios())}) or a path to a .toml file",
     )
     parser.add_argument("--mode", choices=("raw", "starworld"), default="starworld")
-    parser.add_argument("--timeout", type=float, default=15.0, help="trial length, s")
+    parser.add_argument("--timeout", type=positive_float, default=15.0, help="trial length, s")
     parser.add_argument(
         "--out",
         type=Path,
         default=None,
         help="output stem: writes STEM.mp4 and STEM.png (default out/<scenario>)",
     )
-    parser.add_argument("--fps", type=float, default=30.0, help="frames per simulated second")
+    parser.add_argument(
+        "--fps", type=positive_float, default=30.0, help="frames per simulated second"
+    )
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     return parser.parse_args(argv)
@@ -54,13 +60,18 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         scenario = load_scenario(args.scenario).with_(timeout_s=args.timeout)
-        stem = args.out or Path("out") / scenario.name
         options = VideoOptions(width=args.width, height=args.height, fps=args.fps)
-        video = stem.with_suffix(".mp4")
+        if args.out is None:
+            stem = output_folder(Path("out"), "output folder") / scenario.name
+        else:
+            stem = args.out
+        # checked before the trial, so that a bad path is not found after it
+        video = output_file(stem.with_suffix(".mp4"), "video")
+        figure_path = output_file(stem.with_suffix(".png"), "figure")
         result = simulate(
             scenario, mode=args.mode, viewer="video", video_path=video, video_options=options
         )
-        figure = plot_run(result, stem.with_suffix(".png"), scenario=scenario)
+        figure = plot_run(result, figure_path, scenario=scenario)
     except swqp.SwqpError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

@@ -5,6 +5,7 @@ from swqp.controller import Command, Controller
 from swqp.errors import (
     InvalidInputError,
     InvalidObstacleError,
+    PathError,
     RobotModelError,
     ScenarioError,
     SolverError,
@@ -35,6 +36,7 @@ __all__ = [
     "Motion",
     "Obstacle",
     "Panda",
+    "PathError",
     "Proxy",
     "RobotModelError",
     "Scenario",

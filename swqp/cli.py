@@ -3,21 +3,27 @@
 Subcommands (``swqp <command> --help`` explains every option)::
 
     swqp run wall --mode starworld            # one trial, readable summary
-    swqp run cluttered:7 --mode raw --json    # a generated instance, metrics as JSON
+    swqp run cluttered:7 --json c7.json       # a generated instance, metrics also as JSON
     swqp compare                              # the six scenarios x modes table
     swqp campaign --n 100 --workers 2         # randomized families x methods
     swqp bench step -- --quick                # benchmarks/bench_step.py
 
 Exit status: 0 when the command ran to its end (whatever the trials' outcomes);
-1 on a swqp error (unknown scenario, family or method, bad file, no display for
-the passive viewer, ...), with the message on stderr; 2 on malformed arguments;
-130 when interrupted.
+1 on a swqp error (unknown scenario, family or method, a file that cannot be
+read or written, no display for the passive viewer, ...), with a one-line
+message on stderr; 2 on malformed or out-of-range arguments; 130 when interrupted.
+
+Outputs are checked before anything runs. Their folder must exist: swqp creates
+no folder but the one ``swqp run --out DIR`` names (inside an existing one) and
+its own defaults in the working directory (``out/``, ``campaign/``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import re
 import runpy
 import sys
@@ -25,11 +31,16 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from swqp.errors import ScenarioError, SwqpError
+from swqp.output_paths import output_file, output_folder, write_text
 
 #: where ``swqp bench`` looks for ``bench_*.py`` (the repository's benchmarks/)
 BENCHMARK_DIR = Path(__file__).resolve().parents[1] / "benchmarks"
 #: ``family:seed`` names a generated instance in ``swqp run``
 _INSTANCE = re.compile(r"^(?P<family>[A-Za-z_][\w-]*):(?P<seed>\d+)$")
+#: the video folder of ``swqp run --viewer video`` without ``--out``
+DEFAULT_RUN_FOLDER = Path("out")
+#: the episode file of ``swqp campaign`` without ``--out``
+DEFAULT_CAMPAIGN_FILE = Path("campaign") / "results.jsonl"
 
 
 def _families() -> tuple[str, ...]:
@@ -47,6 +58,38 @@ def _methods() -> tuple[str, ...]:
 def _names(values: Sequence[str]) -> list[str]:
     """``["a,b", "c"]`` -> ``["a", "b", "c"]``: lists may be comma- or space-separated."""
     return [v for value in values for v in value.split(",") if v]
+
+
+# ------------------------------------------------------------ argument types
+def positive_float(text: str) -> float:
+    """argparse type of rates and durations: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def _integer(text: str, minimum: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type of counts that cannot be zero (workers): an integer >= 1."""
+    return _integer(text, 1)
+
+
+def non_negative_int(text: str) -> int:
+    """argparse type of seeds and seed counts: an integer >= 0."""
+    return _integer(text, 0)
 
 
 # ---------------------------------------------------------------------- parser
@@ -94,34 +137,39 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("none", "passive", "video"),
         default="none",
         help="none (headless, default), passive (MuJoCo viewer in real time; needs a "
-        "display) or video (an MP4 under --out, rendered offscreen; needs swqp[video])",
+        "display) or video (an MP4 under --out, rendered offscreen, its path printed; "
+        "needs swqp[video])",
     )
     run.add_argument(
         "--out",
         type=Path,
         default=None,
         metavar="DIR",
-        help="directory for the video (--viewer video; default ./out) and a metrics file "
-        "<scenario>_<mode>_<ik>.json (only when given)",
+        help="folder for the video (--viewer video; default ./out) and a metrics file "
+        "<scenario>_<mode>_<ik>.json (only when given); created if missing, inside an "
+        "existing folder",
     )
     run.add_argument(
         "--timeout",
-        type=float,
+        type=positive_float,
         default=None,
         metavar="S",
         help="trial length, s (default: the scenario's, 60 s for the shipped ones)",
     )
     run.add_argument(
         "--rate",
-        type=float,
+        type=positive_float,
         default=None,
         metavar="HZ",
-        help="controller rate, Hz (default: the scenario's, else 100 Hz)",
+        help="controller rate, Hz, at most the physics rate of 1000 Hz (default: the "
+        "scenario's, else 100 Hz)",
     )
     run.add_argument(
         "--json",
-        action="store_true",
-        help="print the metrics as JSON on stdout instead of the readable summary",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also write the metrics as JSON to this file (its folder must exist)",
     )
 
     compare = sub.add_parser(
@@ -152,13 +200,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     compare.add_argument(
         "--timeout",
-        type=float,
+        type=positive_float,
         default=None,
         metavar="S",
         help="trial length override, s (default: each scenario's)",
     )
     compare.add_argument(
-        "--json", type=Path, default=None, metavar="FILE", help="also write all metrics here"
+        "--json",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also write all metrics here (its folder must exist)",
     )
 
     camp = sub.add_parser(
@@ -171,10 +223,12 @@ def build_parser() -> argparse.ArgumentParser:
         "rate with its Wilson 95% interval, collision rate, joint-limit violations, median "
         "and p90 path ratio, median time to goal, median/p99 control step time.",
     )
-    camp.add_argument("--n", type=int, default=10, help="seeds per family (default 10)")
+    camp.add_argument(
+        "--n", type=non_negative_int, default=10, help="seeds per family (default 10)"
+    )
     camp.add_argument(
         "--seed-start",
-        type=int,
+        type=non_negative_int,
         default=0,
         metavar="S",
         help="first seed; seeds are S, ..., S + N - 1 (default 0)",
@@ -196,9 +250,10 @@ def build_parser() -> argparse.ArgumentParser:
     camp.add_argument(
         "--out",
         type=Path,
-        default=Path("campaign") / "results.jsonl",
+        default=None,
         metavar="FILE",
-        help="JSON-lines file of episodes (default campaign/results.jsonl)",
+        help=f"JSON-lines file of episodes, its folder must exist (default "
+        f"{DEFAULT_CAMPAIGN_FILE}, its folder created in the working directory)",
     )
     camp.add_argument(
         "--csv",
@@ -209,13 +264,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     camp.add_argument(
         "--workers",
-        type=int,
+        type=positive_int,
         default=None,
         help="worker processes (default: every core); 1 runs in this process",
     )
     camp.add_argument(
         "--timeout",
-        type=float,
+        type=positive_float,
         default=None,
         metavar="S",
         help="trial length override, s (default: each family's, 60 s); a file is only "
@@ -275,7 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
 # -------------------------------------------------------------------- commands
 def _load(name: str, timeout_s: float | None, rate_hz: float | None) -> object:
     """A shipped scenario, a file, or ``family:seed``; with the overrides applied."""
-    from swqp.scenario import load_scenario  # noqa: PLC0415
+    from swqp.scenario import load_scenario, scenario_path  # noqa: PLC0415
 
     match = _INSTANCE.match(name)
     if match and not Path(name).exists():
@@ -289,11 +344,14 @@ def _load(name: str, timeout_s: float | None, rate_hz: float | None) -> object:
         scenario = generate(family, seed)
     else:
         try:
-            scenario = load_scenario(name)
+            path = scenario_path(name)
         except ScenarioError as exc:
+            if os.path.lexists(name):  # a file that cannot be used, not a misspelt name
+                raise
             raise ScenarioError(
                 f"{exc}; or a generated instance 'family:seed' ({', '.join(_families())})"
             ) from exc
+        scenario = load_scenario(path)
     if timeout_s is not None:
         scenario = scenario.with_(timeout_s=timeout_s)
     if rate_hz is not None:
@@ -307,18 +365,24 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     scenario = _load(args.scenario, args.timeout, args.rate)
     stem = f"{scenario.name}_{args.mode}_{args.ik}"
-    kwargs = {}
-    if args.viewer == "video":
-        kwargs["video_path"] = (args.out or Path("out")) / f"{stem}.mp4"
-    result = simulate(scenario, mode=args.mode, viewer=args.viewer, ik=args.ik, **kwargs)
-    metrics = result.to_dict()
-    if args.json:
-        print(json.dumps(metrics, indent=2))
-    else:
-        print(format_summary(result))
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / f"{stem}.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    # every output is checked before the trial: a bad path is reported now, not after it
+    video = None
+    metrics_files = []
+    if args.viewer == "video" or args.out is not None:
+        folder = output_folder(args.out or DEFAULT_RUN_FOLDER, "output folder")
+        if args.viewer == "video":
+            video = output_file(folder / f"{stem}.mp4", "video")
+        if args.out is not None:
+            metrics_files.append(output_file(folder / f"{stem}.json", "metrics file"))
+    if args.json is not None:
+        metrics_files.append(output_file(args.json, "metrics file"))
+    result = simulate(scenario, mode=args.mode, viewer=args.viewer, ik=args.ik, video_path=video)
+    print(format_summary(result))
+    text = json.dumps(result.to_dict(), indent=2) + "\n"
+    for path in metrics_files:
+        write_text(path, text, "metrics file")
+    if video is not None:
+        print(f"{'video':<16}{video}")
     return 0
 
 
@@ -326,10 +390,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from swqp.campaign.compare import PAPER_ORDER, compare_scenarios  # noqa: PLC0415
 
     names = args.scenarios or list(PAPER_ORDER)
+    json_path = output_file(args.json, "metrics file") if args.json is not None else None
     results = compare_scenarios(names, modes=args.modes, ik=args.ik, timeout_s=args.timeout)
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps([r.to_dict() for r in results], indent=2) + "\n")
+    if json_path is not None:
+        text = json.dumps([r.to_dict() for r in results], indent=2) + "\n"
+        write_text(json_path, text, "metrics file")
     return 0
 
 
@@ -352,20 +417,23 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     methods = _names(args.methods) if args.methods else list(_methods())
     _check_names("families", families, _families())
     _check_names("methods", methods, _methods())
-    if args.n < 0 or args.seed_start < 0:
-        raise SwqpError(f"--n and --seed-start must be >= 0, got {args.n} and {args.seed_start}")
-    if args.workers is not None and args.workers < 1:
-        raise SwqpError(f"--workers must be >= 1, got {args.workers}")
+    out = args.out if args.out is not None else DEFAULT_CAMPAIGN_FILE
+    if args.figure is not None:
+        output_file(args.figure, "figure")
 
     if args.report:
-        if not args.out.exists():
-            raise SwqpError(f"{args.out} does not exist; nothing to report")
-        rows = load_rows(args.out)
-        print(f"{len(rows)} episodes in {args.out}")
+        if not out.exists():
+            raise SwqpError(f"{out} does not exist; nothing to report")
+        rows = load_rows(out)
+        print(f"{len(rows)} episodes in {out}")
     else:
+        if args.out is None:
+            output_folder(DEFAULT_CAMPAIGN_FILE.parent, "campaign folder")
+        output_file(out, "campaign file")
+        csv_path = output_file(args.csv or out.with_suffix(".csv"), "CSV export")
         try:
             result = run_campaign(
-                args.out,
+                out,
                 families=families,
                 n=args.n,
                 methods=methods,
@@ -376,12 +444,12 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
                 retry_errors=args.retry_errors,
                 backend=args.backend,
                 address=args.address,
-                csv_path=args.csv,
+                csv_path=csv_path,
                 progress=not args.no_progress,
             )
         except KeyboardInterrupt:
             print(
-                f"\ninterrupted: the finished episodes are in {args.out}; rerun the same "
+                f"\ninterrupted: the finished episodes are in {out}; rerun the same "
                 "command to resume",
                 file=sys.stderr,
             )
@@ -467,6 +535,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _COMMANDS[args.command](args)
     except SwqpError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # a file problem no check foresaw (e.g. a full disk mid-run)
         print(f"error: {exc}", file=sys.stderr)
         return 1
 

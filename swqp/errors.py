@@ -23,6 +23,11 @@ class RobotModelError(SwqpError):
     """A robot model could not be loaded or is inconsistent."""
 
 
+class PathError(SwqpError):
+    """A file or folder given by the caller cannot be used as asked: a directory
+    where a file is expected, a missing folder, no permission, or not text."""
+
+
 class ScenarioError(SwqpError):
     """A scenario name is unknown or a scenario file is malformed."""
 

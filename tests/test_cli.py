@@ -99,11 +99,14 @@ def test_console_script_runs_a_scenario() -> None:
 
 
 def test_run_a_generated_instance_as_json(tmp_path, capsys) -> None:
-    argv = ["run", "overlap:1", "--mode", "raw", "--timeout", "0.5", "--json", "--out"]
-    assert main([*argv, str(tmp_path)]) == 0
-    metrics = json.loads(capsys.readouterr().out)
+    """--json takes a path, as in examples/wall.py; --out DIR writes the same metrics."""
+    out, metrics_file = tmp_path / "out", tmp_path / "metrics.json"
+    argv = ["run", "overlap:1", "--mode", "raw", "--timeout", "0.5"]
+    assert main([*argv, "--json", str(metrics_file), "--out", str(out)]) == 0
+    assert "success" in capsys.readouterr().out  # the readable summary
+    metrics = json.loads(metrics_file.read_text())
     assert metrics["scenario"] == "overlap-1" and metrics["sim_time"] <= 0.52
-    assert json.loads((tmp_path / "overlap-1_raw_qp.json").read_text()) == metrics
+    assert json.loads((out / "overlap-1_raw_qp.json").read_text()) == metrics
 
 
 def test_compare_prints_one_row_per_run(capsys) -> None:
