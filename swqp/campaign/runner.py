@@ -12,13 +12,15 @@ every core), in this process (``workers=1``), or on a Ray cluster
 appended to the output file at once (:class:`~swqp.campaign.store.EpisodeStore`);
 a rerun with the same file runs only the missing episodes. An episode that
 raises is recorded as a failure with its error text; a worker process that dies
-is replaced and its episodes retried once, then recorded as failures.
+is replaced and its episodes retried once, then recorded as failures. Worker
+processes end when the campaign process dies, however it dies (SIGKILL included).
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import ctypes
 import datetime
 import multiprocessing
 import os
@@ -37,7 +39,7 @@ from typing import Any, NamedTuple, TextIO
 from swqp.campaign.generators import FAMILIES, generate_instance
 from swqp.campaign.stats import step_histogram
 from swqp.campaign.store import EpisodeKey, EpisodeStore, export_csv, row_key
-from swqp.errors import InvalidInputError, SwqpError
+from swqp.errors import InvalidInputError, PathError, SwqpError
 
 #: every method: controller mode x execution layer
 METHODS = ("raw+qp", "raw+apf", "starworld+qp", "starworld+apf")
@@ -45,6 +47,10 @@ METHODS = ("raw+qp", "raw+apf", "starworld+qp", "starworld+apf")
 BACKENDS = ("local", "ray")
 #: a worker crash is retried this many times before the episode is recorded as failed
 MAX_CRASH_RETRIES = 1
+#: how often a worker checks that the campaign process is still its parent, s
+PARENT_POLL_S = 0.5
+#: prctl option: a signal the kernel sends this process when its parent dies (linux/prctl.h)
+_PR_SET_PDEATHSIG = 1
 
 
 class CampaignError(SwqpError):
@@ -304,7 +310,12 @@ def _run_pool(
     while queue:
         broken: list[Episode] = []
         with (
-            cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool,
+            cf.ProcessPoolExecutor(
+                max_workers=workers,
+                mp_context=context,
+                initializer=_end_with_parent,
+                initargs=(os.getpid(),),
+            ) as pool,
             _sigterm_as_exit(),
         ):
             running: dict[cf.Future, Episode] = {}
@@ -356,6 +367,34 @@ def _sigterm_as_exit() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _end_with_parent(parent_pid: int) -> None:
+    """Worker initializer: end this worker when the campaign process ``parent_pid`` dies.
+
+    An idle worker waits on its task queue, whose write end it holds itself, so
+    it never sees the parent go: after a SIGKILL of the campaign (which runs no
+    clean-up) the workers would wait for ever, and the resource tracker with
+    them, as it waits for every holder of its pipe. On Linux the kernel kills
+    the worker with its parent (``PR_SET_PDEATHSIG``); a thread that watches
+    the parent id covers the other systems and the cases prctl misses.
+    """
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
+    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(1)
+    threading.Thread(
+        target=_exit_when_orphaned, args=(parent_pid,), name="end-with-parent", daemon=True
+    ).start()
+
+
+def _exit_when_orphaned(parent_pid: int, poll_s: float = PARENT_POLL_S) -> None:
+    """Exit the process at once when its parent is no longer ``parent_pid``."""
+    # an orphan is adopted by init or a subreaper: its parent id changes
+    while os.getppid() == parent_pid:
+        time.sleep(poll_s)
+    os._exit(1)
 
 
 def _stop_workers(pool: cf.ProcessPoolExecutor) -> None:
@@ -469,15 +508,22 @@ def run_campaign(
 
     Raises:
         InvalidInputError: unknown family, method or backend, or ``n < 0``.
-        CampaignError: the file holds rows of another timeout; Ray missing.
+        CampaignError: another campaign is writing to ``out`` (through any
+            symlink to it); the file holds rows of another timeout; Ray missing.
+        PathError: ``out`` is a directory, cannot be read or written, or is not
+            a campaign file.
     """
     if backend not in BACKENDS:
         raise InvalidInputError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
     if n < 0:
         raise InvalidInputError(f"n must be >= 0, got {n}")
     plan = plan_episodes(families, range(seed_start, seed_start + n), methods)
-    path = Path(out)
-    csv_out = Path(csv_path) if csv_path is not None else path.with_suffix(".csv")
+    # the file itself, not a symlink to it: the lock and a --no-resume rename must
+    # act on what every writer shares
+    path = Path(out).resolve()
+    if path.is_dir():
+        raise PathError(f"campaign file {out} is a directory; give a file path")
+    csv_out = Path(csv_path) if csv_path is not None else Path(out).with_suffix(".csv")
     workers = max(1, int(workers if workers is not None else (os.cpu_count() or 1)))
     started = time.perf_counter()
 
@@ -501,13 +547,19 @@ def run_campaign(
 
 
 def _lock_output(path: Path) -> Any:
-    """An exclusive advisory lock on ``path``'s ``.lock`` file, or CampaignError.
+    """An exclusive advisory lock on the ``.lock`` file of the resolved ``path``, or CampaignError.
 
     Two campaigns writing to one file would each run the episodes the other
-    has not yet written, and store them twice.
+    has not yet written, and store them twice; a symlink to the file names the
+    same lock.
     """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle = open(path.with_name(path.name + ".lock"), "a")  # noqa: SIM115 - held until done
+    path = Path(path).resolve()
+    lock = path.with_name(path.name + ".lock")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle = open(lock, "a")  # noqa: SIM115 - held until done
+    except OSError as exc:
+        raise PathError(f"cannot create the lock file {lock}: {exc.strerror or exc}") from exc
     try:
         import fcntl  # noqa: PLC0415 - POSIX only; elsewhere no lock is taken
 

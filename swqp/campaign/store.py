@@ -8,7 +8,8 @@ newline, and :meth:`EpisodeStore.load` drops it (and truncates it away before
 appending), so the file stays valid JSON lines.
 
 Episodes are keyed by ``(family, seed, method)``; a rerun with the same file
-skips the keys already present (resume).
+skips the keys already present (resume). A file that is not a campaign file
+(binary, not UTF-8, no line a row) is refused rather than appended to.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
+
+from swqp.errors import PathError
 
 #: the key of an episode: (family, seed, method)
 EpisodeKey = tuple[str, int, str]
@@ -81,19 +84,47 @@ class EpisodeStore:
 
         A last line without its newline (a write cut short) is ignored and
         removed from the file, so that the next append starts on a fresh line.
+
+        Raises:
+            PathError: the file is a directory or cannot be read, or is not a
+                campaign file (it is then left as it is): it holds binary data or
+                text that is not UTF-8, none of its lines is a row, or its last
+                line without a newline is not the start of a row.
         """
         self.skipped_lines = 0
-        if not self.path.exists():
+        where = f"campaign file {self.path}"
+        try:
+            data = self.path.read_bytes()
+        except FileNotFoundError:
             return {}
-        data = self.path.read_bytes()
+        except IsADirectoryError:
+            raise PathError(f"{where} is a directory; give a file path") from None
+        except OSError as exc:
+            raise PathError(f"cannot read {where}: {exc.strerror or exc}") from exc
         complete = data.rfind(b"\n") + 1
-        if complete < len(data):
+        tail = data[complete:]
+        # a write cut short leaves the start of a row, or zeros after a power cut
+        if tail and not tail.startswith(b"{") and tail.strip(b"\0"):
+            raise self._not_ours("its last line is not the start of a row")
+        rows = self._parse(data[:complete])
+        if tail:
             with open(self.path, "r+b") as handle:
                 handle.truncate(complete)
                 handle.flush()
                 os.fsync(handle.fileno())
+        return rows
+
+    def _parse(self, data: bytes) -> dict[EpisodeKey, dict[str, Any]]:
+        # rows are ASCII JSON: json.dumps escapes the rest
+        if b"\0" in data:
+            raise self._not_ours("it holds binary data")
+        try:
+            data.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            reason = f"it is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+            raise self._not_ours(reason) from exc
         rows: dict[EpisodeKey, dict[str, Any]] = {}
-        for line in data[:complete].splitlines():
+        for line in data.splitlines():
             if not line.strip():
                 continue
             try:
@@ -101,7 +132,15 @@ class EpisodeStore:
                 rows[row_key(row)] = row
             except (ValueError, KeyError, TypeError):
                 self.skipped_lines += 1
+        if self.skipped_lines and not rows:
+            raise self._not_ours(
+                f"none of its {self.skipped_lines} lines is a row (JSON with family, seed "
+                "and method)"
+            )
         return rows
+
+    def _not_ours(self, reason: str) -> PathError:
+        return PathError(f"{self.path} is not a campaign file: {reason}; give another file")
 
     def append(self, row: Mapping[str, Any]) -> None:
         """Write ``row`` as one line and flush it to disk before returning."""
