@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -262,6 +264,61 @@ def test_every_shape_and_motion_loads_from_toml(tmp_path) -> None:
 def test_malformed_files_say_what_is_wrong(tmp_path, edit, match: str) -> None:
     with pytest.raises(ScenarioError, match=match):
         load_scenario(_write(tmp_path, edit(GOOD)))
+
+
+def _binary(tmp_path):
+    path = tmp_path / "scene.toml"
+    path.write_bytes(b"\x7fELF\x02\x01\x01\x00\x00\x00\x00")
+    return path
+
+
+def _latin1(tmp_path):
+    path = tmp_path / "scene.toml"
+    path.write_bytes(GOOD.replace('description = "d"', 'description = "caf\xe9"').encode("latin-1"))
+    return path
+
+
+def _folder(tmp_path):
+    path = tmp_path / "scene.toml"
+    path.mkdir()
+    return path
+
+
+@pytest.mark.parametrize(
+    ("make", "problem"),
+    [
+        (_binary, "is a binary file, not TOML text"),
+        (_latin1, r"is not UTF-8 text \(byte 0xe9 at offset \d+\)"),
+        (_folder, "is a directory"),
+    ],
+    ids=["binary", "not-utf8", "directory"],
+)
+def test_files_that_are_not_toml_text_are_scenario_errors(tmp_path, make, problem) -> None:
+    path = make(tmp_path)
+    with pytest.raises(
+        ScenarioError, match=f"scenario file {re.escape(repr(str(path)))} {problem}"
+    ):
+        load_scenario(path)
+
+
+@pytest.mark.skipif(not Path("/dev/null").exists(), reason="needs /dev/null")
+def test_a_device_is_not_read_as_a_scenario() -> None:
+    with pytest.raises(ScenarioError, match="'/dev/null' is not a regular file"):
+        load_scenario("/dev/null")
+
+
+def test_an_unreadable_file_is_a_scenario_error(tmp_path, monkeypatch) -> None:
+    path = _write(tmp_path, GOOD)
+
+    def denied(self):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    # chmod cannot make a file unreadable for root, who runs the tests in CI
+    monkeypatch.setattr(Path, "read_bytes", denied)
+    with pytest.raises(
+        ScenarioError, match=f"cannot read scenario file '{path}': Permission denied$"
+    ):
+        load_scenario(path)
 
 
 def test_names_resolve_to_files_in_the_scenario_directory() -> None:
