@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import shutil
 import subprocess
@@ -161,3 +162,271 @@ def test_campaign_report_writes_the_success_figure(tmp_path):
     figure = tmp_path / "campaign.png"
     assert main(["campaign", "--out", str(out), "--report", "--figure", str(figure)]) == 0
     assert figure.exists() and figure.stat().st_size > 1000
+
+
+# ------------------------------------------------------- files, folders, values
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+needs_proc = pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc")
+
+
+def _example(name: str):
+    """examples/<name>.py as a module."""
+    spec = importlib.util.spec_from_file_location(f"example_{name}", EXAMPLES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _error_line(argv: list[str], capsys, run=main) -> str:
+    """The single ``error: ...`` line on stderr of a run that exits with status 1."""
+    try:
+        code = run(argv)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 1, err
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    return lines[0]
+
+
+@pytest.fixture
+def no_simulation(monkeypatch):
+    """Fail the test if anything is simulated: the problem must be found before."""
+
+    def simulate(*args, **kwargs):
+        raise AssertionError("simulated before the bad argument was reported")
+
+    monkeypatch.setattr("swqp.simulation.simulate", simulate)
+
+
+def _binary(path: Path) -> Path:
+    path.write_bytes(b"\x7fELF\x02\x01\x01\x00\x00\x00")  # no newline in it
+    return path
+
+
+def _latin1(path: Path) -> Path:
+    path.write_bytes('name = "caf\xe9"\n'.encode("latin-1"))
+    return path
+
+
+def _folder(path: Path) -> Path:
+    path.mkdir()
+    return path
+
+
+@pytest.mark.parametrize(
+    ("make", "problem"),
+    [
+        (_binary, "is a binary file, not TOML text"),
+        (_latin1, "is not UTF-8 text (byte 0xe9 at offset 11)"),
+        (_folder, "is a directory"),
+    ],
+    ids=["binary", "not-utf8", "directory"],
+)
+@pytest.mark.parametrize("command", ["swqp run", "examples/wall.py"])
+def test_scenario_files_that_are_not_toml_text_are_one_line_errors(
+    tmp_path, capsys, make, problem, command
+) -> None:
+    path = make(tmp_path / "scene.toml")
+    if command == "swqp run":
+        line = _error_line(["run", str(path)], capsys)
+    else:
+        line = _error_line(["--scenario", str(path)], capsys, _example("wall").main)
+    assert f"scenario file '{path}' {problem}" in line
+    assert "generated instance" not in line  # the file exists: the name is not misspelt
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        pytest.param(
+            ["run", "test", "--out", "/proc/nope"],
+            "cannot create output folder /proc/nope: No such file or directory",
+            marks=needs_proc,
+            id="run-out-in-proc",
+        ),
+        pytest.param(
+            ["run", "test", "--json", "/proc/nope.json"],
+            "cannot write metrics file /proc/nope.json: No such file or directory",
+            marks=needs_proc,
+            id="run-json-in-proc",
+        ),
+        pytest.param(
+            ["run", "test", "--json", "{tmp}/missing/m.json"],
+            "cannot write metrics file {tmp}/missing/m.json: folder {tmp}/missing does not exist",
+            id="run-json-missing-folder",
+        ),
+        pytest.param(
+            ["run", "test", "--out", "{tmp}/missing/run"],
+            "cannot create output folder {tmp}/missing/run: folder {tmp}/missing does not exist",
+            id="run-out-missing-parent",
+        ),
+        pytest.param(
+            ["run", "test", "--json", "{tmp}"],
+            "metrics file {tmp} is a directory; give a file path",
+            id="run-json-directory",
+        ),
+        pytest.param(
+            ["run", "test", "--out", "{tmp}/file.txt"],
+            "output folder {tmp}/file.txt is a file, not a folder",
+            id="run-out-file",
+        ),
+        pytest.param(
+            ["run", "test", "--json", "{tmp}/file.txt/m.json"],
+            "folder {tmp}/file.txt is not a folder",
+            id="run-json-under-a-file",
+        ),
+        pytest.param(
+            ["compare", "--scenarios", "test", "--json", "{tmp}/missing/c.json"],
+            "cannot write metrics file {tmp}/missing/c.json: folder {tmp}/missing does not exist",
+            id="compare-json-missing-folder",
+        ),
+        pytest.param(
+            ["campaign", "--out", "{tmp}"],
+            "campaign file {tmp} is a directory; give a file path",
+            id="campaign-out-directory",
+        ),
+        pytest.param(
+            ["campaign", "--out", "/proc/c.jsonl"],
+            "cannot write campaign file /proc/c.jsonl: No such file or directory",
+            marks=needs_proc,
+            id="campaign-out-in-proc",
+        ),
+        pytest.param(
+            ["campaign", "--out", "{tmp}/missing/c.jsonl"],
+            "cannot write campaign file {tmp}/missing/c.jsonl: folder {tmp}/missing does not exist",
+            id="campaign-out-missing-folder",
+        ),
+        pytest.param(
+            ["campaign", "--out", "{tmp}/c.jsonl", "--csv", "{tmp}/missing/c.csv"],
+            "cannot write CSV export {tmp}/missing/c.csv: folder {tmp}/missing does not exist",
+            id="campaign-csv-missing-folder",
+        ),
+        pytest.param(
+            ["campaign", "--out", "{tmp}/c.jsonl", "--figure", "{tmp}"],
+            "figure {tmp} is a directory; give a file path",
+            id="campaign-figure-directory",
+        ),
+        pytest.param(
+            ["campaign", "--report", "--out", "{tmp}"],
+            "campaign file {tmp} is a directory; give a file path",
+            id="campaign-report-directory",
+        ),
+    ],
+)
+def test_bad_output_paths_are_one_line_errors_before_any_work(
+    tmp_path, capsys, no_simulation, argv, message
+) -> None:
+    (tmp_path / "file.txt").write_text("not a folder\n")
+    argv = [a.format(tmp=tmp_path) for a in argv]
+    if argv[0] == "campaign":
+        argv += ["--n", "1", "--families", "test", "--methods", "raw+qp", "--workers", "1"]
+    line = _error_line(argv, capsys)
+    assert message.format(tmp=tmp_path) in line
+    assert not (tmp_path / "missing").exists()  # no folder made on the way
+
+
+def test_campaign_out_dot_is_a_directory_and_leaves_no_lock_beside_it(
+    tmp_path, capsys, monkeypatch, no_simulation
+) -> None:
+    """``--out .`` raised ValueError: PosixPath('.') has an empty name."""
+    monkeypatch.chdir(tmp_path)
+    line = _error_line(["campaign", "--out", ".", "--n", "1", "--workers", "1"], capsys)
+    assert line == "error: campaign file . is a directory; give a file path"
+    assert list(tmp_path.parent.glob(f"{tmp_path.name}*.lock")) == []
+
+
+@pytest.mark.parametrize(
+    ("content", "problem"),
+    [
+        (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\n", "it holds binary data"),
+        (
+            '{"family": "caf\xe9"}\n'.encode("latin-1"),
+            "it is not UTF-8 text (byte 0xe9 at offset 15)",
+        ),
+        (
+            b"# my notes\nsecond line\n",
+            "none of its 2 lines is a row (JSON with family, seed and method)",
+        ),
+        (b"my notes, no newline", "its last line is not the start of a row"),
+        (b"\x7fELF\x02\x01\x01\x00\x00\x00", "its last line is not the start of a row"),
+    ],
+    ids=["binary", "not-utf8", "text", "text-no-newline", "binary-no-newline"],
+)
+def test_a_file_that_is_not_a_campaign_file_is_refused_and_left_as_it_is(
+    tmp_path, capsys, no_simulation, content, problem
+) -> None:
+    """Before, rows were appended to it, after its last line had been cut off."""
+    out = tmp_path / "notes.jsonl"
+    out.write_bytes(content)
+    argv = ["campaign", "--out", str(out), "--n", "1", "--families", "test"]
+    line = _error_line([*argv, "--methods", "raw+qp", "--workers", "1", "--no-progress"], capsys)
+    assert f"{out} is not a campaign file: {problem}; give another file" in line
+    assert out.read_bytes() == content
+
+
+def test_default_folders_are_made_in_the_working_directory_only(tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    argv = ["campaign", "--n", "0", "--families", "test", "--methods", "raw+qp", "--no-progress"]
+    assert main(argv) == 0
+    assert (tmp_path / "campaign" / "results.csv").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["campaign"]
+
+
+OUT_OF_RANGE = [
+    (["run", "test", "--rate", "0"], "argument --rate: must be a finite number > 0, got 0"),
+    (["run", "test", "--rate", "-5"], "argument --rate: must be a finite number > 0"),
+    (["run", "test", "--rate", "inf"], "argument --rate: must be a finite number > 0"),
+    (["run", "test", "--rate", "fast"], "argument --rate: expected a number, got 'fast'"),
+    (["run", "test", "--timeout", "0"], "argument --timeout: must be a finite number > 0"),
+    (["run", "test", "--timeout", "nan"], "argument --timeout: must be a finite number > 0"),
+    (["compare", "--timeout", "-1"], "argument --timeout: must be a finite number > 0"),
+    (["campaign", "--timeout", "0"], "argument --timeout: must be a finite number > 0"),
+    (["campaign", "--workers", "0"], "argument --workers: must be >= 1, got 0"),
+    (["campaign", "--n", "-1"], "argument --n: must be >= 0, got -1"),
+    (["campaign", "--n", "1.5"], "argument --n: expected an integer, got '1.5'"),
+    (["campaign", "--seed-start", "-3"], "argument --seed-start: must be >= 0, got -3"),
+]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"), OUT_OF_RANGE, ids=[" ".join(argv) for argv, _ in OUT_OF_RANGE]
+)
+def test_out_of_range_values_are_argument_errors(argv, message, capsys, no_simulation) -> None:
+    assert _exit_code(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["swqp run", "examples/wall.py"])
+def test_a_rate_above_the_physics_rate_is_an_error_not_1000_hz(command, capsys) -> None:
+    if command == "swqp run":
+        line = _error_line(["run", "test", "--rate", "3000"], capsys)
+    else:
+        line = _error_line(["--scenario", "test", "--rate", "3000"], capsys, _example("wall").main)
+    assert "control rate 3000 Hz is above the physics rate of 1000 Hz" in line
+
+
+@pytest.mark.parametrize("rate", ["0", "-1"])
+def test_wall_example_rejects_a_rate_it_used_to_replace(rate, capsys, no_simulation) -> None:
+    """--rate 0 used to mean the default 100 Hz (``args.rate or ...``)."""
+    with pytest.raises(SystemExit) as exc:
+        _example("wall").main(["--scenario", "test", "--rate", rate])
+    assert exc.value.code == 2
+    assert "argument --rate: must be a finite number > 0" in capsys.readouterr().err
+
+
+def test_wall_example_json_takes_a_path(tmp_path, capsys) -> None:
+    out = tmp_path / "wall.json"
+    argv = ["--scenario", "test", "--mode", "raw", "--timeout", "0.3", "--json", str(out)]
+    assert _example("wall").main(argv) == 0
+    assert json.loads(out.read_text())["scenario"] == "test"
+
+
+def test_run_with_the_video_viewer_prints_where_the_video_went(tmp_path, capsys) -> None:
+    pytest.importorskip("imageio_ffmpeg", reason="needs the extra swqp[video]")
+    argv = ["run", "test", "--viewer", "video", "--timeout", "0.2", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    video = tmp_path / "test_starworld_qp.mp4"
+    assert f"video           {video}" in capsys.readouterr().out.splitlines()
+    assert video.stat().st_size > 0
