@@ -41,12 +41,14 @@ def output_file(path: str | Path, what: str) -> Path:
                 f"cannot write {what} {path}: folder {folder} {problem}; create it first or "
                 "choose another path"
             )
-        # opening is the only reliable test: permission bits say nothing for root or /proc
-        existed = os.path.lexists(path)
-        with open(path, "a" if existed else "x"):
+        # opening is the only reliable test: permission bits say nothing for root or
+        # /proc; a file made for the test is removed (through a symlink: its target)
+        target = Path(os.path.realpath(path))
+        existed = target.exists()
+        with open(target, "a" if existed else "x"):
             pass
         if not existed:
-            path.unlink()
+            target.unlink()
     except OSError as exc:
         raise PathError(f"cannot write {what} {path}: {exc.strerror or exc}") from exc
     return path
