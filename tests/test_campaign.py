@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import importlib.util
 import json
+import os
+import re
 import signal
 import subprocess
 import sys
@@ -434,3 +436,115 @@ def test_a_second_campaign_on_the_same_file_is_refused(tmp_path):
     finally:
         first.close()
     _lock_output(out).close()  # free again once the first is done
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every process below ``pid``: children, their children, ... (Linux /proc)."""
+    found: set[int] = set()
+    todo = [pid]
+    while todo:
+        try:
+            children = _children(todo.pop())
+        except OSError:  # it exited meanwhile
+            continue
+        found |= children
+        todo.extend(children)
+    return found
+
+
+def _wait_until_gone(pids: set[int], timeout_s: float) -> list[int]:
+    """The processes of ``pids`` still running after at most ``timeout_s``; those are killed."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and any(_running(p) for p in pids):
+        time.sleep(0.05)
+    left = sorted(p for p in pids if _running(p))
+    for pid in left:  # a failing test must not leave them behind either
+        os.kill(pid, signal.SIGKILL)
+    return left
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+def test_sigkill_of_the_campaign_ends_its_workers_and_the_resource_tracker(tmp_path) -> None:
+    """SIGKILL runs no clean-up in the campaign process: its two workers (~350 MB
+    each) and the multiprocessing resource tracker used to stay alive for ever."""
+    out = tmp_path / "killed.jsonl"
+    command = [sys.executable, "-m", "swqp.cli", "campaign", "--n", "20", "--families", "test",
+               "--methods", "raw+qp", "--workers", "2", "--timeout", "5", "--out", str(out),
+               "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            if len(_children(proc.pid)) >= 2 and out.exists() and out.stat().st_size > 0:
+                break  # the workers are up and a first episode is written
+            time.sleep(0.2)
+        assert proc.poll() is None, "the campaign ended before it could be killed"
+        below = _descendants(proc.pid)  # the workers and the resource tracker
+        assert len(below) >= 2, "the campaign did not start its workers"
+        proc.kill()
+        proc.wait(timeout=10.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert _wait_until_gone(below, timeout_s=10.0) == []
+
+
+_WATCHED = """
+import os, threading, time
+from swqp.campaign.runner import _exit_when_orphaned
+threading.Thread(target=_exit_when_orphaned, args=(os.getppid(), 0.05), daemon=True).start()
+print(os.getpid(), flush=True)
+time.sleep(60)
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+def test_the_parent_watch_alone_ends_an_orphaned_worker() -> None:
+    """The fallback of workers where PR_SET_PDEATHSIG is missing (not Linux)."""
+    spawner = f"import subprocess, sys; subprocess.run([sys.executable, '-c', {_WATCHED!r}])"
+    parent = subprocess.Popen([sys.executable, "-c", spawner], stdout=subprocess.PIPE, text=True)
+    try:
+        child = int(parent.stdout.readline())
+    finally:
+        parent.kill()
+        parent.wait(timeout=10.0)
+        parent.stdout.close()
+    assert _wait_until_gone({child}, timeout_s=5.0) == []
+
+
+def test_a_worker_whose_parent_is_already_gone_exits_at_once() -> None:
+    """The parent may die before the worker's initializer runs (prctl then never fires)."""
+    code = (
+        "import os, time; from swqp.campaign.runner import _end_with_parent; "
+        "_end_with_parent(os.getppid() + 1); time.sleep(60)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert (done.returncode, done.stderr) == (1, "")
+
+
+def test_a_symlink_to_the_output_cannot_get_a_second_writer(tmp_path, monkeypatch, capsys):
+    """The lock is taken on the resolved path: a link to the file, or a path through
+    a linked folder, is the same file and gets the same lock."""
+    from swqp.campaign.runner import _lock_output
+    from swqp.cli import main
+
+    out = tmp_path / "rows.jsonl"
+    link = tmp_path / "link.jsonl"
+    link.symlink_to(out)
+    (tmp_path / "alias").symlink_to(tmp_path, target_is_directory=True)
+    monkeypatch.setattr(runner_module, "run_episode", _fake_episode)
+    refused = f"another campaign is writing to {out.resolve()}; wait for it or use another --out"
+    first = _lock_output(out)
+    try:
+        for other in (link, tmp_path / "alias" / "rows.jsonl"):
+            with pytest.raises(CampaignError, match=re.escape(refused)):
+                run_campaign(other, ["test"], 1, ["raw+qp"], workers=1, progress=False)
+        argv = ["campaign", "--out", str(link), "--n", "1", "--families", "test"]
+        assert main([*argv, "--methods", "raw+qp", "--workers", "1", "--no-progress"]) == 1
+        assert capsys.readouterr().err == f"error: {refused}\n"
+    finally:
+        first.close()
+    assert not out.exists() and not (tmp_path / "link.jsonl.lock").exists()
+    result = run_campaign(link, ["test"], 1, ["raw+qp"], workers=1, progress=False)
+    assert result.ran == 1 and result.path == out.resolve()
+    assert link.is_symlink() and len(out.read_text().splitlines()) == 1
