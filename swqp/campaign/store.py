@@ -143,17 +143,26 @@ class EpisodeStore:
         return PathError(f"{self.path} is not a campaign file: {reason}; give another file")
 
     def append(self, row: Mapping[str, Any]) -> None:
-        """Write ``row`` as one line and flush it to disk before returning."""
+        """Write ``row`` as one line and flush it to disk before returning.
+
+        Raises:
+            PathError: the line cannot be written (e.g. the disk is full).
+        """
         line = (json.dumps(row, allow_nan=False, separators=(",", ":")) + "\n").encode("utf-8")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         try:
-            view = memoryview(line)
-            while view:
-                view = view[os.write(fd, view) :]
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+            try:
+                view = memoryview(line)
+                while view:
+                    view = view[os.write(fd, view) :]
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        except OSError as exc:
+            raise PathError(
+                f"cannot append to campaign file {self.path}: {exc.strerror or exc}"
+            ) from exc
 
 
 def export_csv(rows: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
