@@ -240,6 +240,36 @@ def test_store_drops_a_line_cut_short_and_appends_after_it(tmp_path) -> None:
     assert len(lines) == 3 and all(json.loads(line) for line in lines)
 
 
+def test_a_campaign_file_that_cannot_be_read_is_a_path_error(tmp_path, monkeypatch) -> None:
+    path = tmp_path / "rows.jsonl"
+    EpisodeStore(path).append(_row("test", 0, "raw+qp"))
+
+    def denied(self):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "read_bytes", denied)  # chmod does not stop root
+    where = re.escape(str(path))
+    with pytest.raises(
+        swqp.PathError, match=f"cannot read campaign file {where}: Permission denied$"
+    ):
+        EpisodeStore(path).load()
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+def test_a_full_disk_is_a_path_error_naming_the_campaign_file(tmp_path) -> None:
+    link = tmp_path / "rows.jsonl"
+    link.symlink_to("/dev/full")  # every write fails with ENOSPC
+    message = f"cannot append to campaign file {re.escape(str(link))}: No space left on device"
+    with pytest.raises(swqp.PathError, match=message):
+        EpisodeStore(link).append(_row("test", 0, "raw+qp"))
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc")
+def test_a_lock_file_that_cannot_be_made_is_a_path_error() -> None:
+    with pytest.raises(swqp.PathError, match="cannot create the lock file /proc/nope/r.jsonl.lock"):
+        run_campaign("/proc/nope/r.jsonl", ["test"], 1, ["raw+qp"], workers=1, progress=False)
+
+
 def _fake_episode(episode: Episode, timeout_s: float | None = None) -> dict:
     return _row(*episode, timeout_override=timeout_s)
 

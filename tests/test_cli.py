@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import importlib.util
 import json
 import shutil
@@ -430,3 +431,11 @@ def test_run_with_the_video_viewer_prints_where_the_video_went(tmp_path, capsys)
     video = tmp_path / "test_starworld_qp.mp4"
     assert f"video           {video}" in capsys.readouterr().out.splitlines()
     assert video.stat().st_size > 0
+
+
+def test_an_os_error_no_check_foresaw_is_one_error_line(monkeypatch, capsys) -> None:
+    def simulate(*args, **kwargs):
+        raise OSError(errno.EIO, "Input/output error")
+
+    monkeypatch.setattr("swqp.simulation.simulate", simulate)
+    assert _error_line(["run", "test"], capsys) == "error: [Errno 5] Input/output error"
