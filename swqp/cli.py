@@ -534,10 +534,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return _COMMANDS[args.command](args)
-    except SwqpError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:  # a file problem no check foresaw (e.g. a full disk mid-run)
+    except (SwqpError, OSError) as exc:  # OSError: a file problem no check foresaw
         print(f"error: {exc}", file=sys.stderr)
         return 1
 
