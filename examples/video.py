@@ -25,7 +25,7 @@ from pathlib import Path
 import swqp
 from swqp.cli import positive_float
 from swqp.output_paths import output_file, output_folder
-from swqp.plots import plot_run
+from swqp.plots import figure_file, plot_run
 from swqp.scenario import list_scenarios, load_scenario
 from swqp.simulation import simulate
 from swqp.video import VideoOptions
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
             stem = args.out
         # checked before the trial, so that a bad path is not found after it
         video = output_file(stem.with_suffix(".mp4"), "video")
-        figure_path = output_file(stem.with_suffix(".png"), "figure")
+        figure_path = figure_file(stem.with_suffix(".png"))
         result = simulate(
             scenario, mode=args.mode, viewer="video", video_path=video, video_options=options
         )

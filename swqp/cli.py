@@ -419,7 +419,9 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     _check_names("methods", methods, _methods())
     out = args.out if args.out is not None else DEFAULT_CAMPAIGN_FILE
     if args.figure is not None:
-        output_file(args.figure, "figure")
+        from swqp.plots import figure_file  # noqa: PLC0415  (matplotlib: only when asked)
+
+        figure_file(args.figure)
 
     if args.report:
         if not out.exists():

@@ -15,8 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from swqp.errors import InvalidInputError, ViewerError
+from swqp.errors import InvalidInputError, PathError, ViewerError
 from swqp.metrics import SimResult
+from swqp.output_paths import output_file
 from swqp.scenario import Scenario
 
 #: colours shared by the figures (matplotlib colour names / hex)
@@ -41,6 +42,25 @@ def _figure(width_in: float, height_in: float) -> Any:
     fig = Figure(figsize=(width_in, height_in), layout="constrained")
     FigureCanvasAgg(fig)
     return fig
+
+
+def figure_file(path: str | Path) -> Path:
+    """``path``, once it is known that a figure can be saved there.
+
+    Raises:
+        ViewerError: matplotlib is missing.
+        PathError: the suffix names no format matplotlib writes (the message
+            lists them), or the file cannot be written (see
+            :func:`swqp.output_paths.output_file`).
+    """
+    path = output_file(path, "figure")
+    formats = _figure(1.0, 1.0).canvas.get_supported_filetypes()
+    if path.suffix.lstrip(".").lower() not in formats:
+        raise PathError(
+            f"figure {path}: its suffix names no image format matplotlib writes; use one "
+            f"of .{', .'.join(sorted(formats))}"
+        )
+    return path
 
 
 def _save(fig: Any, path: str | Path, dpi: int) -> Path:

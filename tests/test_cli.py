@@ -310,6 +310,11 @@ def test_scenario_files_that_are_not_toml_text_are_one_line_errors(
             id="campaign-figure-directory",
         ),
         pytest.param(
+            ["campaign", "--out", "{tmp}/c.jsonl", "--figure", "{tmp}/f.xyz"],
+            "figure {tmp}/f.xyz: its suffix names no image format matplotlib writes; use one of",
+            id="campaign-figure-format",
+        ),
+        pytest.param(
             ["campaign", "--report", "--out", "{tmp}"],
             "campaign file {tmp} is a directory; give a file path",
             id="campaign-report-directory",
