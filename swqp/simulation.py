@@ -8,9 +8,9 @@ avoids, as in the paper.
 
 Timing. Physics runs at :data:`PHYSICS_TIMESTEP_S` (1 kHz). The controller runs
 every ``n = round(physics_rate / control_rate)`` physics steps (a control rate
-above the physics rate is an error, not rounded to it); it sees the
-measured joint positions and the uninflated obstacles at their current position
-and velocity (:meth:`swqp.Scenario.obstacles_at`). Between two ticks its joint
+above the physics rate, or with a period longer than the trial, is an error); it
+sees the measured joint positions and the uninflated obstacles at their current
+position and velocity (:meth:`swqp.Scenario.obstacles_at`). Between two ticks its joint
 velocity command is integrated into a reference
 
     q_ref(t) = clip(q_ref(t_k) + qdot_cmd (t - t_k), q_min, q_max),
@@ -406,7 +406,8 @@ def simulate(
         ViewerError: ``viewer="passive"`` without a display, or ``viewer="video"``
             without the extra or an OpenGL context (raised before simulating).
         InvalidInputError: unknown mode / viewer / tracking, a control rate above
-            the physics rate, or a start outside the joint limits.
+            the physics rate or with a period longer than the trial, or a start
+            outside the joint limits.
     """
     if viewer not in VIEWERS:
         raise InvalidInputError(f"viewer must be one of {VIEWERS}, got {viewer!r}")
@@ -479,6 +480,12 @@ def simulate(
         )
     substeps = round(physics_rate / config.control_rate_hz)
     dt_ctrl = substeps * dt
+    if dt_ctrl > scenario.timeout_s:  # also keeps q_steps below from being absurdly large
+        raise InvalidInputError(
+            f"control rate {config.control_rate_hz:g} Hz is too low for a trial of "
+            f"{scenario.timeout_s:g} s: its period, {dt_ctrl:g} s, is longer than the trial; "
+            f"use at least {1.0 / scenario.timeout_s:g} Hz"
+        )
     num_ticks_max = math.ceil(scenario.timeout_s / dt_ctrl - 1e-9)
 
     data.qpos[arm.qpos] = q0

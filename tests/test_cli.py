@@ -413,6 +413,19 @@ def test_a_rate_above_the_physics_rate_is_an_error_not_1000_hz(command, capsys) 
     assert "control rate 3000 Hz is above the physics rate of 1000 Hz" in line
 
 
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (["--rate", "1e-300"], "control rate 1e-300 Hz is too low for a trial of 60 s"),
+        (["--rate", "0.5", "--timeout", "1"], "control rate 0.5 Hz is too low for a trial of 1 s"),
+    ],
+)
+def test_a_control_period_longer_than_the_trial_is_an_error(options, message, capsys) -> None:
+    """1e-300 Hz raised ValueError (1e303 substeps); 0.5 Hz simulated 2 s of a 1 s trial."""
+    line = _error_line(["run", "test", *options], capsys)
+    assert message in line and "is longer than the trial" in line
+
+
 @pytest.mark.parametrize("rate", ["0", "-1"])
 def test_wall_example_rejects_a_rate_it_used_to_replace(rate, capsys, no_simulation) -> None:
     """--rate 0 used to mean the default 100 Hz (``args.rate or ...``)."""
