@@ -419,6 +419,7 @@ def test_a_rate_above_the_physics_rate_is_an_error_not_1000_hz(command, capsys) 
         (["--rate", "1e-300"], "control rate 1e-300 Hz is too low for a trial of 60 s"),
         (["--rate", "0.5", "--timeout", "1"], "control rate 0.5 Hz is too low for a trial of 1 s"),
     ],
+    ids=["1e-300 Hz", "0.5 Hz for 1 s"],
 )
 def test_a_control_period_longer_than_the_trial_is_an_error(options, message, capsys) -> None:
     """1e-300 Hz raised ValueError (1e303 substeps); 0.5 Hz simulated 2 s of a 1 s trial."""
