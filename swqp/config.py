@@ -14,6 +14,9 @@ from swqp.errors import InvalidInputError
 
 #: Franka Panda joint acceleration limits used by default, rad/s^2 (DESIGN 3.4)
 PANDA_A_MAX = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+#: Franka Panda joint jerk limits, rad/s^3 (libfranka's; pass as ``jerk_max`` for a
+#: real arm, docs/reliability.md)
+PANDA_JERK_MAX = np.array([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0])
 
 
 @dataclass(frozen=True)

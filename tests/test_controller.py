@@ -169,6 +169,26 @@ def test_bad_input_is_a_clear_error(panda, q, goal, dt, match):
         ctrl.step(q, goal, [], dt)
 
 
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("margin_m", "0.1"),
+        ("margin_m", True),
+        ("margin_m", -0.1),
+        ("damper_gain", 0.0),
+        ("jerk_max", "a"),
+        ("jerk_max", -1.0),
+        ("settle_after_s", -1.0),
+        ("stagnation_recovery", 1),
+        ("solver", 3),
+        ("link_constraints", "links"),
+    ],
+)
+def test_bad_config_is_a_clear_error(field, value):
+    with pytest.raises(swqp.InvalidInputError, match=field):
+        ControllerConfig(**{field: value})
+
+
 def test_bad_obstacles_are_clear_errors(panda):
     ctrl = Controller(panda, mode="raw")
     with pytest.raises(InvalidObstacleError, match="radius"):
