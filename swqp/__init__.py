@@ -12,7 +12,16 @@ from swqp.errors import (
     SwqpError,
     ViewerError,
 )
-from swqp.geometry import Box, Capsule, Cylinder, Ellipsoid, Obstacle, SegmentDistance, Sphere
+from swqp.geometry import (
+    Box,
+    Capsule,
+    Cylinder,
+    Ellipsoid,
+    Obstacle,
+    Polytope,
+    SegmentDistance,
+    Sphere,
+)
 from swqp.metrics import SimResult, StageTiming
 from swqp.motion import LinearMotion, Motion, SinusoidalMotion, StaticMotion, WaypointMotion
 from swqp.robots import Panda, UrdfRobot
@@ -36,6 +45,7 @@ __all__ = [
     "Motion",
     "Obstacle",
     "Panda",
+    "Polytope",
     "PathError",
     "Proxy",
     "RobotModelError",

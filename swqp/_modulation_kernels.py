@@ -1,21 +1,9 @@
-"""Compiled inner loops of the modulation (numba): the velocity target at one point.
+"""The combination of the modulation, compiled: the velocity target at one point.
 
-:func:`swqp.modulation.modulate` runs once per control tick on a handful of sets, so
-its cost is the per-call overhead of many small numpy operations (a few microseconds
-each, on arrays of 3 to 40 numbers), not arithmetic. The kernels here compute the
-same quantities entry by entry; each has a numpy counterpart that states the
-algorithm and that the tests compare against:
-
-* :func:`hull_gamma_normal` -- :meth:`swqp.starworld.hull.Proxy.gamma_normal_at`
-  (reference :meth:`~swqp.starworld.hull.Proxy._gamma_normal_at_vectorised`);
-* :func:`modulate_sets` -- the combination at the end of
-  :func:`~swqp.modulation.modulate` (reference
-  :func:`swqp.modulation._modulate_sets_vectorised`).
-
-As in :mod:`swqp._kernels`, ``cache=True`` keeps the machine code next to this file
-(or in numba's user cache when that is not writable), and :func:`warm_up` loads or
-compiles every kernel with arguments of exactly the production types, so that no
-control tick waits for the compiler.
+:func:`swqp.modulation.modulate` evaluates every set at x (Γ, normal, reference point,
+velocity) and hands them to :func:`modulate_sets`, which applies Huber's modulation
+per set and combines the results; it runs once per control tick on a handful of
+sets, so it is written entry by entry (numba) rather than in small numpy operations.
 """
 
 from __future__ import annotations
@@ -30,135 +18,6 @@ from numba import njit
 _MIN_NORMAL_DOT_REFERENCE = 0.05
 _CONTACT_EPS = 1e-12
 _TINY_SPEED = 1e-12
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _face_dot(A: np.ndarray, p: int, f: int, u: np.ndarray) -> float:
-    """a_pf . u; spelled out in 3-D, where the loop over 3 entries costs twice as much."""
-    if A.shape[2] == 3:
-        return A[p, f, 0] * u[0] + A[p, f, 1] * u[1] + A[p, f, 2] * u[2]
-    total = 0.0
-    for d in range(A.shape[2]):
-        total += A[p, f, d] * u[d]
-    return total
-
-
-@njit(cache=True, nogil=True)
-def hull_gamma_normal(
-    A: np.ndarray, slack: np.ndarray, rel: np.ndarray, smoothing: float
-) -> tuple[float, np.ndarray, bool]:
-    r"""Γ and the smoothed outward normal of a union of polytopes, seen from x_r.
-
-    The ray from the reference point along :math:`u = rel / \|rel\|` (:math:`e_0` at
-    the reference point) leaves piece i at :math:`\rho_i = \min_{j: a_{ij} u > 0}
-    s_{ij} / a_{ij} u` and the union at :math:`\rho = \max_i \rho_i`; the piece is
-    chosen on :math:`1/\rho_i = \max_j a_{ij} u / s_{ij}` (first on ties).
-    :math:`\Gamma = \|rel\| / \rho`. The normal averages the faces of that piece
-    whose exit distance t is within ``smoothing`` of :math:`\rho`, weighted
-    :math:`1 - (t - \rho) / (\text{smoothing}\,\rho)`.
-
-    Args:
-        A: (P, F, n) unit face normals; slack: (P, F) ``b - A x_r``, all > 0.
-        rel: (n,) x - x_r, m.
-        smoothing: relative width of the normal's smoothing.
-
-    Returns:
-        Γ, the (n,) unit normal, and whether the ray exits at all (when it does not,
-        Γ is NaN and the normal zero: the caller takes its general path).
-    """
-    n_p, n_f, dim = A.shape
-    norm2 = 0.0
-    for d in range(dim):
-        norm2 += rel[d] * rel[d]
-    norm = math.sqrt(norm2)
-    u = np.zeros(dim)
-    if norm > 0.0:
-        for d in range(dim):
-            u[d] = rel[d] / norm
-    else:
-        u[0] = 1.0
-    normal = np.zeros(dim)
-    # the piece with the smallest 1/rho_i = max_j a_ij.u / s_ij (first on ties); a scan
-    # stops once it exceeds the best so far, and faces with a.u <= 0 (never exited) are
-    # skipped: when a piece has none other, 1/rho_i = 0 and the ray does not exit
-    piece = 0
-    inv_rho = np.inf
-    for p in range(n_p):
-        top = 0.0
-        for f in range(n_f):
-            au = _face_dot(A, p, f, u)
-            if au > top * slack[p, f]:
-                top = au / slack[p, f]
-                if top >= inv_rho:
-                    break
-        if top < inv_rho:
-            inv_rho = top
-            piece = p
-    if not inv_rho > 1e-12:
-        return np.nan, normal, False
-    # faces exited within `smoothing` of the first exit, t < (1 + smoothing) rho, where
-    # t = s / a.u; their weights fall linearly from 1 at the first exit to 0 there
-    near = np.empty(n_f, dtype=np.int64)
-    t = np.empty(n_f)
-    count = 0
-    rho = np.inf
-    for f in range(n_f):
-        au = _face_dot(A, piece, f, u)
-        if au > 0.0 and au * (1.0 + smoothing) > inv_rho * slack[piece, f]:
-            near[count] = f
-            t[count] = slack[piece, f] / au
-            rho = min(rho, t[count])
-            count += 1
-    for j in range(count):
-        weight = 1.0 - (t[j] - rho) / (smoothing * rho)
-        for d in range(dim):
-            normal[d] += weight * A[piece, near[j], d]
-    length2 = 0.0
-    for d in range(dim):
-        length2 += normal[d] * normal[d]
-    length = math.sqrt(length2)
-    for d in range(dim):
-        normal[d] /= length
-    return (norm / rho if norm > 0.0 else 0.0), normal, True
-
-
-@njit(cache=True, nogil=True)
-def set_gammas(
-    x: np.ndarray,
-    reference: np.ndarray,
-    velocity: np.ndarray,
-    radius: np.ndarray,
-    given: np.ndarray,
-    gamma: np.ndarray,
-) -> tuple[np.ndarray, bool]:
-    r"""x minus every reference point, and Γ of the spheres, in place.
-
-    Rows where ``given`` is False are spheres: :math:`\Gamma = \|x - c\| / r`. The
-    other rows keep the Γ they hold (from their own set), which, with their
-    velocity, must be finite.
-
-    Args:
-        x: (n,) m; reference, velocity: (k, n) m and m/s; radius: (k,) m;
-        given: (k,) bool; gamma: (k,) written where not ``given``.
-
-    Returns:
-        (k, n) x - x_r, and False when a given Γ or its set's velocity is not finite.
-    """
-    k, dim = reference.shape
-    rel = np.empty((k, dim))
-    finite = True
-    for i in range(k):
-        dist2 = 0.0
-        for d in range(dim):
-            rel[i, d] = x[d] - reference[i, d]
-            dist2 += rel[i, d] * rel[i, d]
-        if given[i]:
-            finite = finite and math.isfinite(gamma[i])
-            for d in range(dim):
-                finite = finite and math.isfinite(velocity[i, d])
-        else:
-            gamma[i] = math.sqrt(dist2) / radius[i]
-    return rel, finite
 
 
 @njit(cache=True, nogil=True)
@@ -472,13 +331,7 @@ def modulate_sets(
 
 def warm_up() -> None:
     """Load (or compile, the first time on this machine) every kernel of this module."""
-    A = np.zeros((1, 2, 3))
-    A[0, 0, 0] = 1.0
-    A[0, 1, 0] = -1.0
-    slack = np.ones((1, 2))
     x = np.array([0.5, 0.0, 0.0])
-    hull_gamma_normal(A, slack, x, 0.03)
-    set_gammas(x, A[0], A[0], slack[0], np.zeros(2, dtype=np.bool_), np.ones(2))
     rel = x[None, :].copy()
     normal = np.array([[1.0, 0.0, 0.0]])
     own_normal = np.ones(1, dtype=np.bool_)

@@ -34,9 +34,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swqp._kernels import robot_points
-from swqp._kernels import warm_up as kernels_warm_up
-from swqp._modulation_kernels import warm_up as modulation_kernels_warm_up
 from swqp._validation import (
     MAX_COORDINATE_M,
     MAX_JOINT_SPEED,
@@ -49,10 +46,7 @@ from swqp._validation import (
 from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
-from swqp.geometry.box import Box
-from swqp.geometry.cylinder import Cylinder
-from swqp.geometry.ellipsoid import Ellipsoid
-from swqp.geometry.sphere import Sphere
+from swqp.geometry.table import ShapeTable
 from swqp.ik_apf import ApfIk
 from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
 from swqp.qp import (
@@ -66,6 +60,7 @@ from swqp.qp import (
     NullSpacePosture,
     OrientationHold,
     QpProblem,
+    SetPack,
     distance_rows,
     joint_box,
     link_pairs,
@@ -75,7 +70,8 @@ from swqp.qp import (
     total_objective,
 )
 from swqp.robots.base import RobotModel, reach_radius
-from swqp.starworld.hull import HullPack
+from swqp.starworld.hull import Proxy
+from swqp.starworld.kernel import SIMPLEX
 
 MODES = ("raw", "starworld")
 #: execution layers: our whole-body QP, or the paper's IK + null-space APF
@@ -109,9 +105,6 @@ _RANK = {flag: i for i, flag in enumerate(SEVERITY)}
 #: successive turns of the circumvention side on stagnation, rad: reverse, then a
 #: quarter turn, so that four sides are tried in 3-D
 _TURNS = (np.pi, 0.5 * np.pi)
-#: shapes whose ``inflated`` is a strict superset of the Minkowski sum with the
-#: margin's ball (the link rows take their real shape and the margin as an offset)
-_GROWN_SUPERSETS = frozenset((Box, Cylinder, Ellipsoid))
 #: a goal farther than the arm's reach by more than this is unreachable, m (the reach
 #: is found by a local search, see :func:`swqp.robots.base.reach_radius`)
 _REACH_ALLOWANCE_M = 0.02
@@ -251,6 +244,25 @@ class _Input:
     qdot_prev: np.ndarray  # the previous command, or the measured velocity
 
 
+@dataclass(frozen=True)
+class _Scene:
+    """The obstacles of a tick in the forms the stages use (kept while they are the same
+    objects: a static scene hands the same obstacles every tick).
+
+    Attributes:
+        obstacles: the (uninflated) obstacles.
+        raw: their shape table (margins 0): clearance, the goal's containment.
+        grown: the same grown by the margin (exactly: rounded edges and corners).
+        sets: one exact proxy per obstacle grown by the margin: raw mode's sets, and the
+            link rows' sets when they are on the obstacles.
+    """
+
+    obstacles: tuple[Obstacle, ...]
+    raw: ShapeTable
+    grown: ShapeTable
+    sets: tuple[Proxy, ...]
+
+
 class Controller:
     """Reactive whole-body controller of a robot arm.
 
@@ -308,22 +320,16 @@ class Controller:
         self._boundary = boundary
         self._updater = None
         self._movable = np.flatnonzero(robot.capsule_movable)
-        self._points = np.empty((1 + 3 * self._movable.size, 3))  # _excluded_points
-        self._keep = np.empty(self._points.shape[0], dtype=bool)
-        self._hull_pack = HullPack()  # the link rows' packed hull proxies (pair_distances)
+        self._pack = SetPack()  # the link rows' sets as flat arrays (pair_distances)
+        self._clearance_pack = SetPack()
         self.last_error: BaseException | None = None
         if mode == "starworld":
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
-            from swqp.starworld import warm_up as starworld_warm_up  # noqa: PLC0415
-            from swqp.starworld.directions import direction_set  # noqa: PLC0415
 
             self._updater = StarWorldUpdater(margin=cfg.margin_m)
-            # the direction set of 3-D hulls and the builds' compiled kernels: now, not
-            # in the first control tick
-            direction_set(3, self._updater.params.direction_count)
-            starworld_warm_up()
-        kernels_warm_up()
-        modulation_kernels_warm_up()
+        from swqp._compile import warm_up  # noqa: PLC0415
+
+        warm_up()  # the compiled kernels: loaded (or compiled once) now, not in a tick
         self.reset()
 
     def reset(self) -> None:
@@ -337,11 +343,9 @@ class Controller:
         self._restart_motion()
         self._world = None
         self._last_problem: QpProblem | None = None
-        self._inflation: dict[int, tuple[Obstacle, Obstacle]] = {}
-        # ids, the objects, centres and radii of the inflated spheres (_excluded_points)
-        self._sphere_table: tuple = ((), (), np.zeros((0, 3)), np.zeros(0))
+        self._scene: _Scene | None = None
         self._since_reshape = np.inf
-        self._built_from: list[Obstacle] = []  # the inflated obstacles of the last build
+        self._built_from: tuple[Obstacle, ...] = ()  # the obstacles of the last build
         self._backend.reset()
         if self._updater is not None:
             self._updater.reset()
@@ -392,10 +396,10 @@ class Controller:
         step = as_positive(dt, "dt", bound=MAX_PERIOD_S)
         if isinstance(obstacles, (Obstacle, str, bytes)) or not isinstance(obstacles, Sequence):
             raise InvalidInputError("obstacles must be a list of swqp obstacles")
-        known = self._inflation  # last tick's obstacles, checked then (they are immutable)
+        last = self._scene
+        known = {id(o) for o in last.obstacles} if last is not None else set()
         for i, obstacle in enumerate(obstacles):
-            hit = known.get(id(obstacle))
-            if hit is not None and hit[0] is obstacle:
+            if id(obstacle) in known:  # last tick's, checked then (they are immutable)
                 continue
             if not isinstance(obstacle, Obstacle):
                 raise InvalidInputError(
@@ -461,16 +465,16 @@ class Controller:
         if self._orientation_target is None:
             self._orientation_target = rotation
         flags: set[str] = set()
+        scene = self._scene_of(obstacles)
         factor = self._settle(goal, x, obstacles, dt, flags)
 
-        inflated = self._inflate(obstacles)
         p0, p1 = robot.capsule_segments()
         segments = (plain(p0), plain(p1))
-        world, sets, modulated, stale = self._reshape(x, rotation, segments, inflated, goal, dt)
+        world, sets, stale = self._reshape(x, rotation, segments, scene, goal, dt)
         t_world = time.perf_counter()
 
         if tick.ee_velocity is None:
-            v_des = modulate(x, goal, modulated, self._params, boundary=self._boundary).velocity
+            v_des = modulate(x, goal, sets, self._params, boundary=self._boundary).velocity
         else:
             v_des = tick.ee_velocity
         v_des = factor * v_des
@@ -482,7 +486,7 @@ class Controller:
         )  # fmt: skip
         if box.pinned.any() or box.recovering.any():
             flags.add(STATUS_JOINT_RECOVERY)
-        clearance = self._clearance(segments, obstacles)
+        clearance = self._clearance(segments, scene)
         if clearance < cfg.link_clearance_m - _BREACH_TOLERANCE_M:
             flags.add(FLAG_CLEARANCE_BREACH)
         if self._apf is not None:
@@ -491,12 +495,10 @@ class Controller:
             slack = 0.0
             t_build = time.perf_counter()
         else:
-            safety, link_sets, offsets = self._link_sets(
-                world, modulated, inflated, obstacles, stale
-            )
+            safety, link_sets = self._link_sets(world, sets, scene, stale)
             pairs = link_pairs(
                 segments, robot.capsule_radii, robot.capsule_movable, link_sets,
-                safety + cfg.influence_distance_m, self._hull_pack, offsets,
+                safety + cfg.influence_distance_m, self._pack,
             )  # fmt: skip
             rows = distance_rows(
                 robot, segments, pairs, link_sets, safety, cfg.influence_distance_m,
@@ -564,68 +566,73 @@ class Controller:
         if settling.released(goal, obstacles, cfg.goal_tolerance_m):
             settling.latched_goal = None
             settling.stagnant_s = 0.0
-        unreachable = self._unreachable(goal, obstacles)
+        unreachable = self._unreachable(goal)
         if unreachable:
             flags.add(STATUS_UNREACHABLE)
         settle = unreachable or settling.latched_goal is not None
         return settling.fade(settle, dt, cfg.settle_time_s)
 
-    def _unreachable(self, goal: np.ndarray, obstacles: list[Obstacle]) -> bool:
+    def _unreachable(self, goal: np.ndarray) -> bool:
         """Beyond the arm's reach, or inside an (uninflated) obstacle."""
         if np.linalg.norm(goal - self._reach_center) > self._reach_m:
             return True
-        for obstacle in obstacles:
-            d = goal - obstacle.center
-            if float(d @ d) <= obstacle.bounding_radius**2:
-                if float(obstacle.signed_distance(goal[None, :])[0]) < 0.0:
-                    return True
-        return False
+        raw = self._scene.raw  # type: ignore[union-attr]
+        near = np.flatnonzero(np.linalg.norm(raw.center - goal, axis=1) <= raw.bound)
+        return bool(near.size) and bool((raw.point_distance(near, goal[None, :])[0] < 0.0).any())
+
+    def _scene_of(self, obstacles: list[Obstacle]) -> _Scene:
+        """The tick's :class:`_Scene`: last tick's if the obstacles are the same objects."""
+        last = self._scene
+        if (
+            last is not None
+            and len(last.obstacles) == len(obstacles)
+            and all(a is b for a, b in zip(last.obstacles, obstacles, strict=True))
+        ):
+            return last
+        margin = self.config.margin_m
+        raw = ShapeTable(obstacles)
+        sets = tuple(
+            Proxy.exact(i, o, margin, 0.0, o.center + 1e-9 * SIMPLEX[o.dim][:, : o.dim])
+            for i, o in enumerate(obstacles)
+        )
+        self._scene = _Scene(tuple(obstacles), raw, raw.with_margin(margin), sets)
+        return self._scene
 
     def _reshape(
         self,
         x: np.ndarray,
         rotation: np.ndarray,
         segments: tuple[np.ndarray, np.ndarray],
-        inflated: list[Obstacle],
+        scene: _Scene,
         goal: np.ndarray,
         dt: float,
-    ) -> tuple[object | None, tuple, tuple, bool]:
-        """(world, the sets avoided, the sets modulated, whether the proxies are stale)."""
+    ) -> tuple[object | None, tuple, bool]:
+        """(world, the sets to avoid, whether the proxies are stale)."""
         if self._updater is None:
-            sets = tuple(inflated)
-            return None, sets, sets, False
+            return None, scene.sets, False
         cfg = self.config
         self._since_reshape += dt
         period = 0.0 if cfg.reshape_rate_hz is None else 1.0 / cfg.reshape_rate_hz
         if self._world is None or self._since_reshape >= period - 1e-12:
-            excluded = self._excluded_points(x, segments, inflated)
+            excluded = self._excluded_points(x, segments, scene)
             # the hand reaches back from the TCP against its approach axis
             tool = -cfg.tool_length_m * rotation[:, 2] if cfg.tool_length_m > 0.0 else None
-            self._world = self._updater.update(inflated, robot=excluded, goal=goal, tool=tool)
+            self._world = self._updater.update(scene.obstacles, robot=excluded, goal=goal, tool=tool)
             self._since_reshape = 0.0
-            self._built_from = inflated
-        world = self._world
+            self._built_from = scene.obstacles
         # between rebuilds (reshape_rate_hz) the proxies are the last build's: once the
         # obstacles are not the ones it was built from, the link rows go to the current
-        # inflated obstacles, which the old proxies may no longer contain
-        stale = not _same_objects(inflated, self._built_from)
-        sets = tuple(world.proxies)
-        # an exact proxy is its obstacle: hand that over (the modulation's closed forms)
-        modulated = tuple(p.obstacle if p.obstacle is not None else p for p in sets)
-        return world, sets, modulated, stale
+        # obstacles, which the old proxies may no longer contain
+        stale = scene.obstacles is not self._built_from
+        return self._world, tuple(self._world.proxies), stale
 
     def _link_sets(
-        self,
-        world: object | None,
-        modulated: tuple,
-        inflated: list[Obstacle],
-        obstacles: list[Obstacle],
-        stale: bool,
-    ) -> tuple[float, tuple, np.ndarray | None]:
-        """(safety distance d_s, the sets of the link rows, their distance offsets)."""
+        self, world: object | None, sets: tuple, scene: _Scene, stale: bool
+    ) -> tuple[float, tuple]:
+        """(safety distance d_s, the sets of the link rows)."""
         cfg = self.config
         safety = cfg.link_clearance_m - cfg.margin_m
-        # proxies contain their inflated members, so either choice keeps the links
+        # proxies contain their grown members, so either choice keeps the links
         # link_clearance_m from the real obstacles
         on_proxies = (
             world is not None
@@ -633,28 +640,24 @@ class Controller:
             and not self._links_on_members
             and not stale
         )
-        link_sets = modulated if on_proxies else tuple(inflated)
-        if on_proxies:
-            # gap-aware proxies hold their members with the inflation reduced by up to
-            # world.shrink: the links must stay that much farther out
-            shrink = world.shrink  # type: ignore[attr-defined]
-            safety += float(shrink.max()) if shrink.size else 0.0
-        link_sets, offsets = self._exact_link_sets(link_sets, inflated, obstacles)
-        return safety, link_sets, offsets
+        if not on_proxies:
+            return safety, scene.sets
+        # gap-aware proxies hold their members with the inflation reduced by up to
+        # world.shrink: the links must stay that much farther out
+        shrink = world.shrink  # type: ignore[attr-defined]
+        return safety + (float(shrink.max()) if shrink.size else 0.0), sets
 
-    def _clearance(
-        self, segments: tuple[np.ndarray, np.ndarray], obstacles: list[Obstacle]
-    ) -> float:
+    def _clearance(self, segments: tuple[np.ndarray, np.ndarray], scene: _Scene) -> float:
         """Smallest link-capsule distance to a real obstacle within reach, m (else inf)."""
-        if not obstacles:
+        if not scene.obstacles:
             return math.inf
         robot = self.robot
         cfg = self.config
-        pairs = pair_distances(
-            segments, robot.capsule_radii, robot.capsule_movable, obstacles,
-            cfg.link_clearance_m + cfg.influence_distance_m,
-        )  # fmt: skip
-        return float(pairs.distance.min()) if len(pairs) else math.inf
+        idx = robot.capsule_movable.nonzero()[0]
+        p0, p1 = segments
+        reach = cfg.link_clearance_m + cfg.influence_distance_m
+        dist = scene.raw.capsule_pairs(p0[idx], p1[idx], robot.capsule_radii[idx], reach)[2]
+        return float(dist.min()) if dist.size else math.inf
 
     def _solve(self, problem: QpProblem, dt: float, flags: set) -> tuple[np.ndarray, float]:
         """The QP's answer, checked, as (qdot, largest slack); the brake if it fails."""
@@ -690,14 +693,10 @@ class Controller:
         if settling.latched_goal is not None or STATUS_UNREACHABLE in flags:
             return
         if cfg.settle_after_s is not None and settling.stagnant_s >= cfg.settle_after_s:
-            settling.latch(goal, self._inflation_sources())
+            settling.latch(goal, list(self._scene.obstacles))  # type: ignore[union-attr]
             return
         if self._recover(d):
             flags.add(FLAG_SIDES_TURNED)
-
-    def _inflation_sources(self) -> list[Obstacle]:
-        """This tick's (uninflated) obstacles, in order."""
-        return [pair[0] for pair in self._inflation.values()]
 
     def _recover(self, axis: np.ndarray) -> bool:
         """Deadlock recovery: go around the clusters on another side.
@@ -756,97 +755,24 @@ class Controller:
             active_pairs=0,
         )
 
-    def _inflate(self, obstacles: list[Obstacle]) -> list[Obstacle]:
-        """The obstacles inflated by ``margin_m``, reusing last tick's for the same objects.
-
-        Obstacles are immutable, so an obstacle passed again (a static scene hands
-        the same objects every tick) has the same inflation; the cache holds the
-        obstacle itself, so its id cannot be reused by another object meanwhile.
-        """
-        margin = self.config.margin_m
-        previous = self._inflation
-        current: dict[int, tuple[Obstacle, Obstacle]] = {}
-        out = []
-        for obstacle in obstacles:
-            hit = previous.get(id(obstacle))
-            if hit is None or hit[0] is not obstacle:
-                hit = (obstacle, obstacle.inflated(margin))
-            current[id(obstacle)] = hit
-            out.append(hit[1])
-        self._inflation = current
-        return out
-
-    def _exact_link_sets(
-        self, link_sets: tuple, inflated: list[Obstacle], obstacles: list[Obstacle]
-    ) -> tuple[tuple, np.ndarray | None]:
-        """The link rows' sets, with each grown box, cylinder or ellipsoid replaced by
-        its real obstacle and the margin as its distance offset (None: no offsets).
-
-        Their ``inflated`` shapes are supersets of the Minkowski sum with the margin's
-        ball (the box's corners, the cylinder's rims): the distance to one is up to
-        ~0.7 margin below ``d - margin`` there, and its normal is not that of ``d``. A
-        row holding the grown shape's distance keeps the links ``link_clearance_m``
-        away, but once a link is inside the safety distance (slack ticks), pushing it
-        off the grown shape can bring it nearer the real one. ``d - margin`` is the
-        exact distance to the Minkowski sum, so rows on it recover the real clearance.
-        Spheres and capsules grow exactly; hull proxies keep their own distance.
-        """
-        index = None
-        out: list | None = None
-        offsets = None
-        for j, s in enumerate(link_sets):
-            if type(s) not in _GROWN_SUPERSETS:
-                continue
-            if index is None:
-                index = {id(o): i for i, o in enumerate(inflated)}
-            i = index.get(id(s))  # the ids of live objects: no other object has it
-            if i is None:
-                continue  # not one of this tick's inflated obstacles
-            if out is None:
-                out = list(link_sets)
-                offsets = np.zeros(len(link_sets))
-            out[j] = obstacles[i]
-            offsets[j] = self.config.margin_m  # type: ignore[index]
-        if out is None:
-            return link_sets, None
-        return tuple(out), offsets
-
     def _excluded_points(
-        self, x: np.ndarray, segments: tuple[np.ndarray, np.ndarray], inflated: list[Obstacle]
+        self, x: np.ndarray, segments: tuple[np.ndarray, np.ndarray], scene: _Scene
     ) -> np.ndarray:
         """End-effector and link-axis points the star world must keep outside every proxy.
 
-        Axis points already inside an inflated obstacle are left out: the links
-        may legitimately enter the inflation layer (the QP keeps them
-        ``link_clearance_m`` from the real obstacle), and such a point cannot be
-        excluded from a set that contains it.
+        Axis points already inside a grown obstacle are left out: the links may enter the
+        inflation layer (the QP keeps them ``link_clearance_m`` from the real obstacle), and
+        such a point cannot be excluded from a set that contains it.
         """
         p0, p1 = segments
-        points = self._points  # the EE, then per movable capsule: p0, mid-point, p1
-        keep = self._keep
-        spheres = [o for o in inflated if type(o) is Sphere]
-        key = tuple(map(id, spheres))
-        if self._sphere_table[0] != key:  # the same objects every tick in a static scene
-            centers = np.array([o.center for o in spheres], dtype=float).reshape(-1, 3)
-            radii = np.array([o.radius for o in spheres], dtype=float)
-            # the table holds the spheres, so that their ids are not reused meanwhile
-            self._sphere_table = (key, tuple(spheres), centers, radii)
-        _, _, centers, radii = self._sphere_table
-        # the points, and which are outside every sphere (Sphere._signed_distance), compiled
-        robot_points(x, p0, p1, self._movable, centers, radii, points, keep)
-        if len(spheres) < len(inflated):
-            for obstacle in inflated:
-                if type(obstacle) is not Sphere:
-                    keep &= obstacle._signed_distance(points) > 0.0
+        mov = self._movable
+        points = np.concatenate([x[None, :], p0[mov], 0.5 * (p0[mov] + p1[mov]), p1[mov]])
+        grown = scene.grown
+        if len(grown):
+            keep = (grown.point_distance(np.arange(len(grown)), points)[0] > 0.0).all(axis=0)
             keep[0] = True
-        return points[keep]  # a new array: the buffer never leaves this method
-
-
-def _same_objects(a: list[Obstacle], b: list[Obstacle]) -> bool:
-    """Whether two lists hold the very same obstacle objects, in order."""
-    if a is b:  # a rebuild tick: the list the build was made from
-        return True
-    return len(a) == len(b) and all(x is y for x, y in zip(a, b, strict=True))
+            points = points[keep]
+        return points
 
 
 def _brake(qdot_prev: np.ndarray, box: JointBox) -> np.ndarray:

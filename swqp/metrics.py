@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from swqp.geometry.base import Obstacle
-from swqp.geometry.sphere import Sphere, segment_sphere_distances
+from swqp.geometry.table import ShapeTable
 
 
 def path_length(points: np.ndarray) -> float:
@@ -37,22 +37,19 @@ def path_length(points: np.ndarray) -> float:
 class CapsuleClearance:
     """Smallest signed distance between capsules and a fixed list of obstacles, m.
 
-    The obstacles' arrays (sphere centres and radii, bounding balls of the other
-    shapes) are gathered once, so a simulation of static obstacles measures every
-    tick without rebuilding them.
+    The obstacles' shape table is made once, so a simulation of static obstacles
+    measures every tick without rebuilding it.
 
     Args:
         obstacles: the sets to measure against (pass the uninflated obstacles).
     """
 
+    #: the pairs within this are measured first; only if there are none, all of them, m
+    NEAR_M = 0.3
+
     def __init__(self, obstacles: Iterable[Obstacle]) -> None:
         obstacles = list(obstacles)
-        self._spheres = [o for o in obstacles if type(o) is Sphere]
-        self._others = [o for o in obstacles if type(o) is not Sphere]
-        self._sphere_centers = np.array([o.center for o in self._spheres]).reshape(-1, 3)
-        self._sphere_radii = np.array([o.radius for o in self._spheres], dtype=float)
-        self._other_centers = np.array([o.center for o in self._others]).reshape(-1, 3)
-        self._other_bounds = np.array([o.bounding_radius for o in self._others], dtype=float)
+        self._table = ShapeTable(obstacles) if obstacles else None
 
     def __call__(self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray) -> float:
         """min over capsules i and obstacles j of ``dist(segment_i, O_j) - r_i``.
@@ -64,27 +61,16 @@ class CapsuleClearance:
         Returns:
             negative when a capsule penetrates an obstacle; ``inf`` without obstacles.
         """
-        radii = np.asarray(radii, dtype=float)
-        p0 = np.asarray(p0, dtype=float)
-        p1 = np.asarray(p1, dtype=float)
-        best = math.inf
-        if self._spheres:  # all spheres in one closed-form pass
-            d = segment_sphere_distances(p0, p1, self._sphere_centers, self._sphere_radii)[0]
-            best = float(np.min(d - radii[:, None]))
-        if self._others:
-            # exact culling: the bounding ball's distance is a lower bound of the
-            # shape's, so a shape whose bound already exceeds the best is skipped
-            lower = (
-                segment_sphere_distances(p0, p1, self._other_centers, self._other_bounds)[0]
-                - radii[:, None]
-            )
-            for j in np.argsort(lower.min(axis=0)):
-                rows = np.flatnonzero(lower[:, j] < best)
-                if rows.size == 0:
-                    continue
-                d = self._others[j].segment_distance(p0[rows], p1[rows]).distance - radii[rows]
-                best = min(best, float(np.min(d)))
-        return best
+        if self._table is None:
+            return math.inf
+        a = np.ascontiguousarray(p0, dtype=float)
+        b = np.ascontiguousarray(p1, dtype=float)
+        r = np.ascontiguousarray(radii, dtype=float)
+        for reach in (self.NEAR_M, math.inf):
+            dist = self._table.capsule_pairs(a, b, r, reach)[2]
+            if dist.size:
+                return float(dist.min())
+        return math.inf
 
 
 def capsule_clearance(

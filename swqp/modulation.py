@@ -60,25 +60,10 @@ from typing import Protocol
 
 import numpy as np
 
-from swqp._modulation_kernels import modulate_sets, set_gammas
+from swqp._modulation_kernels import modulate_sets
 from swqp._validation import as_points, as_positive, as_rotation, as_vector, plain
 from swqp.errors import InvalidInputError
-from swqp.geometry.base import Obstacle
-from swqp.geometry.sphere import Sphere
-from swqp.starworld.hull import Proxy
 
-#: Lower bound on n.r used in M. A star-shaped set seen from its reference point has
-#: n.r > 0; clipping keeps M bounded on very flat shapes and never changes n.(M v).
-_MIN_NORMAL_DOT_REFERENCE = 0.05
-#: Γ - 1 below which a point counts as on the boundary (contact) for the weights.
-_CONTACT_EPS = 1e-12
-#: Speeds below this, m/s, are treated as zero (direction undefined).
-_TINY_SPEED = 1e-12
-#: :func:`modulate` combines the sets in the compiled
-#: :func:`swqp._modulation_kernels.modulate_sets`; False selects its numpy reference,
-#: :func:`_modulate_sets_vectorised` (the tests compare the two). On arrays this small
-#: each numpy call costs more than its arithmetic, so the kernel is faster at every size.
-_COMPILED = True
 
 
 # ---------------------------------------------------------------------- parameters
@@ -339,12 +324,6 @@ class Modulation:
 
 
 # ---------------------------------------------------------------------- building blocks
-def _smoothstep(t: np.ndarray) -> np.ndarray:
-    """C1 step 3t^2 - 2t^3 of t clipped to [0, 1]."""
-    t = np.minimum(np.maximum(t, 0.0), 1.0)  # np.clip costs twice as much on tiny arrays
-    return t * t * (3.0 - 2.0 * t)
-
-
 def _saturated_attractor(x: np.ndarray, goal: np.ndarray, params: ModulationParams) -> np.ndarray:
     v = params.attractor_gain * (goal - x)
     speed = float(np.sqrt(v @ v))
@@ -430,201 +409,47 @@ def _point(value: object, name: str, size: int | None = None) -> np.ndarray:
     return plain(value)
 
 
-class _Obstacles:
-    """Γ, reference points, velocities and normals of all obstacles at one point x.
-
-    Spheres are evaluated together in closed form (their normal is the reference
-    direction); hull proxies answer Γ and normal in one compiled ray cast; anything
-    else through its own ``gamma`` / ``normal`` methods, its normal asked for only
-    where needed (:meth:`complete_normals`).
-
-    Attributes:
-        gamma: (k,) Γ; ref, rel, vel: (k, n) reference points, x minus them, m, and
-            velocities, m/s.
-        normal: (k, n) outward unit normals where ``own_normal`` (k,) is True and the
-            normal has been computed; rows of spheres are not used.
-    """
-
-    __slots__ = ("x", "obstacles", "gamma", "ref", "vel", "normal", "own_normal", "rel", "_pending")
-
-    def __init__(self, x: np.ndarray, obstacles: Sequence[StarShaped]) -> None:
-        dim = x.shape[0]
-        k = len(obstacles)
-        self.x = x
-        self.obstacles = obstacles
-        self._pending: list[int] = []  # generic rows whose normal is not computed yet
-        self.normal = np.zeros((k, dim))
-        if not k:
-            self.ref = self.vel = self.rel = np.empty((0, dim))
-            self.gamma = np.empty(0)
-            self.own_normal = np.zeros(0, dtype=bool)
-            return
-        if all(type(ob) is Sphere for ob in obstacles):
-            rows = self._stack(
-                [ob.center for ob in obstacles] + [ob.velocity for ob in obstacles],  # type: ignore[attr-defined]
-                dim,
-            )
-            radii = np.array([ob.radius for ob in obstacles])  # type: ignore[attr-defined]
-            self.own_normal = np.zeros(k, dtype=bool)
-            self.gamma = np.empty(k)
-        else:
-            # one pass, rows gathered in lists: a numpy row assignment costs ~0.3 us
-            refs: list[np.ndarray] = []
-            vels: list[np.ndarray] = []
-            radius: list[float] = []  # 0 for a set that is not a sphere
-            gam: list[float] = []  # Γ of the sets that are not spheres (spheres: filled later)
-            for i, ob in enumerate(obstacles):
-                if type(ob) is Sphere:
-                    refs.append(ob.center)
-                    vels.append(ob.velocity)
-                    radius.append(ob.radius)
-                    gam.append(0.0)
-                    continue
-                radius.append(0.0)
-                if type(ob) is Proxy and ob.obstacle is None:
-                    g, self.normal[i] = ob.gamma_normal_at(x)
-                    gam.append(g)
-                    refs.append(ob.reference_point)
-                    vels.append(ob.velocity)
-                    continue
-                self._pending.append(i)
-                if isinstance(ob, Obstacle) and ob.dim == dim:  # x is validated: skip it
-                    gam.append(float(ob._gamma(x[None, :])[0]))
-                    refs.append(ob.center)
-                    vels.append(ob.velocity)
-                    continue
-                try:
-                    g = ob.gamma(x[None, :])
-                    rp = ob.reference_point
-                except AttributeError as exc:
-                    raise InvalidInputError(
-                        f"obstacle {i} ({type(ob).__name__}) must expose reference_point, "
-                        "gamma(points) and normal(points)"
-                    ) from exc
-                gam.append(np.asarray(g, dtype=float).reshape(-1)[0])
-                refs.append(np.asarray(rp, dtype=float).reshape(-1))
-                v = getattr(ob, "velocity", None)
-                vels.append(np.zeros(dim) if v is None else np.asarray(v, dtype=float).reshape(-1))
-            rows = self._stack(refs + vels, dim)
-            radii = np.array(radius)
-            self.own_normal = radii == 0.0
-            self.gamma = np.array(gam)
-        self.ref = rows[:k]
-        self.vel = rows[k:]
-        # Γ of the spheres in closed form; spheres are validated on construction, the
-        # other sets' Γ and velocity are checked here
-        self.rel, finite = set_gammas(x, self.ref, self.vel, radii, self.own_normal, self.gamma)
-        if not finite:
-            raise InvalidInputError("an obstacle returned a non-finite gamma or velocity")
-
-    @staticmethod
-    def _stack(rows: list[np.ndarray], dim: int) -> np.ndarray:
+def _evaluate(
+    x: np.ndarray, sets: Sequence[StarShaped], cutoff: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Γ (k,), outward normals (k, n), reference points (k, n) and velocities (k, n) of
+    every set at x. A set that is surely beyond its cut-off (x farther from its
+    reference point than ``cutoff`` times the radius of a ball about it that holds it)
+    gets Γ = inf and no normal."""
+    dim = x.shape[0]
+    k = len(sets)
+    gam = np.full(k, np.inf)
+    normal = np.zeros((k, dim))
+    ref = np.empty((k, dim))
+    vel = np.zeros((k, dim))
+    for i, s in enumerate(sets):
         try:
-            out = np.array(rows, dtype=float)
-        except ValueError as exc:
-            raise InvalidInputError("obstacles have mixed dimensions") from exc
-        if out.shape[1] != dim:
-            raise InvalidInputError(f"obstacles are {out.shape[1]}-D but x has length {dim}")
-        return out
-
-    def complete_normals(self, cutoff: float) -> None:
-        """Asks the generic obstacles with Γ < ``cutoff`` for their normal at x."""
-        pending = []
-        for i in self._pending:
-            if self.gamma[i] < cutoff:
-                ob = self.obstacles[i]
-                if isinstance(ob, Obstacle):  # of x's dimension (checked in __init__)
-                    self.normal[i] = ob._normal(self.x[None, :])[0]
-                else:
-                    self.normal[i] = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
-            else:
-                pending.append(i)
-        self._pending = pending
-
-    def escape_normal(self, i: int) -> np.ndarray:
-        """Outward normal of obstacle ``i`` at x, possibly degenerate (x at x_r)."""
-        ob = self.obstacles[i]
-        if type(ob) is Sphere:
-            return self.rel[i]
-        if i in self._pending:
-            nv = np.asarray(ob.normal(self.x[None, :]), dtype=float).reshape(-1)
+            rp = np.asarray(s.reference_point, dtype=float).reshape(-1)
+            v = getattr(s, "velocity", None)
+            radius = getattr(s, "bounding_radius", None)
+        except AttributeError as exc:
+            raise InvalidInputError(
+                f"obstacle {i} ({type(s).__name__}) must expose reference_point, "
+                "gamma(points) and normal(points)"
+            ) from exc
+        if rp.shape[0] != dim:
+            raise InvalidInputError(f"obstacle {i} is {rp.shape[0]}-D but x has length {dim}")
+        ref[i] = rp
+        if v is not None:
+            vel[i] = v
+        d = x - rp
+        if radius is not None and float(d @ d) >= (cutoff * float(radius)) ** 2:
+            continue
+        pair = getattr(s, "gamma_normal", None)
+        if pair is not None:
+            g, n = pair(x[None, :])
         else:
-            nv = self.normal[i]
-        return nv if np.isfinite(nv).all() else np.zeros_like(nv)
-
-
-def _raw_weights(gam: np.ndarray, cutoff: np.ndarray | float, power: float) -> np.ndarray:
-    r"""Weights of Huber 2022 (Sec. IV) with a per-obstacle C1 cut-off.
-
-    :math:`\tilde w_i = (1/(\Gamma_i - 1) - 1/(\Gamma_{c,i} - 1))^p` inside the
-    cut-off, 0 beyond; :math:`w = \tilde w / \max(1, \sum \tilde w)` so that the
-    weights sum to 1 when an obstacle is close, and the remainder
-    :math:`1 - \sum w` stays on the nominal velocity otherwise. Points in contact
-    (Γ = 1) share the whole weight.
-    """
-    dist = gam - 1.0
-    if dist.min() <= _CONTACT_EPS:
-        contact = dist <= _CONTACT_EPS
-        return contact / np.count_nonzero(contact)
-    raw = np.maximum(1.0 / dist - 1.0 / (cutoff - 1.0), 0.0)
-    raw = raw * raw if power == 2.0 else raw**power
-    total = float(raw.sum())
-    return raw / total if total > 1.0 else raw
-
-
-def _mean_log(base: np.ndarray, dirs: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    r"""Weighted mean :math:`\bar\kappa = \sum_i w_i \log_b(d_i)` of unit ``dirs`` (m, n).
-
-    Huber 2019, Sec. IV: the directions are expressed in the angle (kappa) space
-    relative to the nominal direction, :math:`\kappa_i = \theta_i t_i` with
-    :math:`\theta_i` the angle from the base and :math:`t_i` the unit tangent toward
-    :math:`d_i`. This is the logarithm map of the unit sphere, written without a
-    basis so that it holds in any dimension. An antipodal direction (theta = pi)
-    gets a fixed perpendicular.
-    """
-    cos = dirs @ base
-    perp = dirs - cos[:, None] * base
-    sin = np.sqrt((perp * perp).sum(axis=1))
-    coef = np.arctan2(sin, cos) / np.maximum(sin, 1e-300)
-    if cos.min() < -1.0 + 1e-12:
-        anti = (cos < -1.0 + 1e-12) & (sin < 1e-9)
-        j = int(np.argmin(np.abs(base)))
-        p = -base[j] * base
-        p[j] += 1.0
-        perp[anti] = p / np.sqrt(p @ p)
-        coef[anti] = np.pi
-    return (weights * coef) @ perp
-
-
-def _exp_map(base: np.ndarray, kappa: np.ndarray) -> np.ndarray:
-    """Unit vector reached from unit ``base`` along the tangent vector ``kappa``."""
-    theta = math.sqrt(float(kappa @ kappa))
-    if theta < 1e-15:
-        return base
-    return math.cos(theta) * base + (math.sin(theta) / theta) * kappa
-
-
-def _rescale_keeping_inward(u: np.ndarray, target: float, normal: np.ndarray) -> np.ndarray:
-    r"""``u`` rescaled to norm ``target``; when that speeds it up, its inward part stays.
-
-    The seed paper rescales :math:`M f` to a fixed speed. Speeding up the component
-    of u along -normal (into the dominant obstacle) would undo the radial slow-down
-    :math:`\lambda_r \to 0` that makes the boundary impenetrable, and near the
-    saddle point it drives the flow into the obstacle; so only the rest is stretched.
-    Slowing down keeps the direction (safe).
-    """
-    speed = float(np.sqrt(u @ u))
-    if speed <= _TINY_SPEED:
-        return u
-    if speed >= target:
-        return u * (target / speed)
-    inward = min(float(normal @ u), 0.0) * normal
-    rest = u - inward
-    rest_speed = float(np.sqrt(rest @ rest))
-    if rest_speed <= _TINY_SPEED:
-        return u
-    room = max(target * target - float(inward @ inward), 0.0)
-    return inward + rest * (np.sqrt(room) / rest_speed)
+            g, n = s.gamma(x[None, :]), s.normal(x[None, :])
+        gam[i] = float(np.asarray(g).reshape(-1)[0])
+        normal[i] = np.asarray(n, dtype=float).reshape(-1)[:dim]
+    if not (np.isfinite(normal).all() and np.isfinite(vel).all()) or np.isnan(gam).any():
+        raise InvalidInputError("an obstacle returned a non-finite gamma, normal or velocity")
+    return gam, normal, ref, vel
 
 
 def _escape(*candidates: np.ndarray) -> np.ndarray:
@@ -636,21 +461,6 @@ def _escape(*candidates: np.ndarray) -> np.ndarray:
     out = np.zeros_like(candidates[0])
     out[0] = 1.0
     return out
-
-
-def _set_gammas_vectorised(
-    x: np.ndarray,
-    reference: np.ndarray,
-    velocity: np.ndarray,
-    radius: np.ndarray,
-    given: np.ndarray,
-    gamma: np.ndarray,
-) -> tuple[np.ndarray, bool]:
-    """The compiled :func:`swqp._modulation_kernels.set_gammas` in numpy: its reference."""
-    rel = x - reference
-    sphere = ~given
-    gamma[sphere] = np.sqrt((rel[sphere] * rel[sphere]).sum(axis=1)) / radius[sphere]
-    return rel, bool(np.isfinite(gamma[given]).all() and np.isfinite(velocity[given]).all())
 
 
 def _kernel_params(
@@ -668,121 +478,6 @@ def _kernel_params(
     )
 
 
-def _modulate_sets_vectorised(
-    f: np.ndarray,
-    rel: np.ndarray,
-    normal: np.ndarray,
-    own_normal: np.ndarray,
-    gamma: np.ndarray,
-    velocity: np.ndarray,
-    cutoff: float,
-    b_direction: np.ndarray,
-    b_normal: np.ndarray,
-    b_gamma: float,
-    b_cutoff: float,
-    params: ModulationParams,
-) -> tuple[np.ndarray, np.ndarray, float, float, bool]:
-    r"""The compiled :func:`swqp._modulation_kernels.modulate_sets` in numpy: its reference.
-
-    Same arguments (``params`` in place of its fields) and results: the modulated
-    velocity at x, the weights of the sets, the weight left on f, the boundary's
-    weight, and False when a normal the combination reads is not finite. Rows are the
-    sets with :math:`\Gamma < \Gamma_c`, then the boundary when ``b_gamma < b_cutoff``
-    (an inverted obstacle: reference direction toward its centre, inward normal).
-    """
-    k = gamma.shape[0]
-    active = (gamma < cutoff).nonzero()[0]
-    b_active = b_gamma < b_cutoff
-    if active.size == 0 and not b_active:
-        return f.copy(), np.zeros(k), 1.0, 0.0, True
-    rel = rel[active]
-    r = rel / np.sqrt((rel * rel).sum(axis=1))[:, None]
-    n = np.where(own_normal[active, None], normal[active], r)
-    r_is_n = not own_normal.any()
-    g = gamma[active]
-    v_obs = velocity[active]
-    cut: np.ndarray | float = cutoff
-    if b_active:
-        n = np.vstack((n, b_normal))
-        r = np.vstack((r, b_direction / math.sqrt(float(b_direction @ b_direction))))
-        r_is_n = False
-        g = np.append(g, b_gamma)
-        v_obs = np.vstack((v_obs, np.zeros_like(f)))
-        cut = np.append(np.full(active.size, cutoff), b_cutoff)
-    if not np.isfinite(n).all():
-        return f.copy(), np.zeros(k), 0.0, 0.0, False
-
-    # eigenvalue offset h = Γ^{-1/ρ} (Huber 2019, Sec. III-B), C1-blended to 0 at Γ_c
-    h = 1.0 / g if params.reactivity == 1.0 else g ** (-1.0 / params.reactivity)
-    blend_start = cut - params.cutoff_blend * (cut - 1.0)
-    if (g > blend_start).any():
-        h = h * (1.0 - _smoothstep((g - blend_start) / (cut - blend_start)))
-
-    v_rel = f - v_obs
-    nv = (n * v_rel).sum(axis=1)
-    lam_r = 1.0 - h
-    h_e = h
-    if not params.tail_effect and nv.max() >= 0.0:
-        # Huber 2019, Sec. III-D: no radial contraction when moving away (n.v >= 0);
-        # the tangential stretch fades to 1 over tail_blend so that M stays continuous.
-        away = nv >= 0.0
-        speed_rel = np.sqrt((v_rel * v_rel).sum(axis=1))
-        cos_away = nv / np.maximum(speed_rel, _TINY_SPEED)
-        lam_r = np.where(away, 1.0, lam_r)
-        h_e = np.where(away, h * (1.0 - _smoothstep(cos_away / params.tail_blend)), h)
-    lam_e = 1.0 + h_e
-
-    # M v = λ_e v + (λ_r - λ_e) (n.v / n.r) r; n.r is kept >= _MIN_NORMAL_DOT_REFERENCE
-    # by tilting r toward n, which leaves n.(M v) = λ_r n.v unchanged.
-    coef = (lam_r - lam_e) * nv
-    if not r_is_n:
-        nr = (n * r).sum(axis=1)
-        if nr.min() < _MIN_NORMAL_DOT_REFERENCE:
-            r = r + np.maximum(_MIN_NORMAL_DOT_REFERENCE - nr, 0.0)[:, None] * n
-            nr = np.maximum(nr, _MIN_NORMAL_DOT_REFERENCE)
-        coef = coef / nr
-    u = lam_e[:, None] * v_rel + coef[:, None] * r
-
-    w = _raw_weights(g, cut, params.weight_power)
-    w0 = max(0.0, 1.0 - float(w.sum()))
-    weights = np.zeros(k)
-    weights[active] = w[: active.size]
-    wb = float(w[-1]) if b_active else 0.0
-
-    if params.combination == "matrix":
-        u_sum = w0 * f + w @ u
-        unmodulated = w0 * f + w @ v_rel
-        target = min(float(np.sqrt(unmodulated @ unmodulated)), params.max_speed_mps)
-        u_sum = _rescale_keeping_inward(u_sum, target, n[int(np.argmax(w))])
-        return u_sum + w @ v_obs, weights, w0, wb, True
-
-    # directional (Huber 2019, Sec. IV)
-    u_speed = np.sqrt((u * u).sum(axis=1))
-    if u_speed.max() > params.max_speed_mps:
-        u = u * np.minimum(1.0, params.max_speed_mps / u_speed)[:, None]
-    xdot = u + v_obs
-    if w0 == 0.0 and w.max() == 1.0:
-        # one obstacle holds all the weight (e.g. on its boundary): exp(log(d)) = d
-        return xdot[int(np.argmax(w))], weights, w0, wb, True
-    mags = np.sqrt((xdot * xdot).sum(axis=1))
-    f_speed = float(np.sqrt(f @ f))
-    magnitude = w0 * f_speed + float(w @ mags)
-    if f_speed > _TINY_SPEED:
-        base = f / f_speed
-    else:
-        mean = w @ xdot
-        mean_norm = float(np.sqrt(mean @ mean))
-        if mean_norm <= _TINY_SPEED:
-            return mean, weights, w0, wb, True
-        base = mean / mean_norm
-    dirs = xdot / np.maximum(mags, _TINY_SPEED)[:, None]
-    still = mags <= _TINY_SPEED
-    if still.any():
-        dirs[still] = base
-    return magnitude * _exp_map(base, _mean_log(base, dirs, w)), weights, w0, wb, True
-
-
-# ---------------------------------------------------------------------- main entry
 def modulate(
     x: np.ndarray,
     goal: np.ndarray,
@@ -804,7 +499,7 @@ def modulate(
     normal component, and the weight of obstacle i is 1, so the combined velocity
     inherits this: the flow cannot enter an obstacle (continuous time).
 
-    Combination (weights :math:`w_i` of :func:`_raw_weights`, :math:`w_0` on f):
+    Combination (weights :math:`w_i` of Huber 2022, :math:`w_0` on f):
 
     * ``"directional"`` (Huber 2019, Sec. IV): with :math:`\hat f = f/\|f\|`,
       :math:`\bar\kappa = \sum_i w_i \log_{\hat f}(\dot x_i/\|\dot x_i\|)`,
@@ -854,8 +549,8 @@ def modulate(
     if boundary is not None and boundary.dim != dim:
         raise InvalidInputError(f"boundary is {boundary.dim}-D but x has length {dim}")
     f = _saturated_attractor(x, goal, params)
-    obs = _Obstacles(x, obstacles)
-    gam = obs.gamma
+    cutoff = params.cutoff_gamma
+    gam, normals, refs, vels = _evaluate(x, obstacles, cutoff)
     k = gam.shape[0]
     b_gamma = float("inf")
     if boundary is not None:
@@ -870,31 +565,27 @@ def modulate(
     nearest = float(gam.min()) if k else math.inf
     if nearest < 1.0:
         i = int(np.argmin(gam))
-        direction = _escape(obs.escape_normal(i), x - obs.ref[i], f)
+        direction = _escape(normals[i], x - refs[i], f)
         weights = np.zeros(k)
         weights[i] = 1.0
-        return result(obs.vel[i] + params.max_speed_mps * direction, weights, 0.0, i)
+        return result(vels[i] + params.max_speed_mps * direction, weights, 0.0, i)
     if b_gamma < 1.0:
         direction = _escape(b_normal, boundary.center - x, f)  # type: ignore[union-attr]
         return result(params.max_speed_mps * direction, np.zeros(k), 0.0, -1, 1.0)
 
     # ------------------------------------------------ far from everything: identity
-    cutoff = params.cutoff_gamma
     b_active = boundary is not None and b_gamma < boundary.cutoff_gamma
     if nearest >= cutoff and not b_active:
         return result(f, np.zeros(k), 1.0, -1)
 
-    obs.complete_normals(cutoff)
     if boundary is None:
         b_direction, b_normal, b_cutoff = f, f, 1.0  # read only when b_gamma < b_cutoff
     else:
         b_direction, b_cutoff = boundary.center - x, boundary.cutoff_gamma
-    sets = (f, obs.rel, obs.normal, obs.own_normal, gam, obs.vel, cutoff)
-    sets += (b_direction, b_normal, b_gamma, b_cutoff)
-    if _COMPILED:
-        velocity, weights, w0, wb, finite = modulate_sets(*sets, *_kernel_params(params))
-    else:
-        velocity, weights, w0, wb, finite = _modulate_sets_vectorised(*sets, params)
+    own = np.ones(k, dtype=bool)
+    sets = (f, plain(x - refs), normals, own, gam, vels, cutoff)
+    sets += (plain(b_direction), plain(b_normal), b_gamma, b_cutoff)
+    velocity, weights, w0, wb, finite = modulate_sets(*sets, *_kernel_params(params))
     if not finite:
         raise InvalidInputError("an obstacle returned a non-finite normal")
     return result(velocity, weights, w0, -1, wb)

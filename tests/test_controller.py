@@ -230,9 +230,10 @@ def test_other_backends_solve_the_same_problems(panda, solver):
     assert np.all(np.isfinite(cmd.qdot))
 
 
-def test_osqp_backend_gives_the_default_commands(panda):
-    """``solver="osqp"`` (a persistent OSQP workspace) reaches DAQP's commands in closed
-    loop, tick by tick, to OSQP's accuracy (an ADMM method, polished when it can be)."""
+def test_osqp_backend_solves_the_controllers_problems_as_daqp_does(panda):
+    """``solver="osqp"`` (a persistent OSQP workspace, ADMM polished) gives DAQP's answers
+    on the problems of a closed-loop motion, relaxed ones included, and a controller on it
+    runs without a failure."""
     rng = np.random.default_rng(8)
     q = panda.q_nominal.copy()
     panda.forward(q)
@@ -240,13 +241,21 @@ def test_osqp_backend_gives_the_default_commands(panda):
     obstacles = [Sphere(x + rng.uniform(-0.3, 0.3, 3), 0.07) for _ in range(6)]
     goal = x + np.array([0.1, 0.3, -0.15])
     default = Controller(panda, mode="starworld")
-    osqp = Controller(panda, mode="starworld", config=ControllerConfig(solver="osqp"))
+    osqp = make_backend("osqp")
+    daqp = make_backend("daqp")
     for _ in range(30):
-        a = default.step(q, goal, obstacles, DT)
-        b = osqp.step(q, goal, obstacles, DT)
-        assert a.flags == b.flags
+        cmd = default.step(q, goal, obstacles, DT)
+        a = solve(default.last_problem, daqp)
+        b = solve(default.last_problem, osqp)
+        assert b.ok, b.status
         np.testing.assert_allclose(a.qdot, b.qdot, atol=1e-4)
-        q = q + a.qdot * DT
+        q = q + cmd.qdot * DT
+    ctrl = Controller(panda, mode="starworld", config=ControllerConfig(solver="osqp"))
+    q = panda.q_nominal.copy()
+    for _ in range(30):
+        cmd = ctrl.step(q, goal, obstacles, DT)
+        assert "solver_failure" not in cmd.flags
+        q = q + cmd.qdot * DT
 
 
 def test_reset_starts_the_qp_as_a_fresh_controller_does(panda):
@@ -317,9 +326,10 @@ def test_batched_distance_rows_match_point_jacobians(panda):
         q = rng.uniform(panda.q_min + 0.2, panda.q_max - 0.2)
         panda.forward(q)
         x = panda.ee_position()
-        sets = [
+        spheres = [
             Sphere(x + rng.uniform(-0.4, 0.4, 3), 0.15, rng.normal(0, 0.1, 3)) for _ in range(5)
         ]
+        sets = [swqp.Proxy.exact(i, o, 0.0, 0.0, np.zeros((4, 3))) for i, o in enumerate(spheres)]
         segments = panda.capsule_segments()
         pairs = pair_distances(segments, panda.capsule_radii, panda.capsule_movable, sets, 0.1)
         fast = distance_rows(panda, segments, pairs, sets, -0.08, 0.15, 0.5, DT)
@@ -342,18 +352,11 @@ def test_batched_distance_rows_match_point_jacobians(panda):
 
 def _kernel_signatures():
     """Number of compiled signatures of every numba kernel of swqp, by module and name."""
-    import swqp._kernels
     import swqp._modulation_kernels
-    from swqp.starworld import _build_kernels, _shadow_kernels, _sphere_search, _table_kernels
+    from swqp.geometry import _kernels as geometry_kernels
+    from swqp.starworld import _hull_kernels, _kernels
 
-    modules = (
-        swqp._kernels,
-        swqp._modulation_kernels,
-        _build_kernels,
-        _shadow_kernels,
-        _sphere_search,
-        _table_kernels,
-    )
+    modules = (swqp._modulation_kernels, geometry_kernels, _hull_kernels, _kernels)
     return {
         (m.__name__, name): len(f.signatures)
         for m in modules
@@ -574,18 +577,17 @@ def test_starworld_mode_bounds_the_field_by_the_reachable_workspace(panda):
     assert bounded @ outward < 0.5 * (free @ outward)
 
 
-def test_inflation_is_reused_only_for_the_same_obstacle_objects(panda):
+def test_the_grown_sets_are_reused_only_for_the_same_obstacle_objects(panda):
     ctrl = Controller(panda, mode="raw")
     q = panda.q_nominal.copy()
     goal = np.array([0.5, 0.0, 0.5])
     still = Sphere([0.5, 0.3, 0.5], 0.05)
     first = ctrl.step(q, goal, [still], DT).obstacles
     again = ctrl.step(q, goal, [still], DT).obstacles
-    assert again[0] is first[0]  # same object: its inflation is reused
+    assert again[0] is first[0]  # same object: its grown set is reused
     moved = still.moved_to(np.array([0.5, 0.35, 0.5]))
     after = ctrl.step(q, goal, [moved], DT).obstacles[0]
-    assert after is not first[0]
-    np.testing.assert_allclose(after.center, moved.center)
-    assert after.radius == pytest.approx(moved.radius + ctrl.config.margin_m)
+    assert after is not first[0] and after.obstacle is moved
+    assert after.margin == ctrl.config.margin_m
     ctrl.reset()
     assert ctrl.step(q, goal, [still], DT).obstacles[0] is not first[0]

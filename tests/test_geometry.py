@@ -501,10 +501,8 @@ def test_inflation_is_exact_for_sphere_and_capsule(
     np.testing.assert_allclose(
         shape.inflated(margin).signed_distance(pts), shape.signed_distance(pts) - margin, atol=1e-12
     )
-    if isinstance(shape, Sphere):  # deflation undoes it (and shares the pose arrays)
-        back = shape.inflated(margin).deflated(margin)
-        assert back.radius == pytest.approx(shape.radius, abs=1e-12)
-        assert back.center is shape.center and back.velocity is shape.velocity
+    grown = shape.inflated(margin)  # it shares the pose arrays
+    assert grown.center is shape.center and grown.velocity is shape.velocity
 
 
 def test_naive_ellipsoid_inflation_is_not_conservative() -> None:
@@ -655,9 +653,6 @@ BAD = [
     (lambda: Capsule.from_endpoints([0.0, 0.0], [1.0, 0.0, 0.0], 0.1), "p1"),
     (lambda: Box([0.0, 0.0], [1.0, 1.0]).inflated(-0.1), "margin"),
     (lambda: Ellipsoid([0.0, 0.0], [1.0, 1.0]).inflated(np.nan), "margin"),
-    (lambda: Sphere([0.0, 0.0], 0.3).deflated(0.3), "deflation"),
-    (lambda: Sphere([0.0, 0.0], 0.3).deflated(-0.1), "deflation"),
-    (lambda: Sphere([0.0, 0.0], 0.3).deflated(np.inf), "deflation"),
 ]
 
 
@@ -673,89 +668,6 @@ def test_bad_query_shapes_raise() -> None:
         e.signed_distance(np.zeros((4, 2)))
     with pytest.raises(swqp.InvalidInputError):
         e.ray_hits([0.0, 0.0], np.ones((1, 3)))
-
-
-def test_batched_segment_sphere_distances_match_single_queries():
-    from swqp.geometry.sphere import segment_sphere_distances
-
-    rng = np.random.default_rng(11)
-    a = rng.normal(size=(9, 3))
-    b = a + rng.normal(size=(9, 3)) * 0.3
-    b[0] = a[0]  # a degenerate segment (a sphere capsule)
-    spheres = [Sphere(rng.normal(size=3), rng.uniform(0.05, 0.5)) for _ in range(4)]
-    dist, t, diff = segment_sphere_distances(
-        a, b, np.array([s.center for s in spheres]), np.array([s.radius for s in spheres])
-    )
-    for j, sphere in enumerate(spheres):
-        single = sphere.segment_distance(a, b)
-        assert np.allclose(dist[:, j], single.distance, atol=1e-12)
-        assert np.allclose(t[:, j], single.t, atol=1e-12)
-
-
-@pytest.mark.parametrize("dim", [2, 3])
-def test_compiled_ellipsoid_closest_point_is_the_numpy_one(dim: int) -> None:
-    """The compiled closest-point solve against its numpy reference: random points,
-    the centre, points on the medial disc of the shortest axes (the degenerate closed
-    form), on the surface, and spheroids / circles (equal shortest axes)."""
-    rng = np.random.default_rng(13 + dim)
-    for trial in range(60):
-        axes = rng.uniform(0.02, 0.4, dim)
-        if trial % 4 == 0:
-            axes[1] = axes[0]  # two equal axes
-        e = Ellipsoid(np.zeros(dim), axes)
-        short = int(np.argmin(axes))
-        z = rng.normal(scale=0.4, size=(24, dim))
-        z[0] = 0.0
-        z[1] = 0.3 * rng.uniform(-1, 1, dim) * axes
-        z[1, short] = 0.0  # on the medial disc
-        z[2] = axes * np.eye(dim)[int(np.argmax(axes))]  # on the surface
-        sd, n = e._closest(z)
-        sd_ref, n_ref = e._closest_numpy(z)
-        np.testing.assert_allclose(sd, sd_ref, rtol=0.0, atol=1e-13)
-        np.testing.assert_allclose(n, n_ref, rtol=0.0, atol=1e-12)
-
-
-def test_pair_distances_keep_exactly_the_pairs_within_reach():
-    """The compiled sphere pass and ball cull of pair_distances against each set's own
-    segment_distance: same pairs, distances, witnesses and normals (degenerate cases
-    included: a point capsule, a centre on a capsule axis, a pinned capsule)."""
-    from swqp.qp.distance import pair_distances
-
-    rng = np.random.default_rng(12)
-    for trial in range(30):
-        c = 9
-        p0 = rng.normal(scale=0.4, size=(c, 3))
-        p1 = p0 + rng.normal(scale=0.2, size=(c, 3))
-        p1[0] = p0[0]
-        radii = rng.uniform(0.03, 0.08, c)
-        movable = np.ones(c, dtype=bool)
-        movable[1] = False
-        sets: list[Obstacle] = [
-            Sphere(rng.normal(scale=0.4, size=3), rng.uniform(0.05, 0.2)) for _ in range(4)
-        ]
-        sets[0] = Sphere(0.5 * (p0[2] + p1[2]), 0.05)  # its centre on capsule 2's axis
-        sets.append(Box(rng.normal(scale=0.4, size=3), rng.uniform(0.05, 0.2, 3)))
-        sets.append(Ellipsoid(rng.normal(scale=0.4, size=3), rng.uniform(0.05, 0.2, 3)))
-        reach = 0.15
-        pairs = pair_distances((p0, p1), radii, movable, sets, reach)
-        expected = {}
-        for j, obstacle in enumerate(sets):
-            res = obstacle.segment_distance(p0, p1)
-            for i in movable.nonzero()[0]:
-                if res.distance[i] - radii[i] < reach:
-                    expected[(int(i), j)] = (res.distance[i] - radii[i], res.t[i], res.normal[i])
-        got = {
-            (int(i), int(j)): (d, t, n)
-            for i, j, d, t, n in zip(
-                pairs.capsule, pairs.obstacle, pairs.distance, pairs.t, pairs.normal, strict=True
-            )
-        }
-        assert got.keys() == expected.keys(), trial
-        for key, (d, t, n) in got.items():
-            d_ref, t_ref, n_ref = expected[key]
-            assert d == pytest.approx(d_ref, abs=1e-12)
-            assert t == pytest.approx(t_ref, abs=1e-9)
-            assert np.allclose(n, n_ref, atol=1e-9), key
 
 
 # ------------------------------------------- specialised segment distances
@@ -792,34 +704,6 @@ def _special_segments(shape: Obstacle, rng: np.random.Generator) -> tuple[np.nda
     return np.vstack(p0), np.vstack(p1)
 
 
-@SETTINGS
-@given(shape=shapes(("ellipsoid", "box", "cylinder")), seed=seeds)
-def test_specialised_segment_distance_matches_brute_force_and_golden(
-    shape: Obstacle, seed: int
-) -> None:
-    rng = np.random.default_rng(seed)
-    p0, p1 = _special_segments(shape, rng)
-    m = p0.shape[0]
-    res = shape.segment_distance(p0, p1)
-    golden = Obstacle._segment_distance(shape, p0, p1)
-    ts = np.linspace(0.0, 1.0, 4001)
-    along = p0[:, None, :] + ts[None, :, None] * (p1 - p0)[:, None, :]
-    sampled = shape.signed_distance(along.reshape(-1, shape.dim)).reshape(m, -1).min(axis=1)
-    step = np.linalg.norm(p1 - p0, axis=1) / 4000
-    # never above any point of the segment, nor above the golden-section minimum
-    assert np.all(res.distance <= sampled + 1e-10)
-    assert np.all(res.distance <= golden.distance + 1e-10)
-    # and not below the sampled minimum by more than the sampling resolution
-    assert np.all(res.distance >= sampled - step / 2 - 1e-10)
-    assert np.all((res.t >= 0.0) & (res.t <= 1.0))
-    witness = p0 + res.t[:, None] * (p1 - p0)
-    np.testing.assert_allclose(shape.signed_distance(witness), res.distance, atol=1e-10)
-    np.testing.assert_allclose(np.linalg.norm(res.normal, axis=1), 1.0, atol=1e-12)
-    out = res.distance > 1e-6
-    np.testing.assert_allclose(res.normal[out], shape.normal(witness[out]), atol=1e-6)
-    assert res.t[-1] == 0.0  # the degenerate segment
-
-
 @pytest.mark.parametrize(
     "shape",
     [
@@ -830,7 +714,7 @@ def test_specialised_segment_distance_matches_brute_force_and_golden(
         Cylinder([0.0, 0.0, 0.0], 0.3, 0.5),
     ],
 )
-def test_specialised_segment_distance_exact_cases(shape: Obstacle) -> None:
+def test_segment_distance_exact_cases(shape: Obstacle) -> None:
     n = shape.dim
     e0 = np.eye(n)[0]
     # crossing the whole set along its first axis: the deepest point is the centre
@@ -848,7 +732,3 @@ def test_specialised_segment_distance_exact_cases(shape: Obstacle) -> None:
     np.testing.assert_allclose(res.distance, 0.0, atol=1e-12)
 
 
-def test_specialised_segment_distance_is_not_the_golden_fallback() -> None:
-    """The shapes with a faster search must not inherit the generic method."""
-    for cls in (Ellipsoid, Box, Cylinder, Sphere, Capsule):
-        assert cls._segment_distance is not Obstacle._segment_distance

@@ -117,19 +117,22 @@ def test_campaign_episode_keeps_the_clearance_at_a_cylinder_rim() -> None:
     assert row["min_clearance"] >= 0.0195
 
 
-def test_pair_distances_offsets_shift_the_distance_and_the_reach() -> None:
-    """A set's pairs with an offset: the distance minus the offset, kept below the reach."""
+def test_an_exact_set_grown_by_its_margin_shifts_the_distance_and_the_reach() -> None:
+    """An exact proxy grown by m: its pairs are the obstacle's with the distance less m,
+    kept below the reach (the distance to the obstacle grown by the ball, exactly)."""
     from swqp.qp.distance import pair_distances
 
     robot, q, p0, p1 = _arm()
     box = _corner_obstacles(robot.ee_position())[0]
     radii, movable = robot.capsule_radii, robot.capsule_movable
-    plain = pair_distances((p0, p1), radii, movable, [box], 1.0)
+    bare = swqp.Proxy.exact(0, box, 0.0, 0.0, np.zeros((4, 3)))
+    plain = pair_distances((p0, p1), radii, movable, [bare], 1.0)
     offset = 0.03
+    grown = swqp.Proxy.exact(0, box, offset, 0.0, np.zeros((4, 3)))
     reach = float(np.sort(plain.distance)[2]) - offset + 1e-6  # keeps the three nearest
-    shifted = pair_distances((p0, p1), radii, movable, [box], reach, offsets=np.array([offset]))
+    shifted = pair_distances((p0, p1), radii, movable, [grown], reach)
     keep = plain.distance - offset < reach
     assert len(shifted) == int(keep.sum()) == 3
     np.testing.assert_array_equal(shifted.capsule, plain.capsule[keep])
-    np.testing.assert_allclose(shifted.distance, plain.distance[keep] - offset, atol=1e-15)
-    np.testing.assert_array_equal(shifted.normal, plain.normal[keep])
+    np.testing.assert_allclose(shifted.distance, plain.distance[keep] - offset, atol=1e-12)
+    np.testing.assert_allclose(shifted.normal, plain.normal[keep], atol=1e-9)

@@ -224,10 +224,12 @@ def test_star_hull_fast_path_matches_proxy_gamma_and_normal() -> None:
     proxy = next(p for p in world.proxies if not p.is_exact)
     rng = np.random.default_rng(4)
     points = proxy.reference_point + rng.normal(size=(200, 3)) * 0.2
-    for x in np.vstack([points, proxy.reference_point[None, :]]):
-        g, n = proxy.gamma_normal_at(x)
-        np.testing.assert_allclose(g, proxy.gamma(x[None, :])[0], rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(n, proxy.normal(x[None, :])[0], atol=1e-12)
+    # Γ = 1 exactly on the boundary the radial function finds, and the normal points out
+    u = rng.normal(size=(100, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    boundary = proxy.reference_point + proxy.radial(u)[:, None] * u
+    np.testing.assert_allclose(proxy.gamma(boundary), 1.0, atol=1e-12)
+    assert np.all(np.einsum("ij,ij->i", proxy.normal(boundary * 1.0001), u) > 0.0)
     goal = np.array([0.4, 0.5, 0.3])
     for mode in MODES:
         p = ModulationParams(combination=mode)
@@ -635,12 +637,14 @@ def test_read_only_or_strided_points_compile_nothing():
     """modulate takes a read-only or strided x or goal as a copy (the compiled kernels
     are loaded for C-ordered writable arrays; another layout would compile them again
     inside the call), with the same velocity."""
-    from swqp import _kernels, _modulation_kernels
+    from swqp import _modulation_kernels
+    from swqp.geometry import _kernels
+    from swqp.starworld import _hull_kernels
 
     def signatures():
         return {
             (m.__name__, name): len(f.signatures)
-            for m in (_kernels, _modulation_kernels)
+            for m in (_kernels, _hull_kernels, _modulation_kernels)
             for name, f in vars(m).items()
             if hasattr(f, "signatures")
         }
@@ -649,6 +653,8 @@ def test_read_only_or_strided_points_compile_nothing():
     x, goal = np.array([0.25, 0.0, 0.41]), np.array([0.6, 0.1, 0.4])
     world = swqp.StarWorld.build(spheres, robot=x[None, :], goal=goal)
     sets = (spheres, world.proxies)
+    for s in sets:  # the first call of a layout loads its kernels
+        modulate(x, goal, s)
     want = [modulate(x, goal, s).velocity for s in sets]
     before = signatures()
     strided = np.zeros((3, 2))

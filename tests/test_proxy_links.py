@@ -156,6 +156,7 @@ def test_proxy_segment_distance_is_tight() -> None:
             res = proxy.segment_distance(p0, p1)
             # the piecewise-linear function the proxy bounds its distance by
             A, b = proxy.pieces
+            A = A[:, :, :dim]  # a 2-D world's faces have no z component
             f = np.max(np.einsum("pfn,mkn->pmkf", A, seg) - b[:, None, None, :], axis=3)
             dense = f.min(axis=(0, 2))
             length = np.linalg.norm(p1 - p0, axis=1)

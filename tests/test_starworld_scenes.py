@@ -33,6 +33,7 @@ def available_kinds(dim: int) -> list[str]:
         kinds.append("box")
     if dim == 3 and getattr(swqp, "Cylinder", None) is not None:
         kinds.append("cylinder")
+    kinds += ["capsule", "polytope"]
     return kinds
 
 
@@ -45,6 +46,10 @@ def random_obstacle(rng: np.random.Generator, dim: int, kind: str, spread: float
         return swqp.Ellipsoid(c, rng.uniform(0.05, 0.35, size=dim), rotation=_rotation(rng, dim))
     if kind == "box":
         return swqp.Box(c, rng.uniform(0.03, 0.3, size=dim), rotation=_rotation(rng, dim))
+    if kind == "capsule":
+        return swqp.Capsule(c, rng.uniform(0.03, 0.2), rng.uniform(0.0, 0.2), rotation=_rotation(rng, dim))
+    if kind == "polytope":
+        return swqp.Polytope(c + rng.normal(size=(3 * dim + 2, dim)) * rng.uniform(0.05, 0.2))
     return swqp.Cylinder(
         c, rng.uniform(0.05, 0.25), rng.uniform(0.05, 0.3), rotation=_rotation(rng, dim)
     )
@@ -58,12 +63,13 @@ def random_scene(
     spread: float | None = None,
     robot_points: int = 3,
 ) -> tuple[list[swqp.Obstacle], np.ndarray, np.ndarray]:
-    """Inflated obstacles, robot points (k, n) and goal (n,), all points outside all obstacles."""
+    """Obstacles, robot points (k, n) and goal (n,), the points outside every obstacle grown
+    by :data:`MARGIN`."""
     rng = np.random.default_rng(seed)
     kinds = kinds or available_kinds(dim)
     spread = spread if spread is not None else 0.35 * count ** (1.0 / dim) + 0.2
     obstacles = [
-        random_obstacle(rng, dim, kinds[int(rng.integers(len(kinds)))], spread).inflated(MARGIN)
+        random_obstacle(rng, dim, kinds[int(rng.integers(len(kinds)))], spread)
         for _ in range(count)
     ]
     points = []
@@ -71,7 +77,7 @@ def random_scene(
     while len(points) < robot_points + 1:
         cand = rng.uniform(-box, box, size=(64, dim))
         free = (
-            np.all([o.signed_distance(cand) > 1e-3 for o in obstacles], axis=0)
+            np.all([o.signed_distance(cand) > MARGIN + 1e-3 for o in obstacles], axis=0)
             if obstacles
             else np.ones(64, bool)
         )
@@ -81,22 +87,30 @@ def random_scene(
 
 
 def _boundary_samples(
-    obstacle: swqp.Obstacle, shrink: float, count: int, rng: np.random.Generator
+    obstacle: swqp.Obstacle, grow: float, count: int, rng: np.random.Generator
 ) -> np.ndarray:
-    """Points of the obstacle eroded by ``shrink``: its boundary (when not shrunk) and interior."""
+    """Points of the obstacle grown by ``grow`` (a ball's radius, exactly): points of its
+    boundary (pushed in by 1e-9 of their distance to the centre) and of its interior."""
     dim = obstacle.dim
     u = rng.normal(size=(count, dim))
     u /= np.linalg.norm(u, axis=1, keepdims=True)
-    boundary = obstacle.center + obstacle.radial(u)[:, None] * u
-    pts = np.vstack(
+    raw = obstacle.center + obstacle.radial(u)[:, None] * u
+    boundary = raw + grow * obstacle.normal(raw)
+    return np.vstack(
         [
             obstacle.center + (1.0 - 1e-9) * (boundary - obstacle.center),
             obstacle.center + rng.uniform(0, 1, size=(count, 1)) * (boundary - obstacle.center),
         ]
     )
-    if shrink > 0.0:
-        pts = pts[obstacle.signed_distance(pts) <= -shrink - 1e-9]
-    return pts
+
+
+def grown_ray_hits(obstacle: swqp.Obstacle, grow: float, x: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """(m,) whether the rays from x along ``dirs`` meet the obstacle grown by ``grow``:
+    the ray's segment as far as the obstacle reaches comes within ``grow`` of it."""
+    u = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+    length = float(np.linalg.norm(x - obstacle.center)) + obstacle.bounding_radius + grow + 1.0
+    start = np.broadcast_to(x, u.shape)
+    return obstacle.segment_distance(start, start + length * u).distance <= grow
 
 
 def _polytope_overlap_depth(
@@ -121,7 +135,8 @@ def _polytope_overlap_depth(
 def _pieces(p: Proxy) -> list[tuple[np.ndarray, np.ndarray]]:
     pieces = p.pieces
     assert pieces is not None
-    return [(pieces[0][i], pieces[1][i]) for i in range(pieces[0].shape[0])]
+    dim = p.dim  # the faces of a 2-D world have no z component
+    return [(pieces[0][i][:, :dim], pieces[1][i]) for i in range(pieces[0].shape[0])]
 
 
 def check_invariants(
@@ -130,6 +145,7 @@ def check_invariants(
     robot: np.ndarray,
     goal: np.ndarray,
     seed: int = 0,
+    margin: float = MARGIN,
 ) -> dict[str, bool]:
     """Assert every star-world invariant that applies; return which were checked."""
     rng = np.random.default_rng(seed + 7)
@@ -145,7 +161,7 @@ def check_invariants(
     for p in proxies:
         # members are contained (their reduced shapes, when gap-aware merging shrank them)
         for m, shrink in zip(p.members, p.shrink, strict=True):
-            pts = _boundary_samples(obstacles[m], shrink, 24, rng)
+            pts = _boundary_samples(obstacles[m], margin - shrink, 24, rng)
             assert np.all(p.contains(pts)), f"member {m} not inside {p}"
         # reference point in CH(K), kernel points inside the proxy
         K = p.kernel_points
@@ -162,9 +178,9 @@ def check_invariants(
         # the kernel is admissible, by the exact ray test: no x̄ in CH(O_i ∪ K)
         w = rng.dirichlet(np.ones(dim + 1), size=16)
         hull_pts = np.vstack([K, w @ K, p.reference_point[None, :]])
-        for m in p.members:
+        for m, shrink in zip(p.members, p.shrink, strict=True):
             for x in excluded:
-                assert not np.any(obstacles[m].ray_hits(x, x - hull_pts)), (
+                assert not np.any(grown_ray_hits(obstacles[m], margin - shrink, x, x - hull_pts)), (
                     f"kernel of {p} not admissible"
                 )
         # star-shaped w.r.t. the reference point: containment along rays is monotone
@@ -196,7 +212,10 @@ def check_invariants(
                 oa, ob = pa.obstacle, pb.obstacle
                 assert oa is not None and ob is not None
                 pts = np.vstack(
-                    [_boundary_samples(oa, 0.0, 200, rng), _boundary_samples(ob, 0.0, 200, rng)]
+                    [
+                        _boundary_samples(oa, pa.margin, 200, rng),
+                        _boundary_samples(ob, pb.margin, 200, rng),
+                    ]
                 )
                 assert not np.any(pa.contains(pts) & pb.contains(pts)), (pa, pb)
                 continue
@@ -207,7 +226,7 @@ def check_invariants(
                 continue
             exact, poly = (pa, pb) if pa.is_exact else (pb, pa)
             assert exact.obstacle is not None
-            pts = _boundary_samples(exact.obstacle, 0.0, 400, rng)
+            pts = _boundary_samples(exact.obstacle, exact.margin, 400, rng)
             assert not np.any(poly.contains(pts)), (exact, poly)
     return checked
 
@@ -232,4 +251,4 @@ def test_random_scene_points_are_free() -> None:
         obstacles, robot, goal = random_scene(3, dim, 6)
         pts = np.vstack([robot, goal])
         assert len(obstacles) == 6 and pts.shape == (4, dim)
-        assert all(np.all(o.signed_distance(pts) > 0.0) for o in obstacles)
+        assert all(np.all(o.signed_distance(pts) > MARGIN) for o in obstacles)

@@ -131,7 +131,7 @@ class OsqpBackend:
 
     name = "osqp"
 
-    def __init__(self, eps_abs: float = 1e-6, eps_rel: float = 1e-6, max_iter: int = 4000) -> None:
+    def __init__(self, eps_abs: float = 1e-6, eps_rel: float = 1e-6, max_iter: int = 20000) -> None:
         import osqp  # noqa: PLC0415
         import scipy.sparse as sp  # noqa: PLC0415
 

@@ -1,29 +1,8 @@
-"""Star-world reshaping (Dahlin & Karayiannidis, Algorithm 2), exact in 2-D and 3-D.
-
-* :mod:`~swqp.starworld.kernel` -- shadows, certified admissible kernels;
-* :mod:`~swqp.starworld.hull` -- star-shaped hulls with specified kernel (:class:`Proxy`);
-* :mod:`~swqp.starworld.world` -- clustering loop, gap-aware merging, temporal coherence.
-"""
+"""Star-world reshaping (Dahlin & Karayiannidis, Algorithm 2) in 2-D and 3-D."""
 
 from swqp.starworld.hull import Proxy
-from swqp.starworld.kernel import ShadowClearance, kernel_points, regular_simplex, shadow_clearance
-from swqp.starworld.world import (
-    KernelMemory,
-    StarWorld,
-    StarWorldParams,
-    StarWorldUpdater,
-    warm_up,
-)
+from swqp.starworld.kernel import Kernel, Memory
+from swqp.starworld.reuse import StarWorldUpdater
+from swqp.starworld.world import StarWorld, StarWorldParams
 
-__all__ = [
-    "KernelMemory",
-    "Proxy",
-    "ShadowClearance",
-    "StarWorld",
-    "StarWorldParams",
-    "StarWorldUpdater",
-    "kernel_points",
-    "regular_simplex",
-    "shadow_clearance",
-    "warm_up",
-]
+__all__ = ["Kernel", "Memory", "Proxy", "StarWorld", "StarWorldParams", "StarWorldUpdater"]

@@ -1,16 +1,17 @@
-"""Compiled inner loops of the control step (numba), for the few queries whose cost
-is the per-call overhead of many small numpy operations.
+r"""Compiled queries on star hulls (unions of polytope pieces ``{y : A_p y <= b_p}``).
 
-Each kernel here has a vectorised numpy counterpart that states the algorithm (and
-is what the tests compare against); the kernel computes the same quantity entry by
-entry, stopping each entry as soon as it has converged. Compilation happens once
-per machine: ``cache=True`` keeps the machine code next to this file (or in
-numba's user cache when that is not writable), and :func:`warm_up` -- called when
-a :class:`~swqp.controller.Controller` is made -- loads or compiles every kernel
-then, so that no control tick waits for the compiler.
+* :func:`polytope_segment_distance` / :func:`hull_capsule_pairs`: the certified lower
+  bound :math:`\min_t \max_j (a_j\cdot p(t) - b_j)` of a segment's distance to each
+  piece, by cutting planes on the convex piecewise-linear function of t, with the
+  normal of the bound's gradient (at a kink, the combination of the two faces whose
+  slopes cancel);
+* :func:`hull_gamma_normal`: Huber's :math:`\Gamma` and the smoothed outward normal
+  seen from the reference point, by one ray cast.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
@@ -303,63 +304,6 @@ def hull_capsule_pairs(
 
 
 @njit(cache=True, nogil=True)
-def capsule_sphere_pairs(
-    a: np.ndarray,
-    seg: np.ndarray,
-    capsule_radii: np.ndarray,
-    centers: np.ndarray,
-    radii: np.ndarray,
-    reach_m: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(capsule, sphere) pairs whose surface distance is below ``reach_m``, closed form.
-
-    Segment i is ``a[i] + t seg[i]``, t in [0, 1]; the witness t is the projection
-    of the centre, clamped. Normals point from the centre to the witness ((1, 0, 0)
-    when they coincide). Pairs come capsule by capsule, spheres in order.
-
-    Returns:
-        (k,) capsule rows, (k,) sphere rows, (k,) distances, (k,) t, (k, n) normals.
-    """
-    c, dim = a.shape
-    s = centers.shape[0]
-    rows_c = np.empty(c * s, dtype=np.int64)
-    rows_s = np.empty(c * s, dtype=np.int64)
-    dist = np.empty(c * s)
-    t_out = np.empty(c * s)
-    normal = np.zeros((c * s, dim))
-    diff = np.empty(dim)
-    k = 0
-    for i in range(c):
-        length2 = 0.0
-        for d in range(dim):
-            length2 += seg[i, d] * seg[i, d]
-        safe = length2 if length2 > 0.0 else 1.0
-        for j in range(s):
-            dot = 0.0
-            for d in range(dim):
-                dot += (centers[j, d] - a[i, d]) * seg[i, d]
-            t = min(max(dot / safe, 0.0), 1.0)
-            norm2 = 0.0
-            for d in range(dim):
-                diff[d] = t * seg[i, d] - (centers[j, d] - a[i, d])
-                norm2 += diff[d] * diff[d]
-            norm = np.sqrt(norm2)
-            close = norm - radii[j] - capsule_radii[i]
-            if close < reach_m:
-                rows_c[k] = i
-                rows_s[k] = j
-                dist[k] = close
-                t_out[k] = t
-                if norm > 1e-12:
-                    for d in range(dim):
-                        normal[k, d] = diff[d] / norm
-                else:
-                    normal[k, 0] = 1.0
-                k += 1
-    return rows_c[:k], rows_s[:k], dist[:k], t_out[:k], normal[:k]
-
-
-@njit(cache=True, nogil=True)
 def capsules_near_ball(
     a: np.ndarray,
     seg: np.ndarray,
@@ -408,212 +352,92 @@ def _near_ball(
     return np.sqrt(gap2) - radius - capsule_radii[i] < reach_m
 
 
-@njit(cache=True, nogil=True)
-def robot_points(
-    x: np.ndarray,
-    p0: np.ndarray,
-    p1: np.ndarray,
-    movable: np.ndarray,
-    centers: np.ndarray,
-    radii: np.ndarray,
-    points: np.ndarray,
-    keep: np.ndarray,
-) -> None:
-    """The end effector and three points per movable capsule axis, and which lie outside
-    every sphere.
-
-    Writes ``points`` (1 + 3m, n): ``x``, then the axis starts, mid-points and ends of
-    capsules ``movable`` (m,); ``keep[p]``: point p is strictly outside every sphere
-    (``centers`` (s, n), ``radii`` (s,)); the end effector is always kept.
-    """
-    m = movable.shape[0]
-    dim = x.shape[0]
-    for d in range(dim):
-        points[0, d] = x[d]
-    for k in range(m):
-        c = movable[k]
-        for d in range(dim):
-            points[1 + k, d] = p0[c, d]
-            points[1 + 2 * m + k, d] = p1[c, d]
-            points[1 + m + k, d] = (p0[c, d] + p1[c, d]) * 0.5
-    keep[0] = True
-    for p in range(1, points.shape[0]):
-        outside = True
-        for j in range(centers.shape[0]):
-            norm2 = 0.0
-            for d in range(dim):
-                g = points[p, d] - centers[j, d]
-                norm2 += g * g
-            if not np.sqrt(norm2) - radii[j] > 0.0:
-                outside = False
-                break
-        keep[p] = outside
-
-
+@njit(cache=True, nogil=True, inline="always")
+def _face_dot(A: np.ndarray, p: int, f: int, u: np.ndarray) -> float:
+    """a_pf . u; spelled out in 3-D, where the loop over 3 entries costs twice as much."""
+    if A.shape[2] == 3:
+        return A[p, f, 0] * u[0] + A[p, f, 1] * u[1] + A[p, f, 2] * u[2]
+    total = 0.0
+    for d in range(A.shape[2]):
+        total += A[p, f, d] * u[d]
+    return total
 
 
 @njit(cache=True, nogil=True)
-def free_point_certificate(
-    points: np.ndarray,
-    skip: np.ndarray,
-    center: np.ndarray,
-    radius: float,
-    A: np.ndarray,
-    b: np.ndarray,
-    face_scale: float,
-) -> tuple[bool, float]:
-    """Reuse certificate of a hull proxy's stored polytopes for its free excluded points.
+def hull_gamma_normal(
+    A: np.ndarray, slack: np.ndarray, rel: np.ndarray, smoothing: float
+) -> tuple[float, np.ndarray, bool]:
+    r"""Γ and the smoothed outward normal of a union of polytopes, seen from x_r.
 
-    Every point not in ``skip`` must be beyond the bounding ball (center, radius) or
-    outside every piece ``{y : A_i y <= b_i}`` by more than 1e-12 (some face with
-    ``a.x - b > 1e-12``). Also returns how far the points may move and still pass:
-    the smallest of the gaps to the ball and of ``(min over pieces of max over faces
-    (a.x - b) - 1e-12) / face_scale`` (``face_scale``: the largest face-normal norm).
+    The ray from the reference point along :math:`u = rel / \|rel\|` (:math:`e_0` at
+    the reference point) leaves piece i at :math:`\rho_i = \min_{j: a_{ij} u > 0}
+    s_{ij} / a_{ij} u` and the union at :math:`\rho = \max_i \rho_i`; the piece is
+    chosen on :math:`1/\rho_i = \max_j a_{ij} u / s_{ij}` (first on ties).
+    :math:`\Gamma = \|rel\| / \rho`. The normal averages the faces of that piece
+    whose exit distance t is within ``smoothing`` of :math:`\rho`, weighted
+    :math:`1 - (t - \rho) / (\text{smoothing}\,\rho)`.
+
+    Args:
+        A: (P, F, n) unit face normals; slack: (P, F) ``b - A x_r``, all > 0.
+        rel: (n,) x - x_r, m.
+        smoothing: relative width of the normal's smoothing.
 
     Returns:
-        (certified, margin in m; 0 when not certified, inf without free points).
+        Γ, the (n,) unit normal, and whether the ray exits at all (when it does not,
+        Γ is NaN and the normal zero: the caller takes its general path).
     """
-    q, dim = points.shape
-    n_p, n_f, _ = A.shape
-    margin = np.inf
-    r2 = radius * radius
-    for i in range(q):
-        if skip[i]:
-            continue
-        d2 = 0.0
+    n_p, n_f, dim = A.shape
+    norm2 = 0.0
+    for d in range(dim):
+        norm2 += rel[d] * rel[d]
+    norm = math.sqrt(norm2)
+    u = np.zeros(dim)
+    if norm > 0.0:
         for d in range(dim):
-            g = points[i, d] - center[d]
-            d2 += g * g
-        if d2 > r2:
-            margin = min(margin, np.sqrt(d2) - radius)
-            continue
-        worst = np.inf
-        for p in range(n_p):
-            best = -np.inf
-            for f in range(n_f):
-                e = -b[p, f]
-                for d in range(dim):
-                    e += A[p, f, d] * points[i, d]
-                best = max(best, e)
-            worst = min(worst, best)
-        if not worst > 1e-12:
-            return False, 0.0
-        margin = min(margin, (worst - 1e-12) / face_scale)
-    return True, margin
+            u[d] = rel[d] / norm
+    else:
+        u[0] = 1.0
+    normal = np.zeros(dim)
+    # the piece with the smallest 1/rho_i = max_j a_ij.u / s_ij (first on ties); a scan
+    # stops once it exceeds the best so far, and faces with a.u <= 0 (never exited) are
+    # skipped: when a piece has none other, 1/rho_i = 0 and the ray does not exit
+    piece = 0
+    inv_rho = np.inf
+    for p in range(n_p):
+        top = 0.0
+        for f in range(n_f):
+            au = _face_dot(A, p, f, u)
+            if au > top * slack[p, f]:
+                top = au / slack[p, f]
+                if top >= inv_rho:
+                    break
+        if top < inv_rho:
+            inv_rho = top
+            piece = p
+    if not inv_rho > 1e-12:
+        return np.nan, normal, False
+    # faces exited within `smoothing` of the first exit, t < (1 + smoothing) rho, where
+    # t = s / a.u; their weights fall linearly from 1 at the first exit to 0 there
+    near = np.empty(n_f, dtype=np.int64)
+    t = np.empty(n_f)
+    count = 0
+    rho = np.inf
+    for f in range(n_f):
+        au = _face_dot(A, piece, f, u)
+        if au > 0.0 and au * (1.0 + smoothing) > inv_rho * slack[piece, f]:
+            near[count] = f
+            t[count] = slack[piece, f] / au
+            rho = min(rho, t[count])
+            count += 1
+    for j in range(count):
+        weight = 1.0 - (t[j] - rho) / (smoothing * rho)
+        for d in range(dim):
+            normal[d] += weight * A[piece, near[j], d]
+    length2 = 0.0
+    for d in range(dim):
+        length2 += normal[d] * normal[d]
+    length = math.sqrt(length2)
+    for d in range(dim):
+        normal[d] /= length
+    return (norm / rho if norm > 0.0 else 0.0), normal, True
 
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def ellipsoid_closest(
-    z: np.ndarray, axes: np.ndarray, max_iter: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """:meth:`swqp.Ellipsoid._closest` compiled: signed distance and outward normal of
-    body-frame points ``z`` (m, n) to the ellipsoid of semi-axes ``axes`` (see there for
-    the bracketed Newton iteration and the degenerate closed form). Each point stops
-    when its own step is below 1e-14 relative (the numpy version iterates all points
-    until the last has converged: the results agree to rounding).
-    """
-    m, dim = z.shape
-    a2 = axes * axes
-    a2min = a2.min()
-    delta = a2 - a2min
-    dmax = delta.max()
-    floor = 1e-100 * a2min
-    shortest = 0
-    while delta[shortest] != 0.0:
-        shortest += 1
-    sd = np.empty(m)
-    normal = np.empty((m, dim))
-    w = np.empty(dim)
-    y = np.empty(dim)
-    for i in range(m):
-        wsum = 0.0
-        level = 0.0
-        lo = -np.inf
-        for k in range(dim):
-            w[k] = (axes[k] * z[i, k]) ** 2
-            wsum += w[k]
-            level += z[i, k] * z[i, k] / a2[k]
-            lo = max(lo, np.sqrt(w[k]) - delta[k])
-        root_wsum = np.sqrt(wsum)
-        hi = a2min if level <= 1.0 else max(root_wsum, floor)
-        lo = min(max(max(lo, root_wsum - dmax), floor), hi)
-        u = hi
-        for _ in range(max_iter):
-            s = 0.0
-            t = 0.0
-            for k in range(dim):
-                den = u + delta[k]
-                r = w[k] / (den * den)
-                s += r
-                t += r / den
-            new = u + s * (np.sqrt(s) - 1.0) / t
-            if not new >= lo:  # also NaN (w = 0 at the centre), as np.fmax
-                new = lo
-            step = new - u
-            u = new
-            if abs(step) <= 1e-14 * u:
-                break
-        if u <= floor:  # no root in u > 0: the medial disc of the shortest axes
-            rest = 1.0
-            for k in range(dim):
-                if delta[k] != 0.0:
-                    y[k] = a2[k] * z[i, k] / delta[k]
-                    rest -= (y[k] / axes[k]) ** 2
-                else:
-                    y[k] = 0.0
-            y[shortest] = axes[shortest] * np.sqrt(max(rest, 0.0))
-            dist2 = 0.0
-            nrm2 = 0.0
-            for k in range(dim):
-                dist2 += (z[i, k] - y[k]) ** 2
-                nrm2 += (y[k] / a2[k]) ** 2
-            sd[i] = -np.sqrt(dist2)
-            nrm = np.sqrt(nrm2)
-            for k in range(dim):
-                normal[i, k] = y[k] / a2[k] / nrm if nrm > 1e-15 else (1.0 if k == 0 else 0.0)
-            continue
-        nrm2 = 0.0
-        for k in range(dim):
-            y[k] = z[i, k] / (u + delta[k])
-            nrm2 += y[k] * y[k]
-        nrm = np.sqrt(nrm2)
-        sd[i] = (u - a2min) * nrm
-        for k in range(dim):
-            normal[i, k] = y[k] / nrm
-    return sd, normal
-
-
-def warm_up() -> None:
-    """Load (or compile, the first time on this machine) every kernel of this module."""
-    A = np.zeros((1, 2, 3))
-    A[0, 0, 0] = 1.0
-    A[0, 1, 0] = -1.0
-    b = np.ones((1, 2))
-    p0 = np.array([[-2.0, 0.0, 0.0]])
-    p1 = np.array([[2.0, 0.0, 0.0]])
-    polytope_segment_distance(A, b, p0, p1, 1e-10, 40)
-    seg = p1 - p0
-    radii = np.ones(1)
-    starts = np.array([0, 2])
-    hull_capsule_pairs(
-        p0, seg, radii, A[0], b[0], starts, np.array([0, 1]), p1, radii, 1.0, 1e-10, 40
-    )
-    capsule_sphere_pairs(p0, seg, radii, p1, radii, 1.0)
-    capsules_near_ball(p0, seg, radii, p1[0], 1.0, 1.0)
-    frozen = p1[0].copy()
-    frozen.setflags(write=False)  # an obstacle's centre (a proxy's is writable)
-    capsules_near_ball(p0, seg, radii, frozen, 1.0, 1.0)
-    axes = np.ones(3)
-    axes.setflags(write=False)  # as an Ellipsoid's
-    ellipsoid_closest(p0, axes, 60)
-    free_point_certificate(p0, np.zeros(1, dtype=np.bool_), p1[0], 1.0, A, b, 1.0)
-    robot_points(
-        p0[0],
-        p0,
-        p1,
-        np.zeros(1, dtype=np.int64),
-        p1,
-        radii,
-        np.empty((4, 3)),
-        np.empty(4, np.bool_),
-    )

@@ -1,0 +1,113 @@
+"""Loading (and, once per machine, compiling) the numba kernels before a control tick.
+
+Every kernel is compiled with ``cache=True``: the machine code is kept next to its
+module (or in numba's user cache when that folder is not writable), so only the first
+run on a machine compiles. :func:`warm_up` calls each kernel once with arguments of
+the types the control step uses; a :class:`~swqp.controller.Controller` calls it when
+it is made, so that no tick waits for the compiler. When something must be compiled it
+says so on stderr, with the time it took.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+_DONE = False
+
+
+def _dispatchers() -> list:
+    from swqp import _modulation_kernels as mk  # noqa: PLC0415
+    from swqp.geometry import _kernels as gk  # noqa: PLC0415
+    from swqp.starworld import _hull_kernels as hk  # noqa: PLC0415
+    from swqp.starworld import _kernels as sk  # noqa: PLC0415
+
+    return [
+        gk.table_support, gk.table_point_distance, gk.table_segment_distance,
+        gk.table_ray_exit, gk.table_capsule_pairs, sk.shadow_certificates, sk.outside_pieces,
+        sk.pair_separations, hk.polytope_segment_distance, hk.hull_capsule_pairs,
+        hk.hull_gamma_normal, mk.modulate_sets,
+    ]  # fmt: skip
+
+
+def _cached(dispatcher: object) -> bool:
+    """Whether numba has machine code of ``dispatcher`` cached on disk (a guess: its index
+    file exists; numba's own check decides)."""
+    try:
+        path = Path(dispatcher._cache._cache_path)  # type: ignore[attr-defined]
+        name = dispatcher._cache._index_name  # type: ignore[attr-defined]
+    except AttributeError:
+        return True
+    return (path / name).is_file()
+
+
+def warm_up() -> None:
+    """Load (or compile) every kernel of the control step; announce a compilation."""
+    global _DONE
+    if _DONE:
+        return
+    missing = [d for d in _dispatchers() if not _cached(d)]
+    start = time.perf_counter()
+    if missing:
+        print(
+            f"swqp: compiling {len(missing)} numba kernels for this machine "
+            "(once; about 30-60 s, then cached) ...",
+            file=sys.stderr,
+            flush=True,
+        )
+    _run_kernels()
+    if missing:
+        print(f"swqp: compiled in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
+    _DONE = True
+
+
+def _run_kernels() -> None:
+    from swqp import _modulation_kernels  # noqa: PLC0415
+    from swqp.geometry import Box, Capsule, Cylinder, Ellipsoid, Polytope, Sphere  # noqa: PLC0415
+    from swqp.geometry.table import ShapeTable  # noqa: PLC0415
+    from swqp.starworld import _hull_kernels as hk  # noqa: PLC0415
+    from swqp.starworld import _kernels as sk  # noqa: PLC0415
+
+    shapes = [
+        Sphere([0.0, 0.0, 0.0], 0.1),
+        Box([0.3, 0.0, 0.0], [0.1, 0.1, 0.1]),
+        Cylinder([0.6, 0.0, 0.0], 0.1, 0.1),
+        Capsule([0.9, 0.0, 0.0], 0.1, 0.1),
+        Ellipsoid([1.2, 0.0, 0.0], [0.1, 0.2, 0.3]),
+        Polytope(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]]) * 0.1 + [1.5, 0, 0]),
+    ]
+    table = ShapeTable(shapes, 0.05)
+    rows = np.arange(len(shapes), dtype=np.int64)
+    points = np.array([[0.0, 0.5, 0.0], [0.3, 0.5, 0.2]])
+    dirs = np.eye(3)
+    table.support(rows, dirs)
+    d, n = table.point_distance(rows, points)
+    table.segment_distance(rows[:2], points, points + 0.1)
+    table.ray_exit(rows[:2], table.center[:2].copy(), dirs[:2].copy())
+    table.capsule_pairs(points, points + 0.1, np.array([0.05, 0.05]), 1.0)
+    sk.shadow_certificates(
+        table.kind, table.center, table.rotation, table.size, table.vert_start, table.verts,
+        table.margin, rows[:2], points, -n[:2], d[:2] > 0.0, points.copy(), True,
+    )  # fmt: skip
+    A = np.concatenate([dirs, -dirs])[None, :, :]
+    b = np.full((1, 6), 0.1)
+    sk.outside_pieces(A, b, points, np.ones(2, dtype=np.bool_), 1e-12)
+    support = table.support(rows, np.concatenate([dirs, -dirs]))
+    opposite = np.array([3, 4, 5, 0, 1, 2])
+    sk.pair_separations(
+        table.kind, table.center, table.rotation, table.size, table.vert_start, table.verts,
+        support, opposite, rows[:1], rows[1:2], False,
+    )  # fmt: skip
+    hk.polytope_segment_distance(A, b, points, points + 0.1, 1e-10, 40)
+    flat_a = np.ascontiguousarray(A[0])
+    starts = np.array([0, 6], dtype=np.int64)
+    pieces = np.array([0, 1], dtype=np.int64)
+    hk.hull_capsule_pairs(
+        points, np.full((2, 3), 0.1), np.array([0.05, 0.05]), flat_a, b[0].copy(), starts,
+        pieces, np.zeros((1, 3)), np.ones(1), 1.0, 1e-10, 40,
+    )  # fmt: skip
+    hk.hull_gamma_normal(A, b, points[0].copy(), 0.03)
+    _modulation_kernels.warm_up()

@@ -1,0 +1,681 @@
+r"""Compiled queries on convex shapes, one implementation for every kind.
+
+A shape is a row of a :class:`swqp.geometry.table.ShapeTable`: its ``kind``, centre
+``c``, rotation ``R`` (body axes as columns), sizes ``s`` and, for a polytope, its
+vertices in the body frame. Every query also takes a ``margin`` m >= 0 and answers for
+the shape grown by the ball of radius m (the exact Minkowski sum, rounded edges and
+all): its support is :math:`h(u) + m\|u\|` and its signed distance :math:`d - m`.
+
+Queries (all exact up to rounding, except where noted):
+
+* :func:`support_point` / :func:`support_value`: the support function
+  :math:`h(u) = \max_{y \in O} u \cdot y` and a point attaining it;
+* :func:`point_distance`: signed Euclidean distance and its gradient (the outward unit
+  normal; a subgradient at a kink), closed form per kind, Newton's method on the
+  ellipsoid's secular equation, and GJK on the vertices of a polytope outside it;
+* :func:`segment_distance`: the minimum of the convex :math:`f(t) = d(p_0 + t e)` over
+  [0, 1] (cubic Hermite steps on a bracket with tangent-crossing certificates), with
+  its witness t and the normal there;
+* :func:`ray_exit`: where the ray from a point inside leaves the shape (the radial
+  function of Huber's :math:`\Gamma`), by Newton's method on the convex
+  :math:`t \mapsto d(o + t u)` from beyond the root.
+
+Kinds: sphere (radius), box (half extents), cylinder (radius, half height; axis z),
+capsule (radius, half length; axis z), ellipsoid (semi-axes), polytope (vertices).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+SPHERE = 0
+BOX = 1
+CYLINDER = 2
+CAPSULE = 3
+ELLIPSOID = 4
+POLYTOPE = 5
+
+#: Newton steps of the ellipsoid's closest-point solve (quadratic convergence)
+_ELLIPSOID_STEPS = 60
+#: GJK iterations on a polytope's vertices
+_GJK_STEPS = 64
+#: f(t) minimisation on a segment stops within this of its certified lower bound, m
+_SEGMENT_GAP_M = 1e-12
+_SEGMENT_STEPS = 60
+_RAY_STEPS = 60
+
+
+@njit(cache=True, nogil=True)
+def _local(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R^T v."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = R[0, i] * v[0] + R[1, i] * v[1] + R[2, i] * v[2]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _world(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R v."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = R[i, 0] * v[0] + R[i, 1] * v[1] + R[i, 2] * v[2]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _norm(v: np.ndarray) -> float:
+    return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
+@njit(cache=True, nogil=True)
+def _sign(x: float) -> float:
+    return 1.0 if x >= 0.0 else -1.0
+
+
+@njit(cache=True, nogil=True)
+def support_point(
+    kind: int,
+    c: np.ndarray,
+    R: np.ndarray,
+    s: np.ndarray,
+    verts: np.ndarray,
+    margin: float,
+    u: np.ndarray,
+) -> np.ndarray:
+    """(3,) a point of the (grown) shape attaining its support in direction ``u``."""
+    w = _local(R, u)
+    p = np.zeros(3)
+    if kind == SPHERE:
+        n = _norm(w)
+        if n > 0.0:
+            for i in range(3):
+                p[i] = s[0] * w[i] / n
+    elif kind == BOX:
+        for i in range(3):
+            p[i] = _sign(w[i]) * s[i]
+    elif kind == CYLINDER:
+        r = math.sqrt(w[0] * w[0] + w[1] * w[1])
+        if r > 0.0:
+            p[0] = s[0] * w[0] / r
+            p[1] = s[0] * w[1] / r
+        p[2] = _sign(w[2]) * s[1]
+    elif kind == CAPSULE:
+        n = _norm(w)
+        p[2] = _sign(w[2]) * s[1]
+        if n > 0.0:
+            for i in range(3):
+                p[i] += s[0] * w[i] / n
+    elif kind == ELLIPSOID:
+        n = math.sqrt((s[0] * w[0]) ** 2 + (s[1] * w[1]) ** 2 + (s[2] * w[2]) ** 2)
+        if n > 0.0:
+            for i in range(3):
+                p[i] = s[i] * s[i] * w[i] / n
+    else:  # POLYTOPE
+        best = -np.inf
+        for k in range(verts.shape[0]):
+            value = verts[k, 0] * w[0] + verts[k, 1] * w[1] + verts[k, 2] * w[2]
+            if value > best:
+                best = value
+                p[0], p[1], p[2] = verts[k, 0], verts[k, 1], verts[k, 2]
+    out = _world(R, p)
+    if margin > 0.0:
+        n = _norm(u)
+        if n > 0.0:
+            for i in range(3):
+                out[i] += margin * u[i] / n
+    for i in range(3):
+        out[i] += c[i]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def support_value(
+    kind: int,
+    c: np.ndarray,
+    R: np.ndarray,
+    s: np.ndarray,
+    verts: np.ndarray,
+    margin: float,
+    u: np.ndarray,
+) -> float:
+    """The support function h(u) of the (grown) shape, m (u of any length)."""
+    p = support_point(kind, c, R, s, verts, margin, u)
+    return p[0] * u[0] + p[1] * u[1] + p[2] * u[2]
+
+
+@njit(cache=True, nogil=True)
+def _ellipsoid_local(s: np.ndarray, z: np.ndarray) -> tuple[float, np.ndarray]:
+    """Signed distance and outward normal of the point ``z`` (body frame) to the
+    ellipsoid of semi-axes ``s`` (Eberly 2013).
+
+    The closest boundary point is y_i = s_i^2 z_i / (t + s_i^2) for the root t of
+    sum (s_i z_i / (t + s_i^2))^2 = 1. In u = t + min s^2 > 0 with d_i = s_i^2 - min s^2,
+    g(u) = S(u)^(-1/2) - 1 (S the sum) is concave and increasing, so Newton's method from
+    the upper bound converges monotonically; the signed distance is (u - min s^2)|y'| with
+    y'_i = z_i / (u + d_i), which is also the normal's direction. No root (u at its
+    floor) means the medial disc of the shortest axis, solved in closed form.
+    """
+    a2 = s * s
+    a2min = min(a2[0], a2[1], a2[2])
+    shortest = 0
+    for k in range(3):
+        if a2[k] == a2min:
+            shortest = k
+            break
+    delta = a2 - a2min
+    dmax = max(delta[0], delta[1], delta[2])
+    floor = 1e-100 * a2min
+    w = np.empty(3)
+    wsum = 0.0
+    level = 0.0
+    lo = -np.inf
+    for k in range(3):
+        w[k] = (s[k] * z[k]) ** 2
+        wsum += w[k]
+        level += z[k] * z[k] / a2[k]
+        lo = max(lo, math.sqrt(w[k]) - delta[k])
+    root_wsum = math.sqrt(wsum)
+    hi = a2min if level <= 1.0 else max(root_wsum, floor)
+    lo = min(max(max(lo, root_wsum - dmax), floor), hi)
+    u = hi
+    for _ in range(_ELLIPSOID_STEPS):
+        total = 0.0
+        slope = 0.0
+        for k in range(3):
+            den = u + delta[k]
+            r = w[k] / (den * den)
+            total += r
+            slope += r / den
+        new = u + total * (math.sqrt(total) - 1.0) / slope if slope > 0.0 else lo
+        if not new >= lo:  # also NaN (w = 0 at the centre)
+            new = lo
+        step = new - u
+        u = new
+        if abs(step) <= 1e-14 * u:
+            break
+    n = np.zeros(3)
+    y = np.empty(3)
+    if u <= floor:  # no root in u > 0: the medial disc of the shortest axis
+        rest = 1.0
+        for k in range(3):
+            if delta[k] != 0.0:
+                y[k] = a2[k] * z[k] / delta[k]
+                rest -= (y[k] / s[k]) ** 2
+            else:
+                y[k] = 0.0
+        y[shortest] = s[shortest] * math.sqrt(max(rest, 0.0))
+        dist2 = 0.0
+        nrm2 = 0.0
+        for k in range(3):
+            dist2 += (z[k] - y[k]) ** 2
+            nrm2 += (y[k] / a2[k]) ** 2
+        nrm = math.sqrt(nrm2)
+        for k in range(3):
+            n[k] = y[k] / a2[k] / nrm if nrm > 1e-15 else (1.0 if k == shortest else 0.0)
+        return -math.sqrt(dist2), n
+    nrm2 = 0.0
+    for k in range(3):
+        y[k] = z[k] / (u + delta[k])
+        nrm2 += y[k] * y[k]
+    nrm = math.sqrt(nrm2)
+    for k in range(3):
+        n[k] = y[k] / nrm
+    return (u - a2min) * nrm, n
+
+
+@njit(cache=True, nogil=True)
+def _polytope_closest(verts: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """(3,) the point of the convex hull of ``verts`` nearest to ``z`` (GJK with
+    Johnson's distance sub-algorithm on the simplex, by explicit Gram solves)."""
+    simplex = np.empty((4, 3))
+    count = 1
+    best = 0
+    bd = np.inf
+    for k in range(verts.shape[0]):
+        d = (verts[k, 0] - z[0]) ** 2 + (verts[k, 1] - z[1]) ** 2 + (verts[k, 2] - z[2]) ** 2
+        if d < bd:
+            bd, best = d, k
+    simplex[0] = verts[best] - z
+    v = simplex[0].copy()
+    for _ in range(_GJK_STEPS):
+        # the vertex of the shifted hull farthest along -v
+        low = np.inf
+        pick = 0
+        for k in range(verts.shape[0]):
+            value = 0.0
+            for i in range(3):
+                value += (verts[k, i] - z[i]) * v[i]
+            if value < low:
+                low, pick = value, k
+        vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+        if vv - low <= 1e-12 * max(vv, 1e-30) or vv < 1e-30:
+            break
+        w = verts[pick] - z
+        simplex[count] = w
+        count += 1
+        # the point of minimum norm in the simplex, and the smallest face holding it
+        v, count = _min_norm_simplex(simplex, count)
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = v[i] + z[i]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _min_norm_simplex(simplex: np.ndarray, count: int) -> tuple[np.ndarray, int]:
+    """Minimum-norm point of the simplex of ``count`` points (rows of ``simplex``), by
+    trying every sub-simplex (at most 15) and keeping the best whose barycentric
+    coordinates are positive; the simplex is reduced to that sub-simplex in place."""
+    best_v = simplex[0].copy()
+    best_n = np.inf
+    best_mask = 1
+    for mask in range(1, 1 << count):
+        idx = np.empty(4, dtype=np.int64)
+        m = 0
+        for i in range(count):
+            if mask & (1 << i):
+                idx[m] = i
+                m += 1
+        # minimise |sum l_i p_i| with sum l_i = 1: solve the (m+1) KKT system
+        size = m + 1
+        A = np.zeros((size, size))
+        b = np.zeros(size)
+        for a in range(m):
+            for bb in range(m):
+                A[a, bb] = (
+                    simplex[idx[a], 0] * simplex[idx[bb], 0]
+                    + simplex[idx[a], 1] * simplex[idx[bb], 1]
+                    + simplex[idx[a], 2] * simplex[idx[bb], 2]
+                )
+            A[a, m] = 1.0
+            A[m, a] = 1.0
+        b[m] = 1.0
+        if abs(np.linalg.det(A)) < 1e-18:
+            continue
+        sol = np.linalg.solve(A, b)
+        ok = True
+        for a in range(m):
+            if sol[a] < -1e-12:
+                ok = False
+        if not ok:
+            continue
+        v = np.zeros(3)
+        for a in range(m):
+            for i in range(3):
+                v[i] += sol[a] * simplex[idx[a], i]
+        nv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+        if nv < best_n - 1e-18:
+            best_n, best_v, best_mask = nv, v, mask
+    kept = 0
+    reduced = np.empty((4, 3))
+    for i in range(count):
+        if best_mask & (1 << i):
+            reduced[kept] = simplex[i]
+            kept += 1
+    for i in range(kept):
+        simplex[i] = reduced[i]
+    return best_v, kept
+
+
+@njit(cache=True, nogil=True)
+def point_distance(
+    kind: int,
+    c: np.ndarray,
+    R: np.ndarray,
+    s: np.ndarray,
+    verts: np.ndarray,
+    faces: np.ndarray,
+    margin: float,
+    p: np.ndarray,
+) -> tuple[float, np.ndarray]:
+    """Signed distance (m, negative inside) of the (grown) shape at ``p`` and the
+    outward unit normal there. ``faces``: (F, 4) unit facet normals and offsets of a
+    polytope in its body frame (unused for other kinds)."""
+    z = _local(R, p - c)
+    n = np.zeros(3)
+    if kind == SPHERE:
+        d = _norm(z)
+        if d > 0.0:
+            for i in range(3):
+                n[i] = z[i] / d
+        else:
+            n[0] = 1.0
+        dist = d - s[0]
+    elif kind == BOX:
+        q = np.empty(3)
+        outside = 0.0
+        for i in range(3):
+            q[i] = abs(z[i]) - s[i]
+            if q[i] > 0.0:
+                outside += q[i] * q[i]
+        if outside > 0.0:
+            dist = math.sqrt(outside)
+            for i in range(3):
+                n[i] = _sign(z[i]) * max(q[i], 0.0) / dist
+        else:
+            k = 0
+            for i in range(1, 3):
+                if q[i] > q[k]:
+                    k = i
+            dist = q[k]
+            n[k] = _sign(z[k])
+    elif kind == CYLINDER:
+        r = math.sqrt(z[0] * z[0] + z[1] * z[1])
+        dr = r - s[0]
+        dz = abs(z[2]) - s[1]
+        radial = np.zeros(3)
+        if r > 0.0:
+            radial[0], radial[1] = z[0] / r, z[1] / r
+        else:
+            radial[0] = 1.0
+        if dr > 0.0 and dz > 0.0:
+            dist = math.sqrt(dr * dr + dz * dz)
+            for i in range(2):
+                n[i] = radial[i] * dr / dist
+            n[2] = _sign(z[2]) * dz / dist
+        elif dr > dz:
+            dist = dr
+            n[0], n[1] = radial[0], radial[1]
+        else:
+            dist = dz
+            n[2] = _sign(z[2])
+    elif kind == CAPSULE:
+        t = min(max(z[2], -s[1]), s[1])
+        diff = z.copy()
+        diff[2] -= t
+        d = _norm(diff)
+        if d > 0.0:
+            for i in range(3):
+                n[i] = diff[i] / d
+        else:
+            n[0] = 1.0
+        dist = d - s[0]
+    elif kind == ELLIPSOID:
+        dist, n = _ellipsoid_local(s, z)
+    else:  # POLYTOPE: exact inside from the facets, GJK on the vertices outside
+        k = 0
+        worst = -np.inf
+        for f in range(faces.shape[0]):
+            e = faces[f, 0] * z[0] + faces[f, 1] * z[1] + faces[f, 2] * z[2] - faces[f, 3]
+            if e > worst:
+                worst, k = e, f
+        if worst <= 0.0:
+            dist = worst
+            n[0], n[1], n[2] = faces[k, 0], faces[k, 1], faces[k, 2]
+        else:
+            y = _polytope_closest(verts, z)
+            diff = z - y
+            dist = _norm(diff)
+            if dist > 1e-15:
+                for i in range(3):
+                    n[i] = diff[i] / dist
+            else:
+                dist = worst
+                n[0], n[1], n[2] = faces[k, 0], faces[k, 1], faces[k, 2]
+    return dist - margin, _world(R, n)
+
+
+@njit(cache=True, nogil=True)
+def segment_distance(
+    kind: int,
+    c: np.ndarray,
+    R: np.ndarray,
+    s: np.ndarray,
+    verts: np.ndarray,
+    faces: np.ndarray,
+    margin: float,
+    a: np.ndarray,
+    e: np.ndarray,
+) -> tuple[float, float, np.ndarray]:
+    """(min over t in [0, 1] of d(a + t e), the minimiser t, the normal there).
+
+    d is convex along the segment and d'(t) = n . e, so: the ends decide when the
+    derivative does not change sign; otherwise a bracket [lo, hi] with d'(lo) < 0 <=
+    d'(hi) is shrunk by cubic Hermite steps (a tangent-crossing step after a stall),
+    and the search stops when the better end is within 1e-12 m of the lower bound
+    where the two tangents cross (convexity).
+    """
+    f_lo, n_lo = point_distance(kind, c, R, s, verts, faces, margin, a)
+    g_lo = n_lo[0] * e[0] + n_lo[1] * e[1] + n_lo[2] * e[2]
+    if g_lo >= 0.0:
+        return f_lo, 0.0, n_lo
+    b = a + e
+    f_hi, n_hi = point_distance(kind, c, R, s, verts, faces, margin, b)
+    g_hi = n_hi[0] * e[0] + n_hi[1] * e[1] + n_hi[2] * e[2]
+    if g_hi <= 0.0:
+        return f_hi, 1.0, n_hi
+    lo, hi = 0.0, 1.0
+    stalls = 0
+    cross = 0.5
+    width_before = np.inf
+    for _ in range(_SEGMENT_STEPS):
+        width = hi - lo
+        if stalls == 0:
+            d1 = g_lo + g_hi - 3.0 * (f_hi - f_lo) / width
+            d2 = math.sqrt(max(d1 * d1 - g_lo * g_hi, 0.0))
+            denom = g_hi - g_lo + 2.0 * d2
+            t = hi - width * (g_hi + d2 - d1) / denom if denom > 0.0 else lo + 0.5 * width
+        elif stalls == 1:
+            t = cross
+        else:
+            t = lo + 0.5 * width
+        t = min(max(t, lo), hi)
+        f, n = point_distance(kind, c, R, s, verts, faces, margin, a + t * e)
+        g = n[0] * e[0] + n[1] * e[1] + n[2] * e[2]
+        if g >= 0.0:
+            hi, f_hi, g_hi, n_hi = t, f, g, n
+        else:
+            lo, f_lo, g_lo, n_lo = t, f, g, n
+        cross = (f_hi - f_lo + g_lo * lo - g_hi * hi) / (g_lo - g_hi)
+        gap = min(f_lo, f_hi) - (f_lo + g_lo * (cross - lo))
+        if gap <= _SEGMENT_GAP_M or hi - lo <= 1e-15:
+            break
+        if hi - lo > 0.5 * width_before:
+            stalls += 1
+        else:
+            stalls = 0
+        width_before = width
+    if f_lo <= f_hi:
+        return f_lo, lo, n_lo
+    return f_hi, hi, n_hi
+
+
+@njit(cache=True, nogil=True)
+def ray_exit(
+    kind: int,
+    c: np.ndarray,
+    R: np.ndarray,
+    s: np.ndarray,
+    verts: np.ndarray,
+    faces: np.ndarray,
+    margin: float,
+    bound: float,
+    origin: np.ndarray,
+    u: np.ndarray,
+) -> float:
+    """t > 0 where ``origin + t u`` (origin inside, u unit) leaves the (grown) shape, m.
+
+    g(t) = d(origin + t u) is convex with g(0) < 0, so Newton's method from a t beyond
+    the root (``bound``: any length at least the distance to the far boundary)
+    decreases monotonically to it.
+    """
+    t = bound
+    for _ in range(_RAY_STEPS):
+        f, n = point_distance(kind, c, R, s, verts, faces, margin, origin + t * u)
+        slope = n[0] * u[0] + n[1] * u[1] + n[2] * u[2]
+        if f <= 1e-13 or slope <= 0.0:
+            break
+        t -= f / slope
+    return max(t, 0.0)
+
+
+# --------------------------------------------------------------- table batches
+@njit(cache=True, nogil=True)
+def table_support(
+    kind: np.ndarray,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    size: np.ndarray,
+    vert_start: np.ndarray,
+    verts: np.ndarray,
+    margin: np.ndarray,
+    rows: np.ndarray,
+    directions: np.ndarray,
+) -> np.ndarray:
+    """(len(rows), m) support values of the table's ``rows`` on (m, 3) ``directions``."""
+    out = np.empty((rows.shape[0], directions.shape[0]))
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        v = verts[vert_start[i] : vert_start[i + 1]]
+        for j in range(directions.shape[0]):
+            out[r, j] = support_value(
+                kind[i], center[i], rotation[i], size[i], v, margin[i], directions[j]
+            )
+    return out
+
+
+@njit(cache=True, nogil=True)
+def table_point_distance(
+    kind: np.ndarray,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    size: np.ndarray,
+    vert_start: np.ndarray,
+    verts: np.ndarray,
+    face_start: np.ndarray,
+    faces: np.ndarray,
+    margin: np.ndarray,
+    rows: np.ndarray,
+    points: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(len(rows), p) signed distances and (len(rows), p, 3) normals at ``points``."""
+    d = np.empty((rows.shape[0], points.shape[0]))
+    nrm = np.empty((rows.shape[0], points.shape[0], 3))
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        v = verts[vert_start[i] : vert_start[i + 1]]
+        f = faces[face_start[i] : face_start[i + 1]]
+        for k in range(points.shape[0]):
+            d[r, k], nrm[r, k] = point_distance(
+                kind[i], center[i], rotation[i], size[i], v, f, margin[i], points[k]
+            )
+    return d, nrm
+
+
+@njit(cache=True, nogil=True)
+def table_segment_distance(
+    kind: np.ndarray,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    size: np.ndarray,
+    vert_start: np.ndarray,
+    verts: np.ndarray,
+    face_start: np.ndarray,
+    faces: np.ndarray,
+    margin: np.ndarray,
+    rows: np.ndarray,
+    p0: np.ndarray,
+    p1: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distances (k,), witness t (k,) and normals (k, 3) of segment k to shape rows[k]."""
+    k = rows.shape[0]
+    dist = np.empty(k)
+    t = np.empty(k)
+    nrm = np.empty((k, 3))
+    for j in range(k):
+        i = rows[j]
+        v = verts[vert_start[i] : vert_start[i + 1]]
+        f = faces[face_start[i] : face_start[i + 1]]
+        dist[j], t[j], nrm[j] = segment_distance(
+            kind[i], center[i], rotation[i], size[i], v, f, margin[i], p0[j], p1[j] - p0[j]
+        )
+    return dist, t, nrm
+
+
+@njit(cache=True, nogil=True)
+def table_ray_exit(
+    kind: np.ndarray,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    size: np.ndarray,
+    vert_start: np.ndarray,
+    verts: np.ndarray,
+    face_start: np.ndarray,
+    faces: np.ndarray,
+    margin: np.ndarray,
+    bound: np.ndarray,
+    rows: np.ndarray,
+    origins: np.ndarray,
+    directions: np.ndarray,
+) -> np.ndarray:
+    """(k,) exits of the rays from ``origins[k]`` (inside shape rows[k]) along unit
+    ``directions[k]``."""
+    out = np.empty(rows.shape[0])
+    for j in range(rows.shape[0]):
+        i = rows[j]
+        v = verts[vert_start[i] : vert_start[i + 1]]
+        f = faces[face_start[i] : face_start[i + 1]]
+        far = bound[i] + _norm(origins[j] - center[i])
+        out[j] = ray_exit(
+            kind[i], center[i], rotation[i], size[i], v, f, margin[i], far, origins[j],
+            directions[j],
+        )  # fmt: skip
+    return out
+
+
+@njit(cache=True, nogil=True)
+def table_capsule_pairs(
+    kind: np.ndarray,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    size: np.ndarray,
+    vert_start: np.ndarray,
+    verts: np.ndarray,
+    face_start: np.ndarray,
+    faces: np.ndarray,
+    margin: np.ndarray,
+    bound: np.ndarray,
+    p0: np.ndarray,
+    p1: np.ndarray,
+    radii: np.ndarray,
+    reach_m: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every (capsule, shape) pair whose surface distance is below ``reach_m``.
+
+    Capsule c is the segment [p0[c], p1[c]] grown by ``radii[c]``. A shape is skipped for
+    a capsule when its bounding ball is already that far (a lower bound); the others
+    get the exact segment distance. Returns (k,) capsule and shape rows, (k,) distances
+    (surface to surface, m), (k,) witness t on the capsule axis and (k, 3) normals.
+    """
+    n, c = kind.shape[0], p0.shape[0]
+    size_k = n * c
+    rows_c = np.empty(size_k, dtype=np.int64)
+    rows_s = np.empty(size_k, dtype=np.int64)
+    dist = np.empty(size_k)
+    t_out = np.empty(size_k)
+    normal = np.empty((size_k, 3))
+    k = 0
+    for i in range(n):
+        v = verts[vert_start[i] : vert_start[i + 1]]
+        f = faces[face_start[i] : face_start[i + 1]]
+        for j in range(c):
+            e = p1[j] - p0[j]
+            ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+            w = center[i] - p0[j]
+            t = (w[0] * e[0] + w[1] * e[1] + w[2] * e[2]) / ee if ee > 0.0 else 0.0
+            t = min(max(t, 0.0), 1.0)
+            g = p0[j] + t * e - center[i]
+            if _norm(g) - bound[i] - radii[j] >= reach_m:
+                continue
+            d, tt, nn = segment_distance(kind[i], center[i], rotation[i], size[i], v, f, margin[i], p0[j], e)
+            if d - radii[j] < reach_m:
+                rows_c[k], rows_s[k] = j, i
+                dist[k] = d - radii[j]
+                t_out[k] = tt
+                normal[k] = nn
+                k += 1
+    return rows_c[:k], rows_s[:k], dist[:k], t_out[:k], normal[:k]

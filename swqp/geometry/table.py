@@ -1,0 +1,186 @@
+"""A table of shapes, one row per obstacle, in the layout the compiled queries take.
+
+Every query of every shape goes through :mod:`swqp.geometry._kernels` on rows of a
+:class:`ShapeTable`: an obstacle's own methods use a table of one row, the star
+world, the modulation and the QP rows a table of the whole scene. A row holds the
+shape (kind, centre, rotation, sizes, a polytope's vertices and facets) and a
+``margin``: the row stands for the shape grown by the ball of that radius, exactly.
+
+2-D shapes are rows of 3-D shapes queried in the plane z = 0: a circle is a sphere, a
+rectangle a box and an ellipse an ellipsoid whose z extent is twice their largest
+in-plane one (so that no point of the plane is nearer to their top or bottom than to
+their in-plane boundary), a polygon a prism without top or bottom; the queries' z
+components are then zero.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from swqp.geometry import _kernels as k
+
+_NO_VERTS = np.zeros((0, 3))
+_NO_FACES = np.zeros((0, 4))
+
+
+class ShapeTable:
+    """Rows of shapes grown by margins (module docstring).
+
+    Attributes:
+        kind: (N,) kind codes of :mod:`swqp.geometry._kernels`.
+        center: (N, 3) centres, m.
+        rotation: (N, 3, 3) rotations, body axes as columns.
+        size: (N, 3) sizes of the kind (radius, half extents, ...), m.
+        vert_start, verts: polytope vertices in the body frame, rows
+            ``verts[vert_start[i]:vert_start[i + 1]]``, m.
+        face_start, faces: polytope facets ``(a, b)``, ``a . z <= b`` in the body
+            frame, rows ``faces[face_start[i]:face_start[i + 1]]``.
+        margin: (N,) growth of each row, m.
+        bound: (N,) radius of a ball about the centre holding the grown shape, m.
+        velocity: (N, 3) m/s.
+        dim: 2 or 3, the dimension of the obstacles the table was made of.
+    """
+
+    __slots__ = (
+        "kind", "center", "rotation", "size", "vert_start", "verts", "face_start", "faces",
+        "margin", "bound", "velocity", "dim",
+    )  # fmt: skip
+
+    def __init__(self, obstacles: Sequence, margin: float | np.ndarray = 0.0) -> None:
+        n = len(obstacles)
+        self.dim = int(obstacles[0].dim) if n else 3
+        self.kind = np.empty(n, dtype=np.int64)
+        self.center = np.empty((n, 3))
+        self.rotation = np.empty((n, 3, 3))
+        self.size = np.empty((n, 3))
+        self.velocity = np.zeros((n, 3))
+        self.bound = np.empty(n)
+        verts: list[np.ndarray] = []
+        faces: list[np.ndarray] = []
+        self.vert_start = np.zeros(n + 1, dtype=np.int64)
+        self.face_start = np.zeros(n + 1, dtype=np.int64)
+        for i, o in enumerate(obstacles):
+            row = o._row
+            self.kind[i] = row.kind
+            self.center[i] = row.center
+            self.rotation[i] = row.rotation
+            self.size[i] = row.size
+            self.velocity[i, : o.dim] = o.velocity
+            self.bound[i] = o.bounding_radius
+            verts.append(row.verts)
+            faces.append(row.faces)
+            self.vert_start[i + 1] = self.vert_start[i] + row.verts.shape[0]
+            self.face_start[i + 1] = self.face_start[i] + row.faces.shape[0]
+        self.verts = np.concatenate(verts) if verts else _NO_VERTS
+        self.faces = np.concatenate(faces) if faces else _NO_FACES
+        self.margin = np.broadcast_to(np.asarray(margin, dtype=float), (n,)).copy()
+        self.bound += self.margin
+
+    def __len__(self) -> int:
+        return int(self.kind.shape[0])
+
+    def with_margin(self, margin: float | np.ndarray) -> ShapeTable:
+        """The same shapes grown by ``margin`` (scalar or (N,)) instead."""
+        out = object.__new__(ShapeTable)
+        for name in self.__slots__:
+            setattr(out, name, getattr(self, name))
+        out.margin = np.broadcast_to(np.asarray(margin, dtype=float), (len(self),)).copy()
+        out.bound = self.bound - self.margin + out.margin
+        return out
+
+    # ----------------------------------------------------------------- queries
+    def support(self, rows: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """(len(rows), m) support values on (m, 3) directions, m."""
+        return k.table_support(
+            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
+            self.margin, rows, directions,
+        )  # fmt: skip
+
+    def point_distance(
+        self, rows: np.ndarray, points: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(len(rows), p) signed distances and (len(rows), p, 3) normals at (p, 3) points."""
+        return k.table_point_distance(
+            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
+            self.face_start, self.faces, self.margin, rows, points,
+        )  # fmt: skip
+
+    def segment_distance(
+        self, rows: np.ndarray, p0: np.ndarray, p1: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(k,) distances, witness t and (k, 3) normals of segment j to shape ``rows[j]``."""
+        return k.table_segment_distance(
+            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
+            self.face_start, self.faces, self.margin, rows, p0, p1,
+        )  # fmt: skip
+
+    def capsule_pairs(
+        self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray, reach_m: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every (capsule, row) pair closer than ``reach_m``, capsule c the segment
+        [p0[c], p1[c]] (c, 3) grown by radii[c]: (k,) capsule and row indices, (k,)
+        surface distances, m, (k,) witness t on the capsule axis, (k, 3) normals."""
+        return k.table_capsule_pairs(
+            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
+            self.face_start, self.faces, self.margin, self.bound, p0, p1, radii, reach_m,
+        )  # fmt: skip
+
+    def ray_exit(self, rows: np.ndarray, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """(k,) where the rays from ``origins[j]`` (inside shape ``rows[j]``) along unit
+        ``directions[j]`` leave it, m."""
+        return k.table_ray_exit(
+            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
+            self.face_start, self.faces, self.margin, self.bound, rows, origins, directions,
+        )  # fmt: skip
+
+
+class Row:
+    """What a shape contributes to a :class:`ShapeTable` (in 3-D, z = 0 for 2-D shapes)."""
+
+    __slots__ = ("kind", "center", "rotation", "size", "verts", "faces")
+
+    def __init__(
+        self,
+        kind: int,
+        center: np.ndarray,
+        rotation: np.ndarray,
+        size: np.ndarray,
+        verts: np.ndarray = _NO_VERTS,
+        faces: np.ndarray = _NO_FACES,
+    ) -> None:
+        self.kind = kind
+        self.center = center
+        self.rotation = rotation
+        self.size = size
+        self.verts = verts
+        self.faces = faces
+
+
+def embed_point(p: np.ndarray) -> np.ndarray:
+    """(..., 3) points from (..., n) ones (z = 0 in 2-D)."""
+    if p.shape[-1] == 3:
+        return p
+    out = np.zeros((*p.shape[:-1], 3))
+    out[..., : p.shape[-1]] = p
+    return out
+
+
+def embed_rotation(rotation: np.ndarray, axis_last: bool = False) -> np.ndarray:
+    """3 x 3 rotation from an n x n one: the 2-D one acts in the plane z = 0.
+
+    ``axis_last``: the shape's axis is its last body axis (a capsule), which must
+    become the 3-D body z axis: the 2-D body y axis goes to z, and world z to body y.
+    """
+    if rotation.shape == (3, 3):
+        return rotation
+    out = np.zeros((3, 3))
+    if axis_last:
+        out[:2, 0] = rotation[:, 0]
+        out[2, 1] = -1.0
+        out[:2, 2] = rotation[:, 1]
+    else:
+        out[:2, :2] = rotation
+        out[2, 2] = 1.0
+    return out

@@ -1,0 +1,144 @@
+"""Gap-aware inflation and clustering (Algorithm 2, steps 1-2).
+
+Every obstacle is grown by the safety margin m (the exact Minkowski sum with a ball).
+Two grown obstacles that touch while the passage between the *uninflated* shapes is at
+least the robot's cross-section wide must not be merged (the paper's merging closed
+such corridors): both keep the reduced inflation ``gap / 2 - gap_epsilon_m``, which
+makes them disjoint while each still holds its uninflated shape, and the passage
+keeps half the cross-section on each side of its midline. Narrow contacts (less than
+the cross-section) merge as in the paper. The clusters are the connected components
+of the intersection graph of the grown (or reduced) obstacles.
+
+The gap is the separating-axis lower bound of the distance between the uninflated
+shapes (:func:`swqp.starworld._kernels.pair_separations`): never larger than the
+true distance, so a passage is never reported wider than it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swqp.geometry.table import ShapeTable
+from swqp.starworld._kernels import pair_separations
+
+
+class UnionFind:
+    """Disjoint sets of 0..n-1 (path halving, union by smaller root)."""
+
+    def __init__(self, n: int) -> None:
+        self.parent = list(range(n))
+
+    def find(self, i: int) -> int:
+        while self.parent[i] != i:
+            self.parent[i] = self.parent[self.parent[i]]
+            i = self.parent[i]
+        return i
+
+    def union(self, i: int, j: int) -> None:
+        a, b = self.find(i), self.find(j)
+        if a != b:
+            self.parent[max(a, b)] = min(a, b)
+
+    def groups(self) -> list[list[int]]:
+        out: dict[int, list[int]] = {}
+        for i in range(len(self.parent)):
+            out.setdefault(self.find(i), []).append(i)
+        return list(out.values())
+
+
+@dataclass
+class Gaps:
+    """Lower bounds of the uninflated distance of the pairs that may touch once grown.
+
+    Attributes:
+        first, second: (k,) the pairs, first < second.
+        gap: (k,) the bounds, m (negative: the shapes may intersect).
+    """
+
+    first: np.ndarray
+    second: np.ndarray
+    gap: np.ndarray
+
+    def of(self, i: int, j: int) -> float:
+        """The pair's bound, or +inf for a pair too far apart to be listed."""
+        if i > j:
+            i, j = j, i
+        hit = np.flatnonzero((self.first == i) & (self.second == j))
+        return float(self.gap[hit[0]]) if hit.size else np.inf
+
+
+def candidate_gaps(
+    raw: ShapeTable, support: np.ndarray, opposite: np.ndarray, margin: float
+) -> Gaps:
+    """The gaps of the pairs whose bounding balls, grown by ``margin``, touch.
+
+    Args:
+        raw: the uninflated shapes (margins 0).
+        support: (N, D) their support values on the shared directions.
+        opposite: (D,) index of each direction's opposite.
+        margin: the inflation, m.
+    """
+    n = len(raw)
+    if n < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return Gaps(empty, empty, np.zeros(0))
+    a, b = np.triu_indices(n, 1)
+    reach = raw.bound[a] + raw.bound[b] + 2.0 * margin + 1e-9
+    close = np.einsum("kn,kn->k", raw.center[a] - raw.center[b], raw.center[a] - raw.center[b])
+    keep = close <= reach * reach
+    a, b = a[keep], b[keep]
+    gap = pair_separations(
+        raw.kind, raw.center, raw.rotation, raw.size, raw.vert_start, raw.verts, support,
+        opposite, a, b, raw.dim == 2,
+    )  # fmt: skip
+    return Gaps(a, b, gap)
+
+
+def reduced_inflation(
+    gaps: Gaps, n: int, margin: float, cross_section: float, epsilon: float
+) -> np.ndarray:
+    """(N,) per obstacle how much of the margin gap-aware merging gives up, m.
+
+    A touching pair (gap up to 2 m, and 1e-9 m more: grown shapes that touch exactly at
+    the midline close the passage too) with a gap of at least ``cross_section`` is kept
+    apart, unless narrow contacts join its members anyway.
+    """
+    shrink = np.zeros(n)
+    touching = gaps.gap <= 2.0 * margin + 1e-9
+    wide = touching & (gaps.gap >= cross_section)
+    narrow = UnionFind(n)
+    for i, j in zip(gaps.first[touching & ~wide].tolist(), gaps.second[touching & ~wide].tolist(), strict=True):
+        narrow.union(i, j)
+    for i, j, gap in zip(gaps.first[wide].tolist(), gaps.second[wide].tolist(), gaps.gap[wide].tolist(), strict=True):
+        if narrow.find(i) != narrow.find(j):
+            reduce_pair(shrink, i, j, gap, margin, epsilon)
+    return shrink
+
+
+def reduce_pair(
+    shrink: np.ndarray, i: int, j: int, gap: float, margin: float, epsilon: float
+) -> bool:
+    """Give i and j the reduced inflation that separates them; False if impossible."""
+    keep = 0.5 * gap - epsilon
+    if keep <= 0.0:
+        return False
+    need = max(0.0, margin - keep)
+    shrink[i] = max(shrink[i], need)
+    shrink[j] = max(shrink[j], need)
+    return True
+
+
+def intersecting(gaps: Gaps, margin: float, shrink: np.ndarray) -> np.ndarray:
+    """(k,) which listed pairs intersect once grown by their (reduced) inflations."""
+    return gaps.gap < (margin - shrink[gaps.first]) + (margin - shrink[gaps.second])
+
+
+def clusters(gaps: Gaps, n: int, margin: float, shrink: np.ndarray) -> list[frozenset[int]]:
+    """The connected components of the intersection graph, ordered by smallest member."""
+    uf = UnionFind(n)
+    hit = intersecting(gaps, margin, shrink)
+    for i, j in zip(gaps.first[hit].tolist(), gaps.second[hit].tolist(), strict=True):
+        uf.union(i, j)
+    return sorted((frozenset(g) for g in uf.groups()), key=min)
