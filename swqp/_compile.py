@@ -27,7 +27,7 @@ def _dispatchers() -> list:
 
     return [
         gk.table_support, gk.table_point_distance, gk.table_segment_distance,
-        gk.table_ray_exit, gk.table_capsule_pairs, sk.shadow_certificates, sk.outside_pieces,
+        gk.table_ray_exit, gk.table_capsule_pairs, gk.gamma_normal, sk.shadow_certificates, sk.outside_pieces,
         sk.pair_separations, hk.polytope_segment_distance, hk.hull_capsule_pairs,
         hk.hull_gamma_normal, mk.modulate_sets,
     ]  # fmt: skip
@@ -88,6 +88,10 @@ def _run_kernels() -> None:
     table.segment_distance(rows[:2], points, points + 0.1)
     table.ray_exit(rows[:2], table.center[:2].copy(), dirs[:2].copy())
     table.capsule_pairs(points, points + 0.1, np.array([0.05, 0.05]), 1.0)
+    from swqp.geometry._kernels import gamma_normal  # noqa: PLC0415
+
+    row = shapes[1]._row
+    gamma_normal(row.kind, row.center, row.rotation, row.size, row.verts, row.faces, 0.05, 1.0, points[0])
     sk.shadow_certificates(
         table.kind, table.center, table.rotation, table.size, table.vert_start, table.verts,
         table.margin, rows[:2], points, -n[:2], d[:2] > 0.0, points.copy(), True,

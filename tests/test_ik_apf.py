@@ -244,7 +244,7 @@ def test_accepts_star_world_proxies(panda):
     elbow = _elbow(panda, q0)
     spheres = [
         swqp.Sphere(elbow + np.array([-0.15, 0.0, 0.15]), 0.05),
-        swqp.Sphere(elbow + np.array([-0.15, 0.2, 0.15]), 0.05),
+        swqp.Sphere(elbow + np.array([-0.15, 0.15, 0.15]), 0.05),
     ]
     world = StarWorld.build(spheres, robot=x0, goal=x0, margin=MARGIN)
     assert len(world.proxies) == 1  # the two inflated spheres overlap: one proxy

@@ -679,3 +679,27 @@ def table_capsule_pairs(
                 normal[k] = nn
                 k += 1
     return rows_c[:k], rows_s[:k], dist[:k], t_out[:k], normal[:k]
+
+
+@njit(cache=True, nogil=True)
+def gamma_normal(
+    kind: int,
+    c: np.ndarray,
+    R: np.ndarray,
+    s: np.ndarray,
+    verts: np.ndarray,
+    faces: np.ndarray,
+    margin: float,
+    bound: float,
+    x: np.ndarray,
+) -> tuple[float, np.ndarray]:
+    """Huber's Γ = |x - c| / ρ(u) of the (grown) shape seen from its centre c (ρ the radial
+    function along u = (x - c)/|x - c|), and the outward normal at x."""
+    rel = x - c
+    norm = _norm(rel)
+    _, n = point_distance(kind, c, R, s, verts, faces, margin, x)
+    if norm <= 0.0:
+        return 0.0, n
+    u = rel / norm
+    rho = ray_exit(kind, c, R, s, verts, faces, margin, bound, c, u)
+    return norm / rho, n

@@ -51,32 +51,27 @@ class ShapeTable:
     def __init__(self, obstacles: Sequence, margin: float | np.ndarray = 0.0) -> None:
         n = len(obstacles)
         self.dim = int(obstacles[0].dim) if n else 3
-        self.kind = np.empty(n, dtype=np.int64)
-        self.center = np.empty((n, 3))
-        self.rotation = np.empty((n, 3, 3))
-        self.size = np.empty((n, 3))
+        rows = [o._row for o in obstacles]
+        self.kind = np.array([r.kind for r in rows], dtype=np.int64)
+        self.center = np.array([r.center for r in rows], dtype=float).reshape(n, 3)
+        self.rotation = np.array([r.rotation for r in rows], dtype=float).reshape(n, 3, 3)
+        self.size = np.array([r.size for r in rows], dtype=float).reshape(n, 3)
         self.velocity = np.zeros((n, 3))
-        self.bound = np.empty(n)
-        verts: list[np.ndarray] = []
-        faces: list[np.ndarray] = []
-        self.vert_start = np.zeros(n + 1, dtype=np.int64)
-        self.face_start = np.zeros(n + 1, dtype=np.int64)
-        for i, o in enumerate(obstacles):
-            row = o._row
-            self.kind[i] = row.kind
-            self.center[i] = row.center
-            self.rotation[i] = row.rotation
-            self.size[i] = row.size
-            self.velocity[i, : o.dim] = o.velocity
-            self.bound[i] = o.bounding_radius
-            verts.append(row.verts)
-            faces.append(row.faces)
-            self.vert_start[i + 1] = self.vert_start[i] + row.verts.shape[0]
-            self.face_start[i + 1] = self.face_start[i] + row.faces.shape[0]
-        self.verts = np.concatenate(verts) if verts else _NO_VERTS
-        self.faces = np.concatenate(faces) if faces else _NO_FACES
+        if n:
+            self.velocity[:, : self.dim] = [o.velocity for o in obstacles]
         self.margin = np.broadcast_to(np.asarray(margin, dtype=float), (n,)).copy()
-        self.bound += self.margin
+        self.bound = np.array([o.bounding_radius for o in obstacles], dtype=float) + self.margin
+        counts = [r.verts.shape[0] for r in rows]
+        if any(counts):
+            self.vert_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+            self.verts = np.concatenate([r.verts for r in rows])
+            self.face_start = np.concatenate(
+                [[0], np.cumsum([r.faces.shape[0] for r in rows])]
+            ).astype(np.int64)
+            self.faces = np.concatenate([r.faces for r in rows])
+        else:
+            self.vert_start = self.face_start = np.zeros(n + 1, dtype=np.int64)
+            self.verts, self.faces = _NO_VERTS, _NO_FACES
 
     def __len__(self) -> int:
         return int(self.kind.shape[0])

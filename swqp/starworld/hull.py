@@ -36,6 +36,7 @@ import math
 
 import numpy as np
 
+from swqp.geometry._kernels import gamma_normal as row_gamma_normal
 from swqp.geometry.base import Obstacle, SegmentDistance
 from swqp.geometry.table import ShapeTable, embed_point
 from swqp.starworld._hull_kernels import hull_gamma_normal, polytope_segment_distance
@@ -216,16 +217,14 @@ class Proxy:
         ref = embed_point(self.reference_point)
         gam = np.empty(p.shape[0])
         nrm = np.empty((p.shape[0], 3))
-        table = self.table
-        if table is not None:
-            rel = p - ref
-            norm = np.linalg.norm(rel, axis=1)
-            u = rel / np.where(norm > 0.0, norm, 1.0)[:, None]
-            u[norm <= 0.0] = (1.0, 0.0, 0.0)
-            rows = np.zeros(p.shape[0], dtype=np.int64)
-            rho = table.ray_exit(rows, np.broadcast_to(ref, p.shape).copy(), u)
-            gam[:] = np.where(norm > 0.0, norm / rho, 0.0)
-            nrm[:] = table.point_distance(_ZERO, p)[1][0]
+        if self.obstacle is not None:
+            row = self.obstacle._row
+            bound = self._ball[1]
+            for k in range(p.shape[0]):
+                gam[k], nrm[k] = row_gamma_normal(
+                    row.kind, row.center, row.rotation, row.size, row.verts, row.faces,
+                    self.margin, bound, p[k],
+                )  # fmt: skip
         else:
             for k in range(p.shape[0]):
                 gam[k], nrm[k], _ = hull_gamma_normal(self._A, self._slack, p[k] - ref, NORMAL_SMOOTHING)

@@ -195,6 +195,20 @@ def lens_points(s: Search, members: np.ndarray) -> np.ndarray:
     return np.array(out).reshape(-1, 3)
 
 
+def common_exit(
+    s: Search, members: np.ndarray, origin: np.ndarray, dirs: np.ndarray, depth: float
+) -> np.ndarray:
+    """(d,) how far from ``origin`` (inside every member) along unit ``dirs`` the points
+    stay ``depth`` inside every member, m."""
+    t = s.table
+    eroded = t.with_margin(np.maximum(t.margin - depth, 0.0))
+    rows = np.repeat(members, dirs.shape[0])
+    tiled = np.tile(dirs, (members.size, 1))
+    origins = np.broadcast_to(origin, tiled.shape).copy()
+    exits = eroded.ray_exit(rows, origins, tiled).reshape(members.size, dirs.shape[0])
+    return exits.min(axis=0)
+
+
 def certify(
     s: Search, members: np.ndarray, candidates: np.ndarray, want_directions: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -256,6 +270,13 @@ def select_kernel(
     common = deepest_point(s, members, start, cap) if members.size > 1 else start
     cands = [common[None, :], lens, centers]
     if side is not None:
+        depth_c = float(member_depth(s, members, common[None, :]).max())
+        if depth_c < -p.min_kernel_radius_m:
+            # inside every member: points toward the side and around the axis, as deep in
+            # the common part as the kernel ball allows (no hull growth at all)
+            dirs = np.concatenate([side[None, :], s.perps])
+            reach = common_exit(s, members, common, dirs, cap)
+            cands.append(common + 0.85 * reach[:, None] * dirs)
         cands.append(common + PUSHES[:, None] * radius_c * side)
         cands.append(centers + 0.5 * t.bound[members][:, None] * side)
     cand = np.concatenate(cands)
