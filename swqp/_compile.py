@@ -27,9 +27,9 @@ def _dispatchers() -> list:
 
     return [
         gk.table_support, gk.table_point_distance, gk.table_segment_distance,
-        gk.table_ray_exit, gk.table_capsule_pairs, gk.gamma_normal, sk.shadow_certificates, sk.outside_pieces,
-        sk.pair_separations, hk.polytope_segment_distance, hk.hull_capsule_pairs,
-        hk.hull_gamma_normal, mk.modulate_sets,
+        gk.table_ray_exit, gk.table_capsule_pairs, gk.gamma_normal, sk.shadow_certificates,
+        sk.outside_pieces, sk.pair_separations, hk.polytope_segment_distance,
+        hk.hull_capsule_pairs, hk.hull_gamma_normal, mk.modulate_sets,
     ]  # fmt: skip
 
 
@@ -91,7 +91,9 @@ def _run_kernels() -> None:
     from swqp.geometry._kernels import gamma_normal  # noqa: PLC0415
 
     row = shapes[1]._row
-    gamma_normal(row.kind, row.center, row.rotation, row.size, row.verts, row.faces, 0.05, 1.0, points[0])
+    gamma_normal(
+        row.kind, row.center, row.rotation, row.size, row.verts, row.faces, 0.05, 1.0, points[0]
+    )
     sk.shadow_certificates(
         table.kind, table.center, table.rotation, table.size, table.vert_start, table.verts,
         table.margin, rows[:2], points, -n[:2], d[:2] > 0.0, points.copy(), True,

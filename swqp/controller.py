@@ -65,7 +65,6 @@ from swqp.qp import (
     joint_box,
     link_pairs,
     make_backend,
-    pair_distances,
     solve,
     total_objective,
 )
@@ -617,7 +616,9 @@ class Controller:
             excluded = self._excluded_points(x, segments, scene)
             # the hand reaches back from the TCP against its approach axis
             tool = -cfg.tool_length_m * rotation[:, 2] if cfg.tool_length_m > 0.0 else None
-            self._world = self._updater.update(scene.obstacles, robot=excluded, goal=goal, tool=tool)
+            self._world = self._updater.update(
+                scene.obstacles, robot=excluded, goal=goal, tool=tool
+            )
             self._since_reshape = 0.0
             self._built_from = scene.obstacles
         # between rebuilds (reshape_rate_hz) the proxies are the last build's: once the

@@ -65,7 +65,6 @@ from swqp._validation import as_points, as_positive, as_rotation, as_vector, pla
 from swqp.errors import InvalidInputError
 
 
-
 # ---------------------------------------------------------------------- parameters
 @dataclass(frozen=True)
 class ModulationParams:

@@ -47,7 +47,9 @@ def random_obstacle(rng: np.random.Generator, dim: int, kind: str, spread: float
     if kind == "box":
         return swqp.Box(c, rng.uniform(0.03, 0.3, size=dim), rotation=_rotation(rng, dim))
     if kind == "capsule":
-        return swqp.Capsule(c, rng.uniform(0.03, 0.2), rng.uniform(0.0, 0.2), rotation=_rotation(rng, dim))
+        return swqp.Capsule(
+            c, rng.uniform(0.03, 0.2), rng.uniform(0.0, 0.2), rotation=_rotation(rng, dim)
+        )
     if kind == "polytope":
         return swqp.Polytope(c + rng.normal(size=(3 * dim + 2, dim)) * rng.uniform(0.05, 0.2))
     return swqp.Cylinder(
@@ -104,7 +106,9 @@ def _boundary_samples(
     )
 
 
-def grown_ray_hits(obstacle: swqp.Obstacle, grow: float, x: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+def grown_ray_hits(
+    obstacle: swqp.Obstacle, grow: float, x: np.ndarray, dirs: np.ndarray
+) -> np.ndarray:
     """(m,) whether the rays from x along ``dirs`` meet the obstacle grown by ``grow``:
     the ray's segment as far as the obstacle reaches comes within ``grow`` of it."""
     u = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)

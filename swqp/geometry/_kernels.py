@@ -671,7 +671,9 @@ def table_capsule_pairs(
             g = p0[j] + t * e - center[i]
             if _norm(g) - bound[i] - radii[j] >= reach_m:
                 continue
-            d, tt, nn = segment_distance(kind[i], center[i], rotation[i], size[i], v, f, margin[i], p0[j], e)
+            d, tt, nn = segment_distance(
+                kind[i], center[i], rotation[i], size[i], v, f, margin[i], p0[j], e
+            )
             if d - radii[j] < reach_m:
                 rows_c[k], rows_s[k] = j, i
                 dist[k] = d - radii[j]

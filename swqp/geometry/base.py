@@ -169,7 +169,10 @@ class Obstacle(abc.ABC):
         from swqp.geometry._kernels import support_point  # noqa: PLC0415
 
         out = np.array(
-            [support_point(row.kind, row.center, row.rotation, row.size, row.verts, 0.0, d) for d in u]
+            [
+                support_point(row.kind, row.center, row.rotation, row.size, row.verts, 0.0, d)
+                for d in u
+            ]
         ).reshape(-1, 3)
         return out[:, : self.dim]
 

@@ -44,7 +44,11 @@ class Box(Obstacle):
         object.__setattr__(self, "name", _name("Box", name))
 
     def __repr__(self) -> str:
-        rot = "" if np.array_equal(self.rotation, np.eye(self.dim)) else f", rotation={self.rotation.tolist()}"
+        rot = (
+            ""
+            if np.array_equal(self.rotation, np.eye(self.dim))
+            else f", rotation={self.rotation.tolist()}"
+        )
         vel = "" if not self.is_moving else f", velocity={self.velocity.tolist()}"
         sizes = self.half_extents.tolist()
         return f"Box(center={self.center.tolist()}, half_extents={sizes}{rot}{vel})"

@@ -81,7 +81,11 @@ class Capsule(Obstacle):
         return cls(0.5 * (a + b), radius, 0.5 * length, rot, velocity, name)
 
     def __repr__(self) -> str:
-        rot = "" if np.array_equal(self.rotation, np.eye(self.dim)) else f", rotation={self.rotation.tolist()}"
+        rot = (
+            ""
+            if np.array_equal(self.rotation, np.eye(self.dim))
+            else f", rotation={self.rotation.tolist()}"
+        )
         vel = "" if not self.is_moving else f", velocity={self.velocity.tolist()}"
         return (
             f"Capsule(center={self.center.tolist()}, radius={self.radius:g}, "

@@ -54,7 +54,11 @@ class Cylinder(Obstacle):
         object.__setattr__(self, "name", _name("Cylinder", name))
 
     def __repr__(self) -> str:
-        rot = "" if np.array_equal(self.rotation, np.eye(3)) else f", rotation={self.rotation.tolist()}"
+        rot = (
+            ""
+            if np.array_equal(self.rotation, np.eye(3))
+            else f", rotation={self.rotation.tolist()}"
+        )
         vel = "" if not self.is_moving else f", velocity={self.velocity.tolist()}"
         return (
             f"Cylinder(center={self.center.tolist()}, radius={self.radius:g}, "

@@ -15,7 +15,6 @@ from swqp.geometry._kernels import ELLIPSOID
 from swqp.geometry.base import Obstacle, _margin, _name, _obstacle_frame, _positive_sizes, _rebuilt
 from swqp.geometry.table import Row, embed_point, embed_rotation
 
-
 #: memo of _conservative_axes: the same obstacles are inflated every control tick
 _AXES_MEMO: dict[tuple[float, ...], np.ndarray] = {}
 _AXES_MEMO_SIZE = 4096
@@ -118,7 +117,11 @@ class Ellipsoid(Obstacle):
         object.__setattr__(self, "name", _name("Ellipsoid", name))
 
     def __repr__(self) -> str:
-        rot = "" if np.array_equal(self.rotation, np.eye(self.dim)) else f", rotation={self.rotation.tolist()}"
+        rot = (
+            ""
+            if np.array_equal(self.rotation, np.eye(self.dim))
+            else f", rotation={self.rotation.tolist()}"
+        )
         vel = "" if not self.is_moving else f", velocity={self.velocity.tolist()}"
         return f"Ellipsoid(center={self.center.tolist()}, axes={self.axes.tolist()}{rot}{vel})"
 

@@ -44,7 +44,9 @@ class Polytope(Obstacle):
         if dim not in (2, 3):
             raise InvalidObstacleError(f"Polytope vertices must be 2-D or 3-D, got {dim}-D")
         if np.abs(pts).max(initial=0.0) > MAX_COORDINATE_M:
-            raise InvalidObstacleError(f"Polytope vertices must lie within +-{MAX_COORDINATE_M:g} m")
+            raise InvalidObstacleError(
+                f"Polytope vertices must lie within +-{MAX_COORDINATE_M:g} m"
+            )
         try:
             hull = ConvexHull(pts)
         except (QhullError, ValueError) as exc:
@@ -68,7 +70,9 @@ class Polytope(Obstacle):
         object.__setattr__(self, "_facets", facets)
 
     def __repr__(self) -> str:
-        return f"Polytope({self.vertices.shape[0]} vertices, center={self.center.round(4).tolist()})"
+        return (
+            f"Polytope({self.vertices.shape[0]} vertices, center={self.center.round(4).tolist()})"
+        )
 
     @property
     def facets(self) -> tuple[np.ndarray, np.ndarray]:
@@ -81,7 +85,9 @@ class Polytope(Obstacle):
         return float(np.linalg.norm(self.vertices - self.center, axis=1).max())
 
     def moved_to(self, center: object, velocity: object = None) -> Polytope:
-        c, v = _pose("Polytope", center, self.velocity if velocity is None else velocity, (self.dim,))
+        c, v = _pose(
+            "Polytope", center, self.velocity if velocity is None else velocity, (self.dim,)
+        )
         verts = self.vertices - self.center + c
         return _rebuilt(  # type: ignore[return-value]
             Polytope, center=c, vertices=verts, velocity=v, name=self.name, _facets=self._facets

@@ -93,9 +93,7 @@ class ShapeTable:
             self.margin, rows, directions,
         )  # fmt: skip
 
-    def point_distance(
-        self, rows: np.ndarray, points: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def point_distance(self, rows: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(len(rows), p) signed distances and (len(rows), p, 3) normals at (p, 3) points."""
         return k.table_point_distance(
             self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,

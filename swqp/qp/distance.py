@@ -162,7 +162,18 @@ def pair_distances(
     if packed is not None:
         faces, offsets, starts, pieces, centers, balls = packed
         ci, hi, dist, t, normal = hull_capsule_pairs(
-            a, b - a, r, faces, offsets, starts, pieces, centers, balls, reach_m, SEGMENT_GAP_M, MAX_CUTS
+            a,
+            b - a,
+            r,
+            faces,
+            offsets,
+            starts,
+            pieces,
+            centers,
+            balls,
+            reach_m,
+            SEGMENT_GAP_M,
+            MAX_CUTS,
         )
         if ci.size:
             parts.append(Pairs(idx[ci], hulls[hi], dist, t, normal))

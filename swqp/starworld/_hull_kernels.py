@@ -440,4 +440,3 @@ def hull_gamma_normal(
     for d in range(dim):
         normal[d] /= length
     return (norm / rho if norm > 0.0 else 0.0), normal, True
-

@@ -44,7 +44,9 @@ def _g(kind, c, R, s, verts, margin, x, u) -> float:  # noqa: ANN001 - compiled
     minus = np.empty(3)
     for i in range(3):
         minus[i] = -u[i]
-    return u[0] * x[0] + u[1] * x[1] + u[2] * x[2] + support_value(kind, c, R, s, verts, margin, minus)
+    return (
+        u[0] * x[0] + u[1] * x[1] + u[2] * x[2] + support_value(kind, c, R, s, verts, margin, minus)
+    )
 
 
 @njit(cache=True, nogil=True)
@@ -103,14 +105,21 @@ def shadow_certificates(
                 rel = k - x
                 dist = math.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])
                 z = _unit(rel)
-                if dist > 0.0 and _g(kind[i], center[i], rotation[i], size[i], v, margin[i], x, z) <= -POLAR_TOL:
+                if (
+                    dist > 0.0
+                    and _g(kind[i], center[i], rotation[i], size[i], v, margin[i], x, z)
+                    <= -POLAR_TOL
+                ):
                     u = z
                 else:
                     lo, hi = 0.0, 1.0
                     for _ in range(ARC_STEPS):
                         mid = 0.5 * (lo + hi)
                         trial = _unit(u0 + mid * (z - u0))
-                        if _g(kind[i], center[i], rotation[i], size[i], v, margin[i], x, trial) <= -POLAR_TOL:
+                        if (
+                            _g(kind[i], center[i], rotation[i], size[i], v, margin[i], x, trial)
+                            <= -POLAR_TOL
+                        ):
                             lo = mid
                         else:
                             hi = mid
@@ -133,7 +142,11 @@ def outside_pieces(
                 continue
             out = False
             for f in range(A.shape[1]):
-                e = A[p, f, 0] * points[k, 0] + A[p, f, 1] * points[k, 1] + A[p, f, 2] * points[k, 2]
+                e = (
+                    A[p, f, 0] * points[k, 0]
+                    + A[p, f, 1] * points[k, 1]
+                    + A[p, f, 2] * points[k, 2]
+                )
                 if e - b[p, f] > tol:
                     out = True
                     break

@@ -32,8 +32,6 @@ reference point.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from swqp.geometry._kernels import gamma_normal as row_gamma_normal
@@ -227,7 +225,9 @@ class Proxy:
                 )  # fmt: skip
         else:
             for k in range(p.shape[0]):
-                gam[k], nrm[k], _ = hull_gamma_normal(self._A, self._slack, p[k] - ref, NORMAL_SMOOTHING)
+                gam[k], nrm[k], _ = hull_gamma_normal(
+                    self._A, self._slack, p[k] - ref, NORMAL_SMOOTHING
+                )
         return gam, nrm[:, : self._dim]
 
     def radial(self, directions: np.ndarray) -> np.ndarray:

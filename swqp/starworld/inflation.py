@@ -109,9 +109,13 @@ def reduced_inflation(
     touching = gaps.gap <= 2.0 * margin + 1e-9
     wide = touching & (gaps.gap >= cross_section)
     narrow = UnionFind(n)
-    for i, j in zip(gaps.first[touching & ~wide].tolist(), gaps.second[touching & ~wide].tolist(), strict=True):
+    for i, j in zip(
+        gaps.first[touching & ~wide].tolist(), gaps.second[touching & ~wide].tolist(), strict=True
+    ):
         narrow.union(i, j)
-    for i, j, gap in zip(gaps.first[wide].tolist(), gaps.second[wide].tolist(), gaps.gap[wide].tolist(), strict=True):
+    for i, j, gap in zip(
+        gaps.first[wide].tolist(), gaps.second[wide].tolist(), gaps.gap[wide].tolist(), strict=True
+    ):
         if narrow.find(i) != narrow.find(j):
             reduce_pair(shrink, i, j, gap, margin, epsilon)
     return shrink

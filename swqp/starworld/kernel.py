@@ -225,9 +225,7 @@ def certify(
     return worst, directions, valid
 
 
-def radii(
-    clearance: np.ndarray, depth: np.ndarray, cap: float
-) -> np.ndarray:
+def radii(clearance: np.ndarray, depth: np.ndarray, cap: float) -> np.ndarray:
     """(c,) kernel radii: half the clearance, at most ``cap``, and at most the depth of a
     candidate inside every member (at least a quarter of the cap there)."""
     rho = np.minimum(cap, 0.5 * clearance)
@@ -311,7 +309,9 @@ def exact_kernel(table: ShapeTable, i: int, cap: float, dim: int) -> Kernel:
     """The kernel ball of an isolated obstacle: at its centre, inside it."""
     depth = -float(table.point_distance(np.array([i]), table.center[i : i + 1])[0][0, 0])
     radius = min(cap, 0.5 * max(depth, 0.0))
-    return Kernel(table.center[i].copy(), radius, np.zeros((1, 0, 3)), np.zeros((1, 0), bool), np.zeros(3))
+    return Kernel(
+        table.center[i].copy(), radius, np.zeros((1, 0, 3)), np.zeros((1, 0), bool), np.zeros(3)
+    )
 
 
 def excluded_margin(A: np.ndarray, b: np.ndarray, points: np.ndarray) -> float:

@@ -22,7 +22,9 @@ TOUCH_M = 1e-9
 _REGULARISATION = 1e-10
 
 
-def pieces_of(proxy: Proxy, directions: np.ndarray, support: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def pieces_of(
+    proxy: Proxy, directions: np.ndarray, support: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(P, F, 3) faces and (P, F) offsets of ``proxy``'s pieces; an exact proxy's is the
     outer polytope of its grown obstacle on ``directions`` (``support``: (D,) values)."""
     if proxy.pieces is not None:
@@ -30,7 +32,9 @@ def pieces_of(proxy: Proxy, directions: np.ndarray, support: np.ndarray) -> tupl
     return directions[None, :, :], support[None, :]
 
 
-def polytope_distance_positive(A1: np.ndarray, b1: np.ndarray, A2: np.ndarray, b2: np.ndarray) -> bool:
+def polytope_distance_positive(
+    A1: np.ndarray, b1: np.ndarray, A2: np.ndarray, b2: np.ndarray
+) -> bool:
     """Whether {A1 y <= b1} and {A2 z <= b2} are more than :data:`TOUCH_M` apart."""
     H = np.zeros((6, 6))
     H[:3, :3] = H[3:, 3:] = np.eye(3) * (1.0 + _REGULARISATION)

@@ -187,7 +187,9 @@ class StarWorldUpdater:
             self.misses += 1
             return None
         members = sorted(cluster)
-        if not all(same_value(a, builder.obstacles[m]) for a, m in zip(entry.members, members, strict=True)):
+        if not all(
+            same_value(a, builder.obstacles[m]) for a, m in zip(entry.members, members, strict=True)
+        ):
             self.misses += 1
             return None
         free = ~(builder.search.distance[np.array(members)] <= 0.0).any(axis=0)

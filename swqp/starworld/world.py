@@ -31,11 +31,18 @@ from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
 from swqp.geometry.table import ShapeTable, embed_point
 from swqp.starworld import inflation
+from swqp.starworld._kernels import outside_pieces
 from swqp.starworld.directions import DirectionSet, direction_set
 from swqp.starworld.hull import Proxy, hull_offsets, star_hull_faces
-from swqp.starworld.kernel import Kernel, Memory, Search, exact_kernel, select_kernel, side_directions
+from swqp.starworld.kernel import (
+    Kernel,
+    Memory,
+    Search,
+    exact_kernel,
+    select_kernel,
+    side_directions,
+)
 from swqp.starworld.merge import proxies_intersect
-from swqp.starworld._kernels import outside_pieces
 
 #: an excluded point must be this far outside a stored piece, m
 OUTSIDE_M = 1e-12
@@ -75,9 +82,13 @@ class StarWorldParams:
         for name in ("margin", "robot_cross_section_m", "gap_epsilon_m", "axis_clearance"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
-                raise InvalidInputError(f"StarWorldParams.{name} must be finite and >= 0, got {value!r}")
+                raise InvalidInputError(
+                    f"StarWorldParams.{name} must be finite and >= 0, got {value!r}"
+                )
         if not 0 < self.min_kernel_radius_m <= self.kernel_radius_m:
-            raise InvalidInputError("StarWorldParams needs 0 < min_kernel_radius_m <= kernel_radius_m")
+            raise InvalidInputError(
+                "StarWorldParams needs 0 < min_kernel_radius_m <= kernel_radius_m"
+            )
         if self.max_iterations < 1:
             raise InvalidInputError("StarWorldParams.max_iterations must be >= 1")
 
@@ -273,7 +284,9 @@ class Builder:
     # -------------------------------------------------------------------- run
     def run(self) -> StarWorld:
         p = self.params
-        clusters = self._with_kernels(inflation.clusters(self.gaps, len(self.obstacles), p.margin, self.shrink))
+        clusters = self._with_kernels(
+            inflation.clusters(self.gaps, len(self.obstacles), p.margin, self.shrink)
+        )
         restricted: set[frozenset[int]] = set()
         forbidden: set[frozenset[frozenset[int]]] = set()
         iterations = 1
@@ -332,7 +345,9 @@ class Builder:
                 out.append(merged)
             else:
                 forbidden.update(
-                    frozenset((clusters[a], clusters[b])) for a, b in edges if a in group and b in group
+                    frozenset((clusters[a], clusters[b]))
+                    for a, b in edges
+                    if a in group and b in group
                 )
                 why = "would close a passage" if wide else "has no admissible kernel"
                 self.notes.append(f"overlap: merging {sorted(sorted(c) for c in parts)} {why}")
@@ -363,7 +378,9 @@ class Builder:
                 for b in range(a + 1, len(members)):
                     i, j = members[a], members[b]
                     gap = self.gaps.of(i, j)
-                    touching = gap < (self.params.margin - self.shrink[i]) + (self.params.margin - self.shrink[j])
+                    touching = gap < (self.params.margin - self.shrink[i]) + (
+                        self.params.margin - self.shrink[j]
+                    )
                     if touching and not inflation.reduce_pair(
                         self.shrink, i, j, gap, self.params.margin, self.params.gap_epsilon_m
                     ):
@@ -413,7 +430,11 @@ class Builder:
             i = int(members[0])
             kernel = exact_kernel(self.table, i, self.params.kernel_radius_m, self.dim)
             proxy = Proxy.exact(
-                i, self.obstacles[i], float(self.table.margin[i]), shrink[0], kernel.points(self.dim)
+                i,
+                self.obstacles[i],
+                float(self.table.margin[i]),
+                shrink[0],
+                kernel.points(self.dim),
             )
             self.made[(cluster, restricted)] = (proxy, kernel)
             return proxy
@@ -442,7 +463,9 @@ class Builder:
             axes = np.where((np.abs(axes[..., 2]) > 0.5)[..., None], self.directions[0], axes)
         to_kernel = kernel.center - t.center[members]
         norm = np.linalg.norm(to_kernel, axis=1)
-        to_kernel = np.where(norm[:, None] > 1e-12, to_kernel / np.maximum(norm, 1e-12)[:, None], self.directions[0])
+        to_kernel = np.where(
+            norm[:, None] > 1e-12, to_kernel / np.maximum(norm, 1e-12)[:, None], self.directions[0]
+        )
         seps = np.where(kernel.valid[..., None], kernel.separators, self.directions[0])
         A = star_hull_faces(self.directions, axes, to_kernel, seps)
         K = kernel.points(self.dim)
