@@ -27,7 +27,7 @@ def _dispatchers() -> list:
 
     return [
         gk.table_support, gk.table_point_distance, gk.table_segment_distance,
-        gk.table_ray_exit, gk.table_capsule_pairs, gk.gamma_normal, sk.shadow_certificates,
+        gk.table_ray_exit, gk.table_capsule_pairs, gk.gamma_normal, gk.table_inside, sk.shadow_certificates,
         sk.outside_pieces, sk.pair_separations, hk.polytope_segment_distance,
         hk.hull_capsule_pairs, hk.hull_gamma_normal, mk.modulate_sets,
     ]  # fmt: skip
@@ -85,9 +85,10 @@ def _run_kernels() -> None:
     dirs = np.eye(3)
     table.support(rows, dirs)
     d, n = table.point_distance(rows, points)
+    table.inside(rows, points)
     table.segment_distance(rows[:2], points, points + 0.1)
     table.ray_exit(rows[:2], table.center[:2].copy(), dirs[:2].copy())
-    table.capsule_pairs(points, points + 0.1, np.array([0.05, 0.05]), 1.0)
+    table.capsule_pairs(points, points + 0.1, np.array([0.05, 0.05]), 1.0, True)
     from swqp.geometry._kernels import gamma_normal  # noqa: PLC0415
 
     row = shapes[1]._row
@@ -110,10 +111,10 @@ def _run_kernels() -> None:
     hk.polytope_segment_distance(A, b, points, points + 0.1, 1e-10, 40)
     flat_a = np.ascontiguousarray(A[0])
     starts = np.array([0, 6], dtype=np.int64)
-    pieces = np.array([0, 1], dtype=np.int64)
+    owner = np.zeros(1, dtype=np.int64)
     hk.hull_capsule_pairs(
         points, np.full((2, 3), 0.1), np.array([0.05, 0.05]), flat_a, b[0].copy(), starts,
-        pieces, np.zeros((1, 3)), np.ones(1), 1.0, 1e-10, 40,
+        owner, np.zeros((1, 3)), np.ones(1), 1.0, 1e-10, 40, True,
     )  # fmt: skip
     hk.hull_gamma_normal(A, b, points[0].copy(), 0.03)
     _modulation_kernels.warm_up()

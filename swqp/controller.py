@@ -414,7 +414,10 @@ class Controller:
         prev = self._qdot_prev
         if qdot_measured is not None:
             prev = as_vector(qdot_measured, "qdot_measured", robot.nv, bound=MAX_JOINT_SPEED)
-        return _Input(qv, g, list(obstacles), step, v, prev)
+        # C-ordered writable copies of other layouts: the compiled kernels are loaded for
+        # these, and a read-only or strided array would compile them again in the tick
+        v = None if v is None else plain(v)
+        return _Input(plain(qv), plain(g), list(obstacles), step, v, plain(prev))
 
     # -------------------------------------------------------------------- step
     def step(
@@ -455,77 +458,41 @@ class Controller:
             return self._braking_command(tick, t_start)
 
     def _tick(self, tick: _Input, t_start: float) -> Command:
-        cfg = self.config
+        """The pipeline of one tick (module docstring), stage by stage."""
         robot = self.robot
-        q, goal, obstacles, dt = tick.q, tick.goal, tick.obstacles, tick.dt
+        q, goal, dt = tick.q, tick.goal, tick.dt
         robot.forward(q)
         x = plain(robot.ee_position())
         rotation = robot.ee_rotation()
         if self._orientation_target is None:
             self._orientation_target = rotation
-        flags: set[str] = set()
-        scene = self._scene_of(obstacles)
-        factor = self._settle(goal, x, obstacles, dt, flags)
-
         p0, p1 = robot.capsule_segments()
         segments = (plain(p0), plain(p1))
+        flags: set[str] = set()
+        scene = self._scene_of(tick.obstacles)
+        factor = self._settle(goal, x, tick.obstacles, dt, flags)
+
         world, sets, stale = self._reshape(x, rotation, segments, scene, goal, dt)
         t_world = time.perf_counter()
-
-        if tick.ee_velocity is None:
-            v_des = modulate(x, goal, sets, self._params, boundary=self._boundary).velocity
-        else:
-            v_des = tick.ee_velocity
-        v_des = factor * v_des
+        v_des = self._velocity_target(x, goal, sets, tick.ee_velocity, factor)
         t_mod = time.perf_counter()
-
-        box = joint_box(
-            q, tick.qdot_prev, dt, robot.q_min, robot.q_max, robot.v_max, robot.a_max,
-            cfg.joint_margin_rad, self._jerk, self._accel_prev,
-        )  # fmt: skip
-        if box.pinned.any() or box.recovering.any():
-            flags.add(STATUS_JOINT_RECOVERY)
-        clearance = self._clearance(segments, scene)
-        if clearance < cfg.link_clearance_m - _BREACH_TOLERANCE_M:
-            flags.add(FLAG_CLEARANCE_BREACH)
+        box = self._joint_box(tick, flags)
         if self._apf is not None:
-            qdot = np.clip(factor * self._apf.solve(q, v_des, sets, dt), box.lower, box.upper)
             rows = DistanceRows.empty(robot.nv)
+            clearance = self._clearance(segments, scene)
+            t_build = time.perf_counter()
+            qdot = np.clip(factor * self._apf.solve(q, v_des, sets, dt), box.lower, box.upper)
             slack = 0.0
-            t_build = time.perf_counter()
         else:
-            safety, link_sets = self._link_sets(world, sets, scene, stale)
-            pairs = link_pairs(
-                segments, robot.capsule_radii, robot.capsule_movable, link_sets,
-                safety + cfg.influence_distance_m, self._pack,
-            )  # fmt: skip
-            rows = distance_rows(
-                robot, segments, pairs, link_sets, safety, cfg.influence_distance_m,
-                cfg.damper_gain, dt,
-            )  # fmt: skip
-            kin = Kinematics.of(q, robot.ee_jacobian(), rotation)
-            repulsion = (
-                cfg.stagnation_body_repulsion_weight
-                if self._links_on_members
-                else cfg.body_repulsion_weight
-            )
-            tasks = (
-                EndEffectorVelocity(v_des, cfg.tracking_weight),
-                OrientationHold(
-                    self._orientation_target, cfg.orientation_weight, factor * cfg.orientation_gain
-                ),
-                NullSpacePosture(robot.q_nominal, cfg.posture_weight, factor * cfg.posture_gain),
-                JointRecovery(box, cfg.joint_recovery_weight, cfg.joint_recovery_gain),
-                Damping(cfg.damping_weight),
-                BodyRepulsion(rows, factor * repulsion, safety, cfg.influence_distance_m),
-            )
-            problem = QpProblem(total_objective(kin, tasks), box, rows, cfg.slack_weight)
-            self._last_problem = problem
+            rows, safety, clearance = self._rows(world, sets, scene, stale, segments, dt)
+            problem = self._problem(q, rotation, v_des, box, rows, safety, factor)
             t_build = time.perf_counter()
-            qdot, slack = self._solve(problem, dt, flags)
+            qdot, slack = self._solve(problem, flags)
         t_solve = time.perf_counter()
-
+        if clearance < self.config.link_clearance_m - _BREACH_TOLERANCE_M:
+            flags.add(FLAG_CLEARANCE_BREACH)
         self._progress_flags(flags, goal, x, dt)
+
         self._accel_prev = (qdot - tick.qdot_prev) / dt
         self._qdot_prev = qdot
         ordered = tuple(sorted(flags, key=_RANK.__getitem__))
@@ -549,6 +516,90 @@ class Controller:
             slack=slack,
             active_pairs=rows.count,
         )
+
+    def _velocity_target(
+        self,
+        x: np.ndarray,
+        goal: np.ndarray,
+        sets: tuple,
+        given: np.ndarray | None,
+        factor: float,
+    ) -> np.ndarray:
+        """The end-effector velocity target: the modulated attractor (or the caller's),
+        faded by the settling factor, m/s."""
+        if given is None:
+            given = modulate(x, goal, sets, self._params, boundary=self._boundary).velocity
+        return factor * given
+
+    def _joint_box(self, tick: _Input, flags: set) -> JointBox:
+        robot, cfg = self.robot, self.config
+        box = joint_box(
+            tick.q, tick.qdot_prev, tick.dt, robot.q_min, robot.q_max, robot.v_max,
+            robot.a_max, cfg.joint_margin_rad, self._jerk, self._accel_prev,
+        )  # fmt: skip
+        if box.pinned.any() or box.recovering.any():
+            flags.add(STATUS_JOINT_RECOVERY)
+        return box
+
+    def _rows(
+        self,
+        world: object | None,
+        sets: tuple,
+        scene: _Scene,
+        stale: bool,
+        segments: tuple[np.ndarray, np.ndarray],
+        dt: float,
+    ) -> tuple[DistanceRows, float, float]:
+        """(the distance rows, their safety distance d_s, the links' clearance to the real
+        obstacles): rows at every pair within reach, and at the ends of the axes."""
+        robot, cfg = self.robot, self.config
+        safety, link_sets = self._link_sets(world, sets, scene, stale)
+        pairs = link_pairs(
+            segments, robot.capsule_radii, robot.capsule_movable, link_sets,
+            safety + cfg.influence_distance_m, self._pack,
+        )  # fmt: skip
+        rows = distance_rows(
+            robot, segments, pairs, link_sets, safety, cfg.influence_distance_m,
+            cfg.damper_gain, dt,
+        )  # fmt: skip
+        if link_sets is scene.sets:  # the obstacles grown by the margin: the same reach
+            near = pairs.distance
+            clearance = float(near.min()) + cfg.margin_m if near.size else math.inf
+        else:
+            clearance = self._clearance(segments, scene)
+        return rows, safety, clearance
+
+    def _problem(
+        self,
+        q: np.ndarray,
+        rotation: np.ndarray,
+        v_des: np.ndarray,
+        box: JointBox,
+        rows: DistanceRows,
+        safety: float,
+        factor: float,
+    ) -> QpProblem:
+        """The tick's QP: the tasks' objective, the joint box, the rows."""
+        cfg, robot = self.config, self.robot
+        repulsion = (
+            cfg.stagnation_body_repulsion_weight
+            if self._links_on_members
+            else cfg.body_repulsion_weight
+        )
+        tasks = (
+            EndEffectorVelocity(v_des, cfg.tracking_weight),
+            OrientationHold(
+                self._orientation_target, cfg.orientation_weight, factor * cfg.orientation_gain
+            ),
+            NullSpacePosture(robot.q_nominal, cfg.posture_weight, factor * cfg.posture_gain),
+            JointRecovery(box, cfg.joint_recovery_weight, cfg.joint_recovery_gain),
+            Damping(cfg.damping_weight),
+            BodyRepulsion(rows, factor * repulsion, safety, cfg.influence_distance_m),
+        )
+        kin = Kinematics.of(q, robot.ee_jacobian(), rotation)
+        problem = QpProblem(total_objective(kin, tasks), box, rows, cfg.slack_weight)
+        self._last_problem = problem
+        return problem
 
     # ---------------------------------------------------------------- stages
     def _settle(
@@ -576,8 +627,8 @@ class Controller:
         if np.linalg.norm(goal - self._reach_center) > self._reach_m:
             return True
         raw = self._scene.raw  # type: ignore[union-attr]
-        near = np.flatnonzero(np.linalg.norm(raw.center - goal, axis=1) <= raw.bound)
-        return bool(near.size) and bool((raw.point_distance(near, goal[None, :])[0] < 0.0).any())
+        rows = np.arange(len(raw))
+        return bool(raw.inside(rows, goal[None, :]).any())
 
     def _scene_of(self, obstacles: list[Obstacle]) -> _Scene:
         """The tick's :class:`_Scene`: last tick's if the obstacles are the same objects."""
@@ -654,13 +705,13 @@ class Controller:
             return math.inf
         robot = self.robot
         cfg = self.config
-        idx = robot.capsule_movable.nonzero()[0]
+        idx = self._movable
         p0, p1 = segments
         reach = cfg.link_clearance_m + cfg.influence_distance_m
         dist = scene.raw.capsule_pairs(p0[idx], p1[idx], robot.capsule_radii[idx], reach)[2]
         return float(dist.min()) if dist.size else math.inf
 
-    def _solve(self, problem: QpProblem, dt: float, flags: set) -> tuple[np.ndarray, float]:
+    def _solve(self, problem: QpProblem, flags: set) -> tuple[np.ndarray, float]:
         """The QP's answer, checked, as (qdot, largest slack); the brake if it fails."""
         solution = solve(problem, self._backend)
         box = problem.box
@@ -770,7 +821,7 @@ class Controller:
         points = np.concatenate([x[None, :], p0[mov], 0.5 * (p0[mov] + p1[mov]), p1[mov]])
         grown = scene.grown
         if len(grown):
-            keep = (grown.point_distance(np.arange(len(grown)), points)[0] > 0.0).all(axis=0)
+            keep = ~grown.inside(np.arange(len(grown)), points).any(axis=0)
             keep[0] = True
             points = points[keep]
         return points

@@ -110,7 +110,9 @@ def test_proxy_segment_distance_is_the_envelope_minimum(dim: int, seed: int) -> 
 def test_pair_distances_are_the_pairs_within_reach(seed: int, count: int) -> None:
     """pair_distances (exact proxies in one table pass, hulls in one hull pass) gives exactly
     the (capsule, set) pairs within reach, with the distances each set's own
-    segment_distance gives, also with the pack of the last sets reused."""
+    segment_distance gives, also with the pack of the last sets reused. A hull piece is
+    culled by its ball: a capsule farther than the reach from the ball holding the piece
+    has no pair with it (its true distance is beyond the reach)."""
     obstacles, robot, goal = random_scene(seed, 3, count)
     world = StarWorld.build(obstacles, robot=robot, goal=goal, margin=0.1)
     sets = list(world.proxies)
@@ -130,10 +132,16 @@ def test_pair_distances_are_the_pairs_within_reach(seed: int, count: int) -> Non
                 if s.pieces is None:
                     d = float(s.segment_distance(p0[i : i + 1], p1[i : i + 1]).distance[0])
                     per_piece = [d]
+                    near = [True]
                 else:
                     per_piece = s.piece_segment_distances(p0[i : i + 1], p1[i : i + 1])[0][0]
-                for d in per_piece:
-                    if d - radii[i] < reach:
+                    centers, balls = s.piece_balls
+                    e = p1[i] - p0[i]
+                    tt = np.clip((centers - p0[i]) @ e / max(e @ e, 1e-300), 0.0, 1.0)
+                    gap = np.linalg.norm(p0[i] + tt[:, None] * e - centers, axis=1) - balls
+                    near = gap - radii[i] < reach
+                for d, in_ball in zip(per_piece, near, strict=True):
+                    if in_ball and d - radii[i] < reach:
                         want.add((int(i), j, round(float(d - radii[i]), 9)))
         have = {
             (int(i), int(j), round(float(d), 9))

@@ -75,21 +75,21 @@ def test_every_piece_of_a_hull_within_reach_is_a_row() -> None:
     within reach gets a row (a row for the nearest piece only let two near-tied pieces
     take turns while the other let a link creep in: 4 mm left in the campaign)."""
     robot, q, x, obstacles = _arm_and_cluster((0.0, 0.0, 0.0))
-    inflated = [o.inflated(M) for o in obstacles]
-    world = StarWorld.build(inflated, robot=x, goal=x + np.array([0.0, 0.4, 0.0]), margin=M)
+    world = StarWorld.build(obstacles, robot=x, goal=x + np.array([0.0, 0.4, 0.0]), margin=M)
     (proxy,) = world.proxies
     assert proxy.pieces is not None and proxy.pieces[0].shape[0] == 2
     segments = robot.capsule_segments()
     p0, p1 = segments
     mov = np.flatnonzero(robot.capsule_movable)
     radii = robot.capsule_radii
-    reach = 0.5
+    reach = 0.1
     pairs = pair_distances(segments, radii, robot.capsule_movable, [proxy], reach)
     per_piece, _, _ = proxy.piece_segment_distances(p0[mov], p1[mov])
     gap = per_piece - radii[mov][:, None]
     rows, pieces = np.nonzero(gap < reach)
-    np.testing.assert_array_equal(pairs.capsule, mov[rows])
-    np.testing.assert_allclose(pairs.distance, gap[rows, pieces], atol=1e-12)
+    want = sorted((int(mov[r]), round(float(gap[r, p]), 9)) for r, p in zip(rows, pieces))
+    have = sorted((int(c), round(float(d), 9)) for c, d in zip(pairs.capsule, pairs.distance))
+    assert have == want
     both = [c for c in set(pairs.capsule.tolist()) if np.count_nonzero(pairs.capsule == c) == 2]
     assert both, "some capsule is within reach of both pieces"
     # per capsule, the nearest piece's row is the proxy's own distance

@@ -643,16 +643,19 @@ def table_capsule_pairs(
     p1: np.ndarray,
     radii: np.ndarray,
     reach_m: float,
+    ends: bool,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every (capsule, shape) pair whose surface distance is below ``reach_m``.
 
     Capsule c is the segment [p0[c], p1[c]] grown by ``radii[c]``. A shape is skipped for
     a capsule when its bounding ball is already that far (a lower bound); the others
-    get the exact segment distance. Returns (k,) capsule and shape rows, (k,) distances
-    (surface to surface, m), (k,) witness t on the capsule axis and (k, 3) normals.
+    get the exact segment distance. With ``ends``, an end of the capsule's axis within
+    reach whose witness is not that end gives a pair too (t = 0 or 1). Returns (k,)
+    capsule and shape rows, (k,) distances (surface to surface, m), (k,) witness t on
+    the capsule axis and (k, 3) normals.
     """
     n, c = kind.shape[0], p0.shape[0]
-    size_k = n * c
+    size_k = 3 * n * c
     rows_c = np.empty(size_k, dtype=np.int64)
     rows_s = np.empty(size_k, dtype=np.int64)
     dist = np.empty(size_k)
@@ -674,12 +677,28 @@ def table_capsule_pairs(
             d, tt, nn = segment_distance(
                 kind[i], center[i], rotation[i], size[i], v, f, margin[i], p0[j], e
             )
-            if d - radii[j] < reach_m:
-                rows_c[k], rows_s[k] = j, i
-                dist[k] = d - radii[j]
-                t_out[k] = tt
-                normal[k] = nn
-                k += 1
+            if d - radii[j] >= reach_m:
+                continue
+            rows_c[k], rows_s[k] = j, i
+            dist[k] = d - radii[j]
+            t_out[k] = tt
+            normal[k] = nn
+            k += 1
+            if not ends:
+                continue
+            for at in (0.0, 1.0):
+                if abs(tt - at) <= 1e-3:
+                    continue
+                point = p0[j] if at == 0.0 else p1[j]
+                de, ne = point_distance(
+                    kind[i], center[i], rotation[i], size[i], v, f, margin[i], point
+                )
+                if de - radii[j] < reach_m:
+                    rows_c[k], rows_s[k] = j, i
+                    dist[k] = de - radii[j]
+                    t_out[k] = at
+                    normal[k] = ne
+                    k += 1
     return rows_c[:k], rows_s[:k], dist[:k], t_out[:k], normal[:k]
 
 
@@ -705,3 +724,33 @@ def gamma_normal(
     u = rel / norm
     rho = ray_exit(kind, c, R, s, verts, faces, margin, bound, c, u)
     return norm / rho, n
+
+
+@njit(cache=True, nogil=True)
+def table_inside(
+    kind: np.ndarray,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    size: np.ndarray,
+    vert_start: np.ndarray,
+    verts: np.ndarray,
+    face_start: np.ndarray,
+    faces: np.ndarray,
+    margin: np.ndarray,
+    bound: np.ndarray,
+    rows: np.ndarray,
+    points: np.ndarray,
+) -> np.ndarray:
+    """(len(rows), p) whether each point is in each (grown) shape (signed distance <= 0);
+    a point outside a shape's bounding ball is outside without a distance."""
+    out = np.zeros((rows.shape[0], points.shape[0]), dtype=np.bool_)
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        v = verts[vert_start[i] : vert_start[i + 1]]
+        f = faces[face_start[i] : face_start[i + 1]]
+        for k in range(points.shape[0]):
+            if _norm(points[k] - center[i]) > bound[i]:
+                continue
+            d, _ = point_distance(kind[i], center[i], rotation[i], size[i], v, f, margin[i], points[k])
+            out[r, k] = d <= 0.0
+    return out

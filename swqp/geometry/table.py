@@ -100,6 +100,13 @@ class ShapeTable:
             self.face_start, self.faces, self.margin, rows, points,
         )  # fmt: skip
 
+    def inside(self, rows: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(len(rows), p) whether each of the (p, 3) points is in each (grown) shape."""
+        return k.table_inside(
+            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
+            self.face_start, self.faces, self.margin, self.bound, rows, points,
+        )  # fmt: skip
+
     def segment_distance(
         self, rows: np.ndarray, p0: np.ndarray, p1: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -110,14 +117,20 @@ class ShapeTable:
         )  # fmt: skip
 
     def capsule_pairs(
-        self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray, reach_m: float
+        self,
+        p0: np.ndarray,
+        p1: np.ndarray,
+        radii: np.ndarray,
+        reach_m: float,
+        ends: bool = False,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every (capsule, row) pair closer than ``reach_m``, capsule c the segment
-        [p0[c], p1[c]] (c, 3) grown by radii[c]: (k,) capsule and row indices, (k,)
+        [p0[c], p1[c]] (c, 3) grown by radii[c] (with ``ends``, also the ends of the axes
+        within reach that are not the witness): (k,) capsule and row indices, (k,)
         surface distances, m, (k,) witness t on the capsule axis, (k, 3) normals."""
         return k.table_capsule_pairs(
             self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
-            self.face_start, self.faces, self.margin, self.bound, p0, p1, radii, reach_m,
+            self.face_start, self.faces, self.margin, self.bound, p0, p1, radii, reach_m, ends,
         )  # fmt: skip
 
     def ray_exit(self, rows: np.ndarray, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:

@@ -34,14 +34,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swqp.geometry.table import ShapeTable, embed_point
+from swqp.geometry.table import ShapeTable
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
 from swqp.starworld._hull_kernels import hull_capsule_pairs
 from swqp.starworld.hull import MAX_CUTS, SEGMENT_GAP_M, Proxy
-
-#: an end of a capsule's axis this close (in t) to a witness is that witness
-_SAME_POINT = 1e-3
 
 
 @dataclass(frozen=True)
@@ -105,28 +102,29 @@ class SetPack:
 
 
 def _pack_hulls(hulls: list[Proxy]) -> tuple[np.ndarray, ...]:
-    """Faces (F, 3), offsets (F,), piece starts, hull piece ranges, ball centres, radii."""
-    faces, offsets, centers, radii = [], [], [], []
-    ends, piece_ends = [0], [0]
+    """Faces (F, 3), offsets (F,), piece starts (Q + 1,), owner hull of each piece (Q,),
+    and each piece's ball: centres (Q, 3), radii (Q,)."""
+    faces, offsets, owners, centers, radii = [], [], [], [], []
+    ends = [0]
     row_end = 0
-    for h in hulls:
-        A, b = h.pieces  # type: ignore[misc]
+    for h, hull in enumerate(hulls):
+        A, b = hull.pieces  # type: ignore[misc]
         faces.append(A.reshape(-1, 3))
         offsets.append(b.reshape(-1))
         for _ in range(A.shape[0]):
             row_end += A.shape[1]
             ends.append(row_end)
-        piece_ends.append(len(ends) - 1)
-        center, radius = h.bounding_ball()
-        centers.append(embed_point(np.asarray(center, dtype=float)))
-        radii.append(radius)
+        owners += [h] * A.shape[0]
+        ball_centers, ball_radii = hull.piece_balls  # type: ignore[misc]
+        centers.append(ball_centers)
+        radii.append(ball_radii)
     return (
         np.concatenate(faces),
         np.concatenate(offsets),
         np.array(ends, dtype=np.int64),
-        np.array(piece_ends, dtype=np.int64),
-        np.array(centers, dtype=float),
-        np.array(radii, dtype=float),
+        np.array(owners, dtype=np.int64),
+        np.concatenate(centers),
+        np.concatenate(radii),
     )
 
 
@@ -137,8 +135,12 @@ def pair_distances(
     sets: Sequence[Proxy],
     reach_m: float,
     pack: SetPack | None = None,
+    ends: bool = False,
 ) -> Pairs:
     """Every (capsule, set) pair whose surface distance is below ``reach_m``.
+
+    With ``ends``, also the pairs of both ends of each capsule's axis that are within
+    reach and are not the witness itself (t = 0 or 1; module docstring).
 
     Args:
         segments: world end points (c, 3), (c, 3) of the capsule axes.
@@ -156,25 +158,15 @@ def pair_distances(
     (exact, table), (hulls, packed) = (pack or SetPack()).arrays(tuple(sets))
     parts = []
     if table is not None:
-        ci, si, dist, t, normal = table.capsule_pairs(a, b, r, reach_m)
+        ci, si, dist, t, normal = table.capsule_pairs(a, b, r, reach_m, ends)
         if ci.size:
             parts.append(Pairs(idx[ci], exact[si], dist, t, normal))
     if packed is not None:
-        faces, offsets, starts, pieces, centers, balls = packed
+        faces, offsets, starts, owners, centers, balls = packed
         ci, hi, dist, t, normal = hull_capsule_pairs(
-            a,
-            b - a,
-            r,
-            faces,
-            offsets,
-            starts,
-            pieces,
-            centers,
-            balls,
-            reach_m,
-            SEGMENT_GAP_M,
-            MAX_CUTS,
-        )
+            a, b - a, r, faces, offsets, starts, owners, centers, balls, reach_m,
+            SEGMENT_GAP_M, MAX_CUTS, ends,
+        )  # fmt: skip
         if ci.size:
             parts.append(Pairs(idx[ci], hulls[hi], dist, t, normal))
     return Pairs.concatenate(parts) if parts else _NO_PAIRS
@@ -188,39 +180,8 @@ def link_pairs(
     reach_m: float,
     pack: SetPack | None = None,
 ) -> Pairs:
-    """The pairs of :func:`pair_distances`, and those of both ends of each capsule's axis.
-
-    An end's pair (t = 0 or 1 on its capsule) is kept when the capsule has a pair with the
-    same set whose witness is elsewhere on the axis (module docstring).
-    """
-    main = pair_distances(segments, radii, movable, sets, reach_m, pack)
-    if len(main) == 0:
-        return main
-    p0, p1 = segments
-    witnesses: dict[tuple[int, int], list[float]] = {}
-    for c, j, t in zip(main.capsule.tolist(), main.obstacle.tolist(), main.t.tolist(), strict=True):
-        witnesses.setdefault((c, j), []).append(t)
-    parts = [main]
-    for end, point in ((0.0, p0), (1.0, p1)):
-        pairs = pair_distances((point, point), radii, movable, sets, reach_m, pack)
-        ends = zip(pairs.capsule.tolist(), pairs.obstacle.tolist(), strict=True)
-        keep = [
-            k
-            for k, key in enumerate(ends)
-            if key in witnesses and all(abs(t - end) > _SAME_POINT for t in witnesses[key])
-        ]
-        if keep:
-            rows = np.array(keep)
-            parts.append(
-                Pairs(
-                    pairs.capsule[rows],
-                    pairs.obstacle[rows],
-                    pairs.distance[rows],
-                    np.full(rows.size, end),
-                    pairs.normal[rows],
-                )
-            )
-    return Pairs.concatenate(parts)
+    """The pairs of the link rows: :func:`pair_distances` with the ends of the axes."""
+    return pair_distances(segments, radii, movable, sets, reach_m, pack, ends=True)
 
 
 def distance_rows(

@@ -242,64 +242,85 @@ def hull_capsule_pairs(
     A: np.ndarray,
     b: np.ndarray,
     starts: np.ndarray,
-    pieces: np.ndarray,
+    owner: np.ndarray,
     centers: np.ndarray,
     radii: np.ndarray,
     reach_m: float,
     gap_m: float,
     max_cuts: int,
+    ends: bool,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(capsule, piece) pairs closer than ``reach_m``, for several unions of polytopes at once.
+    """(capsule, piece) pairs closer than ``reach_m`` over the pieces of several hulls.
 
-    Hull h is pieces ``pieces[h] .. pieces[h+1]`` of the flat face list (``A``
-    (faces, n), ``b`` (faces,), piece p = faces ``starts[p] .. starts[p+1]``) inside
-    the ball (``centers[h]``, ``radii[h]``). Per hull, the capsules the ball test
-    (:func:`capsules_near_ball`) keeps get, for every piece, the certified segment
-    bound of :func:`polytope_segment_distance` to segment ``a[i] + t seg[i]``, minus
-    the capsule radius. A union is at least d away exactly when every piece is, so
-    each piece within reach is a pair of its own: one row for the nearest piece only
-    lets two near-tied pieces take turns as the nearest while the other lets the
-    capsule in. Pairs come hull by hull, capsule by capsule, pieces in order: the
-    same values, in the same order, as :func:`polytope_segment_distance` called per
-    piece, hull by hull.
+    Piece p is faces ``starts[p] .. starts[p+1]`` of the flat ``A`` (faces, 3), ``b``,
+    belongs to hull ``owner[p]`` and lies in the ball (``centers[p]``, ``radii[p]``);
+    capsules whose surface is farther than the reach from that ball are skipped. The
+    others get the certified segment bound of :func:`polytope_segment_distance` to
+    segment ``a[i] + t seg[i]``, minus the capsule radius; each piece within reach is a
+    pair of its own. With ``ends``, an end of the capsule's axis within reach whose
+    witness is not that end gives a pair too (t = 0 or 1, the face active there).
 
     Returns:
-        (k,) capsule rows, (k,) hull rows, (k,) distances, (k,) t, (k, n) normals.
+        (k,) capsule rows, (k,) hull rows, (k,) distances, (k,) t, (k, 3) normals.
     """
-    c, dim = a.shape
-    h_count = centers.shape[0]
+    c = a.shape[0]
+    n_pieces = starts.shape[0] - 1
     most = 1
-    for p in range(starts.shape[0] - 1):
+    for p in range(n_pieces):
         most = max(most, starts[p + 1] - starts[p])
     alpha = np.empty(most)
     omega = np.empty(most)
     beta = np.empty(most)
-    end = np.empty(dim)
-    size = c * max(starts.shape[0] - 1, 1)
+    end = np.empty(3)
+    size = 3 * c * max(n_pieces, 1)
     rows_c = np.empty(size, dtype=np.int64)
     rows_h = np.empty(size, dtype=np.int64)
     dist = np.empty(size)
     t_out = np.empty(size)
-    normal = np.empty((size, dim))
+    normal = np.empty((size, 3))
     k = 0
-    for h in range(h_count):
+    for p in range(n_pieces):
         for i in range(c):
-            if not _near_ball(a, seg, capsule_radii, i, centers[h], radii[h], reach_m):
+            if not _near_ball(a, seg, capsule_radii, i, centers[p], radii[p], reach_m):
                 continue
-            for d in range(dim):
+            for d in range(3):
                 end[d] = a[i, d] + seg[i, d]
-            for p in range(pieces[h], pieces[h + 1]):
-                val, tt, piece, face, other, mu = _pieces_minimum(
-                    A, b, starts, p, p + 1, a[i], end, gap_m, max_cuts, alpha, omega, beta,
-                )  # fmt: skip
-                gap = val - capsule_radii[i]
-                if gap < reach_m:
-                    rows_c[k] = i
-                    rows_h[k] = h
-                    dist[k] = gap
-                    t_out[k] = tt
-                    _combined_normal(A, starts[piece], face, other, mu, normal[k])
-                    k += 1
+            val, tt, piece, face, other, mu = _pieces_minimum(
+                A, b, starts, p, p + 1, a[i], end, gap_m, max_cuts, alpha, omega, beta,
+            )  # fmt: skip
+            gap = val - capsule_radii[i]
+            if gap >= reach_m:
+                continue
+            rows_c[k] = i
+            rows_h[k] = owner[p]
+            dist[k] = gap
+            t_out[k] = tt
+            _combined_normal(A, starts[p], face, other, mu, normal[k])
+            k += 1
+            if not ends:
+                continue
+            # alpha / omega still hold every face at t = 0 and t = 1
+            n_f = starts[p + 1] - starts[p]
+            for side in range(2):
+                at = 0.0 if side == 0 else 1.0
+                if abs(tt - at) <= 1e-3:
+                    continue
+                best = 0
+                for f in range(1, n_f):
+                    if (alpha[f] if side == 0 else omega[f]) > (
+                        alpha[best] if side == 0 else omega[best]
+                    ):
+                        best = f
+                value = (alpha[best] if side == 0 else omega[best]) - capsule_radii[i]
+                if value >= reach_m:
+                    continue
+                rows_c[k] = i
+                rows_h[k] = owner[p]
+                dist[k] = value
+                t_out[k] = at
+                for d in range(3):
+                    normal[k, d] = A[starts[p] + best, d]
+                k += 1
     return rows_c[:k], rows_h[:k], dist[:k], t_out[:k], normal[:k]
 
 

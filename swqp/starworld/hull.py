@@ -69,7 +69,7 @@ class Proxy:
     __slots__ = (
         "members", "kernel_points", "reference_point", "velocity", "shrink", "obstacle",
         "margin", "_A", "_b", "_slack", "_member_velocities", "_moving", "_mixed", "_ball",
-        "_table", "_dim",
+        "_table", "_dim", "piece_balls",
     )  # fmt: skip
 
     # ------------------------------------------------------------ constructors
@@ -93,6 +93,7 @@ class Proxy:
         p._ball = (obstacle.center, float(obstacle.bounding_radius + margin))
         p._table = None  # made at its first query (:attr:`table`)
         p._dim = obstacle.dim
+        p.piece_balls = None
         return p
 
     @classmethod
@@ -105,10 +106,12 @@ class Proxy:
         member_velocities: np.ndarray,
         shrink: tuple[float, ...],
         radius: float,
+        piece_balls: tuple[np.ndarray, np.ndarray],
     ) -> Proxy:
         """A star-shaped hull from its pieces ``{y : A[p] y <= b[p]}`` ((P, F, 3), (P, F)),
-        its kernel points (n+1, n), the members' velocities (P, n) and reductions, and
-        the radius of a ball about the reference point that holds it."""
+        its kernel points (n+1, n), the members' velocities (P, n) and reductions, the
+        radius of a ball about the reference point that holds it, and per piece a ball
+        (centres (P, 3), radii (P,)) that holds it."""
         p = object.__new__(cls)
         dim = kernel.shape[1]
         ref = kernel.mean(axis=0)
@@ -130,6 +133,7 @@ class Proxy:
         p._ball = (ref, float(radius))
         p._table = None
         p._dim = dim
+        p.piece_balls = piece_balls
         for arr in (kernel, ref, A, b, p._slack):
             arr.setflags(write=False)
         return p

@@ -214,8 +214,7 @@ class StarWorldUpdater:
         margins = self.params.margin - world.shrink
         table = scene.raw.with_margin(margins)
         for proxy in hulls:
-            members = np.array(proxy.members)
-            inside = table.point_distance(members, points)[0] <= 0.0
+            inside = table.inside(np.array(proxy.members), points)
             if not holds(proxy, points, ~inside.any(axis=0)):
                 return False
         return True

@@ -470,10 +470,14 @@ class Builder:
         A = star_hull_faces(self.directions, axes, to_kernel, seps)
         K = kernel.points(self.dim)
         b = hull_offsets(t, members, A, self.support[members], K)
+        cover = np.cos(self.dirs.covering_angle)  # the polytopes lie in the balls / cos
         reach = float((norm + t.bound[members]).max()) + kernel.radius
-        radius = reach / np.cos(self.dirs.covering_angle)
+        piece_radii = np.maximum(t.bound[members], norm + kernel.radius) / cover
+        balls = (t.center[members].copy(), piece_radii)
         velocities = np.array([self.obstacles[m].velocity for m in members])
-        return Proxy.hull(tuple(members.tolist()), A, b, K, velocities, shrink, radius)
+        return Proxy.hull(
+            tuple(members.tolist()), A, b, K, velocities, shrink, reach / cover, balls
+        )
 
     def _remembered(self, cluster: frozenset[int]) -> tuple[Memory | None, np.ndarray | None]:
         """The memory of ``cluster``, and the side it remembers: its own, else that of the
