@@ -22,14 +22,17 @@ _DONE = False
 def _dispatchers() -> list:
     from swqp import _modulation_kernels as mk  # noqa: PLC0415
     from swqp.geometry import _kernels as gk  # noqa: PLC0415
+    from swqp.qp import _kernels as qk  # noqa: PLC0415
     from swqp.starworld import _hull_kernels as hk  # noqa: PLC0415
     from swqp.starworld import _kernels as sk  # noqa: PLC0415
 
     return [
         gk.table_support, gk.table_point_distance, gk.table_segment_distance,
-        gk.table_ray_exit, gk.table_capsule_pairs, gk.gamma_normal, gk.table_inside, sk.shadow_certificates,
-        sk.outside_pieces, sk.pair_separations, hk.polytope_segment_distance,
-        hk.hull_capsule_pairs, hk.hull_gamma_normal, mk.modulate_sets,
+        gk.table_ray_exit, gk.table_capsule_pairs, gk.gamma_normal, gk.table_inside,
+        sk.shadow_certificates, sk.outside_pieces, sk.pair_separations,
+        hk.polytope_segment_distance, hk.hull_capsule_pairs, hk.hull_gamma_normal,
+        hk.pack_gamma_normal, mk.modulate_sets, qk.joint_box, qk.damper_matrix,
+        qk.add_least_squares, qk.null_space_projector,
     ]  # fmt: skip
 
 
@@ -117,4 +120,19 @@ def _run_kernels() -> None:
         owner, np.zeros((1, 3)), np.ones(1), 1.0, 1e-10, 40, True,
     )  # fmt: skip
     hk.hull_gamma_normal(A, b, points[0].copy(), 0.03)
+    from swqp.sets import SetPack  # noqa: PLC0415
+
+    SetPack(shapes).gamma_normal(points[0].copy(), 5.0)
     _modulation_kernels.warm_up()
+    from swqp.qp import _kernels as qk  # noqa: PLC0415
+
+    seven = np.ones(7)
+    qk.joint_box(seven, seven, 0.01, -seven, seven, seven, seven, 0.05, seven, seven, True)
+    qk.joint_box(
+        seven, seven, 0.01, -seven, seven, seven, seven, 0.05, np.zeros(0), np.zeros(0), False
+    )
+    jac = np.ones((2, 3, 7))
+    qk.damper_matrix(points, points, points, jac, jac)
+    qk.add_least_squares(np.zeros((7, 7)), seven.copy(), 1.0, np.ones((3, 7)), np.ones(3))
+    qk.add_least_squares(np.zeros((7, 7)), seven.copy(), 1.0, np.eye(7), seven)
+    qk.null_space_projector(np.eye(3, 7), 1e-6)

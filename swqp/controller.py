@@ -60,7 +60,6 @@ from swqp.qp import (
     NullSpacePosture,
     OrientationHold,
     QpProblem,
-    SetPack,
     distance_rows,
     joint_box,
     link_pairs,
@@ -69,6 +68,7 @@ from swqp.qp import (
     total_objective,
 )
 from swqp.robots.base import RobotModel, reach_radius
+from swqp.sets import SetPack
 from swqp.starworld.hull import Proxy
 from swqp.starworld.kernel import SIMPLEX
 
@@ -319,8 +319,9 @@ class Controller:
         self._boundary = boundary
         self._updater = None
         self._movable = np.flatnonzero(robot.capsule_movable)
-        self._pack = SetPack()  # the link rows' sets as flat arrays (pair_distances)
-        self._clearance_pack = SetPack()
+        # the sets of the modulation and of the link rows, packed (kept for the same sets)
+        self._modulated: SetPack | None = None
+        self._linked: SetPack | None = None
         self.last_error: BaseException | None = None
         if mode == "starworld":
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
@@ -528,7 +529,8 @@ class Controller:
         """The end-effector velocity target: the modulated attractor (or the caller's),
         faded by the settling factor, m/s."""
         if given is None:
-            given = modulate(x, goal, sets, self._params, boundary=self._boundary).velocity
+            self._modulated = SetPack.of(sets, self._modulated)
+            given = modulate(x, goal, self._modulated, self._params, self._boundary).velocity
         return factor * given
 
     def _joint_box(self, tick: _Input, flags: set) -> JointBox:
@@ -554,14 +556,14 @@ class Controller:
         obstacles): rows at every pair within reach, and at the ends of the axes."""
         robot, cfg = self.robot, self.config
         safety, link_sets = self._link_sets(world, sets, scene, stale)
+        self._linked = pack = SetPack.of(link_sets, self._linked)
         pairs = link_pairs(
-            segments, robot.capsule_radii, robot.capsule_movable, link_sets,
-            safety + cfg.influence_distance_m, self._pack,
+            segments, robot.capsule_radii, robot.capsule_movable, pack,
+            safety + cfg.influence_distance_m,
         )  # fmt: skip
         rows = distance_rows(
-            robot, segments, pairs, link_sets, safety, cfg.influence_distance_m,
-            cfg.damper_gain, dt,
-        )  # fmt: skip
+            robot, segments, pairs, pack, safety, cfg.influence_distance_m, cfg.damper_gain, dt
+        )
         if link_sets is scene.sets:  # the obstacles grown by the margin: the same reach
             near = pairs.distance
             clearance = float(near.min()) + cfg.margin_m if near.size else math.inf

@@ -63,6 +63,10 @@ import numpy as np
 from swqp._modulation_kernels import modulate_sets
 from swqp._validation import as_points, as_positive, as_rotation, as_vector, plain
 from swqp.errors import InvalidInputError
+from swqp.geometry.base import Obstacle
+from swqp.geometry.table import embed_point
+from swqp.sets import SetPack
+from swqp.starworld.hull import Proxy
 
 
 # ---------------------------------------------------------------------- parameters
@@ -409,13 +413,24 @@ def _point(value: object, name: str, size: int | None = None) -> np.ndarray:
 
 
 def _evaluate(
-    x: np.ndarray, sets: Sequence[StarShaped], cutoff: float
+    x: np.ndarray, sets: Sequence[StarShaped] | SetPack, cutoff: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Γ (k,), outward normals (k, n), reference points (k, n) and velocities (k, n) of
     every set at x. A set that is surely beyond its cut-off (x farther from its
     reference point than ``cutoff`` times the radius of a ball about it that holds it)
-    gets Γ = inf and no normal."""
+    gets Γ = inf and no normal. swqp's sets (proxies, obstacles) are evaluated packed
+    (:class:`swqp.sets.SetPack`, one compiled pass); other star-shaped objects through
+    their own ``gamma`` and ``normal``."""
     dim = x.shape[0]
+    if not isinstance(sets, SetPack) and all(isinstance(s, (Proxy, Obstacle)) for s in sets):
+        if any(s.dim != dim for s in sets):
+            raise InvalidInputError(f"the obstacles must be {dim}-D, as x")
+        sets = SetPack(sets)
+    if isinstance(sets, SetPack):
+        gam, normal = sets.gamma_normal(embed_point(x), cutoff)
+        if np.isnan(gam).any():
+            raise InvalidInputError("an obstacle returned a non-finite gamma")
+        return gam, normal[:, :dim], sets.ref[:, :dim], sets.vel[:, :dim]
     k = len(sets)
     gam = np.full(k, np.inf)
     normal = np.zeros((k, dim))
@@ -480,7 +495,7 @@ def _kernel_params(
 def modulate(
     x: np.ndarray,
     goal: np.ndarray,
-    obstacles: Sequence[StarShaped],
+    obstacles: Sequence[StarShaped] | SetPack,
     params: ModulationParams = DEFAULT_PARAMS,
     boundary: WorkspaceBoundary | None = None,
 ) -> Modulation:
@@ -529,9 +544,10 @@ def modulate(
     Args:
         x: (n,) end-effector position, m.
         goal: (n,) attractor, m.
-        obstacles: obstacles or star-world proxies, all n-D; each needs
-            ``reference_point``, ``gamma(points)``, ``normal(points)`` (outward unit)
-            and optionally ``velocity`` (m/s).
+        obstacles: obstacles or star-world proxies, all n-D (or a
+            :class:`swqp.sets.SetPack` of them); other sets need ``reference_point``,
+            ``gamma(points)``, ``normal(points)`` (outward unit) and optionally
+            ``velocity`` (m/s).
         params: see :class:`ModulationParams`.
         boundary: optional enclosing workspace region.
 

@@ -730,5 +730,3 @@ def test_segment_distance_exact_cases(shape: Obstacle) -> None:
     # the same segment touching the surface
     res = shape.segment_distance(lift - 0.1 * np.eye(n)[-1] - 0.05 * e0, lift - 0.1 * np.eye(n)[-1])
     np.testing.assert_allclose(res.distance, 0.0, atol=1e-12)
-
-

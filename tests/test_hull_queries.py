@@ -123,9 +123,10 @@ def test_pair_distances_are_the_pairs_within_reach(seed: int, count: int) -> Non
     radii = rng.uniform(0.03, 0.08, c)
     movable = rng.uniform(size=c) < 0.85
     reach = float(rng.uniform(0.05, 0.4))
-    pack = SetPack()
+    pack = None
     for query in (sets, sets, sets[1:]):
-        got = pair_distances((p0, p1), radii, movable, query, reach, pack)
+        pack = SetPack.of(query, pack)
+        got = pair_distances((p0, p1), radii, movable, pack, reach)
         want = set()
         for j, s in enumerate(query):
             for i in np.flatnonzero(movable):

@@ -87,8 +87,12 @@ def test_every_piece_of_a_hull_within_reach_is_a_row() -> None:
     per_piece, _, _ = proxy.piece_segment_distances(p0[mov], p1[mov])
     gap = per_piece - radii[mov][:, None]
     rows, pieces = np.nonzero(gap < reach)
-    want = sorted((int(mov[r]), round(float(gap[r, p]), 9)) for r, p in zip(rows, pieces))
-    have = sorted((int(c), round(float(d), 9)) for c, d in zip(pairs.capsule, pairs.distance))
+    want = sorted(
+        (int(mov[r]), round(float(gap[r, p]), 9)) for r, p in zip(rows, pieces, strict=True)
+    )
+    have = sorted(
+        (int(c), round(float(d), 9)) for c, d in zip(pairs.capsule, pairs.distance, strict=True)
+    )
     assert have == want
     both = [c for c in set(pairs.capsule.tolist()) if np.count_nonzero(pairs.capsule == c) == 2]
     assert both, "some capsule is within reach of both pieces"

@@ -751,6 +751,8 @@ def table_inside(
         for k in range(points.shape[0]):
             if _norm(points[k] - center[i]) > bound[i]:
                 continue
-            d, _ = point_distance(kind[i], center[i], rotation[i], size[i], v, f, margin[i], points[k])
+            d, _ = point_distance(
+                kind[i], center[i], rotation[i], size[i], v, f, margin[i], points[k]
+            )
             out[r, k] = d <= 0.0
     return out

@@ -1,6 +1,6 @@
 """The whole-body differential-IK QP: tasks (objective), limits, distance rows, back-ends."""
 
-from swqp.qp.distance import Pairs, SetPack, distance_rows, link_pairs, pair_distances
+from swqp.qp.distance import Pairs, distance_rows, link_pairs, pair_distances
 from swqp.qp.limits import joint_box
 from swqp.qp.problem import DistanceRows, JointBox, Objective, QpProblem
 from swqp.qp.solvers import (
@@ -41,7 +41,6 @@ __all__ = [
     "QpProblem",
     "QpSolution",
     "QpsolversBackend",
-    "SetPack",
     "distance_rows",
     "joint_box",
     "link_pairs",

@@ -34,9 +34,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swqp.geometry.table import ShapeTable
+from swqp._validation import plain
+from swqp.qp._kernels import damper_matrix
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
+from swqp.sets import SetPack
 from swqp.starworld._hull_kernels import hull_capsule_pairs
 from swqp.starworld.hull import MAX_CUTS, SEGMENT_GAP_M, Proxy
 
@@ -72,69 +74,12 @@ class Pairs:
 _NO_PAIRS = Pairs(np.zeros(0, int), np.zeros(0, int), np.zeros(0), np.zeros(0), np.zeros((0, 3)))
 
 
-class SetPack:
-    """The sets of the last call as the flat arrays the compiled passes take.
-
-    A static scene hands the same proxies every tick: the pack (a shape table of the
-    exact ones, the hulls' faces as flat lists) is kept for the last tuple of sets (with
-    the sets, so that their ids are not reused) and made again for another one.
-    """
-
-    def __init__(self) -> None:
-        self._sets: tuple = ()
-        self._exact: tuple[np.ndarray, ShapeTable | None] = (np.zeros(0, int), None)
-        self._hulls: tuple[np.ndarray, tuple[np.ndarray, ...] | None] = (np.zeros(0, int), None)
-
-    def arrays(self, sets: tuple) -> tuple:
-        last = self._sets
-        if len(last) == len(sets) and all(x is y for x, y in zip(last, sets, strict=True)):
-            return self._exact, self._hulls
-        exact = [j for j, s in enumerate(sets) if s.pieces is None]
-        hulls = [j for j, s in enumerate(sets) if s.pieces is not None]
-        table = None
-        if exact:
-            table = ShapeTable([sets[j].obstacle for j in exact], [sets[j].margin for j in exact])
-        packed = _pack_hulls([sets[j] for j in hulls]) if hulls else None
-        self._sets = sets
-        self._exact = (np.array(exact, dtype=int), table)
-        self._hulls = (np.array(hulls, dtype=int), packed)
-        return self._exact, self._hulls
-
-
-def _pack_hulls(hulls: list[Proxy]) -> tuple[np.ndarray, ...]:
-    """Faces (F, 3), offsets (F,), piece starts (Q + 1,), owner hull of each piece (Q,),
-    and each piece's ball: centres (Q, 3), radii (Q,)."""
-    faces, offsets, owners, centers, radii = [], [], [], [], []
-    ends = [0]
-    row_end = 0
-    for h, hull in enumerate(hulls):
-        A, b = hull.pieces  # type: ignore[misc]
-        faces.append(A.reshape(-1, 3))
-        offsets.append(b.reshape(-1))
-        for _ in range(A.shape[0]):
-            row_end += A.shape[1]
-            ends.append(row_end)
-        owners += [h] * A.shape[0]
-        ball_centers, ball_radii = hull.piece_balls  # type: ignore[misc]
-        centers.append(ball_centers)
-        radii.append(ball_radii)
-    return (
-        np.concatenate(faces),
-        np.concatenate(offsets),
-        np.array(ends, dtype=np.int64),
-        np.array(owners, dtype=np.int64),
-        np.concatenate(centers),
-        np.concatenate(radii),
-    )
-
-
 def pair_distances(
     segments: tuple[np.ndarray, np.ndarray],
     radii: np.ndarray,
     movable: np.ndarray,
-    sets: Sequence[Proxy],
+    sets: Sequence[Proxy] | SetPack,
     reach_m: float,
-    pack: SetPack | None = None,
     ends: bool = False,
 ) -> Pairs:
     """Every (capsule, set) pair whose surface distance is below ``reach_m``.
@@ -146,29 +91,27 @@ def pair_distances(
         segments: world end points (c, 3), (c, 3) of the capsule axes.
         radii: (c,) capsule radii, m.
         movable: (c,) False for capsules the joints cannot move.
-        sets: the proxies.
+        sets: the proxies (or their :class:`swqp.sets.SetPack`, kept between calls).
         reach_m: keep pairs closer than this, m.
-        pack: a :class:`SetPack` kept between calls, or None.
     """
-    if not sets:
+    pack = sets if isinstance(sets, SetPack) else SetPack(sets)
+    if not len(pack):
         return _NO_PAIRS
     p0, p1 = segments
     idx = movable.nonzero()[0]
     a, b, r = p0[idx], p1[idx], radii[idx]
-    (exact, table), (hulls, packed) = (pack or SetPack()).arrays(tuple(sets))
     parts = []
-    if table is not None:
-        ci, si, dist, t, normal = table.capsule_pairs(a, b, r, reach_m, ends)
+    if pack.table is not None:
+        ci, si, dist, t, normal = pack.table.capsule_pairs(a, b, r, reach_m, ends)
         if ci.size:
-            parts.append(Pairs(idx[ci], exact[si], dist, t, normal))
-    if packed is not None:
-        faces, offsets, starts, owners, centers, balls = packed
+            parts.append(Pairs(idx[ci], pack.exact[si], dist, t, normal))
+    if pack.hulls.size:
         ci, hi, dist, t, normal = hull_capsule_pairs(
-            a, b - a, r, faces, offsets, starts, owners, centers, balls, reach_m,
-            SEGMENT_GAP_M, MAX_CUTS, ends,
+            a, b - a, r, pack.faces, pack.offsets, pack.starts, pack.owner, pack.piece_center,
+            pack.piece_radius, reach_m, SEGMENT_GAP_M, MAX_CUTS, ends,
         )  # fmt: skip
         if ci.size:
-            parts.append(Pairs(idx[ci], hulls[hi], dist, t, normal))
+            parts.append(Pairs(idx[ci], pack.hulls[hi], dist, t, normal))
     return Pairs.concatenate(parts) if parts else _NO_PAIRS
 
 
@@ -176,19 +119,18 @@ def link_pairs(
     segments: tuple[np.ndarray, np.ndarray],
     radii: np.ndarray,
     movable: np.ndarray,
-    sets: Sequence[Proxy],
+    sets: Sequence[Proxy] | SetPack,
     reach_m: float,
-    pack: SetPack | None = None,
 ) -> Pairs:
     """The pairs of the link rows: :func:`pair_distances` with the ends of the axes."""
-    return pair_distances(segments, radii, movable, sets, reach_m, pack, ends=True)
+    return pair_distances(segments, radii, movable, sets, reach_m, ends=True)
 
 
 def distance_rows(
     robot: RobotModel,
     segments: tuple[np.ndarray, np.ndarray],
     pairs: Pairs,
-    sets: Sequence[Proxy],
+    sets: Sequence[Proxy] | SetPack,
     safety_m: float,
     influence_m: float,
     gain_mps: float,
@@ -222,8 +164,7 @@ def distance_rows(
     batched = getattr(robot, "capsule_jacobians", None)
     if callable(batched):
         origins, jv, jw = batched(cap)
-        lever = np.cross(n, witness - origins)
-        matrix = np.einsum("kd,kdj->kj", n, jv) - np.einsum("kd,kdj->kj", lever, jw)
+        matrix = damper_matrix(witness, n, plain(origins), plain(jv), plain(jw))
     else:
         matrix = np.empty((k, robot.nv))
         for row in range(k):
@@ -234,6 +175,8 @@ def distance_rows(
     # outside may close at most its excess within the tick
     slack_cap = damper + np.maximum(excess, 0.0) / dt
     rhs = damper
+    if isinstance(sets, SetPack):
+        sets = sets.sets
     used = set(pairs.obstacle.tolist())
     if any(sets[j].is_moving for j in used):  # + n^T v_obs
         velocities = np.zeros((k, 3))

@@ -28,7 +28,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from swqp.qp import _kernels
 from swqp.qp.problem import JointBox
+
+_NONE = np.zeros(0)
 
 
 def joint_box(
@@ -54,27 +57,11 @@ def joint_box(
         jerk_max: (nv,) jerk limits, rad/s^3, or None for none.
         accel_prev: (nv,) the last tick's acceleration, rad/s^2 (with ``jerk_max``).
     """
-    accel_low = -a_max
-    accel_high = a_max
-    tau = dt
-    if jerk_max is not None:
-        last = np.zeros_like(q) if accel_prev is None else accel_prev
-        accel_low = np.maximum(accel_low, np.minimum(last - jerk_max * dt, a_max))
-        accel_high = np.minimum(accel_high, np.maximum(last + jerk_max * dt, -a_max))
-        tau = dt + 2.0 * a_max / jerk_max
-    rate_low = qdot_prev + accel_low * dt
-    rate_high = qdot_prev + accel_high * dt
-    # speeds allowed toward the upper (row 0) and the lower (row 1) limit
-    room = np.stack([(q_max - margin_rad) - q, q - (q_min + margin_rad)])
-    brake = a_max * (np.sqrt(tau * tau + 2.0 * np.maximum(room, 0.0) / a_max) - tau)
-    toward = np.minimum(brake, v_max)
-    lower = np.maximum(rate_low, -toward[1])
-    upper = np.minimum(rate_high, toward[0])
-    pinned = lower > upper
-    if pinned.any():
-        # the rate limit stands: brake toward the allowed interval as hard as it allows
-        nearest = np.where(rate_high < -toward[1], rate_high, rate_low)
-        lower = np.where(pinned, nearest, lower)
-        upper = np.where(pinned, nearest, upper)
-    depth = np.maximum(-room[1], 0.0) - np.maximum(-room[0], 0.0)
+    jerk = _NONE if jerk_max is None else jerk_max
+    accel = _NONE if accel_prev is None else accel_prev
+    if jerk_max is not None and accel_prev is None:
+        accel = np.zeros_like(q)
+    lower, upper, pinned, depth = _kernels.joint_box(
+        q, qdot_prev, dt, q_min, q_max, v_max, a_max, margin_rad, jerk, accel, jerk_max is not None
+    )
     return JointBox(lower, upper, pinned, depth)

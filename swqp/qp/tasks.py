@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swqp._validation import plain
+from swqp.qp import _kernels
 from swqp.qp.problem import DistanceRows, JointBox, Objective
 
 #: damping of the null-space projector's inverse, m^2
@@ -53,11 +55,7 @@ class Kinematics:
 
 def null_space_projector(jv: np.ndarray) -> np.ndarray:
     """Damped projector ``N = I - J^T (J J^T + eps I)^-1 J`` onto the null space of ``jv``."""
-    gram = jv @ jv.T
-    gram.flat[:: gram.shape[0] + 1] += _PROJECTOR_DAMPING
-    out = -(jv.T @ np.linalg.solve(gram, jv))
-    out.flat[:: jv.shape[1] + 1] += 1.0
-    return out
+    return _kernels.null_space_projector(plain(jv), _PROJECTOR_DAMPING)
 
 
 def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
@@ -81,7 +79,10 @@ def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
 
 def _least_squares(weight: float, A: np.ndarray, b: np.ndarray) -> Objective:
     """``weight * |A x - b|^2`` as ``(H, c)``."""
-    return Objective(2.0 * weight * (A.T @ A), -2.0 * weight * (A.T @ b))
+    n = A.shape[1]
+    H, c = np.zeros((n, n)), np.zeros(n)
+    _kernels.add_least_squares(H, c, weight, plain(A), plain(b))
+    return Objective(H, c)
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,8 @@ import math
 import numpy as np
 from numba import njit
 
+from swqp.geometry._kernels import gamma_normal as row_gamma_normal
+
 
 @njit(cache=True, nogil=True)
 def _pieces_minimum(
@@ -461,3 +463,107 @@ def hull_gamma_normal(
     for d in range(dim):
         normal[d] /= length
     return (norm / rho if norm > 0.0 else 0.0), normal, True
+
+
+@njit(cache=True, nogil=True)
+def _hull_ray(
+    faces: np.ndarray,
+    slack: np.ndarray,
+    starts: np.ndarray,
+    first: int,
+    last: int,
+    rel: np.ndarray,
+    smoothing: float,
+) -> tuple[float, np.ndarray]:
+    """Γ and the smoothed outward normal of the hull of pieces ``first .. last - 1`` (flat
+    faces, piece p = faces ``starts[p] .. starts[p+1]``, slack = b - a.x_r) at x, given
+    ``rel = x - x_r``: as :func:`hull_gamma_normal` (NaN when the ray does not exit)."""
+    norm = math.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])
+    u = np.zeros(3)
+    if norm > 0.0:
+        for d in range(3):
+            u[d] = rel[d] / norm
+    else:
+        u[0] = 1.0
+    normal = np.zeros(3)
+    piece = first
+    inv_rho = np.inf
+    for p in range(first, last):
+        top = 0.0
+        for f in range(starts[p], starts[p + 1]):
+            au = faces[f, 0] * u[0] + faces[f, 1] * u[1] + faces[f, 2] * u[2]
+            if au > top * slack[f]:
+                top = au / slack[f]
+                if top >= inv_rho:
+                    break
+        if top < inv_rho:
+            inv_rho = top
+            piece = p
+    if not inv_rho > 1e-12:
+        return np.nan, normal
+    rho = np.inf
+    for f in range(starts[piece], starts[piece + 1]):
+        au = faces[f, 0] * u[0] + faces[f, 1] * u[1] + faces[f, 2] * u[2]
+        if au > 0.0 and au * (1.0 + smoothing) > inv_rho * slack[f]:
+            rho = min(rho, slack[f] / au)
+    for f in range(starts[piece], starts[piece + 1]):
+        au = faces[f, 0] * u[0] + faces[f, 1] * u[1] + faces[f, 2] * u[2]
+        if au > 0.0 and au * (1.0 + smoothing) > inv_rho * slack[f]:
+            weight = 1.0 - (slack[f] / au - rho) / (smoothing * rho)
+            for d in range(3):
+                normal[d] += weight * faces[f, d]
+    length = math.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
+    for d in range(3):
+        normal[d] /= length
+    return (norm / rho if norm > 0.0 else 0.0), normal
+
+
+@njit(cache=True, nogil=True)
+def pack_gamma_normal(
+    x: np.ndarray,
+    cutoff: float,
+    ref: np.ndarray,
+    bound: np.ndarray,
+    exact: np.ndarray,
+    kind: np.ndarray,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    size: np.ndarray,
+    vert_start: np.ndarray,
+    verts: np.ndarray,
+    face_start: np.ndarray,
+    shape_faces: np.ndarray,
+    margin: np.ndarray,
+    shape_bound: np.ndarray,
+    hulls: np.ndarray,
+    faces: np.ndarray,
+    slack: np.ndarray,
+    starts: np.ndarray,
+    pieces: np.ndarray,
+    smoothing: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Γ (S,) and outward normals (S, 3) at x of the sets of a :class:`swqp.sets.SetPack`:
+    exact sets (rows of the shape table, :func:`swqp.geometry._kernels.gamma_normal`) and
+    hulls (:func:`_hull_ray`). A set whose ball (``ref``, ``bound``) is farther than
+    ``cutoff`` times its radius gets Γ = inf (it is beyond its cut-off)."""
+    S = ref.shape[0]
+    gamma = np.full(S, np.inf)
+    normal = np.zeros((S, 3))
+    for e in range(exact.shape[0]):
+        j = exact[e]
+        d = x - ref[j]
+        if math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) >= cutoff * bound[j]:
+            continue
+        v = verts[vert_start[e] : vert_start[e + 1]]
+        f = shape_faces[face_start[e] : face_start[e + 1]]
+        gamma[j], normal[j] = row_gamma_normal(
+            kind[e], center[e], rotation[e], size[e], v, f, margin[e], shape_bound[e], x
+        )
+    for h in range(hulls.shape[0]):
+        j = hulls[h]
+        d = x - ref[j]
+        if math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) >= cutoff * bound[j]:
+            continue
+        first, last = pieces[h], pieces[h + 1]
+        gamma[j], normal[j] = _hull_ray(faces, slack, starts, first, last, d, smoothing)
+    return gamma, normal
