@@ -100,7 +100,7 @@ def _run_kernels() -> None:
     )
     sk.shadow_certificates(
         table.kind, table.center, table.rotation, table.size, table.vert_start, table.verts,
-        table.margin, rows[:2], points, -n[:2], d[:2] > 0.0, points.copy(), True,
+        table.margin, rows[:2], points, -n[:2], d[:2] > 0.0, points.copy(), True, 0.0, 0.0,
     )  # fmt: skip
     A = np.concatenate([dirs, -dirs])[None, :, :]
     b = np.full((1, 6), 0.1)

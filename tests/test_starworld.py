@@ -31,14 +31,23 @@ def _wall_pair() -> list[swqp.Obstacle]:
     return [swqp.Sphere([0.0, 0.15], 0.22), swqp.Sphere([0.0, -0.15], 0.22)]
 
 
-def _certificates(obstacle, margin, x, cand):
+def _shadows(obstacle, margin, x, cand, want=True, floor=0.0, enough=0.0):
+    """(c,) clearances over the points x and the (1, q, c, 3) certificates."""
     table = ShapeTable([obstacle], margin)
     xs = embed_point(x)
     d, n = table.point_distance(np.zeros(1, dtype=np.int64), xs)
     return shadow_certificates(
         table.kind, table.center, table.rotation, table.size, table.vert_start, table.verts,
-        table.margin, np.zeros(1, dtype=np.int64), xs, -n, d > 0.0, embed_point(cand), True,
+        table.margin, np.zeros(1, dtype=np.int64), xs, -n, d > 0.0, embed_point(cand), want,
+        floor, enough,
     )  # fmt: skip
+
+
+def _certificates(obstacle, margin, x, cand):
+    """(1, q, c) clearances of each point's shadow and the (1, q, c, 3) certificates."""
+    per_point = [_shadows(obstacle, margin, x[q : q + 1], cand) for q in range(len(x))]
+    clearance = np.stack([c for c, _ in per_point])[None]
+    return clearance, np.concatenate([u for _, u in per_point], axis=1)
 
 
 # ------------------------------------------------------------ shadow certificate
@@ -69,6 +78,27 @@ def test_shadow_certificate_is_conservative(dim: int, seed: int) -> None:
             d = direction[0, q, c, :dim]
             assert np.isclose(np.linalg.norm(d), 1.0)
             assert -(obstacle.support(-d[None, :])[0] + M) >= d @ x[q] - 1e-9
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@SETTINGS
+@given(seed=st.integers(0, 2**31 - 1))
+def test_screening_certificates_agree_with_full_ones(dim: int, seed: int) -> None:
+    """Without certificates, a candidate below the floor stays below it, one at or above
+    ``enough`` stays there, and every clearance in between is the full one."""
+    rng = np.random.default_rng(seed)
+    kinds = available_kinds(dim)
+    obstacle = random_obstacle(rng, dim, kinds[seed % len(kinds)], 0.3)
+    x = rng.uniform(-1.0, 1.0, size=(3, dim))
+    x = x[obstacle.signed_distance(x) > M + 1e-3]
+    cand = rng.uniform(-1.0, 1.0, size=(40, dim))
+    full = _shadows(obstacle, M, x, cand)[0]
+    floor, enough = sorted(rng.uniform(0.0, 0.6, size=2))
+    fast = _shadows(obstacle, M, x, cand, False, floor, enough)[0]
+    low, high = full < floor, full >= enough
+    assert np.all(fast[low] < floor)
+    assert np.all(fast[high] >= enough)
+    assert np.allclose(fast[~low & ~high], full[~low & ~high], rtol=0.0, atol=1e-12)
 
 
 def test_sphere_shadow_certificate_is_exact() -> None:

@@ -142,9 +142,31 @@ def support_value(
     margin: float,
     u: np.ndarray,
 ) -> float:
-    """The support function h(u) of the (grown) shape, m (u of any length)."""
-    p = support_point(kind, c, R, s, verts, margin, u)
-    return p[0] * u[0] + p[1] * u[1] + p[2] * u[2]
+    """The support function h(u) of the (grown) shape, m (u of any length).
+
+    In closed form per kind in the body frame (w = R^T u), without the support point.
+    """
+    w0 = R[0, 0] * u[0] + R[1, 0] * u[1] + R[2, 0] * u[2]
+    w1 = R[0, 1] * u[0] + R[1, 1] * u[1] + R[2, 1] * u[2]
+    w2 = R[0, 2] * u[0] + R[1, 2] * u[1] + R[2, 2] * u[2]
+    if kind == SPHERE:
+        h = s[0] * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    elif kind == BOX:
+        h = s[0] * abs(w0) + s[1] * abs(w1) + s[2] * abs(w2)
+    elif kind == CYLINDER:
+        h = s[0] * math.sqrt(w0 * w0 + w1 * w1) + s[1] * abs(w2)
+    elif kind == CAPSULE:
+        h = s[0] * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) + s[1] * abs(w2)
+    elif kind == ELLIPSOID:
+        h = math.sqrt((s[0] * w0) ** 2 + (s[1] * w1) ** 2 + (s[2] * w2) ** 2)
+    else:  # POLYTOPE
+        h = -np.inf
+        for k in range(verts.shape[0]):
+            h = max(h, verts[k, 0] * w0 + verts[k, 1] * w1 + verts[k, 2] * w2)
+    h += c[0] * u[0] + c[1] * u[1] + c[2] * u[2]
+    if margin > 0.0:
+        h += margin * math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    return h
 
 
 @njit(cache=True, nogil=True)
@@ -258,7 +280,7 @@ def _polytope_closest(verts: np.ndarray, z: np.ndarray) -> np.ndarray:
         simplex[count] = w
         count += 1
         # the point of minimum norm in the simplex, and the smallest face holding it
-        v, count = _min_norm_simplex(simplex, count)
+        count = _min_norm_simplex(simplex, count, v)
     out = np.empty(3)
     for i in range(3):
         out[i] = v[i] + z[i]
@@ -266,15 +288,48 @@ def _polytope_closest(verts: np.ndarray, z: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _min_norm_simplex(simplex: np.ndarray, count: int) -> tuple[np.ndarray, int]:
-    """Minimum-norm point of the simplex of ``count`` points (rows of ``simplex``), by
-    trying every sub-simplex (at most 15) and keeping the best whose barycentric
-    coordinates are positive; the simplex is reduced to that sub-simplex in place."""
-    best_v = simplex[0].copy()
+def _solve_small(A: np.ndarray, b: np.ndarray, size: int) -> bool:
+    """Solve A[:size, :size] x = b[:size] in place (x in b) by Gaussian elimination with
+    partial pivoting; False if a pivot is below 1e-14 (a degenerate sub-simplex)."""
+    for col in range(size):
+        piv = col
+        for r in range(col + 1, size):
+            if abs(A[r, col]) > abs(A[piv, col]):
+                piv = r
+        if abs(A[piv, col]) < 1e-14:
+            return False
+        if piv != col:
+            for k in range(size):
+                A[col, k], A[piv, k] = A[piv, k], A[col, k]
+            b[col], b[piv] = b[piv], b[col]
+        for r in range(col + 1, size):
+            f = A[r, col] / A[col, col]
+            if f != 0.0:
+                for k in range(col, size):
+                    A[r, k] -= f * A[col, k]
+                b[r] -= f * b[col]
+    for col in range(size - 1, -1, -1):
+        acc = b[col]
+        for k in range(col + 1, size):
+            acc -= A[col, k] * b[k]
+        b[col] = acc / A[col, col]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _min_norm_simplex(simplex: np.ndarray, count: int, v: np.ndarray) -> int:
+    """Minimum-norm point (into ``v``) of the simplex of ``count`` points (rows of
+    ``simplex``), by trying every sub-simplex (at most 15) and keeping the best whose
+    barycentric coordinates are positive; the simplex is reduced to that sub-simplex in
+    place and its size returned."""
+    A = np.empty((5, 5))
+    b = np.empty(5)
+    idx = np.empty(4, dtype=np.int64)
+    reduced = np.empty((4, 3))
     best_n = np.inf
     best_mask = 1
+    v[0], v[1], v[2] = simplex[0, 0], simplex[0, 1], simplex[0, 2]
     for mask in range(1, 1 << count):
-        idx = np.empty(4, dtype=np.int64)
         m = 0
         for i in range(count):
             if mask & (1 << i):
@@ -282,8 +337,6 @@ def _min_norm_simplex(simplex: np.ndarray, count: int) -> tuple[np.ndarray, int]
                 m += 1
         # minimise |sum l_i p_i| with sum l_i = 1: solve the (m+1) KKT system
         size = m + 1
-        A = np.zeros((size, size))
-        b = np.zeros(size)
         for a in range(m):
             for bb in range(m):
                 A[a, bb] = (
@@ -293,32 +346,34 @@ def _min_norm_simplex(simplex: np.ndarray, count: int) -> tuple[np.ndarray, int]
                 )
             A[a, m] = 1.0
             A[m, a] = 1.0
+            b[a] = 0.0
+        A[m, m] = 0.0
         b[m] = 1.0
-        if abs(np.linalg.det(A)) < 1e-18:
+        if not _solve_small(A, b, size):
             continue
-        sol = np.linalg.solve(A, b)
         ok = True
         for a in range(m):
-            if sol[a] < -1e-12:
+            if b[a] < -1e-12:
                 ok = False
         if not ok:
             continue
-        v = np.zeros(3)
+        x0 = x1 = x2 = 0.0
         for a in range(m):
-            for i in range(3):
-                v[i] += sol[a] * simplex[idx[a], i]
-        nv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+            x0 += b[a] * simplex[idx[a], 0]
+            x1 += b[a] * simplex[idx[a], 1]
+            x2 += b[a] * simplex[idx[a], 2]
+        nv = x0 * x0 + x1 * x1 + x2 * x2
         if nv < best_n - 1e-18:
-            best_n, best_v, best_mask = nv, v, mask
+            best_n, best_mask = nv, mask
+            v[0], v[1], v[2] = x0, x1, x2
     kept = 0
-    reduced = np.empty((4, 3))
     for i in range(count):
         if best_mask & (1 << i):
             reduced[kept] = simplex[i]
             kept += 1
     for i in range(kept):
         simplex[i] = reduced[i]
-    return best_v, kept
+    return kept
 
 
 @njit(cache=True, nogil=True)
@@ -485,6 +540,64 @@ def segment_distance(
 
 
 @njit(cache=True, nogil=True)
+def _quadratic_exit(a: float, b: float, c: float) -> float:
+    """The larger root of a t^2 + 2 b t + c (c <= 0: the origin is inside), or +inf."""
+    if a <= 0.0:
+        return np.inf
+    return (-b + math.sqrt(max(b * b - a * c, 0.0))) / a
+
+
+@njit(cache=True, nogil=True)
+def _slab_exit(z: np.ndarray, w: np.ndarray, half: np.ndarray) -> float:
+    """Where z + t w leaves the box |y_i| <= half_i."""
+    t = np.inf
+    for i in range(3):
+        if w[i] > 0.0:
+            t = min(t, (half[i] - z[i]) / w[i])
+        elif w[i] < 0.0:
+            t = min(t, (-half[i] - z[i]) / w[i])
+    return t
+
+
+@njit(cache=True, nogil=True)
+def _outer_exit(
+    kind: int, s: np.ndarray, faces: np.ndarray, margin: float, z: np.ndarray, w: np.ndarray
+) -> tuple[float, bool]:
+    """In the body frame, where z + t w leaves a shape holding the grown one, and whether
+    that is the grown shape itself (closed form: a sphere, or any kind but the capsule
+    and the grown ellipsoid without growth). +inf when no such shape is known."""
+    if kind == SPHERE:
+        r = s[0] + margin
+        return _quadratic_exit(w @ w, z @ w, z @ z - r * r), True
+    if kind == BOX:
+        return _slab_exit(z, w, s + margin), margin == 0.0
+    if kind == CYLINDER:
+        r = s[0] + margin
+        a = w[0] * w[0] + w[1] * w[1]
+        radial = _quadratic_exit(a, z[0] * w[0] + z[1] * w[1], z[0] * z[0] + z[1] * z[1] - r * r)
+        h = s[1] + margin
+        cap = (h - z[2]) / w[2] if w[2] > 0.0 else (-h - z[2]) / w[2] if w[2] < 0.0 else np.inf
+        return min(radial, cap), margin == 0.0
+    if kind == ELLIPSOID and margin == 0.0:
+        a = b = c = 0.0
+        for i in range(3):
+            k = 1.0 / (s[i] * s[i])
+            a += k * w[i] * w[i]
+            b += k * z[i] * w[i]
+            c += k * z[i] * z[i]
+        return _quadratic_exit(a, b, c - 1.0), True
+    if kind == POLYTOPE:
+        t = np.inf
+        for f in range(faces.shape[0]):
+            aw = faces[f, 0] * w[0] + faces[f, 1] * w[1] + faces[f, 2] * w[2]
+            if aw > 0.0:
+                az = faces[f, 0] * z[0] + faces[f, 1] * z[1] + faces[f, 2] * z[2]
+                t = min(t, (faces[f, 3] + margin - az) / aw)
+        return t, margin == 0.0
+    return np.inf, False
+
+
+@njit(cache=True, nogil=True)
 def ray_exit(
     kind: int,
     c: np.ndarray,
@@ -499,11 +612,21 @@ def ray_exit(
 ) -> float:
     """t > 0 where ``origin + t u`` (origin inside, u unit) leaves the (grown) shape, m.
 
+    In closed form where the grown shape has one (:func:`_outer_exit`); otherwise
     g(t) = d(origin + t u) is convex with g(0) < 0, so Newton's method from a t beyond
-    the root (``bound``: any length at least the distance to the far boundary)
-    decreases monotonically to it.
+    the root decreases monotonically to it. The start is the least of ``bound`` (any
+    length at least the distance to the far boundary), the support bound h(u) - u.origin
+    and the exit of a closed-form shape holding the grown one.
     """
-    t = bound
+    z = _local(R, origin - c)
+    w = _local(R, u)
+    outer, exact = _outer_exit(kind, s, faces, margin, z, w)
+    if exact:
+        return max(outer, 0.0)
+    h = support_value(kind, c, R, s, verts, margin, u) - (
+        u[0] * origin[0] + u[1] * origin[1] + u[2] * origin[2]
+    )
+    t = min(bound, h, outer)
     for _ in range(_RAY_STEPS):
         f, n = point_distance(kind, c, R, s, verts, faces, margin, origin + t * u)
         slope = n[0] * u[0] + n[1] * u[1] + n[2] * u[2]

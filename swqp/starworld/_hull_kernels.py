@@ -466,6 +466,40 @@ def hull_gamma_normal(
 
 
 @njit(cache=True, nogil=True)
+def hull_gamma_normals(
+    A: np.ndarray, slack: np.ndarray, rel: np.ndarray, smoothing: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`hull_gamma_normal` of (m, n) points ``rel`` (Γ NaN where no ray exits)."""
+    m = rel.shape[0]
+    gamma = np.empty(m)
+    normal = np.empty((m, A.shape[2]))
+    for k in range(m):
+        gamma[k], normal[k], _ = hull_gamma_normal(A, slack, rel[k], smoothing)
+    return gamma, normal
+
+
+@njit(cache=True, nogil=True)
+def hull_distances(A: np.ndarray, b: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(m,) min over pieces of max over faces of a.y - b: the signed distance inside a
+    piece, a lower bound outside (a piece's scan stops once it cannot be the least)."""
+    out = np.empty(points.shape[0])
+    for k in range(points.shape[0]):
+        y = points[k]
+        best = np.inf
+        for p in range(A.shape[0]):
+            top = -np.inf
+            for f in range(A.shape[1]):
+                e = A[p, f, 0] * y[0] + A[p, f, 1] * y[1] + A[p, f, 2] * y[2] - b[p, f]
+                if e > top:
+                    top = e
+                    if top >= best:
+                        break
+            best = min(best, top)
+        out[k] = best
+    return out
+
+
+@njit(cache=True, nogil=True)
 def _hull_ray(
     faces: np.ndarray,
     slack: np.ndarray,

@@ -39,9 +39,8 @@ ARC_STEPS = 16
 
 
 @njit(cache=True, nogil=True)
-def _g(kind, c, R, s, verts, margin, x, u) -> float:  # noqa: ANN001 - compiled
-    """u . x + h_O(-u)."""
-    minus = np.empty(3)
+def _g(kind, c, R, s, verts, margin, x, u, minus) -> float:  # noqa: ANN001 - compiled
+    """u . x + h_O(-u) (``minus`` is scratch space)."""
     for i in range(3):
         minus[i] = -u[i]
     return (
@@ -50,12 +49,15 @@ def _g(kind, c, R, s, verts, margin, x, u) -> float:  # noqa: ANN001 - compiled
 
 
 @njit(cache=True, nogil=True)
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    out = np.empty(3)
+def _arc(u0: np.ndarray, z: np.ndarray, t: float, out: np.ndarray) -> None:
+    """out = the unit vector of u0 + t (z - u0)."""
+    n = 0.0
     for i in range(3):
-        out[i] = v[i] / n if n > 0.0 else (1.0 if i == 0 else 0.0)
-    return out
+        out[i] = u0[i] + t * (z[i] - u0[i])
+        n += out[i] * out[i]
+    n = math.sqrt(n)
+    for i in range(3):
+        out[i] = out[i] / n if n > 0.0 else (1.0 if i == 0 else 0.0)
 
 
 @njit(cache=True, nogil=True)
@@ -73,6 +75,8 @@ def shadow_certificates(
     valid: np.ndarray,
     candidates: np.ndarray,
     want_directions: bool,
+    floor: float,
+    enough: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Certified clearances of candidate kernel centres from every shadow.
 
@@ -83,50 +87,77 @@ def shadow_certificates(
         toward: (P, q, 3) unit u0 per (member, point): toward the member's closest point.
         valid: (P, q) the pair is constrained (the point is outside the member).
         candidates: (c, 3) kernel centres.
-        want_directions: also return the certificates' directions.
+        want_directions: also return the certificates' directions (every pair certified
+            as far as the bisection goes; ``floor`` and ``enough`` are not used).
+        floor, enough: without directions, a candidate whose clearance from one shadow
+            is below ``floor`` is given up (its clearance is that value), and a pair is
+            done as soon as its certificate reaches ``enough`` (only the smallest
+            clearance matters, and only up to the kernel's largest ball).
 
     Returns:
-        clearance (P, q, c), m (+inf where not ``valid``), and directions (P, q, c, 3)
-        (unit u, empty unless ``want_directions``).
+        clearance (c,), m: the smallest over the (member, point) pairs (+inf if none is
+        ``valid``), and directions (P, q, c, 3) (unit u, empty unless ``want_directions``).
     """
     P, q, c = members.shape[0], points.shape[0], candidates.shape[0]
-    clearance = np.full((P, q, c), np.inf)
+    clearance = np.full(c, np.inf)
     directions = np.zeros((P, q, c, 3) if want_directions else (0, 0, 0, 3))
-    for a in range(P):
-        i = members[a]
-        v = verts[vert_start[i] : vert_start[i + 1]]
-        for b in range(q):
-            if not valid[a, b]:
-                continue
-            x = points[b]
-            u0 = toward[a, b]
-            for j in range(c):
-                k = candidates[j]
-                rel = k - x
-                dist = math.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])
-                z = _unit(rel)
-                if (
-                    dist > 0.0
-                    and _g(kind[i], center[i], rotation[i], size[i], v, margin[i], x, z)
-                    <= -POLAR_TOL
-                ):
-                    u = z
+    if not want_directions:
+        floor_, enough_ = floor, enough
+    else:
+        floor_, enough_ = -np.inf, np.inf
+    minus = np.empty(3)
+    z = np.empty(3)
+    trial = np.empty(3)
+    for j in range(c):
+        k = candidates[j]
+        worst = np.inf
+        for a in range(P):
+            i = members[a]
+            v = verts[vert_start[i] : vert_start[i + 1]]
+            for b in range(q):
+                if not valid[a, b]:
+                    continue
+                x = points[b]
+                u0 = toward[a, b]
+                r0, r1, r2 = k[0] - x[0], k[1] - x[1], k[2] - x[2]
+                dist = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+                value = u0[0] * r0 + u0[1] * r1 + u0[2] * r2  # the bound of u0 itself
+                if value >= enough_:
+                    worst = min(worst, value)
+                    continue
+                if dist > 0.0:
+                    z[0], z[1], z[2] = r0 / dist, r1 / dist, r2 / dist
+                else:
+                    z[0], z[1], z[2] = 1.0, 0.0, 0.0
+                args = (kind[i], center[i], rotation[i], size[i], v, margin[i], x)
+                if dist > 0.0 and _g(*args, z, minus) <= -POLAR_TOL:
+                    trial[0], trial[1], trial[2] = z[0], z[1], z[2]
                 else:
                     lo, hi = 0.0, 1.0
                     for _ in range(ARC_STEPS):
                         mid = 0.5 * (lo + hi)
-                        trial = _unit(u0 + mid * (z - u0))
-                        if (
-                            _g(kind[i], center[i], rotation[i], size[i], v, margin[i], x, trial)
-                            <= -POLAR_TOL
-                        ):
+                        _arc(u0, z, mid, trial)
+                        if _g(*args, trial, minus) <= -POLAR_TOL:
                             lo = mid
+                            if trial[0] * r0 + trial[1] * r1 + trial[2] * r2 >= enough_:
+                                break
                         else:
                             hi = mid
-                    u = _unit(u0 + lo * (z - u0))
-                clearance[a, b, j] = u[0] * rel[0] + u[1] * rel[1] + u[2] * rel[2]
+                            _arc(u0, z, hi, trial)  # the bound is below this one's value
+                            if trial[0] * r0 + trial[1] * r1 + trial[2] * r2 < floor_:
+                                break
+                    _arc(u0, z, lo, trial)
+                value = trial[0] * r0 + trial[1] * r1 + trial[2] * r2
+                worst = min(worst, value)
                 if want_directions:
-                    directions[a, b, j] = u
+                    directions[a, b, j, 0] = trial[0]
+                    directions[a, b, j, 1] = trial[1]
+                    directions[a, b, j, 2] = trial[2]
+                elif worst < floor_:
+                    break
+            if worst < floor_:
+                break
+        clearance[j] = worst
     return clearance, directions
 
 

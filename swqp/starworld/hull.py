@@ -34,10 +34,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from swqp.geometry._kernels import gamma_normal as row_gamma_normal
 from swqp.geometry.base import Obstacle, SegmentDistance
 from swqp.geometry.table import ShapeTable, embed_point
-from swqp.starworld._hull_kernels import hull_gamma_normal, polytope_segment_distance
+from swqp.starworld._hull_kernels import (
+    hull_distances,
+    hull_gamma_normals,
+    polytope_segment_distance,
+)
 
 #: largest gap between a segment distance and its certified lower bound, m
 SEGMENT_GAP_M = 1e-10
@@ -202,8 +205,7 @@ class Proxy:
         p = self._points(points)
         if self.obstacle is not None:
             return self.table.point_distance(_ZERO, p)[0][0]
-        excess = self._A @ p.T - self._b[:, :, None]  # (P, F, m)
-        return excess.max(axis=1).min(axis=0)
+        return hull_distances(self._A, self._b, p)
 
     signed_distance = distance
 
@@ -214,24 +216,21 @@ class Proxy:
     def gamma_normal(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r"""(m,) Huber's :math:`\Gamma = \|x - x_r\|/\rho(u)` and (m, n) outward unit
         normals: where the ray from x_r leaves the hull (smoothed), or the obstacle's own
-        normal at x for an exact proxy."""
+        normal at x for an exact proxy (Γ seen from the obstacle's centre)."""
         p = self._points(points)
-        ref = embed_point(self.reference_point)
-        gam = np.empty(p.shape[0])
-        nrm = np.empty((p.shape[0], 3))
         if self.obstacle is not None:
-            row = self.obstacle._row
-            bound = self._ball[1]
-            for k in range(p.shape[0]):
-                gam[k], nrm[k] = row_gamma_normal(
-                    row.kind, row.center, row.rotation, row.size, row.verts, row.faces,
-                    self.margin, bound, p[k],
-                )  # fmt: skip
+            table = self.table
+            rel = p - table.center[0]
+            norm = np.linalg.norm(rel, axis=1)
+            u = rel / np.where(norm > 0.0, norm, 1.0)[:, None]
+            u[norm <= 0.0] = (1.0, 0.0, 0.0)
+            rows = np.zeros(p.shape[0], dtype=np.int64)
+            rho = table.ray_exit(rows, np.broadcast_to(table.center[0], u.shape).copy(), u)
+            gam = np.where(norm > 0.0, norm / rho, 0.0)
+            nrm = table.point_distance(_ZERO, p)[1][0]
         else:
-            for k in range(p.shape[0]):
-                gam[k], nrm[k], _ = hull_gamma_normal(
-                    self._A, self._slack, p[k] - ref, NORMAL_SMOOTHING
-                )
+            ref = embed_point(self.reference_point)
+            gam, nrm = hull_gamma_normals(self._A, self._slack, p - ref, NORMAL_SMOOTHING)
         return gam, nrm[:, : self._dim]
 
     def radial(self, directions: np.ndarray) -> np.ndarray:

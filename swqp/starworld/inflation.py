@@ -61,12 +61,13 @@ class Gaps:
     second: np.ndarray
     gap: np.ndarray
 
+    def __post_init__(self) -> None:
+        pairs = zip(self.first.tolist(), self.second.tolist(), strict=True)
+        self._bound = dict(zip(pairs, self.gap.tolist(), strict=True))
+
     def of(self, i: int, j: int) -> float:
         """The pair's bound, or +inf for a pair too far apart to be listed."""
-        if i > j:
-            i, j = j, i
-        hit = np.flatnonzero((self.first == i) & (self.second == j))
-        return float(self.gap[hit[0]]) if hit.size else np.inf
+        return self._bound.get((i, j) if i < j else (j, i), np.inf)
 
 
 def candidate_gaps(

@@ -177,22 +177,20 @@ def deepest_point(s: Search, members: np.ndarray, y: np.ndarray, depth: float) -
 def lens_points(s: Search, members: np.ndarray) -> np.ndarray:
     """(k, 3) the middle of each pairwise overlap of members along their centre line."""
     t = s.table
-    out = []
-    for a in range(members.size):
-        for b in range(a + 1, members.size):
-            i, j = members[a], members[b]
-            d = t.center[j] - t.center[i]
-            nd = float(np.linalg.norm(d))
-            if nd <= 1e-12:
-                out.append(t.center[i])
-                continue
-            e = d / nd
-            h = t.support(np.array([i, j]), np.stack([e, -e]))
-            far_i, near_j = h[0, 0], -h[1, 1]
-            if near_j <= far_i:
-                base = t.center[i] - float(e @ t.center[i]) * e
-                out.append(base + 0.5 * (far_i + near_j) * e)
-    return np.array(out).reshape(-1, 3)
+    a, b = np.triu_indices(members.size, 1)
+    i, j = members[a], members[b]
+    d = t.center[j] - t.center[i]
+    nd = np.linalg.norm(d, axis=1)
+    same = nd <= 1e-12
+    e = d / np.where(same, 1.0, nd)[:, None]
+    h = t.support(members, np.concatenate([e, -e]))  # (P, 2k)
+    k = a.size
+    far_i = h[a, np.arange(k)]
+    near_j = -h[b, k + np.arange(k)]
+    base = t.center[i] - np.einsum("kn,kn->k", e, t.center[i])[:, None] * e
+    mid = base + 0.5 * (far_i + near_j)[:, None] * e
+    out = np.where(same[:, None], t.center[i], mid)
+    return out[same | (near_j <= far_i)]
 
 
 def common_exit(
@@ -210,19 +208,26 @@ def common_exit(
 
 
 def certify(
-    s: Search, members: np.ndarray, candidates: np.ndarray, want_directions: bool
+    s: Search, members: np.ndarray, candidates: np.ndarray, radii: tuple[float, float] | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(c,) certified clearances of candidate centres, the certificates (P, q, c, 3) and
-    the (P, q) pairs that are constrained."""
+    the (P, q) pairs that are constrained.
+
+    With ``radii`` (the smallest and largest kernel radius), only whether and how well
+    each candidate can hold a kernel ball is certified (clearance up to twice the
+    largest; a candidate that cannot hold the smallest is given up early), and no
+    certificates are returned.
+    """
     t = s.table
     valid = s.distance[members] > 0.0
     toward = -s.normal[members]
+    want = radii is None
+    floor, enough = (0.0, 0.0) if want else (2.0 * radii[0], 2.0 * radii[1])
     clearance, directions = shadow_certificates(
         t.kind, t.center, t.rotation, t.size, t.vert_start, t.verts, t.margin, members,
-        s.excluded, toward, valid, np.ascontiguousarray(candidates), want_directions,
+        s.excluded, toward, valid, np.ascontiguousarray(candidates), want, floor, enough,
     )  # fmt: skip
-    worst = clearance.min(axis=(0, 1)) if clearance.size else np.full(candidates.shape[0], np.inf)
-    return worst, directions, valid
+    return clearance, directions, valid
 
 
 def radii(clearance: np.ndarray, depth: np.ndarray, cap: float) -> np.ndarray:
@@ -254,7 +259,7 @@ def select_kernel(
     side_vec = side if side is not None else np.zeros(3)
     if memory is not None and memory.center is not None:
         prev = memory.center[None, :]
-        clearance, directions, valid = certify(s, members, prev, True)
+        clearance, directions, valid = certify(s, members, prev)
         rho = radii(clearance, member_depth(s, members, prev), cap)
         if rho[0] >= p.min_kernel_radius_m:
             return _kernel(prev[0], float(rho[0]), directions[:, :, 0], valid, side_vec)
@@ -278,7 +283,7 @@ def select_kernel(
         cands.append(common + PUSHES[:, None] * radius_c * side)
         cands.append(centers + 0.5 * t.bound[members][:, None] * side)
     cand = np.concatenate(cands)
-    clearance, directions, valid = certify(s, members, cand, True)
+    clearance = certify(s, members, cand, (p.min_kernel_radius_m, cap))[0]
     depth = member_depth(s, members, cand)
     rho = radii(clearance, depth, cap)
     ok = rho >= p.min_kernel_radius_m
@@ -296,7 +301,8 @@ def select_kernel(
         cost += p.side_weight * np.maximum(0.0, -(lateral @ side))
     cost += 1e-6 * np.linalg.norm(cand - common, axis=1)  # a deterministic tie-break
     w = int(np.where(ok, cost, np.inf).argmin())
-    return _kernel(cand[w], float(rho[w]), directions[:, :, w], valid, side_vec)
+    directions, valid = certify(s, members, cand[w : w + 1])[1:]
+    return _kernel(cand[w], float(rho[w]), directions[:, :, 0], valid, side_vec)
 
 
 def _kernel(
