@@ -61,6 +61,47 @@ def _arc(u0: np.ndarray, z: np.ndarray, t: float, out: np.ndarray) -> None:
 
 
 @njit(cache=True, nogil=True)
+def _pair_clearance(
+    kind, center, rotation, size, vert_start, verts, margin, i, x, u0, k, floor, enough, scratch
+) -> float:  # noqa: ANN001 - compiled
+    """The certified clearance of centre ``k`` from the shadow of member row ``i`` seen
+    from ``x`` (module docstring); the certificate's direction is left in scratch[2].
+    The bisection stops once the clearance is surely below ``floor`` or at least
+    ``enough``."""
+    minus, z, trial = scratch[0], scratch[1], scratch[2]
+    v = verts[vert_start[i] : vert_start[i + 1]]
+    r0, r1, r2 = k[0] - x[0], k[1] - x[1], k[2] - x[2]
+    value = u0[0] * r0 + u0[1] * r1 + u0[2] * r2  # the bound of u0 itself
+    if value >= enough:
+        trial[0], trial[1], trial[2] = u0[0], u0[1], u0[2]
+        return value
+    dist = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    if dist > 0.0:
+        z[0], z[1], z[2] = r0 / dist, r1 / dist, r2 / dist
+    else:
+        z[0], z[1], z[2] = 1.0, 0.0, 0.0
+    args = (kind[i], center[i], rotation[i], size[i], v, margin[i], x)
+    if dist > 0.0 and _g(*args, z, minus) <= -POLAR_TOL:
+        trial[0], trial[1], trial[2] = z[0], z[1], z[2]
+        return dist
+    lo, hi = 0.0, 1.0
+    for _ in range(ARC_STEPS):
+        mid = 0.5 * (lo + hi)
+        _arc(u0, z, mid, trial)
+        if _g(*args, trial, minus) <= -POLAR_TOL:
+            lo = mid
+            if trial[0] * r0 + trial[1] * r1 + trial[2] * r2 >= enough:
+                break
+        else:
+            hi = mid
+            _arc(u0, z, hi, trial)  # the bound is below this one's value
+            if trial[0] * r0 + trial[1] * r1 + trial[2] * r2 < floor:
+                break
+    _arc(u0, z, lo, trial)
+    return trial[0] * r0 + trial[1] * r1 + trial[2] * r2
+
+
+@njit(cache=True, nogil=True)
 def shadow_certificates(
     kind: np.ndarray,
     center: np.ndarray,
@@ -105,58 +146,36 @@ def shadow_certificates(
         floor_, enough_ = floor, enough
     else:
         floor_, enough_ = -np.inf, np.inf
-    minus = np.empty(3)
-    z = np.empty(3)
-    trial = np.empty(3)
+    scratch = np.empty((3, 3))
+    # the pair that gave up the last candidate is tried first (rejections run in streaks)
+    last_a, last_b = -1, -1
     for j in range(c):
         k = candidates[j]
         worst = np.inf
-        for a in range(P):
-            i = members[a]
-            v = verts[vert_start[i] : vert_start[i + 1]]
-            for b in range(q):
-                if not valid[a, b]:
-                    continue
-                x = points[b]
-                u0 = toward[a, b]
-                r0, r1, r2 = k[0] - x[0], k[1] - x[1], k[2] - x[2]
-                dist = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-                value = u0[0] * r0 + u0[1] * r1 + u0[2] * r2  # the bound of u0 itself
-                if value >= enough_:
-                    worst = min(worst, value)
-                    continue
-                if dist > 0.0:
-                    z[0], z[1], z[2] = r0 / dist, r1 / dist, r2 / dist
-                else:
-                    z[0], z[1], z[2] = 1.0, 0.0, 0.0
-                args = (kind[i], center[i], rotation[i], size[i], v, margin[i], x)
-                if dist > 0.0 and _g(*args, z, minus) <= -POLAR_TOL:
-                    trial[0], trial[1], trial[2] = z[0], z[1], z[2]
-                else:
-                    lo, hi = 0.0, 1.0
-                    for _ in range(ARC_STEPS):
-                        mid = 0.5 * (lo + hi)
-                        _arc(u0, z, mid, trial)
-                        if _g(*args, trial, minus) <= -POLAR_TOL:
-                            lo = mid
-                            if trial[0] * r0 + trial[1] * r1 + trial[2] * r2 >= enough_:
-                                break
-                        else:
-                            hi = mid
-                            _arc(u0, z, hi, trial)  # the bound is below this one's value
-                            if trial[0] * r0 + trial[1] * r1 + trial[2] * r2 < floor_:
-                                break
-                    _arc(u0, z, lo, trial)
-                value = trial[0] * r0 + trial[1] * r1 + trial[2] * r2
-                worst = min(worst, value)
-                if want_directions:
-                    directions[a, b, j, 0] = trial[0]
-                    directions[a, b, j, 1] = trial[1]
-                    directions[a, b, j, 2] = trial[2]
-                elif worst < floor_:
+        if last_a >= 0:
+            worst = _pair_clearance(
+                kind, center, rotation, size, vert_start, verts, margin, members[last_a],
+                points[last_b], toward[last_a, last_b], k, floor_, enough_, scratch,
+            )  # fmt: skip
+        if worst >= floor_:
+            for bb in range(q):
+                b = (bb + q - 1) % q  # the last point (the goal) first: it rejects most
+                for a in range(P):
+                    if not valid[a, b] or (a == last_a and b == last_b):
+                        continue
+                    value = _pair_clearance(
+                        kind, center, rotation, size, vert_start, verts, margin, members[a],
+                        points[b], toward[a, b], k, floor_, enough_, scratch,
+                    )  # fmt: skip
+                    if want_directions:
+                        directions[a, b, j] = scratch[2]
+                    if value < worst:
+                        worst = value
+                        if worst < floor_:
+                            last_a, last_b = a, b
+                            break
+                if worst < floor_:
                     break
-            if worst < floor_:
-                break
         clearance[j] = worst
     return clearance, directions
 

@@ -25,7 +25,7 @@ cluster alike (any shapes):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -105,6 +105,8 @@ class Search:
         perps: (s, 3) the side directions about the axis.
         tool: (3,) the tool vector, or ``None``.
         dim: 2 or 3.
+        memo: what depends on the shapes alone, kept for the same scene (by cluster and
+            its members' margins): the overlaps' middles and the common point.
     """
 
     table: ShapeTable
@@ -119,6 +121,11 @@ class Search:
     perps: np.ndarray
     tool: np.ndarray | None
     dim: int
+    memo: dict = field(default_factory=dict)
+
+
+_RING_COS = np.cos(2.0 * np.pi * np.arange(RING) / RING)[:, None]
+_RING_SIN = np.sin(2.0 * np.pi * np.arange(RING) / RING)[:, None]
 
 
 def side_directions(axis: np.ndarray, dim: int) -> np.ndarray:
@@ -126,12 +133,13 @@ def side_directions(axis: np.ndarray, dim: int) -> np.ndarray:
     if dim == 2:
         e = np.array([-axis[1], axis[0], 0.0])
         return np.stack([e, -e])
-    helper = np.eye(3)[int(np.argmin(np.abs(axis)))]
-    e1 = np.cross(axis, helper)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(axis, e1)
-    angles = 2.0 * np.pi * np.arange(RING) / RING
-    return np.cos(angles)[:, None] * e1 + np.sin(angles)[:, None] * e2
+    x, y, z = (float(v) for v in axis)
+    k = int(np.argmin(np.abs(axis)))  # axis x e_k, spelled out (np.cross costs more)
+    e1 = (0.0, z, -y) if k == 0 else (-z, 0.0, x) if k == 1 else (y, -x, 0.0)
+    n = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+    a, b, c = e1[0] / n, e1[1] / n, e1[2] / n
+    e2 = np.array([y * c - z * b, z * a - x * c, x * b - y * a])
+    return _RING_COS * np.array([a, b, c]) + _RING_SIN * e2
 
 
 def kept_side(prev: np.ndarray | None, axis: np.ndarray) -> np.ndarray | None:
@@ -268,9 +276,14 @@ def select_kernel(
     centers = t.center[members]
     centroid = centers.mean(axis=0)
     radius_c = float((np.linalg.norm(centers - centroid, axis=1) + t.bound[members]).max())
-    lens = lens_points(s, members)
-    start = lens.mean(axis=0) if lens.size else centroid
-    common = deepest_point(s, members, start, cap) if members.size > 1 else start
+    key = (members.tobytes(), t.margin[members].tobytes(), cap)
+    shapes = s.memo.get(key)
+    if shapes is None:
+        lens = lens_points(s, members)
+        start = lens.mean(axis=0) if lens.size else centroid
+        common = deepest_point(s, members, start, cap) if members.size > 1 else start
+        shapes = s.memo[key] = (lens, common)
+    lens, common = shapes
     cands = [common[None, :], lens, centers]
     if side is not None:
         depth_c = float(member_depth(s, members, common[None, :]).max())
@@ -284,6 +297,11 @@ def select_kernel(
         cands.append(centers + 0.5 * t.bound[members][:, None] * side)
     cand = np.concatenate(cands)
     clearance = certify(s, members, cand, (p.min_kernel_radius_m, cap))[0]
+    # the depth only lowers a radius: only candidates whose clearance holds a ball are kept
+    keep = np.minimum(cap, 0.5 * clearance) >= p.min_kernel_radius_m
+    if not keep.any():
+        return None
+    cand, clearance = cand[keep], clearance[keep]
     depth = member_depth(s, members, cand)
     rho = radii(clearance, depth, cap)
     ok = rho >= p.min_kernel_radius_m

@@ -173,6 +173,9 @@ def excluded_points(
     return (np.concatenate(pts) if pts else np.zeros((0, dim))), ee, g
 
 
+#: entries of a scene's memo before it is emptied
+MEMO_SIZE = 4096
+
 #: a proxy builder's cache: (cluster, restricted) -> the proxy and its kernel, or None
 ProxyLookup = Callable[[frozenset[int], bool, tuple[float, ...]], tuple[Proxy, Kernel] | None]
 
@@ -187,6 +190,8 @@ class Scene:
         support: (N, D) their support values on the shared directions.
         gaps: the pairs that may touch once grown, with their uninflated gaps.
         dirs: the shared direction set; directions: (D, 3) its rows in 3-D.
+        memo: what builds made of the shapes alone (exact proxies, the clusters'
+            common points), by member and margin; it is bounded by :data:`MEMO_SIZE`.
     """
 
     obstacles: tuple[Obstacle, ...]
@@ -195,6 +200,7 @@ class Scene:
     gaps: inflation.Gaps
     dirs: DirectionSet
     directions: np.ndarray
+    memo: dict = field(default_factory=dict, compare=False)
 
     @classmethod
     def of(cls, obstacles: Sequence[Obstacle], dim: int, params: StarWorldParams) -> Scene:
@@ -249,6 +255,9 @@ class Builder:
         self.raw = scene.raw
         self.raw_support = scene.support
         self.gaps = scene.gaps
+        if len(scene.memo) > MEMO_SIZE:
+            scene.memo.clear()
+        self.memo = scene.memo
         n = len(self.obstacles)
         self.shrink = inflation.reduced_inflation(
             self.gaps, n, params.margin, params.robot_cross_section_m, params.gap_epsilon_m
@@ -276,7 +285,7 @@ class Builder:
         perps = side_directions(axis, self.dim) if axis is not None else np.zeros((0, 3))
         self.search = Search(
             self.table, self.support, self.directions, self.points, d, n, origin, axis, length,
-            perps, self.tool, self.dim,
+            perps, self.tool, self.dim, self.memo,
         )  # fmt: skip
         self._proxies.clear()
         self.made.clear()
@@ -366,29 +375,27 @@ class Builder:
     def _with_kernels(self, clusters: list[frozenset[int]]) -> list[frozenset[int]]:
         """The clusters, those without an admissible kernel split into their members."""
         out: list[frozenset[int]] = []
-        changed = False
+        before = self.shrink.copy()
         for c in clusters:
             if self._proxy(c, False) is not None:
                 out.append(c)
                 continue
             members = sorted(c)
-            changed = True
             overlap = False
-            for a in range(len(members)):
-                for b in range(a + 1, len(members)):
-                    i, j = members[a], members[b]
-                    gap = self.gaps.of(i, j)
-                    touching = gap < (self.params.margin - self.shrink[i]) + (
-                        self.params.margin - self.shrink[j]
-                    )
-                    if touching and not inflation.reduce_pair(
-                        self.shrink, i, j, gap, self.params.margin, self.params.gap_epsilon_m
-                    ):
-                        overlap = True
+            g = self.gaps
+            listed = np.flatnonzero(np.isin(g.first, members) & np.isin(g.second, members))
+            margin = self.params.margin
+            for k in listed.tolist():  # in (first, second) order; the others are far apart
+                i, j, gap = int(g.first[k]), int(g.second[k]), float(g.gap[k])
+                touching = gap < (margin - self.shrink[i]) + (margin - self.shrink[j])
+                if touching and not inflation.reduce_pair(
+                    self.shrink, i, j, gap, margin, self.params.gap_epsilon_m
+                ):
+                    overlap = True
             note = f"kernel empty for {members}: split"
             self.notes.append(note + (" (overlap)" if overlap else " with reduced inflation"))
             out.extend(frozenset((m,)) for m in members)
-        if changed:
+        if not np.array_equal(self.shrink, before):
             self._set_inflation()
         return sorted(out, key=min)
 
@@ -428,16 +435,16 @@ class Builder:
         shrink = tuple(float(self.shrink[m]) for m in members)
         if members.size == 1:
             i = int(members[0])
-            kernel = exact_kernel(self.table, i, self.params.kernel_radius_m, self.dim)
-            proxy = Proxy.exact(
-                i,
-                self.obstacles[i],
-                float(self.table.margin[i]),
-                shrink[0],
-                kernel.points(self.dim),
-            )
-            self.made[(cluster, restricted)] = (proxy, kernel)
-            return proxy
+            key = ("exact", i, float(self.table.margin[i]), shrink[0], self.params.kernel_radius_m)
+            made = self.memo.get(key)
+            if made is None:
+                kernel = exact_kernel(self.table, i, self.params.kernel_radius_m, self.dim)
+                proxy = Proxy.exact(
+                    i, self.obstacles[i], key[2], shrink[0], kernel.points(self.dim)
+                )
+                made = self.memo[key] = (proxy, kernel)
+            self.made[(cluster, restricted)] = made
+            return made[0]
         if self.lookup is not None:
             hit = self.lookup(cluster, restricted, shrink)
             if hit is not None:
