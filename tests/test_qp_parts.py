@@ -197,6 +197,44 @@ def test_slack_caps_hold_a_row_before_they_give_way():
     assert relaxed.slack.sum() == pytest.approx(0.15, abs=1e-6)
 
 
+def test_rows_met_by_braking_hold_when_others_are_relaxed():
+    """A relaxation slackens only rows that the hardest braking (here qdot = 0, in the
+    box) would not meet: every row with r <= 0 holds exactly, and the relaxed QP is
+    optimal among those that keep them (checked against DAQP on that QP written out).
+    With a box that excludes qdot = 0, the rows braking meets hold."""
+    rng = np.random.default_rng(12)
+    for _ in range(40):
+        base = _random_problem(rng, 0)
+        d = rng.normal(size=7)
+        D = np.vstack([d, -d, rng.normal(size=(6, 7))])
+        rhs = np.r_[0.2, 0.2, -rng.uniform(0.0, 0.2, 6)]  # two conflicting rows, six easy
+        problem = QpProblem(base.objective, base.box, _rows(D, rhs), 1e2)
+        sol = solve(problem, make_backend("daqp"))
+        assert sol.status in ("held", "relaxed")
+        assert np.all(sol.slack[2:] == 0.0)
+        assert np.all(D[2:] @ sol.qdot >= rhs[2:] - 1e-9)
+        # the same QP written out: z = [qdot, s0, s1]
+        H = np.zeros((9, 9))
+        H[:7, :7] = base.objective.H
+        H[7:, 7:] = 1e-2 * np.eye(2)
+        c = np.r_[base.objective.c, 1e2, 1e2]
+        G = np.hstack([D, np.r_[np.eye(2), np.zeros((6, 2))]])
+        lb = np.r_[base.box.lower, 0.0, 0.0]
+        ub = np.r_[base.box.upper, np.inf, np.inf]
+        z = qpsolvers.solve_qp(H, c, -G, -rhs, lb=lb, ub=ub, solver="daqp")
+        assert np.allclose(sol.qdot, z[:7], atol=1e-6)
+        # a box above zero (the last command was fast): braking is its lower corner
+        shifted = JointBox(base.box.lower + 1.2, base.box.upper + 1.2, base.box.pinned,
+                           base.box.band_depth)  # fmt: skip
+        brake = shifted.lower
+        problem = QpProblem(base.objective, shifted, _rows(D, rhs), 1e2)
+        sol = solve(problem, make_backend("daqp"))
+        if sol.status in ("held", "relaxed"):
+            met = D @ brake >= rhs
+            assert np.all(sol.slack[met] == 0.0)
+            assert np.all(D[met] @ sol.qdot >= rhs[met] - 1e-9)
+
+
 def _hard_margin(problem):
     """The largest t with D qdot >= r + t inside the box (an LP, as a QP by DAQP)."""
     b = problem.box

@@ -17,7 +17,8 @@ Three are offered (``ControllerConfig.solver``):
   set up per call.
 
 :func:`solve` runs the problem of one tick: the hard rows first; if they are
-infeasible, each row gets a slack ``s_k >= 0`` with the exact penalty
+infeasible, each row that the hardest braking would not meet (``D_k b < r_k`` for
+``b`` the box's point nearest qdot = 0) gets a slack ``s_k >= 0`` with the exact penalty
 ``slack_weight * s_k``, first capped by the row's ``slack_cap`` (a link inside its
 safety distance keeps its distance, one outside reaches it at most within the tick),
 then, if even that is infeasible, uncapped (the arm minimises how far it is pushed).
@@ -260,19 +261,29 @@ def solve(problem: QpProblem, backend: Backend) -> QpSolution:
         return QpSolution(x, np.zeros(k), OPTIMAL)
     if status != INFEASIBLE or k == 0:
         return QpSolution(np.zeros(nv), np.zeros(k), status)
-    # z = [qdot, s]: min f(qdot) + w sum(s) + eps/2 |s|^2, D qdot + s >= r, 0 <= s <= cap
-    n = nv + k
+    # z = [qdot, s]: min f(qdot) + w sum(s) + eps/2 |s|^2, D qdot + E s >= r, 0 <= s <= cap.
+    # Only rows that the hardest braking (the box's point nearest qdot = 0) does not meet
+    # get a slack: that point meets the others, so the relaxed QP stays feasible, small,
+    # and never lets a row go that braking would keep.
+    brake = np.clip(0.0, box.lower, box.upper)
+    loose = np.flatnonzero(rows.matrix @ brake < rows.rhs)
+    m = loose.size
+    n = nv + m
     H = np.zeros((n, n))
     H[:nv, :nv] = objective.H
-    H[nv:, nv:] = np.diag(np.full(k, SLACK_CURVATURE))
-    c = np.concatenate([objective.c, np.full(k, problem.slack_weight)])
-    G = np.hstack([rows.matrix, np.eye(k)])
-    lower = np.concatenate([box.lower, np.zeros(k)])
-    for caps, outcome in ((rows.slack_cap, HELD), (np.full(k, _INF), RELAXED)):
+    H[nv:, nv:] = np.diag(np.full(m, SLACK_CURVATURE))
+    c = np.concatenate([objective.c, np.full(m, problem.slack_weight)])
+    G = np.zeros((k, n))
+    G[:, :nv] = rows.matrix
+    G[loose, nv + np.arange(m)] = 1.0
+    lower = np.concatenate([box.lower, np.zeros(m)])
+    for caps, outcome in ((rows.slack_cap[loose], HELD), (np.full(m, _INF), RELAXED)):
         upper = np.concatenate([box.upper, caps])
         x, status = backend.solve_qp(H, c, lower, upper, G, rows.rhs)
         if status == OPTIMAL:
-            return QpSolution(x[:nv], np.maximum(x[nv:], 0.0), outcome)
+            slack = np.zeros(k)
+            slack[loose] = np.maximum(x[nv:], 0.0)
+            return QpSolution(x[:nv], slack, outcome)
         if status != INFEASIBLE:
             break
     return QpSolution(np.zeros(nv), np.zeros(k), status)

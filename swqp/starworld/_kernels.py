@@ -30,7 +30,7 @@ import math
 import numpy as np
 from numba import njit
 
-from swqp.geometry._kernels import support_value
+from swqp.geometry._kernels import point_distance, ray_exit, support_value
 
 #: a certificate needs g(u) <= -POLAR_TOL, m (strict separation, above rounding)
 POLAR_TOL = 1e-9
@@ -251,3 +251,308 @@ def pair_separations(
                         best = -(hi + hj)
         out[k] = best
     return out
+
+
+@njit(cache=True, nogil=True)
+def unseparated_pieces(
+    b1: np.ndarray,
+    c1: np.ndarray,
+    r1: np.ndarray,
+    b2: np.ndarray,
+    c2: np.ndarray,
+    r2: np.ndarray,
+    opposite: np.ndarray,
+    tol: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The piece pairs of two unions of polytopes that neither their balls nor a shared
+    direction separate (:mod:`swqp.starworld.merge`).
+
+    Args:
+        b1, b2: (P, F) offsets, the first D faces on the shared directions.
+        c1, r1, c2, r2: (P, 3) centres and (P,) radii of balls holding the pieces.
+        opposite: (D,) index of each shared direction's opposite.
+        tol: a shared direction separates when b1[p, d] + b2[q, -d] < -tol.
+
+    Returns:
+        the (k,) pieces of the first and of the second union, pair by pair.
+    """
+    P1, P2, D = b1.shape[0], b2.shape[0], opposite.shape[0]
+    first = np.empty(P1 * P2, dtype=np.int64)
+    second = np.empty(P1 * P2, dtype=np.int64)
+    k = 0
+    for p in range(P1):
+        for q in range(P2):
+            dx = c1[p, 0] - c2[q, 0]
+            dy = c1[p, 1] - c2[q, 1]
+            dz = c1[p, 2] - c2[q, 2]
+            reach = r1[p] + r2[q]
+            if dx * dx + dy * dy + dz * dz > reach * reach:
+                continue
+            apart = False
+            for d in range(D):
+                if b1[p, d] + b2[q, opposite[d]] < -tol:
+                    apart = True
+                    break
+            if not apart:
+                first[k], second[k] = p, q
+                k += 1
+    return first[:k], second[:k]
+
+
+@njit(cache=True, nogil=True)
+def deepest_point(
+    kind: np.ndarray,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    size: np.ndarray,
+    vert_start: np.ndarray,
+    verts: np.ndarray,
+    face_start: np.ndarray,
+    faces: np.ndarray,
+    margin: np.ndarray,
+    members: np.ndarray,
+    y: np.ndarray,
+    depth: float,
+    steps: int,
+) -> np.ndarray:
+    """Averaged projections of ``y`` onto the members eroded by ``depth``: a point deep in
+    all of them when they share one (``steps`` of the averaged-projection method)."""
+    y = y.copy()
+    step = np.empty(3)
+    for _ in range(steps):
+        count = 0
+        step[:] = 0.0
+        for a in range(members.shape[0]):
+            i = members[a]
+            v = verts[vert_start[i] : vert_start[i + 1]]
+            f = faces[face_start[i] : face_start[i + 1]]
+            d, n = point_distance(kind[i], center[i], rotation[i], size[i], v, f, margin[i], y)
+            if d + depth > 0.0:
+                for c in range(3):
+                    step[c] += (d + depth) * n[c]
+                count += 1
+        if count == 0:
+            break
+        for c in range(3):
+            y[c] -= step[c] / count
+    return y
+
+
+@njit(cache=True, nogil=True)
+def _lens_and_common(
+    kind,
+    center,
+    rotation,
+    size,
+    vert_start,
+    verts,
+    face_start,
+    faces,
+    margin,
+    members,
+    depth,
+    steps,
+) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001 - compiled
+    """(k, 3) the middle of each pairwise overlap of members along their centre line, and
+    the deepest common point found from their mean (:func:`deepest_point`)."""
+    P = members.shape[0]
+    lens = np.empty((P * (P - 1) // 2, 3))
+    k = 0
+    e = np.empty(3)
+    for a in range(P):
+        i = members[a]
+        vi = verts[vert_start[i] : vert_start[i + 1]]
+        for b in range(a + 1, P):
+            j = members[b]
+            nd = 0.0
+            for c in range(3):
+                e[c] = center[j, c] - center[i, c]
+                nd += e[c] * e[c]
+            nd = math.sqrt(nd)
+            if nd <= 1e-12:
+                lens[k] = center[i]
+                k += 1
+                continue
+            for c in range(3):
+                e[c] /= nd
+            far_i = support_value(kind[i], center[i], rotation[i], size[i], vi, margin[i], e)
+            vj = verts[vert_start[j] : vert_start[j + 1]]
+            for c in range(3):
+                e[c] = -e[c]
+            near_j = -support_value(kind[j], center[j], rotation[j], size[j], vj, margin[j], e)
+            for c in range(3):
+                e[c] = -e[c]
+            if near_j <= far_i:
+                along = e[0] * center[i, 0] + e[1] * center[i, 1] + e[2] * center[i, 2]
+                for c in range(3):
+                    lens[k, c] = center[i, c] + (0.5 * (far_i + near_j) - along) * e[c]
+                k += 1
+    lens = lens[:k]
+    start = np.zeros(3)
+    if k:
+        for r in range(k):
+            start += lens[r]
+        start /= k
+    else:
+        for a in range(P):
+            start += center[members[a]]
+        start /= P
+    if P == 1:
+        return lens, start
+    common = deepest_point(
+        kind, center, rotation, size, vert_start, verts, face_start, faces, margin, members,
+        start, depth, steps,
+    )  # fmt: skip
+    return lens, common
+
+
+@njit(cache=True, nogil=True)
+def search_kernel(
+    kind: np.ndarray,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    size: np.ndarray,
+    vert_start: np.ndarray,
+    verts: np.ndarray,
+    face_start: np.ndarray,
+    faces: np.ndarray,
+    margin: np.ndarray,
+    bound: np.ndarray,
+    members: np.ndarray,
+    points: np.ndarray,
+    toward: np.ndarray,
+    valid: np.ndarray,
+    side: np.ndarray,
+    perps: np.ndarray,
+    origin: np.ndarray,
+    axis: np.ndarray,
+    length: float,
+    settings: np.ndarray,
+    pushes: np.ndarray,
+    steps: int,
+) -> tuple[bool, np.ndarray, float]:
+    """Steps 3-4 of :mod:`swqp.starworld.kernel`: the candidates, their certified balls
+    and their score; the best candidate and its radius (``False`` if none holds a ball).
+
+    Args:
+        kind ... bound: the grown shape table's arrays.
+        members, points, toward, valid: as for :func:`shadow_certificates`.
+        side: (3,) unit side, or zeros for none (then ``perps``, ``origin``, ``axis``
+            and ``length`` are not used).
+        settings: (6,) the largest and smallest kernel radius, the axis clearance, the
+            axis weight and the side weight (:class:`swqp.StarWorldParams`), and 1.0
+            if there is a side.
+        pushes: (n,) pushes from the common point toward the side, in cluster radii.
+        steps: the deepest-common-point iteration's steps.
+    """
+    cap, min_r, axis_clearance, axis_weight, side_weight = (
+        settings[0], settings[1], settings[2], settings[3], settings[4],
+    )  # fmt: skip
+    has_side = settings[5] > 0.0
+    P = members.shape[0]
+    centroid = np.zeros(3)
+    for a in range(P):
+        centroid += center[members[a]]
+    centroid /= P
+    radius_c = 0.0
+    for a in range(P):
+        i = members[a]
+        d = math.sqrt(((center[i] - centroid) ** 2).sum()) + bound[i]
+        radius_c = max(radius_c, d)
+    lens, common = _lens_and_common(
+        kind, center, rotation, size, vert_start, verts, face_start, faces, margin, members,
+        cap, steps,
+    )  # fmt: skip
+    # the candidates, in the order of the module docstring
+    extra = (1 + perps.shape[0] + pushes.shape[0] + P) if has_side else 0
+    cand = np.empty((1 + lens.shape[0] + P + extra, 3))
+    n = 0
+    cand[n] = common
+    n += 1
+    for r in range(lens.shape[0]):
+        cand[n] = lens[r]
+        n += 1
+    for a in range(P):
+        cand[n] = center[members[a]]
+        n += 1
+    if has_side:
+        depth_c = -np.inf
+        for a in range(P):
+            i = members[a]
+            v = verts[vert_start[i] : vert_start[i + 1]]
+            f = faces[face_start[i] : face_start[i + 1]]
+            d, _ = point_distance(kind[i], center[i], rotation[i], size[i], v, f, margin[i], common)
+            depth_c = max(depth_c, d)
+        if depth_c < -min_r:
+            # inside every member: toward the side and around the axis, as deep in the
+            # common part as the kernel ball allows (no hull growth at all)
+            for r in range(1 + perps.shape[0]):
+                u = side if r == 0 else perps[r - 1]
+                reach = np.inf
+                for a in range(P):
+                    i = members[a]
+                    v = verts[vert_start[i] : vert_start[i + 1]]
+                    f = faces[face_start[i] : face_start[i + 1]]
+                    eroded = max(margin[i] - cap, 0.0)
+                    far = bound[i] - margin[i] + eroded
+                    far += math.sqrt(((common - center[i]) ** 2).sum())
+                    t = ray_exit(
+                        kind[i], center[i], rotation[i], size[i], v, f, eroded, far, common, u
+                    )
+                    reach = min(reach, t)
+                cand[n] = common + 0.85 * reach * u
+                n += 1
+        for r in range(pushes.shape[0]):
+            cand[n] = common + pushes[r] * radius_c * side
+            n += 1
+        for a in range(P):
+            i = members[a]
+            cand[n] = center[i] + 0.5 * bound[i] * side
+            n += 1
+    cand = cand[:n]
+    clearance, _ = shadow_certificates(
+        kind, center, rotation, size, vert_start, verts, margin, members, points, toward,
+        valid, cand, False, 2.0 * min_r, 2.0 * cap,
+    )  # fmt: skip
+    best = np.inf
+    best_j = -1
+    best_rho = 0.0
+    for j in range(n):
+        rho = min(cap, 0.5 * clearance[j])
+        if rho < min_r:  # the depth only lowers the radius
+            continue
+        k = cand[j]
+        worst = -np.inf
+        growth = 0.0
+        depths = np.empty(P)
+        for a in range(P):
+            i = members[a]
+            v = verts[vert_start[i] : vert_start[i + 1]]
+            f = faces[face_start[i] : face_start[i + 1]]
+            d, _ = point_distance(kind[i], center[i], rotation[i], size[i], v, f, margin[i], k)
+            depths[a] = d
+            worst = max(worst, d)
+        if worst < 0.0:
+            rho = min(rho, max(-worst, 0.25 * cap))
+        if rho < min_r:
+            continue
+        for a in range(P):
+            growth += max(depths[a] + rho, 0.0)  # how far the ball sticks out, m
+        cost = growth
+        if has_side:
+            rel = k - origin
+            along_raw = rel[0] * axis[0] + rel[1] * axis[1] + rel[2] * axis[2]
+            along = min(max(along_raw, 0.0), length)
+            d_axis = math.sqrt(((rel - along * axis) ** 2).sum())
+            off = max(axis_clearance * radius_c, 1e-9)
+            cost += axis_weight * radius_c * max(0.0, 1.0 - d_axis / off)
+            lateral = rel - along_raw * axis
+            cost += side_weight * max(
+                0.0, -(lateral[0] * side[0] + lateral[1] * side[1] + lateral[2] * side[2])
+            )
+        cost += 1e-6 * math.sqrt(((k - common) ** 2).sum())  # a deterministic tie-break
+        if cost < best:
+            best, best_j, best_rho = cost, j, rho
+    if best_j < 0:
+        return False, common, 0.0
+    return True, cand[best_j].copy(), best_rho

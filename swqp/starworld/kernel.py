@@ -25,12 +25,12 @@ cluster alike (any shapes):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from swqp.geometry.table import ShapeTable
-from swqp.starworld._kernels import shadow_certificates
+from swqp.starworld._kernels import search_kernel, shadow_certificates
 
 #: candidates pushed from the common point toward the side, in cluster radii
 PUSHES = np.array([0.25, 0.5, 0.75])
@@ -38,6 +38,8 @@ PUSHES = np.array([0.25, 0.5, 0.75])
 RING = 8
 #: the deepest-common-point iteration's steps
 DEEPEST_STEPS = 12
+_NO_PERPS = np.zeros((0, 3))
+_ZERO3 = np.zeros(3)
 
 
 def regular_simplex(dim: int) -> np.ndarray:
@@ -105,8 +107,6 @@ class Search:
         perps: (s, 3) the side directions about the axis.
         tool: (3,) the tool vector, or ``None``.
         dim: 2 or 3.
-        memo: what depends on the shapes alone, kept for the same scene (by cluster and
-            its members' margins): the overlaps' middles and the common point.
     """
 
     table: ShapeTable
@@ -121,7 +121,6 @@ class Search:
     perps: np.ndarray
     tool: np.ndarray | None
     dim: int
-    memo: dict = field(default_factory=dict)
 
 
 _RING_COS = np.cos(2.0 * np.pi * np.arange(RING) / RING)[:, None]
@@ -169,71 +168,16 @@ def member_depth(s: Search, members: np.ndarray, points: np.ndarray) -> np.ndarr
     return s.table.point_distance(members, points)[0]
 
 
-def deepest_point(s: Search, members: np.ndarray, y: np.ndarray, depth: float) -> np.ndarray:
-    """Averaged projections of y onto the members eroded by ``depth``: a point deep in all
-    of them when they share one (a few steps of the averaged-projection method)."""
-    for _ in range(DEEPEST_STEPS):
-        d, n = s.table.point_distance(members, y[None, :])
-        d, n = d[:, 0], n[:, 0]
-        viol = d + depth > 0.0
-        if not viol.any():
-            break
-        y = y - ((d[viol] + depth)[:, None] * n[viol]).mean(axis=0)
-    return y
-
-
-def lens_points(s: Search, members: np.ndarray) -> np.ndarray:
-    """(k, 3) the middle of each pairwise overlap of members along their centre line."""
-    t = s.table
-    a, b = np.triu_indices(members.size, 1)
-    i, j = members[a], members[b]
-    d = t.center[j] - t.center[i]
-    nd = np.linalg.norm(d, axis=1)
-    same = nd <= 1e-12
-    e = d / np.where(same, 1.0, nd)[:, None]
-    h = t.support(members, np.concatenate([e, -e]))  # (P, 2k)
-    k = a.size
-    far_i = h[a, np.arange(k)]
-    near_j = -h[b, k + np.arange(k)]
-    base = t.center[i] - np.einsum("kn,kn->k", e, t.center[i])[:, None] * e
-    mid = base + 0.5 * (far_i + near_j)[:, None] * e
-    out = np.where(same[:, None], t.center[i], mid)
-    return out[same | (near_j <= far_i)]
-
-
-def common_exit(
-    s: Search, members: np.ndarray, origin: np.ndarray, dirs: np.ndarray, depth: float
-) -> np.ndarray:
-    """(d,) how far from ``origin`` (inside every member) along unit ``dirs`` the points
-    stay ``depth`` inside every member, m."""
-    t = s.table
-    eroded = t.with_margin(np.maximum(t.margin - depth, 0.0))
-    rows = np.repeat(members, dirs.shape[0])
-    tiled = np.tile(dirs, (members.size, 1))
-    origins = np.broadcast_to(origin, tiled.shape).copy()
-    exits = eroded.ray_exit(rows, origins, tiled).reshape(members.size, dirs.shape[0])
-    return exits.min(axis=0)
-
-
 def certify(
-    s: Search, members: np.ndarray, candidates: np.ndarray, radii: tuple[float, float] | None = None
+    s: Search, members: np.ndarray, candidates: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(c,) certified clearances of candidate centres, the certificates (P, q, c, 3) and
-    the (P, q) pairs that are constrained.
-
-    With ``radii`` (the smallest and largest kernel radius), only whether and how well
-    each candidate can hold a kernel ball is certified (clearance up to twice the
-    largest; a candidate that cannot hold the smallest is given up early), and no
-    certificates are returned.
-    """
+    the (P, q) pairs that are constrained."""
     t = s.table
     valid = s.distance[members] > 0.0
-    toward = -s.normal[members]
-    want = radii is None
-    floor, enough = (0.0, 0.0) if want else (2.0 * radii[0], 2.0 * radii[1])
     clearance, directions = shadow_certificates(
         t.kind, t.center, t.rotation, t.size, t.vert_start, t.verts, t.margin, members,
-        s.excluded, toward, valid, np.ascontiguousarray(candidates), want, floor, enough,
+        s.excluded, -s.normal[members], valid, np.ascontiguousarray(candidates), True, 0.0, 0.0,
     )  # fmt: skip
     return clearance, directions, valid
 
@@ -273,54 +217,22 @@ def select_kernel(
             return _kernel(prev[0], float(rho[0]), directions[:, :, 0], valid, side_vec)
 
     t = s.table
-    centers = t.center[members]
-    centroid = centers.mean(axis=0)
-    radius_c = float((np.linalg.norm(centers - centroid, axis=1) + t.bound[members]).max())
-    key = (members.tobytes(), t.margin[members].tobytes(), cap)
-    shapes = s.memo.get(key)
-    if shapes is None:
-        lens = lens_points(s, members)
-        start = lens.mean(axis=0) if lens.size else centroid
-        common = deepest_point(s, members, start, cap) if members.size > 1 else start
-        shapes = s.memo[key] = (lens, common)
-    lens, common = shapes
-    cands = [common[None, :], lens, centers]
-    if side is not None:
-        depth_c = float(member_depth(s, members, common[None, :]).max())
-        if depth_c < -p.min_kernel_radius_m:
-            # inside every member: points toward the side and around the axis, as deep in
-            # the common part as the kernel ball allows (no hull growth at all)
-            dirs = np.concatenate([side[None, :], s.perps])
-            reach = common_exit(s, members, common, dirs, cap)
-            cands.append(common + 0.85 * reach[:, None] * dirs)
-        cands.append(common + PUSHES[:, None] * radius_c * side)
-        cands.append(centers + 0.5 * t.bound[members][:, None] * side)
-    cand = np.concatenate(cands)
-    clearance = certify(s, members, cand, (p.min_kernel_radius_m, cap))[0]
-    # the depth only lowers a radius: only candidates whose clearance holds a ball are kept
-    keep = np.minimum(cap, 0.5 * clearance) >= p.min_kernel_radius_m
-    if not keep.any():
+    has_side = side is not None
+    settings = np.array([
+        cap, p.min_kernel_radius_m, p.axis_clearance, p.axis_weight, p.side_weight,
+        1.0 if has_side else 0.0,
+    ])  # fmt: skip
+    found, center, rho = search_kernel(
+        t.kind, t.center, t.rotation, t.size, t.vert_start, t.verts, t.face_start, t.faces,
+        t.margin, t.bound, members, s.excluded, -s.normal[members], s.distance[members] > 0.0,
+        side_vec, s.perps if has_side else _NO_PERPS,
+        s.origin if has_side else _ZERO3, s.axis if has_side else _ZERO3, float(s.length),
+        settings, PUSHES, DEEPEST_STEPS,
+    )  # fmt: skip
+    if not found:
         return None
-    cand, clearance = cand[keep], clearance[keep]
-    depth = member_depth(s, members, cand)
-    rho = radii(clearance, depth, cap)
-    ok = rho >= p.min_kernel_radius_m
-    if not ok.any():
-        return None
-    cost = np.maximum(depth + rho[None, :], 0.0).sum(axis=0)  # hull growth, m
-    if side is not None:
-        rel = cand - s.origin
-        along_raw = rel @ s.axis
-        along = np.clip(along_raw, 0.0, s.length)
-        d_axis = np.linalg.norm(rel - along[:, None] * s.axis, axis=1)
-        off = max(p.axis_clearance * radius_c, 1e-9)
-        cost += p.axis_weight * radius_c * np.maximum(0.0, 1.0 - d_axis / off)
-        lateral = rel - along_raw[:, None] * s.axis
-        cost += p.side_weight * np.maximum(0.0, -(lateral @ side))
-    cost += 1e-6 * np.linalg.norm(cand - common, axis=1)  # a deterministic tie-break
-    w = int(np.where(ok, cost, np.inf).argmin())
-    directions, valid = certify(s, members, cand[w : w + 1])[1:]
-    return _kernel(cand[w], float(rho[w]), directions[:, :, 0], valid, side_vec)
+    directions, valid = certify(s, members, center[None, :])[1:]
+    return _kernel(center, float(rho), directions[:, :, 0], valid, side_vec)
 
 
 def _kernel(

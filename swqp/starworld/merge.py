@@ -3,7 +3,8 @@
 Each proxy is a union of polytope pieces whose first faces are the shared symmetric
 direction set (an exact proxy: the outer polytope of its grown obstacle on those
 directions, a superset of it). Two pieces are disjoint when a shared direction
-separates them, ``b_p[d] + b_q[opposite(d)] < 0``; the pairs that no shared direction
+separates them, ``b_p[d] + b_q[opposite(d)] < 0``, or their bounding balls do
+(:func:`swqp.starworld._kernels.unseparated_pieces`); the pairs that no shared direction
 separates are decided exactly: the distance between the two polytopes, a small QP
 (DAQP), is positive. Using an outer polytope for an exact proxy can only report an
 intersection that is not there, never miss one: the star world stays disjoint.
@@ -14,6 +15,8 @@ from __future__ import annotations
 import daqp
 import numpy as np
 
+from swqp.geometry.table import embed_point
+from swqp.starworld._kernels import unseparated_pieces
 from swqp.starworld.hull import Proxy
 
 #: two pieces closer than this are taken to intersect, m
@@ -69,11 +72,18 @@ def proxies_intersect(
         return False
     Aa, ba = pieces_of(a, directions, support_a)
     Ab, bb = pieces_of(b, directions, support_b)
-    D = directions.shape[0]
-    # separated on a shared direction: b_p[d] + b_q[-d] < 0, for every piece pair at once
-    sums = ba[:, None, :D] + bb[None, :, opposite]
-    apart = sums.min(axis=2) < -TOUCH_M
-    for p, q in zip(*np.nonzero(~apart), strict=True):
-        if not polytope_distance_positive(Aa[p], ba[p], Ab[q], bb[q]):
+    (pa, ra_), (pb, rb_) = _balls(a), _balls(b)
+    first, second = unseparated_pieces(ba, pa, ra_, bb, pb, rb_, opposite, TOUCH_M)
+    for i, j in zip(first.tolist(), second.tolist(), strict=True):
+        if not polytope_distance_positive(Aa[i], ba[i], Ab[j], bb[j]):
             return True
     return False
+
+
+def _balls(proxy: Proxy) -> tuple[np.ndarray, np.ndarray]:
+    """(P, 3) centres and (P,) radii of balls holding each piece (the proxy's own ball for
+    an exact proxy)."""
+    if proxy.piece_balls is not None:
+        return proxy.piece_balls
+    center, radius = proxy.bounding_ball()
+    return embed_point(np.asarray(center))[None, :], np.array([radius])

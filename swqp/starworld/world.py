@@ -190,8 +190,8 @@ class Scene:
         support: (N, D) their support values on the shared directions.
         gaps: the pairs that may touch once grown, with their uninflated gaps.
         dirs: the shared direction set; directions: (D, 3) its rows in 3-D.
-        memo: what builds made of the shapes alone (exact proxies, the clusters'
-            common points), by member and margin; it is bounded by :data:`MEMO_SIZE`.
+        memo: the exact proxies builds made, by member and margin; it is bounded by
+            :data:`MEMO_SIZE`.
     """
 
     obstacles: tuple[Obstacle, ...]
@@ -272,6 +272,7 @@ class Builder:
         #: every proxy made, with its kernel, by (cluster, restricted)
         self.made: dict[tuple[frozenset[int], bool], tuple[Proxy, Kernel]] = {}
         self._proxies: dict[tuple[frozenset[int], bool], Proxy | None] = {}
+        self._meets: dict[tuple[int, int], bool] = {}
         self._set_inflation()
 
     # ------------------------------------------------------------------ state
@@ -285,9 +286,10 @@ class Builder:
         perps = side_directions(axis, self.dim) if axis is not None else np.zeros((0, 3))
         self.search = Search(
             self.table, self.support, self.directions, self.points, d, n, origin, axis, length,
-            perps, self.tool, self.dim, self.memo,
+            perps, self.tool, self.dim,
         )  # fmt: skip
         self._proxies.clear()
+        self._meets.clear()  # keyed by the proxies' ids: only while they live
         self.made.clear()
 
     # -------------------------------------------------------------------- run
@@ -406,22 +408,33 @@ class Builder:
         proxies: dict[frozenset[int], Proxy | None],
         forbidden: set[frozenset[frozenset[int]]],
     ) -> list[tuple[int, int]]:
+        """The pairs of clusters whose proxies intersect: the pairs whose bounding balls
+        meet, then :func:`proxies_intersect` (remembered for proxies already compared)."""
+        made = [(a, proxies[c]) for a, c in enumerate(clusters) if proxies[c] is not None]
+        if len(made) < 2:
+            return []
+        index = np.array([a for a, _ in made])
+        centers = np.array([embed_point(p.bounding_ball()[0]) for _, p in made])
+        radii = np.array([p.bounding_ball()[1] for _, p in made])
+        exact = np.array([p.is_exact for _, p in made])
+        i, j = np.triu_indices(len(made), 1)
+        gap = np.linalg.norm(centers[i] - centers[j], axis=1) - radii[i] - radii[j]
+        near = (gap <= 0.0) & ~(exact[i] & exact[j])  # two isolated obstacles never meet
         edges = []
-        for a in range(len(clusters)):
-            pa = proxies[clusters[a]]
-            if pa is None:
+        for u, v in zip(i[near].tolist(), j[near].tolist(), strict=True):
+            a, b = int(index[u]), int(index[v])
+            if forbidden and frozenset((clusters[a], clusters[b])) in forbidden:
                 continue
-            for b in range(a + 1, len(clusters)):
-                pb = proxies[clusters[b]]
-                if pb is None or (pa.is_exact and pb.is_exact):
-                    continue  # two isolated obstacles: apart, or they were one cluster
-                if forbidden and frozenset((clusters[a], clusters[b])) in forbidden:
-                    continue
-                if proxies_intersect(
+            pa, pb = made[u][1], made[v][1]
+            key = (id(pa), id(pb))
+            hit = self._meets.get(key)
+            if hit is None:
+                hit = self._meets[key] = proxies_intersect(
                     pa, pb, self.directions, self.dirs.opposite,
                     self.support[pa.members[0]], self.support[pb.members[0]],
-                ):  # fmt: skip
-                    edges.append((a, b))
+                )  # fmt: skip
+            if hit:
+                edges.append((a, b))
         return edges
 
     def _proxy(self, cluster: frozenset[int], restricted: bool) -> Proxy | None:
