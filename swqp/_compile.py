@@ -27,7 +27,7 @@ def _dispatchers() -> list:
     from swqp.starworld import _kernels as sk  # noqa: PLC0415
 
     return [
-        gk.table_support, gk.table_point_distance, gk.table_segment_distance,
+        gk.table_support, gk.table_support_each, gk.table_point_distance, gk.table_segment_distance,
         gk.table_ray_exit, gk.table_capsule_pairs, gk.gamma_normal, gk.table_inside,
         sk.shadow_certificates, sk.outside_pieces, sk.pair_separations,
         hk.polytope_segment_distance, hk.hull_capsule_pairs, hk.hull_gamma_normal,

@@ -48,7 +48,7 @@ _SEGMENT_STEPS = 60
 _RAY_STEPS = 60
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _local(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     """R^T v."""
     out = np.empty(3)
@@ -57,7 +57,7 @@ def _local(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _world(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     """R v."""
     out = np.empty(3)
@@ -66,12 +66,12 @@ def _world(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _norm(v: np.ndarray) -> float:
     return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _sign(x: float) -> float:
     return 1.0 if x >= 0.0 else -1.0
 
@@ -132,7 +132,7 @@ def support_point(
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def support_value(
     kind: int,
     c: np.ndarray,
@@ -657,6 +657,30 @@ def table_support(
         for j in range(directions.shape[0]):
             out[r, j] = support_value(
                 kind[i], center[i], rotation[i], size[i], v, margin[i], directions[j]
+            )
+    return out
+
+
+@njit(cache=True, nogil=True)
+def table_support_each(
+    kind: np.ndarray,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    size: np.ndarray,
+    vert_start: np.ndarray,
+    verts: np.ndarray,
+    margin: np.ndarray,
+    rows: np.ndarray,
+    directions: np.ndarray,
+) -> np.ndarray:
+    """(len(rows), m) support values of each row on its own (m, 3) ``directions[r]``."""
+    out = np.empty((rows.shape[0], directions.shape[1]))
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        v = verts[vert_start[i] : vert_start[i + 1]]
+        for j in range(directions.shape[1]):
+            out[r, j] = support_value(
+                kind[i], center[i], rotation[i], size[i], v, margin[i], directions[r, j]
             )
     return out
 

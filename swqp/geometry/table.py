@@ -93,6 +93,14 @@ class ShapeTable:
             self.margin, rows, directions,
         )  # fmt: skip
 
+    def support_each(self, rows: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """(len(rows), m) support values of each row on its own (len(rows), m, 3)
+        directions, m."""
+        return k.table_support_each(
+            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
+            self.margin, rows, directions,
+        )  # fmt: skip
+
     def point_distance(self, rows: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(len(rows), p) signed distances and (len(rows), p, 3) normals at (p, 3) points."""
         return k.table_point_distance(

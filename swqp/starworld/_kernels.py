@@ -38,7 +38,7 @@ POLAR_TOL = 1e-9
 ARC_STEPS = 16
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _g(kind, c, R, s, verts, margin, x, u, minus) -> float:  # noqa: ANN001 - compiled
     """u . x + h_O(-u) (``minus`` is scratch space)."""
     for i in range(3):
@@ -48,7 +48,7 @@ def _g(kind, c, R, s, verts, margin, x, u, minus) -> float:  # noqa: ANN001 - co
     )
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _arc(u0: np.ndarray, z: np.ndarray, t: float, out: np.ndarray) -> None:
     """out = the unit vector of u0 + t (z - u0)."""
     n = 0.0
@@ -60,7 +60,7 @@ def _arc(u0: np.ndarray, z: np.ndarray, t: float, out: np.ndarray) -> None:
         out[i] = out[i] / n if n > 0.0 else (1.0 if i == 0 else 0.0)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _pair_clearance(
     kind, center, rotation, size, vert_start, verts, margin, i, x, u0, k, floor, enough, scratch
 ) -> float:  # noqa: ANN001 - compiled
@@ -80,15 +80,15 @@ def _pair_clearance(
         z[0], z[1], z[2] = r0 / dist, r1 / dist, r2 / dist
     else:
         z[0], z[1], z[2] = 1.0, 0.0, 0.0
-    args = (kind[i], center[i], rotation[i], size[i], v, margin[i], x)
-    if dist > 0.0 and _g(*args, z, minus) <= -POLAR_TOL:
+    ki, ci, Ri, si, mi = kind[i], center[i], rotation[i], size[i], margin[i]
+    if dist > 0.0 and _g(ki, ci, Ri, si, v, mi, x, z, minus) <= -POLAR_TOL:
         trial[0], trial[1], trial[2] = z[0], z[1], z[2]
         return dist
     lo, hi = 0.0, 1.0
     for _ in range(ARC_STEPS):
         mid = 0.5 * (lo + hi)
         _arc(u0, z, mid, trial)
-        if _g(*args, trial, minus) <= -POLAR_TOL:
+        if _g(ki, ci, Ri, si, v, mi, x, trial, minus) <= -POLAR_TOL:
             lo = mid
             if trial[0] * r0 + trial[1] * r1 + trial[2] * r2 >= enough:
                 break

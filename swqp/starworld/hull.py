@@ -334,7 +334,6 @@ def hull_offsets(
     b = np.empty((P, F))
     k_support = (A @ K.T).max(axis=2) + 1e-12  # (P, F)
     b[:, :D] = np.maximum(base_support, k_support[:, :D])
-    for p in range(P):
-        extra = table.support(members[p : p + 1], np.ascontiguousarray(A[p, D:]))[0]
-        b[p, D:] = np.maximum(extra, k_support[p, D:])
+    extra = table.support_each(members, np.ascontiguousarray(A[:, D:]))
+    b[:, D:] = np.maximum(extra, k_support[:, D:])
     return b
