@@ -25,7 +25,7 @@ class Furniture:
     """A piece of furniture and what stands on it.
 
     Attributes:
-        kind: ``"shelf"``, ``"cage"`` or ``"table"``.
+        kind: ``"shelf"``, ``"cage"``, ``"table"`` or ``"cell"``.
         parts: the furniture's own obstacles (boards, walls, bars, legs, top).
         objects: the objects standing on it (cans, boxes, balls).
         surfaces: (k, 3) one point per object: the centre of the surface it stands on
@@ -116,9 +116,10 @@ def _objects_on(
     return objects, surfaces
 
 
-def shelf(rng: np.random.Generator) -> Furniture:
-    """A bookshelf facing the robot: side walls, back, 2-4 boards, objects on the boards."""
-    yaw = rng.uniform(-0.6, 0.6)
+def shelf(rng: np.random.Generator, yaw: float | None = None) -> Furniture:
+    """A bookshelf facing the robot: side walls, back, 2-4 boards, objects on the boards.
+    ``yaw``: azimuth of its front (random in [-0.6, 0.6] rad by default)."""
+    yaw = rng.uniform(-0.6, 0.6) if yaw is None else float(yaw)
     depth = rng.uniform(0.28, 0.40)
     front = rng.uniform(0.45, 0.60)  # distance of the front edge from the base
     frame = _Frame(front + 0.5 * depth, yaw)
@@ -149,9 +150,14 @@ def shelf(rng: np.random.Generator) -> Furniture:
     return Furniture("shelf", tuple(parts), tuple(objects), np.array(surfaces), yaw)
 
 
-def table(rng: np.random.Generator, height: tuple[float, float] = (0.05, 0.35)) -> Furniture:
-    """A table in front of the robot: top, four legs, objects on the top."""
-    yaw = rng.uniform(-0.7, 0.7)
+def table(
+    rng: np.random.Generator,
+    height: tuple[float, float] = (0.05, 0.35),
+    yaw: float | None = None,
+) -> Furniture:
+    """A table in front of the robot: top, four legs, objects on the top. ``height``: of
+    its top above the base, m; ``yaw``: azimuth (random in [-0.7, 0.7] rad by default)."""
+    yaw = rng.uniform(-0.7, 0.7) if yaw is None else float(yaw)
     depth = rng.uniform(0.4, 0.8)
     width = rng.uniform(0.6, 1.2)
     near = rng.uniform(0.25, 0.45)  # distance of its near edge from the base
@@ -195,3 +201,20 @@ def cage(rng: np.random.Generator) -> Furniture:
         parts.append(frame.box([0.5 * (reach + 0.15), side * half_w, top], rail))
     parts.append(frame.box([reach, 0.0, top], [0.02, half_w, 0.02]))
     return Furniture("cage", tuple(parts), inner.objects, inner.surfaces, yaw)
+
+
+def cell(rng: np.random.Generator) -> Furniture:
+    """A work cell: a table in front of the robot and a shelf beside it (about 20
+    obstacles), the objects of both to pick."""
+    front = rng.uniform(-0.3, 0.3)
+    side = 1.0 if rng.uniform() < 0.5 else -1.0
+    t = table(rng, yaw=front)
+    s = shelf(rng, yaw=front + side * rng.uniform(1.9, 2.3))
+    return Furniture(
+        "cell", t.parts + s.parts, t.objects + s.objects,
+        np.concatenate([t.surfaces, s.surfaces]), front,
+    )  # fmt: skip
+
+
+#: the builders by kind
+KINDS = {"shelf": shelf, "table": table, "cage": cage, "cell": cell}
