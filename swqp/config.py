@@ -14,6 +14,10 @@ from swqp.errors import InvalidInputError
 
 #: Franka Panda joint acceleration limits used by default, rad/s^2 (DESIGN 3.4)
 PANDA_A_MAX = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+#: default distance kept between the capsules of two links of the arm, m
+#: (``ControllerConfig.self_clearance_m``; robot models leave out the pairs of
+#: capsules closer than this at their nominal posture)
+SELF_CLEARANCE_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,14 @@ class ControllerConfig:
             inflated obstacles.
         influence_distance_m: a (capsule, obstacle) pair enters the QP once it
             is closer than this beyond the safety distance, m.
+        self_clearance_m: hard minimum distance between the capsules of two links
+            of the arm, d_s of the self-collision rows, m (the pairs are the
+            robot's ``self_collision_pairs``, :mod:`swqp.robots.collision_pairs`).
+        self_influence_distance_m: a pair of link capsules enters the QP once it is
+            closer than this beyond ``self_clearance_m``, m (d_i of its rows). Shorter
+            than the obstacles' ``influence_distance_m``: links approach each other
+            only as fast as the joints move them, and a short reach keeps the rows
+            of links that pass close by (elbow and base) out of most ticks.
         damper_gain: velocity damper gain xi of DESIGN 3.4, m/s:
             ddot >= -xi (d - d_s) / (d_i - d_s).
         body_repulsion_weight: weight of the soft term rewarding links for
@@ -130,6 +142,8 @@ class ControllerConfig:
     link_clearance_m: float = 0.02
     link_constraints: str = "proxies"
     influence_distance_m: float = 0.15
+    self_clearance_m: float = SELF_CLEARANCE_M
+    self_influence_distance_m: float = 0.05
     damper_gain: float = 0.5
     body_repulsion_weight: float = 0.05
     joint_margin_rad: float = 0.05
@@ -159,6 +173,7 @@ class ControllerConfig:
             "attractor_gain": self.attractor_gain,
             "goal_tolerance_m": self.goal_tolerance_m,
             "influence_distance_m": self.influence_distance_m,
+            "self_influence_distance_m": self.self_influence_distance_m,
             "damper_gain": self.damper_gain,
             "tracking_weight": self.tracking_weight,
             "stagnation_time_s": self.stagnation_time_s,
@@ -181,6 +196,7 @@ class ControllerConfig:
             "joint_recovery_weight": self.joint_recovery_weight,
             "joint_recovery_gain": self.joint_recovery_gain,
             "link_clearance_m": self.link_clearance_m,
+            "self_clearance_m": self.self_clearance_m,
             "stagnation_progress_m": self.stagnation_progress_m,
         }
         for name, value in non_negative.items():

@@ -74,6 +74,7 @@ from swqp.qp import (
     solve,
     total_objective,
 )
+from swqp.qp.self_collision import robot_self_pairs, self_collision_rows
 from swqp.robots.base import RobotModel, reach_radius
 from swqp.starworld.hull import HullPack
 
@@ -308,6 +309,7 @@ class Controller:
         self._boundary = boundary
         self._updater = None
         self._movable = np.flatnonzero(robot.capsule_movable)
+        self._self_pairs = robot_self_pairs(robot)
         self._points = np.empty((1 + 3 * self._movable.size, 3))  # _excluded_points
         self._keep = np.empty(self._points.shape[0], dtype=bool)
         self._hull_pack = HullPack()  # the link rows' packed hull proxies (pair_distances)
@@ -518,7 +520,13 @@ class Controller:
                 Damping(cfg.damping_weight),
                 BodyRepulsion(rows, factor * repulsion, safety, cfg.influence_distance_m),
             )
-            problem = QpProblem(total_objective(kin, tasks), box, rows, cfg.slack_weight)
+            self_rows = self_collision_rows(
+                robot, segments, self._self_pairs, cfg.self_clearance_m,
+                cfg.self_influence_distance_m, cfg.damper_gain, dt,
+            )  # fmt: skip
+            problem = QpProblem(
+                total_objective(kin, tasks), box, rows.stacked(self_rows), cfg.slack_weight
+            )
             self._last_problem = problem
             t_build = time.perf_counter()
             qdot, slack = self._solve(problem, dt, flags)

@@ -79,7 +79,8 @@ class DistanceRows:
             at least the set's own), a row outside it may at most reach it within the
             tick.
         capsule: (k,) capsule index of each row.
-        obstacle: (k,) index of each row's set.
+        obstacle: (k,) index of each row's set; ``-1 - b`` for a self-collision row
+            against capsule b (:mod:`swqp.qp.self_collision`).
     """
 
     matrix: np.ndarray
@@ -92,6 +93,21 @@ class DistanceRows:
     @property
     def count(self) -> int:
         return int(self.rhs.shape[0])
+
+    def stacked(self, other: DistanceRows) -> DistanceRows:
+        """These rows, then ``other``'s (e.g. the obstacle rows, then the self-collision rows)."""
+        if other.count == 0:
+            return self
+        if self.count == 0:
+            return other
+        return DistanceRows(
+            np.vstack([self.matrix, other.matrix]),
+            np.concatenate([self.rhs, other.rhs]),
+            np.concatenate([self.distance, other.distance]),
+            np.concatenate([self.slack_cap, other.slack_cap]),
+            np.concatenate([self.capsule, other.capsule]),
+            np.concatenate([self.obstacle, other.obstacle]),
+        )
 
     @staticmethod
     def empty(nv: int) -> DistanceRows:

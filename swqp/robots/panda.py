@@ -2,7 +2,9 @@
 :class:`~swqp.robots.base.RobotModel`.
 
 The collision capsules are the model's collision geoms (geom group 3); they
-mirror ``panda_collision.urdf`` of example-robot-data, link for link.
+mirror ``panda_collision.urdf`` of example-robot-data, link for link. The
+self-collision pairs follow the rule of :mod:`swqp.robots.collision_pairs` with
+``panda.srdf`` of example-robot-data, as for the URDF Panda.
 """
 
 from __future__ import annotations
@@ -14,9 +16,10 @@ import mujoco
 import numpy as np
 
 from swqp._validation import as_vector
-from swqp.config import PANDA_A_MAX
+from swqp.config import PANDA_A_MAX, SELF_CLEARANCE_M
 from swqp.errors import InvalidInputError, RobotModelError
 from swqp.robots.base import Capsule
+from swqp.robots.collision_pairs import read_srdf_disabled, self_collision_pairs
 
 #: default model file, relative to the repository root
 DEFAULT_XML_PATH = Path(__file__).resolve().parents[2] / "robots" / "panda" / "panda.xml"
@@ -40,6 +43,14 @@ HOME_KEYFRAME = "home"
 BASE_BODY = "panda_link0"
 
 
+def default_srdf_path() -> Path:
+    """``panda.srdf`` of example-robot-data: the link pairs without self-collision rows."""
+    from swqp.robots.urdf import example_robot_data_share  # noqa: PLC0415  (Pinocchio)
+
+    folder = example_robot_data_share() / "example-robot-data/robots/panda_description"
+    return folder / "srdf/panda.srdf"
+
+
 def _frozen(array: np.ndarray) -> np.ndarray:
     """A read-only float copy: capsules are shared values, not scratch space."""
     out = np.array(array, dtype=float)
@@ -59,6 +70,8 @@ class Panda:
             It must contain the joints ``panda_joint1..7`` as its first 7 degrees of
             freedom, a site ``tcp`` and collision geoms (capsules or spheres) in
             geom group 3. Other bodies (e.g. mocap obstacles) are allowed.
+        srdf_path: SRDF of the link pairs without self-collision rows; default
+            :func:`default_srdf_path`.
 
     Raises:
         RobotModelError: the file is missing, does not compile, or lacks one of
@@ -75,12 +88,15 @@ class Panda:
         capsules: collision capsules, end points in their body frame.
         capsule_radii: (c,) m.
         capsule_movable: (c,) False for capsules on the fixed base ``panda_link0``.
+        self_collision_pairs: (p, 2) capsule index pairs kept apart by the controller.
         model: the ``mujoco.MjModel``; xml_path: the file it was loaded from.
     """
 
     name: str = "panda"
 
-    def __init__(self, model_path: str | Path | None = None) -> None:
+    def __init__(
+        self, model_path: str | Path | None = None, srdf_path: str | Path | None = None
+    ) -> None:
         path = Path(model_path) if model_path is not None else DEFAULT_XML_PATH
         path = path.resolve()
         if not path.is_file():
@@ -117,6 +133,8 @@ class Panda:
         self._jacp = np.zeros((3, model.nv))
         self._jac_ee = np.zeros((6, model.nv))  # rows 0-2 and 3-5 are C-contiguous views
         self._point = np.zeros(3)
+        self.srdf_path: Path = Path(srdf_path) if srdf_path is not None else default_srdf_path()
+        self.self_collision_pairs: np.ndarray = self._self_pairs()
         self.forward(self.q_nominal)
 
     # ------------------------------------------------------------------ set-up
@@ -203,6 +221,20 @@ class Panda:
         self._jac_bodies: list[int] = bodies.tolist()
         self._jac_buffer = np.zeros((len(bodies), 2, 3, model.nv))
         self._jac_views = [(pair[0], pair[1]) for pair in self._jac_buffer]
+
+    def _self_pairs(self) -> np.ndarray:
+        """Self-collision pairs at ``q_nominal``: a capsule moves with the root of its
+        body's weld group (the body and its jointless children), which moves with its
+        parent body's group."""
+        model = self.model
+        self.forward(self.q_nominal)
+        weld = model.body_weldid
+        movers = weld[self._cap_body]
+        parents = {int(w): int(weld[model.body_parentid[w]]) for w in set(movers.tolist())}
+        return self_collision_pairs(
+            self.capsules, movers, parents, self.capsule_movable, self.capsule_segments(),
+            SELF_CLEARANCE_M, read_srdf_disabled(self.srdf_path),
+        )  # fmt: skip
 
     # ------------------------------------------------------------- kinematics
 

@@ -1,24 +1,50 @@
 """Any serial arm from a URDF, on Pinocchio, seen as a :class:`~swqp.robots.base.RobotModel`.
 
-Collision capsules come from the URDF collision geometry written the way
-``panda_collision.urdf`` of example-robot-data writes it: a cylinder plus a sphere
-at each end of its axis, which together are exactly a capsule. A lone sphere is
-a capsule of zero length.
+Every collision element of the URDF becomes one or more capsules fixed to its link:
+
+* a cylinder with a sphere of its radius at each end of its axis (the way
+  ``panda_collision.urdf`` of example-robot-data writes a capsule) is that capsule,
+  exactly; a lone sphere is a capsule of zero length, a capsule itself;
+* any other cylinder, a box, or a mesh (STL, OBJ, DAE, ... read with trimesh) gets
+  the smallest capsules that contain it (:mod:`swqp.robots.capsule_fit`): one, or
+  several along its axis when one would add more than
+  :attr:`~swqp.robots.capsule_fit.FitParams.max_added_fraction` of its volume.
+  A mesh's fit is cached on disk, keyed by the file's hash
+  (:mod:`swqp.robots.mesh_files`).
+
+Continuous (unbounded revolute) joints are read as revolute joints whose angle is
+the configuration; Pinocchio stores them as (cos, sin), which :meth:`UrdfRobot.forward`
+writes. Self-collision pairs are chosen by :mod:`swqp.robots.collision_pairs`, from
+an SRDF when given.
 """
 
 from __future__ import annotations
 
+import copy
 import importlib.metadata
+import math
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from swqp._validation import as_vector
-from swqp.config import PANDA_A_MAX
+from swqp.config import PANDA_A_MAX, SELF_CLEARANCE_M
 from swqp.errors import InvalidInputError, RobotModelError
 from swqp.robots.base import Capsule
+from swqp.robots.capsule_fit import (
+    CapsuleFit,
+    FitParams,
+    FittedCapsule,
+    capsule_volume,
+    fit_capsules,
+    fit_cylinder,
+)
+from swqp.robots.collision_pairs import read_srdf_disabled, self_collision_pairs
+from swqp.robots.mesh_files import mesh_capsules, mesh_vertices
 
 try:  # Pinocchio >= 3.4 ships coal; older releases call it hppfcl
     import coal as _fcl
@@ -33,6 +59,40 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 #: the Panda's home posture, rad (same as the ``home`` keyframe of panda.xml)
 PANDA_HOME = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+#: limits of a continuous joint whose URDF gives none, rad (a full turn either way)
+CONTINUOUS_LIMIT_RAD = 2.0 * math.pi
+#: points per circle of the sampled surfaces of spheres and cylinders (plots)
+_CIRCLE_POINTS = 24
+
+
+@dataclass(frozen=True)
+class GeometryFit:
+    """How one URDF collision element became capsules.
+
+    Attributes:
+        link: the link it belongs to.
+        geometry: its name in Pinocchio's geometry model (``<link>_<k>``).
+        kind: ``"capsule"`` (a cylinder with end spheres, or a sphere: exact),
+            ``"cylinder"``, ``"box"`` or ``"mesh"``.
+        shape_volume: the element's volume, m^3: exact for a primitive, the convex
+            hull's for a mesh (a mesh need not be closed).
+        capsule_volume: total volume of its capsules, m^3.
+        capsules: how many capsules it became.
+    """
+
+    link: str
+    geometry: str
+    kind: str
+    shape_volume: float
+    capsule_volume: float
+    capsules: int
+
+    @property
+    def added_fraction(self) -> float:
+        """Volume the capsules add, as a fraction of the element's volume."""
+        if self.shape_volume <= 0.0:
+            return math.inf
+        return self.capsule_volume / self.shape_volume - 1.0
 
 
 def example_robot_data_share() -> Path:
@@ -71,23 +131,38 @@ class UrdfRobot:
     Args:
         urdf_path: the URDF file.
         ee_frame: name of the end-effector frame (a link or a fixed joint's child).
-        actuated_joints: names of the controlled joints, in order; every one must
-            have one degree of freedom (revolute or prismatic).
+        actuated_joints: names of the controlled joints, in the URDF's tree order;
+            each must have one degree of freedom (revolute, continuous or prismatic).
         a_max: (nv,) joint acceleration limits, rad/s^2 (a URDF has none).
         package_dirs: folders that resolve ``package://`` URIs.
         locked_positions: joint name -> position (rad or m) of the locked joints.
-        q_min, q_max, v_max: (nv,) limits in rad, rad/s; default the URDF's.
+        q_min, q_max, v_max: (nv,) limits in rad, rad/s; default the URDF's (a
+            continuous joint without limits: ``±CONTINUOUS_LIMIT_RAD``).
         q_nominal: (nv,) rest posture, rad; default the middle of the limits.
         name: robot name; default the URDF's.
+        srdf_path: an SRDF whose ``disable_collisions`` pairs get no self-collision
+            rows (:mod:`swqp.robots.collision_pairs`); None: only the adjacency and
+            nominal-posture rules choose.
+        self_collision: False: no self-collision pairs at all.
+        fit_params: how non-capsule geometry is turned into capsules.
+        workspace_center: (3,) centre of the reach ball, m; default the point of the
+            first joint's axis nearest the second joint (the shoulder).
 
     Raises:
-        RobotModelError: a file or name is missing, or the collision geometry
-            is not made of cylinders and spheres.
+        RobotModelError: a file or name is missing, a collision element has a shape
+            that cannot be read, or a joint has more than one degree of freedom.
         InvalidInputError: a limit has the wrong length or is not finite.
 
     Attributes:
         model, data: the reduced ``pin.Model`` and its ``pin.Data``.
+        geometry_model: the reduced collision ``pin.GeometryModel`` (the URDF's
+            shapes, meshes included, as coal objects).
         capsules: collision capsules, end points in the frame of their link.
+        geometry_fits: one :class:`GeometryFit` per URDF collision element.
+        collision_points: link name -> (n, 3) points of its collision shapes in the
+            link frame, m: mesh vertices, box corners, samples of round surfaces.
+        self_collision_pairs: (p, 2) capsule index pairs kept apart by the controller.
+        effort_limits: (nv,) the URDF's joint effort limits, N m or N.
     """
 
     def __init__(
@@ -104,6 +179,10 @@ class UrdfRobot:
         v_max: np.ndarray | None = None,
         q_nominal: np.ndarray | None = None,
         name: str | None = None,
+        srdf_path: str | Path | None = None,
+        self_collision: bool = True,
+        fit_params: FitParams | None = None,
+        workspace_center: np.ndarray | None = None,
     ) -> None:
         path = Path(urdf_path).resolve()
         if not path.is_file():
@@ -129,17 +208,20 @@ class UrdfRobot:
                 continue
             lock_ids.append(jid)
             if jname in locked:
-                q_ref[full.joints[jid].idx_q] = locked[jname]
+                _set_joint(full, q_ref, jid, locked[jname])
         model, geom = pin.buildReducedModel(full, full_geom, lock_ids, q_ref)
-        if model.nq != len(actuated_joints) or model.nv != len(actuated_joints):
+        if model.nv != len(actuated_joints) or model.njoints - 1 != len(actuated_joints):
             raise RobotModelError(
                 "every actuated joint must have exactly one degree of freedom "
                 f"(got nq={model.nq}, nv={model.nv} for {len(actuated_joints)} joints)"
             )
 
         self.urdf_path: Path = path
+        self.package_dirs: tuple[Path, ...] = tuple(Path(d) for d in package_dirs)
+        self.locked_positions: dict[str, float] = locked
         self.model: pin.Model = model
         self.data: pin.Data = model.createData()
+        self.geometry_model: pin.GeometryModel = geom
         self.name: str = name if name is not None else full.name
         self.nv: int = model.nv
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
@@ -147,12 +229,19 @@ class UrdfRobot:
             raise RobotModelError(
                 f"actuated_joints must be listed in the URDF's tree order {self.joint_names}"
             )
+        # continuous joints: (their q slot, rad -> (cos, sin) slots of Pinocchio's q)
+        self._continuous = [
+            (k, model.joints[k + 1].idx_q) for k in range(self.nv) if model.joints[k + 1].nq == 2
+        ]
+        self._q_pin = pin.neutral(model)
 
         n = self.nv
-        self.q_min: np.ndarray = self._limit(q_min, model.lowerPositionLimit, "q_min")
-        self.q_max: np.ndarray = self._limit(q_max, model.upperPositionLimit, "q_max")
+        low, high = self._urdf_limits(path)
+        self.q_min: np.ndarray = self._limit(q_min, low, "q_min")
+        self.q_max: np.ndarray = self._limit(q_max, high, "q_max")
         self.v_max: np.ndarray = self._limit(v_max, model.velocityLimit, "v_max")
         self.a_max: np.ndarray = as_vector(a_max, "a_max", n).copy()
+        self.effort_limits: np.ndarray = np.array(model.effortLimit, dtype=float)
         if np.any(self.q_min >= self.q_max):
             raise InvalidInputError(f"q_min must be below q_max, got {self.q_min}, {self.q_max}")
         if np.any(self.v_max <= 0) or np.any(self.a_max <= 0):
@@ -162,21 +251,33 @@ class UrdfRobot:
 
         if not model.existFrame(ee_frame):
             raise RobotModelError(f"{path.name} has no frame named {ee_frame!r}")
+        self.ee_frame: str = ee_frame
         self._ee_frame = model.getFrameId(ee_frame)
+        self.fit_params: FitParams = fit_params or FitParams()
         self._read_capsules(geom)
         self.forward(self.q_nominal)
+        self.workspace_center: np.ndarray = (
+            self._shoulder() if workspace_center is None
+            else as_vector(workspace_center, "workspace_center", 3).copy()
+        )  # fmt: skip
+        self.srdf_path: Path | None = None if srdf_path is None else Path(srdf_path)
+        disabled = frozenset() if srdf_path is None else read_srdf_disabled(srdf_path)
+        self.self_collision_pairs: np.ndarray = (
+            self._self_pairs(disabled) if self_collision else np.zeros((0, 2), dtype=int)
+        )
+        self._xml_path: Path | None = None
 
     @classmethod
     def panda_from_example_robot_data(cls) -> UrdfRobot:
         """The Franka Panda from ``panda_collision.urdf`` of example-robot-data.
 
         Fingers locked open at 0.04 m each, end effector ``panda_hand_tcp``,
-        limits as :class:`swqp.Panda`.
+        limits as :class:`swqp.Panda`, self-collision pairs from ``panda.srdf``.
         """
         share = example_robot_data_share()
-        urdf = share / "example-robot-data/robots/panda_description/urdf/panda_collision.urdf"
+        folder = share / "example-robot-data/robots/panda_description"
         return cls(
-            urdf,
+            folder / "urdf/panda_collision.urdf",
             ee_frame="panda_hand_tcp",
             actuated_joints=[f"panda_joint{i}" for i in range(1, 8)],
             a_max=PANDA_A_MAX,
@@ -184,12 +285,60 @@ class UrdfRobot:
             locked_positions={"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04},
             q_nominal=PANDA_HOME,
             name="panda",
+            srdf_path=folder / "srdf/panda.srdf",
         )
+
+    def copy(self) -> UrdfRobot:
+        """The same robot with its own kinematic state (a new ``pin.Data``), at ``q_nominal``.
+
+        Model, capsules and pairs are shared (they are not changed after loading).
+        """
+        other = copy.copy(self)
+        other.data = self.model.createData()
+        other._q_pin = self._q_pin.copy()
+        other._rot_buf = np.zeros_like(self._rot_buf)
+        other._trans_buf = np.zeros_like(self._trans_buf)
+        other.forward(self.q_nominal)
+        return other
+
+    @property
+    def xml_path(self) -> Path:
+        """An MJCF file of this arm for :func:`swqp.simulate`, written on first use
+        (:func:`swqp.robots.mjcf.write_mjcf`: MuJoCo's compile of the URDF, with
+        motors, a ``tcp`` site and the capsules in geom group 3)."""
+        if self._xml_path is None or not self._xml_path.is_file():
+            from swqp.robots.mjcf import write_mjcf  # noqa: PLC0415  (MuJoCo, on demand)
+
+            self._xml_path = write_mjcf(self)
+        return self._xml_path
 
     # ------------------------------------------------------------------ set-up
 
     def _limit(self, value: object, default: np.ndarray, name: str) -> np.ndarray:
         return as_vector(default if value is None else value, name, self.nv).copy()
+
+    def _urdf_limits(self, path: Path) -> tuple[np.ndarray, np.ndarray]:
+        """(nv,) position limits: Pinocchio's, and for a continuous joint the URDF's
+        ``<limit lower upper>`` if any (Pinocchio keeps its cos/sin box)."""
+        model = self.model
+        low = np.empty(self.nv)
+        high = np.empty(self.nv)
+        for k in range(self.nv):
+            idx = model.joints[k + 1].idx_q
+            low[k], high[k] = model.lowerPositionLimit[idx], model.upperPositionLimit[idx]
+        if not self._continuous:
+            return low, high
+        limits = {}
+        for joint in ET.parse(path).getroot().iter("joint"):
+            limit = joint.find("limit")
+            if limit is not None and "lower" in limit.attrib and "upper" in limit.attrib:
+                limits[joint.get("name")] = (float(limit.get("lower")), float(limit.get("upper")))
+        for k, _ in self._continuous:
+            lo, hi = limits.get(self.joint_names[k], (0.0, 0.0))
+            if hi <= lo:
+                lo, hi = -CONTINUOUS_LIMIT_RAD, CONTINUOUS_LIMIT_RAD
+            low[k], high[k] = lo, hi
+        return low, high
 
     @staticmethod
     def _sphere_at(
@@ -202,9 +351,47 @@ class UrdfRobot:
                 return k
         return None
 
+    def _fit_element(
+        self, obj: pin.GeometryObject, link: str
+    ) -> tuple[list[FittedCapsule], GeometryFit, np.ndarray]:
+        """Capsules of one collision element that is not part of a written capsule, in
+        its parent joint's frame, its :class:`GeometryFit`, and its points (joint frame)."""
+        shape = obj.geometry
+        rot, trans = obj.placement.rotation, obj.placement.translation
+        pad = self.fit_params.radius_pad_m
+        if isinstance(shape, _fcl.Capsule):
+            half, radius = float(shape.halfLength), float(shape.radius)
+            fit = CapsuleFit(
+                (FittedCapsule(np.array([0, 0, -half]), np.array([0, 0, half]), radius),),
+                capsule_volume(2 * half, radius),
+            )
+            kind, local = "capsule", _capsule_points(half, radius)
+        elif isinstance(shape, _fcl.Cylinder):
+            half, radius = float(shape.halfLength), float(shape.radius)
+            fit = CapsuleFit((fit_cylinder(radius, half, pad),), math.pi * radius**2 * 2 * half)
+            kind, local = "cylinder", _cylinder_points(half, radius)
+        elif isinstance(shape, _fcl.Box):
+            half_sides = np.asarray(shape.halfSide, dtype=float)
+            local = np.array(np.meshgrid(*[[-h, h] for h in half_sides])).reshape(3, -1).T
+            fit = fit_capsules(local, self.fit_params)
+            kind = "box"
+        elif isinstance(shape, (_fcl.BVHModelBase, _fcl.ConvexBase)) and obj.meshPath:
+            fit = mesh_capsules(obj.meshPath, obj.meshScale, self.fit_params)
+            kind, local = "mesh", mesh_vertices(obj.meshPath, obj.meshScale)
+        else:
+            raise RobotModelError(
+                f"collision geometry {obj.name!r} of link {link!r} is a "
+                f"{type(shape).__name__}; UrdfRobot reads boxes, cylinders, spheres, "
+                "capsules and meshes"
+            )
+        capsules = [c.transformed(rot, trans) for c in fit.capsules]
+        record = GeometryFit(link, obj.name, kind, fit.hull_volume, fit.capsule_volume,
+                             len(capsules))  # fmt: skip
+        return capsules, record, local @ rot.T + trans
+
     def _read_capsules(self, geom: pin.GeometryModel) -> None:
-        """Turn each link's cylinders + end spheres into capsules, lone spheres
-        into zero-length capsules; name them ``<link>``, ``<link>_b``, ..."""
+        """Turn each link's collision elements into capsules (module docstring); name
+        them ``<link>``, ``<link>_b``, ..."""
         model = self.model
         by_frame: dict[int, list[pin.GeometryObject]] = {}
         for obj in geom.geometryObjects:
@@ -213,34 +400,55 @@ class UrdfRobot:
         capsules: list[Capsule] = []
         joints: list[int] = []
         points_joint: list[tuple[np.ndarray, np.ndarray]] = []
+        fits: list[GeometryFit] = []
+        clouds: dict[str, list[np.ndarray]] = {}
         for frame_id, objs in by_frame.items():
             frame = model.frames[frame_id]
             spheres = []
             cylinders = []
+            others = []
             for obj in objs:
                 shape = obj.geometry
                 if isinstance(shape, _fcl.Sphere):
-                    spheres.append((obj.placement.translation.copy(), float(shape.radius)))
+                    spheres.append((obj.placement.translation.copy(), float(shape.radius), obj))
                 elif isinstance(shape, _fcl.Cylinder):
-                    cylinders.append((obj.placement, float(shape.radius), float(shape.halfLength)))
+                    cylinders.append(obj)
                 else:
-                    raise RobotModelError(
-                        f"collision geometry {obj.name!r} of link {frame.name!r} is a "
-                        f"{type(shape).__name__}; UrdfRobot reads cylinders and spheres only "
-                        "(see panda_collision.urdf in example-robot-data)"
-                    )
+                    others.append(obj)
             segments: list[tuple[np.ndarray, np.ndarray, float]] = []
+            cloud: list[np.ndarray] = []
             used = [False] * len(spheres)
-            for placement, radius, half in cylinders:
+            centres = [(c, r) for c, r, _ in spheres]
+            for obj in cylinders:
+                placement = obj.placement
+                radius = float(obj.geometry.radius)
+                half = float(obj.geometry.halfLength)
                 ends = [placement.act(np.array([0.0, 0.0, s * half])) for s in (-1.0, 1.0)]
-                caps = [self._sphere_at(end, radius, spheres, used) for end in ends]
+                caps = [self._sphere_at(end, radius, centres, used) for end in ends]
                 if caps[0] is not None and caps[1] is not None:
                     used[caps[0]] = used[caps[1]] = True
-                    segments.append((spheres[caps[0]][0], spheres[caps[1]][0], radius))
+                    segments.append((centres[caps[0]][0], centres[caps[1]][0], radius))
+                    fits.append(
+                        GeometryFit(frame.name, obj.name, "capsule",
+                                    capsule_volume(2 * half, radius),
+                                    capsule_volume(2 * half, radius), 1)
+                    )  # fmt: skip
+                    local = _capsule_points(half, radius)
+                    cloud.append(local @ placement.rotation.T + placement.translation)
                 else:
-                    # a capsule on the cylinder's axis covers the bare cylinder
-                    segments.append((ends[0], ends[1], radius))
-            segments.extend((c, c, r) for (c, r), u in zip(spheres, used, strict=True) if not u)
+                    others.append(obj)
+            for (centre, radius, obj), u in zip(spheres, used, strict=True):
+                if u:
+                    continue
+                segments.append((centre, centre, radius))
+                volume = 4.0 / 3.0 * math.pi * radius**3
+                fits.append(GeometryFit(frame.name, obj.name, "capsule", volume, volume, 1))
+                cloud.append(centre + radius * _sphere_directions())
+            for obj in others:
+                fitted, record, points = self._fit_element(obj, frame.name)
+                segments.extend((c.p0, c.p1, c.radius) for c in fitted)
+                fits.append(record)
+                cloud.append(points)
 
             # geometry placements are relative to the parent joint; Capsule wants the link frame
             joint_to_frame = frame.placement
@@ -250,17 +458,25 @@ class UrdfRobot:
                     Capsule(
                         name=frame.name + suffix,
                         body=frame.name,
-                        p0=_frozen(joint_to_frame.actInv(p0)),
-                        p1=_frozen(joint_to_frame.actInv(p1)),
-                        radius=radius,
+                        p0=_frozen(joint_to_frame.actInv(np.asarray(p0, float))),
+                        p1=_frozen(joint_to_frame.actInv(np.asarray(p1, float))),
+                        radius=float(radius),
                     )
                 )
                 joints.append(int(frame.parentJoint))
                 points_joint.append((np.asarray(p0, float), np.asarray(p1, float)))
+            if cloud:
+                joined = np.vstack(cloud)
+                rot, trans = joint_to_frame.rotation, joint_to_frame.translation
+                clouds.setdefault(frame.name, []).append((joined - trans) @ rot)
 
         if not capsules:
             raise RobotModelError(f"{self.urdf_path.name} has no collision geometry")
         self.capsules: tuple[Capsule, ...] = tuple(capsules)
+        self.geometry_fits: tuple[GeometryFit, ...] = tuple(fits)
+        self.collision_points: dict[str, np.ndarray] = {
+            link: np.vstack(parts) for link, parts in clouds.items()
+        }
         self.capsule_radii: np.ndarray = np.array([c.radius for c in capsules])
         self._cap_joint = np.array(joints, dtype=int)
         self.capsule_movable: np.ndarray = self._cap_joint != 0
@@ -272,7 +488,44 @@ class UrdfRobot:
         self._rot_buf = np.zeros((model.njoints, 3, 3))
         self._trans_buf = np.zeros((model.njoints, 3))
 
+    def _shoulder(self) -> np.ndarray:
+        """The point of the first joint's axis nearest the second joint's origin, at
+        the current posture (:attr:`workspace_center`'s default)."""
+        if self.nv < 2:
+            return self.data.oMi[1].translation.copy()
+        jac = pin.getJointJacobian(self.model, self.data, 1, _LWA)
+        origin = self.data.oMi[1].translation
+        axis = jac[3:, 0]
+        if np.linalg.norm(axis) < 1e-12:  # a prismatic first joint: its origin
+            return origin.copy()
+        axis = axis / np.linalg.norm(axis)
+        offset = self.data.oMi[2].translation - origin
+        return origin + (offset @ axis) * axis
+
+    def _self_pairs(self, disabled: frozenset[frozenset[str]]) -> np.ndarray:
+        """Self-collision pairs at ``q_nominal`` (:func:`self_collision_pairs`)."""
+        self.forward(self.q_nominal)
+        parents = {j: int(self.model.parents[j]) for j in range(1, self.model.njoints)}
+        return self_collision_pairs(
+            self.capsules, self._cap_joint, parents, self.capsule_movable,
+            self.capsule_segments(), SELF_CLEARANCE_M, disabled,
+        )  # fmt: skip
+
     # ------------------------------------------------------------- kinematics
+
+    def _configuration(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's configuration of the joint angles ``q`` (nv,)."""
+        if not self._continuous:
+            return q
+        out = self._q_pin
+        for k in range(self.nv):
+            joint = self.model.joints[k + 1]
+            if joint.nq == 1:
+                out[joint.idx_q] = q[k]
+        for k, idx in self._continuous:
+            out[idx] = math.cos(q[k])
+            out[idx + 1] = math.sin(q[k])
+        return out
 
     def forward(self, q: np.ndarray) -> None:
         """Compute the kinematics of configuration ``q`` (nv,), rad.
@@ -281,7 +534,7 @@ class UrdfRobot:
         ``updateFramePlacements`` adds the link and end-effector frames.
         """
         qv = as_vector(q, "q", self.nv)
-        pin.computeJointJacobians(self.model, self.data, qv)
+        pin.computeJointJacobians(self.model, self.data, self._configuration(qv))
         pin.updateFramePlacements(self.model, self.data)
 
     def ee_position(self) -> np.ndarray:
@@ -337,3 +590,35 @@ class UrdfRobot:
 
     def __repr__(self) -> str:
         return f"UrdfRobot(name={self.name!r}, nv={self.nv}, capsules={len(self.capsules)})"
+
+
+def _set_joint(model: pin.Model, q: np.ndarray, jid: int, value: float) -> None:
+    """Write a locked joint's position into Pinocchio's configuration ``q``."""
+    joint = model.joints[jid]
+    if joint.nq == 2 and joint.nv == 1:  # continuous: (cos, sin)
+        q[joint.idx_q : joint.idx_q + 2] = (math.cos(value), math.sin(value))
+    else:
+        q[joint.idx_q] = value
+
+
+def _sphere_directions() -> np.ndarray:
+    """(m, 3) unit vectors spread over the sphere (a latitude-longitude grid)."""
+    polar = np.linspace(0.0, math.pi, _CIRCLE_POINTS // 2 + 1)
+    azimuth = np.linspace(0.0, 2.0 * math.pi, _CIRCLE_POINTS, endpoint=False)
+    p, a = np.meshgrid(polar, azimuth)
+    return np.column_stack([
+        (np.sin(p) * np.cos(a)).ravel(), (np.sin(p) * np.sin(a)).ravel(), np.cos(p).ravel()
+    ])  # fmt: skip
+
+
+def _cylinder_points(half: float, radius: float) -> np.ndarray:
+    """Points of the two rims of a cylinder on the z axis."""
+    a = np.linspace(0.0, 2.0 * math.pi, _CIRCLE_POINTS, endpoint=False)
+    ring = np.column_stack([radius * np.cos(a), radius * np.sin(a), np.zeros_like(a)])
+    return np.vstack([ring + [0.0, 0.0, -half], ring + [0.0, 0.0, half]])
+
+
+def _capsule_points(half: float, radius: float) -> np.ndarray:
+    """Points of the surface of a capsule on the z axis (its two end balls)."""
+    d = radius * _sphere_directions()
+    return np.vstack([d[d[:, 2] <= 0] + [0.0, 0.0, -half], d[d[:, 2] >= 0] + [0.0, 0.0, half]])

@@ -1,0 +1,141 @@
+r"""Link-to-link distances of the arm as velocity dampers: the self-collision rows.
+
+For every pair (a, b) of the robot's ``self_collision_pairs``
+(:mod:`swqp.robots.collision_pairs`) closer than ``clearance + influence``, the QP
+gets the row
+
+.. math::
+
+    n^T \left(J_a(w_a) - J_b(w_b)\right) \dot q \ge -\xi \frac{d - d_s}{d_i}
+
+with :math:`w_a, w_b` the closest points of the two capsule axes, d the distance
+between the capsules' surfaces (:math:`|w_a - w_b| - r_a - r_b`), n the unit normal
+from :math:`w_b` to :math:`w_a`, d_s the self clearance and d_i its influence
+distance: the damper of the obstacle rows (:mod:`swqp.qp.distance`), with the other
+link's witness moving too. As there, the angular motion of either capsule does not
+change d to first order, so the axis points' Jacobians are the right ones; and a row
+is also given at each end of either axis that is within reach and is not the witness
+itself (nearly parallel links have witnesses that jump from end to end).
+
+The rows are :class:`~swqp.qp.problem.DistanceRows` whose ``capsule`` is a and whose
+``obstacle`` is :math:`-1 - b` (negative: another capsule, not a set), so they stack
+under the obstacle rows and share their relaxation (``slack_cap``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swqp.geometry.capsule import segment_segment_closest
+from swqp.qp.problem import DistanceRows
+from swqp.robots.base import RobotModel
+
+#: an end of an axis this close (in its parameter) to the witness is that witness
+_SAME_POINT = 1e-3
+#: below this witness separation, m, the normal comes from the axes' directions
+_TOUCHING_M = 1e-9
+
+
+def _witnesses(
+    segments: tuple[np.ndarray, np.ndarray], a: np.ndarray, b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(s, t, w_a, w_b): closest parameters and points of the axes of pairs (a, b)."""
+    p0, p1 = segments
+    e, f = p1[a] - p0[a], p1[b] - p0[b]
+    s, t = segment_segment_closest(p0[a], e, p0[b], f)
+    return s, t, p0[a] + s[:, None] * e, p0[b] + t[:, None] * f
+
+
+def _normals(gap: np.ndarray, e: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(k, 3) unit normals along ``gap``; for touching axes, across both axes."""
+    length = np.linalg.norm(gap, axis=1)
+    out = gap / np.maximum(length, _TOUCHING_M)[:, None]
+    touching = length < _TOUCHING_M
+    for k in np.flatnonzero(touching):
+        across = np.cross(e[k], f[k])
+        if np.linalg.norm(across) < 1e-12:  # parallel or degenerate axes
+            helper = np.eye(3)[int(np.argmin(np.abs(e[k])))] if e[k].any() else np.eye(3)[0]
+            across = np.cross(e[k] if e[k].any() else np.eye(3)[2], helper)
+        out[k] = across / np.linalg.norm(across)
+    return out
+
+
+def robot_self_pairs(robot: RobotModel) -> np.ndarray:
+    """(p, 2) int: the robot's ``self_collision_pairs``, none for a model without them."""
+    pairs = getattr(robot, "self_collision_pairs", None)
+    if pairs is None:
+        return np.zeros((0, 2), dtype=int)
+    return np.asarray(pairs, dtype=int).reshape(-1, 2)
+
+
+def self_collision_rows(
+    robot: RobotModel,
+    segments: tuple[np.ndarray, np.ndarray],
+    pairs: np.ndarray,
+    clearance_m: float,
+    influence_m: float,
+    gain_mps: float,
+    dt: float,
+) -> DistanceRows:
+    """The self-collision rows of this tick (module docstring).
+
+    Args:
+        robot: kinematics already evaluated at the current q.
+        segments: world capsule end points (c, 3), (c, 3).
+        pairs: (p, 2) capsule index pairs (``robot.self_collision_pairs``).
+        clearance_m: d_s, m.
+        influence_m: d_i: a pair enters once closer than d_s + d_i, m.
+        gain_mps: xi, m/s.
+        dt: the period the command is held, s (``slack_cap``, as the obstacle rows).
+    """
+    nv = robot.nv
+    if pairs.shape[0] == 0:
+        return DistanceRows.empty(nv)
+    radii = robot.capsule_radii
+    reach = clearance_m + influence_m
+    a, b = pairs[:, 0], pairs[:, 1]
+    s, t, wa, wb = _witnesses(segments, a, b)
+    distance = np.linalg.norm(wa - wb, axis=1) - radii[a] - radii[b]
+    near = distance < reach
+    if not near.any():
+        return DistanceRows.empty(nv)
+    a, b, s, t = a[near], b[near], s[near], t[near]
+    wa, wb, distance = wa[near], wb[near], distance[near]
+    rows = [(a, b, wa, wb, distance)]
+    p0, p1 = segments
+    # each end of either axis against the other axis, unless it is the witness
+    for end in (0.0, 1.0):
+        for end_on_a in (True, False):
+            first, second, own = (a, b, s) if end_on_a else (b, a, t)
+            point = p0[first] if end == 0.0 else p1[first]
+            e = p1[second] - p0[second]
+            ee = np.einsum("ij,ij->i", e, e)
+            u = np.einsum("ij,ij->i", point - p0[second], e) / np.where(ee > 0, ee, 1.0)
+            on_axis = p0[second] + np.clip(np.where(ee > 0, u, 0.0), 0.0, 1.0)[:, None] * e
+            d = np.linalg.norm(point - on_axis, axis=1) - radii[first] - radii[second]
+            keep = (d < reach) & (np.abs(own - end) > _SAME_POINT)
+            if keep.any():
+                ends = (point[keep], on_axis[keep]) if end_on_a else (on_axis[keep], point[keep])
+                rows.append((a[keep], b[keep], *ends, d[keep]))
+    ca, cb, wa, wb, distance = (np.concatenate(col) for col in zip(*rows, strict=True))
+    n = _normals(wa - wb, p1[ca] - p0[ca], p1[cb] - p0[cb])
+    matrix = _rates(robot, ca, wa, n) - _rates(robot, cb, wb, n)
+    excess = distance - clearance_m
+    damper = -gain_mps * excess / influence_m
+    slack_cap = damper + np.maximum(excess, 0.0) / dt
+    return DistanceRows(matrix, damper, distance, slack_cap, ca, -1 - cb)
+
+
+def _rates(
+    robot: RobotModel, capsules: np.ndarray, points: np.ndarray, n: np.ndarray
+) -> np.ndarray:
+    r"""(k, nv) rows :math:`n^T J_p(w)` of world points ``w`` fixed to the capsules' links."""
+    batched = getattr(robot, "capsule_jacobians", None)
+    if callable(batched):  # as distance_rows: n^T J_v - (n x (w - o))^T J_w
+        origins, jv, jw = batched(capsules)
+        lever = np.cross(n, points - origins)
+        return np.einsum("kd,kdj->kj", n, jv) - np.einsum("kd,kdj->kj", lever, jw)
+    out = np.empty((capsules.shape[0], robot.nv))
+    for row in range(capsules.shape[0]):
+        out[row] = n[row] @ robot.point_jacobian(int(capsules[row]), points[row])
+    return out
