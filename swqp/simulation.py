@@ -1,6 +1,8 @@
 """Closed-loop simulation of a scenario in MuJoCo.
 
-The world is the Panda model (``robots/panda/panda.xml``) plus, built with
+The world is the robot's MJCF (``robot.xml_path``: ``robots/panda/panda.xml`` for
+:class:`swqp.Panda`; for a :class:`swqp.UrdfRobot`, MuJoCo's compile of its URDF with
+motors and a ``tcp`` site, :mod:`swqp.robots.mjcf`) plus, built with
 :class:`mujoco.MjSpec`, a floor, a goal marker and one mocap body per obstacle
 carrying visual-only geoms (``contype = conaffinity = 0``): the obstacle and,
 fainter, its inflated shape. Nothing collides; obstacles are what the controller
@@ -385,8 +387,9 @@ def simulate(
             (its own ``config.control_rate_hz`` is used if it has one), and its
             ``reset()`` is called first if it has one.
         record: keep the per-tick trajectory arrays in the result.
-        robot: the :class:`swqp.Panda` to simulate and to build the controller
-            with; default ``swqp.Panda()``. Metrics use a private copy.
+        robot: the robot to simulate and to build the controller with: a
+            :class:`swqp.Panda` (default ``swqp.Panda()``) or a :class:`swqp.UrdfRobot`.
+            Metrics use a private copy (``robot.copy()`` when it has one).
         gains: joint tracking gains; default :class:`TrackingGains`.
         show_inflated: add faint geoms of the inflated obstacles (visual only).
         ik: execution layer of the controller built here: ``"qp"`` (the
@@ -420,7 +423,8 @@ def simulate(
 
     if robot is None:
         robot = getattr(controller, "robot", None) or Panda()
-    metrics_robot = Panda(robot.xml_path)
+    copy = getattr(robot, "copy", None)
+    metrics_robot = copy() if callable(copy) else Panda(robot.xml_path)
     if config is None:
         config = getattr(controller, "config", None)
     if config is None:

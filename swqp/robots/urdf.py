@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from swqp._validation import as_vector
-from swqp.config import PANDA_A_MAX, SELF_CLEARANCE_M
+from swqp.config import SELF_CLEARANCE_M
 from swqp.errors import InvalidInputError, RobotModelError
 from swqp.robots.base import Capsule
 from swqp.robots.capsule_fit import (
@@ -272,21 +272,12 @@ class UrdfRobot:
         """The Franka Panda from ``panda_collision.urdf`` of example-robot-data.
 
         Fingers locked open at 0.04 m each, end effector ``panda_hand_tcp``,
-        limits as :class:`swqp.Panda`, self-collision pairs from ``panda.srdf``.
+        limits as :class:`swqp.Panda`, self-collision pairs from ``panda.srdf``
+        (``swqp.robots.library.example_arm("panda")``).
         """
-        share = example_robot_data_share()
-        folder = share / "example-robot-data/robots/panda_description"
-        return cls(
-            folder / "urdf/panda_collision.urdf",
-            ee_frame="panda_hand_tcp",
-            actuated_joints=[f"panda_joint{i}" for i in range(1, 8)],
-            a_max=PANDA_A_MAX,
-            package_dirs=[share],
-            locked_positions={"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04},
-            q_nominal=PANDA_HOME,
-            name="panda",
-            srdf_path=folder / "srdf/panda.srdf",
-        )
+        from swqp.robots.library import example_arm  # noqa: PLC0415  (it imports this module)
+
+        return example_arm("panda")
 
     def copy(self) -> UrdfRobot:
         """The same robot with its own kinematic state (a new ``pin.Data``), at ``q_nominal``.
@@ -513,8 +504,13 @@ class UrdfRobot:
 
     # ------------------------------------------------------------- kinematics
 
+    def pinocchio_configuration(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's configuration (``model.nq``,) of the joint positions ``q`` (nv,):
+        ``q`` itself, but (cos, sin) for each continuous joint. A new array."""
+        return self._configuration(as_vector(q, "q", self.nv)).copy()
+
     def _configuration(self, q: np.ndarray) -> np.ndarray:
-        """Pinocchio's configuration of the joint angles ``q`` (nv,)."""
+        """Pinocchio's configuration of ``q`` (nv,): ``q`` or an internal buffer."""
         if not self._continuous:
             return q
         out = self._q_pin
