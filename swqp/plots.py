@@ -1,4 +1,5 @@
-"""Figures of one simulated trial (:func:`plot_run`) and of a campaign (:func:`plot_campaign`).
+"""Figures of one simulated trial (:func:`plot_run`), of a campaign (:func:`plot_campaign`)
+and of a robot's collision capsules over its collision shapes (:func:`plot_capsules`).
 
 Needs the optional extra ``plot`` (``pip install "swqp[plot]"``: matplotlib). The
 figures are drawn on a :class:`matplotlib.figure.Figure` with the Agg canvas and
@@ -263,6 +264,111 @@ def plot_run(
             f"final error {result.final_error * 100:.1f} cm"
         )
     fig.suptitle(title)
+    return _save(fig, path, dpi)
+
+
+# ------------------------------------------------------------------- capsules
+CAPSULE_COLOR = "#d9412e"
+POINT_COLOR = "#1f3a93"
+
+
+def capsule_surface(
+    p0: np.ndarray, p1: np.ndarray, radius: float, count: int = 16
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(X, Y, Z) grids of a capsule's surface, m: a half ball at ``p0``, the cylinder,
+    a half ball at ``p1`` (for ``plot_wireframe`` / ``plot_surface``)."""
+    a, b = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
+    axis = b - a
+    length = float(np.linalg.norm(axis))
+    u = axis / length if length > 0.0 else np.array([0.0, 0.0, 1.0])
+    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(u, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(u, e1)
+    polar = np.linspace(0.0, math.pi, count + 1)  # 0 at p0's pole, pi at p1's
+    azimuth = np.linspace(0.0, 2.0 * math.pi, 2 * count + 1)
+    pol, azi = np.meshgrid(polar, azimuth, indexing="ij")
+    along = -radius * np.cos(pol) + np.where(pol > 0.5 * math.pi, length, 0.0)
+    ring = radius * np.sin(pol)
+    points = (
+        a[None, None, :]
+        + along[..., None] * u
+        + (ring * np.cos(azi))[..., None] * e1
+        + (ring * np.sin(azi))[..., None] * e2
+    )
+    return points[..., 0], points[..., 1], points[..., 2]
+
+
+def plot_capsules(
+    robot: Any,
+    path: str | Path,
+    links: Sequence[str] | None = None,
+    max_points: int = 2500,
+    title: str | None = None,
+    dpi: int = 110,
+) -> Path:
+    """Write a figure of a robot's capsules over its collision shapes, link by link.
+
+    One 3-D panel per link (in the link's frame): the points of its collision shapes
+    (``robot.collision_points``: mesh vertices, box corners, samples of round
+    shapes; at most ``max_points``, evenly subsampled) and the wireframes of its
+    capsules, titled with the volume the capsules add (``robot.geometry_fits``).
+
+    Args:
+        robot: a :class:`swqp.UrdfRobot`.
+        path: output file (PNG, PDF, SVG by suffix).
+        links: the links to draw; default every link with collision geometry.
+        max_points: points drawn per link.
+        title: figure title; default the robot's name.
+        dpi: resolution of raster output.
+
+    Returns:
+        the path written.
+
+    Raises:
+        InvalidInputError: the robot has no collision points, or a link is unknown.
+        ViewerError: matplotlib is not installed.
+    """
+    clouds = getattr(robot, "collision_points", None)
+    if not clouds:
+        raise InvalidInputError("plot_capsules needs a robot with collision_points (UrdfRobot)")
+    names = list(clouds) if links is None else list(links)
+    unknown = [n for n in names if n not in clouds]
+    if unknown:
+        raise InvalidInputError(f"no collision points for links {unknown}; known: {list(clouds)}")
+    fits: dict[str, list[Any]] = {}
+    for fit in getattr(robot, "geometry_fits", ()):
+        fits.setdefault(fit.link, []).append(fit)
+    columns = min(4, len(names))
+    rows = math.ceil(len(names) / columns)
+    fig = _figure(3.2 * columns, 3.2 * rows)
+    for k, link in enumerate(names):
+        ax = fig.add_subplot(rows, columns, k + 1, projection="3d")
+        points = np.asarray(clouds[link], dtype=float)
+        step = max(1, math.ceil(points.shape[0] / max_points))
+        shown = points[::step]
+        ax.scatter(*shown.T, s=1.0, color=POINT_COLOR, alpha=0.6, depthshade=False)
+        ends = [shown]
+        for capsule in robot.capsules:
+            if capsule.body != link:
+                continue
+            surface = capsule_surface(capsule.p0, capsule.p1, capsule.radius)
+            ax.plot_wireframe(*surface, color=CAPSULE_COLOR, alpha=0.35, lw=0.5)
+            ends.append(np.column_stack([s.ravel() for s in surface]))
+        box = np.vstack(ends)
+        ax.set_xlim(box[:, 0].min(), box[:, 0].max())
+        ax.set_ylim(box[:, 1].min(), box[:, 1].max())
+        ax.set_zlim(box[:, 2].min(), box[:, 2].max())
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize="x-small")
+        parts = fits.get(link, [])
+        shape = sum(f.shape_volume for f in parts)
+        caps = sum(f.capsule_volume for f in parts)
+        added = f", +{100 * (caps / shape - 1):.0f} % volume" if shape > 0 else ""
+        count = sum(f.capsules for f in parts)
+        ax.set_title(f"{link}: {count} capsule{'s' if count != 1 else ''}{added}",
+                     fontsize="small")  # fmt: skip
+    fig.suptitle(title or f"{getattr(robot, 'name', 'robot')}: collision capsules over the shapes")
     return _save(fig, path, dpi)
 
 

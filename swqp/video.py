@@ -8,7 +8,9 @@ the same picture is written several times.
 
 What a frame shows (MuJoCo's own renderer, offscreen):
 
-* the Panda's visual geoms, the floor and the goal marker (green);
+* the arm's visual geoms, the floor and the goal marker (green); with
+  :attr:`VideoOptions.show_capsules`, also the arm's collision capsules (geom group
+  3: the Panda's, or a :class:`swqp.UrdfRobot`'s fitted ones, translucent red);
 * every obstacle (red) and, fainter, its inflated shape (orange), as mocap geoms;
 * in ``"starworld"`` mode, the **proxies** of the controller's star world
   (translucent blue): the boundary of each proxy as a triangle mesh, the
@@ -106,6 +108,7 @@ class VideoOptions:
             triangles per proxy, 3: 1280).
         show_proxies, show_trace, show_text: draw the star world's proxies, the
             end-effector trace, the text overlay.
+        show_capsules: draw the arm's collision capsules (geom group 3).
         trace_spacing_m: a trace point is added once the end-effector has moved
             this far from the previous one, m.
         trace_width_px: width of the trace's line segments, pixels (lines: a
@@ -124,6 +127,7 @@ class VideoOptions:
     show_proxies: bool = True
     show_trace: bool = True
     show_text: bool = True
+    show_capsules: bool = False
     trace_spacing_m: float = 0.005
     trace_width_px: float = 4.0
     shadows: bool = False
@@ -433,6 +437,7 @@ class VideoRecorder:
         except Exception:
             self._renderer.close()
             raise
+        self._renderer.option.geomgroup[3] = int(opts.show_capsules)
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = opts.shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False

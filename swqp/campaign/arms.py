@@ -187,18 +187,26 @@ class ArmTrial:
 
 
 def run_arm_trial(
-    robot: object, scenario: Scenario, mode: str, seed: int = -1, tool_length_m: float = 0.0
+    robot: object,
+    scenario: Scenario,
+    mode: str,
+    seed: int = -1,
+    tool_length_m: float = 0.0,
+    **simulate_options: object,
 ) -> ArmTrial:
     """Simulate ``scenario`` with ``robot`` in ``mode`` and measure it on the meshes.
 
     The controller has the defaults of ``scenario.controller_config()`` with the
-    arm's ``tool_length_m`` (m).
+    arm's ``tool_length_m`` (m); ``simulate_options`` go to :func:`swqp.simulate`
+    (``viewer``, ``video_path``, ``video_options``).
     """
     from swqp.mesh_clearance import MeshClearance  # noqa: PLC0415
     from swqp.simulation import simulate  # noqa: PLC0415
 
     config = scenario.controller_config(tool_length_m=tool_length_m)
-    result = simulate(scenario, mode=mode, robot=robot, record=True, config=config)
+    result = simulate(
+        scenario, mode=mode, robot=robot, record=True, config=config, **simulate_options
+    )
     meter = MeshClearance(robot)  # type: ignore[arg-type]
     fixed = None if scenario.is_dynamic else scenario.obstacles_at(0.0)
     mesh, self_distance = math.inf, math.inf

@@ -18,7 +18,7 @@ One capsule, for an axis direction u (:func:`fit_capsule`):
   :math:`[\max_i (t_i - s_i), \min_i (t_i + s_i)]` reversed, i.e. its ends are
   :math:`t_0 = \min_i (t_i + s_i)` and :math:`t_1 = \max_i (t_i - s_i)`, or a
   sphere when :math:`t_1 \le t_0`;
-* r minimizes the volume :math:`\pi r^2 L + \tfrac43 \pi r^3` (a bounded 1-D search);
+* r minimizes the volume :math:`\pi r^2 L + \tfrac43 \pi r^3` (a 1-D grid search);
 * u minimizes that volume too: Nelder-Mead from the best principal axis.
 
 Several capsules (:func:`fit_capsules`): when one capsule would add more than
@@ -37,7 +37,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize, minimize_scalar
+from scipy.optimize import minimize
 from scipy.spatial import ConvexHull, QhullError
 
 from swqp.errors import RobotModelError
@@ -163,11 +163,11 @@ def _circle_three(
 def min_enclosing_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
     """Smallest circle containing the 2-D ``points`` (n, 2): (centre (2,), radius).
 
-    Welzl's algorithm in its iterative form, on the points' convex hull (the same
-    circle, far fewer points), in a fixed shuffled order (deterministic).
+    Welzl's algorithm in its iterative form, in a fixed shuffled order (deterministic),
+    on the points' convex hull when there are many (the same circle, fewer points).
     """
     pts = np.asarray(points, dtype=float)
-    if pts.shape[0] > 3:
+    if pts.shape[0] > 64:  # below, Welzl's loop costs less than Qhull
         try:
             pts = pts[ConvexHull(pts).vertices]
         except (QhullError, ValueError):
@@ -205,23 +205,26 @@ def _ends(t: np.ndarray, rho: np.ndarray, radius: float) -> tuple[float, float]:
     return t0, t1
 
 
-def _profile_volume(t: np.ndarray, rho: np.ndarray, radius: float) -> float:
-    t0, t1 = _ends(t, rho, radius)
-    return capsule_volume(t1 - t0, radius)
+def _profile_volumes(t: np.ndarray, rho: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """(m,) volumes of the shortest capsules of each of ``radii`` (m,) that hold points
+    at axial ``t`` and axis distance ``rho`` (n,), in one pass."""
+    s = np.sqrt(np.maximum(radii[:, None] ** 2 - rho[None, :] ** 2, 0.0))
+    length = np.maximum((t[None, :] - s).max(axis=1) - (t[None, :] + s).min(axis=1), 0.0)
+    return np.pi * radii**2 * length + 4.0 / 3.0 * np.pi * radii**3
 
 
 def _best_radius(t: np.ndarray, rho: np.ndarray) -> float:
-    """The radius >= max(rho) that minimizes the capsule's volume (bounded 1-D search)."""
+    """The radius >= max(rho) that minimizes the capsule's volume: a grid search,
+    denser near max(rho) (where the segment shortens fastest), refined once."""
     low = float(rho.max())
-    span = float(t.max() - t.min())
     # beyond low + span the capsule is a ball that only grows
-    high = low + max(span, 1e-9)
-    result = minimize_scalar(
-        lambda r: _profile_volume(t, rho, r), bounds=(low, high), method="bounded",
-        options={"xatol": 1e-7 * max(high, 1e-3)},
-    )  # fmt: skip
-    candidates = [low, float(result.x)]
-    return min(candidates, key=lambda r: _profile_volume(t, rho, r))
+    span = max(float(t.max() - t.min()), 1e-9)
+    radii = low + span * np.linspace(0.0, 1.0, 41) ** 2
+    for _ in range(2):
+        k = int(np.argmin(_profile_volumes(t, rho, radii)))
+        lo, hi = radii[max(k - 1, 0)], radii[min(k + 1, radii.size - 1)]
+        radii = np.linspace(lo, hi, 21)
+    return float(radii[int(np.argmin(_profile_volumes(t, rho, radii)))])
 
 
 def capsule_about_axis(points: np.ndarray, axis: np.ndarray) -> FittedCapsule:

@@ -24,7 +24,7 @@ from swqp.errors import RobotModelError
 from swqp.robots.capsule_fit import CapsuleFit, FitParams, FittedCapsule, fit_capsules
 
 #: version of the fit's algorithm, part of every cache key: bump it when the fit changes
-FIT_VERSION = 1
+FIT_VERSION = 2
 #: mesh formats MuJoCo's compiler reads itself (others are converted to STL)
 MUJOCO_MESH_SUFFIXES = (".stl", ".obj", ".msh")
 
