@@ -5,10 +5,12 @@ This module measures what that leaves between the *meshes* of the URDF (Pinocchi
 collision geometry model, coal's BVH models) and the obstacles, and between pairs of
 links, so that a closed-loop run can be checked on the geometry the capsules stand for.
 
-Exact distances are computed only for pairs whose bounding balls are within
-``exact_within_m`` of each other; farther pairs count with the gap between their
-bounding balls, a lower bound of their distance. A reported distance is therefore
-exact when it is below ``exact_within_m`` and never larger than the true one.
+Exact distances are computed only for pairs that may be within ``exact_within_m`` of
+each other. The broad phase is the gap between bounding balls (for obstacles), then
+coal's distance between the links' fitted capsules, which contain the meshes: both
+are lower bounds of the mesh distance (the capsules' containment is tested on every
+vertex). Farther pairs count with that bound. A reported distance is therefore exact
+when it is below ``exact_within_m`` and never larger than the true one.
 
 The link pairs measured for self-collision are those of
 :mod:`swqp.robots.collision_pairs` at the level of links and on the meshes: not on the
@@ -86,8 +88,8 @@ class MeshClearance:
     Args:
         robot: the arm; its reduced collision geometry model is used as loaded (the
             URDF's meshes and primitives, not the capsules).
-        exact_within_m: pairs whose bounding balls are closer than this get coal's
-            exact distance (module docstring), m.
+        exact_within_m: pairs whose capsules are closer than this get coal's exact
+            mesh distance (module docstring), m.
     """
 
     def __init__(self, robot: UrdfRobot, exact_within_m: float = 0.05) -> None:
@@ -100,9 +102,18 @@ class MeshClearance:
         objects = list(self._geom.geometryObjects)
         self._links = [self._model.frames[o.parentFrame].name for o in objects]
         self._joints = [int(o.parentJoint) for o in objects]
+        # each link's capsules as coal shapes, with their poses in the link frame
+        self._frames = {o.parentFrame for o in objects}
+        self._capsules: dict[int, list[tuple[object, object]]] = {}
+        for frame in self._frames:
+            link = self._model.frames[frame].name
+            self._capsules[frame] = [
+                _capsule_shape(c.p0, c.p1, c.radius) for c in robot.capsules if c.body == link
+            ]
+        self._object_frame = [int(o.parentFrame) for o in objects]
         for obj in objects:
             obj.geometry.computeLocalAABB()
-        # bounding balls in each geometry's frame: centre (3,), radius
+        # bounding balls in each geometry's frame, the first and cheapest bound
         self._ball_center = np.array([np.asarray(o.geometry.aabb_center) for o in objects])
         self._ball_radius = np.array([float(o.geometry.aabb_radius) for o in objects])
         self._request = _fcl.DistanceRequest()
@@ -110,10 +121,26 @@ class MeshClearance:
         self.self_pairs: list[tuple[int, int]] = self._measured_pairs()
 
     def _place(self, q: np.ndarray) -> None:
-        pin.updateGeometryPlacements(
-            self._model, self._data, self._geom, self._geom_data,
-            self.robot.pinocchio_configuration(q),
-        )  # fmt: skip
+        pin.framesForwardKinematics(self._model, self._data, self.robot.pinocchio_configuration(q))
+        pin.updateGeometryPlacements(self._model, self._data, self._geom, self._geom_data)
+        self._placed: dict[int, list[tuple[object, object]]] = {}
+
+    def _link_capsules(self, frame: int) -> list[tuple[object, object]]:
+        """The capsules of a link with their world poses at the placed configuration."""
+        if frame not in self._placed:
+            link = self._data.oMf[frame]
+            self._placed[frame] = [
+                (shape, _fcl.Transform3s(link.rotation @ rot, link.act(center)))
+                for shape, (rot, center) in self._capsules[frame]
+            ]
+        return self._placed[frame]
+
+    def _bound(self, frame: int, shape: object, pose: object) -> float:
+        """Lower bound of the distance of a link's shapes to ``shape``: its capsules'."""
+        return min(
+            (self._distance(c, cp, shape, pose) for c, cp in self._link_capsules(frame)),
+            default=-np.inf,
+        )
 
     def _transform(self, k: int) -> object:
         placement = self._geom_data.oMg[k]
@@ -149,39 +176,43 @@ class MeshClearance:
         """The smallest mesh distances at configuration ``q`` (nv,), rad."""
         self._place(np.asarray(q, dtype=float))
         objects = list(self._geom.geometryObjects)
-        placements = [self._geom_data.oMg[k] for k in range(len(objects))]
-        centers = np.array(
-            [p.act(c) for p, c in zip(placements, self._ball_center, strict=True)]
-        ).reshape(-1, 3)
-        radii = self._ball_radius
-        poses: dict[int, object] = {}
-
-        def pose(k: int) -> object:
-            if k not in poses:
-                poses[k] = self._transform(k)
-            return poses[k]
-
+        frames = self._object_frame
+        centers = np.array([self._geom_data.oMg[k].act(c) for k, c in enumerate(self._ball_center)])
         best_obstacle, where = np.inf, ""
         for obstacle in obstacles:
-            shape, obstacle_pose = obstacle_shape(obstacle)
-            bound = np.linalg.norm(centers - obstacle.center, axis=1) - radii
-            bound -= float(obstacle.bounding_radius)
-            for k in np.argsort(bound).tolist():
-                if bound[k] >= min(best_obstacle, self.exact_within_m):
-                    if bound[k] < best_obstacle:
-                        best_obstacle, where = float(bound[k]), self._links[k]
-                    break
-                gap = self._distance(objects[k].geometry, pose(k), shape, obstacle_pose)
+            shape, pose = obstacle_shape(obstacle)
+            balls = np.linalg.norm(centers - obstacle.center, axis=1) - self._ball_radius
+            balls -= float(obstacle.bounding_radius)
+            for k, obj in enumerate(objects):
+                gap = float(balls[k])
+                if gap < min(best_obstacle, self.exact_within_m):
+                    gap = max(gap, self._bound(frames[k], shape, pose))
+                if gap < min(best_obstacle, self.exact_within_m):
+                    gap = self._distance(obj.geometry, self._transform(k), shape, pose)
                 if gap < best_obstacle:
                     best_obstacle, where = gap, self._links[k]
         best_self, links = np.inf, ("", "")
         for i, j in self.self_pairs:
-            bound = float(np.linalg.norm(centers[i] - centers[j]) - radii[i] - radii[j])
-            if bound >= min(best_self, self.exact_within_m):
-                if bound < best_self:
-                    best_self, links = bound, (self._links[i], self._links[j])
-                continue
-            gap = self._distance(objects[i].geometry, pose(i), objects[j].geometry, pose(j))
+            gap = min(
+                (self._bound(frames[i], c, cp) for c, cp in self._link_capsules(frames[j])),
+                default=-np.inf,
+            )
+            if gap < min(best_self, self.exact_within_m):
+                gap = self._distance(objects[i].geometry, self._transform(i),
+                                     objects[j].geometry, self._transform(j))  # fmt: skip
             if gap < best_self:
                 best_self, links = gap, (self._links[i], self._links[j])
         return MeshDistances(float(best_obstacle), float(best_self), where, links)
+
+
+def _capsule_shape(p0: np.ndarray, p1: np.ndarray, radius: float) -> tuple[object, object]:
+    """A coal capsule of the segment [p0, p1] and its pose (rotation, centre) in the
+    segment's frame (coal's capsules lie along their z axis)."""
+    axis = np.asarray(p1, dtype=float) - np.asarray(p0, dtype=float)
+    length = float(np.linalg.norm(axis))
+    z = axis / length if length > 0.0 else np.array([0.0, 0.0, 1.0])
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    rotation = np.column_stack([x, np.cross(z, x), z])
+    return _fcl.Capsule(float(radius), length), (rotation, 0.5 * (np.asarray(p0) + np.asarray(p1)))

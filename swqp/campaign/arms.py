@@ -13,11 +13,11 @@ and uniform):
 * obstacles: ``num_obstacles`` spheres (radius ``sphere_radius_m``) or boxes
   (half-extents ``box_half_extent_m``, random orientation), equally likely, each
   centred at a fraction ``path_fraction`` of the straight path from the start's end
-  effector to the goal, offset uniformly in a ball of ``path_offset_m``; static.
-
-A draw is rejected and drawn again from the same stream when a start capsule touches
-an inflated obstacle or the goal lies in one (the rules of
-:mod:`swqp.campaign.validity`).
+  effector to the goal, offset uniformly in a ball of ``path_offset_m``; static. An
+  obstacle whose inflated shape holds the goal or touches a start capsule (the rules
+  of :mod:`swqp.campaign.validity`) is drawn again, up to :data:`OBSTACLE_ATTEMPTS`
+  times, then left out; a task that keeps fewer than :data:`MIN_OBSTACLES` is drawn
+  again from the start.
 
 :func:`run_arm_trial` simulates a task (:func:`swqp.simulate`) and measures every
 recorded tick on the URDF's real collision meshes with coal
@@ -47,6 +47,10 @@ from swqp.scenario import Scenario
 
 #: draws tried before :func:`arm_scenario` gives up on a seed
 MAX_ATTEMPTS = 500
+#: draws of one obstacle before it is left out (it kept covering the start or the goal)
+OBSTACLE_ATTEMPTS = 50
+#: a draw that keeps fewer obstacles is drawn again
+MIN_OBSTACLES = 2
 #: start configurations are clipped this far inside the joint limits, rad
 JOINT_MARGIN_RAD = 0.05
 #: controller modes of a campaign, in table order
@@ -82,6 +86,15 @@ def _in_ball(rng: np.random.Generator, radius: float) -> np.ndarray:
     return direction * radius * rng.uniform() ** (1.0 / 3.0)
 
 
+def _obstacle(rng: np.random.Generator, on_path: np.ndarray, r: ArmTaskRanges) -> object:
+    """A sphere or a box (equally likely) about ``on_path``, offset in a ball."""
+    center = on_path + _in_ball(rng, r.path_offset_m)
+    if rng.uniform() < 0.5:
+        return Sphere(center, rng.uniform(*r.sphere_radius_m))
+    rotation = Rotation.random(random_state=rng).as_matrix()
+    return Box(center, rng.uniform(*r.box_half_extent_m, 3), rotation)
+
+
 def _draw(rng: np.random.Generator, robot: object, r: ArmTaskRanges, name: str) -> Scenario | None:
     """One draw, or None when the goal breaks a rule of its own (module docstring)."""
     low = robot.q_min + JOINT_MARGIN_RAD  # type: ignore[attr-defined]
@@ -103,15 +116,22 @@ def _draw(rng: np.random.Generator, robot: object, r: ArmTaskRanges, name: str) 
         return None
     if np.linalg.norm(goal - x0) < r.min_goal_distance_m:
         return None
+    robot.forward(start_q)  # type: ignore[attr-defined]
+    start = robot.capsule_segments()  # type: ignore[attr-defined]
     count = int(rng.integers(r.num_obstacles[0], r.num_obstacles[1] + 1))
     obstacles = []
     for _ in range(count):
-        center = x0 + rng.uniform(*r.path_fraction) * (goal - x0) + _in_ball(rng, r.path_offset_m)
-        if rng.uniform() < 0.5:
-            obstacles.append(Sphere(center, rng.uniform(*r.sphere_radius_m)))
-        else:
-            rotation = Rotation.random(random_state=rng).as_matrix()
-            obstacles.append(Box(center, rng.uniform(*r.box_half_extent_m, 3), rotation))
+        for _ in range(OBSTACLE_ATTEMPTS):
+            obstacle = _obstacle(rng, x0 + rng.uniform(*r.path_fraction) * (goal - x0), r)
+            grown = obstacle.inflated(r.margin_m)
+            if float(grown.signed_distance(goal[None, :])[0]) <= 0.0:
+                continue  # the goal inside it
+            if capsule_clearance(*start, robot.capsule_radii, [grown]) <= 0.0:  # type: ignore[attr-defined]
+                continue  # the start's links inside it
+            obstacles.append(obstacle)
+            break
+    if len(obstacles) < MIN_OBSTACLES:
+        return None
     return Scenario(
         name=name,
         description=f"{count} spheres and boxes across the path of the {name.split('-')[0]}",
@@ -136,17 +156,8 @@ def arm_scenario(robot: object, seed: int, ranges: ArmTaskRanges | None = None) 
     rng = _rng(robot.name, seed)  # type: ignore[attr-defined]
     for _ in range(MAX_ATTEMPTS):
         scenario = _draw(rng, robot, r, name)
-        if scenario is None:
-            continue
-        robot.forward(scenario.start_q)  # type: ignore[attr-defined]
-        p0, p1 = robot.capsule_segments()  # type: ignore[attr-defined]
-        inflated = scenario.inflated_obstacles_at(0.0)
-        if capsule_clearance(p0, p1, robot.capsule_radii, inflated) <= 0.0:  # type: ignore[attr-defined]
-            continue
-        goal = scenario.goal[None, :]
-        if min(float(o.signed_distance(goal)[0]) for o in inflated) <= 0.0:
-            continue
-        return scenario
+        if scenario is not None:
+            return scenario
     raise GenerationError(f"no valid task for {name} in {MAX_ATTEMPTS} draws")
 
 
@@ -236,9 +247,14 @@ def run_arm_trial(
 
 
 def _run_one(arm: str, seed: int, mode: str, ranges: ArmTaskRanges) -> ArmTrial:
-    from swqp.robots.library import ARMS, example_arm  # noqa: PLC0415
+    from swqp.robots.library import example_arm  # noqa: PLC0415
 
-    robot = example_arm(arm)
+    return _run_with(example_arm(arm), arm, seed, mode, ranges)
+
+
+def _run_with(robot: object, arm: str, seed: int, mode: str, ranges: ArmTaskRanges) -> ArmTrial:
+    from swqp.robots.library import ARMS  # noqa: PLC0415
+
     scenario = arm_scenario(robot, seed, ranges)
     return run_arm_trial(robot, scenario, mode, seed, ARMS[arm].tool_length_m)
 
@@ -251,11 +267,15 @@ def run_arm_campaign(
     workers: int = 1,
 ) -> list[ArmTrial]:
     """Every (seed, mode) of ``arm`` (a name of :data:`swqp.robots.library.ARMS`),
-    on ``workers`` processes (1: in this process), in seed-then-mode order."""
+    on ``workers`` processes (1: in this process, with one robot), in seed-then-mode
+    order."""
     r = ranges or ArmTaskRanges()
     jobs = [(arm, int(seed), mode, r) for seed in seeds for mode in modes]
     if workers <= 1:
-        return [_run_one(*job) for job in jobs]
+        from swqp.robots.library import example_arm  # noqa: PLC0415
+
+        robot = example_arm(arm)
+        return [_run_with(robot, *job) for job in jobs]
     with cf.ProcessPoolExecutor(max_workers=workers) as pool:
         return list(pool.map(_run_one, *zip(*jobs, strict=True)))
 
