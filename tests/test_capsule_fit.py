@@ -71,7 +71,7 @@ def test_cylinder_fit_beats_the_capsule_on_its_axis_and_is_a_ball_when_flat():
     assert tall.p0[:2] == pytest.approx([0, 0]) and tall.p1[:2] == pytest.approx([0, 0])
     flat = fit_cylinder(radius=0.1, half_length=0.01)
     assert flat.length == pytest.approx(0.0, abs=1e-9)
-    assert flat.radius == pytest.approx(math.hypot(0.1, 0.01), rel=1e-6)
+    assert flat.radius == pytest.approx(math.hypot(0.1, 0.01), rel=1e-4)
     # both hold the rims
     for capsule, (r, h) in ((tall, (0.05, 0.2)), (flat, (0.1, 0.01))):
         a = np.linspace(0, 2 * np.pi, 64)

@@ -93,7 +93,17 @@ def self_collision_rows(
         return DistanceRows.empty(nv)
     radii = robot.capsule_radii
     reach = clearance_m + influence_m
+    p0, p1 = segments
+    # broad phase: balls about the axes' mid-points hold the capsules, and the gap
+    # between two balls is at most the capsules' distance
+    mid = 0.5 * (p0 + p1)
+    ball = np.sqrt(((p1 - p0) ** 2).sum(axis=1)) * 0.5 + radii
     a, b = pairs[:, 0], pairs[:, 1]
+    gap = mid[a] - mid[b]
+    near = np.sqrt((gap * gap).sum(axis=1)) - ball[a] - ball[b] < reach
+    if not near.any():
+        return DistanceRows.empty(nv)
+    a, b = a[near], b[near]
     s, t, wa, wb = _witnesses(segments, a, b)
     distance = np.linalg.norm(wa - wb, axis=1) - radii[a] - radii[b]
     near = distance < reach
@@ -102,7 +112,6 @@ def self_collision_rows(
     a, b, s, t = a[near], b[near], s[near], t[near]
     wa, wb, distance = wa[near], wb[near], distance[near]
     rows = [(a, b, wa, wb, distance)]
-    p0, p1 = segments
     # each end of either axis against the other axis, unless it is the witness
     for end in (0.0, 1.0):
         for end_on_a in (True, False):
