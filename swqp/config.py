@@ -69,10 +69,13 @@ class ControllerConfig:
             of the arm, d_s of the self-collision rows, m (the pairs are the
             robot's ``self_collision_pairs``, :mod:`swqp.robots.collision_pairs`).
         self_influence_distance_m: a pair of link capsules enters the QP once it is
-            closer than this beyond ``self_clearance_m``, m (d_i of its rows). Shorter
-            than the obstacles' ``influence_distance_m``: links approach each other
-            only as fast as the joints move them, and a short reach keeps the rows
-            of links that pass close by (elbow and base) out of most ticks.
+            closer than this beyond ``self_clearance_m``, m. Its rows have the
+            obstacle rows' damper rate ``damper_gain / influence_distance_m`` (1/s),
+            over this shorter reach: on the paper's six scenarios the Panda then has
+            no self row in any tick (at 0.15 m it had some in a quarter to a half of
+            the ticks, up to 0.5 ms longer), while a pair entering at up to
+            0.33 m/s is braked without slack (at 0.05 m, a UR5 wrist folding into
+            its upper arm needed slack).
         damper_gain: velocity damper gain xi of DESIGN 3.4, m/s:
             ddot >= -xi (d - d_s) / (d_i - d_s).
         body_repulsion_weight: weight of the soft term rewarding links for
@@ -143,7 +146,7 @@ class ControllerConfig:
     link_constraints: str = "proxies"
     influence_distance_m: float = 0.15
     self_clearance_m: float = SELF_CLEARANCE_M
-    self_influence_distance_m: float = 0.05
+    self_influence_distance_m: float = 0.10
     damper_gain: float = 0.5
     body_repulsion_weight: float = 0.05
     joint_margin_rad: float = 0.05

@@ -522,7 +522,7 @@ class Controller:
             )
             self_rows = self_collision_rows(
                 robot, segments, self._self_pairs, cfg.self_clearance_m,
-                cfg.self_influence_distance_m, cfg.damper_gain, dt,
+                cfg.self_influence_distance_m, cfg.damper_gain / cfg.influence_distance_m, dt,
             )  # fmt: skip
             problem = QpProblem(
                 total_objective(kin, tasks), box, rows.stacked(self_rows), cfg.slack_weight

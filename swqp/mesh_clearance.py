@@ -35,6 +35,9 @@ try:  # Pinocchio >= 3.4 ships coal; older releases call it hppfcl
 except ImportError:  # pragma: no cover - depends on the installed Pinocchio
     import hppfcl as _fcl  # type: ignore[no-redef]
 
+#: pairs whose broad-phase bound is below this get coal's exact mesh distance, m
+EXACT_WITHIN_M = 0.05
+
 if TYPE_CHECKING:
     from swqp.geometry.base import Obstacle
     from swqp.robots.urdf import UrdfRobot
@@ -92,7 +95,7 @@ class MeshClearance:
             mesh distance (module docstring), m.
     """
 
-    def __init__(self, robot: UrdfRobot, exact_within_m: float = 0.05) -> None:
+    def __init__(self, robot: UrdfRobot, exact_within_m: float = EXACT_WITHIN_M) -> None:
         self.robot = robot
         self.exact_within_m = float(exact_within_m)
         self._model = robot.model

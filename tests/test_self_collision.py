@@ -42,7 +42,7 @@ def test_rows_are_the_rate_of_the_pair_distance(ur5):
     ur5.forward(q)
     segments = ur5.capsule_segments()
     pairs = ur5.self_collision_pairs
-    rows = self_collision_rows(ur5, segments, pairs, clearance, influence, 0.5, DT)
+    rows = self_collision_rows(ur5, segments, pairs, clearance, influence, 10.0 / 3.0, DT)
     gaps = capsule_pair_distances(segments, ur5.capsule_radii, pairs)
     near = pairs[gaps < clearance + influence]
     assert rows.count >= len(near) > 0
@@ -61,8 +61,10 @@ def test_rows_are_the_rate_of_the_pair_distance(ur5):
         np.testing.assert_allclose(
             rows.matrix[: len(near)] @ qdot, (plus - minus) / (2 * h), atol=1e-5
         )
-    # the damper: a pair at d closes at most xi (d - d_s) / d_i
-    np.testing.assert_allclose(rows.rhs, -0.5 * (rows.distance - clearance) / influence)
+    # the damper: a pair at d closes at most (xi / d_i) (d - d_s)
+    np.testing.assert_allclose(rows.rhs, -10.0 / 3.0 * (rows.distance - clearance))
+    excess = np.maximum(rows.distance - clearance, 0.0)
+    np.testing.assert_allclose(rows.slack_cap, rows.rhs + excess / DT)
 
 
 def test_pairs_beyond_the_influence_distance_give_no_rows(ur5):

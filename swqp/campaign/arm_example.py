@@ -20,6 +20,7 @@ from swqp.campaign.arms import (
     ArmTrial,
     arm_scenario,
     format_arm_table,
+    format_mesh_distance,
     run_arm_campaign,
     run_arm_trial,
     summarize_arm_trials,
@@ -53,9 +54,9 @@ def _describe(t: ArmTrial) -> str:
     return (
         f"{t.arm} seed {t.seed} ({t.mode}): {'success' if t.success else 'failure'}, "
         f"goal at {reached}, final error {100 * t.final_error:.1f} cm\n"
-        f"  min clearance: meshes {100 * t.mesh_clearance:.2f} cm (coal), "
+        f"  min clearance: meshes {format_mesh_distance(t.mesh_clearance)} (coal), "
         f"capsules {100 * t.capsule_clearance:.2f} cm; mesh self-distance "
-        f"{100 * t.mesh_self_distance:.2f} cm\n"
+        f"{format_mesh_distance(t.mesh_self_distance)}\n"
         f"  collisions: obstacle {t.mesh_collision}, self {t.self_collision}; "
         f"joint-limit violation {t.joint_limit_violation:.1e} rad; slack ticks {t.slack_ticks}"
     )

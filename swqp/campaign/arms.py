@@ -335,6 +335,16 @@ def summarize_arm_trials(trials: Sequence[ArmTrial]) -> list[ArmSummary]:
     return out
 
 
+def format_mesh_distance(distance_m: float) -> str:
+    """A mesh distance in cm; "> 5 cm" beyond the exact range of the mesh check (the
+    value is then the broad phase's lower bound, :mod:`swqp.mesh_clearance`)."""
+    from swqp.mesh_clearance import EXACT_WITHIN_M  # noqa: PLC0415
+
+    if distance_m >= EXACT_WITHIN_M:
+        return f"> {100 * EXACT_WITHIN_M:.0f} cm"
+    return f"{100 * distance_m:.2f} cm"
+
+
 def format_arm_table(summaries: Sequence[ArmSummary]) -> str:
     """A Markdown table of :func:`summarize_arm_trials`; distances in cm."""
     lines = [
@@ -349,7 +359,8 @@ def format_arm_table(summaries: Sequence[ArmSummary]) -> str:
             f"| {s.arm} | {s.mode} | {s.successes}/{s.trials} ({rate:.0f} %) "
             f"| {100 * s.success_low:.0f}-{100 * s.success_high:.0f} % "
             f"| {s.mesh_collisions} / {s.self_collisions} "
-            f"| {100 * s.min_mesh_clearance:.2f} cm | {100 * s.min_mesh_self_distance:.2f} cm "
+            f"| {format_mesh_distance(s.min_mesh_clearance)} "
+            f"| {format_mesh_distance(s.min_mesh_self_distance)} "
             f"| {100 * s.min_capsule_clearance:.2f} cm "
             f"| {s.joint_limit_violations} ({s.max_joint_limit_violation:.1e} rad) "
             f"| {s.median_time_to_goal:.1f} s | {s.slack_trials} |"

@@ -6,13 +6,17 @@ gets the row
 
 .. math::
 
-    n^T \left(J_a(w_a) - J_b(w_b)\right) \dot q \ge -\xi \frac{d - d_s}{d_i}
+    n^T \left(J_a(w_a) - J_b(w_b)\right) \dot q \ge -\frac{\xi}{d_i} (d - d_s)
 
 with :math:`w_a, w_b` the closest points of the two capsule axes, d the distance
 between the capsules' surfaces (:math:`|w_a - w_b| - r_a - r_b`), n the unit normal
-from :math:`w_b` to :math:`w_a`, d_s the self clearance and d_i its influence
-distance: the damper of the obstacle rows (:mod:`swqp.qp.distance`), with the other
-link's witness moving too. As there, the angular motion of either capsule does not
+from :math:`w_b` to :math:`w_a` and d_s the self clearance: the damper of the obstacle
+rows (:mod:`swqp.qp.distance`), at their rate :math:`\xi / d_i` (1/s), with the other
+link's witness moving too. A pair enters the QP once closer than
+:math:`d_s + d_{i,self}`, a shorter reach than the obstacles' (link pairs pass close
+by often). The rate, not the reach, sets how hard an approach is braked: at the
+obstacles' rate a Kinova Jaco 2 (2 rad/s^2) stops its wrist in time; at three times
+that rate it did not. As there, the angular motion of either capsule does not
 change d to first order, so the axis points' Jacobians are the right ones; and a row
 is also given at each end of either axis that is within reach and is not the witness
 itself (nearly parallel links have witnesses that jump from end to end).
@@ -73,8 +77,8 @@ def self_collision_rows(
     segments: tuple[np.ndarray, np.ndarray],
     pairs: np.ndarray,
     clearance_m: float,
-    influence_m: float,
-    gain_mps: float,
+    reach_m: float,
+    rate_per_s: float,
     dt: float,
 ) -> DistanceRows:
     """The self-collision rows of this tick (module docstring).
@@ -84,15 +88,15 @@ def self_collision_rows(
         segments: world capsule end points (c, 3), (c, 3).
         pairs: (p, 2) capsule index pairs (``robot.self_collision_pairs``).
         clearance_m: d_s, m.
-        influence_m: d_i: a pair enters once closer than d_s + d_i, m.
-        gain_mps: xi, m/s.
+        reach_m: a pair enters once closer than d_s + reach_m, m.
+        rate_per_s: the damper's rate xi / d_i, 1/s.
         dt: the period the command is held, s (``slack_cap``, as the obstacle rows).
     """
     nv = robot.nv
     if pairs.shape[0] == 0:
         return DistanceRows.empty(nv)
     radii = robot.capsule_radii
-    reach = clearance_m + influence_m
+    reach = clearance_m + reach_m
     p0, p1 = segments
     # broad phase: balls about the axes' mid-points hold the capsules, and the gap
     # between two balls is at most the capsules' distance
@@ -130,7 +134,7 @@ def self_collision_rows(
     n = _normals(wa - wb, p1[ca] - p0[ca], p1[cb] - p0[cb])
     matrix = _rates(robot, ca, wa, n) - _rates(robot, cb, wb, n)
     excess = distance - clearance_m
-    damper = -gain_mps * excess / influence_m
+    damper = -rate_per_s * excess
     slack_cap = damper + np.maximum(excess, 0.0) / dt
     return DistanceRows(matrix, damper, distance, slack_cap, ca, -1 - cb)
 

@@ -2,7 +2,14 @@
 of link collision capsules, and the limits of the joints.
 
 Two back-ends implement :class:`RobotModel`: :class:`swqp.Panda` (the MuJoCo
-model in ``robots/panda``) and robots loaded from a URDF with Pinocchio.
+model in ``robots/panda``) and robots loaded from a URDF with Pinocchio
+(:class:`swqp.UrdfRobot`, whose collision meshes become fitted capsules).
+
+Optional, read with ``getattr`` where used: ``self_collision_pairs`` ((p, 2) capsule
+index pairs the controller keeps ``self_clearance_m`` apart,
+:mod:`swqp.robots.collision_pairs`), ``workspace_center`` ((3,) centre of the reach
+ball), ``capsule_jacobians`` (batched point Jacobians), ``xml_path`` (the MJCF that
+:func:`swqp.simulate` compiles) and ``copy()`` (the same robot with its own state).
 """
 
 from __future__ import annotations
