@@ -50,16 +50,19 @@ def test_rows_hold_the_real_distance_minus_the_margin(mode: str) -> None:
     cmd = ctrl.step(q, goal, obstacles, 0.01)
     rows = ctrl.last_problem.rows
     movable = np.flatnonzero(robot.capsule_movable)
-    checked = set()
+    nearest: dict[tuple[int, int], float] = {}
     for k in range(rows.count):
         o = int(rows.obstacle[k])
         if mode == "starworld":
             (o,) = cmd.world.proxies[o].members  # isolated: exact proxies of one member
         want = _real_minus_margin(robot, p0, p1, obstacles[o])
         c = int(np.flatnonzero(movable == rows.capsule[k])[0])
-        assert rows.distance[k] == pytest.approx(want[c], abs=1e-9)
-        checked.add(o)
-    assert checked == {0, 1, 2}, "every shape near the arm has rows"
+        # a row at an end of the capsule's axis is at least as far as the witness row
+        assert rows.distance[k] >= want[c] - 1e-9
+        key = (c, o)
+        nearest[key] = min(nearest.get(key, np.inf), float(rows.distance[k]) - want[c])
+    assert {o for _, o in nearest} == {0, 1, 2}, "every shape near the arm has rows"
+    assert max(nearest.values()) <= 1e-9, "each pair's nearest row is the real distance"
     # at the corner and the rim the grown shape is nearer: the rows there are not its
     grown = [
         float(np.min(o.inflated(M).segment_distance(p0, p1).distance - robot.capsule_radii))
