@@ -10,7 +10,14 @@ import pytest
 import swqp
 from swqp.errors import InvalidInputError, ViewerError
 from swqp.motion import LinearMotion
-from swqp.plots import footprint, plot_campaign, plot_run, wilson_interval
+from swqp.plots import (
+    capsule_surface,
+    footprint,
+    plot_campaign,
+    plot_capsules,
+    plot_run,
+    wilson_interval,
+)
 from swqp.scenario import load_scenario
 from swqp.simulation import simulate
 
@@ -113,3 +120,27 @@ def test_missing_extra_raises_viewer_error(monkeypatch, tmp_path, run):
     monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
     with pytest.raises(ViewerError, match=r"swqp\[plot\]"):
         plot_run(run[1], tmp_path / "x.png")
+
+
+def test_capsule_surface_lies_on_the_capsule():
+    p0, p1, radius = np.array([0.1, 0.2, 0.3]), np.array([0.3, 0.1, 0.5]), 0.04
+    points = np.column_stack([a.ravel() for a in capsule_surface(p0, p1, radius)])
+    seg = p1 - p0
+    t = np.clip((points - p0) @ seg / (seg @ seg), 0.0, 1.0)
+    gaps = np.linalg.norm(points - p0 - t[:, None] * seg, axis=1)
+    np.testing.assert_allclose(gaps, radius, atol=1e-12)
+
+
+def test_plot_capsules_draws_the_capsules_over_the_mesh_points(tmp_path):
+    from swqp.robots.library import example_arm  # noqa: PLC0415
+
+    robot = example_arm("ur5")
+    path = plot_capsules(robot, tmp_path / "capsules.png", links=["upper_arm_link", "base_link"])
+    image = _assert_picture(path)
+    red = (image[..., 0] > 0.75) & (image[..., 1] < 0.6) & (image[..., 2] < 0.6)
+    blue = (image[..., 2] > 0.45) & (image[..., 0] < 0.3)
+    assert red.sum() > 200 and blue.sum() > 200
+    with pytest.raises(InvalidInputError, match="no collision points"):
+        plot_capsules(robot, tmp_path / "x.png", links=["nope"])
+    with pytest.raises(InvalidInputError, match="collision_points"):
+        plot_capsules(swqp.Panda(), tmp_path / "x.png")

@@ -129,6 +129,25 @@ def test_frame_shows_the_arm(tmp_path, world_state, test_scenario):
     assert _changed(with_arm, without_arm) > 0.05
 
 
+def test_frame_shows_the_capsules_when_asked(tmp_path, world_state, test_scenario):
+    """``show_capsules``: the arm's collision capsules (geom group 3) are drawn; a
+    URDF arm's MJCF has its fitted capsules in that group too."""
+    _, model, data, ee, world = world_state
+    shown = _recorder(tmp_path, model, data, test_scenario, ee, show_capsules=True)
+    hidden = _recorder(tmp_path, model, data, test_scenario, ee)
+    try:
+        with_capsules = shown.render(0.0, data, ee, world)
+        without = hidden.render(0.0, data, ee, world)
+    finally:
+        shown.close()
+        hidden.close()
+    assert _changed(with_capsules, without) > 0.02
+    from swqp.robots.library import example_arm  # noqa: PLC0415
+
+    ur5 = mujoco.MjModel.from_xml_path(str(example_arm("ur5").xml_path))
+    assert np.sum(ur5.geom_group == 3) == len(example_arm("ur5").capsules)
+
+
 def test_frame_shows_the_obstacles_and_the_proxies(tmp_path, world_state, test_scenario):
     robot, model, data, ee, world = world_state
     rec = _recorder(tmp_path, model, data, test_scenario, ee)

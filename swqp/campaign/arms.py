@@ -33,6 +33,7 @@ import math
 import zlib
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -44,6 +45,10 @@ from swqp.geometry import Box, Sphere
 from swqp.metrics import capsule_clearance
 from swqp.robots.collision_pairs import capsule_pair_distances
 from swqp.scenario import Scenario
+
+if TYPE_CHECKING:
+    from swqp.geometry.base import Obstacle
+    from swqp.robots.urdf import UrdfRobot
 
 #: draws tried before :func:`arm_scenario` gives up on a seed
 MAX_ATTEMPTS = 500
@@ -86,7 +91,7 @@ def _in_ball(rng: np.random.Generator, radius: float) -> np.ndarray:
     return direction * radius * rng.uniform() ** (1.0 / 3.0)
 
 
-def _obstacle(rng: np.random.Generator, on_path: np.ndarray, r: ArmTaskRanges) -> object:
+def _obstacle(rng: np.random.Generator, on_path: np.ndarray, r: ArmTaskRanges) -> Obstacle:
     """A sphere or a box (equally likely) about ``on_path``, offset in a ball."""
     center = on_path + _in_ball(rng, r.path_offset_m)
     if rng.uniform() < 0.5:
@@ -95,29 +100,31 @@ def _obstacle(rng: np.random.Generator, on_path: np.ndarray, r: ArmTaskRanges) -
     return Box(center, rng.uniform(*r.box_half_extent_m, 3), rotation)
 
 
-def _draw(rng: np.random.Generator, robot: object, r: ArmTaskRanges, name: str) -> Scenario | None:
+def _draw(
+    rng: np.random.Generator, robot: UrdfRobot, r: ArmTaskRanges, name: str
+) -> Scenario | None:
     """One draw, or None when the goal breaks a rule of its own (module docstring)."""
-    low = robot.q_min + JOINT_MARGIN_RAD  # type: ignore[attr-defined]
-    high = robot.q_max - JOINT_MARGIN_RAD  # type: ignore[attr-defined]
-    nominal = robot.q_nominal  # type: ignore[attr-defined]
+    low = robot.q_min + JOINT_MARGIN_RAD
+    high = robot.q_max - JOINT_MARGIN_RAD
+    nominal = robot.q_nominal
     nv = nominal.shape[0]
     start_q = np.clip(nominal + rng.uniform(-r.start_q_rad, r.start_q_rad, nv), low, high)
     goal_q = np.clip(nominal + rng.uniform(-r.goal_q_rad, r.goal_q_rad, nv), low, high)
-    robot.forward(start_q)  # type: ignore[attr-defined]
-    x0 = robot.ee_position()  # type: ignore[attr-defined]
-    robot.forward(goal_q)  # type: ignore[attr-defined]
-    goal = robot.ee_position()  # type: ignore[attr-defined]
-    pairs = robot.self_collision_pairs  # type: ignore[attr-defined]
+    robot.forward(start_q)
+    x0 = robot.ee_position()
+    robot.forward(goal_q)
+    goal = robot.ee_position()
+    pairs = robot.self_collision_pairs
     if pairs.shape[0]:
-        gaps = capsule_pair_distances(robot.capsule_segments(), robot.capsule_radii, pairs)  # type: ignore[attr-defined]
+        gaps = capsule_pair_distances(robot.capsule_segments(), robot.capsule_radii, pairs)
         if gaps.min() < SELF_CLEARANCE_M:
             return None
     if goal[2] < r.min_goal_height_m or np.linalg.norm(goal[:2]) < r.min_goal_radius_m:
         return None
     if np.linalg.norm(goal - x0) < r.min_goal_distance_m:
         return None
-    robot.forward(start_q)  # type: ignore[attr-defined]
-    start = robot.capsule_segments()  # type: ignore[attr-defined]
+    robot.forward(start_q)
+    start = robot.capsule_segments()
     count = int(rng.integers(r.num_obstacles[0], r.num_obstacles[1] + 1))
     obstacles = []
     for _ in range(count):
@@ -126,7 +133,7 @@ def _draw(rng: np.random.Generator, robot: object, r: ArmTaskRanges, name: str) 
             grown = obstacle.inflated(r.margin_m)
             if float(grown.signed_distance(goal[None, :])[0]) <= 0.0:
                 continue  # the goal inside it
-            if capsule_clearance(*start, robot.capsule_radii, [grown]) <= 0.0:  # type: ignore[attr-defined]
+            if capsule_clearance(*start, robot.capsule_radii, [grown]) <= 0.0:
                 continue  # the start's links inside it
             obstacles.append(obstacle)
             break
@@ -134,7 +141,7 @@ def _draw(rng: np.random.Generator, robot: object, r: ArmTaskRanges, name: str) 
         return None
     return Scenario(
         name=name,
-        description=f"{count} spheres and boxes across the path of the {name.split('-')[0]}",
+        description=f"{len(obstacles)} spheres and boxes across the path of {robot.name}",
         start_q=start_q,
         goal=goal,
         obstacles=tuple(obstacles),
@@ -144,7 +151,7 @@ def _draw(rng: np.random.Generator, robot: object, r: ArmTaskRanges, name: str) 
     )
 
 
-def arm_scenario(robot: object, seed: int, ranges: ArmTaskRanges | None = None) -> Scenario:
+def arm_scenario(robot: UrdfRobot, seed: int, ranges: ArmTaskRanges | None = None) -> Scenario:
     """The task of ``robot`` (a :class:`~swqp.robots.urdf.UrdfRobot`) picked by ``seed``,
     named ``"<robot.name>-<seed>"``; deterministic (module docstring).
 
@@ -152,8 +159,8 @@ def arm_scenario(robot: object, seed: int, ranges: ArmTaskRanges | None = None) 
         GenerationError: no valid draw in :data:`MAX_ATTEMPTS`.
     """
     r = ranges or ArmTaskRanges()
-    name = f"{robot.name}-{seed}"  # type: ignore[attr-defined]
-    rng = _rng(robot.name, seed)  # type: ignore[attr-defined]
+    name = f"{robot.name}-{seed}"
+    rng = _rng(robot.name, seed)
     for _ in range(MAX_ATTEMPTS):
         scenario = _draw(rng, robot, r, name)
         if scenario is not None:
@@ -198,7 +205,7 @@ class ArmTrial:
 
 
 def run_arm_trial(
-    robot: object,
+    robot: UrdfRobot,
     scenario: Scenario,
     mode: str,
     seed: int = -1,
@@ -218,7 +225,7 @@ def run_arm_trial(
     result = simulate(
         scenario, mode=mode, robot=robot, record=True, config=config, **simulate_options
     )
-    meter = MeshClearance(robot)  # type: ignore[arg-type]
+    meter = MeshClearance(robot)
     fixed = None if scenario.is_dynamic else scenario.obstacles_at(0.0)
     mesh, self_distance = math.inf, math.inf
     assert result.q is not None and result.t is not None
@@ -228,7 +235,7 @@ def run_arm_trial(
         self_distance = min(self_distance, distances.self)
     slack = sum(n for status, n in result.statuses.items() if "distance_slack" in status)
     return ArmTrial(
-        arm=str(robot.name),  # type: ignore[attr-defined]
+        arm=robot.name,
         seed=seed,
         mode=mode,
         success=result.success,
@@ -252,7 +259,7 @@ def _run_one(arm: str, seed: int, mode: str, ranges: ArmTaskRanges) -> ArmTrial:
     return _run_with(example_arm(arm), arm, seed, mode, ranges)
 
 
-def _run_with(robot: object, arm: str, seed: int, mode: str, ranges: ArmTaskRanges) -> ArmTrial:
+def _run_with(robot: UrdfRobot, arm: str, seed: int, mode: str, ranges: ArmTaskRanges) -> ArmTrial:
     from swqp.robots.library import ARMS  # noqa: PLC0415
 
     scenario = arm_scenario(robot, seed, ranges)

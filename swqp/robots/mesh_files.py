@@ -78,9 +78,10 @@ def mesh_vertices(path: str | Path, scale: np.ndarray | None = None) -> np.ndarr
     return vertices
 
 
-def _write_atomically(path: Path, write: object) -> None:
-    """Write through a temporary file renamed over ``path``; skipped when the cache
-    folder cannot be written (a read-only home: the fit is then recomputed)."""
+def write_atomically(path: Path, write: object) -> None:
+    """Write ``path`` with ``write(tmp)`` into a temporary file renamed over it (readers
+    never see half a file); skipped when the cache folder cannot be written (a
+    read-only home: the fit is then recomputed)."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         handle, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
@@ -146,7 +147,7 @@ def mesh_capsules(
         return hit
     fit = fit_capsules(mesh_vertices(file, scale_v), params)
     text = _fit_to_json(fit)
-    _write_atomically(cached, lambda tmp: tmp.write_text(text))
+    write_atomically(cached, lambda tmp: tmp.write_text(text))
     return fit
 
 
@@ -173,7 +174,7 @@ def mujoco_mesh(path: str | Path) -> Path:
     if _is_binary_stl(target):
         return target
     mesh = _load_trimesh(file)
-    _write_atomically(target, lambda tmp: mesh.export(str(tmp), file_type="stl"))  # type: ignore[attr-defined]
+    write_atomically(target, lambda tmp: mesh.export(str(tmp), file_type="stl"))  # type: ignore[attr-defined]
     if not target.is_file():
         raise RobotModelError(
             f"could not write an STL copy of {file} into {target.parent}; set SWQP_CACHE_DIR "

@@ -38,7 +38,7 @@ import numpy as np
 import pinocchio as pin
 
 from swqp.errors import RobotModelError
-from swqp.robots.mesh_files import _write_atomically, cache_dir, file_digest, mujoco_mesh
+from swqp.robots.mesh_files import cache_dir, file_digest, mujoco_mesh, write_atomically
 
 if TYPE_CHECKING:
     from swqp.robots.urdf import UrdfRobot
@@ -221,7 +221,7 @@ def write_mjcf(robot: UrdfRobot) -> Path:
     if target.is_file():
         return target
     urdf_file = folder / f"{robot.name}.urdf"
-    _write_atomically(urdf_file, lambda tmp: tmp.write_text(text))
+    write_atomically(urdf_file, lambda tmp: tmp.write_text(text))
     if not urdf_file.is_file():
         raise RobotModelError(
             f"could not write into {folder}; set SWQP_CACHE_DIR to a writable folder"
@@ -232,5 +232,5 @@ def write_mjcf(robot: UrdfRobot) -> Path:
     except ValueError as exc:
         raise RobotModelError(f"MuJoCo could not compile the model of {robot.name}: {exc}") from exc
     xml = spec.to_xml()
-    _write_atomically(target, lambda tmp: tmp.write_text(xml))
+    write_atomically(target, lambda tmp: tmp.write_text(xml))
     return target
