@@ -29,6 +29,7 @@ under the obstacle rows and share their relaxation (``slack_cap``).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from swqp.geometry.capsule import segment_segment_closest
 from swqp.qp.problem import DistanceRows
@@ -64,12 +65,38 @@ def _normals(gap: np.ndarray, e: np.ndarray, f: np.ndarray) -> np.ndarray:
     return out
 
 
+@njit(cache=True, nogil=True)
+def _near_pairs(
+    p0: np.ndarray, p1: np.ndarray, radii: np.ndarray, pairs: np.ndarray, reach: float
+) -> np.ndarray:
+    """(p,) True for the pairs whose capsules' axis-aligned boxes are closer than
+    ``reach``: the broad phase (the gap between the boxes is at most the distance)."""
+    out = np.zeros(pairs.shape[0], dtype=np.bool_)
+    for k in range(pairs.shape[0]):
+        i, j = pairs[k, 0], pairs[k, 1]
+        gap2 = 0.0
+        for d in range(3):
+            low_i = min(p0[i, d], p1[i, d]) - radii[i]
+            high_i = max(p0[i, d], p1[i, d]) + radii[i]
+            low_j = min(p0[j, d], p1[j, d]) - radii[j]
+            high_j = max(p0[j, d], p1[j, d]) + radii[j]
+            gap = max(low_j - high_i, low_i - high_j, 0.0)
+            gap2 += gap * gap
+        out[k] = gap2 < reach * reach
+    return out
+
+
 def robot_self_pairs(robot: RobotModel) -> np.ndarray:
-    """(p, 2) int: the robot's ``self_collision_pairs``, none for a model without them."""
+    """(p, 2) int: the robot's ``self_collision_pairs``, none for a model without them.
+
+    Called when a controller is made; it also compiles (or loads) the broad phase's
+    kernel then, so that no control tick does.
+    """
     pairs = getattr(robot, "self_collision_pairs", None)
-    if pairs is None:
-        return np.zeros((0, 2), dtype=int)
-    return np.asarray(pairs, dtype=int).reshape(-1, 2)
+    out = np.zeros((0, 2), dtype=np.int64) if pairs is None else np.array(pairs, dtype=np.int64)
+    out = np.ascontiguousarray(out.reshape(-1, 2))
+    _near_pairs(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros((1, 2), np.int64), 1.0)
+    return out
 
 
 def self_collision_rows(
@@ -86,7 +113,7 @@ def self_collision_rows(
     Args:
         robot: kinematics already evaluated at the current q.
         segments: world capsule end points (c, 3), (c, 3).
-        pairs: (p, 2) capsule index pairs (``robot.self_collision_pairs``).
+        pairs: (p, 2) int64 capsule index pairs (:func:`robot_self_pairs`).
         clearance_m: d_s, m.
         reach_m: a pair enters once closer than d_s + reach_m, m.
         rate_per_s: the damper's rate xi / d_i, 1/s.
@@ -98,15 +125,10 @@ def self_collision_rows(
     radii = robot.capsule_radii
     reach = clearance_m + reach_m
     p0, p1 = segments
-    # broad phase: balls about the axes' mid-points hold the capsules, and the gap
-    # between two balls is at most the capsules' distance
-    mid = 0.5 * (p0 + p1)
-    ball = np.sqrt(((p1 - p0) ** 2).sum(axis=1)) * 0.5 + radii
-    a, b = pairs[:, 0], pairs[:, 1]
-    gap = mid[a] - mid[b]
-    near = np.sqrt((gap * gap).sum(axis=1)) - ball[a] - ball[b] < reach
+    near = _near_pairs(p0, p1, radii, pairs, reach)
     if not near.any():
         return DistanceRows.empty(nv)
+    a, b = pairs[:, 0], pairs[:, 1]
     a, b = a[near], b[near]
     s, t, wa, wb = _witnesses(segments, a, b)
     distance = np.linalg.norm(wa - wb, axis=1) - radii[a] - radii[b]
