@@ -17,6 +17,10 @@ PANDA_A_MAX = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
 #: Franka Panda joint jerk limits, rad/s^3 (libfranka's; pass as ``jerk_max`` for a
 #: real arm, docs/reliability.md)
 PANDA_JERK_MAX = np.array([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0])
+#: default distance kept between the capsules of two links of the arm, m
+#: (``ControllerConfig.self_clearance_m``; robot models leave out the pairs of
+#: capsules closer than this at their nominal posture)
+SELF_CLEARANCE_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -64,6 +68,17 @@ class ControllerConfig:
             inflated obstacles.
         influence_distance_m: a (capsule, obstacle) pair enters the QP once it
             is closer than this beyond the safety distance, m.
+        self_clearance_m: hard minimum distance between the capsules of two links
+            of the arm, d_s of the self-collision rows, m (the pairs are the
+            robot's ``self_collision_pairs``, :mod:`swqp.robots.collision_pairs`).
+        self_influence_distance_m: a pair of link capsules enters the QP once it is
+            closer than this beyond ``self_clearance_m``, m. Its rows have the
+            obstacle rows' damper rate ``damper_gain / influence_distance_m`` (1/s),
+            over this shorter reach: on the paper's six scenarios the Panda then has
+            no self row in any tick (at 0.15 m it had some in a quarter to a half of
+            the ticks, up to 0.5 ms longer), while a pair entering at up to
+            0.33 m/s is braked without slack (at 0.05 m, a UR5 wrist folding into
+            its upper arm needed slack).
         damper_gain: velocity damper gain xi of DESIGN 3.4, m/s:
             ddot >= -xi (d - d_s) / (d_i - d_s).
         body_repulsion_weight: weight of the soft term rewarding links for
@@ -133,6 +148,8 @@ class ControllerConfig:
     link_clearance_m: float = 0.02
     link_constraints: str = "proxies"
     influence_distance_m: float = 0.15
+    self_clearance_m: float = SELF_CLEARANCE_M
+    self_influence_distance_m: float = 0.10
     damper_gain: float = 0.5
     body_repulsion_weight: float = 0.05
     joint_margin_rad: float = 0.05
@@ -162,6 +179,7 @@ class ControllerConfig:
             "attractor_gain": self.attractor_gain,
             "goal_tolerance_m": self.goal_tolerance_m,
             "influence_distance_m": self.influence_distance_m,
+            "self_influence_distance_m": self.self_influence_distance_m,
             "damper_gain": self.damper_gain,
             "tracking_weight": self.tracking_weight,
             "stagnation_time_s": self.stagnation_time_s,
@@ -184,6 +202,7 @@ class ControllerConfig:
             "joint_recovery_weight": self.joint_recovery_weight,
             "joint_recovery_gain": self.joint_recovery_gain,
             "link_clearance_m": self.link_clearance_m,
+            "self_clearance_m": self.self_clearance_m,
             "stagnation_progress_m": self.stagnation_progress_m,
         }
         for name, value in non_negative.items():

@@ -67,6 +67,7 @@ from swqp.qp import (
     solve,
     total_objective,
 )
+from swqp.qp.self_collision import robot_self_pairs, self_collision_rows
 from swqp.robots.base import RobotModel, reach_radius
 from swqp.sets import SetPack
 from swqp.starworld.hull import Proxy
@@ -322,6 +323,7 @@ class Controller:
         # the sets of the modulation and of the link rows, packed (kept for the same sets)
         self._modulated: SetPack | None = None
         self._linked: SetPack | None = None
+        self._self_pairs = robot_self_pairs(robot)
         self.last_error: BaseException | None = None
         if mode == "starworld":
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
@@ -486,7 +488,7 @@ class Controller:
             slack = 0.0
         else:
             rows, safety, clearance = self._rows(world, sets, scene, stale, segments, dt)
-            problem = self._problem(q, rotation, v_des, box, rows, safety, factor)
+            problem = self._problem(q, rotation, v_des, box, rows, safety, factor, segments, dt)
             t_build = time.perf_counter()
             qdot, slack = self._solve(problem, flags)
         t_solve = time.perf_counter()
@@ -580,8 +582,11 @@ class Controller:
         rows: DistanceRows,
         safety: float,
         factor: float,
+        segments: tuple[np.ndarray, np.ndarray],
+        dt: float,
     ) -> QpProblem:
-        """The tick's QP: the tasks' objective, the joint box, the rows."""
+        """The tick's QP: the tasks' objective, the joint box, the obstacle rows and the
+        self-collision rows (the tasks see only the obstacle rows)."""
         cfg, robot = self.config, self.robot
         repulsion = (
             cfg.stagnation_body_repulsion_weight
@@ -599,7 +604,13 @@ class Controller:
             BodyRepulsion(rows, factor * repulsion, safety, cfg.influence_distance_m),
         )
         kin = Kinematics.of(q, robot.ee_jacobian(), rotation)
-        problem = QpProblem(total_objective(kin, tasks), box, rows, cfg.slack_weight)
+        self_rows = self_collision_rows(
+            robot, segments, self._self_pairs, cfg.self_clearance_m,
+            cfg.self_influence_distance_m, cfg.damper_gain / cfg.influence_distance_m, dt,
+        )  # fmt: skip
+        problem = QpProblem(
+            total_objective(kin, tasks), box, rows.stacked(self_rows), cfg.slack_weight
+        )
         self._last_problem = problem
         return problem
 

@@ -903,3 +903,46 @@ def table_inside(
             )
             out[r, k] = d <= 0.0
     return out
+
+
+@njit(cache=True, nogil=True)
+def segment_pairs_closest(
+    a: np.ndarray, e: np.ndarray, b: np.ndarray, f: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Closest parameters (s, t), each (m,), of m pairs of segments ``a + s e`` and
+    ``b + t f`` (s, t in [0, 1]; all (m, 3)).
+
+    The squared distance is a convex quadratic in (s, t): s from the stationary point
+    clamped to [0, 1], t as the best for that s clamped, then s again as the best for
+    that t, clamped (exact for a convex quadratic on a rectangle: the second pass moves
+    s only when t was clamped). Degenerate (zero-length) segments are points.
+    """
+    m = a.shape[0]
+    s_out = np.empty(m)
+    t_out = np.empty(m)
+    for k in range(m):
+        ee = e[k, 0] * e[k, 0] + e[k, 1] * e[k, 1] + e[k, 2] * e[k, 2]
+        ff = f[k, 0] * f[k, 0] + f[k, 1] * f[k, 1] + f[k, 2] * f[k, 2]
+        ef = e[k, 0] * f[k, 0] + e[k, 1] * f[k, 1] + e[k, 2] * f[k, 2]
+        w0, w1, w2 = a[k, 0] - b[k, 0], a[k, 1] - b[k, 1], a[k, 2] - b[k, 2]
+        we = w0 * e[k, 0] + w1 * e[k, 1] + w2 * e[k, 2]
+        wf = w0 * f[k, 0] + w1 * f[k, 1] + w2 * f[k, 2]
+        tiny = 1e-300
+        if ee <= tiny and ff <= tiny:
+            s, t = 0.0, 0.0
+        elif ee <= tiny:
+            s, t = 0.0, min(max(wf / ff, 0.0), 1.0)
+        elif ff <= tiny:
+            s, t = min(max(-we / ee, 0.0), 1.0), 0.0
+        else:
+            det = ee * ff - ef * ef
+            s = min(max((ef * wf - ff * we) / det, 0.0), 1.0) if det > 1e-12 * ee * ff else 0.0
+            t = (ef * s + wf) / ff
+            if t < 0.0:
+                t = 0.0
+                s = min(max(-we / ee, 0.0), 1.0)
+            elif t > 1.0:
+                t = 1.0
+                s = min(max((ef - we) / ee, 0.0), 1.0)
+        s_out[k], t_out[k] = s, t
+    return s_out, t_out
