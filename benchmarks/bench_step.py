@@ -323,9 +323,7 @@ def run_count(
     star = _starworld_controller(swqp.Panda(), scenes[0])
     # the same step with OSQP on every tick (no active-set start from the last answer)
     star_osqp = (
-        _starworld_controller(
-            swqp.Panda(), scenes[0], swqp.ControllerConfig(solver="osqp")
-        )
+        _starworld_controller(swqp.Panda(), scenes[0], swqp.ControllerConfig(solver="osqp"))
         if osqp_every_tick
         else None
     )

@@ -52,9 +52,7 @@ TARGET_MEDIAN_US = 1000.0
 TARGET_P99_US = 2000.0
 
 
-def _clear_start(
-    robot: swqp.Panda, obstacles: list, rng: np.random.Generator
-) -> np.ndarray | None:
+def _clear_start(robot: swqp.Panda, obstacles: list, rng: np.random.Generator) -> np.ndarray | None:
     """A configuration 3 cm clear of every obstacle (the tool 12 cm), or None."""
     movable = robot.capsule_movable
     for _ in range(400):

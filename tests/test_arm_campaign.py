@@ -58,8 +58,14 @@ def test_mesh_clearance_is_coal_on_the_meshes_and_a_lower_bound_when_far(ur5):
         # coal on every link mesh, no bounding balls
         shape, pose = obstacle_shape(sphere)
         truth = min(
-            fcl.distance(obj.geometry, meter._transform(k), shape, pose,
-                         fcl.DistanceRequest(), fcl.DistanceResult())  # fmt: skip
+            fcl.distance(
+                obj.geometry,
+                meter._transform(k),
+                shape,
+                pose,
+                fcl.DistanceRequest(),
+                fcl.DistanceResult(),
+            )  # fmt: skip
             for k, obj in enumerate(ur5.geometry_model.geometryObjects)
         )
         if exact:

@@ -389,89 +389,79 @@ def point_distance(
 ) -> tuple[float, np.ndarray]:
     """Signed distance (m, negative inside) of the (grown) shape at ``p`` and the
     outward unit normal there. ``faces``: (F, 4) unit facet normals and offsets of a
-    polytope in its body frame (unused for other kinds)."""
-    z = _local(R, p - c)
-    n = np.zeros(3)
+    polytope in its body frame (unused for other kinds).
+
+    The body-frame point and normal are scalars (the ellipsoid's and polytope's
+    iterations excepted): the primitive every query calls, kept free of temporaries.
+    """
+    d0, d1, d2 = p[0] - c[0], p[1] - c[1], p[2] - c[2]
+    z0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
+    z1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
+    z2 = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
+    m0 = m1 = m2 = 0.0  # the body-frame normal
     if kind == SPHERE:
-        d = _norm(z)
+        d = math.sqrt(z0 * z0 + z1 * z1 + z2 * z2)
         if d > 0.0:
-            for i in range(3):
-                n[i] = z[i] / d
+            m0, m1, m2 = z0 / d, z1 / d, z2 / d
         else:
-            n[0] = 1.0
+            m0 = 1.0
         dist = d - s[0]
     elif kind == BOX:
-        q = np.empty(3)
-        outside = 0.0
-        for i in range(3):
-            q[i] = abs(z[i]) - s[i]
-            if q[i] > 0.0:
-                outside += q[i] * q[i]
+        q0, q1, q2 = abs(z0) - s[0], abs(z1) - s[1], abs(z2) - s[2]
+        e0, e1, e2 = max(q0, 0.0), max(q1, 0.0), max(q2, 0.0)
+        outside = e0 * e0 + e1 * e1 + e2 * e2
         if outside > 0.0:
             dist = math.sqrt(outside)
-            for i in range(3):
-                n[i] = _sign(z[i]) * max(q[i], 0.0) / dist
+            m0, m1, m2 = _sign(z0) * e0 / dist, _sign(z1) * e1 / dist, _sign(z2) * e2 / dist
+        elif q0 >= q1 and q0 >= q2:
+            dist, m0 = q0, _sign(z0)
+        elif q1 >= q2:
+            dist, m1 = q1, _sign(z1)
         else:
-            k = 0
-            for i in range(1, 3):
-                if q[i] > q[k]:
-                    k = i
-            dist = q[k]
-            n[k] = _sign(z[k])
+            dist, m2 = q2, _sign(z2)
     elif kind == CYLINDER:
-        r = math.sqrt(z[0] * z[0] + z[1] * z[1])
+        r = math.sqrt(z0 * z0 + z1 * z1)
+        u0, u1 = (z0 / r, z1 / r) if r > 0.0 else (1.0, 0.0)
         dr = r - s[0]
-        dz = abs(z[2]) - s[1]
-        radial = np.zeros(3)
-        if r > 0.0:
-            radial[0], radial[1] = z[0] / r, z[1] / r
-        else:
-            radial[0] = 1.0
+        dz = abs(z2) - s[1]
         if dr > 0.0 and dz > 0.0:
             dist = math.sqrt(dr * dr + dz * dz)
-            for i in range(2):
-                n[i] = radial[i] * dr / dist
-            n[2] = _sign(z[2]) * dz / dist
+            m0, m1, m2 = u0 * dr / dist, u1 * dr / dist, _sign(z2) * dz / dist
         elif dr > dz:
-            dist = dr
-            n[0], n[1] = radial[0], radial[1]
+            dist, m0, m1 = dr, u0, u1
         else:
-            dist = dz
-            n[2] = _sign(z[2])
+            dist, m2 = dz, _sign(z2)
     elif kind == CAPSULE:
-        t = min(max(z[2], -s[1]), s[1])
-        diff = z.copy()
-        diff[2] -= t
-        d = _norm(diff)
+        t = min(max(z2, -s[1]), s[1])
+        w2 = z2 - t
+        d = math.sqrt(z0 * z0 + z1 * z1 + w2 * w2)
         if d > 0.0:
-            for i in range(3):
-                n[i] = diff[i] / d
+            m0, m1, m2 = z0 / d, z1 / d, w2 / d
         else:
-            n[0] = 1.0
+            m0 = 1.0
         dist = d - s[0]
     elif kind == ELLIPSOID:
-        dist, n = _ellipsoid_local(s, z)
+        dist, m = _ellipsoid_local(s, np.array([z0, z1, z2]))
+        m0, m1, m2 = m[0], m[1], m[2]
     else:  # POLYTOPE: exact inside from the facets, GJK on the vertices outside
         k = 0
         worst = -np.inf
         for f in range(faces.shape[0]):
-            e = faces[f, 0] * z[0] + faces[f, 1] * z[1] + faces[f, 2] * z[2] - faces[f, 3]
+            e = faces[f, 0] * z0 + faces[f, 1] * z1 + faces[f, 2] * z2 - faces[f, 3]
             if e > worst:
                 worst, k = e, f
-        if worst <= 0.0:
-            dist = worst
-            n[0], n[1], n[2] = faces[k, 0], faces[k, 1], faces[k, 2]
-        else:
-            y = _polytope_closest(verts, z)
-            diff = z - y
-            dist = _norm(diff)
-            if dist > 1e-15:
-                for i in range(3):
-                    n[i] = diff[i] / dist
-            else:
-                dist = worst
-                n[0], n[1], n[2] = faces[k, 0], faces[k, 1], faces[k, 2]
-    return dist - margin, _world(R, n)
+        dist = worst
+        m0, m1, m2 = faces[k, 0], faces[k, 1], faces[k, 2]
+        if worst > 0.0:
+            y = _polytope_closest(verts, np.array([z0, z1, z2]))
+            g0, g1, g2 = z0 - y[0], z1 - y[1], z2 - y[2]
+            gap = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+            if gap > 1e-15:
+                dist, m0, m1, m2 = gap, g0 / gap, g1 / gap, g2 / gap
+    n = np.empty(3)
+    for i in range(3):
+        n[i] = R[i, 0] * m0 + R[i, 1] * m1 + R[i, 2] * m2
+    return dist - margin, n
 
 
 @njit(cache=True, nogil=True)
@@ -896,7 +886,10 @@ def table_inside(
         v = verts[vert_start[i] : vert_start[i + 1]]
         f = faces[face_start[i] : face_start[i + 1]]
         for k in range(points.shape[0]):
-            if _norm(points[k] - center[i]) > bound[i]:
+            g0 = points[k, 0] - center[i, 0]
+            g1 = points[k, 1] - center[i, 1]
+            g2 = points[k, 2] - center[i, 2]
+            if g0 * g0 + g1 * g1 + g2 * g2 > bound[i] * bound[i]:
                 continue
             d, _ = point_distance(
                 kind[i], center[i], rotation[i], size[i], v, f, margin[i], points[k]

@@ -28,10 +28,13 @@ under the obstacle rows and share their relaxation (``slack_cap``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from swqp.geometry._kernels import segment_pairs_closest
+from swqp.qp._kernels import damper_matrix
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
 
@@ -41,39 +44,43 @@ _SAME_POINT = 1e-3
 _TOUCHING_M = 1e-9
 
 
-def _witnesses(
-    segments: tuple[np.ndarray, np.ndarray], a: np.ndarray, b: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(s, t, w_a, w_b): closest parameters and points of the axes of pairs (a, b)."""
-    p0, p1 = segments
-    e, f = p1[a] - p0[a], p1[b] - p0[b]
-    s, t = segment_pairs_closest(p0[a], e, p0[b], f)
-    return s, t, p0[a] + s[:, None] * e, p0[b] + t[:, None] * f
-
-
-def _normals(gap: np.ndarray, e: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """(k, 3) unit normals along ``gap``; for touching axes, across both axes."""
-    length = np.linalg.norm(gap, axis=1)
-    out = gap / np.maximum(length, _TOUCHING_M)[:, None]
-    touching = length < _TOUCHING_M
-    for k in np.flatnonzero(touching):
-        across = np.cross(e[k], f[k])
-        if np.linalg.norm(across) < 1e-12:  # parallel or degenerate axes
-            helper = np.eye(3)[int(np.argmin(np.abs(e[k])))] if e[k].any() else np.eye(3)[0]
-            across = np.cross(e[k] if e[k].any() else np.eye(3)[2], helper)
-        out[k] = across / np.linalg.norm(across)
-    return out
+@njit(cache=True, nogil=True, inline="always")
+def _closest_on_axis(y: np.ndarray, p: np.ndarray, q: np.ndarray, out: np.ndarray) -> float:
+    """The point of the segment p-q nearest y (into ``out``) and its parameter."""
+    e0, e1, e2 = q[0] - p[0], q[1] - p[1], q[2] - p[2]
+    ee = e0 * e0 + e1 * e1 + e2 * e2
+    u = ((y[0] - p[0]) * e0 + (y[1] - p[1]) * e1 + (y[2] - p[2]) * e2) / ee if ee > 0 else 0.0
+    u = min(max(u, 0.0), 1.0)
+    out[0], out[1], out[2] = p[0] + u * e0, p[1] + u * e1, p[2] + u * e2
+    return u
 
 
 @njit(cache=True, nogil=True)
-def _near_pairs(
+def _pair_witnesses(
     p0: np.ndarray, p1: np.ndarray, radii: np.ndarray, pairs: np.ndarray, reach: float
-) -> np.ndarray:
-    """(p,) True for the pairs whose capsules' axis-aligned boxes are closer than
-    ``reach``: the broad phase (the gap between the boxes is at most the distance)."""
-    out = np.zeros(pairs.shape[0], dtype=np.bool_)
-    for k in range(pairs.shape[0]):
-        i, j = pairs[k, 0], pairs[k, 1]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The rows' geometry: per pair within ``reach`` its witnesses, then each end of
+    either axis that is within reach and is not the witness (module docstring).
+
+    A pair is first screened by its capsules' axis-aligned boxes (the gap between the
+    boxes is at most the distance). Returns the rows' capsules a and b, witnesses
+    w_a and w_b (k, 3), surface distances (k,) and unit normals from w_b to w_a (k, 3).
+    """
+    m = pairs.shape[0]
+    ca = np.empty(5 * m, dtype=np.int64)
+    cb = np.empty(5 * m, dtype=np.int64)
+    wa = np.empty((5 * m, 3))
+    wb = np.empty((5 * m, 3))
+    dist = np.empty(5 * m)
+    normal = np.empty((5 * m, 3))
+    e = np.empty((1, 3))
+    f = np.empty((1, 3))
+    x = np.empty((1, 3))
+    y = np.empty((1, 3))
+    foot = np.empty(3)
+    k = 0
+    for r in range(m):
+        i, j = pairs[r, 0], pairs[r, 1]
         gap2 = 0.0
         for d in range(3):
             low_i = min(p0[i, d], p1[i, d]) - radii[i]
@@ -82,8 +89,66 @@ def _near_pairs(
             high_j = max(p0[j, d], p1[j, d]) + radii[j]
             gap = max(low_j - high_i, low_i - high_j, 0.0)
             gap2 += gap * gap
-        out[k] = gap2 < reach * reach
-    return out
+        if gap2 >= reach * reach:
+            continue
+        for d in range(3):
+            x[0, d], e[0, d] = p0[i, d], p1[i, d] - p0[i, d]
+            y[0, d], f[0, d] = p0[j, d], p1[j, d] - p0[j, d]
+        s, t = segment_pairs_closest(x, e, y, f)
+        first = k
+        for d in range(3):
+            wa[k, d] = p0[i, d] + s[0] * e[0, d]
+            wb[k, d] = p0[j, d] + t[0] * f[0, d]
+        ca[k], cb[k] = i, j
+        k += 1
+        # each end of either axis against the other axis, unless it is the witness
+        for end in range(2):
+            for on_a in range(2):
+                own = s[0] if on_a else t[0]
+                if abs(own - end) <= _SAME_POINT:
+                    continue
+                if on_a:
+                    point = p0[i] if end == 0 else p1[i]
+                    _closest_on_axis(point, p0[j], p1[j], foot)
+                    wa[k], wb[k] = point, foot
+                else:
+                    point = p0[j] if end == 0 else p1[j]
+                    _closest_on_axis(point, p0[i], p1[i], foot)
+                    wa[k], wb[k] = foot, point
+                ca[k], cb[k] = i, j
+                k += 1
+        # distances and normals; rows beyond reach are dropped
+        kept = first
+        for row in range(first, k):
+            g0, g1, g2 = wa[row, 0] - wb[row, 0], wa[row, 1] - wb[row, 1], wa[row, 2] - wb[row, 2]
+            length = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+            d = length - radii[i] - radii[j]
+            if d >= reach:
+                continue
+            if length >= _TOUCHING_M:
+                n0, n1, n2 = g0 / length, g1 / length, g2 / length
+            else:  # touching axes: across both axes (or any normal of a degenerate one)
+                n0 = e[0, 1] * f[0, 2] - e[0, 2] * f[0, 1]
+                n1 = e[0, 2] * f[0, 0] - e[0, 0] * f[0, 2]
+                n2 = e[0, 0] * f[0, 1] - e[0, 1] * f[0, 0]
+                norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+                if norm < 1e-12:
+                    a0, a1, a2 = e[0, 0], e[0, 1], e[0, 2]
+                    if a0 == 0.0 and a1 == 0.0 and a2 == 0.0:
+                        a2 = 1.0
+                    h = 0 if abs(a0) <= min(abs(a1), abs(a2)) else 1 if abs(a1) <= abs(a2) else 2
+                    n0 = -a2 if h == 1 else (a1 if h == 2 else 0.0)
+                    n1 = a2 if h == 0 else (-a0 if h == 2 else 0.0)
+                    n2 = -a1 if h == 0 else (a0 if h == 1 else 0.0)
+                    norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+                n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
+            ca[kept], cb[kept] = ca[row], cb[row]
+            wa[kept], wb[kept] = wa[row], wb[row]
+            dist[kept] = d
+            normal[kept, 0], normal[kept, 1], normal[kept, 2] = n0, n1, n2
+            kept += 1
+        k = kept
+    return ca[:k], cb[:k], wa[:k], wb[:k], dist[:k], normal[:k]
 
 
 def robot_self_pairs(robot: RobotModel) -> np.ndarray:
@@ -95,7 +160,7 @@ def robot_self_pairs(robot: RobotModel) -> np.ndarray:
     pairs = getattr(robot, "self_collision_pairs", None)
     out = np.zeros((0, 2), dtype=np.int64) if pairs is None else np.array(pairs, dtype=np.int64)
     out = np.ascontiguousarray(out.reshape(-1, 2))
-    _near_pairs(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros((1, 2), np.int64), 1.0)
+    _pair_witnesses(np.zeros((2, 3)), np.ones((2, 3)), np.zeros(2), np.array([[0, 1]]), 1.0)
     return out
 
 
@@ -123,37 +188,10 @@ def self_collision_rows(
     if pairs.shape[0] == 0:
         return DistanceRows.empty(nv)
     radii = robot.capsule_radii
-    reach = clearance_m + reach_m
     p0, p1 = segments
-    near = _near_pairs(p0, p1, radii, pairs, reach)
-    if not near.any():
+    ca, cb, wa, wb, distance, n = _pair_witnesses(p0, p1, radii, pairs, clearance_m + reach_m)
+    if not ca.size:
         return DistanceRows.empty(nv)
-    a, b = pairs[:, 0], pairs[:, 1]
-    a, b = a[near], b[near]
-    s, t, wa, wb = _witnesses(segments, a, b)
-    distance = np.linalg.norm(wa - wb, axis=1) - radii[a] - radii[b]
-    near = distance < reach
-    if not near.any():
-        return DistanceRows.empty(nv)
-    a, b, s, t = a[near], b[near], s[near], t[near]
-    wa, wb, distance = wa[near], wb[near], distance[near]
-    rows = [(a, b, wa, wb, distance)]
-    # each end of either axis against the other axis, unless it is the witness
-    for end in (0.0, 1.0):
-        for end_on_a in (True, False):
-            first, second, own = (a, b, s) if end_on_a else (b, a, t)
-            point = p0[first] if end == 0.0 else p1[first]
-            e = p1[second] - p0[second]
-            ee = np.einsum("ij,ij->i", e, e)
-            u = np.einsum("ij,ij->i", point - p0[second], e) / np.where(ee > 0, ee, 1.0)
-            on_axis = p0[second] + np.clip(np.where(ee > 0, u, 0.0), 0.0, 1.0)[:, None] * e
-            d = np.linalg.norm(point - on_axis, axis=1) - radii[first] - radii[second]
-            keep = (d < reach) & (np.abs(own - end) > _SAME_POINT)
-            if keep.any():
-                ends = (point[keep], on_axis[keep]) if end_on_a else (on_axis[keep], point[keep])
-                rows.append((a[keep], b[keep], *ends, d[keep]))
-    ca, cb, wa, wb, distance = (np.concatenate(col) for col in zip(*rows, strict=True))
-    n = _normals(wa - wb, p1[ca] - p0[ca], p1[cb] - p0[cb])
     matrix = _rates(robot, ca, wa, n) - _rates(robot, cb, wb, n)
     excess = distance - clearance_m
     damper = -rate_per_s * excess
@@ -168,8 +206,7 @@ def _rates(
     batched = getattr(robot, "capsule_jacobians", None)
     if callable(batched):  # as distance_rows: n^T J_v - (n x (w - o))^T J_w
         origins, jv, jw = batched(capsules)
-        lever = np.cross(n, points - origins)
-        return np.einsum("kd,kdj->kj", n, jv) - np.einsum("kd,kdj->kj", lever, jw)
+        return damper_matrix(points, n, origins, jv, jw)
     out = np.empty((capsules.shape[0], robot.nv))
     for row in range(capsules.shape[0]):
         out[row] = n[row] @ robot.point_jacobian(int(capsules[row]), points[row])

@@ -72,8 +72,14 @@ ARMS: dict[str, ArmSpec] = {
         urdf="ur_description/urdf/ur5_robot.urdf",
         srdf="ur_description/srdf/ur5.srdf",
         ee_frame="tool0",
-        joints=("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
-                "wrist_2_joint", "wrist_3_joint"),  # fmt: skip
+        joints=(
+            "shoulder_pan_joint",
+            "shoulder_lift_joint",
+            "elbow_joint",
+            "wrist_1_joint",
+            "wrist_2_joint",
+            "wrist_3_joint",
+        ),  # fmt: skip
         a_max=(5.0,) * 6,
         # UR's "home" with the tool pointing down, 0.49 m in front of the base
         q_nominal=(0.0, -1.57, 1.57, -1.57, -1.57, 0.0),

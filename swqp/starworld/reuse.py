@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from swqp.geometry.base import Obstacle
-from swqp.geometry.table import embed_point
+from swqp.geometry.table import ShapeTable, embed_point
 from swqp.starworld._kernels import outside_pieces
 from swqp.starworld.hull import Proxy
 from swqp.starworld.kernel import Kernel, Memory
@@ -107,6 +107,8 @@ class StarWorldUpdater:
         self._builds = 0
         self._scene: Scene | None = None
         self._built_at: np.ndarray | None = None  # excluded points of the last full build
+        #: the members grown as in the last world: (scene, its reductions, table)
+        self._grown: tuple[Scene, bytes, ShapeTable] | None = None
         self.world: StarWorld | None = None
 
     def turn_sides(self, axis: np.ndarray, angle_rad: float = np.pi) -> int:
@@ -211,8 +213,11 @@ class StarWorldUpdater:
         hulls = [p for p in world.proxies if p.pieces is not None]
         if not hulls:
             return True
-        margins = self.params.margin - world.shrink
-        table = scene.raw.with_margin(margins)
+        key = world.shrink.tobytes()
+        if self._grown is None or self._grown[0] is not scene or self._grown[1] != key:
+            grown = scene.raw.with_margin(self.params.margin - world.shrink)
+            self._grown = (scene, key, grown)
+        table = self._grown[2]
         for proxy in hulls:
             inside = table.inside(np.array(proxy.members), points)
             if not holds(proxy, points, ~inside.any(axis=0)):
