@@ -104,7 +104,7 @@ def _run_kernels() -> None:
     )  # fmt: skip
     A = np.concatenate([dirs, -dirs])[None, :, :]
     b = np.full((1, 6), 0.1)
-    sk.outside_pieces(A, b, points, np.ones(2, dtype=np.bool_), 1e-12)
+    sk.outside_pieces(A, b, np.zeros((1, 3)), np.ones(1), points, np.ones(2, dtype=np.bool_), 1e-12)
     support = table.support(rows, np.concatenate([dirs, -dirs]))
     opposite = np.array([3, 4, 5, 0, 1, 2])
     sk.pair_separations(

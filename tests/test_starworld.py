@@ -400,3 +400,30 @@ def test_turned_sides_search_again_on_the_other_side() -> None:
     assert updater.turn_sides(goal - start) == 1
     after = updater.update(obstacles, robot=start, goal=goal).proxies[0].reference_point
     assert np.sign(after[1]) == -np.sign(before[1])
+
+
+def test_a_cluster_without_kernel_is_searched_again_alone_and_rebuilt_once_it_has_one():
+    """A shelf whose goal sits between its boards has no admissible kernel: its members
+    stay exact. Moving the robot beyond the fallback tolerance searches that cluster
+    again (no build: the world stands while it still has none); moving the goal out of
+    the shelf gives it a kernel, and the next world is a full build without fallbacks,
+    the same as a fresh updater's."""
+    from swqp.campaign import workcells
+
+    furniture = workcells.shelf(np.random.default_rng(1), yaw=0.0)
+    obstacles = furniture.obstacles
+    inside = furniture.surfaces[0] + np.array([0.0, 0.0, 0.15])
+    robot = np.array([[0.3, 0.0, 0.6], [0.2, 0.0, 0.4], [0.1, 0.0, 0.3]])
+    updater = StarWorldUpdater(margin=M)
+    first = updater.update(obstacles, robot=robot, goal=inside)
+    assert first.notes and first.retry
+    assert all(p.is_exact for p in first.proxies)
+    moved = robot + np.array([0.0, 0.03, 0.0])  # beyond FALLBACK_TOLERANCE_M
+    again = updater.update(obstacles, robot=moved, goal=inside)
+    assert updater.world_reuses == 1 and again.retry == first.retry
+    outside = np.array([0.0, -0.8, 0.9])
+    rebuilt = updater.update(obstacles, robot=moved, goal=outside)
+    assert not rebuilt.notes and updater.world_reuses == 1
+    fresh = StarWorldUpdater(margin=M).update(obstacles, robot=moved, goal=outside)
+    assert [p.members for p in rebuilt.proxies] == [p.members for p in fresh.proxies]
+    check_invariants(rebuilt, obstacles, moved, outside, seed=0)

@@ -182,13 +182,27 @@ def shadow_certificates(
 
 @njit(cache=True, nogil=True)
 def outside_pieces(
-    A: np.ndarray, b: np.ndarray, points: np.ndarray, check: np.ndarray, tol: float
+    A: np.ndarray,
+    b: np.ndarray,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    points: np.ndarray,
+    check: np.ndarray,
+    tol: float,
 ) -> bool:
     """Whether every point with ``check`` is strictly outside (by more than ``tol``) every
-    piece ``{y : A[p] y <= b[p]}`` of a hull. A: (P, F, 3), b: (P, F), points: (q, 3)."""
+    piece ``{y : A[p] y <= b[p]}`` of a hull. A: (P, F, 3), b: (P, F), points: (q, 3);
+    a point beyond the ball (``centers[p]``, ``radii[p]``) holding piece p is outside
+    it without a face scan."""
     for p in range(A.shape[0]):
+        r2 = (radii[p] + tol) ** 2
         for k in range(points.shape[0]):
             if not check[k]:
+                continue
+            g0 = points[k, 0] - centers[p, 0]
+            g1 = points[k, 1] - centers[p, 1]
+            g2 = points[k, 2] - centers[p, 2]
+            if g0 * g0 + g1 * g1 + g2 * g2 > r2:
                 continue
             out = False
             for f in range(A.shape[1]):

@@ -9,7 +9,9 @@ pieces too, which *is* the admissibility of the kernel. So:
 * when the obstacles are the very objects of the last build and every hull of it
   still excludes the new points, the last world stands (:attr:`world_reuses`), unless
   the build had fallbacks (splits, forbidden merges), which depend on the points: it
-  then stands only while no point moved more than :data:`FALLBACK_TOLERANCE_M`;
+  then stands while no point moved more than :data:`FALLBACK_TOLERANCE_M`, and beyond
+  that, when its only fallbacks were clusters split for want of a kernel
+  (:attr:`StarWorld.retry`), while a search of those clusters alone still finds none;
 * otherwise the world is built again, and a cluster whose members are the same values
   as in a build of the last :data:`KEEP_BUILDS` reuses that proxy if it still excludes
   the points (:attr:`hits`); a rebuilt cluster starts its kernel search from its last
@@ -67,7 +69,8 @@ def holds(proxy: Proxy, points: np.ndarray, free: np.ndarray) -> bool:
     pieces = proxy.pieces
     if pieces is None or not free.any():
         return True
-    return outside_pieces(pieces[0], pieces[1], points, free, OUTSIDE_M)
+    centers, radii = proxy.piece_balls
+    return outside_pieces(pieces[0], pieces[1], centers, radii, points, free, OUTSIDE_M)
 
 
 @dataclass
@@ -158,7 +161,7 @@ class StarWorldUpdater:
         )
         if same and self.world is not None:
             excluded = excluded_points(robot, goal, dim)[0]
-            if self._world_holds(scene, self.world, excluded):
+            if self._world_holds(scene, self.world, excluded, (robot, goal, tool)):
                 self.world_reuses += 1
                 self.world = replace(self.world, excluded=excluded)
                 return self.world
@@ -202,14 +205,25 @@ class StarWorldUpdater:
         entry.used = self._builds + 1
         return entry.proxy, entry.kernel
 
-    def _world_holds(self, scene: Scene, world: StarWorld, excluded: np.ndarray) -> bool:
+    def _world_holds(
+        self, scene: Scene, world: StarWorld, excluded: np.ndarray, inputs: tuple
+    ) -> bool:
         """Whether the last world stands for these excluded points (module docstring)."""
         points = embed_point(excluded)
         if world.notes:
             before = self._built_at
             if before is None or before.shape != points.shape:
                 return False
-            return float(np.abs(points - before).max(initial=0.0)) <= FALLBACK_TOLERANCE_M
+            if float(np.abs(points - before).max(initial=0.0)) <= FALLBACK_TOLERANCE_M:
+                return True
+            if world.retry is None:
+                return False
+            # only clusters without a kernel fell back: search those again alone
+            robot, goal, tool = inputs
+            builder = Builder(scene, robot, goal, self.params, self._memory, tool)
+            if any(builder.finds_kernel(c) for c in world.retry):
+                return False
+            self._built_at = points.copy()
         hulls = [p for p in world.proxies if p.pieces is not None]
         if not hulls:
             return True

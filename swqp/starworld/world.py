@@ -105,6 +105,9 @@ class StarWorld:
         shrink: (N,) per obstacle the inflation given up by gap-aware merging, m.
         excluded: (q, n) the excluded points (robot points, then the goal), m.
         memory: per cluster (its members) the kernel memory for the next build.
+        retry: when every fallback was a cluster without an admissible kernel, those
+            clusters (a later build differs only if one of them finds a kernel);
+            ``None`` after any other fallback.
     """
 
     proxies: list[Proxy]
@@ -114,6 +117,7 @@ class StarWorld:
     shrink: np.ndarray = field(default_factory=lambda: np.zeros(0))
     excluded: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     memory: dict[frozenset[int], Memory] = field(default_factory=dict)
+    retry: tuple[frozenset[int], ...] | None = ()
 
     @classmethod
     def build(
@@ -259,9 +263,12 @@ class Builder:
             scene.memo.clear()
         self.memo = scene.memo
         n = len(self.obstacles)
-        self.shrink = inflation.reduced_inflation(
-            self.gaps, n, params.margin, params.robot_cross_section_m, params.gap_epsilon_m
-        )
+        key = ("shrink", params.margin, params.robot_cross_section_m, params.gap_epsilon_m)
+        if key not in self.memo:
+            self.memo[key] = inflation.reduced_inflation(
+                self.gaps, n, params.margin, params.robot_cross_section_m, params.gap_epsilon_m
+            )
+        self.shrink = self.memo[key].copy()
         self.points = embed_point(excluded)
         self.tool = None if tool is None else embed_point(as_vector(tool, "tool", self.dim))
         self.frame = None
@@ -269,6 +276,8 @@ class Builder:
             axis = embed_point(g - ee) / float(np.linalg.norm(g - ee))
             self.frame = (embed_point(ee), axis, float(np.linalg.norm(g - ee)))
         self.notes: list[str] = []
+        #: the clusters split for want of a kernel; None once another fallback happened
+        self.retry: list[frozenset[int]] | None = []
         #: every proxy made, with its kernel, by (cluster, restricted)
         self.made: dict[tuple[frozenset[int], bool], tuple[Proxy, Kernel]] = {}
         self._proxies: dict[tuple[frozenset[int], bool], Proxy | None] = {}
@@ -308,6 +317,7 @@ class Builder:
                 break
             if iterations >= p.max_iterations:
                 self.notes.append(f"max_iterations={p.max_iterations} reached, proxies overlap")
+                self.retry = None
                 break
             iterations += 1
             clusters = self._merged(clusters, edges, restricted, forbidden)
@@ -325,7 +335,13 @@ class Builder:
             shrink=self.shrink.copy(),
             excluded=self.excluded,
             memory=memory,
+            retry=None if self.retry is None else tuple(self.retry),
         )
+
+    def finds_kernel(self, cluster: frozenset[int]) -> bool:
+        """Whether ``cluster`` (at the first reductions) now has a proxy: a build would
+        then differ from one that split it."""
+        return self._proxy(cluster, False) is not None
 
     def _merged(
         self,
@@ -362,6 +378,7 @@ class Builder:
                 )
                 why = "would close a passage" if wide else "has no admissible kernel"
                 self.notes.append(f"overlap: merging {sorted(sorted(c) for c in parts)} {why}")
+                self.retry = None
                 out.extend(parts)
         return sorted(set(out), key=min)
 
@@ -396,6 +413,8 @@ class Builder:
                     overlap = True
             note = f"kernel empty for {members}: split"
             self.notes.append(note + (" (overlap)" if overlap else " with reduced inflation"))
+            if self.retry is not None:
+                self.retry.append(c)
             out.extend(frozenset((m,)) for m in members)
         if not np.array_equal(self.shrink, before):
             self._set_inflation()
@@ -471,7 +490,8 @@ class Builder:
         # every excluded point outside all members must be outside the stored pieces
         free = ~(self.search.distance[members] <= 0.0).any(axis=0)
         A, b = proxy.pieces  # type: ignore[misc]
-        if free.any() and not outside_pieces(A, b, self.points, free, OUTSIDE_M):
+        centers, radii = proxy.piece_balls
+        if free.any() and not outside_pieces(A, b, centers, radii, self.points, free, OUTSIDE_M):
             return None
         self.made[(cluster, restricted)] = (proxy, kernel)
         return proxy
