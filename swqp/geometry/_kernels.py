@@ -775,7 +775,7 @@ def table_capsule_pairs(
     face_start: np.ndarray,
     faces: np.ndarray,
     margin: np.ndarray,
-    bound: np.ndarray,
+    box: np.ndarray,
     p0: np.ndarray,
     p1: np.ndarray,
     radii: np.ndarray,
@@ -785,8 +785,9 @@ def table_capsule_pairs(
     """Every (capsule, shape) pair whose surface distance is below ``reach_m``.
 
     Capsule c is the segment [p0[c], p1[c]] grown by ``radii[c]``. A shape is skipped for
-    a capsule when its bounding ball is already that far (a lower bound); the others
-    get the exact segment distance. With ``ends``, an end of the capsule's axis within
+    a capsule when the gap between their axis-aligned boxes (``box``: (N, 2, 3) lowest
+    and highest corners of the grown shapes) is already that far (a lower bound); the
+    others get the exact segment distance. With ``ends``, an end of the capsule's axis within
     reach whose witness is not that end gives a pair too (t = 0 or 1). Returns (k,)
     capsule and shape rows, (k,) distances (surface to surface, m), (k,) witness t on
     the capsule axis and (k, 3) normals.
@@ -799,18 +800,21 @@ def table_capsule_pairs(
     t_out = np.empty(size_k)
     normal = np.empty((size_k, 3))
     k = 0
+    e = np.empty(3)
     for i in range(n):
         v = verts[vert_start[i] : vert_start[i + 1]]
         f = faces[face_start[i] : face_start[i + 1]]
         for j in range(c):
-            e = p1[j] - p0[j]
-            ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
-            w = center[i] - p0[j]
-            t = (w[0] * e[0] + w[1] * e[1] + w[2] * e[2]) / ee if ee > 0.0 else 0.0
-            t = min(max(t, 0.0), 1.0)
-            g = p0[j] + t * e - center[i]
-            if _norm(g) - bound[i] - radii[j] >= reach_m:
+            gap2 = 0.0
+            for ax in range(3):
+                low = min(p0[j, ax], p1[j, ax]) - radii[j]
+                high = max(p0[j, ax], p1[j, ax]) + radii[j]
+                gap = max(box[i, 0, ax] - high, low - box[i, 1, ax], 0.0)
+                gap2 += gap * gap
+            if gap2 >= reach_m * reach_m:
                 continue
+            for ax in range(3):
+                e[ax] = p1[j, ax] - p0[j, ax]
             d, tt, nn = segment_distance(
                 kind[i], center[i], rotation[i], size[i], v, f, margin[i], p0[j], e
             )
@@ -874,22 +878,24 @@ def table_inside(
     face_start: np.ndarray,
     faces: np.ndarray,
     margin: np.ndarray,
-    bound: np.ndarray,
+    box: np.ndarray,
     rows: np.ndarray,
     points: np.ndarray,
 ) -> np.ndarray:
     """(len(rows), p) whether each point is in each (grown) shape (signed distance <= 0);
-    a point outside a shape's bounding ball is outside without a distance."""
+    a point outside a shape's axis-aligned box (``box``: (N, 2, 3) corners) is outside
+    without a distance."""
     out = np.zeros((rows.shape[0], points.shape[0]), dtype=np.bool_)
     for r in range(rows.shape[0]):
         i = rows[r]
         v = verts[vert_start[i] : vert_start[i + 1]]
         f = faces[face_start[i] : face_start[i + 1]]
         for k in range(points.shape[0]):
-            g0 = points[k, 0] - center[i, 0]
-            g1 = points[k, 1] - center[i, 1]
-            g2 = points[k, 2] - center[i, 2]
-            if g0 * g0 + g1 * g1 + g2 * g2 > bound[i] * bound[i]:
+            if not (
+                box[i, 0, 0] <= points[k, 0] <= box[i, 1, 0]
+                and box[i, 0, 1] <= points[k, 1] <= box[i, 1, 1]
+                and box[i, 0, 2] <= points[k, 2] <= box[i, 1, 2]
+            ):
                 continue
             d, _ = point_distance(
                 kind[i], center[i], rotation[i], size[i], v, f, margin[i], points[k]

@@ -39,13 +39,15 @@ class ShapeTable:
             frame, rows ``faces[face_start[i]:face_start[i + 1]]``.
         margin: (N,) growth of each row, m.
         bound: (N,) radius of a ball about the centre holding the grown shape, m.
+        box: (N, 2, 3) the grown shape's axis-aligned bounding box, lowest and highest
+            corner, m (from the support on the axes).
         velocity: (N, 3) m/s.
         dim: 2 or 3, the dimension of the obstacles the table was made of.
     """
 
     __slots__ = (
         "kind", "center", "rotation", "size", "vert_start", "verts", "face_start", "faces",
-        "margin", "bound", "velocity", "dim",
+        "margin", "bound", "box", "velocity", "dim",
     )  # fmt: skip
 
     def __init__(self, obstacles: Sequence, margin: float | np.ndarray = 0.0) -> None:
@@ -72,6 +74,9 @@ class ShapeTable:
         else:
             self.vert_start = self.face_start = np.zeros(n + 1, dtype=np.int64)
             self.verts, self.faces = _NO_VERTS, _NO_FACES
+        axes = np.concatenate([-np.eye(3), np.eye(3)])
+        h = self.support(np.arange(n), axes) if n else np.zeros((0, 6))
+        self.box = np.stack([-h[:, :3], h[:, 3:]], axis=1)
 
     def __len__(self) -> int:
         return int(self.kind.shape[0])
@@ -83,6 +88,8 @@ class ShapeTable:
             setattr(out, name, getattr(self, name))
         out.margin = np.broadcast_to(np.asarray(margin, dtype=float), (len(self),)).copy()
         out.bound = self.bound - self.margin + out.margin
+        grow = (out.margin - self.margin)[:, None]
+        out.box = np.stack([self.box[:, 0] - grow, self.box[:, 1] + grow], axis=1)
         return out
 
     # ----------------------------------------------------------------- queries
@@ -112,7 +119,7 @@ class ShapeTable:
         """(len(rows), p) whether each of the (p, 3) points is in each (grown) shape."""
         return k.table_inside(
             self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
-            self.face_start, self.faces, self.margin, self.bound, rows, points,
+            self.face_start, self.faces, self.margin, self.box, rows, points,
         )  # fmt: skip
 
     def segment_distance(
@@ -138,7 +145,7 @@ class ShapeTable:
         surface distances, m, (k,) witness t on the capsule axis, (k, 3) normals."""
         return k.table_capsule_pairs(
             self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
-            self.face_start, self.faces, self.margin, self.bound, p0, p1, radii, reach_m, ends,
+            self.face_start, self.faces, self.margin, self.box, p0, p1, radii, reach_m, ends,
         )  # fmt: skip
 
     def ray_exit(self, rows: np.ndarray, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
