@@ -1,19 +1,19 @@
-"""Time :meth:`swqp.Obstacle.segment_distance` per shape against the golden-section path.
+"""Time swqp's link-to-obstacle distances against coal's on the same pairs.
 
-For each shape (ellipsoid, box, cylinder in 3-D; ellipse and rectangle in 2-D) and
-1, 4 and 12 segments per call, the script times the shape's own ``segment_distance``
-(derivative root search for Ellipsoid and Cylinder, closed form for Box) and, as the
-baseline in the same process, the generic golden-section search it replaced, called
-explicitly as ``Obstacle._segment_distance``. The segments are random, of link-capsule
-length (0.1-0.3 m), from far outside to penetrating, like the controller's queries of
-inflated obstacles. It prints the median and p99 in µs per call, the ratio of the
-baseline median to the new median, and the largest amount by which the new distance
-exceeds the golden one (rounding, ~1e-15 m: the new search is exact to 1e-12 m, the
-golden one to ~1e-8 of the segment length).
+A measurement, not a test: run ``python benchmarks/bench_distance.py``. For each shape
+(sphere, box, cylinder, capsule, ellipsoid; rotated, of link-cell sizes) and 10 random
+link capsules (radius 5 cm, 10-30 cm long, from far outside to touching), it times
 
-Run::
+* ``swqp``: one ``Obstacle.segment_distance(p0, p1)`` call for the 10 capsule axes (input
+  checks, then the compiled shape table; the surface distance is that minus the
+  capsule radius);
+* ``swqp table``: the controller's call, ``ShapeTable.capsule_pairs`` of the 10
+  capsules against the shape's table row (no input checks);
+* ``coal``: ``coal.distance`` of each (capsule, shape) pair, in a Python loop, as a
+  caller of coal would make it (the baseline);
 
-    python benchmarks/bench_distance.py [--calls 300] [--counts 1 4 12]
+and prints the median and p99 in µs per pair, the ratio of coal's median to swqp's,
+and the largest difference of the two distances (coal's GJK/EPA tolerance).
 """
 
 from __future__ import annotations
@@ -21,74 +21,94 @@ from __future__ import annotations
 import argparse
 import time
 
+import coal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from swqp import Box, Cylinder, Ellipsoid, Obstacle
+from swqp import Box, Capsule, Cylinder, Ellipsoid, Obstacle, Sphere
+
+CAPSULES = 10
+RADIUS_M = 0.05
 
 
-def _shapes() -> list[tuple[str, Obstacle]]:
+def _shapes() -> list[tuple[str, Obstacle, coal.CollisionGeometry]]:
     rot = Rotation.from_euler("xyz", [0.3, -0.5, 0.8]).as_matrix()
-    c, s = np.cos(0.4), np.sin(0.4)
-    rot2 = np.array([[c, -s], [s, c]])
+    c = np.array([0.5, 0.1, 0.4])
     return [
-        ("ellipsoid 3-D", Ellipsoid([0.5, 0.1, 0.4], [0.25, 0.12, 0.18], rot)),
-        ("box 3-D", Box([0.5, 0.1, 0.4], [0.2, 0.1, 0.15], rot)),
-        ("cylinder 3-D", Cylinder([0.5, 0.1, 0.4], 0.12, 0.2, rot)),
-        ("ellipse 2-D", Ellipsoid([0.5, 0.1], [0.25, 0.12], rot2)),
-        ("rectangle 2-D", Box([0.5, 0.1], [0.2, 0.1], rot2)),
+        ("sphere", Sphere(c, 0.15), coal.Sphere(0.15)),
+        ("box", Box(c, [0.2, 0.1, 0.15], rot), coal.Box(0.4, 0.2, 0.3)),
+        ("cylinder", Cylinder(c, 0.12, 0.2, rot), coal.Cylinder(0.12, 0.4)),
+        ("capsule", Capsule(c, 0.08, 0.2, rot), coal.Capsule(0.08, 0.4)),
+        ("ellipsoid", Ellipsoid(c, [0.25, 0.12, 0.18], rot), coal.Ellipsoid(0.25, 0.12, 0.18)),
     ]
 
 
-def _segments(
-    shape: Obstacle, count: int, rng: np.random.Generator
-) -> tuple[np.ndarray, np.ndarray]:
-    n = shape.dim
-    p0 = shape.center + rng.uniform(-1.5, 1.5, (count, n)) * shape.bounding_radius
-    d = rng.normal(size=(count, n))
-    d *= rng.uniform(0.1, 0.3, (count, 1)) / np.linalg.norm(d, axis=1, keepdims=True)
-    return p0, p0 + d
+def _transform(rotation: np.ndarray, translation: np.ndarray) -> coal.Transform3s:
+    t = coal.Transform3s()
+    t.setRotation(np.asarray(rotation, dtype=float))
+    t.setTranslation(np.asarray(translation, dtype=float))
+    return t
 
 
-def _time(fn, queries: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
-    out = np.empty(len(queries))
-    for k, (p0, p1) in enumerate(queries):
-        t0 = time.perf_counter()
-        fn(p0, p1)
-        out[k] = time.perf_counter() - t0
-    return out * 1e6
+def _capsule_pose(p0: np.ndarray, p1: np.ndarray) -> tuple[coal.Capsule, coal.Transform3s]:
+    """coal's capsule (axis z, centred) on the segment p0-p1."""
+    axis = p1 - p0
+    length = float(np.linalg.norm(axis))
+    z = axis / length
+    helper = np.eye(3)[int(np.argmin(np.abs(z)))]
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    rotation = np.column_stack([x, np.cross(z, x), z])
+    return coal.Capsule(RADIUS_M, length), _transform(rotation, 0.5 * (p0 + p1))
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--calls", type=int, default=300, help="queries per shape and count")
-    parser.add_argument("--counts", type=int, nargs="+", default=[1, 4, 12])
-    args = parser.parse_args()
-    rng = np.random.default_rng(0)
+    parser.add_argument("--calls", type=int, default=300, help="timed calls per shape")
+    args = parser.parse_args(argv)
+    rng = np.random.default_rng(7)
     print(
-        f"{'shape':14s} {'m':>3s}  {'new med':>8s} {'new p99':>8s}  {'gold med':>8s}"
-        f" {'gold p99':>8s}  {'ratio':>6s}  {'max(new-gold) m':>15s}"
+        f"{'shape':<10} {'swqp med':>9} {'swqp p99':>9} {'table med':>9} {'coal med':>9} "
+        f"{'coal p99':>9} {'coal/swqp':>9} {'coal/table':>10} {'max |diff| m':>12}"
     )
-    for name, shape in _shapes():
-        for m in args.counts:
-            queries = [_segments(shape, m, rng) for _ in range(args.calls)]
-            # validated arrays, as segment_distance passes them on
-            new = _time(shape._segment_distance, queries)
-            gold = _time(lambda a, b, s=shape: Obstacle._segment_distance(s, a, b), queries)
-            excess = max(
-                float(
-                    np.max(
-                        shape._segment_distance(a, b).distance
-                        - Obstacle._segment_distance(shape, a, b).distance
-                    )
-                )
-                for a, b in queries
-            )
-            med, base = np.median(new), np.median(gold)
-            print(
-                f"{name:14s} {m:3d}  {med:8.1f} {np.percentile(new, 99):8.1f}  {base:8.1f}"
-                f" {np.percentile(gold, 99):8.1f}  {base / med:6.1f}  {excess:15.1e}"
-            )
+    request = coal.DistanceRequest()
+    for name, obstacle, geom in _shapes():
+        pose = _transform(obstacle.rotation if hasattr(obstacle, "rotation") else np.eye(3),
+                          obstacle.center)  # fmt: skip
+        swqp_t, table_t, coal_t, worst = [], [], [], 0.0
+        table = obstacle._table
+        radii = np.full(CAPSULES, RADIUS_M)
+        for _ in range(args.calls):
+            u = rng.normal(size=(CAPSULES, 3))
+            u /= np.linalg.norm(u, axis=1, keepdims=True)
+            p0 = obstacle.center + u * rng.uniform(0.2, 0.6, (CAPSULES, 1))
+            d = rng.normal(size=(CAPSULES, 3))
+            d /= np.linalg.norm(d, axis=1, keepdims=True)
+            p1 = p0 + d * rng.uniform(0.1, 0.3, (CAPSULES, 1))
+            t0 = time.perf_counter()
+            ours = obstacle.segment_distance(p0, p1).distance - RADIUS_M
+            swqp_t.append((time.perf_counter() - t0) / CAPSULES)
+            t0 = time.perf_counter()
+            table.capsule_pairs(p0, p1, radii, np.inf)
+            table_t.append((time.perf_counter() - t0) / CAPSULES)
+            capsules = [_capsule_pose(a, b) for a, b in zip(p0, p1, strict=True)]
+            t0 = time.perf_counter()
+            theirs = []
+            for cap, tf in capsules:
+                result = coal.DistanceResult()
+                theirs.append(coal.distance(cap, tf, geom, pose, request, result))
+            coal_t.append((time.perf_counter() - t0) / CAPSULES)
+            apart = (ours > 1e-3) & (np.array(theirs) > 1e-3)  # coal's distance is 0 inside
+            worst = max(worst, float(np.abs(ours - theirs)[apart].max(initial=0.0)))
+        s, c = np.array(swqp_t) * 1e6, np.array(coal_t) * 1e6
+        tb = np.array(table_t) * 1e6
+        print(
+            f"{name:<10} {np.median(s):>9.2f} {np.percentile(s, 99):>9.2f} "
+            f"{np.median(tb):>9.2f} {np.median(c):>9.2f} {np.percentile(c, 99):>9.2f} "
+            f"{np.median(c) / np.median(s):>9.1f} {np.median(c) / np.median(tb):>10.1f} "
+            f"{worst:>12.1e}"
+        )
+    print("µs per (capsule, shape) pair; coal/swqp, coal/table = ratios of the medians.")
 
 
 if __name__ == "__main__":

@@ -18,12 +18,10 @@ every tick, with the memory of the last one); mink gets the moved centres.
 Methods (every call timed as a control loop would make it):
 
 * ``swqp raw``: ``Controller(Panda(), mode="raw").step(q, goal, obstacles, dt)``:
-  inflation, modulation, distance rows, QP with the persistent OSQP workspace.
+  inflation, modulation, distance rows, the QP (DAQP, the default back-end).
 * ``swqp starworld``: the same with ``mode="starworld"`` (skipped if it raises).
 * ``swqp sw+osqp`` (with ``--osqp-every-tick``): the same with
-  ``ControllerConfig(solver="osqp")``: OSQP solves every tick (instead of DAQP, the default
-  solves from the last answer by an exact active-set method and runs OSQP only where
-  that fails).
+  ``ControllerConfig(solver="osqp")``: the persistent OSQP workspace instead of DAQP.
 * ``mink osqp`` / ``mink daqp``: copy the obstacle poses into the configuration's
   ``MjData``, ``configuration.update(q)``, set the frame target from the nominal
   attractor velocity, ``mink.solve_ik(..., solver=...)``. The model is the Panda
@@ -66,7 +64,7 @@ BASELINE = "swqp raw"
 #: swqp starworld with ControllerConfig(solver="osqp"): OSQP solves every tick
 OSQP_EVERY_TICK = "swqp sw+osqp"
 
-#: OSQP through qpsolvers at swqp's tolerances (ControllerConfig.eps_abs/eps_rel)
+#: mink's back-ends through qpsolvers (OSQP at 1e-4, its usual tolerance for IK)
 MINK_SOLVER_OPTIONS: dict[str, dict[str, float]] = {
     "osqp": {"eps_abs": 1e-4, "eps_rel": 1e-4},
     "daqp": {},
@@ -321,7 +319,7 @@ def run_count(
 
     raw = swqp.Controller(swqp.Panda(), mode="raw")
     star = _starworld_controller(swqp.Panda(), scenes[0])
-    # the same step with OSQP on every tick (no active-set start from the last answer)
+    # the same step on the OSQP back-end
     star_osqp = (
         _starworld_controller(swqp.Panda(), scenes[0], swqp.ControllerConfig(solver="osqp"))
         if osqp_every_tick

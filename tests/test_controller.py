@@ -231,7 +231,7 @@ def test_other_backends_solve_the_same_problems(panda, solver):
 
 
 def test_osqp_backend_solves_the_controllers_problems_as_daqp_does(panda):
-    """``solver="osqp"`` (a persistent OSQP workspace, ADMM polished) gives DAQP's answers
+    """``solver="osqp"`` (a persistent OSQP workspace, ADMM to 1e-6) gives DAQP's answers
     on the problems of a closed-loop motion. On a relaxed problem (an exact penalty,
     which ADMM converges on slowly) it gives DAQP's answer or reports a failure, never a
     different answer; a controller on it sends only commands inside the joint box."""

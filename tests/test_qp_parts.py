@@ -267,7 +267,7 @@ def test_slack_is_used_exactly_when_the_hard_rows_are_infeasible(name):
         solution = solve(problem, backend)
         assert solution.ok
         box, rows = problem.residuals(solution.qdot, solution.slack)
-        assert box < 1e-6 and rows < 1e-5
+        assert box < 1e-5 and rows < 1e-5  # OSQP: ADMM to 1e-6, unpolished
         if margin > 0.0:
             seen["feasible"] += 1
             assert solution.status == "optimal"

@@ -12,7 +12,9 @@ Three are offered (``ControllerConfig.solver``):
   infeasibility; on the controller's QPs (7 joints, up to ~40 rows) it is the
   fastest of the back-ends measured in ``benchmarks/bench_qp.py``.
 * ``"osqp"``: a persistent OSQP workspace (fixed sparsity, ``update`` + warm start
-  every tick, tight tolerances, polishing on).
+  every tick, tight tolerances). Polishing is off: OSQP 1.x prints a line on stdout
+  for every solve without active constraints when it is on, whatever its verbosity
+  (osqp/osqp issue 785), and a control loop must not log.
 * any other name: that solver through qpsolvers (``"proxqp"``, ``"clarabel"``, ...),
   set up per call.
 
@@ -145,7 +147,7 @@ class OsqpBackend:
             eps_prim_inf=1e-7,
             eps_dual_inf=1e-7,
             max_iter=max_iter,
-            polishing=True,
+            polishing=False,  # module docstring
             warm_starting=True,
         )
         self._workspaces: dict[int, tuple[object, int]] = {}

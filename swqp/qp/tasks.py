@@ -19,6 +19,7 @@ Each task is a small value with one method, ``objective(kin)``, that returns its
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -75,6 +76,24 @@ def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
     vec = (rel[:, i] + rel[i, :]) / (4.0 * diag[i])
     vec[i] = diag[i]
     return angle * vec / np.linalg.norm(vec)
+
+
+@functools.lru_cache(maxsize=8)
+def _zero(nv: int) -> Objective:
+    """The objective of a task with nothing to do (read-only arrays, shared)."""
+    H, c = np.zeros((nv, nv)), np.zeros(nv)
+    H.setflags(write=False)
+    c.setflags(write=False)
+    return Objective(H, c)
+
+
+@functools.lru_cache(maxsize=8)
+def _damping(weight: float, nv: int) -> Objective:
+    """``weight * |qdot|^2`` (read-only arrays, shared)."""
+    H = 2.0 * weight * np.eye(nv)
+    H.setflags(write=False)
+    c = _zero(nv).c
+    return Objective(H, c)
 
 
 def _least_squares(weight: float, A: np.ndarray, b: np.ndarray) -> Objective:
@@ -135,7 +154,10 @@ class JointRecovery:
     gain: float
 
     def objective(self, kin: Kinematics) -> Objective:
-        mask = self.box.recovering.astype(float)
+        recovering = self.box.recovering
+        if not recovering.any():
+            return _zero(kin.q.shape[0])
+        mask = recovering.astype(float)
         H = np.diag(2.0 * self.weight * mask)
         return Objective(H, -2.0 * self.weight * mask * (self.gain * self.box.band_depth))
 
@@ -147,8 +169,7 @@ class Damping:
     weight: float
 
     def objective(self, kin: Kinematics) -> Objective:
-        nv = kin.q.shape[0]
-        return Objective(2.0 * self.weight * np.eye(nv), np.zeros(nv))
+        return _damping(self.weight, kin.q.shape[0])
 
 
 @dataclass(frozen=True)
@@ -171,7 +192,7 @@ class BodyRepulsion:
     def objective(self, kin: Kinematics) -> Objective:
         nv = kin.q.shape[0]
         if self.weight <= 0.0 or self.rows.count == 0:
-            return Objective(np.zeros((nv, nv)), np.zeros(nv))
+            return _zero(nv)
         phi = np.clip(1.0 - (self.rows.distance - self.safety_m) / self.influence_m, 0.0, 1.0)
         return Objective(np.zeros((nv, nv)), -self.weight * (kin.null.T @ (phi @ self.rows.matrix)))
 
@@ -183,6 +204,8 @@ def total_objective(kin: Kinematics, tasks: tuple) -> Objective:
     c = np.zeros(nv)
     for task in tasks:
         part = task.objective(kin)
+        if part is _zero(nv):
+            continue
         H += part.H
         c += part.c
     return Objective(H, c)
