@@ -26,6 +26,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from swqp import Box, Capsule, Cylinder, Ellipsoid, Obstacle, Sphere
+from swqp.reporting import markdown_output
 
 CAPSULES = 10
 RADIUS_M = 0.05
@@ -65,7 +66,15 @@ def _capsule_pose(p0: np.ndarray, p1: np.ndarray) -> tuple[coal.Capsule, coal.Tr
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=300, help="timed calls per shape")
+    parser.add_argument(
+        "--markdown", metavar="FILE", help="also write the output as a Markdown report"
+    )
     args = parser.parse_args(argv)
+    with markdown_output(args.markdown, "Capsule-to-shape distances: swqp against coal"):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> None:
     rng = np.random.default_rng(7)
     print(
         f"{'shape':<10} {'swqp med':>9} {'swqp p99':>9} {'table med':>9} {'coal med':>9} "

@@ -3,16 +3,22 @@
 A measurement, not a test: run ``python benchmarks/bench_modulation.py``. The end
 effector visits 2,000 random free points of a 0.8 m cube holding 7 inflated spheres,
 so that 0 to several obstacles are within their cut-off, as along a real path.
+``modulate`` takes a list of sets (packed into a :class:`swqp.sets.SetPack` on every
+call, as a user's one-off call does) or a kept ``SetPack`` (as the controller passes
+the star world's proxies): both are timed.
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
 
 from swqp.geometry.sphere import Sphere
 from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
+from swqp.reporting import markdown_output
+from swqp.sets import SetPack
 
 
 def _scene(rng: np.random.Generator) -> tuple[list[Sphere], np.ndarray, np.ndarray]:
@@ -34,7 +40,17 @@ def _median_us(fn, points: np.ndarray) -> float:
     return float(np.median(times) * 1e6)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--markdown", metavar="FILE", help="also write the output as a Markdown report"
+    )
+    args = parser.parse_args(argv)
+    with markdown_output(args.markdown, "modulate, 7 spheres"):
+        _run()
+
+
+def _run() -> None:
     rng = np.random.default_rng(0)
     spheres, points, goal = _scene(rng)
     boundary = WorkspaceBoundary([0.5, 0.5, 0.5], 0.9)
@@ -60,6 +76,9 @@ def main() -> None:
             lambda p, params=params: modulate(p, goal, spheres, params, boundary), points
         )
         print(f"{comb:12s} 7 spheres + boundary:  median {us:6.1f} us")
+    pack = SetPack(spheres)
+    us = _median_us(lambda p: modulate(p, goal, pack), points)
+    print(f"{'directional':12s} 7 spheres, kept pack: median {us:6.1f} us")
     us = _median_us(lambda p: modulate(p, goal, far), points)
     print(f"{'all far':12s} 7 spheres (identity):  median {us:6.1f} us")
     baseline = np.ones(3)

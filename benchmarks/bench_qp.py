@@ -23,6 +23,7 @@ from bench_workcell import _clear_start, _pre_grasp
 import swqp
 from swqp.campaign import workcells
 from swqp.qp.solvers import make_backend, solve
+from swqp.reporting import markdown_output
 
 BACKENDS = ("daqp", "osqp", "proxqp", "clarabel")
 BASELINE = "osqp"
@@ -56,7 +57,15 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rollouts", type=int, default=3, help="motions per scene family")
     parser.add_argument("--ticks", type=int, default=150)
+    parser.add_argument(
+        "--markdown", metavar="FILE", help="also write the output as a Markdown report"
+    )
     args = parser.parse_args(argv)
+    with markdown_output(args.markdown, "The controller's QPs: DAQP, OSQP and proxqp"):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> None:
     problems = record(args.rollouts, args.ticks, np.random.default_rng(11))
     rows = np.array([p.rows.count for p in problems])
     print(

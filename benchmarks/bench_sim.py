@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import swqp
+from swqp.reporting import markdown_output
 from swqp.simulation import TRACKING_LAWS, simulate
 
 #: out of the Panda's reach (about 0.85 m from the shoulder): the trial always times out
@@ -105,7 +106,15 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1, help="runs per (case, law)")
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated subset")
     parser.add_argument("--quick", action="store_true", help="10 s runs")
+    parser.add_argument(
+        "--markdown", metavar="FILE", help="also write the output as a Markdown report"
+    )
     args = parser.parse_args()
+    with markdown_output(args.markdown, "Simulation speed"):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> None:
     duration = 10.0 if args.quick else args.duration
     cases = [c for c in args.cases.split(",") if c]
     laws = (BASELINE,) + tuple(law for law in TRACKING_LAWS if law != BASELINE)

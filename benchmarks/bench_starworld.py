@@ -35,6 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from test_starworld_scenes import random_scene  # noqa: E402
 
 import swqp  # noqa: E402
+from swqp.reporting import markdown_output
 from swqp.starworld import StarWorld, StarWorldUpdater  # noqa: E402
 
 FAMILIES = (
@@ -140,7 +141,15 @@ def main() -> None:
         help="build every scene this many times and keep its fastest time (filters "
         "scheduler noise; the default 1 times every scene once)",
     )
+    parser.add_argument(
+        "--markdown", metavar="FILE", help="also write the output as a Markdown report"
+    )
     args = parser.parse_args()
+    with markdown_output(args.markdown, "StarWorld.build"):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> None:
     if args.cpu:
         _CLOCK[0] = time.process_time
     cols = f"{'N':>4s} {'median ms':>10s} {'p99 ms':>8s} {'raw ms':>8s} {'ratio':>7s}"

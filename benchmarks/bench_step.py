@@ -48,6 +48,7 @@ import mujoco
 import numpy as np
 
 import swqp
+from swqp.reporting import markdown_output
 from swqp.robots.panda import COLLISION_GROUP, EE_SITE
 
 #: control period, s (ControllerConfig.control_rate_hz = 100 Hz)
@@ -138,7 +139,7 @@ def mink_model(count: int, mocap: bool = True, collision_bits: bool = True) -> m
         mocap: put each sphere on its own mocap body (else: a geom of the world body).
         collision_bits: give arm capsules ``contype=1, conaffinity=0`` and spheres
             ``contype=0, conaffinity=1``; our XML has 0/0 on the arm, which makes
-            mink's contype/conaffinity filter drop every pair (DESIGN 4).
+            mink's contype/conaffinity filter drop every pair (docs/design.md §9).
     """
     spec = mujoco.MjSpec.from_file(str(swqp.Panda().xml_path))
     if collision_bits:
@@ -202,7 +203,7 @@ class MinkStep:
         self.tasks = [self.frame_task, self.posture_task]
         # swqp's damper: ddot >= -(xi/d_i)(d - d_s), d_s = 2 cm from the real sphere,
         # pairs within d_s + d_i. mink's row reads ddot >= -(gain/dt^2)(d - d_min)
-        # (its bound is 1/dt too loose, DESIGN 3.4), so gain = (xi/d_i) dt^2 gives the
+        # (its bound is 1/dt too loose, docs/design.md §5.3), so gain = (xi/d_i) dt^2 gives the
         # same constraint on the velocity.
         pairs = [(arm_geoms(self.model), [f"obstacle{j}" for j in range(count)])]
         self.collision = mink.CollisionAvoidanceLimit(
@@ -228,7 +229,7 @@ class MinkStep:
 
     def __call__(self, q: np.ndarray, goal: np.ndarray, centers: np.ndarray) -> np.ndarray:
         data = self.data
-        data.mocap_pos[:] = centers  # Configuration owns its MjData (DESIGN 3.4)
+        data.mocap_pos[:] = centers  # Configuration owns its MjData (docs/design.md §9)
         self.configuration.update(q)
         x = data.site_xpos[self.site]
         gain, v_max = self.params
@@ -514,11 +515,19 @@ def main(argv: list[str] | None = None) -> dict:
         action="store_true",
         help=f"also time {OSQP_EVERY_TICK!r}: the star-world step with OSQP on every tick",
     )
+    parser.add_argument(
+        "--markdown", metavar="FILE", help="also write the output as a Markdown report"
+    )
     args = parser.parse_args(argv)
-    counts = [int(c) for c in args.counts.split(",") if c]
-    calls = 20 if args.quick else args.calls
     if not (np.isfinite(args.speed) and args.speed >= 0.0):
         parser.error(f"--speed must be finite and >= 0, got {args.speed}")
+    with markdown_output(args.markdown, "Controller.step against mink"):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> dict:
+    counts = [int(c) for c in args.counts.split(",") if c]
+    calls = 20 if args.quick else args.calls
 
     warnings.filterwarnings("ignore", module="qpsolvers")
     print(

@@ -41,6 +41,7 @@ from bench_step import DT_S, MINK_SOLVER_OPTIONS, arm_geoms
 
 import swqp
 from swqp.campaign import workcells
+from swqp.reporting import markdown_output
 from swqp.robots.panda import COLLISION_GROUP, EE_SITE
 
 KINDS = ("shelf", "table", "cage", "cell")
@@ -237,7 +238,15 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--scenes", type=int, default=6, help="rollouts per kind")
     parser.add_argument("--ticks", type=int, default=150, help="ticks per rollout")
     parser.add_argument("--json", metavar="PATH", help="save the results as JSON")
+    parser.add_argument(
+        "--markdown", metavar="FILE", help="also write the output as a Markdown report"
+    )
     args = parser.parse_args(argv)
+    with markdown_output(args.markdown, "Controller.step in work cells against mink"):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> dict:
     rng = np.random.default_rng(SEED)
     swqp.Controller(swqp.Panda(), mode="starworld")  # compile / load the kernels first
     results = {}

@@ -8,7 +8,7 @@ Usage::
 
 The same as ``swqp compare`` (:func:`swqp.campaign.compare_scenarios`); its
 columns are described in :func:`swqp.metrics.format_comparison_row`. The paper's
-numbers (single PyBullet runs) are in DESIGN.md §5. Exit status 0 when every run
+numbers (single PyBullet runs) are in docs/design.md §8.4. Exit status 0 when every run
 completed, whatever the outcomes; 1 on an unknown scenario or a failed run.
 """
 

@@ -7,6 +7,7 @@ Subcommands (``swqp <command> --help`` explains every option)::
     swqp compare                              # the six scenarios x modes table
     swqp campaign --n 100 --workers 2         # randomized families x methods
     swqp bench step -- --quick                # benchmarks/bench_step.py
+    swqp compile                              # compile the kernels now (once per machine)
 
 Exit status: 0 when the command ran to its end (whatever the trials' outcomes);
 1 on a swqp error (unknown scenario, family or method, a file that cannot be
@@ -27,6 +28,7 @@ import os
 import re
 import runpy
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -212,6 +214,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="also write all metrics here (its folder must exist)",
     )
+    compare.add_argument(
+        "--markdown",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also write the table as Markdown with the date, machine, command and commit "
+        "(its folder must exist), e.g. docs/results/scenarios.md",
+    )
 
     camp = sub.add_parser(
         "campaign",
@@ -312,6 +322,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="also write the success rates with Wilson 95%% intervals per family and "
         "method to this image (needs matplotlib: swqp[plot])",
     )
+    camp.add_argument(
+        "--markdown",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also write the table as Markdown with the date, machine, command and commit "
+        "(its folder must exist), e.g. docs/results/campaign.md",
+    )
+
+    sub.add_parser(
+        "compile",
+        help="compile (or load) the numba kernels now, ahead of the first controller",
+        description="Compile the compiled inner loops of the control step for this machine "
+        "and cache them next to the modules (once per machine and swqp version; later runs "
+        "load them in about a second). A Controller does the same when it is made; run this "
+        "after installing so that no first run waits for the compiler.",
+    )
 
     bench = sub.add_parser(
         "bench",
@@ -391,7 +418,18 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     names = args.scenarios or list(PAPER_ORDER)
     json_path = output_file(args.json, "metrics file") if args.json is not None else None
-    results = compare_scenarios(names, modes=args.modes, ik=args.ik, timeout_s=args.timeout)
+    markdown = output_file(args.markdown, "Markdown report") if args.markdown else None
+    from swqp.reporting import Tee, write_markdown  # noqa: PLC0415
+
+    table = Tee()
+    results = compare_scenarios(
+        names, modes=args.modes, ik=args.ik, timeout_s=args.timeout, stream=table
+    )
+    if markdown is not None:
+        from swqp.metrics import COMPARISON_NOTES  # noqa: PLC0415
+
+        title = f"Scenarios x modes, execution layer {args.ik}"
+        write_markdown(markdown, title, table.getvalue(), COMPARISON_NOTES)
     if json_path is not None:
         text = json.dumps([r.to_dict() for r in results], indent=2) + "\n"
         write_text(json_path, text, "metrics file")
@@ -418,6 +456,8 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     _check_names("families", families, _families())
     _check_names("methods", methods, _methods())
     out = args.out if args.out is not None else DEFAULT_CAMPAIGN_FILE
+    if args.markdown is not None:
+        output_file(args.markdown, "Markdown report")
     if args.figure is not None:
         from swqp.plots import figure_file  # noqa: PLC0415  (matplotlib: only when asked)
 
@@ -464,7 +504,8 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
             f"rows: {result.path}, csv: {result.csv_path}"
         )
     summary = summarize(rows)
-    print(format_table(summary))
+    table = format_table(summary)
+    print(table)
     if args.figure is not None:
         from swqp.plots import plot_campaign  # noqa: PLC0415
 
@@ -481,8 +522,16 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
             if g.episodes > 0
         ]
         print(f"figure: {plot_campaign(bars, args.figure)}")
+    rejections = format_rejections(rejection_counts(rows))
     print("\ngenerator rejections (once per family and seed)")
-    print(format_rejections(rejection_counts(rows)))
+    print(rejections)
+    if args.markdown is not None:
+        from swqp.campaign.stats import TABLE_NOTES  # noqa: PLC0415
+        from swqp.reporting import write_markdown  # noqa: PLC0415
+
+        title = f"Campaign: {len(rows)} episodes of {out.name}"
+        body = f"{table}\n\ngenerator rejections (once per family and seed)\n{rejections}"
+        write_markdown(args.markdown, title, body, TABLE_NOTES)
     errors = [r for r in rows if r.get("status") != "ok"]
     if errors:
         print(
@@ -523,11 +572,21 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compile(args: argparse.Namespace) -> int:
+    from swqp._compile import warm_up  # noqa: PLC0415
+
+    start = time.perf_counter()
+    warm_up()
+    print(f"swqp: kernels ready ({time.perf_counter() - start:.1f} s)")
+    return 0
+
+
 _COMMANDS = {
     "run": _cmd_run,
     "compare": _cmd_compare,
     "campaign": _cmd_campaign,
     "bench": _cmd_bench,
+    "compile": _cmd_compile,
 }
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from swqp._validation import as_real, as_vector
 from swqp.errors import InvalidInputError
 
-#: Franka Panda joint acceleration limits used by default, rad/s^2 (DESIGN 3.4)
+#: Franka Panda joint acceleration limits used by default, rad/s^2 (docs/design.md §7.1)
 PANDA_A_MAX = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
 #: Franka Panda joint jerk limits, rad/s^3 (libfranka's; pass as ``jerk_max`` for a
 #: real arm, docs/reliability.md)
@@ -79,8 +79,9 @@ class ControllerConfig:
             the ticks, up to 0.5 ms longer), while a pair entering at up to
             0.33 m/s is braked without slack (at 0.05 m, a UR5 wrist folding into
             its upper arm needed slack).
-        damper_gain: velocity damper gain xi of DESIGN 3.4, m/s:
-            ddot >= -xi (d - d_s) / (d_i - d_s).
+        damper_gain: velocity damper gain xi, m/s (docs/design.md §5.3): a link
+            within ``influence_distance_m`` d_i of a set keeps
+            ddot >= -xi (d - d_s) / d_i, d_s its safety distance.
         body_repulsion_weight: weight of the soft term rewarding links for
             moving away from obstacles they approach (secondary to tracking;
             0 disables it), per m/s of distance rate.

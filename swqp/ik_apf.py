@@ -1,7 +1,7 @@
 r"""The seed paper's execution layer: damped IK plus null-space APF (paper, "Franka
 Kinematics and Control" and "Null-Space Arm-Body Avoidance").
 
-swqp replaces this layer by the whole-body QP (DESIGN 1, step 4); it is kept as a
+swqp replaces this layer by the whole-body QP (docs/design.md §1.1 and §5); it is kept as a
 faithful baseline, so that the QP can be compared with what the paper did. Per
 control tick, for the current joints :math:`q` and the modulated end-effector
 velocity :math:`\dot x_{mod}`:

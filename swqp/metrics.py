@@ -1,7 +1,7 @@
 """Metrics of a simulated trial and the value that carries them, :class:`SimResult`.
 
 The definitions follow the seed paper's Evaluation Metrics, with the additions of
-DESIGN section 1 (clearance of the whole arm, joint limits, per-stage timings):
+docs/design.md §8.2 (clearance of the whole arm, joint limits, per-stage timings):
 
 * success: ``||x(T) - x_g|| < success_tol_m`` at the end of the trial;
 * path length: :math:`L = \\sum_t \\|x_{t+1} - x_t\\|` of the end-effector, summed
@@ -293,6 +293,17 @@ COMPARISON_HEADER = (
     f"{'scenario':<9} {'mode':<9} {'ok':<3} {'path m':>7} {'str. m':>7} {'ratio':>6} "
     f"{'t goal s':>8} {'SW mean/p99 ms':>15} {'step med/p99 ms':>16} "
     f"{'clear cm':>8} {'jl rad':>7}"
+)
+
+#: what the columns of :data:`COMPARISON_HEADER` mean (for a written report)
+COMPARISON_NOTES = (
+    "One deterministic run per row. ok: the end effector came within the scenario's "
+    "success tolerance. path m: the end effector's path length; str. m: the straight "
+    "distance; ratio: their quotient. t goal s: simulated time to the goal. SW mean/p99 "
+    "ms: the star-world stage of the step; step med/p99 ms: the whole Controller.step, "
+    "timed inside the simulation loop. clear cm: the least signed distance between the "
+    "link capsules and the uninflated obstacles over the run (negative = collision). "
+    "jl rad: the worst joint-limit excursion."
 )
 
 

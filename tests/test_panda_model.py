@@ -18,7 +18,7 @@ from swqp.errors import InvalidInputError, RobotModelError
 from swqp.robots import Panda, RobotModel, UrdfRobot
 from swqp.robots.urdf import example_robot_data_share
 
-#: DESIGN section 4
+#: docs/design.md §7.1
 Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
 Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
 LINKS = [f"panda_link{i}" for i in range(8)] + [

@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from swqp.campaign.arms import (
+    ARM_TABLE_NOTES,
     MODES,
     ArmTrial,
     arm_scenario,
@@ -27,6 +28,8 @@ from swqp.campaign.arms import (
     trial_rows,
 )
 from swqp.errors import SwqpError
+from swqp.output_paths import output_file, write_text
+from swqp.reporting import write_markdown
 
 
 def parse_args(arm: str, argv: list[str] | None = None) -> argparse.Namespace:
@@ -45,7 +48,10 @@ def parse_args(arm: str, argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, default=Path("out"), help="folder of videos, figures")
     parser.add_argument("--figure", action="store_true",
                         help="also write the figure of the capsules (swqp[plot])")  # fmt: skip
-    parser.add_argument("--json", type=Path, default=None, help="write the trials (JSON lines)")
+    parser.add_argument("--json", type=Path, default=None,
+                        help="write the trials (JSON lines; its folder must exist)")  # fmt: skip
+    parser.add_argument("--markdown", type=Path, default=None,
+                        help="with --seeds: also write the table as a Markdown report")  # fmt: skip
     return parser.parse_args(argv)
 
 
@@ -68,9 +74,16 @@ def main(arm: str, argv: list[str] | None = None) -> int:
     try:
         from swqp.robots.library import ARMS, example_arm  # noqa: PLC0415
 
+        json_path = output_file(args.json, "trials file") if args.json is not None else None
+        if args.markdown is not None:
+            output_file(args.markdown, "Markdown report")
         if args.seeds is not None:
             trials = run_arm_campaign(arm, range(args.seeds), args.modes, workers=args.workers)
-            print(format_arm_table(summarize_arm_trials(trials)))
+            table = format_arm_table(summarize_arm_trials(trials))
+            print(table)
+            if args.markdown is not None:
+                title = f"{arm}: seeds 0-{args.seeds - 1} of the arm tasks"
+                write_markdown(args.markdown, title, table, ARM_TABLE_NOTES, fenced=False)
         else:
             robot = example_arm(arm)
             if args.figure:
@@ -91,9 +104,9 @@ def main(arm: str, argv: list[str] | None = None) -> int:
                 )
                 trials.append(trial)
                 print(_describe(trial))
-        if args.json is not None:
-            args.json.parent.mkdir(parents=True, exist_ok=True)
-            args.json.write_text("".join(json.dumps(row) + "\n" for row in trial_rows(trials)))
+        if json_path is not None:
+            text = "".join(json.dumps(row) + "\n" for row in trial_rows(trials))
+            write_text(json_path, text, "trials file")
     except SwqpError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

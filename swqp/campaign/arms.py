@@ -352,6 +352,16 @@ def format_mesh_distance(distance_m: float) -> str:
     return f"{100 * distance_m:.2f} cm"
 
 
+#: what the columns of :func:`format_arm_table` mean (for a written report)
+ARM_TABLE_NOTES = (
+    "Tasks of swqp.campaign.arms: 3-8 static spheres and boxes across the end effector's "
+    "straight path, a goal the arm reaches at a random posture; 30 s, margin 0.10 m; "
+    "controller defaults with the arm's tool length. Mesh distances are measured every "
+    "tick with coal on the URDF's collision meshes (swqp.mesh_clearance), not on the "
+    "capsules; capsule clearance is what the controller's rows hold."
+)
+
+
 def format_arm_table(summaries: Sequence[ArmSummary]) -> str:
     """A Markdown table of :func:`summarize_arm_trials`; distances in cm."""
     lines = [

@@ -3,7 +3,7 @@
 :func:`compare_scenarios` runs every pair and streams one line per run
 (:func:`swqp.metrics.format_comparison_row`) as it finishes; ``swqp compare`` and
 ``examples/compare.py`` are thin wrappers. The paper's numbers (single PyBullet
-runs) are in DESIGN.md section 5.
+runs) are in docs/design.md §8.4.
 """
 
 from __future__ import annotations

@@ -218,6 +218,17 @@ def _fmt(value: float, spec: str, scale: float = 1.0) -> str:
     return "---" if value is None or not math.isfinite(value) else format(value * scale, spec)
 
 
+#: what the columns of :func:`format_table` mean (for a written report)
+TABLE_NOTES = (
+    "n: episodes; err: episodes that raised (counted as failures). success: rate with its "
+    "Wilson 95 % score interval. coll.: episodes whose link capsules touched an uninflated "
+    "obstacle. jl: episodes with a joint-limit excursion above 1e-6 rad. ratio med/p90: "
+    "path length over straight distance, successful episodes. t goal: median time to the "
+    "goal, s. step med/p99 ms: Controller.step over all ticks. wall s: mean wall time of "
+    "an episode. Every method runs the same instances (paired)."
+)
+
+
 def format_table(summaries: Sequence[GroupSummary]) -> str:
     """The campaign table: one line per group, fixed-width columns."""
     header = (

@@ -24,7 +24,7 @@ from swqp.robots.collision_pairs import read_srdf_disabled, self_collision_pairs
 #: default model file, relative to the repository root
 DEFAULT_XML_PATH = Path(__file__).resolve().parents[2] / "robots" / "panda" / "panda.xml"
 
-#: Franka joint velocity limits, rad/s (panda.urdf ``<limit velocity>``, DESIGN 3.4)
+#: Franka joint velocity limits, rad/s (panda.urdf ``<limit velocity>``, docs/design.md §7.1)
 PANDA_V_MAX = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
 
 #: names of the 7 actuated joints

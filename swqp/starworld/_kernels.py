@@ -1,6 +1,6 @@
 r"""Compiled inner loops of the star-world build: shadow certificates and hull queries.
 
-**Shadow certificates** (DESIGN, admissible kernel). For a convex member O and an
+**Shadow certificates** (docs/design.md §3.2). For a convex member O and an
 excluded point :math:`\bar x \notin O`, a kernel ball B(k, ρ) keeps :math:`\bar x`
 outside :math:`\mathrm{CH}(O \cup B)` iff B misses the shadow
 :math:`S = \bar x + \mathrm{cone}(\bar x - O)`. With the polar cone

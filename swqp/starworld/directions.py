@@ -1,4 +1,6 @@
-"""Fixed, symmetric sets of unit directions for the support-function polytopes (DESIGN 3.2).
+"""Fixed, symmetric sets of unit directions for the support-function polytopes.
+
+docs/design.md §3.4.
 
 Every star-hull piece is stored as an outer polytope ``{y : A y <= b}`` whose first
 rows are one shared direction set. The set is *symmetric* (``-a`` is in it whenever
