@@ -8,6 +8,7 @@ from swqp.errors import (
     PathError,
     RobotModelError,
     ScenarioError,
+    SceneError,
     SolverError,
     SwqpError,
     ViewerError,
@@ -26,6 +27,7 @@ from swqp.metrics import SimResult, StageTiming
 from swqp.motion import LinearMotion, Motion, SinusoidalMotion, StaticMotion, WaypointMotion
 from swqp.robots import Panda, UrdfRobot
 from swqp.scenario import Scenario, list_scenarios, load_scenario
+from swqp.scenes import load_mjcf_scene, load_moveit_scene
 from swqp.simulation import simulate
 from swqp.starworld import Proxy, StarWorld, StarWorldParams, StarWorldUpdater
 
@@ -41,6 +43,8 @@ __all__ = [
     "InvalidObstacleError",
     "LinearMotion",
     "list_scenarios",
+    "load_mjcf_scene",
+    "load_moveit_scene",
     "load_scenario",
     "Motion",
     "Obstacle",
@@ -51,6 +55,7 @@ __all__ = [
     "RobotModelError",
     "Scenario",
     "ScenarioError",
+    "SceneError",
     "SegmentDistance",
     "SimResult",
     "simulate",

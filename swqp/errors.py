@@ -32,6 +32,11 @@ class ScenarioError(SwqpError):
     """A scenario name is unknown or a scenario file is malformed."""
 
 
+class SceneError(SwqpError):
+    """A planning-scene file (MoveIt YAML / JSON, MJCF) cannot be read or is malformed;
+    the message names the file, the object and the field."""
+
+
 class SolverError(SwqpError):
     """A QP solver name is unknown or the solver is not installed."""
 
