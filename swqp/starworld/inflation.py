@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swqp.geometry.table import ShapeTable
+from swqp.geometry.table import ShapeTable, embed_point
 from swqp.starworld._kernels import pair_separations
 
 
@@ -120,6 +120,23 @@ def reduced_inflation(
         if narrow.find(i) != narrow.find(j):
             reduce_pair(shrink, i, j, gap, margin, epsilon)
     return shrink
+
+
+def goal_reduced_inflation(
+    raw: ShapeTable, goal: np.ndarray, margin: float, room: float
+) -> np.ndarray:
+    """(N,) per obstacle the inflation given up so that ``goal`` lies ``room`` outside
+    its grown shape, m (goal-aware inflation, docs/design.md §3.1).
+
+    An obstacle whose real shape is at distance d < margin + room from the goal grows by
+    max(d - room, 0) instead of the margin; the others keep it. The link rows keep
+    their clearance from the real shapes: only the end effector's field and the star
+    world see the reduction.
+    """
+    if len(raw) == 0:
+        return np.zeros(0)
+    d = raw.point_distance(np.arange(len(raw)), embed_point(goal)[None, :])[0][:, 0]
+    return np.clip(margin + room - d, 0.0, margin)
 
 
 def reduce_pair(

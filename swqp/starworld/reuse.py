@@ -37,6 +37,7 @@ from swqp.starworld.world import (
     StarWorld,
     StarWorldParams,
     excluded_points,
+    goal_room,
     scene_dim,
 )
 
@@ -210,6 +211,10 @@ class StarWorldUpdater:
     ) -> bool:
         """Whether the last world stands for these excluded points (module docstring)."""
         points = embed_point(excluded)
+        goal = inputs[1]
+        room = goal_room(scene.raw, None if goal is None else excluded[-1], self.params)
+        if not np.array_equal(room, world.goal_room):
+            return False  # the goal moved: its room in the inflation is another
         if world.notes:
             before = self._built_at
             if before is None or before.shape != points.shape:

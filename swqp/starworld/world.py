@@ -65,6 +65,9 @@ class StarWorldParams:
         axis_weight: cost of a kernel on that segment, in cluster radii.
         side_weight: cost of a kernel on the wrong side, in cluster radii.
         direction_count: size of the shared direction set (``None``: 64 in 2-D, 200 in 3-D).
+        goal_room_m: goal-aware inflation: an obstacle whose grown shape would come
+            within this distance of the goal grows less, so that the goal is this far
+            outside it, m (``None``: every obstacle grows by the full margin).
     """
 
     margin: float = 0.10
@@ -77,6 +80,7 @@ class StarWorldParams:
     axis_weight: float = 2.0
     side_weight: float = 0.25
     direction_count: int | None = None
+    goal_room_m: float | None = 0.02
 
     def __post_init__(self) -> None:
         for name in ("margin", "robot_cross_section_m", "gap_epsilon_m", "axis_clearance"):
@@ -91,6 +95,13 @@ class StarWorldParams:
             )
         if self.max_iterations < 1:
             raise InvalidInputError("StarWorldParams.max_iterations must be >= 1")
+        if self.goal_room_m is not None and not (
+            np.isfinite(self.goal_room_m) and self.goal_room_m >= 0.0
+        ):
+            raise InvalidInputError(
+                f"StarWorldParams.goal_room_m must be None or finite and >= 0, "
+                f"got {self.goal_room_m!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -102,7 +113,12 @@ class StarWorld:
         status: ``"ok"``, or the ``"; "``-joined notes of the fallbacks that happened.
         iterations: re-clustering iterations of Algorithm 2 that were run.
         notes: the individual notes.
-        shrink: (N,) per obstacle the inflation given up by gap-aware merging, m.
+        shrink: (N,) per obstacle the inflation given up by gap-aware merging or by
+            goal-aware inflation, m.
+        goal_reduced: the obstacles whose inflation was reduced to keep the goal
+            outside (goal-aware inflation), by index; the status names them.
+        goal_room: (N,) per obstacle the inflation goal-aware inflation asked to give
+            up, m (what a reuse of this world must find again).
         excluded: (q, n) the excluded points (robot points, then the goal), m.
         memory: per cluster (its members) the kernel memory for the next build.
         retry: when every fallback was a cluster without an admissible kernel, those
@@ -115,6 +131,8 @@ class StarWorld:
     iterations: int
     notes: tuple[str, ...] = ()
     shrink: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    goal_reduced: tuple[int, ...] = ()
+    goal_room: np.ndarray = field(default_factory=lambda: np.zeros(0))
     excluded: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     memory: dict[frozenset[int], Memory] = field(default_factory=dict)
     retry: tuple[frozenset[int], ...] | None = ()
@@ -175,6 +193,14 @@ def excluded_points(
         g = as_vector(goal, "goal", dim)
         pts.append(g[None, :])
     return (np.concatenate(pts) if pts else np.zeros((0, dim))), ee, g
+
+
+def goal_room(raw: ShapeTable, goal: np.ndarray | None, params: StarWorldParams) -> np.ndarray:
+    """(N,) the inflation goal-aware inflation gives up for ``goal`` (zeros without a
+    goal or with ``params.goal_room_m = None``)."""
+    if goal is None or params.goal_room_m is None:
+        return np.zeros(len(raw))
+    return inflation.goal_reduced_inflation(raw, goal, params.margin, params.goal_room_m)
 
 
 #: entries of a scene's memo before it is emptied
@@ -262,6 +288,7 @@ class Builder:
         if len(scene.memo) > MEMO_SIZE:
             scene.memo.clear()
         self.memo = scene.memo
+        self.notes: list[str] = []
         n = len(self.obstacles)
         key = ("shrink", params.margin, params.robot_cross_section_m, params.gap_epsilon_m)
         if key not in self.memo:
@@ -269,13 +296,15 @@ class Builder:
                 self.gaps, n, params.margin, params.robot_cross_section_m, params.gap_epsilon_m
             )
         self.shrink = self.memo[key].copy()
+        self.goal_room = goal_room(self.raw, g, params)
+        self.goal_reduced = tuple(np.flatnonzero(self.goal_room > self.shrink).tolist())
+        np.maximum(self.shrink, self.goal_room, out=self.shrink)
         self.points = embed_point(excluded)
         self.tool = None if tool is None else embed_point(as_vector(tool, "tool", self.dim))
         self.frame = None
         if ee is not None and g is not None and np.linalg.norm(g - ee) > 1e-9:
             axis = embed_point(g - ee) / float(np.linalg.norm(g - ee))
             self.frame = (embed_point(ee), axis, float(np.linalg.norm(g - ee)))
-        self.notes: list[str] = []
         #: the clusters split for want of a kernel; None once another fallback happened
         self.retry: list[frozenset[int]] | None = []
         #: every proxy made, with its kernel, by (cluster, restricted)
@@ -327,12 +356,17 @@ class Builder:
             made = self.made.get((c, c in restricted))
             if made is not None:
                 memory[c] = Memory(made[1].center.copy(), made[1].side.copy())
+        status = list(self.notes)
+        if self.goal_reduced:
+            status.append(f"goal-aware inflation of obstacles {list(self.goal_reduced)}")
         return StarWorld(
             proxies=out,
-            status="ok" if not self.notes else "; ".join(self.notes),
+            status="; ".join(status) if status else "ok",
             iterations=iterations,
             notes=tuple(self.notes),
             shrink=self.shrink.copy(),
+            goal_reduced=self.goal_reduced,
+            goal_room=self.goal_room,
             excluded=self.excluded,
             memory=memory,
             retry=None if self.retry is None else tuple(self.retry),

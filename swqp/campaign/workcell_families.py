@@ -1,0 +1,116 @@
+"""Work-cell families: a Panda reaching to pick objects from shelves, tables and cages.
+
+**shelf**, **table**, **cage**, **cell** (a table with a shelf beside it) build the
+furniture of :mod:`swqp.campaign.workcells` (boards 2 cm thick, table tops 3-4 cm,
+cans, boxes and balls on them; sizes and placement random within the ranges there)
+and **table_under** a table whose top is 0.15-0.35 m above the base with the arm
+starting under it. Every obstacle is static.
+
+* goal: a pre-grasp of one of the objects, chosen at random: 6-10 cm above its top
+  (the tool centre point, with the hand pointing down). The goal lies within the
+  object's 0.10 m inflation, and in shelves often within a board's: the
+  controller's goal-aware inflation (docs/design.md §3.1) must make room for it;
+* start: the ready pose (``robot.q_nominal``), every joint ± 0.15 rad; for
+  ``table_under`` a random configuration whose tool centre point is under the table
+  top, inside its footprint.
+
+Rejections (drawn again from the same stream): ``start_collision`` when a link capsule
+of the start is closer than :data:`START_CLEARANCE_M` to a real obstacle (in a work
+cell a start near the furniture is normal; inside the 2 cm link clearance it is not);
+``goal_collision`` when the goal is closer than :data:`GOAL_CLEARANCE_M` to a real
+obstacle (no room for the hand); ``goal_unreachable`` as for every family. Margin
+0.10 m, tolerance 0.02 m, timeout :data:`TIMEOUT_S`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swqp.campaign import workcells
+from swqp.campaign.validity import MAX_REACH_M, goal_reach
+from swqp.metrics import capsule_clearance
+from swqp.robots import Panda
+from swqp.scenario import Scenario
+
+#: the work-cell families, in the order of the tables
+WORKCELL_FAMILIES = ("table", "table_under", "shelf", "cage", "cell")
+#: trial length of a work-cell instance, s
+TIMEOUT_S = 40.0
+#: a start's link capsules keep this far from every real obstacle, m
+START_CLEARANCE_M = 0.03
+#: a goal keeps this far from every real obstacle, m (room for the hand)
+GOAL_CLEARANCE_M = 0.05
+#: height of the pre-grasp goal above the object's top, m
+PRE_GRASP_M = (0.06, 0.10)
+#: spread of the start about the ready pose, rad
+START_SPREAD_RAD = 0.15
+
+
+def draw(family: str, rng: np.random.Generator, robot: Panda) -> Scenario:
+    """One draw of ``family`` (not yet checked by :func:`rejection_reason`)."""
+    if family == "table_under":
+        furniture = workcells.table(rng, height=(0.15, 0.35))
+        start_q = _under_the_top(furniture, rng, robot)
+    else:
+        furniture = workcells.KINDS[family](rng)
+        spread = rng.uniform(-START_SPREAD_RAD, START_SPREAD_RAD, robot.nv)
+        start_q = np.clip(robot.q_nominal + spread, robot.q_min + 0.05, robot.q_max - 0.05)
+    target = furniture.objects[int(rng.integers(len(furniture.objects)))]
+    top = float(target.support(np.array([[0.0, 0.0, 1.0]]))[0])
+    goal = np.array([target.center[0], target.center[1], top + rng.uniform(*PRE_GRASP_M)])
+    return Scenario(
+        name=family,
+        description=f"pre-grasp of an object in a {furniture.kind} "
+        f"({len(furniture.parts)} parts, {len(furniture.objects)} objects)",
+        start_q=start_q,
+        goal=goal,
+        obstacles=tuple((o, _static(o)) for o in furniture.obstacles),
+        margin_m=0.10,
+        timeout_s=TIMEOUT_S,
+        success_tol_m=0.02,
+    )
+
+
+def _static(obstacle: object) -> object:
+    from swqp.motion import StaticMotion  # noqa: PLC0415
+
+    return StaticMotion(obstacle.center)
+
+
+def _under_the_top(
+    furniture: workcells.Furniture, rng: np.random.Generator, robot: Panda
+) -> np.ndarray:
+    """A configuration whose tool centre point is 5-15 cm under the table top, over
+    its footprint (the last draw when none is found: then the start is rejected)."""
+    top = furniture.parts[0]
+    bottom = float(-top.support(np.array([[0.0, 0.0, -1.0]]))[0])
+    q = robot.q_nominal
+    for _ in range(200):
+        q = np.clip(
+            robot.q_nominal + rng.uniform(-1.2, 1.2, robot.nv), robot.q_min + 0.05,
+            robot.q_max - 0.05,
+        )  # fmt: skip
+        robot.forward(q)
+        x = robot.ee_position()
+        under = x - np.array([0.0, 0.0, 0.05])
+        if (
+            bottom - 0.15 < x[2] < bottom - 0.05
+            and top.contains(np.array([[under[0], under[1], bottom + 0.01]]))[0]
+        ):
+            return q
+    return q
+
+
+def rejection_reason(scenario: Scenario, robot: Panda) -> str | None:
+    """The first rule (module docstring) the instance breaks, or ``None``."""
+    if goal_reach(scenario) > MAX_REACH_M:
+        return "goal_unreachable"
+    real = [o for o, _ in scenario.obstacles]
+    robot.forward(scenario.start_q)
+    p0, p1 = robot.capsule_segments()
+    if capsule_clearance(p0, p1, robot.capsule_radii, real) < START_CLEARANCE_M:
+        return "start_collision"
+    goal = np.asarray(scenario.goal, dtype=float)[None, :]
+    if min(float(o.signed_distance(goal)[0]) for o in real) < GOAL_CLEARANCE_M:
+        return "goal_collision"
+    return None
