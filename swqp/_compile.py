@@ -19,19 +19,43 @@ import numpy as np
 _DONE = False
 
 
-def _dispatchers() -> list:
+def kernel_modules() -> list:
+    """Every module of swqp that holds numba kernels."""
     from swqp import _modulation_kernels as mk  # noqa: PLC0415
-    from swqp.geometry import _kernels as gk  # noqa: PLC0415
+    from swqp.geometry import _distance, _kinds, _ray, _support, _table_kernels  # noqa: PLC0415
     from swqp.qp import _kernels as qk  # noqa: PLC0415
-    from swqp.starworld import _hull_kernels as hk  # noqa: PLC0415
+    from swqp.starworld import _hull_distance, _hull_gamma  # noqa: PLC0415
     from swqp.starworld import _kernels as sk  # noqa: PLC0415
 
     return [
-        gk.table_support, gk.table_support_each, gk.table_point_distance, gk.table_segment_distance,
-        gk.table_ray_exit, gk.table_capsule_pairs, gk.gamma_normal, gk.table_inside,
+        _kinds,
+        _support,
+        _distance,
+        _ray,
+        _table_kernels,
+        sk,
+        _hull_distance,
+        _hull_gamma,
+        mk,
+        qk,
+    ]
+
+
+def _dispatchers() -> list:
+    from swqp import _modulation_kernels as mk  # noqa: PLC0415
+    from swqp.geometry import _ray  # noqa: PLC0415
+    from swqp.geometry import _table_kernels as tk  # noqa: PLC0415
+    from swqp.qp import _kernels as qk  # noqa: PLC0415
+    from swqp.starworld import _hull_distance as hd  # noqa: PLC0415
+    from swqp.starworld import _hull_gamma as hg  # noqa: PLC0415
+    from swqp.starworld import _kernels as sk  # noqa: PLC0415
+
+    return [
+        tk.table_support, tk.table_support_each, tk.table_point_distance, tk.table_segment_distance,
+        tk.table_ray_exit, tk.table_capsule_pairs, _ray.gamma_normal, tk.table_inside,
         sk.shadow_certificates, sk.outside_pieces, sk.pair_separations,
-        hk.polytope_segment_distance, hk.hull_capsule_pairs, hk.hull_gamma_normal,
-        hk.pack_gamma_normal, mk.modulate_sets, qk.joint_box, qk.damper_matrix,
+        hd.polytope_segment_distance, hd.hull_capsule_pairs, hg.hull_gamma_normal,
+        hg.pack_gamma_normal, mk.modulate_sets, qk.joint_box, qk.damper_matrix,
         qk.add_least_squares, qk.null_space_projector,
     ]  # fmt: skip
 
@@ -71,7 +95,8 @@ def _run_kernels() -> None:
     from swqp import _modulation_kernels  # noqa: PLC0415
     from swqp.geometry import Box, Capsule, Cylinder, Ellipsoid, Polytope, Sphere  # noqa: PLC0415
     from swqp.geometry.table import ShapeTable  # noqa: PLC0415
-    from swqp.starworld import _hull_kernels as hk  # noqa: PLC0415
+    from swqp.starworld import _hull_distance as hd  # noqa: PLC0415
+    from swqp.starworld import _hull_gamma as hg  # noqa: PLC0415
     from swqp.starworld import _kernels as sk  # noqa: PLC0415
 
     shapes = [
@@ -92,7 +117,7 @@ def _run_kernels() -> None:
     table.segment_distance(rows[:2], points, points + 0.1)
     table.ray_exit(rows[:2], table.center[:2].copy(), dirs[:2].copy())
     table.capsule_pairs(points, points + 0.1, np.array([0.05, 0.05]), 1.0, True)
-    from swqp.geometry._kernels import gamma_normal  # noqa: PLC0415
+    from swqp.geometry._ray import gamma_normal  # noqa: PLC0415
 
     row = shapes[1]._row
     gamma_normal(
@@ -111,15 +136,15 @@ def _run_kernels() -> None:
         table.kind, table.center, table.rotation, table.size, table.vert_start, table.verts,
         support, opposite, rows[:1], rows[1:2], False,
     )  # fmt: skip
-    hk.polytope_segment_distance(A, b, points, points + 0.1, 1e-10, 40)
+    hd.polytope_segment_distance(A, b, points, points + 0.1, 1e-10, 40)
     flat_a = np.ascontiguousarray(A[0])
     starts = np.array([0, 6], dtype=np.int64)
     owner = np.zeros(1, dtype=np.int64)
-    hk.hull_capsule_pairs(
+    hd.hull_capsule_pairs(
         points, np.full((2, 3), 0.1), np.array([0.05, 0.05]), flat_a, b[0].copy(), starts,
         owner, np.zeros((1, 3)), np.ones(1), 1.0, 1e-10, 40, True,
     )  # fmt: skip
-    hk.hull_gamma_normal(A, b, points[0].copy(), 0.03)
+    hg.hull_gamma_normal(A, b, points[0].copy(), 0.03)
     from swqp.sets import SetPack  # noqa: PLC0415
 
     SetPack(shapes).gamma_normal(points[0].copy(), 5.0)

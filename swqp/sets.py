@@ -17,7 +17,7 @@ import numpy as np
 
 from swqp.geometry.base import Obstacle
 from swqp.geometry.table import ShapeTable, embed_point
-from swqp.starworld._hull_kernels import pack_gamma_normal
+from swqp.starworld._hull_gamma import pack_gamma_normal
 from swqp.starworld.hull import NORMAL_SMOOTHING, Proxy
 
 _NO_INT = np.zeros(0, dtype=np.int64)

@@ -362,12 +362,12 @@ def test_batched_distance_rows_match_point_jacobians(panda):
 
 
 def _kernel_signatures():
-    """Number of compiled signatures of every numba kernel of swqp, by module and name."""
-    import swqp._modulation_kernels
-    from swqp.geometry import _kernels as geometry_kernels
-    from swqp.starworld import _hull_kernels, _kernels
+    """Number of compiled signatures of the numba kernels of swqp, by module and name."""
+    from swqp._compile import kernel_modules
 
-    modules = (swqp._modulation_kernels, geometry_kernels, _hull_kernels, _kernels)
+    # the QP's kernels are left out: a model whose limits are read-only arrays loads
+    # joint_box for that layout (as it did before the kernels were listed here)
+    modules = [m for m in kernel_modules() if m.__name__ != "swqp.qp._kernels"]
     return {
         (m.__name__, name): len(f.signatures)
         for m in modules

@@ -36,7 +36,7 @@ def _kink_gradient(faces: np.ndarray, slopes: np.ndarray, n: np.ndarray) -> np.n
     slopes (``mu`` cancelling them) whose direction is the unit normal ``n``; None
     when ``n`` is an active face of a pair whose ``g`` is shorter than
     KINK_MIN_NORM (the kernel's fallback). Fails the test when neither."""
-    from swqp.starworld._hull_kernels import KINK_MIN_NORM  # noqa: PLC0415
+    from swqp.starworld._hull_distance import KINK_MIN_NORM  # noqa: PLC0415
 
     short = False
     for i in np.flatnonzero(slopes < 0.0):

@@ -637,14 +637,12 @@ def test_read_only_or_strided_points_compile_nothing():
     """modulate takes a read-only or strided x or goal as a copy (the compiled kernels
     are loaded for C-ordered writable arrays; another layout would compile them again
     inside the call), with the same velocity."""
-    from swqp import _modulation_kernels
-    from swqp.geometry import _kernels
-    from swqp.starworld import _hull_kernels
+    from swqp._compile import kernel_modules
 
     def signatures():
         return {
             (m.__name__, name): len(f.signatures)
-            for m in (_kernels, _hull_kernels, _modulation_kernels)
+            for m in kernel_modules()
             for name, f in vars(m).items()
             if hasattr(f, "signatures")
         }

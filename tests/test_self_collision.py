@@ -123,7 +123,7 @@ def test_segment_pairs_closest_is_the_minimum_over_both_segments():
     give a distance no larger than the least over a dense grid of (s, t), and no smaller
     than that least minus how far the distance can fall between grid points (the grid
     step times the Lipschitz bound |e| + |f|): the true minimum."""
-    from swqp.geometry._kernels import segment_pairs_closest
+    from swqp.geometry._distance import segment_pairs_closest
 
     rng = np.random.default_rng(4)
     grid = np.linspace(0.0, 1.0, 101)

@@ -2,7 +2,7 @@
 
 An obstacle is an immutable value: a convex set in R^n (n = 2 or 3) with an optional
 constant velocity and name. Its queries are vectorised over points or directions and
-all run on the compiled kernels of :mod:`swqp.geometry._kernels` (a shape answers
+all run on the compiled kernels of :mod:`swqp.geometry` (a shape answers
 them as a one-row :class:`~swqp.geometry.table.ShapeTable`, exactly as a row of a
 whole scene's table does):
 
@@ -166,7 +166,7 @@ class Obstacle(abc.ABC):
         """(m, n) a point of the set attaining :meth:`support`."""
         u = self._points(directions, "directions")
         row = self._row
-        from swqp.geometry._kernels import support_point  # noqa: PLC0415
+        from swqp.geometry._support import support_point  # noqa: PLC0415
 
         out = np.array(
             [

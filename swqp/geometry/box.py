@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swqp.geometry._kernels import BOX
+from swqp.geometry._kinds import BOX
 from swqp.geometry.base import Obstacle, _margin, _name, _obstacle_frame, _positive_sizes, _rebuilt
 from swqp.geometry.table import Row, embed_point, embed_rotation
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from swqp._validation import MAX_COORDINATE_M, as_vector
 from swqp.errors import InvalidInputError, InvalidObstacleError
-from swqp.geometry._kernels import CAPSULE
+from swqp.geometry._kinds import CAPSULE
 from swqp.geometry.base import (
     Obstacle,
     _margin,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swqp.geometry._kernels import CYLINDER
+from swqp.geometry._kinds import CYLINDER
 from swqp.geometry.base import (
     Obstacle,
     _margin,

@@ -2,7 +2,7 @@
 
 The distance solves the classical closest-point equation (Eberly, "Distance from a
 point to an ellipse, an ellipsoid, or a hyperellipsoid", 2013) in the compiled
-:func:`swqp.geometry._kernels.point_distance`.
+:func:`swqp.geometry._distance.point_distance`.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from swqp.geometry._kernels import ELLIPSOID
+from swqp.geometry._kinds import ELLIPSOID
 from swqp.geometry.base import Obstacle, _margin, _name, _obstacle_frame, _positive_sizes, _rebuilt
 from swqp.geometry.table import Row, embed_point, embed_rotation
 

@@ -7,7 +7,7 @@ from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 from swqp._validation import MAX_COORDINATE_M, as_points
 from swqp.errors import InvalidInputError, InvalidObstacleError
-from swqp.geometry._kernels import POLYTOPE
+from swqp.geometry._kinds import POLYTOPE
 from swqp.geometry.base import Obstacle, _margin, _name, _pose, _rebuilt
 from swqp.geometry.table import Row, embed_point
 

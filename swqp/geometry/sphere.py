@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swqp.geometry._kernels import SPHERE
+from swqp.geometry._kinds import SPHERE
 from swqp.geometry.base import Obstacle, _margin, _name, _pose, _positive_scalar, _rebuilt
 from swqp.geometry.table import Row, embed_point
 

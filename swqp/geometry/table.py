@@ -1,8 +1,9 @@
 """A table of shapes, one row per obstacle, in the layout the compiled queries take.
 
-Every query of every shape goes through :mod:`swqp.geometry._kernels` on rows of a
-:class:`ShapeTable`: an obstacle's own methods use a table of one row, the star
-world, the modulation and the QP rows a table of the whole scene. A row holds the
+Every query of every shape goes through the compiled kernels
+(:mod:`swqp.geometry._table_kernels`) on rows of a :class:`ShapeTable`: an obstacle's
+own methods use a table of one row, the star world, the modulation and the QP rows a
+table of the whole scene. A row holds the
 shape (kind, centre, rotation, sizes, a polytope's vertices and facets) and a
 ``margin``: the row stands for the shape grown by the ball of that radius, exactly.
 
@@ -19,7 +20,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from swqp.geometry import _kernels as k
+from swqp.geometry import _table_kernels as k
 
 _NO_VERTS = np.zeros((0, 3))
 _NO_FACES = np.zeros((0, 4))
@@ -29,7 +30,7 @@ class ShapeTable:
     """Rows of shapes grown by margins (module docstring).
 
     Attributes:
-        kind: (N,) kind codes of :mod:`swqp.geometry._kernels`.
+        kind: (N,) kind codes of :mod:`swqp.geometry._kinds`.
         center: (N, 3) centres, m.
         rotation: (N, 3, 3) rotations, body axes as columns.
         size: (N, 3) sizes of the kind (radius, half extents, ...), m.

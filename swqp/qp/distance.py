@@ -39,7 +39,7 @@ from swqp.qp._kernels import damper_matrix
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel
 from swqp.sets import SetPack
-from swqp.starworld._hull_kernels import hull_capsule_pairs
+from swqp.starworld._hull_distance import hull_capsule_pairs
 from swqp.starworld.hull import MAX_CUTS, SEGMENT_GAP_M, Proxy
 
 

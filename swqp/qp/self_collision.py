@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
-from swqp.geometry._kernels import segment_pairs_closest
+from swqp.geometry._distance import segment_pairs_closest
 from swqp.qp._kernels import damper_matrix
 from swqp.qp.problem import DistanceRows
 from swqp.robots.base import RobotModel

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from swqp.errors import RobotModelError
-from swqp.geometry._kernels import segment_pairs_closest
+from swqp.geometry._distance import segment_pairs_closest
 from swqp.robots.base import Capsule
 
 

@@ -30,7 +30,9 @@ import math
 import numpy as np
 from numba import njit
 
-from swqp.geometry._kernels import point_distance, ray_exit, support_value
+from swqp.geometry._distance import point_distance
+from swqp.geometry._ray import ray_exit
+from swqp.geometry._support import support_value
 
 #: a certificate needs g(u) <= -POLAR_TOL, m (strict separation, above rounding)
 POLAR_TOL = 1e-9

@@ -23,7 +23,7 @@ polytopes only:
   Huber's :math:`\Gamma(x) = \|x - x_r\|/\rho(u)`, and the outward normal where the
   ray leaves (smoothed over nearly active faces);
 * segment distance per piece, the certified bound of
-  :func:`~swqp.starworld._hull_kernels.polytope_segment_distance`.
+  :func:`~swqp.starworld._hull_distance.polytope_segment_distance`.
 
 An obstacle that overlaps nothing is kept **exact**: its proxy answers every query
 with the obstacle itself, grown by its (possibly reduced) inflation, and its centre as
@@ -36,11 +36,8 @@ import numpy as np
 
 from swqp.geometry.base import Obstacle, SegmentDistance
 from swqp.geometry.table import ShapeTable, embed_point
-from swqp.starworld._hull_kernels import (
-    hull_distances,
-    hull_gamma_normals,
-    polytope_segment_distance,
-)
+from swqp.starworld._hull_distance import hull_distances, polytope_segment_distance
+from swqp.starworld._hull_gamma import hull_gamma_normals
 
 #: largest gap between a segment distance and its certified lower bound, m
 SEGMENT_GAP_M = 1e-10
