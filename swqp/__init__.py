@@ -1,7 +1,8 @@
 """swqp: reactive, collision-free motion of robot arms among overlapping and moving obstacles."""
 
+from swqp.command import Command
 from swqp.config import ControllerConfig
-from swqp.controller import Command, Controller
+from swqp.controller import Controller
 from swqp.errors import (
     InvalidInputError,
     InvalidObstacleError,

@@ -130,7 +130,7 @@ def test_a_joint_at_its_limit_starts_gently_and_the_status_shows_every_flag(pand
         assert np.all(np.abs(cmd.qdot) <= panda.a_max * dt + 1e-12)
         assert "joint_limit_recovery" in cmd.flags and "clearance_breach" in cmd.flags
         assert cmd.status == "+".join(cmd.flags)
-        assert cmd.flags == tuple(sorted(cmd.flags, key=swqp.controller.SEVERITY.index))
+        assert cmd.flags == tuple(sorted(cmd.flags, key=swqp.command.SEVERITY.index))
     scenario = swqp.Scenario(
         name="at_limit", description="", start_q=q0, goal=goal, obstacles=[table],
         timeout_s=1.0,

@@ -7,9 +7,9 @@ import pytest
 
 import swqp
 from swqp import Controller, ControllerConfig, Sphere
-from swqp.controller import _Stagnation
 from swqp.errors import InvalidInputError, InvalidObstacleError
 from swqp.qp import make_backend, solve
+from swqp.stagnation import Stagnation
 
 DT = 0.01
 
@@ -556,7 +556,7 @@ def test_stagnation_window_maximum_matches_a_scan_of_the_window():
     """The monotonic queue gives the decision of a scan over every sample of the window."""
     rng = np.random.default_rng(3)
     window, progress, dt = 0.5, 0.01, 0.01
-    detector = _Stagnation(window, progress)
+    detector = Stagnation(window, progress)
     clock, samples = 0.0, []
     # noisy approach with plateaus and setbacks
     distance = 1.0 + np.cumsum(

@@ -74,7 +74,7 @@ def test_quarter_turn_is_perpendicular() -> None:
 
 def test_a_stalled_controller_turns_the_sides_once_per_two_windows() -> None:
     """The arm is held still (q never integrated): stagnation, then one turn per 2 windows."""
-    from swqp.controller import FLAG_SIDES_TURNED  # noqa: PLC0415
+    from swqp.command import FLAG_SIDES_TURNED  # noqa: PLC0415
 
     panda = swqp.Panda()
     cfg = swqp.ControllerConfig(stagnation_time_s=0.5)

@@ -1,0 +1,125 @@
+"""The obstacles of a tick in the forms the stages use, and what the link rows see:
+the sets the link capsules keep off, the links' clearance to the real obstacles, and
+the points the star world must keep outside its proxies."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from swqp.config import ControllerConfig
+from swqp.geometry.base import Obstacle
+from swqp.geometry.table import ShapeTable
+from swqp.robots.base import RobotModel
+from swqp.starworld.hull import Proxy
+from swqp.starworld.kernel import SIMPLEX
+
+
+@dataclass(frozen=True)
+class TickScene:
+    """The obstacles of a tick in the forms the stages use (kept while they are the same
+    objects: a static scene hands the same obstacles every tick).
+
+    Attributes:
+        obstacles: the (uninflated) obstacles.
+        raw: their shape table (margins 0): clearance, the goal's containment.
+        grown: the same grown by the margin (exactly: rounded edges and corners).
+        sets: one exact proxy per obstacle grown by the margin: raw mode's sets, and the
+            link rows' sets when they are on the obstacles.
+    """
+
+    obstacles: tuple[Obstacle, ...]
+    raw: ShapeTable
+    grown: ShapeTable
+    sets: tuple[Proxy, ...]
+
+
+def scene_of(last: TickScene | None, obstacles: list[Obstacle], margin_m: float) -> TickScene:
+    """The tick's :class:`TickScene`: ``last`` if the obstacles are the same objects."""
+    if (
+        last is not None
+        and len(last.obstacles) == len(obstacles)
+        and all(a is b for a, b in zip(last.obstacles, obstacles, strict=True))
+    ):
+        return last
+    raw = ShapeTable(obstacles)
+    sets = tuple(
+        Proxy.exact(i, o, margin_m, 0.0, o.center + 1e-9 * SIMPLEX[o.dim][:, : o.dim])
+        for i, o in enumerate(obstacles)
+    )
+    return TickScene(tuple(obstacles), raw, raw.with_margin(margin_m), sets)
+
+
+def link_sets(
+    world: object | None,
+    sets: tuple,
+    scene: TickScene,
+    stale: bool,
+    config: ControllerConfig,
+    links_on_members: bool,
+) -> tuple[float, tuple]:
+    """(safety distance d_s, the sets of the link rows).
+
+    The rows go to the star world's proxies (``link_constraints == "proxies"``) unless
+    the recovery moved them to the obstacles (``links_on_members``) or the proxies are
+    ``stale`` (built from other obstacles than the tick's).
+    """
+    cfg = config
+    safety = cfg.link_clearance_m - cfg.margin_m
+    # proxies contain their grown members, so either choice keeps the links
+    # link_clearance_m from the real obstacles
+    on_proxies = (
+        world is not None
+        and cfg.link_constraints == "proxies"
+        and not links_on_members
+        and not stale
+    )
+    if not on_proxies:
+        return safety, scene.sets
+    # gap-aware proxies hold their members with the inflation reduced by up to
+    # world.shrink: the links must stay that much farther out
+    shrink = world.shrink  # type: ignore[attr-defined]
+    return safety + (float(shrink.max()) if shrink.size else 0.0), sets
+
+
+def link_clearance(
+    robot: RobotModel,
+    movable: np.ndarray,
+    segments: tuple[np.ndarray, np.ndarray],
+    scene: TickScene,
+    config: ControllerConfig,
+) -> float:
+    """Smallest distance from a ``movable`` link capsule to a real obstacle within reach,
+    m (else inf)."""
+    if not scene.obstacles:
+        return math.inf
+    idx = movable
+    p0, p1 = segments
+    reach = config.link_clearance_m + config.influence_distance_m
+    dist = scene.raw.capsule_pairs(p0[idx], p1[idx], robot.capsule_radii[idx], reach)[2]
+    return float(dist.min()) if dist.size else math.inf
+
+
+def excluded_points(
+    x: np.ndarray,
+    segments: tuple[np.ndarray, np.ndarray],
+    scene: TickScene,
+    movable: np.ndarray,
+) -> np.ndarray:
+    """End-effector and link-axis points the star world must keep outside every proxy.
+
+    Axis points already inside a grown obstacle are left out: the links may enter the
+    inflation layer (the QP keeps them ``link_clearance_m`` from the real obstacle), and
+    such a point cannot be excluded from a set that contains it.
+    """
+    p0, p1 = segments
+    mov = movable
+    points = np.concatenate([x[None, :], p0[mov], 0.5 * (p0[mov] + p1[mov]), p1[mov]])
+    grown = scene.grown
+    if len(grown):
+        keep = ~grown.inside(np.arange(len(grown)), points).any(axis=0)
+        keep[0] = True
+        points = points[keep]
+    return points

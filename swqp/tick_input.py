@@ -1,0 +1,85 @@
+"""A control tick's input, validated: :func:`validate_tick` raises
+:class:`swqp.InvalidInputError` naming what is wrong, or returns a :class:`TickInput`."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from swqp._validation import (
+    MAX_COORDINATE_M,
+    MAX_JOINT_SPEED,
+    MAX_PERIOD_S,
+    MAX_SPEED_MPS,
+    as_positive,
+    as_vector,
+    plain,
+)
+from swqp.errors import InvalidInputError
+from swqp.geometry.base import Obstacle
+from swqp.robots.base import RobotModel
+
+
+@dataclass(frozen=True)
+class TickInput:
+    """A validated tick's input."""
+
+    q: np.ndarray
+    goal: np.ndarray
+    obstacles: list[Obstacle]
+    dt: float
+    ee_velocity: np.ndarray | None
+    qdot_prev: np.ndarray  # the previous command, or the measured velocity
+
+
+def validate_tick(
+    robot: RobotModel,
+    q: object,
+    goal: object,
+    obstacles: object,
+    dt: object,
+    ee_velocity: object,
+    qdot_measured: object,
+    qdot_prev: np.ndarray,
+    known: Sequence[Obstacle] = (),
+) -> TickInput:
+    """The arguments of :meth:`swqp.Controller.step`, checked (its docstring says what
+    each must be); ``qdot_prev`` is the previous command, and the ``known`` obstacles
+    (last tick's, immutable) were checked then."""
+    qv = as_vector(q, "q", robot.nv)
+    tol = 1e-3
+    outside = (qv < robot.q_min - tol) | (qv > robot.q_max + tol)
+    if outside.any():
+        j = int(np.flatnonzero(outside)[0])
+        raise InvalidInputError(
+            f"q[{j}] = {qv[j]:.4f} rad is outside the joint limits "
+            f"[{robot.q_min[j]:.4f}, {robot.q_max[j]:.4f}] of {robot.joint_names[j]}"
+        )
+    g = as_vector(goal, "goal", 3, bound=MAX_COORDINATE_M)
+    step = as_positive(dt, "dt", bound=MAX_PERIOD_S)
+    if isinstance(obstacles, (Obstacle, str, bytes)) or not isinstance(obstacles, Sequence):
+        raise InvalidInputError("obstacles must be a list of swqp obstacles")
+    known_ids = {id(o) for o in known}
+    for i, obstacle in enumerate(obstacles):
+        if id(obstacle) in known_ids:  # last tick's, checked then (they are immutable)
+            continue
+        if not isinstance(obstacle, Obstacle):
+            raise InvalidInputError(
+                f"obstacles[{i}] is {type(obstacle).__name__}, not an swqp obstacle"
+            )
+        if obstacle.dim != 3:
+            raise InvalidInputError(
+                f"obstacles[{i}] is {obstacle.dim}-D; the arm needs 3-D obstacles"
+            )
+    v = None
+    if ee_velocity is not None:
+        v = as_vector(ee_velocity, "ee_velocity", 3, bound=MAX_SPEED_MPS)
+    prev = qdot_prev
+    if qdot_measured is not None:
+        prev = as_vector(qdot_measured, "qdot_measured", robot.nv, bound=MAX_JOINT_SPEED)
+    # C-ordered writable copies of other layouts: the compiled kernels are loaded for
+    # these, and a read-only or strided array would compile them again in the tick
+    v = None if v is None else plain(v)
+    return TickInput(plain(qv), plain(g), list(obstacles), step, v, plain(prev))
