@@ -8,7 +8,7 @@ carrying visual-only geoms (``contype = conaffinity = 0``): the obstacle and,
 fainter, its inflated shape. Nothing collides; obstacles are what the controller
 avoids, as in the paper.
 
-Timing. Physics runs at :data:`PHYSICS_TIMESTEP_S` (1 kHz). The controller runs
+Timing. Physics runs at :data:`swqp.sim_world.PHYSICS_TIMESTEP_S` (1 kHz). The controller runs
 every ``n = round(physics_rate / control_rate)`` physics steps (a control rate
 above the physics rate, or with a period longer than the trial, is an error); it
 sees the measured joint positions and the uninflated obstacles at their current
@@ -26,7 +26,7 @@ gravity plus Coriolis, ``qfrc_passive`` the joints' viscous damping. Two ways of
 evaluating it (``simulate(tracking=...)``, see :data:`TRACKING_LAWS`):
 
 * ``"actuators"`` (default): the law is part of the MuJoCo world
-  (:func:`add_tracking_actuators`), so the physics between two ticks runs without
+  (:func:`swqp.tracking.add_tracking_actuators`), so the physics between two ticks runs without
   Python work per step. Gravity and damping are compensated by MuJoCo at every
   step; ``M``, the Coriolis torque and the reference (held at its mean over the
   period, with the period's mean velocity as feed-forward) are set once per tick.
@@ -47,7 +47,6 @@ import math
 import os
 import time
 from collections import Counter, defaultdict
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -56,279 +55,21 @@ import numpy as np
 
 from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError, ViewerError
-from swqp.geometry.base import Obstacle
 from swqp.metrics import CapsuleClearance, SimResult, summarize_timings
 from swqp.scenario import Scenario
+from swqp.sim_world import build_world
+from swqp.tracking import ArmIndices, TendonTracking, TrackingGains
 
-#: physics time step, s (the Franka's own control loop runs at 1 kHz)
-PHYSICS_TIMESTEP_S = 0.001
 #: the goal counts as reached for stopping once the end-effector is slower, m/s
 SETTLE_SPEED_MPS = 0.01
 #: viewers accepted by :func:`simulate`
 VIEWERS = ("none", "passive", "video")
 #: joint tracking laws accepted by :func:`simulate` (module docstring); the first is the default
 TRACKING_LAWS = ("actuators", "computed_torque")
-#: name prefix of the tendons and actuators added by :func:`add_tracking_actuators`
-TRACKING_PREFIX = "tracking_"
-
-#: RGBA of obstacles and of their inflated shells
-OBSTACLE_RGBA = (0.85, 0.25, 0.2, 0.55)
-INFLATED_RGBA = (0.95, 0.6, 0.2, 0.12)
-GOAL_RGBA = (0.1, 0.8, 0.2, 0.8)
-
-
-@dataclass(frozen=True)
-class TrackingGains:
-    """Gains of the joint tracking law, as a critically damped second-order system.
-
-    Attributes:
-        natural_frequency_hz: f_n; Kp = (2 pi f_n)^2 in 1/s^2.
-        damping_ratio: zeta; Kd = 2 zeta (2 pi f_n) in 1/s.
-    """
-
-    natural_frequency_hz: float = 10.0
-    damping_ratio: float = 1.0
-
-    @property
-    def kp(self) -> float:
-        """Position gain, 1/s^2 (multiplied by the mass matrix)."""
-        return (2.0 * math.pi * self.natural_frequency_hz) ** 2
-
-    @property
-    def kd(self) -> float:
-        """Velocity gain, 1/s (multiplied by the mass matrix)."""
-        return 2.0 * self.damping_ratio * 2.0 * math.pi * self.natural_frequency_hz
 
 
 class _ControllerLike(Protocol):
     def step(self, q: np.ndarray, goal: np.ndarray, obstacles: list, dt: float) -> Any: ...
-
-
-# ----------------------------------------------------------------------- world
-def _obstacle_geom(obstacle: Obstacle) -> tuple[int, list[float]]:
-    """MuJoCo geom type and size of an obstacle's shape."""
-    name = type(obstacle).__name__
-    g = mujoco.mjtGeom
-    if name == "Sphere":
-        return g.mjGEOM_SPHERE, [obstacle.radius, 0.0, 0.0]
-    if name == "Ellipsoid":
-        return g.mjGEOM_ELLIPSOID, [float(a) for a in obstacle.axes]
-    if name == "Box":
-        return g.mjGEOM_BOX, [float(h) for h in obstacle.half_extents]
-    if name == "Cylinder":
-        return g.mjGEOM_CYLINDER, [obstacle.radius, obstacle.half_height, 0.0]
-    if name == "Capsule":
-        return g.mjGEOM_CAPSULE, [obstacle.radius, obstacle.half_length, 0.0]
-    # any other convex shape: show its bounding sphere
-    return g.mjGEOM_SPHERE, [obstacle.bounding_radius, 0.0, 0.0]
-
-
-def _rotation_quat(obstacle: Obstacle) -> np.ndarray:
-    quat = np.array([1.0, 0.0, 0.0, 0.0])
-    rot = getattr(obstacle, "rotation", None)
-    if rot is not None:
-        mujoco.mju_mat2Quat(quat, np.asarray(rot, dtype=float).reshape(9))
-    return quat
-
-
-def add_tracking_actuators(spec: mujoco.MjSpec, gains: TrackingGains) -> None:
-    """Build the computed-torque tracking law into a robot's spec (``tracking="actuators"``).
-
-    The arm joints are those of the spec's joint motors (one each, as in
-    ``panda.xml``). The law's terms become MuJoCo elements:
-
-    * gravity, g(q): ``gravcomp = 1`` on every body, routed through the actuators
-      (joint ``actgravcomp``), evaluated by MuJoCo at every step;
-    * viscous damping: each motor gets the velocity bias ``+d qdot`` that cancels
-      its joint's ``-d qdot`` (``d`` = the joint's linear damping);
-    * ``M (Kp (c - q) - Kd qdot)``: with the Cholesky factor ``M = L L^T``
-      (columns ``l_k``), ``M = sum_k l_k l_k^T``, so one fixed tendon per column
-      (length ``l_k^T q``, joints k..n-1) driven by a position actuator
-      ``f_k = Kp (ctrl_k - l_k^T q) - Kd l_k^T qdot`` gives the generalized force
-      ``sum_k l_k f_k = M (Kp (c - q) - Kd qdot)`` for ``ctrl = L^T c``. The gains
-      are the scalars of :class:`TrackingGains` (so the stiffness is ``Kp M(q)``,
-      as in the computed-torque law, not a per-joint constant); ``L`` and ``ctrl``
-      are written every tick (:class:`_TendonTracking`); the velocity term is
-      implicit in MuJoCo's ``implicitfast`` integrator;
-    * Coriolis: a feed-forward torque per tick, the motors' ``ctrl``;
-    * effort limits: each joint's total actuator force (PD, feed-forward, damping
-      cancellation and gravity) is clamped to ``actuatorfrcrange`` = the motor's
-      ``ctrlrange`` times its gear, as the computed-torque law clips its torque.
-
-    Tendon and actuator ``k`` are named ``tracking_{k}`` (:data:`TRACKING_PREFIX`).
-    """
-    motors = [a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT]
-    joints = [spec.joint(motor.target) for motor in motors]
-    for body in spec.bodies:
-        if body.name != "world":
-            body.gravcomp = 1.0
-    for motor, joint in zip(motors, joints, strict=True):
-        joint.actgravcomp = 1
-        joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        joint.actfrcrange = [float(v) * float(motor.gear[0]) for v in motor.ctrlrange]
-        # the bias acts in actuator units on the actuator velocity: d / gear^2
-        motor.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        damping = float(joint.damping[0]) / float(motor.gear[0]) ** 2
-        motor.biasprm = [0.0, 0.0, damping] + [0.0] * 7
-    kp, kd = gains.kp, gains.kd
-    for k in range(len(joints)):
-        tendon = spec.add_tendon(name=f"{TRACKING_PREFIX}{k}")
-        for j in range(k, len(joints)):
-            tendon.wrap_joint(joints[j].name, 1.0 if j == k else 0.0)
-        spec.add_actuator(
-            name=f"{TRACKING_PREFIX}{k}",
-            trntype=mujoco.mjtTrn.mjTRN_TENDON,
-            target=tendon.name,
-            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-            gainprm=[kp] + [0.0] * 9,
-            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-            biasprm=[0.0, -kp, -kd] + [0.0] * 7,
-        )
-
-
-def build_world(
-    scenario: Scenario,
-    xml_path: str | Path,
-    show_inflated: bool = True,
-    tracking_gains: TrackingGains | None = None,
-) -> mujoco.MjModel:
-    """Compile the Panda model with a floor, a goal marker and the scenario's obstacles.
-
-    Obstacle ``i`` is the mocap body ``obstacle_{i}`` (geoms ``obstacle_{i}`` and,
-    with ``show_inflated``, ``obstacle_{i}_inflated``), placed at t = 0. With
-    ``tracking_gains``, the tracking law is built in (:func:`add_tracking_actuators`).
-    """
-    spec = mujoco.MjSpec.from_file(str(xml_path))
-    spec.option.timestep = PHYSICS_TIMESTEP_S
-    if tracking_gains is not None:
-        add_tracking_actuators(spec, tracking_gains)
-    world = spec.worldbody
-    world.add_geom(
-        name="floor",
-        type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[1.5, 1.5, 0.05],
-        rgba=[0.55, 0.57, 0.6, 1.0],
-        contype=0,
-        conaffinity=0,
-    )
-    world.add_geom(
-        name="goal",
-        type=mujoco.mjtGeom.mjGEOM_SPHERE,
-        size=[0.015, 0.0, 0.0],
-        pos=[float(v) for v in scenario.goal],
-        rgba=list(GOAL_RGBA),
-        contype=0,
-        conaffinity=0,
-    )
-    for i, (obstacle, _) in enumerate(scenario.obstacles):
-        body = world.add_body(
-            name=f"obstacle_{i}",
-            mocap=True,
-            pos=[float(v) for v in obstacle.center],
-            quat=_rotation_quat(obstacle).tolist(),
-        )
-        shapes = [(f"obstacle_{i}", obstacle, OBSTACLE_RGBA, 0)]
-        if show_inflated and scenario.margin_m > 0:
-            inflated = obstacle.inflated(scenario.margin_m)
-            shapes.append((f"obstacle_{i}_inflated", inflated, INFLATED_RGBA, 1))
-        for name, shape, rgba, group in shapes:
-            gtype, size = _obstacle_geom(shape)
-            body.add_geom(
-                name=name,
-                type=gtype,
-                size=size,
-                rgba=list(rgba),
-                contype=0,
-                conaffinity=0,
-                group=group,
-            )
-    return spec.compile()
-
-
-class _Arm:
-    """Indices of the 7 arm joints and their motors in a compiled world."""
-
-    def __init__(self, model: mujoco.MjModel, joint_names: tuple[str, ...]) -> None:
-        self.qpos = np.empty(len(joint_names), dtype=int)
-        self.dof = np.empty(len(joint_names), dtype=int)
-        self.act = np.empty(len(joint_names), dtype=int)
-        for k, name in enumerate(joint_names):
-            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-            if jid < 0:
-                raise InvalidInputError(f"the simulated model has no joint {name!r}")
-            self.qpos[k] = model.jnt_qposadr[jid]
-            self.dof[k] = model.jnt_dofadr[jid]
-            acts = np.flatnonzero(
-                (model.actuator_trntype == mujoco.mjtTrn.mjTRN_JOINT)
-                & (model.actuator_trnid[:, 0] == jid)
-            )
-            if acts.size != 1:
-                raise InvalidInputError(
-                    f"joint {name!r} needs exactly one motor, found {acts.size}"
-                )
-            self.act[k] = acts[0]
-        self.gear = model.actuator_gear[self.act, 0].copy()
-        self.ctrl_lo = model.actuator_ctrlrange[self.act, 0].copy()
-        self.ctrl_hi = model.actuator_ctrlrange[self.act, 1].copy()
-        limited = model.actuator_ctrllimited[self.act].astype(bool)
-        self.ctrl_lo[~limited] = -np.inf
-        self.ctrl_hi[~limited] = np.inf
-
-
-class _TendonTracking:
-    """Per-tick inputs of the tracking actuators of :func:`add_tracking_actuators`."""
-
-    def __init__(self, model: mujoco.MjModel, arm: _Arm, gains: TrackingGains, substeps: int):
-        n = arm.dof.size
-        self.act = np.empty(n, dtype=int)
-        wraps, rows, cols = [], [], []
-        dof_index = {int(d): i for i, d in enumerate(arm.dof)}
-        for k in range(n):
-            name = f"{TRACKING_PREFIX}{k}"
-            tendon = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, name)
-            self.act[k] = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-            if tendon < 0 or self.act[k] < 0:
-                raise InvalidInputError(f"the simulated model has no tracking tendon {name!r}")
-            start = model.tendon_adr[tendon]
-            for w in range(start, start + model.tendon_num[tendon]):
-                wraps.append(w)
-                rows.append(dof_index[int(model.jnt_dofadr[model.wrap_objid[w]])])
-                cols.append(k)
-        self.wraps, self.rows, self.cols = np.array(wraps), np.array(rows), np.array(cols)
-        self.dof_grid = np.ix_(arm.dof, arm.dof)
-        self.kd_over_kp = gains.kd / gains.kp
-        self.period = substeps * model.opt.timestep
-        # mid-points of the physics steps of one control period, s
-        self.offsets = ((np.arange(substeps) + 0.5) * model.opt.timestep)[:, None]
-        self.mass = np.zeros((model.nv, model.nv))
-
-    def command(
-        self,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
-        arm: _Arm,
-        q_ref: np.ndarray,
-        qdot_cmd: np.ndarray,
-        q_min: np.ndarray,
-        q_max: np.ndarray,
-    ) -> np.ndarray:
-        """Set the law for the next period from the tick's ``q_ref``; return its end value."""
-        mujoco.mj_fullM(model, data, self.mass)
-        chol = np.linalg.cholesky(self.mass[self.dof_grid])
-        model.wrap_prm[self.wraps] = chol[self.rows, self.cols]
-        # the clipped ramp's mean over the period, and its mean velocity as feed-forward
-        q_free = q_ref + self.period * qdot_cmd
-        q_end = np.minimum(np.maximum(q_free, q_min), q_max)
-        if np.array_equal(q_end, q_free):  # no limit reached: the mean is the mid-point
-            q_mean = 0.5 * (q_ref + q_end)
-        else:
-            ramp = q_ref + self.offsets * qdot_cmd
-            q_mean = np.minimum(np.maximum(ramp, q_min), q_max).mean(axis=0)
-        target = q_mean + self.kd_over_kp * (q_end - q_ref) / self.period
-        data.ctrl[self.act] = chol.T @ target
-        coriolis = data.qfrc_bias[arm.dof] - data.qfrc_gravcomp[arm.dof]
-        data.ctrl[arm.act] = np.minimum(np.maximum(coriolis / arm.gear, arm.ctrl_lo), arm.ctrl_hi)
-        return q_end
 
 
 # ---------------------------------------------------------------------- viewer
@@ -391,7 +132,7 @@ def simulate(
         robot: the robot to simulate and to build the controller with: a
             :class:`swqp.Panda` (default ``swqp.Panda()``) or a :class:`swqp.UrdfRobot`.
             Metrics use a private copy (``robot.copy()`` when it has one).
-        gains: joint tracking gains; default :class:`TrackingGains`.
+        gains: joint tracking gains; default :class:`swqp.tracking.TrackingGains`.
         show_inflated: add faint geoms of the inflated obstacles (visual only).
         ik: execution layer of the controller built here: ``"qp"`` (the
             whole-body QP) or ``"apf"`` (the paper's IK + null-space APF).
@@ -460,7 +201,7 @@ def simulate(
         tracking_gains=gains if tracking == "actuators" else None,
     )
     data = mujoco.MjData(model)
-    arm = _Arm(model, tuple(robot.joint_names))
+    arm = ArmIndices(model, tuple(robot.joint_names))
     tcp = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tcp")
     if tcp < 0:
         raise InvalidInputError("the simulated model has no site 'tcp'")
@@ -500,7 +241,7 @@ def simulate(
     qdot_cmd = np.zeros_like(q0)
     accel = np.zeros(model.nv)
     m_accel = np.zeros(model.nv)
-    tendons = _TendonTracking(model, arm, gains, substeps) if tracking == "actuators" else None
+    tendons = TendonTracking(model, arm, gains, substeps) if tracking == "actuators" else None
     # obstacles that never move are the same values at every tick
     fixed = None if scenario.is_dynamic else scenario.obstacles_at(0.0)
     fixed_clearance = CapsuleClearance(fixed) if fixed is not None else None

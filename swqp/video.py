@@ -390,7 +390,7 @@ class VideoRecorder:
     before simulating.
 
     Args:
-        model: the compiled world (:func:`swqp.simulation.build_world`); its
+        model: the compiled world (:func:`swqp.sim_world.build_world`); its
             offscreen framebuffer is enlarged to the frame size if needed.
         path: the ``.mp4`` file to write (parent directories are created).
         camera: the view; ``None`` frames the model's geoms at t = 0

@@ -19,14 +19,9 @@ from swqp.errors import ViewerError
 from swqp.metrics import StageTiming, capsule_clearance, joint_limit_violation, path_length
 from swqp.motion import SinusoidalMotion, WaypointMotion
 from swqp.scenario import Scenario, load_scenario
-from swqp.simulation import (
-    TRACKING_LAWS,
-    TrackingGains,
-    _Arm,
-    _TendonTracking,
-    build_world,
-    simulate,
-)
+from swqp.sim_world import build_world
+from swqp.simulation import TRACKING_LAWS, simulate
+from swqp.tracking import ArmIndices, TendonTracking, TrackingGains
 
 Q_HOME = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 
@@ -110,10 +105,10 @@ def test_tracking_actuators_apply_the_computed_torque_law(panda: swqp.Panda) -> 
     gains = TrackingGains()
     model = build_world(_scenario(), panda.xml_path, tracking_gains=gains)
     data = mujoco.MjData(model)
-    arm = _Arm(model, tuple(panda.joint_names))
+    arm = ArmIndices(model, tuple(panda.joint_names))
     effort = model.actuator_ctrlrange[arm.act, 1]
     rng = np.random.default_rng(3)
-    tendons = _TendonTracking(model, arm, gains, substeps=10)
+    tendons = TendonTracking(model, arm, gains, substeps=10)
     mass = np.zeros((model.nv, model.nv))
     for error_rad in (1e-4, 0.5):  # tracking, then far off: the effort limits clamp
         data.qpos[arm.qpos] = panda.q_min + rng.random(7) * (panda.q_max - panda.q_min)

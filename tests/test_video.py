@@ -12,7 +12,8 @@ import pytest
 import swqp
 from swqp.errors import InvalidInputError, ViewerError
 from swqp.scenario import load_scenario
-from swqp.simulation import build_world, simulate
+from swqp.sim_world import build_world
+from swqp.simulation import simulate
 from swqp.video import VideoOptions, VideoRecorder, gl_backend, icosphere, proxy_surface
 
 iio = pytest.importorskip("imageio.v2", reason="needs the extra swqp[video]")
