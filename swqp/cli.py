@@ -50,7 +50,7 @@ def _families() -> tuple[str, ...]:
 
 
 def _methods() -> tuple[str, ...]:
-    from swqp.campaign.runner import METHODS  # noqa: PLC0415
+    from swqp.campaign.episodes import METHODS  # noqa: PLC0415
 
     return METHODS
 

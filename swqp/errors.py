@@ -38,3 +38,7 @@ class SolverError(SwqpError):
 
 class ViewerError(SwqpError):
     """The requested viewer cannot be opened (e.g. no display)."""
+
+
+class CampaignError(SwqpError):
+    """A campaign cannot run as asked (bad names, a mismatched output file, no Ray)."""

@@ -456,7 +456,7 @@ def test_ray_backend_in_local_mode(tmp_path) -> None:
 
 def test_a_second_campaign_on_the_same_file_is_refused(tmp_path):
     """Two writers on one file would duplicate episodes: the second gets a clear error."""
-    from swqp.campaign.runner import CampaignError, _lock_output
+    from swqp.campaign.runner import _lock_output
 
     out = tmp_path / "rows.jsonl"
     first = _lock_output(out)
@@ -521,7 +521,7 @@ def test_sigkill_of_the_campaign_ends_its_workers_and_the_resource_tracker(tmp_p
 
 _WATCHED = """
 import os, threading, time
-from swqp.campaign.runner import _exit_when_orphaned
+from swqp.campaign.backends import _exit_when_orphaned
 threading.Thread(target=_exit_when_orphaned, args=(os.getppid(), 0.05), daemon=True).start()
 print(os.getpid(), flush=True)
 time.sleep(60)
@@ -545,7 +545,7 @@ def test_the_parent_watch_alone_ends_an_orphaned_worker() -> None:
 def test_a_worker_whose_parent_is_already_gone_exits_at_once() -> None:
     """The parent may die before the worker's initializer runs (prctl then never fires)."""
     code = (
-        "import os, time; from swqp.campaign.runner import _end_with_parent; "
+        "import os, time; from swqp.campaign.backends import _end_with_parent; "
         "_end_with_parent(os.getppid() + 1); time.sleep(60)"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)

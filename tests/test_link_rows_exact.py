@@ -110,7 +110,7 @@ def test_campaign_episode_keeps_the_clearance_at_a_cylinder_rim() -> None:
     """``cluttered`` 88, raw + QP: slack ticks let a moving cylinder push the hand inside the
     safety distance, then rows on the grown cylinder slid the hand along its rim to 1.55 cm
     of the real one (at 13.1 s). Rows on the real distance keep 2 cm."""
-    from swqp.campaign.runner import Episode, run_episode
+    from swqp.campaign.episodes import Episode, run_episode
 
     row = run_episode(Episode("cluttered", 88, "raw+qp"), timeout_s=16.0)
     assert row["status"] == "ok", row["error"]

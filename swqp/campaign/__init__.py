@@ -4,14 +4,17 @@
   families and their ranges;
 * :mod:`~swqp.campaign.validity` -- the rejection rules (start / goal in collision,
   goal out of reach);
+* :mod:`~swqp.campaign.episodes` -- one episode (family, seed, method): planned, run;
 * :mod:`~swqp.campaign.runner` -- ``run_campaign``: seeds x families x methods on
-  a process pool or Ray, resumable;
+  a backend (:mod:`~swqp.campaign.backends`: this process, a process pool or Ray),
+  resumable, with a progress line (:mod:`~swqp.campaign.progress`);
 * :mod:`~swqp.campaign.store` -- crash-safe JSON-lines rows and the CSV export;
 * :mod:`~swqp.campaign.stats` -- Wilson intervals and the summary table;
 * :mod:`~swqp.campaign.compare` -- the six shipped scenarios x modes table.
 """
 
 from swqp.campaign.compare import PAPER_ORDER, compare_scenarios
+from swqp.campaign.episodes import METHODS, Episode, parse_method, plan_episodes, run_episode
 from swqp.campaign.generators import (
     FAMILIES,
     PAPER_FAMILIES,
@@ -22,17 +25,7 @@ from swqp.campaign.generators import (
     generate,
     generate_instance,
 )
-from swqp.campaign.runner import (
-    METHODS,
-    CampaignError,
-    CampaignResult,
-    Episode,
-    load_rows,
-    parse_method,
-    plan_episodes,
-    run_campaign,
-    run_episode,
-)
+from swqp.campaign.runner import CampaignResult, load_rows, run_campaign
 from swqp.campaign.stats import (
     GroupSummary,
     format_rejections,
@@ -43,6 +36,7 @@ from swqp.campaign.stats import (
 )
 from swqp.campaign.store import EpisodeStore, export_csv
 from swqp.campaign.validity import MAX_REACH_M, REJECTION_REASONS, rejection_reason
+from swqp.errors import CampaignError
 
 __all__ = [
     "CampaignError",
