@@ -12,7 +12,8 @@ import time
 import numpy as np
 
 from swqp.geometry.sphere import Sphere
-from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
+from swqp.modulation import ModulationParams, modulate
+from swqp.workspace import WorkspaceBoundary
 
 
 def _scene(rng: np.random.Generator) -> tuple[list[Sphere], np.ndarray, np.ndarray]:

@@ -54,7 +54,7 @@ from swqp.link_sets import (
     link_sets,
     scene_of,
 )
-from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
+from swqp.modulation import ModulationParams, modulate
 from swqp.qp import (
     BodyRepulsion,
     Damping,
@@ -78,6 +78,7 @@ from swqp.safety_filter import checked_solution, emergency_brake
 from swqp.sets import SetPack
 from swqp.stagnation import GoalProgress
 from swqp.tick_input import TickInput, validate_tick
+from swqp.workspace import WorkspaceBoundary
 
 MODES = ("raw", "starworld")
 #: execution layers: our whole-body QP, or the paper's IK + null-space APF

@@ -14,12 +14,12 @@ from swqp import InvalidInputError, Sphere
 from swqp.modulation import (
     Modulation,
     ModulationParams,
-    WorkspaceBoundary,
     modulate,
     modulation_matrix,
     nominal_velocity,
     tangent_basis,
 )
+from swqp.workspace import WorkspaceBoundary
 
 MODES = ("directional", "matrix")
 
@@ -624,7 +624,8 @@ def test_bad_params_and_boundary_raise() -> None:
 
 def test_boundary_alone_without_obstacles_modulates():
     """Regression: an active workspace boundary with an empty obstacle list."""
-    from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
+    from swqp.modulation import ModulationParams, modulate
+    from swqp.workspace import WorkspaceBoundary
 
     boundary = WorkspaceBoundary(np.zeros(3), radius=1.0)
     x = np.array([0.8, 0.0, 0.0])
