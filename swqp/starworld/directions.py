@@ -31,18 +31,11 @@ class DirectionSet:
         covering_angle: upper bound of the angle from any unit vector to its
             nearest direction, rad. An outer polytope built from support values of a
             set inside ``B(x, R)`` lies inside ``B(x, R / cos(covering_angle))``.
-        cone_inverse: (T, n, n) inverses of the n x n matrices whose columns are the
-            directions of one facet of their convex hull; the T facet cones cover
-            R^n, so ``lam = cone_inverse[t] @ d >= 0`` for some t writes any d as a
-            non-negative combination of n directions (support-value interpolation).
-        cone_index: (T, n) the directions of each facet.
     """
 
     directions: np.ndarray
     opposite: np.ndarray
     covering_angle: float
-    cone_inverse: np.ndarray | None = None
-    cone_index: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -90,10 +83,6 @@ def direction_set(dim: int, count: int | None = None) -> DirectionSet:
     best = np.max(probe @ dirs.T, axis=1)
     cover = float(np.arccos(np.clip(best.min(), -1.0, 1.0)))
     cover = min(1.25 * cover + 1e-3, 0.5 * math.pi - 1e-3)
-    from scipy.spatial import ConvexHull  # noqa: PLC0415  (only when a set is first made)
-
-    facets = np.asarray(ConvexHull(dirs).simplices, dtype=int)
-    inverse = np.linalg.inv(np.transpose(dirs[facets], (0, 2, 1)))
-    for arr in (dirs, opposite, facets, inverse):
+    for arr in (dirs, opposite):
         arr.setflags(write=False)
-    return DirectionSet(dirs, opposite, cover, inverse, facets)
+    return DirectionSet(dirs, opposite, cover)

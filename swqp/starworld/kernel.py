@@ -248,11 +248,3 @@ def exact_kernel(table: ShapeTable, i: int, cap: float, dim: int) -> Kernel:
     return Kernel(
         table.center[i].copy(), radius, np.zeros((1, 0, 3)), np.zeros((1, 0), bool), np.zeros(3)
     )
-
-
-def excluded_margin(A: np.ndarray, b: np.ndarray, points: np.ndarray) -> float:
-    """How far the points are outside every piece at least, m (the smallest, over points
-    and pieces, of the largest face excess; the polytopes' faces are unit vectors, so a
-    point may move that far and stay outside)."""
-    excess = np.einsum("pfn,qn->pqf", A, points) - b[:, None, :]
-    return float(excess.max(axis=2).min()) if excess.size else math.inf
