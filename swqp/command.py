@@ -53,7 +53,7 @@ class Command:
             ``"ok"``; test one with ``"distance_slack" in cmd.flags``.
         flags: the conditions of the tick, most severe first (:data:`SEVERITY`):
             ``"internal_error"`` (an unexpected error in the tick, see
-            :attr:`Controller.last_error`; the arm brakes), ``"solver_failure"``
+            :attr:`swqp.Controller.last_error`; the arm brakes), ``"solver_failure"``
             (no QP answer: the arm brakes within the limits), ``"distance_slack"``
             (the distance rows could not all be met: an obstacle approaches faster
             than the arm can yield; a link inside its safety distance still keeps its
