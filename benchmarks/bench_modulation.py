@@ -16,9 +16,10 @@ import time
 import numpy as np
 
 from swqp.geometry.sphere import Sphere
-from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
+from swqp.modulation import ModulationParams, modulate
 from swqp.reporting import markdown_output
 from swqp.sets import SetPack
+from swqp.workspace import WorkspaceBoundary
 
 
 def _scene(rng: np.random.Generator) -> tuple[list[Sphere], np.ndarray, np.ndarray]:

@@ -7,9 +7,9 @@ import pytest
 
 import swqp
 from swqp import Controller, ControllerConfig, Sphere
-from swqp.controller import _Stagnation
 from swqp.errors import InvalidInputError, InvalidObstacleError
 from swqp.qp import make_backend, solve
+from swqp.stagnation import Stagnation
 
 DT = 0.01
 
@@ -362,12 +362,12 @@ def test_batched_distance_rows_match_point_jacobians(panda):
 
 
 def _kernel_signatures():
-    """Number of compiled signatures of every numba kernel of swqp, by module and name."""
-    import swqp._modulation_kernels
-    from swqp.geometry import _kernels as geometry_kernels
-    from swqp.starworld import _hull_kernels, _kernels
+    """Number of compiled signatures of the numba kernels of swqp, by module and name."""
+    from swqp._compile import kernel_modules
 
-    modules = (swqp._modulation_kernels, geometry_kernels, _hull_kernels, _kernels)
+    # the QP's kernels are left out: a model whose limits are read-only arrays loads
+    # joint_box for that layout (as it did before the kernels were listed here)
+    modules = [m for m in kernel_modules() if m.__name__ != "swqp.qp._kernels"]
     return {
         (m.__name__, name): len(f.signatures)
         for m in modules
@@ -556,7 +556,7 @@ def test_stagnation_window_maximum_matches_a_scan_of_the_window():
     """The monotonic queue gives the decision of a scan over every sample of the window."""
     rng = np.random.default_rng(3)
     window, progress, dt = 0.5, 0.01, 0.01
-    detector = _Stagnation(window, progress)
+    detector = Stagnation(window, progress)
     clock, samples = 0.0, []
     # noisy approach with plateaus and setbacks
     distance = 1.0 + np.cumsum(

@@ -14,12 +14,12 @@ from swqp import InvalidInputError, Sphere
 from swqp.modulation import (
     Modulation,
     ModulationParams,
-    WorkspaceBoundary,
     modulate,
     modulation_matrix,
     nominal_velocity,
     tangent_basis,
 )
+from swqp.workspace import WorkspaceBoundary
 
 MODES = ("directional", "matrix")
 
@@ -624,7 +624,8 @@ def test_bad_params_and_boundary_raise() -> None:
 
 def test_boundary_alone_without_obstacles_modulates():
     """Regression: an active workspace boundary with an empty obstacle list."""
-    from swqp.modulation import ModulationParams, WorkspaceBoundary, modulate
+    from swqp.modulation import ModulationParams, modulate
+    from swqp.workspace import WorkspaceBoundary
 
     boundary = WorkspaceBoundary(np.zeros(3), radius=1.0)
     x = np.array([0.8, 0.0, 0.0])
@@ -637,14 +638,12 @@ def test_read_only_or_strided_points_compile_nothing():
     """modulate takes a read-only or strided x or goal as a copy (the compiled kernels
     are loaded for C-ordered writable arrays; another layout would compile them again
     inside the call), with the same velocity."""
-    from swqp import _modulation_kernels
-    from swqp.geometry import _kernels
-    from swqp.starworld import _hull_kernels
+    from swqp._compile import kernel_modules
 
     def signatures():
         return {
             (m.__name__, name): len(f.signatures)
-            for m in (_kernels, _hull_kernels, _modulation_kernels)
+            for m in kernel_modules()
             for name, f in vars(m).items()
             if hasattr(f, "signatures")
         }
