@@ -24,10 +24,12 @@ def kernel_modules() -> list:
     from swqp import _modulation_kernels as mk  # noqa: PLC0415
     from swqp.geometry import _distance, _kinds, _ray, _support, _table_kernels  # noqa: PLC0415
     from swqp.qp import _kernels as qk  # noqa: PLC0415
+    from swqp.qp import self_collision  # noqa: PLC0415
     from swqp.starworld import _hull_distance, _hull_gamma  # noqa: PLC0415
     from swqp.starworld import _kernels as sk  # noqa: PLC0415
 
     return [
+        self_collision,
         _kinds,
         _support,
         _distance,
@@ -42,10 +44,12 @@ def kernel_modules() -> list:
 
 
 def _dispatchers() -> list:
+    """The kernels called from Python (the others are compiled into their callers)."""
     from swqp import _modulation_kernels as mk  # noqa: PLC0415
-    from swqp.geometry import _ray  # noqa: PLC0415
+    from swqp.geometry import _distance, _ray, _support  # noqa: PLC0415
     from swqp.geometry import _table_kernels as tk  # noqa: PLC0415
     from swqp.qp import _kernels as qk  # noqa: PLC0415
+    from swqp.qp import self_collision  # noqa: PLC0415
     from swqp.starworld import _hull_distance as hd  # noqa: PLC0415
     from swqp.starworld import _hull_gamma as hg  # noqa: PLC0415
     from swqp.starworld import _kernels as sk  # noqa: PLC0415
@@ -56,7 +60,9 @@ def _dispatchers() -> list:
         sk.shadow_certificates, sk.outside_pieces, sk.pair_separations,
         hd.polytope_segment_distance, hd.hull_capsule_pairs, hg.hull_gamma_normal,
         hg.pack_gamma_normal, mk.modulate_sets, qk.joint_box, qk.damper_matrix,
-        qk.add_least_squares, qk.null_space_projector,
+        qk.add_least_squares, qk.null_space_projector, _distance.segment_pairs_closest,
+        _support.support_point, sk.search_kernel, sk.unseparated_pieces, hd.hull_distances,
+        hg.hull_gamma_normals, self_collision._pair_witnesses,
     ]  # fmt: skip
 
 
@@ -64,11 +70,22 @@ def _cached(dispatcher: object) -> bool:
     """Whether numba has machine code of ``dispatcher`` cached on disk (a guess: its index
     file exists; numba's own check decides)."""
     try:
-        path = Path(dispatcher._cache._cache_path)  # type: ignore[attr-defined]
-        name = dispatcher._cache._index_name  # type: ignore[attr-defined]
+        index = Path(dispatcher._cache._cache_file._index_path)  # type: ignore[attr-defined]
     except AttributeError:
-        return True
-    return (path / name).is_file()
+        return True  # another numba layout: say nothing rather than something wrong
+    return index.is_file()
+
+
+def all_dispatchers() -> list:
+    """Every compiled function defined in :func:`kernel_modules`."""
+    from numba.core.registry import CPUDispatcher  # noqa: PLC0415
+
+    return [
+        obj
+        for module in kernel_modules()
+        for obj in vars(module).values()
+        if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == module.__name__
+    ]
 
 
 def warm_up() -> None:
@@ -81,7 +98,7 @@ def warm_up() -> None:
     if missing:
         print(
             f"swqp: compiling {len(missing)} numba kernels for this machine "
-            "(once; about 30-60 s, then cached) ...",
+            "(once per machine, about a minute; `swqp compile` does it ahead of time) ...",
             file=sys.stderr,
             flush=True,
         )
@@ -161,3 +178,32 @@ def _run_kernels() -> None:
     qk.add_least_squares(np.zeros((7, 7)), seven.copy(), 1.0, np.ones((3, 7)), np.ones(3))
     qk.add_least_squares(np.zeros((7, 7)), seven.copy(), 1.0, np.eye(7), seven)
     qk.null_space_projector(np.eye(3, 7), 1e-6)
+    _run_workload(shapes)
+
+
+def _run_workload(shapes: list) -> None:
+    """The star world's and the obstacles' own paths on a small scene of every shape
+    kind: overlapping members (kernel search, merging, hulls), the proxies' queries and
+    the obstacles' public methods, as a tick and a user make them."""
+    from swqp.starworld import StarWorld  # noqa: PLC0415
+
+    ring = [s.translated(np.array([-0.15 * k, 0.0, 0.0]) * 0.55) for k, s in enumerate(shapes)]
+    points = np.array([[0.0, 0.6, 0.0], [0.2, -0.5, 0.1], [0.4, 0.4, -0.3]])
+    goal = np.array([0.1, 0.0, 0.32])
+    for robot in (points, points[:1]):
+        world = StarWorld.build(ring, robot=robot, goal=goal, tool=np.array([0.0, 0.0, 0.2]))
+        for proxy in world.proxies:
+            proxy.gamma_normal(points)
+            proxy.distance(points)
+            proxy.segment_distance(points, points + 0.1)
+    from swqp.geometry._distance import segment_pairs_closest  # noqa: PLC0415
+
+    segment_pairs_closest(points, points[::-1].copy(), points + 0.1, points[::-1] - 0.1)
+    from swqp.qp.self_collision import robot_self_pairs  # noqa: PLC0415
+
+    robot_self_pairs(object())  # loads the self-collision rows' broad phase
+    for shape in shapes:
+        shape.support_point(np.eye(3))
+        shape.segment_distance(points, points + 0.1)
+        shape.signed_distance(points)
+        shape.gamma(points)

@@ -71,6 +71,14 @@ def _is_real(value: object) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
+def as_real_array(value: object, name: str) -> np.ndarray:
+    """``value`` as a finite float array (only real numbers: no bool, str or complex)."""
+    array = _real_array(value, name)
+    if not np.all(np.isfinite(array)):
+        raise InvalidInputError(f"{name} must be finite")
+    return array
+
+
 def as_real(value: object, name: str) -> float:
     """``value`` as a finite float; bool, str, complex and non-numbers are refused."""
     if not _is_real(value):
@@ -122,10 +130,21 @@ def as_positive(
 
 
 def as_rotation(value: object, dim: int, name: str = "rotation") -> np.ndarray:
-    """Return a proper rotation matrix of size ``dim`` (identity for ``None``)."""
+    """Return a proper rotation matrix of size ``dim`` (identity for ``None``); in 3-D a
+    unit quaternion (w, x, y, z) is taken too (normalised; its sign does not matter)."""
     if value is None:
         return np.eye(dim)
     rot = _real_array(value, name)
+    if dim == 3 and rot.shape == (4,):
+        norm = float(np.linalg.norm(rot)) if np.all(np.isfinite(rot)) else 0.0
+        if not norm > 1e-9:
+            raise InvalidInputError(f"{name} as a quaternion (w, x, y, z) must be finite, not 0")
+        w, x, y, z = rot / norm
+        return np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ])  # fmt: skip
     if rot.shape != (dim, dim) or not np.all(np.isfinite(rot)):
         raise InvalidInputError(
             f"{name} must be a finite {dim}x{dim} matrix, got shape {rot.shape}"

@@ -51,6 +51,13 @@ class ControllerConfig:
             robot's shoulder (``robot.workspace_center``) that enters the DS as an
             enclosing boundary in ``"starworld"`` mode, m; ``None`` disables it.
         goal_tolerance_m: distance at which the goal counts as reached, m.
+        goal_room_m: goal-aware inflation, m: an obstacle whose inflation would come
+            closer than this to the goal (a pre-grasp above an object, a goal between
+            two shelf boards) is grown less, so that the goal lies this far outside
+            it, for the end effector's field and the star world
+            (:attr:`swqp.StarWorld.goal_reduced`); the link rows keep
+            ``link_clearance_m`` from the real shape. ``None``: every obstacle grows
+            by the margin, and a goal inside an inflation cannot be reached.
         link_clearance_m: hard minimum distance between any link capsule and
             any *uninflated* obstacle, m. Enforced as
             ``dist(capsule, inflated obstacle or proxy) >= link_clearance_m - margin_m``,
@@ -96,7 +103,11 @@ class ControllerConfig:
             tick to the next changes by at most ``jerk_max * dt``, and the braking
             distance of the joint limits allows for turning the acceleration around.
         tracking_weight: weight of the EE linear velocity tracking, (s/m)^2.
-        orientation_weight: weight of holding the EE orientation (0 = free).
+        orientation_weight: weight of holding the EE orientation at the start's when
+            ``step`` is given no orientation (0 = free).
+        goal_orientation_weight: weight of the orientation goal of a pose goal
+            (``step(..., orientation=...)`` or a 4x4 ``goal``), secondary to the
+            position (``tracking_weight``).
         orientation_gain: gain of the orientation hold, 1/s.
         posture_weight: weight of the posture task toward ``q_nominal``.
         posture_gain: gain of the posture task, 1/s.
@@ -146,6 +157,7 @@ class ControllerConfig:
     attractor_gain: float = 2.0
     workspace_radius_m: float | None = 0.9
     goal_tolerance_m: float = 0.02
+    goal_room_m: float | None = 0.02
     link_clearance_m: float = 0.02
     link_constraints: str = "proxies"
     influence_distance_m: float = 0.15
@@ -159,6 +171,7 @@ class ControllerConfig:
     jerk_max: float | tuple[float, ...] | None = None
     tracking_weight: float = 1.0
     orientation_weight: float = 0.0
+    goal_orientation_weight: float = 1.0
     orientation_gain: float = 2.0
     posture_weight: float = 0.1
     posture_gain: float = 1.0
@@ -196,6 +209,7 @@ class ControllerConfig:
             "tool_length_m": self.tool_length_m,
             "joint_margin_rad": self.joint_margin_rad,
             "orientation_weight": self.orientation_weight,
+            "goal_orientation_weight": self.goal_orientation_weight,
             "posture_weight": self.posture_weight,
             "damping_weight": self.damping_weight,
             "body_repulsion_weight": self.body_repulsion_weight,
@@ -217,6 +231,8 @@ class ControllerConfig:
                 )
         optional = {"settle_after_s": self.settle_after_s, "reshape_rate_hz": self.reshape_rate_hz,
                     "workspace_radius_m": self.workspace_radius_m}  # fmt: skip
+        if self.goal_room_m is not None and as_real(self.goal_room_m, "goal_room_m") < 0:
+            raise InvalidInputError("ControllerConfig.goal_room_m must be >= 0 or None")
         for name, value in optional.items():
             if value is not None and as_real(value, f"ControllerConfig.{name}") <= 0:
                 raise InvalidInputError(f"ControllerConfig.{name} must be > 0 or None")

@@ -50,6 +50,7 @@ from swqp.ik_apf import ApfIk
 from swqp.link_sets import (
     TickScene,
     excluded_points,
+    goal_sets,
     link_clearance,
     link_sets,
     scene_of,
@@ -156,7 +157,7 @@ class Controller:
         if mode == "starworld":
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
 
-            self._updater = StarWorldUpdater(margin=cfg.margin_m)
+            self._updater = StarWorldUpdater(margin=cfg.margin_m, goal_room_m=cfg.goal_room_m)
         from swqp._compile import warm_up  # noqa: PLC0415
 
         warm_up()  # the compiled kernels: loaded (or compiled once) now, not in a tick
@@ -169,10 +170,12 @@ class Controller:
         self._qdot_prev = np.zeros(nv)
         self._accel_prev = np.zeros(nv)
         self._orientation_target: np.ndarray | None = None
+        self._orientation_goal: np.ndarray | None = None
         self._progress = GoalProgress(self.config)
         self._world = None
         self._last_problem: QpProblem | None = None
         self._scene: TickScene | None = None
+        self._goal_sets: tuple = (None, b"", ())
         self._since_reshape = np.inf
         self._built_from: tuple[Obstacle, ...] = ()  # the obstacles of the last build
         self._backend.reset()
@@ -200,13 +203,15 @@ class Controller:
         dt: float,
         ee_velocity: np.ndarray | None = None,
         qdot_measured: np.ndarray | None = None,
+        orientation: np.ndarray | None = None,
     ) -> Command:
         """One control tick.
 
         Args:
             q: (nv,) measured joint positions, rad, inside the joint limits (up to
                 1e-3 rad past them is accepted; the joint may then not go further).
-            goal: (3,) end-effector goal in the world frame, m.
+            goal: (3,) end-effector goal in the world frame, m; or a (4, 4) pose of the
+                tool frame (position and rotation, as ``orientation``).
             obstacles: current UNinflated obstacles (with their velocities).
             dt: control period, s, in (0, 1]: the command is held for ``dt``.
             ee_velocity: (3,) optional end-effector velocity target, m/s, used
@@ -214,6 +219,12 @@ class Controller:
                 apply): for stacks that plan the end-effector motion themselves.
             qdot_measured: (nv,) optional measured joint velocity, rad/s: the rate
                 limit then starts from it instead of from the previous command.
+            orientation: the tool frame's goal rotation in the world frame, a (3, 3)
+                matrix or a quaternion (w, x, y, z); ``None``: the orientation is free
+                (held at the start's with ``ControllerConfig.orientation_weight``).
+                The position stays the primary task: the orientation's error enters
+                the objective with ``goal_orientation_weight`` and
+                ``orientation_gain``, and the end effector's field shapes the path.
 
         Returns:
             the :class:`Command` of this tick.
@@ -224,8 +235,9 @@ class Controller:
         t_start = time.perf_counter()
         known = self._scene.obstacles if self._scene is not None else ()
         tick = validate_tick(
-            self.robot, q, goal, obstacles, dt, ee_velocity, qdot_measured, self._qdot_prev, known
-        )
+            self.robot, q, goal, obstacles, dt, ee_velocity, qdot_measured, self._qdot_prev,
+            known, orientation,
+        )  # fmt: skip
         try:
             return self._tick(tick, t_start)
         except Exception as exc:  # noqa: BLE001 - a bug must reach the robot as a brake
@@ -241,6 +253,7 @@ class Controller:
         rotation = robot.ee_rotation()
         if self._orientation_target is None:
             self._orientation_target = rotation
+        self._orientation_goal = tick.orientation
         p0, p1 = robot.capsule_segments()
         segments = (plain(p0), plain(p1))
         flags: set[str] = set()
@@ -369,11 +382,13 @@ class Controller:
             if self._progress.links_on_members
             else cfg.body_repulsion_weight
         )
+        if self._orientation_goal is not None:  # a pose goal
+            target, orientation_weight = self._orientation_goal, cfg.goal_orientation_weight
+        else:
+            target, orientation_weight = self._orientation_target, cfg.orientation_weight
         tasks = (
             EndEffectorVelocity(v_des, cfg.tracking_weight),
-            OrientationHold(
-                self._orientation_target, cfg.orientation_weight, factor * cfg.orientation_gain
-            ),
+            OrientationHold(target, orientation_weight, factor * cfg.orientation_gain),
             NullSpacePosture(robot.q_nominal, cfg.posture_weight, factor * cfg.posture_gain),
             JointRecovery(box, cfg.joint_recovery_weight, cfg.joint_recovery_gain),
             Damping(cfg.damping_weight),
@@ -415,9 +430,10 @@ class Controller:
         dt: float,
     ) -> tuple[object | None, tuple, bool]:
         """(world, the sets to avoid, whether the proxies are stale)."""
-        if self._updater is None:
-            return None, scene.sets, False
         cfg = self.config
+        if self._updater is None:
+            self._goal_sets = goal_sets(self._goal_sets, scene, goal, cfg)
+            return None, self._goal_sets[2], False
         self._since_reshape += dt
         period = 0.0 if cfg.reshape_rate_hz is None else 1.0 / cfg.reshape_rate_hz
         if self._world is None or self._since_reshape >= period - 1e-12:

@@ -14,6 +14,7 @@ from swqp.geometry.base import Obstacle
 from swqp.geometry.table import ShapeTable
 from swqp.robots.base import RobotModel
 from swqp.starworld.hull import Proxy
+from swqp.starworld.inflation import goal_reduced_inflation
 from swqp.starworld.kernel import SIMPLEX
 
 
@@ -52,6 +53,28 @@ def scene_of(last: TickScene | None, obstacles: list[Obstacle], margin_m: float)
     return TickScene(tuple(obstacles), raw, raw.with_margin(margin_m), sets)
 
 
+def goal_sets(last: tuple, scene: TickScene, goal: np.ndarray, config: ControllerConfig) -> tuple:
+    """Raw mode's sets with goal-aware inflation (docs/design.md §3.1), as ``(scene,
+    key, sets)``: ``last`` while the scene and the goal's room are the same, the
+    scene's own sets while no obstacle's inflation comes within ``goal_room_m`` of the
+    goal."""
+    if config.goal_room_m is None or not scene.obstacles:
+        return scene, b"", scene.sets
+    room = goal_reduced_inflation(scene.raw, goal, config.margin_m, config.goal_room_m)
+    key = room.tobytes()
+    if last[0] is scene and last[1] == key:
+        return last
+    if not room.any():
+        return scene, key, scene.sets
+    sets = tuple(
+        p if room[i] == 0.0 else Proxy.exact(
+            i, p.obstacle, config.margin_m - room[i], float(room[i]), p.kernel_points
+        )
+        for i, p in enumerate(scene.sets)
+    )  # fmt: skip
+    return scene, key, sets
+
+
 def link_sets(
     world: object | None,
     sets: tuple,
@@ -63,8 +86,9 @@ def link_sets(
     """(safety distance d_s, the sets of the link rows).
 
     The rows go to the star world's proxies (``link_constraints == "proxies"``) unless
-    the recovery moved them to the obstacles (``links_on_members``) or the proxies are
-    ``stale`` (built from other obstacles than the tick's).
+    the recovery moved them to the obstacles (``links_on_members``), the proxies are
+    ``stale`` (built from other obstacles than the tick's) or goal-aware inflation
+    reduced a member (the rows keep the real clearance from every obstacle).
     """
     cfg = config
     safety = cfg.link_clearance_m - cfg.margin_m
@@ -75,6 +99,8 @@ def link_sets(
         and cfg.link_constraints == "proxies"
         and not links_on_members
         and not stale
+        # a proxy of a goal-reduced member need not hold it grown by the margin
+        and not world.goal_reduced  # type: ignore[attr-defined]
     )
     if not on_proxies:
         return safety, scene.sets

@@ -1,4 +1,4 @@
-r"""Dynamical-system modulation: the end-effector velocity target (DESIGN 1, step 3).
+r"""Dynamical-system modulation: the end-effector velocity target (docs/design.md §4).
 
 A nominal attractor :math:`f(x) = k (x_g - x)`, saturated at a maximum speed, is
 deformed around every obstacle (or star-world proxy) so that the flow slides along
@@ -32,7 +32,7 @@ occur, and it holds in any dimension. :func:`tangent_basis` and
 tests. On the boundary :math:`\Gamma = 1`: :math:`n^\top M v = \lambda_r n^\top v = 0`
 (impenetrability), for any reference direction with :math:`n^\top r \ne 0`.
 
-What this module adds to, or fixes in, the reference implementation (DESIGN 3.3):
+What this module adds to, or fixes in, the reference implementation (docs/design.md §4.7):
 
 * a cut-off per obstacle: beyond ``cutoff_gamma`` an obstacle has no effect, with a
   C1 blend; a far obstacle never disables the others;
@@ -48,7 +48,7 @@ What this module adds to, or fixes in, the reference implementation (DESIGN 3.3)
 
 Guarantees (impenetrability, convergence) hold for disjoint obstacles with the goal
 outside all of them, in continuous time; the QP's distance constraints keep a
-discrete-time robot safe (DESIGN 3.3).
+discrete-time robot safe (docs/design.md §5.3).
 """
 
 from __future__ import annotations

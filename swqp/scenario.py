@@ -15,6 +15,8 @@ TOML schema (every length in m, time in s)::
     timeout_s = 60.0                   # optional
     success_tol_m = 0.02               # optional
     control_rate_hz = 100.0            # optional, else the controller config's
+    goal_rotation = [1, 0, 0, 0]       # optional: the tool's goal rotation, a 3x3
+                                       # matrix or a quaternion (w, x, y, z)
 
     [[obstacles]]
     type = "sphere"                    # sphere | ellipsoid | box | cylinder | capsule
@@ -54,7 +56,7 @@ from typing import Any
 import numpy as np
 
 import swqp.geometry as _geometry
-from swqp._validation import as_positive, as_vector
+from swqp._validation import as_positive, as_rotation, as_vector
 from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError, ScenarioError
 from swqp.geometry.base import Obstacle
@@ -90,6 +92,9 @@ class Scenario:
         success_tol_m: the goal counts as reached within this distance, m.
         control_rate_hz: controller rate, Hz; ``None`` = the controller config's.
         notes: free text (design rationale, provenance).
+        goal_rotation: (3, 3) goal rotation of the tool frame (a pose goal: the
+            controller is given it as ``orientation``), or ``None`` (position only);
+            a quaternion (w, x, y, z) is taken too. Success is the position's.
     """
 
     name: str
@@ -102,6 +107,7 @@ class Scenario:
     success_tol_m: float = 0.02
     control_rate_hz: float | None = None
     notes: str = ""
+    goal_rotation: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         q = as_vector(self.start_q, "Scenario start_q").copy()
@@ -117,6 +123,10 @@ class Scenario:
         if self.control_rate_hz is not None:
             rate = as_positive(self.control_rate_hz, "control_rate_hz")
             object.__setattr__(self, "control_rate_hz", rate)
+        if self.goal_rotation is not None:
+            rotation = as_rotation(self.goal_rotation, 3, "Scenario goal_rotation").copy()
+            rotation.setflags(write=False)
+            object.__setattr__(self, "goal_rotation", rotation)
 
     @property
     def num_obstacles(self) -> int:
@@ -272,6 +282,7 @@ _TOP_KEYS = {
     "timeout_s",
     "success_tol_m",
     "control_rate_hz",
+    "goal_rotation",
     "obstacles",
 }
 
@@ -308,6 +319,8 @@ def scenario_from_dict(
     for key in ("margin_m", "timeout_s", "success_tol_m", "control_rate_hz"):
         if key in data:
             kwargs[key] = _number(data[key], f"{source}: {key}")
+    if "goal_rotation" in data:
+        kwargs["goal_rotation"] = data["goal_rotation"]
     try:
         return Scenario(**kwargs)
     except InvalidInputError as exc:

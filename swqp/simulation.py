@@ -254,6 +254,9 @@ def simulate(
     arm_qpos = slice(int(arm.qpos[0]), int(arm.qpos[-1]) + 1) if contiguous else arm.qpos
 
     goal = scenario.goal
+    # a pose goal's rotation goes to the controller (a controller without pose goals
+    # is called as before)
+    pose = {} if scenario.goal_rotation is None else {"orientation": scenario.goal_rotation}
     tol = scenario.success_tol_m
     ts: list[float] = []
     qs: list[np.ndarray] = []
@@ -327,7 +330,7 @@ def simulate(
                 stop_reason = "viewer_closed"
                 break
 
-            cmd = controller.step(np.clip(q, q_min, q_max), goal, obstacles, dt_ctrl)
+            cmd = controller.step(np.clip(q, q_min, q_max), goal, obstacles, dt_ctrl, **pose)
             ticks += 1
             qdot_cmd = np.asarray(cmd.qdot, dtype=float)
             statuses[str(getattr(cmd, "status", "ok"))] += 1

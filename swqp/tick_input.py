@@ -14,6 +14,8 @@ from swqp._validation import (
     MAX_PERIOD_S,
     MAX_SPEED_MPS,
     as_positive,
+    as_real_array,
+    as_rotation,
     as_vector,
     plain,
 )
@@ -32,6 +34,7 @@ class TickInput:
     dt: float
     ee_velocity: np.ndarray | None
     qdot_prev: np.ndarray  # the previous command, or the measured velocity
+    orientation: np.ndarray | None = None  # (3, 3) tool rotation goal, base frame
 
 
 def validate_tick(
@@ -44,6 +47,7 @@ def validate_tick(
     qdot_measured: object,
     qdot_prev: np.ndarray,
     known: Sequence[Obstacle] = (),
+    orientation: object = None,
 ) -> TickInput:
     """The arguments of :meth:`swqp.Controller.step`, checked (its docstring says what
     each must be); ``qdot_prev`` is the previous command, and the ``known`` obstacles
@@ -57,7 +61,15 @@ def validate_tick(
             f"q[{j}] = {qv[j]:.4f} rad is outside the joint limits "
             f"[{robot.q_min[j]:.4f}, {robot.q_max[j]:.4f}] of {robot.joint_names[j]}"
         )
+    if np.shape(goal) == (4, 4):  # a pose: position and rotation of the tool
+        pose = as_real_array(goal, "goal")
+        if not np.allclose(pose[3], (0.0, 0.0, 0.0, 1.0)):
+            raise InvalidInputError("goal as a 4x4 pose must have the last row [0, 0, 0, 1]")
+        if orientation is not None:
+            raise InvalidInputError("give the goal's rotation once: a 4x4 goal or orientation")
+        goal, orientation = pose[:3, 3], pose[:3, :3]
     g = as_vector(goal, "goal", 3, bound=MAX_COORDINATE_M)
+    rot = None if orientation is None else plain(as_rotation(orientation, 3, "orientation"))
     step = as_positive(dt, "dt", bound=MAX_PERIOD_S)
     if isinstance(obstacles, (Obstacle, str, bytes)) or not isinstance(obstacles, Sequence):
         raise InvalidInputError("obstacles must be a list of swqp obstacles")
@@ -82,4 +94,4 @@ def validate_tick(
     # C-ordered writable copies of other layouts: the compiled kernels are loaded for
     # these, and a read-only or strided array would compile them again in the tick
     v = None if v is None else plain(v)
-    return TickInput(plain(qv), plain(g), list(obstacles), step, v, plain(prev))
+    return TickInput(plain(qv), plain(g), list(obstacles), step, v, plain(prev), rot)

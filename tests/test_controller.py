@@ -365,12 +365,9 @@ def _kernel_signatures():
     """Number of compiled signatures of the numba kernels of swqp, by module and name."""
     from swqp._compile import kernel_modules
 
-    # the QP's kernels are left out: a model whose limits are read-only arrays loads
-    # joint_box for that layout (as it did before the kernels were listed here)
-    modules = [m for m in kernel_modules() if m.__name__ != "swqp.qp._kernels"]
     return {
         (m.__name__, name): len(f.signatures)
-        for m in modules
+        for m in kernel_modules()
         for name, f in vars(m).items()
         if hasattr(f, "signatures")
     }

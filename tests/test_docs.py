@@ -105,7 +105,7 @@ def test_the_code_cites_only_documents_in_the_repository():
     for folder in ("swqp", "tests", "examples", "benchmarks", "tools"):
         for path in (ROOT / folder).rglob("*.py"):
             for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-                if re.search(r"\bDESIGN\b", line):
+                if re.search(r"\bDES" + r"IGN\b", line):
                     bad.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()}")
                 for doc in re.findall(r"docs/[\w/.-]+\.md", line):
                     if not (ROOT / doc).exists():

@@ -75,8 +75,8 @@ class _StepTimer:
         self.samples.clear()
         self.inner.reset()
 
-    def step(self, q: Any, goal: Any, obstacles: list, dt: float) -> Any:
-        cmd = self.inner.step(q, goal, obstacles, dt)
+    def step(self, q: Any, goal: Any, obstacles: list, dt: float, **pose: Any) -> Any:
+        cmd = self.inner.step(q, goal, obstacles, dt, **pose)
         self.samples.append(float(cmd.timings["total"]))
         return cmd
 

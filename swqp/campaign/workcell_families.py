@@ -6,10 +6,13 @@ cans, boxes and balls on them; sizes and placement random within the ranges ther
 and **table_under** a table whose top is 0.15-0.35 m above the base with the arm
 starting under it. Every obstacle is static.
 
-* goal: a pre-grasp of one of the objects, chosen at random: 6-10 cm above its top
-  (the tool centre point, with the hand pointing down). The goal lies within the
-  object's 0.10 m inflation, and in shelves often within a board's: the
-  controller's goal-aware inflation (docs/design.md §3.1) must make room for it;
+* goal: a pre-grasp pose of one of the objects, chosen at random
+  (:func:`pre_grasp`): the tool centre point 6-10 cm off the object with the hand
+  pointing at it, from above, or from the robot's side when a board is over the
+  object (shelves). The goal lies within the object's 0.10 m inflation, and in
+  shelves often within a board's: the controller's goal-aware inflation
+  (docs/design.md §3.1) must make room for it; the rotation is a pose goal
+  (``Scenario.goal_rotation``), the success the position's;
 * start: the ready pose (``robot.q_nominal``), every joint ± 0.15 rad; for
   ``table_under`` a random configuration whose tool centre point is under the table
   top, inside its footprint.
@@ -42,6 +45,8 @@ START_CLEARANCE_M = 0.03
 GOAL_CLEARANCE_M = 0.05
 #: height of the pre-grasp goal above the object's top, m
 PRE_GRASP_M = (0.06, 0.10)
+#: furniture this close above an object makes its pre-grasp a side approach, m
+OVERHEAD_M = 0.40
 #: spread of the start about the ready pose, rad
 START_SPREAD_RAD = 0.15
 
@@ -56,8 +61,7 @@ def draw(family: str, rng: np.random.Generator, robot: Panda) -> Scenario:
         spread = rng.uniform(-START_SPREAD_RAD, START_SPREAD_RAD, robot.nv)
         start_q = np.clip(robot.q_nominal + spread, robot.q_min + 0.05, robot.q_max - 0.05)
     target = furniture.objects[int(rng.integers(len(furniture.objects)))]
-    top = float(target.support(np.array([[0.0, 0.0, 1.0]]))[0])
-    goal = np.array([target.center[0], target.center[1], top + rng.uniform(*PRE_GRASP_M)])
+    goal, rotation = pre_grasp(target, furniture.parts, rng.uniform(*PRE_GRASP_M))
     return Scenario(
         name=family,
         description=f"pre-grasp of an object in a {furniture.kind} "
@@ -68,7 +72,36 @@ def draw(family: str, rng: np.random.Generator, robot: Panda) -> Scenario:
         margin_m=0.10,
         timeout_s=TIMEOUT_S,
         success_tol_m=0.02,
+        goal_rotation=rotation,
     )
+
+
+def pre_grasp(target: object, parts: tuple, distance: float) -> tuple[np.ndarray, np.ndarray]:
+    """The pre-grasp pose of ``target``: the tool centre point ``distance`` off the
+    object, the hand's approach axis (tool z) toward it and its fingers' closing axis
+    (tool y) horizontal. From above when nothing of the furniture is within
+    :data:`OVERHEAD_M` above the object; else (a shelf board over it) from the robot's
+    side, horizontally, at the object's mid-height."""
+    center = np.asarray(target.center, dtype=float)
+    top = float(target.support(np.array([[0.0, 0.0, 1.0]]))[0])
+    heights = top + np.linspace(0.02, OVERHEAD_M, 8)
+    column = np.column_stack([np.full(8, center[0]), np.full(8, center[1]), heights])
+    covered = any(bool(part.contains(column).any()) for part in parts)
+    if not covered:
+        approach = np.array([0.0, 0.0, -1.0])
+        side = np.array([center[0], center[1], 0.0])
+        side = side / max(float(np.linalg.norm(side)), 1e-9)
+        x_axis = np.cross(np.cross(approach, side), approach)  # horizontal, toward the object
+        goal = np.array([center[0], center[1], top + distance])
+    else:
+        approach = np.array([center[0], center[1], 0.0])
+        approach = approach / max(float(np.linalg.norm(approach)), 1e-9)
+        x_axis = np.array([0.0, 0.0, -1.0])
+        reach = float(target.support(approach[None, :])[0]) - float(center @ approach)
+        goal = center - (reach + distance) * approach
+    x_axis = x_axis / float(np.linalg.norm(x_axis))
+    rotation = np.column_stack([x_axis, np.cross(approach, x_axis), approach])
+    return goal, rotation
 
 
 def _static(obstacle: object) -> object:

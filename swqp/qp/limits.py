@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from swqp._validation import plain
 from swqp.qp import _kernels
 from swqp.qp.problem import JointBox
 
@@ -61,7 +62,10 @@ def joint_box(
     accel = _NONE if accel_prev is None else accel_prev
     if jerk_max is not None and accel_prev is None:
         accel = np.zeros_like(q)
+    # a robot model may hand out read-only or Fortran-ordered arrays: the kernel gets
+    # C-ordered writable ones (another layout would compile it again, in the tick)
     lower, upper, pinned, depth = _kernels.joint_box(
-        q, qdot_prev, dt, q_min, q_max, v_max, a_max, margin_rad, jerk, accel, jerk_max is not None
-    )
+        plain(q), plain(qdot_prev), dt, plain(q_min), plain(q_max), plain(v_max), plain(a_max),
+        margin_rad, plain(jerk), plain(accel), jerk_max is not None,
+    )  # fmt: skip
     return JointBox(lower, upper, pinned, depth)

@@ -33,6 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
+from swqp._validation import plain
 from swqp.geometry._distance import segment_pairs_closest
 from swqp.qp._kernels import damper_matrix
 from swqp.qp.problem import DistanceRows
@@ -206,7 +207,7 @@ def _rates(
     batched = getattr(robot, "capsule_jacobians", None)
     if callable(batched):  # as distance_rows: n^T J_v - (n x (w - o))^T J_w
         origins, jv, jw = batched(capsules)
-        return damper_matrix(points, n, origins, jv, jw)
+        return damper_matrix(plain(points), plain(n), plain(origins), plain(jv), plain(jw))
     out = np.empty((capsules.shape[0], robot.nv))
     for row in range(capsules.shape[0]):
         out[row] = n[row] @ robot.point_jacobian(int(capsules[row]), points[row])

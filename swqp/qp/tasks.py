@@ -117,15 +117,20 @@ class EndEffectorVelocity:
 
 @dataclass(frozen=True)
 class OrientationHold:
-    """Turn the tool toward ``target`` (3, 3) at ``gain`` (1/s) of the error; weight >= 0."""
+    """Turn the tool toward ``target`` (3, 3) at ``gain`` (1/s) of the error, in the null
+    space of the end effector's position: ``weight * |J_w N qdot - omega|^2``, so the
+    position stays the primary task (it is met first; the orientation takes what the
+    arm has left). ``weight >= 0``; 0 leaves the orientation free."""
 
     target: np.ndarray
     weight: float
     gain: float
 
     def objective(self, kin: Kinematics) -> Objective:
+        if self.weight == 0.0:
+            return _zero(kin.q.shape[0])
         omega = self.gain * rotation_error(self.target, kin.rotation)
-        return _least_squares(self.weight, kin.jacobian[3:], omega)
+        return _least_squares(self.weight, kin.jacobian[3:] @ kin.null, omega)
 
 
 @dataclass(frozen=True)

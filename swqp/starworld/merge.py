@@ -15,6 +15,7 @@ from __future__ import annotations
 import daqp
 import numpy as np
 
+from swqp._validation import plain
 from swqp.geometry.table import embed_point
 from swqp.starworld._kernels import unseparated_pieces
 from swqp.starworld.hull import Proxy
@@ -73,7 +74,10 @@ def proxies_intersect(
     Aa, ba = pieces_of(a, directions, support_a)
     Ab, bb = pieces_of(b, directions, support_b)
     (pa, ra_), (pb, rb_) = _balls(a), _balls(b)
-    first, second = unseparated_pieces(ba, pa, ra_, bb, pb, rb_, opposite, TOUCH_M)
+    # stored pieces are read-only: the kernel is loaded for writable arrays
+    first, second = unseparated_pieces(
+        plain(ba), plain(pa), plain(ra_), plain(bb), plain(pb), plain(rb_), opposite, TOUCH_M
+    )
     for i, j in zip(first.tolist(), second.tolist(), strict=True):
         if not polytope_distance_positive(Aa[i], ba[i], Ab[j], bb[j]):
             return True
