@@ -43,7 +43,7 @@ Families and their ranges (every draw independent and uniform):
   random direction, amplitude [0.03, 0.10] m, frequency [0.05, 0.15] Hz, phase
   [0, 2 pi) rad.
 
-**Work-cell families** ``table``, ``table_under``, ``shelf``, ``cage``, ``cell``:
+**Work-cell families** ``table``, ``shelf``, ``cage``, ``cell``:
 pre-grasp goals among furniture (:mod:`swqp.campaign.workcell_families`, with its
 own rejection rules and a 40 s timeout).
 

@@ -1,10 +1,11 @@
 """Work-cell families: a Panda reaching to pick objects from shelves, tables and cages.
 
-**shelf**, **table**, **cage**, **cell** (a table with a shelf beside it) build the
+**table**, **shelf**, **cage**, **cell** (a table with a shelf beside it) build the
 furniture of :mod:`swqp.campaign.workcells` (boards 2 cm thick, table tops 3-4 cm,
-cans, boxes and balls on them; sizes and placement random within the ranges there)
-and **table_under** a table whose top is 0.15-0.35 m above the base with the arm
-starting under it. Every obstacle is static.
+cans, boxes and balls on them; sizes and placement random within the ranges there).
+Every obstacle is static. (A start under a table top is not drawn: random and IK
+samples of the Panda under a top 0.15-0.45 m above its base, 3 cm clear of it, were
+found for almost no table.)
 
 * goal: a pre-grasp pose of one of the objects, chosen at random
   (:func:`pre_grasp`): the tool centre point 6-10 cm off the object with the hand
@@ -13,9 +14,7 @@ starting under it. Every obstacle is static.
   shelves often within a board's: the controller's goal-aware inflation
   (docs/design.md §3.1) must make room for it; the rotation is a pose goal
   (``Scenario.goal_rotation``), the success the position's;
-* start: the ready pose (``robot.q_nominal``), every joint ± 0.15 rad; for
-  ``table_under`` a random configuration whose tool centre point is under the table
-  top, inside its footprint.
+* start: the ready pose (``robot.q_nominal``), every joint ± 0.15 rad.
 
 Rejections (drawn again from the same stream): ``start_collision`` when a link capsule
 of the start is closer than :data:`START_CLEARANCE_M` to a real obstacle (in a work
@@ -36,7 +35,7 @@ from swqp.robots import Panda
 from swqp.scenario import Scenario
 
 #: the work-cell families, in the order of the tables
-WORKCELL_FAMILIES = ("table", "table_under", "shelf", "cage", "cell")
+WORKCELL_FAMILIES = ("table", "shelf", "cage", "cell")
 #: trial length of a work-cell instance, s
 TIMEOUT_S = 40.0
 #: a start's link capsules keep this far from every real obstacle, m
@@ -53,13 +52,9 @@ START_SPREAD_RAD = 0.15
 
 def draw(family: str, rng: np.random.Generator, robot: Panda) -> Scenario:
     """One draw of ``family`` (not yet checked by :func:`rejection_reason`)."""
-    if family == "table_under":
-        furniture = workcells.table(rng, height=(0.15, 0.35))
-        start_q = _under_the_top(furniture, rng, robot)
-    else:
-        furniture = workcells.KINDS[family](rng)
-        spread = rng.uniform(-START_SPREAD_RAD, START_SPREAD_RAD, robot.nv)
-        start_q = np.clip(robot.q_nominal + spread, robot.q_min + 0.05, robot.q_max - 0.05)
+    furniture = workcells.KINDS[family](rng)
+    spread = rng.uniform(-START_SPREAD_RAD, START_SPREAD_RAD, robot.nv)
+    start_q = np.clip(robot.q_nominal + spread, robot.q_min + 0.05, robot.q_max - 0.05)
     target = furniture.objects[int(rng.integers(len(furniture.objects)))]
     goal, rotation = pre_grasp(target, furniture.parts, rng.uniform(*PRE_GRASP_M))
     return Scenario(
@@ -108,30 +103,6 @@ def _static(obstacle: object) -> object:
     from swqp.motion import StaticMotion  # noqa: PLC0415
 
     return StaticMotion(obstacle.center)
-
-
-def _under_the_top(
-    furniture: workcells.Furniture, rng: np.random.Generator, robot: Panda
-) -> np.ndarray:
-    """A configuration whose tool centre point is 5-15 cm under the table top, over
-    its footprint (the last draw when none is found: then the start is rejected)."""
-    top = furniture.parts[0]
-    bottom = float(-top.support(np.array([[0.0, 0.0, -1.0]]))[0])
-    q = robot.q_nominal
-    for _ in range(200):
-        q = np.clip(
-            robot.q_nominal + rng.uniform(-1.2, 1.2, robot.nv), robot.q_min + 0.05,
-            robot.q_max - 0.05,
-        )  # fmt: skip
-        robot.forward(q)
-        x = robot.ee_position()
-        under = x - np.array([0.0, 0.0, 0.05])
-        if (
-            bottom - 0.15 < x[2] < bottom - 0.05
-            and top.contains(np.array([[under[0], under[1], bottom + 0.01]]))[0]
-        ):
-            return q
-    return q
 
 
 def rejection_reason(scenario: Scenario, robot: Panda) -> str | None:

@@ -1,0 +1,156 @@
+"""Pose goals and work-cell goals: the orientation is tracked in the null space of the
+position, goal-aware inflation lets the end effector arrive next to a surface, and the
+work-cell families generate valid pick problems."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import swqp
+from swqp._validation import as_rotation
+from swqp.campaign import workcell_families
+from swqp.campaign.generators import generate_instance
+from swqp.metrics import capsule_clearance
+from swqp.qp.tasks import rotation_error
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return swqp.Panda()
+
+
+def _rollout(ctrl, robot, q, goal, obstacles, ticks, **kw):
+    """Kinematic closed loop; (q, commands, least link clearance to the real obstacles)."""
+    least = np.inf
+    cmds = []
+    for _ in range(ticks):
+        cmd = ctrl.step(q, goal, obstacles, 0.01, **kw)
+        q = q + cmd.qdot * 0.01
+        cmds.append(cmd)
+        if obstacles:
+            robot.forward(q)
+            p0, p1 = robot.capsule_segments()
+            mov = robot.capsule_movable
+            least = min(
+                least, capsule_clearance(p0[mov], p1[mov], robot.capsule_radii[mov], obstacles)
+            )
+    return q, cmds, least
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_a_quaternion_is_the_rotation_scipy_gives(seed):
+    wxyz = np.random.default_rng(seed).normal(size=4)
+    want = Rotation.from_quat([*wxyz[1:], wxyz[0]]).as_matrix()
+    np.testing.assert_allclose(as_rotation(wxyz, 3), want, atol=1e-12)
+    np.testing.assert_allclose(as_rotation(-wxyz, 3), want, atol=1e-12)  # q and -q
+
+
+def test_the_position_is_reached_exactly_and_the_orientation_approaches_its_goal(panda):
+    panda.forward(panda.q_nominal)
+    start_rot, x0 = panda.ee_rotation(), panda.ee_position()
+    goal = x0 + np.array([0.05, 0.1, -0.05])
+    target = Rotation.from_rotvec([0.0, 0.0, 0.8]).as_matrix() @ start_rot
+    free = swqp.Controller(panda)
+    q_free, _, _ = _rollout(free, panda, panda.q_nominal.copy(), goal, [], 600)
+    posed = swqp.Controller(panda)
+    q, cmds, _ = _rollout(posed, panda, panda.q_nominal.copy(), goal, [], 600, orientation=target)
+    panda.forward(q)
+    before = np.linalg.norm(rotation_error(target, start_rot))
+    after = np.linalg.norm(rotation_error(target, panda.ee_rotation()))
+    assert np.linalg.norm(panda.ee_position() - goal) < 0.005  # the primary task
+    assert after < 0.15 * before
+    panda.forward(q_free)
+    assert np.linalg.norm(rotation_error(target, panda.ee_rotation())) > 0.5 * before
+    assert all(np.all(np.isfinite(c.qdot)) for c in cmds)
+
+
+def test_a_4x4_goal_is_the_position_and_the_orientation(panda):
+    target = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
+    pose = np.eye(4)
+    pose[:3, :3], pose[:3, 3] = target, [0.4, 0.2, 0.4]
+    a, b = swqp.Controller(panda), swqp.Controller(panda)
+    q = panda.q_nominal.copy()
+    wxyz = Rotation.from_matrix(target).as_quat()[[3, 0, 1, 2]]
+    for _ in range(5):
+        ca = a.step(q, pose, [], 0.01)
+        cb = b.step(q, pose[:3, 3], [], 0.01, orientation=wxyz)
+        np.testing.assert_allclose(ca.qdot, cb.qdot, atol=1e-9)
+        q = q + ca.qdot * 0.01
+
+
+@pytest.mark.parametrize(
+    ("goal", "orientation", "match"),
+    [
+        (np.eye(4) * 2.0, None, "last row"),
+        (np.eye(4), np.eye(3), "once"),
+        (np.array([0.4, 0.0, 0.4]), np.diag([1.0, 1.0, -1.0]), "proper rotation"),
+        (np.array([0.4, 0.0, 0.4]), np.zeros(4), "quaternion"),
+        (np.array([0.4, 0.0, 0.4]), [True, False, False, False], "orientation"),
+        (np.array([0.4, 0.0, 0.4]), np.ones((2, 2)), "orientation"),
+    ],
+)
+def test_a_bad_pose_goal_is_refused_with_a_clear_error(panda, goal, orientation, match):
+    with pytest.raises(swqp.InvalidInputError, match=match):
+        swqp.Controller(panda).step(panda.q_nominal, goal, [], 0.01, orientation=orientation)
+
+
+def _table_pick() -> tuple[list, np.ndarray]:
+    top = swqp.Box([0.55, 0.0, 0.20], [0.25, 0.4, 0.02], name="table top")
+    can = swqp.Cylinder([0.55, 0.1, 0.29], 0.04, 0.07, name="can")
+    other = swqp.Box([0.5, -0.15, 0.27], [0.04, 0.04, 0.05], name="box")
+    return [top, can, other], np.array([0.55, 0.1, 0.29 + 0.07 + 0.07])
+
+
+@pytest.mark.parametrize("mode", ["raw", "starworld"])
+def test_goal_aware_inflation_lets_the_hand_arrive_over_an_object_and_keeps_the_links_clear(
+    panda, mode
+):
+    obstacles, goal = _table_pick()
+    down = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    ctrl = swqp.Controller(panda, mode=mode)
+    q, cmds, least = _rollout(ctrl, panda, panda.q_nominal.copy(), goal, obstacles, 800,
+                              orientation=down)  # fmt: skip
+    panda.forward(q)
+    assert np.linalg.norm(panda.ee_position() - goal) < 0.02
+    assert least > 0.02 - 2e-3  # the link clearance from the real shapes holds
+    if mode == "starworld":
+        assert any(c.world is not None and c.world.goal_reduced for c in cmds)
+    off = swqp.Controller(panda, mode=mode, config=swqp.ControllerConfig(goal_room_m=None))
+    q_off, _, _ = _rollout(off, panda, panda.q_nominal.copy(), goal, obstacles, 800,
+                           orientation=down)  # fmt: skip
+    panda.forward(q_off)
+    assert np.linalg.norm(panda.ee_position() - goal) > 0.03  # the inflation holds it off
+
+
+@pytest.mark.parametrize("family", workcell_families.WORKCELL_FAMILIES)
+def test_work_cell_instances_are_deterministic_and_keep_their_rules(panda, family):
+    for seed in range(3):
+        inst = generate_instance(family, seed, panda)
+        again = generate_instance(family, seed, panda)
+        sc = inst.scenario
+        assert np.array_equal(sc.goal, again.scenario.goal)
+        assert np.array_equal(sc.goal_rotation, again.scenario.goal_rotation)
+        real = [o for o, _ in sc.obstacles]
+        panda.forward(sc.start_q)
+        p0, p1 = panda.capsule_segments()
+        assert capsule_clearance(p0, p1, panda.capsule_radii, real) >= 0.03
+        assert min(o.signed_distance(sc.goal[None])[0] for o in real) >= 0.05
+        rot = sc.goal_rotation
+        np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-9)
+        assert abs(rot[2, 1]) < 1e-9  # the fingers close horizontally
+
+
+def test_a_scenario_takes_a_goal_rotation_from_a_file(tmp_path):
+    path = tmp_path / "pose.toml"
+    path.write_text(
+        "start_q = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]\n"
+        "goal = [0.45, 0.1, 0.4]\ngoal_rotation = [0.0, 1.0, 0.0, 0.0]\n",
+        encoding="utf-8",
+    )
+    sc = swqp.load_scenario(path)
+    np.testing.assert_allclose(sc.goal_rotation, np.diag([1.0, -1.0, -1.0]), atol=1e-12)
+    path.write_text(path.read_text().replace("[0.0, 1.0, 0.0, 0.0]", "[0.0, 0.0]"))
+    with pytest.raises(swqp.ScenarioError, match="goal_rotation"):
+        swqp.load_scenario(path)
