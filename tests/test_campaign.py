@@ -41,6 +41,7 @@ from swqp.campaign.validity import (
     rejection_reason,
     start_clearance,
 )
+from swqp.campaign.workcell_families import WORKCELL_FAMILIES
 
 
 @pytest.fixture(scope="module")
@@ -65,8 +66,9 @@ def test_generate_is_deterministic_and_seeds_differ(family: str, robot: swqp.Pan
     assert a.name == f"{family}-3"
 
 
-@pytest.mark.parametrize("family", FAMILIES)
+@pytest.mark.parametrize("family", [f for f in FAMILIES if f not in WORKCELL_FAMILIES])
 def test_generated_instances_have_clear_start_and_goal(family: str, robot: swqp.Panda) -> None:
+    """The inflated-obstacle rules (the work-cell families' own rules: test_pose_goals)."""
     for seed in range(4):
         scenario = generate(family, seed, robot)
         assert start_clearance(scenario, robot) > 0.0
