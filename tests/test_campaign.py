@@ -368,7 +368,8 @@ def test_small_campaign_of_every_family_and_method(tmp_path) -> None:
     )
     expected = {(f, seed, m) for f in FAMILIES for seed in range(3) for m in METHODS}
     keys = [(r["family"], r["seed"], r["method"]) for r in result.rows]
-    assert result.ran == len(expected) == 84 and sorted(keys) == sorted(expected)
+    assert result.ran == len(expected) == 3 * len(FAMILIES) * len(METHODS)
+    assert sorted(keys) == sorted(expected)
     assert all(r["status"] == "ok" for r in result.rows), [r.get("error") for r in result.rows]
     assert all(r["sim_time"] <= 0.5 + 0.02 and r["num_ticks"] > 0 for r in result.rows)
     for family in FAMILIES:  # paired: every method saw the same instance of each seed
