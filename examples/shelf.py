@@ -1,0 +1,95 @@
+"""Pick from a bookshelf read from a MoveIt planning scene.
+
+Usage::
+
+    python examples/shelf.py --viewer none             # every object in turn, star world
+    python examples/shelf.py --object object_2 --mode raw
+    python examples/shelf.py --viewer video --out out/ # an MP4 per pick
+
+The scene (``scenarios/shelf_scene.yaml``, a ``moveit_msgs/PlanningScene``) is read
+with :func:`swqp.load_moveit_scene`. For each object the goal is its pre-grasp pose
+(:func:`swqp.campaign.workcell_families.pre_grasp`: the tool 8 cm off the object,
+pointing at it, from the robot's side under a board, else from above), given to the
+controller as a pose goal; goal-aware inflation makes room for it next to the boards.
+The Panda starts at its ready pose and is simulated in MuJoCo. Objects whose pre-grasp
+is out of reach or has no room for the hand are reported and skipped.
+
+Exit status 0 when the runs completed, whatever their outcome; 1 on an swqp error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import swqp
+from swqp.campaign.validity import MAX_REACH_M, goal_reach
+from swqp.campaign.workcell_families import GOAL_CLEARANCE_M, pre_grasp
+from swqp.metrics import format_summary
+
+SCENE = Path(__file__).resolve().parents[1] / "scenarios" / "shelf_scene.yaml"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", type=Path, default=SCENE, help="a MoveIt scene file")
+    parser.add_argument("--object", default=None, help="the object to pick (default: each)")
+    parser.add_argument("--mode", choices=("raw", "starworld"), default="starworld")
+    parser.add_argument("--viewer", choices=("none", "passive", "video"), default="none")
+    parser.add_argument("--out", type=Path, default=Path("out"), help="folder of the videos")
+    parser.add_argument("--timeout", type=float, default=30.0, help="trial length, s")
+    args = parser.parse_args(argv)
+    try:
+        obstacles = swqp.load_moveit_scene(args.scene)
+        objects = [o for o in obstacles if o.name.startswith("object")]
+        parts = [o for o in obstacles if not o.name.startswith("object")]
+        chosen = [o for o in objects if args.object in (None, o.name)]
+        if not chosen:
+            names = ", ".join(o.name for o in objects)
+            raise swqp.ScenarioError(f"no object {args.object!r} in {args.scene}; objects: {names}")
+        robot = swqp.Panda()
+        for target in chosen:
+            goal, rotation = pre_grasp(target, tuple(parts), 0.08)
+            scenario = swqp.Scenario(
+                name=f"shelf-{target.name}",
+                description=f"pre-grasp of {target.name}",
+                start_q=robot.q_nominal,
+                goal=goal,
+                obstacles=tuple(obstacles),
+                timeout_s=args.timeout,
+                goal_rotation=rotation,
+            )
+            room = min(float(o.signed_distance(goal[None])[0]) for o in obstacles)
+            if goal_reach(scenario) > MAX_REACH_M:
+                print(f"{target.name}: skipped, its pre-grasp is out of the arm's reach\n")
+                continue
+            if room < GOAL_CLEARANCE_M:
+                print(f"{target.name}: skipped, its pre-grasp is {room * 100:.1f} cm from the "
+                      "furniture: no room for the hand\n")  # fmt: skip
+                continue
+            video = None
+            if args.viewer == "video":
+                video = args.out / f"{scenario.name}_{args.mode}.mp4"
+            result = swqp.simulate(
+                scenario, mode=args.mode, viewer=args.viewer, robot=robot, video_path=video
+            )
+            robot.forward(result.q[-1])
+            turn = np.linalg.norm(swqp.qp.tasks.rotation_error(rotation, robot.ee_rotation()))
+            print(f"{target.name}:")
+            print(format_summary(result))
+            print(
+                f"{'orientation err':<16}{turn:.3f} rad"
+                + (f"\n{'video':<16}{video}" if video else "")
+            )
+            print()
+    except swqp.SwqpError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
