@@ -4,6 +4,8 @@ work-cell families generate valid pick problems."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -154,3 +156,13 @@ def test_a_scenario_takes_a_goal_rotation_from_a_file(tmp_path):
     path.write_text(path.read_text().replace("[0.0, 1.0, 0.0, 0.0]", "[0.0, 0.0]"))
     with pytest.raises(swqp.ScenarioError, match="goal_rotation"):
         swqp.load_scenario(path)
+
+
+def test_the_shelf_example_reads_its_scene_and_runs_a_pick(capsys):
+    import runpy
+
+    example = runpy.run_path(str(Path(__file__).resolve().parents[1] / "examples" / "shelf.py"))
+    assert example["main"](["--object", "object_3", "--timeout", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "object_3:" in out and "scenario        shelf-object_3 (starworld)" in out
+    assert example["main"](["--object", "nothing"]) == 1
