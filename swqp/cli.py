@@ -136,6 +136,7 @@ def _check_names(kind: str, given: list[str], valid: Sequence[str]) -> None:
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from swqp.campaign.runner import load_rows, run_campaign  # noqa: PLC0415
     from swqp.campaign.stats import (  # noqa: PLC0415
+        format_failures,
         format_rejections,
         format_table,
         rejection_counts,
@@ -214,6 +215,9 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         ]
         print(f"figure: {plot_campaign(bars, args.figure)}")
     rejections = format_rejections(rejection_counts(rows))
+    failures = format_failures(rows)
+    print("\nfailures (local_minimum: stagnation reported; timeout: still moving)")
+    print(failures)
     print("\ngenerator rejections (once per family and seed)")
     print(rejections)
     if args.markdown is not None:
@@ -221,8 +225,13 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         from swqp.reporting import write_markdown  # noqa: PLC0415
 
         title = f"Campaign: {len(rows)} episodes of {out.name}"
-        body = f"{table}\n\ngenerator rejections (once per family and seed)\n{rejections}"
-        write_markdown(args.markdown, title, body, TABLE_NOTES)
+        versions = sorted({str(r.get("swqp_version", "unknown")) for r in rows})
+        notes = f"Episodes run by swqp {', '.join(versions)}. {TABLE_NOTES}"
+        body = (
+            f"{table}\n\nfailures (local_minimum: stagnation reported; timeout: still moving)\n"
+            f"{failures}\n\ngenerator rejections (once per family and seed)\n{rejections}"
+        )
+        write_markdown(args.markdown, title, body, notes)
     errors = [r for r in rows if r.get("status") != "ok"]
     if errors:
         print(

@@ -581,3 +581,23 @@ def test_a_symlink_to_the_output_cannot_get_a_second_writer(tmp_path, monkeypatc
     result = run_campaign(link, ["test"], 1, ["raw+qp"], workers=1, progress=False)
     assert result.ran == 1 and result.path == out.resolve()
     assert link.is_symlink() and len(out.read_text().splitlines()) == 1
+
+
+def test_failures_are_classified_by_what_the_controller_reported() -> None:
+    from swqp.campaign.stats import failure_class, format_failures
+
+    base = {"family": "shelf", "method": "starworld+qp", "status": "ok", "final_error": 0.2}
+    rows = [
+        {**base, "seed": 0, "success": True, "statuses": {"ok": 10}},
+        {**base, "seed": 1, "success": False, "statuses": {"ok": 5, "stagnation": 9}},
+        {**base, "seed": 2, "success": False, "statuses": {"unreachable": 4, "stagnation": 1}},
+        {**base, "seed": 3, "success": False, "statuses": {"ok": 40}},
+        {**base, "seed": 4, "status": "error", "success": False},
+    ]
+    assert [failure_class(r) for r in rows] == [
+        None, "local_minimum", "unreachable", "timeout", "error"
+    ]  # fmt: skip
+    text = format_failures(rows)
+    assert "4 failed" in text and "local_minimum 1 (e.g. seed 1)" in text
+    assert "unreachable 1 (e.g. seed 2)" in text and "error 1 (e.g. seed 4)" in text
+    assert format_failures(rows[:1]) == "no failures"

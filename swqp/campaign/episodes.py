@@ -4,6 +4,7 @@ run one at a time (:func:`run_episode`: generate the instance, simulate it, one 
 from __future__ import annotations
 
 import datetime
+import functools
 import socket
 import time
 import traceback
@@ -159,11 +160,17 @@ def run_episode(episode: Episode, timeout_s: float | None = None) -> dict[str, A
     return row
 
 
+@functools.lru_cache(maxsize=1)
 def _version() -> str:
+    """The swqp that ran the episode: its version and, in a git checkout, its commit."""
+    from swqp.reporting import revision  # noqa: PLC0415
+
     try:
-        return metadata.version("swqp")
+        version = metadata.version("swqp")
     except metadata.PackageNotFoundError:
-        return "unknown"
+        version = "unknown"
+    where = revision()
+    return f"{version} ({where})" if where.startswith("commit") else version
 
 
 def crash_row(episode: Episode, timeout_s: float | None, message: str) -> dict[str, Any]:

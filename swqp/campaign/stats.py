@@ -254,6 +254,49 @@ def format_table(summaries: Sequence[GroupSummary]) -> str:
     return "\n".join(lines)
 
 
+#: the failure classes of :func:`failure_class`, in the order of the table
+FAILURE_CLASSES = ("local_minimum", "unreachable", "timeout", "error")
+
+
+def failure_class(row: Mapping[str, Any]) -> str | None:
+    """Why an episode failed, or ``None`` for a success: ``"error"`` (it raised),
+    ``"unreachable"`` (a tick flagged the goal unreachable), ``"local_minimum"`` (the
+    controller reported stagnation: no progress while every row held it) or
+    ``"timeout"`` (still making progress when the trial ended)."""
+    if row.get("status") != "ok":
+        return "error"
+    if row.get("success"):
+        return None
+    flags = "+".join((row.get("statuses") or {}).keys())
+    if "unreachable" in flags:
+        return "unreachable"
+    if "stagnation" in flags:
+        return "local_minimum"
+    return "timeout"
+
+
+def format_failures(rows: Iterable[Mapping[str, Any]]) -> str:
+    """One line per (family, method) with failures: the count per class, the median
+    final distance to the goal of the failures, and the first failing seed of each class."""
+    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = defaultdict(list)
+    for row in rows:
+        groups[(row["family"], row["method"])].append(row)
+    lines = []
+    for (family, method), group in groups.items():
+        failed = [(failure_class(r), r) for r in group if failure_class(r) is not None]
+        if not failed:
+            continue
+        parts = []
+        for cls in FAILURE_CLASSES:
+            seeds = [r["seed"] for c, r in failed if c == cls]
+            if seeds:
+                parts.append(f"{cls} {len(seeds)} (e.g. seed {seeds[0]})")
+        errors = [r.get("final_error") for _, r in failed if r.get("final_error") is not None]
+        far = f"; median final error {100 * float(np.median(errors)):.1f} cm" if errors else ""
+        lines.append(f"{family:<11} {method:<14} {len(failed):>3} failed: {', '.join(parts)}{far}")
+    return "\n".join(lines) if lines else "no failures"
+
+
 def format_rejections(counts: Mapping[str, Mapping[str, int]]) -> str:
     """One line per family: instances, rejected draws and the reasons."""
     lines = []
