@@ -175,6 +175,9 @@ class Controller:
         self._world = None
         self._last_problem: QpProblem | None = None
         self._scene: TickScene | None = None
+        self._field: TickScene | None = None
+        self._field_cache: tuple | None = None
+        self._target_pack = None
         self._goal_sets: tuple = (None, b"", ())
         self._since_reshape = np.inf
         self._built_from: tuple[Obstacle, ...] = ()  # the obstacles of the last build
@@ -204,6 +207,7 @@ class Controller:
         ee_velocity: np.ndarray | None = None,
         qdot_measured: np.ndarray | None = None,
         orientation: np.ndarray | None = None,
+        target: Obstacle | str | None = None,
     ) -> Command:
         """One control tick.
 
@@ -225,6 +229,11 @@ class Controller:
                 The position stays the primary task: the orientation's error enters
                 the objective with ``goal_orientation_weight`` and
                 ``orientation_gain``, and the end effector's field shapes the path.
+            target: the object being grasped: one of ``obstacles`` or its ``name``. The
+                end effector's field and the star world leave it out, the robot's grasp
+                capsules (``robot.grasp_capsules``: the Panda's hand and fingers) may
+                come as close to it as touching its real shape (distance >= 0), and
+                every other link keeps ``link_clearance_m`` from it.
 
         Returns:
             the :class:`Command` of this tick.
@@ -236,7 +245,7 @@ class Controller:
         known = self._scene.obstacles if self._scene is not None else ()
         tick = validate_tick(
             self.robot, q, goal, obstacles, dt, ee_velocity, qdot_measured, self._qdot_prev,
-            known, orientation,
+            known, orientation, target,
         )  # fmt: skip
         try:
             return self._tick(tick, t_start)
@@ -258,21 +267,25 @@ class Controller:
         segments = (plain(p0), plain(p1))
         flags: set[str] = set()
         scene = self._scene = scene_of(self._scene, tick.obstacles, self.config.margin_m)
+        field = self._field = self._field_scene(scene, tick.target)  # without a grasp target
         factor = self._settle(goal, tick.obstacles, dt, flags)
 
-        world, sets, stale = self._reshape(x, rotation, segments, scene, goal, dt)
+        world, sets, stale = self._reshape(x, rotation, segments, field, goal, dt)
         t_world = time.perf_counter()
         v_des = self._velocity_target(x, goal, sets, tick.ee_velocity, factor)
         t_mod = time.perf_counter()
         box = self._joint_box(tick, flags)
         if self._apf is not None:
             rows = DistanceRows.empty(robot.nv)
-            clearance = link_clearance(robot, self._movable, segments, scene, self.config)
+            clearance = link_clearance(robot, self._movable, segments, field, self.config)
             t_build = time.perf_counter()
             qdot = np.clip(factor * self._apf.solve(q, v_des, sets, dt), box.lower, box.upper)
             slack = 0.0
         else:
-            rows, safety, clearance = self._rows(world, sets, scene, stale, segments, dt)
+            rows, safety, clearance = self._rows(world, sets, field, stale, segments, dt)
+            if tick.target is not None:
+                rows, clearance = self._target_rows(scene.sets[tick.target], rows, clearance,
+                                                    segments, dt)  # fmt: skip
             problem = self._problem(q, rotation, v_des, box, rows, safety, factor, segments, dt)
             t_build = time.perf_counter()
             qdot, slack = checked_solution(
@@ -362,6 +375,57 @@ class Controller:
             clearance = link_clearance(robot, self._movable, segments, scene, cfg)
         return rows, safety, clearance
 
+    def _field_scene(self, scene: TickScene, target: int | None) -> TickScene:
+        """The obstacles the end effector's field and the star world avoid: all but a
+        grasp ``target`` (kept while the scene and the target are the same)."""
+        if target is None:
+            return scene
+        last = self._field_cache
+        if last is not None and last[0] is scene and last[1] == target:
+            return last[2]
+        rest = [o for i, o in enumerate(scene.obstacles) if i != target]
+        field = scene_of(None, rest, self.config.margin_m)
+        self._field_cache = (scene, target, field)
+        return field
+
+    def _target_rows(
+        self,
+        target: object,
+        rows: DistanceRows,
+        clearance: float,
+        segments: tuple[np.ndarray, np.ndarray],
+        dt: float,
+    ) -> tuple[DistanceRows, float]:
+        """The rows against a grasp target (its exact set grown by the margin): the
+        grasp capsules keep its real shape (distance >= 0), the other links the link
+        clearance; the clearance of those other links joins ``clearance``."""
+        robot, cfg = self.robot, self.config
+        pack = SetPack.of((target,), self._target_pack)
+        self._target_pack = pack
+        grasp = getattr(robot, "grasp_capsules", np.zeros(len(robot.capsule_radii), bool))
+        for holding, safety in (
+            (False, cfg.link_clearance_m - cfg.margin_m),
+            (True, -cfg.margin_m),
+        ):
+            mask = robot.capsule_movable & (grasp if holding else ~grasp)
+            reach = safety + cfg.influence_distance_m
+            pairs = link_pairs(segments, robot.capsule_radii, mask, pack, reach)
+            rows = rows.stacked(
+                distance_rows(
+                    robot,
+                    segments,
+                    pairs,
+                    pack,
+                    safety,
+                    cfg.influence_distance_m,
+                    cfg.damper_gain,
+                    dt,
+                )  # fmt: skip
+            )
+            if not holding and pairs.distance.size:  # the grasp may be nearer than clearance
+                clearance = min(clearance, float(pairs.distance.min()) + cfg.margin_m)
+        return rows, clearance
+
     def _problem(
         self,
         q: np.ndarray,
@@ -416,7 +480,7 @@ class Controller:
         """Beyond the arm's reach, or inside an (uninflated) obstacle."""
         if np.linalg.norm(goal - self._reach_center) > self._reach_m:
             return True
-        raw = self._scene.raw  # type: ignore[union-attr]
+        raw = self._field.raw  # type: ignore[union-attr]  (a grasp target may hold it)
         rows = np.arange(len(raw))
         return bool(raw.inside(rows, goal[None, :]).any())
 

@@ -35,6 +35,7 @@ class TickInput:
     ee_velocity: np.ndarray | None
     qdot_prev: np.ndarray  # the previous command, or the measured velocity
     orientation: np.ndarray | None = None  # (3, 3) tool rotation goal, base frame
+    target: int | None = None  # index in ``obstacles`` of the object being grasped
 
 
 def validate_tick(
@@ -48,6 +49,7 @@ def validate_tick(
     qdot_prev: np.ndarray,
     known: Sequence[Obstacle] = (),
     orientation: object = None,
+    target: object = None,
 ) -> TickInput:
     """The arguments of :meth:`swqp.Controller.step`, checked (its docstring says what
     each must be); ``qdot_prev`` is the previous command, and the ``known`` obstacles
@@ -94,4 +96,24 @@ def validate_tick(
     # C-ordered writable copies of other layouts: the compiled kernels are loaded for
     # these, and a read-only or strided array would compile them again in the tick
     v = None if v is None else plain(v)
-    return TickInput(plain(qv), plain(g), list(obstacles), step, v, plain(prev), rot)
+    index = None if target is None else _target_index(target, obstacles)
+    return TickInput(plain(qv), plain(g), list(obstacles), step, v, plain(prev), rot, index)
+
+
+def _target_index(target: object, obstacles: Sequence[Obstacle]) -> int:
+    """The index of the grasp ``target`` (one of ``obstacles``, or the name of one)."""
+    if isinstance(target, Obstacle):
+        found = [i for i, o in enumerate(obstacles) if o is target]
+        if not found:
+            raise InvalidInputError("target must be one of the obstacles passed to step")
+        return found[0]
+    if not isinstance(target, str):
+        raise InvalidInputError(
+            f"target must be an obstacle or an obstacle's name, got {type(target).__name__}"
+        )
+    found = [i for i, o in enumerate(obstacles) if getattr(o, "name", None) == target]
+    if len(found) != 1:
+        names = sorted({str(o.name) for o in obstacles if getattr(o, "name", None)})
+        what = "no obstacle" if not found else f"{len(found)} obstacles"
+        raise InvalidInputError(f"target {target!r}: {what} of that name; names: {names}")
+    return found[0]

@@ -166,3 +166,55 @@ def test_the_shelf_example_reads_its_scene_and_runs_a_pick(capsys):
     out = capsys.readouterr().out
     assert "object_3:" in out and "scenario        shelf-object_3 (starworld)" in out
     assert example["main"](["--object", "nothing"]) == 1
+
+
+def _can_on_a_table() -> tuple[list, np.ndarray]:
+    top = swqp.Box([0.55, 0.0, 0.20], [0.25, 0.4, 0.02], name="table")
+    can = swqp.Cylinder([0.5, 0.1, 0.29], 0.03, 0.07, name="can")
+    return [top, can], np.array([0.5, 0.1, 0.365])  # 5 mm above the can's top
+
+
+@pytest.mark.parametrize("mode", ["raw", "starworld"])
+def test_a_grasp_target_lets_the_hand_reach_it_while_every_other_link_keeps_clear(panda, mode):
+    obstacles, goal = _can_on_a_table()
+    down = np.diag([1.0, -1.0, -1.0])
+    grasp, movable = panda.grasp_capsules, panda.capsule_movable
+    assert [c.name for c, g in zip(panda.capsules, grasp, strict=True) if g] == [
+        "panda_hand", "panda_leftfinger", "panda_rightfinger"
+    ]  # fmt: skip
+    finals = {}
+    for target in (None, "can"):
+        ctrl = swqp.Controller(panda, mode=mode)
+        q, hand, others = panda.q_nominal.copy(), np.inf, np.inf
+        for _ in range(600):
+            cmd = ctrl.step(q, goal, obstacles, 0.01, orientation=down, target=target)
+            q = q + cmd.qdot * 0.01
+            panda.forward(q)
+            p0, p1 = panda.capsule_segments()
+            r = panda.capsule_radii
+            hand = min(hand, capsule_clearance(p0[grasp], p1[grasp], r[grasp], obstacles[1:]))
+            rest = movable & ~grasp
+            others = min(
+                others,
+                capsule_clearance(p0[rest], p1[rest], r[rest], obstacles),
+                capsule_clearance(p0[movable], p1[movable], r[movable], obstacles[:1]),
+            )
+        panda.forward(q)
+        finals[target] = np.linalg.norm(panda.ee_position() - goal)
+        assert others > 0.02 - 2e-3  # every other link (and the hand from the table)
+        assert hand >= 0.0 if target else hand > 0.02 - 2e-3
+    assert finals["can"] < 0.005 < 0.015 < finals[None]
+
+
+@pytest.mark.parametrize(
+    ("target", "match"),
+    [("cup", "no obstacle of that name"), (swqp.Sphere([0, 0, 0], 0.1), "one of the obstacles"),
+     (3, "an obstacle or an obstacle's name")],
+)  # fmt: skip
+def test_a_bad_grasp_target_is_a_clear_error(panda, target, match):
+    obstacles, goal = _can_on_a_table()
+    with pytest.raises(swqp.InvalidInputError, match=match):
+        swqp.Controller(panda).step(panda.q_nominal, goal, obstacles, 0.01, target=target)
+    twins = [*obstacles, swqp.Sphere([0.2, 0.4, 0.5], 0.05, name="can")]
+    with pytest.raises(swqp.InvalidInputError, match="2 obstacles of that name"):
+        swqp.Controller(panda).step(panda.q_nominal, goal, twins, 0.01, target="can")

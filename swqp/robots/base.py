@@ -65,6 +65,9 @@ class RobotModel(Protocol):
     capsule_radii: np.ndarray
     #: (c,) True for capsules that can move (a base capsule cannot)
     capsule_movable: np.ndarray
+    #: (c,) True for the capsules of the hand and gripper (:func:`grasp_capsules`): with
+    #: a grasp target they may touch it
+    grasp_capsules: np.ndarray
 
     def forward(self, q: np.ndarray) -> None:
         """Compute the kinematics of configuration ``q`` (nv,)."""
@@ -128,3 +131,16 @@ def reach_radius(robot: RobotModel, center: np.ndarray, samples: int = 256, seed
         best = max(best, value)
     robot.forward(robot.q_nominal)
     return best
+
+
+#: words in a link name that mark the hand or gripper (:func:`grasp_capsules`)
+GRASP_LINK_WORDS = ("hand", "finger", "gripper", "ee_link", "tool")
+
+
+def grasp_capsules(capsules: tuple) -> np.ndarray:
+    """(c,) True for the capsules whose body (link) name names a hand or gripper part
+    (:data:`GRASP_LINK_WORDS`): the Panda's ``panda_hand`` and fingers, a UR5's
+    ``ee_link``, a Kinova's fingers."""
+    return np.array(
+        [any(w in str(c.body).lower() for w in GRASP_LINK_WORDS) for c in capsules], dtype=bool
+    )

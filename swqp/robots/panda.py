@@ -18,7 +18,7 @@ import numpy as np
 from swqp._validation import as_vector
 from swqp.config import PANDA_A_MAX, SELF_CLEARANCE_M
 from swqp.errors import InvalidInputError, RobotModelError
-from swqp.robots.base import Capsule
+from swqp.robots.base import Capsule, grasp_capsules
 from swqp.robots.collision_pairs import read_srdf_disabled, self_collision_pairs
 
 #: default model file, relative to the repository root
@@ -88,6 +88,7 @@ class Panda:
         capsules: collision capsules, end points in their body frame.
         capsule_radii: (c,) m.
         capsule_movable: (c,) False for capsules on the fixed base ``panda_link0``.
+        grasp_capsules: (c,) True for the hand's and the fingers' capsules.
         self_collision_pairs: (p, 2) capsule index pairs kept apart by the controller.
         model: the ``mujoco.MjModel``; xml_path: the file it was loaded from.
     """
@@ -215,6 +216,7 @@ class Panda:
         self._cap_half = model.geom_size[self._cap_geom, 1].copy()
         self._cap_half[model.geom_type[self._cap_geom] == mujoco.mjtGeom.mjGEOM_SPHERE] = 0.0
         self.capsule_movable: np.ndarray = self._cap_body != base_id
+        self.grasp_capsules: np.ndarray = grasp_capsules(self.capsules)
         # one Jacobian buffer pair per capsule body, and the views MuJoCo writes into,
         # made once: capsule_jacobians then costs one mj_jacBody per body asked for
         bodies, self._cap_slot = np.unique(self._cap_body, return_inverse=True)

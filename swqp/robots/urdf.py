@@ -34,7 +34,7 @@ import pinocchio as pin
 from swqp._validation import as_vector
 from swqp.config import SELF_CLEARANCE_M
 from swqp.errors import InvalidInputError, RobotModelError
-from swqp.robots.base import Capsule
+from swqp.robots.base import Capsule, grasp_capsules
 from swqp.robots.capsule_fit import FitParams
 from swqp.robots.collision_pairs import read_srdf_disabled, self_collision_pairs
 from swqp.robots.urdf_collision import GeometryFit, read_capsules
@@ -287,6 +287,7 @@ class UrdfRobot:
         self.capsule_radii: np.ndarray = np.array([c.radius for c in capsules])
         self._cap_joint = read.joints
         self.capsule_movable: np.ndarray = self._cap_joint != 0
+        self.grasp_capsules: np.ndarray = grasp_capsules(capsules) & self.capsule_movable
         # end points in the parent joint frame, (c, 3) each
         self._p0_joint = read.p0_joint
         self._p1_joint = read.p1_joint
