@@ -379,8 +379,8 @@ def test_small_campaign_of_every_family_and_method(tmp_path) -> None:
             assert len(goals) == 1
     groups = {(g.family, g.method): g for g in summarize(result.rows)}
     assert all(groups[(f, m)].episodes == 3 for f in FAMILIES for m in METHODS)
-    assert all(groups[("all", m)].episodes == 21 for m in METHODS)
-    assert len(EpisodeStore(out).load()) == 84  # every row on disk
+    assert all(groups[("all", m)].episodes == 3 * len(FAMILIES) for m in METHODS)
+    assert len(EpisodeStore(out).load()) == len(expected)  # every row on disk
 
 
 def _children(pid: int) -> set[int]:
