@@ -23,8 +23,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 import swqp
 from swqp.campaign.validity import MAX_REACH_M, goal_reach
 from swqp.campaign.workcell_families import GOAL_CLEARANCE_M, pre_grasp
@@ -76,14 +74,10 @@ def main(argv: list[str] | None = None) -> int:
             result = swqp.simulate(
                 scenario, mode=args.mode, viewer=args.viewer, robot=robot, video_path=video
             )
-            robot.forward(result.q[-1])
-            turn = np.linalg.norm(swqp.qp.tasks.rotation_error(rotation, robot.ee_rotation()))
             print(f"{target.name}:")
             print(format_summary(result))
-            print(
-                f"{'orientation err':<16}{turn:.3f} rad"
-                + (f"\n{'video':<16}{video}" if video else "")
-            )
+            if video is not None:
+                print(f"{'video':<16}{video}")
             print()
     except swqp.SwqpError as exc:
         print(f"error: {exc}", file=sys.stderr)

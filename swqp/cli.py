@@ -136,7 +136,9 @@ def _check_names(kind: str, given: list[str], valid: Sequence[str]) -> None:
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from swqp.campaign.runner import load_rows, run_campaign  # noqa: PLC0415
     from swqp.campaign.stats import (  # noqa: PLC0415
+        POSE_TOLERANCE_RAD,
         format_failures,
+        format_orientations,
         format_rejections,
         format_table,
         rejection_counts,
@@ -218,6 +220,13 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     failures = format_failures(rows)
     print("\nfailures (local_minimum: stagnation reported; timeout: still moving)")
     print(failures)
+    poses = format_orientations(rows)
+    if poses != "no pose goals":
+        print(f"\npose goals (orientation within {POSE_TOLERANCE_RAD} rad)")
+        print(poses)
+        failures = (
+            f"{failures}\n\npose goals (orientation within {POSE_TOLERANCE_RAD} rad)\n{poses}"
+        )
     print("\ngenerator rejections (once per family and seed)")
     print(rejections)
     if args.markdown is not None:

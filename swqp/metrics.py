@@ -153,6 +153,9 @@ class SimResult:
         stop_reason: ``"goal_reached"`` (within tolerance and settled),
             ``"timeout"`` or ``"viewer_closed"``.
         final_error: ``||x(T) - x_g||`` at the end, m.
+        final_orientation_error: for a pose goal (``Scenario.goal_rotation``), the
+            angle between the tool's rotation at the end and the goal's, rad; else
+            ``None``. Success is the position's alone.
         path_length: end-effector path length summed at control ticks, m.
         straight_distance: ``||x_g - x_0||``, m.
         path_ratio: path_length / straight_distance.
@@ -198,6 +201,7 @@ class SimResult:
     control_rate_hz: float
     physics_rate_hz: float
     num_ticks: int
+    final_orientation_error: float | None = None
     t: np.ndarray | None = field(default=None, repr=False)
     q: np.ndarray | None = field(default=None, repr=False)
     ee: np.ndarray | None = field(default=None, repr=False)
@@ -221,6 +225,7 @@ class SimResult:
             "success": bool(self.success),
             "stop_reason": self.stop_reason,
             "final_error": _finite(self.final_error),
+            "final_orientation_error": _finite(self.final_orientation_error),
             "path_length": _finite(self.path_length),
             "straight_distance": _finite(self.straight_distance),
             "path_ratio": _finite(self.path_ratio),
@@ -279,8 +284,10 @@ def format_summary(result: SimResult) -> str:
         "(link capsules vs uninflated obstacles)",
         f"joint limits    worst violation {result.joint_limit_violation:.2e} rad",
         f"statuses        {statuses}",
-        "step timings",
     ]
+    if result.final_orientation_error is not None:
+        lines.insert(2, f"orientation     {result.final_orientation_error:.3f} rad from the goal's")
+    lines.append("step timings")
     lines += [
         f"  {stage:<12}  median {t.median * 1e3:7.3f} ms   p99 {t.p99 * 1e3:7.3f} ms"
         for stage, t in result.timings.items()

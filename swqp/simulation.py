@@ -382,6 +382,11 @@ def simulate(
     worst_limit = max(0.0, float(np.max(q_min - q_low)), float(np.max(q_high - q_max)))
 
     final_error = float(np.linalg.norm(data.site_xpos[tcp] - goal))
+    turn = None
+    if scenario.goal_rotation is not None:  # the angle of R_goal^T R
+        rotation = data.site_xmat[tcp].reshape(3, 3)
+        cos = 0.5 * (float(np.trace(scenario.goal_rotation.T @ rotation)) - 1.0)
+        turn = float(np.arccos(np.clip(cos, -1.0, 1.0)))
     straight = float(np.linalg.norm(goal - x0))
     return SimResult(
         scenario=scenario.name,
@@ -404,6 +409,7 @@ def simulate(
         control_rate_hz=1.0 / dt_ctrl,
         physics_rate_hz=physics_rate,
         num_ticks=ticks,
+        final_orientation_error=turn,
         t=np.asarray(ts) if record else None,
         q=np.asarray(qs) if record else None,
         ee=np.asarray(ees) if record else None,

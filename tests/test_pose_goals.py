@@ -218,3 +218,26 @@ def test_a_bad_grasp_target_is_a_clear_error(panda, target, match):
     twins = [*obstacles, swqp.Sphere([0.2, 0.4, 0.5], 0.05, name="can")]
     with pytest.raises(swqp.InvalidInputError, match="2 obstacles of that name"):
         swqp.Controller(panda).step(panda.q_nominal, goal, twins, 0.01, target="can")
+
+
+def test_a_pose_goals_orientation_error_is_measured_and_reported(panda):
+    from swqp.campaign.stats import format_orientations
+
+    wall = swqp.load_scenario("wall").with_(timeout_s=0.5)
+    assert swqp.simulate(wall, record=False).final_orientation_error is None
+    down = np.diag([1.0, -1.0, -1.0])
+    result = swqp.simulate(wall.with_(goal_rotation=down))
+    panda.forward(wall.start_q)
+    start = np.linalg.norm(rotation_error(down, panda.ee_rotation()))
+    panda.forward(result.q[-1])
+    end = np.linalg.norm(rotation_error(down, panda.ee_rotation()))
+    assert abs(result.final_orientation_error - end) < 0.02  # the last recorded tick's
+    assert result.final_orientation_error < 0.7 * start  # the pose goal is tracked
+    assert result.to_dict()["final_orientation_error"] == result.final_orientation_error
+    rows = [
+        {"family": "shelf", "method": "raw+qp", "success": True, "final_orientation_error": e}
+        for e in (0.05, 0.08, 0.3)
+    ] + [{"family": "shelf", "method": "raw+qp", "success": False, "final_orientation_error": 1.0}]
+    text = format_orientations(rows)
+    assert "position and orientation reached 2/4" in text and "median 0.080" in text
+    assert format_orientations([{"family": "wall", "method": "raw+qp"}]) == "no pose goals"

@@ -297,6 +297,36 @@ def format_failures(rows: Iterable[Mapping[str, Any]]) -> str:
     return "\n".join(lines) if lines else "no failures"
 
 
+#: the orientation tolerance of a pose goal's success in :func:`format_orientations`, rad
+POSE_TOLERANCE_RAD = 0.1
+
+
+def format_orientations(rows: Iterable[Mapping[str, Any]]) -> str:
+    """One line per (family, method) with pose goals: how many episodes reached the
+    position and came within :data:`POSE_TOLERANCE_RAD` of the goal's rotation, and
+    the median / p90 orientation error at the end of the successful ones, rad."""
+    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = defaultdict(list)
+    for row in rows:
+        if row.get("final_orientation_error") is not None:
+            groups[(row["family"], row["method"])].append(row)
+    lines = []
+    for (family, method), group in groups.items():
+        reached = [r for r in group if r.get("success")]
+        turns = [float(r["final_orientation_error"]) for r in reached]
+        posed = sum(1 for t in turns if t <= POSE_TOLERANCE_RAD)
+        spread = (
+            f"; orientation error of the successes median {_quantile(turns, 0.5):.3f}, "
+            f"p90 {_quantile(turns, 0.9):.3f} rad"
+            if turns
+            else ""
+        )
+        lines.append(
+            f"{family:<11} {method:<14} position and orientation reached {posed}/{len(group)}"
+            f"{spread}"
+        )
+    return "\n".join(lines) if lines else "no pose goals"
+
+
 def format_rejections(counts: Mapping[str, Mapping[str, int]]) -> str:
     """One line per family: instances, rejected draws and the reasons."""
     lines = []
