@@ -216,19 +216,16 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
             if g.episodes > 0
         ]
         print(f"figure: {plot_campaign(bars, args.figure)}")
-    rejections = format_rejections(rejection_counts(rows))
-    failures = format_failures(rows)
-    print("\nfailures (local_minimum: stagnation reported; timeout: still moving)")
-    print(failures)
-    poses = format_orientations(rows)
-    if poses != "no pose goals":
-        print(f"\npose goals (orientation within {POSE_TOLERANCE_RAD} rad)")
-        print(poses)
-        failures = (
-            f"{failures}\n\npose goals (orientation within {POSE_TOLERANCE_RAD} rad)\n{poses}"
-        )
-    print("\ngenerator rejections (once per family and seed)")
-    print(rejections)
+    sections = [
+        ("failures (local_minimum: stagnation reported; timeout: still moving)",
+         format_failures(rows)),
+        (f"pose goals (orientation within {POSE_TOLERANCE_RAD} rad)", format_orientations(rows)),
+        ("generator rejections (once per family and seed)",
+         format_rejections(rejection_counts(rows))),
+    ]  # fmt: skip
+    sections = [(heading, text) for heading, text in sections if text != "no pose goals"]
+    body = "\n\n".join([table, *(f"{heading}\n{text}" for heading, text in sections)])
+    print(body[len(table) :])
     if args.markdown is not None:
         from swqp.campaign.stats import TABLE_NOTES  # noqa: PLC0415
         from swqp.reporting import write_markdown  # noqa: PLC0415
@@ -236,10 +233,6 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         title = f"Campaign: {len(rows)} episodes of {out.name}"
         versions = sorted({str(r.get("swqp_version", "unknown")) for r in rows})
         notes = f"Episodes run by swqp {', '.join(versions)}. {TABLE_NOTES}"
-        body = (
-            f"{table}\n\nfailures (local_minimum: stagnation reported; timeout: still moving)\n"
-            f"{failures}\n\ngenerator rejections (once per family and seed)\n{rejections}"
-        )
         write_markdown(args.markdown, title, body, notes)
     errors = [r for r in rows if r.get("status") != "ok"]
     if errors:

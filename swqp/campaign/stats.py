@@ -283,7 +283,7 @@ def format_failures(rows: Iterable[Mapping[str, Any]]) -> str:
         groups[(row["family"], row["method"])].append(row)
     lines = []
     for (family, method), group in groups.items():
-        failed = [(failure_class(r), r) for r in group if failure_class(r) is not None]
+        failed = [(c, r) for c, r in ((failure_class(r), r) for r in group) if c is not None]
         if not failed:
             continue
         parts = []

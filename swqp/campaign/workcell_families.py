@@ -63,7 +63,7 @@ def draw(family: str, rng: np.random.Generator, robot: Panda) -> Scenario:
         f"({len(furniture.parts)} parts, {len(furniture.objects)} objects)",
         start_q=start_q,
         goal=goal,
-        obstacles=tuple((o, _static(o)) for o in furniture.obstacles),
+        obstacles=tuple(furniture.obstacles),  # static: Scenario gives each no motion
         margin_m=0.10,
         timeout_s=TIMEOUT_S,
         success_tol_m=0.02,
@@ -97,12 +97,6 @@ def pre_grasp(target: object, parts: tuple, distance: float) -> tuple[np.ndarray
     x_axis = x_axis / float(np.linalg.norm(x_axis))
     rotation = np.column_stack([x_axis, np.cross(approach, x_axis), approach])
     return goal, rotation
-
-
-def _static(obstacle: object) -> object:
-    from swqp.motion import StaticMotion  # noqa: PLC0415
-
-    return StaticMotion(obstacle.center)
 
 
 def rejection_reason(scenario: Scenario, robot: Panda) -> str | None:
