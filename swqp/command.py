@@ -18,6 +18,11 @@ STATUS_STAGNATION = "stagnation"
 FLAG_SIDES_TURNED = "sides_turned"
 STATUS_GOAL = "goal_reached"
 STATUS_OK = "ok"
+# the global guide's (swqp.guide): a plan failed, asked, found; a path followed
+FLAG_GUIDE_FAILED = "guide_failed"
+FLAG_GUIDE_ASKED = "guide_asked"
+FLAG_GUIDE_FOUND = "guide_found"
+FLAG_GUIDED = "guided"
 #: every flag, most severe first
 SEVERITY = (
     FLAG_INTERNAL_ERROR,
@@ -28,7 +33,11 @@ SEVERITY = (
     STATUS_UNREACHABLE,
     STATUS_STAGNATION,
     FLAG_SIDES_TURNED,
+    FLAG_GUIDE_FAILED,
+    FLAG_GUIDE_ASKED,
+    FLAG_GUIDE_FOUND,
     STATUS_GOAL,
+    FLAG_GUIDED,
 )
 _RANK = {flag: i for i, flag in enumerate(SEVERITY)}
 
@@ -64,7 +73,9 @@ class Command:
             inside an obstacle: the arm settles), ``"stagnation"`` (no progress to
             the goal; after ``settle_after_s`` the arm settles), ``"sides_turned"``
             (stagnation recovery turned the star world's circumvention sides),
-            ``"goal_reached"``.
+            ``"guide_failed"``, ``"guide_asked"``, ``"guide_found"`` (a plan of the
+            global guide failed, was asked, arrived: :mod:`swqp.guide`),
+            ``"goal_reached"``, ``"guided"`` (a guide's path is followed).
         timings: seconds per stage: ``"starworld"``, ``"modulation"``,
             ``"qp_build"``, ``"qp_solve"``, ``"total"``.
         min_distance: smallest capsule-to-set distance among the QP's rows, m

@@ -147,6 +147,18 @@ class ControllerConfig:
             speeds then decay within the acceleration limits), when the goal is
             unreachable (status ``"unreachable"``: beyond the arm's reach, or
             inside an obstacle) or after ``settle_after_s`` of stagnation.
+        guide: ``"ompl"``: a global guide (:mod:`swqp.guide`, the extra
+            ``swqp[guide]``) plans a joint path through the static obstacles in a
+            worker process on a new goal, a changed static scene and stagnation, and
+            the tick follows it while avoiding every obstacle; ``None``: reactive only.
+        guide_clearance_m: the guide's paths keep every link this far from the
+            static obstacles, m (nearer only close to a start or goal that is nearer).
+        guide_time_s: the planner's time budget per plan, s.
+        guide_lookahead_rad: the attractor and the posture target are the path's
+            waypoint this far (joint-space arc length) ahead of the arm, rad.
+        guide_posture_weight: weight of the posture task and of the tool rotation
+            while a path is followed (instead of ``posture_weight`` and the
+            orientation weights).
     """
 
     margin_m: float = 0.10
@@ -185,6 +197,11 @@ class ControllerConfig:
     stagnation_body_repulsion_weight: float = 0.2
     settle_after_s: float | None = 10.0
     settle_time_s: float = 1.0
+    guide: str | None = None
+    guide_clearance_m: float = 0.03
+    guide_time_s: float = 1.0
+    guide_lookahead_rad: float = 0.3
+    guide_posture_weight: float = 1.0
 
     def __post_init__(self) -> None:
         positive = {
@@ -200,6 +217,8 @@ class ControllerConfig:
             "settle_time_s": self.settle_time_s,
             "constraint_tolerance": self.constraint_tolerance,
             "slack_weight": self.slack_weight,
+            "guide_time_s": self.guide_time_s,
+            "guide_lookahead_rad": self.guide_lookahead_rad,
         }
         for name, value in positive.items():
             if as_real(value, f"ControllerConfig.{name}") <= 0:
@@ -219,6 +238,8 @@ class ControllerConfig:
             "link_clearance_m": self.link_clearance_m,
             "self_clearance_m": self.self_clearance_m,
             "stagnation_progress_m": self.stagnation_progress_m,
+            "guide_clearance_m": self.guide_clearance_m,
+            "guide_posture_weight": self.guide_posture_weight,
         }
         for name, value in non_negative.items():
             if as_real(value, f"ControllerConfig.{name}") < 0:
@@ -241,6 +262,10 @@ class ControllerConfig:
         for name in ("stagnation_recovery",):
             if not isinstance(getattr(self, name), bool):
                 raise InvalidInputError(f"ControllerConfig.{name} must be True or False")
+        if self.guide is not None and self.guide != "ompl":
+            raise InvalidInputError(
+                f"ControllerConfig.guide must be 'ompl' or None, got {self.guide!r}"
+            )
         if self.link_constraints not in ("obstacles", "proxies"):
             raise InvalidInputError(
                 "ControllerConfig.link_constraints must be 'obstacles' or 'proxies', "

@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -80,6 +81,9 @@ from swqp.sets import SetPack
 from swqp.stagnation import GoalProgress
 from swqp.tick_input import TickInput, validate_tick
 from swqp.workspace import WorkspaceBoundary
+
+if TYPE_CHECKING:
+    from swqp.guide import Guide, Steering
 
 MODES = ("raw", "starworld")
 #: execution layers: our whole-body QP, or the paper's IK + null-space APF
@@ -158,6 +162,11 @@ class Controller:
             from swqp.starworld import StarWorldUpdater  # noqa: PLC0415
 
             self._updater = StarWorldUpdater(margin=cfg.margin_m, goal_room_m=cfg.goal_room_m)
+        self._guide = None
+        if cfg.guide is not None:
+            from swqp.guide import Guide  # noqa: PLC0415  (the optional extra swqp[guide])
+
+            self._guide = Guide(robot, cfg)
         from swqp._compile import warm_up  # noqa: PLC0415
 
         warm_up()  # the compiled kernels: loaded (or compiled once) now, not in a tick
@@ -186,6 +195,14 @@ class Controller:
             self._updater.reset()
         if self._apf is not None:
             self._apf.reset()
+        if self._guide is not None:
+            self._guide.reset()
+
+    @property
+    def guide(self) -> Guide | None:
+        """The global guide (``ControllerConfig.guide``), or ``None``: its counters,
+        plan times and path (:class:`swqp.guide.Guide`)."""
+        return self._guide
 
     @property
     def last_problem(self) -> QpProblem | None:
@@ -269,10 +286,16 @@ class Controller:
         scene = self._scene = scene_of(self._scene, tick.obstacles, self.config.margin_m)
         field = self._field = self._field_scene(scene, tick.target)  # without a grasp target
         factor = self._settle(goal, tick.obstacles, dt, flags)
+        steer = None
+        if self._guide is not None:
+            stalled = self._progress.settling.stagnant_s > 0.0
+            steer = self._guide.steer(q, x, goal, tick.orientation, scene.obstacles,
+                                      tick.target, stalled, dt, flags)  # fmt: skip
+        attractor = goal if steer is None else steer.attractor
 
-        world, sets, stale = self._reshape(x, rotation, segments, field, goal, dt)
+        world, sets, stale = self._reshape(x, rotation, segments, field, attractor, dt)
         t_world = time.perf_counter()
-        v_des = self._velocity_target(x, goal, sets, tick.ee_velocity, factor)
+        v_des = self._velocity_target(x, attractor, sets, tick.ee_velocity, factor)
         t_mod = time.perf_counter()
         box = self._joint_box(tick, flags)
         if self._apf is not None:
@@ -286,7 +309,8 @@ class Controller:
             if tick.target is not None:
                 rows, clearance = self._target_rows(scene.sets[tick.target], rows, clearance,
                                                     segments, dt)  # fmt: skip
-            problem = self._problem(q, rotation, v_des, box, rows, safety, factor, segments, dt)
+            problem = self._problem(q, rotation, v_des, box, rows, safety, factor, segments,
+                                    steer, dt)  # fmt: skip
             t_build = time.perf_counter()
             qdot, slack = checked_solution(
                 problem, self._backend, self._qdot_prev, self.config.constraint_tolerance, flags
@@ -294,7 +318,8 @@ class Controller:
         t_solve = time.perf_counter()
         if clearance < self.config.link_clearance_m - _BREACH_TOLERANCE_M:
             flags.add(FLAG_CLEARANCE_BREACH)
-        self._progress.update(flags, goal, x, dt, scene.obstacles, self._updater)
+        to_go = None if steer is None else steer.remaining_m
+        self._progress.update(flags, goal, x, dt, scene.obstacles, self._updater, to_go)
         if FLAG_SIDES_TURNED in flags:
             self._since_reshape = np.inf  # rebuild on the next tick
 
@@ -436,24 +461,30 @@ class Controller:
         safety: float,
         factor: float,
         segments: tuple[np.ndarray, np.ndarray],
+        steer: Steering | None,
         dt: float,
     ) -> QpProblem:
         """The tick's QP: the tasks' objective, the joint box, the obstacle rows and the
-        self-collision rows (the tasks see only the obstacle rows)."""
+        self-collision rows (the tasks see only the obstacle rows); a guide's ``steer``
+        sets the posture and rotation targets."""
         cfg, robot = self.config, self.robot
         repulsion = (
             cfg.stagnation_body_repulsion_weight
             if self._progress.links_on_members
             else cfg.body_repulsion_weight
         )
-        if self._orientation_goal is not None:  # a pose goal
+        posture, posture_weight = robot.q_nominal, cfg.posture_weight
+        if steer is not None:  # a guide's path
+            posture, posture_weight = steer.posture, steer.posture_weight
+            target, orientation_weight = steer.rotation, steer.posture_weight
+        elif self._orientation_goal is not None:  # a pose goal
             target, orientation_weight = self._orientation_goal, cfg.goal_orientation_weight
         else:
             target, orientation_weight = self._orientation_target, cfg.orientation_weight
         tasks = (
             EndEffectorVelocity(v_des, cfg.tracking_weight),
             OrientationHold(target, orientation_weight, factor * cfg.orientation_gain),
-            NullSpacePosture(robot.q_nominal, cfg.posture_weight, factor * cfg.posture_gain),
+            NullSpacePosture(posture, posture_weight, factor * cfg.posture_gain),
             JointRecovery(box, cfg.joint_recovery_weight, cfg.joint_recovery_gain),
             Damping(cfg.damping_weight),
             BodyRepulsion(rows, factor * repulsion, safety, cfg.influence_distance_m),

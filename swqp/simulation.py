@@ -110,6 +110,7 @@ def simulate(
     video_path: str | Path | None = None,
     video_options: Any | None = None,
     tracking: str = TRACKING_LAWS[0],
+    guide_wait: bool = True,
 ) -> SimResult:
     """Run ``scenario`` in closed loop and measure it.
 
@@ -142,6 +143,10 @@ def simulate(
         tracking: how the joint tracking law is evaluated (module docstring):
             ``"actuators"`` (built into the MuJoCo world, fast) or
             ``"computed_torque"`` (numpy at every physics step).
+        guide_wait: with a global guide (``ControllerConfig.guide``), the simulated
+            clock stands still while a plan is made, so that a run is repeatable
+            (the plan's wall time is in ``SimResult.guide``); ``False``: the arm
+            keeps moving reactively meanwhile, as on a real robot.
 
     Returns:
         the :class:`SimResult`.
@@ -289,6 +294,7 @@ def simulate(
             points=data.xpos[1:],  # arm at the start pose and obstacles
         )
     cmd: Any = None
+    guide = getattr(controller, "guide", None)
     wall_start = time.perf_counter()
     try:
         tick = 0
@@ -332,6 +338,8 @@ def simulate(
 
             cmd = controller.step(np.clip(q, q_min, q_max), goal, obstacles, dt_ctrl, **pose)
             ticks += 1
+            if guide is not None and guide_wait and guide.pending:
+                guide.wait()
             qdot_cmd = np.asarray(cmd.qdot, dtype=float)
             statuses[str(getattr(cmd, "status", "ok"))] += 1
             for stage, seconds in (getattr(cmd, "timings", None) or {}).items():

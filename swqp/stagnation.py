@@ -148,9 +148,12 @@ class GoalProgress:
         dt: float,
         obstacles: tuple[Obstacle, ...],
         updater: object | None,
+        to_go_m: float | None = None,
     ) -> None:
         """Goal reached, stagnation (with its recovery through the star world's
-        ``updater``, ``None`` in raw mode, and, when it lasts, settling)."""
+        ``updater``, ``None`` in raw mode, and, when it lasts, settling). The watch
+        measures ``to_go_m`` when given (a guide's path: the distance along it), else
+        the straight distance to the goal."""
         cfg = self.config
         d = goal - x
         distance_to_goal = math.sqrt(float(d @ d))
@@ -160,7 +163,8 @@ class GoalProgress:
             flags.add(STATUS_GOAL)
             settling.stagnant_s = 0.0
             return
-        if not self.stagnation.update(distance_to_goal, dt):
+        watched = distance_to_goal if to_go_m is None else to_go_m
+        if not self.stagnation.update(watched, dt):
             settling.stagnant_s = 0.0
             return
         flags.add(STATUS_STAGNATION)

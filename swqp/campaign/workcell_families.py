@@ -20,7 +20,10 @@ Rejections (drawn again from the same stream): ``start_collision`` when a link c
 of the start is closer than :data:`START_CLEARANCE_M` to a real obstacle (in a work
 cell a start near the furniture is normal; inside the 2 cm link clearance it is not);
 ``goal_collision`` when the goal is closer than :data:`GOAL_CLEARANCE_M` to a real
-obstacle (no room for the hand); ``goal_unreachable`` as for every family. Margin
+obstacle (no room for the hand); ``goal_pose_in_collision`` when no configuration of the
+arm takes the goal pose with every link :data:`GOAL_POSE_CLEARANCE_M` clear of the
+furniture and the objects (:func:`swqp.ik.goal_configurations`, seeded); ``goal_unreachable``
+as for every family. Margin
 0.10 m, tolerance 0.02 m, timeout :data:`TIMEOUT_S`.
 """
 
@@ -30,6 +33,8 @@ import numpy as np
 
 from swqp.campaign import workcells
 from swqp.campaign.validity import MAX_REACH_M, goal_reach
+from swqp.config import SELF_CLEARANCE_M
+from swqp.ik import Clearance, goal_configurations
 from swqp.metrics import capsule_clearance
 from swqp.robots import Panda
 from swqp.scenario import Scenario
@@ -42,6 +47,9 @@ TIMEOUT_S = 40.0
 START_CLEARANCE_M = 0.03
 #: a goal keeps this far from every real obstacle, m (room for the hand)
 GOAL_CLEARANCE_M = 0.05
+#: some configuration at the goal pose keeps every link this far from every obstacle, m
+#: (the controller's link clearance)
+GOAL_POSE_CLEARANCE_M = 0.02
 #: height of the pre-grasp goal above the object's top, m
 PRE_GRASP_M = (0.06, 0.10)
 #: furniture this close above an object makes its pre-grasp a side approach, m
@@ -111,4 +119,11 @@ def rejection_reason(scenario: Scenario, robot: Panda) -> str | None:
     goal = np.asarray(scenario.goal, dtype=float)[None, :]
     if min(float(o.signed_distance(goal)[0]) for o in real) < GOAL_CLEARANCE_M:
         return "goal_collision"
+    poses = goal_configurations(
+        robot, goal[0], scenario.goal_rotation, np.asarray(scenario.start_q, dtype=float),
+        Clearance(robot, tuple(real), SELF_CLEARANCE_M), np.random.default_rng(0),
+        GOAL_POSE_CLEARANCE_M,
+    )  # fmt: skip
+    if not poses or poses[0][1] < GOAL_POSE_CLEARANCE_M:
+        return "goal_pose_in_collision"
     return None

@@ -212,3 +212,13 @@ def _rates(
     for row in range(capsules.shape[0]):
         out[row] = n[row] @ robot.point_jacobian(int(capsules[row]), points[row])
     return out
+
+
+def self_distances(
+    p0: np.ndarray, p1: np.ndarray, radii: np.ndarray, pairs: np.ndarray, reach_m: float
+) -> np.ndarray:
+    """Surface distances of the capsule ``pairs`` (and of their axis ends) closer than
+    ``reach_m``, m: the rows' distances without the rows."""
+    if pairs.shape[0] == 0:
+        return np.zeros(0)
+    return _pair_witnesses(plain(p0), plain(p1), plain(radii), pairs, reach_m)[4]

@@ -1,0 +1,172 @@
+"""The guide's worker: a process that plans (:func:`swqp.guide.planning.plan`) while the
+control loop ticks.
+
+A process, not a thread: the planner's state checks are Python calls, and a thread
+holding the GIL for them would delay the control tick by up to the interpreter's switch
+interval (5 ms). One worker serves every guided controller of a process
+(:func:`shared_worker`). It is a fresh interpreter (``python -m swqp.guide.worker``,
+which does not import the caller's main script), started when the first guided
+controller is made; it ends when its parent does (its input pipe closes).
+
+Messages are pickles on the worker's pipes: ``(id, token, robot_bytes | None,
+PlanRequest)`` in, ``(id, Plan | str)`` out (a string: the error that stopped the plan);
+a robot model is sent once per controller (its ``token``). A thread of the caller reads
+the answers, blocked in the pipe (without the GIL) until one comes.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import pickle
+import queue
+import subprocess
+import sys
+import threading
+import time
+from typing import Any
+
+#: robot models a worker keeps (one per guided controller)
+_ROBOTS_KEPT = 8
+
+
+def serve(requests: Any, answers: Any) -> None:
+    """The worker's loop over its binary pipes (module docstring), until end of input."""
+    from swqp.guide.planning import plan  # noqa: PLC0415
+
+    robots: dict[str, Any] = {}
+    while True:
+        try:
+            rid, token, robot_bytes, request = pickle.load(requests)
+        except EOFError:
+            return
+        try:
+            if robot_bytes is not None:
+                robots[token] = pickle.loads(robot_bytes)
+                while len(robots) > _ROBOTS_KEPT:
+                    robots.pop(next(iter(robots)))
+            answer: Any = plan(robots[token], request)
+        except Exception as exc:  # noqa: BLE001 - the controller reports it as a failed plan
+            answer = f"{type(exc).__name__}: {exc}"
+        pickle.dump((rid, answer), answers)
+        answers.flush()
+
+
+class PlannerWorker:
+    """The worker process, its pipes and the thread reading its answers."""
+
+    def __init__(self) -> None:
+        self._process = subprocess.Popen(
+            [sys.executable, "-m", "swqp.guide.worker"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+        )
+        self._lock = threading.Lock()
+        self._next_id = 0
+        self._answers: queue.Queue = queue.Queue()
+        self._ready: dict[int, Any] = {}
+        self._forgotten: set[int] = set()
+        self._reader = threading.Thread(target=self._read, name="swqp-guide-reader", daemon=True)
+        self._reader.start()
+
+    @property
+    def alive(self) -> bool:
+        return self._process.poll() is None and self._reader.is_alive()
+
+    def submit(self, token: str, robot_bytes: bytes | None, request: object) -> int:
+        """Send a plan request; its id. Writes to the pipe (the request is small; the
+        robot model, sent once, is a few hundred kB)."""
+        with self._lock:
+            self._next_id += 1
+            rid = self._next_id
+            try:
+                pickle.dump((rid, token, robot_bytes, request), self._process.stdin)
+                self._process.stdin.flush()
+            except (BrokenPipeError, OSError):
+                pass  # a dead worker: ``alive`` says so, the guide restarts it
+        return rid
+
+    def take(self, rid: int) -> tuple[bool, Any]:
+        """``(True, answer)`` once the answer of ``rid`` is in, else ``(False, None)``
+        (non-blocking)."""
+        self._pull(0.0)
+        if rid in self._ready:
+            return True, self._ready.pop(rid)
+        return False, None
+
+    def wait(self, rid: int, timeout: float | None = None) -> bool:
+        """Block until the answer of ``rid`` is in (``timeout`` s at most; ``None``: while
+        the worker lives); whether it is."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while rid not in self._ready:
+            left = 0.5 if deadline is None else min(0.5, deadline - time.monotonic())
+            if left <= 0.0 or (not self.alive and self._answers.empty()):
+                return False
+            self._pull(left)
+        return True
+
+    def forget(self, rid: int) -> None:
+        """Drop the answer of ``rid`` when it comes (it is no longer wanted)."""
+        if self._ready.pop(rid, None) is None:
+            self._forgotten.add(rid)
+
+    def close(self) -> None:
+        if self._process.poll() is None:
+            try:
+                self._process.stdin.close()
+                self._process.wait(timeout=2.0)
+            except (OSError, subprocess.TimeoutExpired):
+                self._process.kill()
+
+    def _read(self) -> None:
+        """The reader thread: answers from the pipe to the queue, until it closes."""
+        while True:
+            try:
+                self._answers.put(pickle.load(self._process.stdout))
+            except (EOFError, OSError, pickle.UnpicklingError):
+                return
+
+    def _pull(self, timeout: float) -> None:
+        """Move the answers that are in (waiting up to ``timeout`` s for the first) to
+        ``_ready``."""
+        while True:
+            try:
+                rid, answer = (
+                    self._answers.get(timeout=timeout)
+                    if timeout > 0.0
+                    else (self._answers.get_nowait())
+                )
+            except queue.Empty:
+                return
+            if rid in self._forgotten:
+                self._forgotten.discard(rid)
+            else:
+                self._ready[rid] = answer
+            timeout = 0.0
+
+
+_WORKER: PlannerWorker | None = None
+_WORKER_LOCK = threading.Lock()
+
+
+def shared_worker() -> PlannerWorker:
+    """The process's worker, started on first use (and again if it died)."""
+    global _WORKER  # noqa: PLW0603
+    with _WORKER_LOCK:
+        if _WORKER is None or not _WORKER.alive:
+            _WORKER = PlannerWorker()
+            atexit.register(_WORKER.close)
+        return _WORKER
+
+
+def _main() -> None:
+    """``python -m swqp.guide.worker``: answers go to a private copy of stdout, and
+    whatever a library prints to stdout goes to stderr instead."""
+    answers = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)
+    serve(sys.stdin.buffer, answers)
+
+
+if __name__ == "__main__":
+    _main()
