@@ -138,6 +138,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     from swqp.campaign.stats import (  # noqa: PLC0415
         POSE_TOLERANCE_RAD,
         format_failures,
+        format_guide,
         format_orientations,
         format_rejections,
         format_table,
@@ -220,10 +221,12 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         ("failures (local_minimum: stagnation reported; timeout: still moving)",
          format_failures(rows)),
         (f"pose goals (orientation within {POSE_TOLERANCE_RAD} rad)", format_orientations(rows)),
+        ("global guide (plan time: IK, planning and smoothing)", format_guide(rows)),
         ("generator rejections (once per family and seed)",
          format_rejections(rejection_counts(rows))),
     ]  # fmt: skip
-    sections = [(heading, text) for heading, text in sections if text != "no pose goals"]
+    sections = [(heading, text) for heading, text in sections
+                if text not in ("no pose goals", "no guided episodes")]  # fmt: skip
     body = "\n\n".join([table, *(f"{heading}\n{text}" for heading, text in sections)])
     print(body[len(table) :])
     if args.markdown is not None:

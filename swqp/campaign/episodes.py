@@ -18,7 +18,9 @@ from swqp.campaign.store import EpisodeKey
 from swqp.errors import InvalidInputError
 
 #: every method: controller mode x execution layer
-METHODS = ("raw+qp", "raw+apf", "starworld+qp", "starworld+apf")
+METHODS = ("raw+qp", "raw+apf", "starworld+qp", "starworld+apf", "starworld+qp+guide")
+#: a method ending so runs with the global guide (``ControllerConfig(guide="ompl")``)
+GUIDED = "+guide"
 
 
 class Episode(NamedTuple):
@@ -35,14 +37,15 @@ class Episode(NamedTuple):
 
 
 def parse_method(method: str) -> tuple[str, str]:
-    """``"starworld+qp"`` -> ``("starworld", "qp")``.
+    """``"starworld+qp"`` -> ``("starworld", "qp")`` (the guide of
+    ``"starworld+qp+guide"`` is the method's :data:`GUIDED` suffix).
 
     Raises:
         InvalidInputError: not one of :data:`METHODS`.
     """
     if method not in METHODS:
         raise InvalidInputError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
-    mode, ik = method.split("+")
+    mode, ik = method.removesuffix(GUIDED).split("+")
     return mode, ik
 
 
@@ -70,6 +73,7 @@ class _StepTimer:
         self.robot = controller.robot
         self.config = controller.config
         self.mode = controller.mode
+        self.guide = getattr(controller, "guide", None)
         self.samples: list[float] = []
 
     def reset(self) -> None:
@@ -125,7 +129,8 @@ def run_episode(episode: Episode, timeout_s: float | None = None) -> dict[str, A
             gen_rejections=instance.rejections,
         )
         # the configuration swqp.simulate builds for a scenario
-        config = scenario.controller_config()
+        guided = episode.method.endswith(GUIDED)
+        config = scenario.controller_config(**({"guide": "ompl"} if guided else {}))
         timer = _StepTimer(Controller(robot, mode=mode, config=config, ik=ik))
         result = simulate(scenario, controller=timer, config=config, robot=robot, record=False)
         metrics = result.to_dict()
@@ -144,6 +149,12 @@ def run_episode(episode: Episode, timeout_s: float | None = None) -> dict[str, A
             else None,
             step_hist=step_histogram(timer.samples),
         )
+        if timer.guide is not None:
+            row.update(
+                guide_counts=dict(timer.guide.counters),
+                guide_plan_s=[round(t, 4) for t in timer.guide.plan_times],
+                guide_failures=list(timer.guide.failures),
+            )
     except Exception as exc:  # noqa: BLE001  (an episode failure must not stop the campaign)
         row.update(
             status="error",

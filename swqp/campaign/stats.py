@@ -327,6 +327,31 @@ def format_orientations(rows: Iterable[Mapping[str, Any]]) -> str:
     return "\n".join(lines) if lines else "no pose goals"
 
 
+def format_guide(rows: Iterable[Mapping[str, Any]]) -> str:
+    """One line per (family, method) with the global guide: plans asked, found, failed
+    (and why), and the plan time (IK + planning + smoothing) median / p95, s."""
+    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = defaultdict(list)
+    for row in rows:
+        if row.get("guide_counts") is not None:
+            groups[(row["family"], row["method"])].append(row)
+    lines = []
+    for (family, method), group in groups.items():
+        counts: Counter[str] = Counter()
+        reasons: Counter[str] = Counter()
+        times: list[float] = []
+        for r in group:
+            counts.update(r["guide_counts"])
+            reasons.update(r.get("guide_failures") or [])
+            times.extend(r.get("guide_plan_s") or [])
+        why = f" ({', '.join(f'{k} {v}' for k, v in sorted(reasons.items()))})" if reasons else ""
+        lines.append(
+            f"{family:<11} {method:<20} plans asked {counts['asked']}, found {counts['found']}, "
+            f"failed {counts['failed']}{why}; plan time median {_quantile(times, 0.5):.2f} s, "
+            f"p95 {_quantile(times, 0.95):.2f} s"
+        )
+    return "\n".join(lines) if lines else "no guided episodes"
+
+
 def format_rejections(counts: Mapping[str, Mapping[str, int]]) -> str:
     """One line per family: instances, rejected draws and the reasons."""
     lines = []

@@ -3,7 +3,9 @@
 **table**, **shelf**, **cage**, **cell** (a table with a shelf beside it) build the
 furniture of :mod:`swqp.campaign.workcells` (boards 2 cm thick, table tops 3-4 cm,
 cans, boxes and balls on them; sizes and placement random within the ranges there).
-Every obstacle is static. (A start under a table top is not drawn: random and IK
+Every obstacle is static, except in **shelf_sweep**: a shelf with a ball sweeping across
+its front at the goal's height, to and fro (:func:`sweeping_ball`), across the way in.
+(A start under a table top is not drawn: random and IK
 samples of the Panda under a top 0.15-0.45 m above its base, 3 cm clear of it, were
 found for almost no table.)
 
@@ -34,13 +36,15 @@ import numpy as np
 from swqp.campaign import workcells
 from swqp.campaign.validity import MAX_REACH_M, goal_reach
 from swqp.config import SELF_CLEARANCE_M
+from swqp.geometry import Sphere
 from swqp.ik import Clearance, goal_configurations
 from swqp.metrics import capsule_clearance
+from swqp.motion import SinusoidalMotion
 from swqp.robots import Panda
 from swqp.scenario import Scenario
 
 #: the work-cell families, in the order of the tables
-WORKCELL_FAMILIES = ("table", "shelf", "cage", "cell")
+WORKCELL_FAMILIES = ("table", "shelf", "cage", "cell", "shelf_sweep")
 #: trial length of a work-cell instance, s
 TIMEOUT_S = 40.0
 #: a start's link capsules keep this far from every real obstacle, m
@@ -56,27 +60,56 @@ PRE_GRASP_M = (0.06, 0.10)
 OVERHEAD_M = 0.40
 #: spread of the start about the ready pose, rad
 START_SPREAD_RAD = 0.15
+#: ``shelf_sweep``: the ball's radius, m, its peak speed, m/s, and how far in front of
+#: the shelf it sweeps, m
+SWEEP_RADIUS_M = (0.05, 0.08)
+SWEEP_SPEED_MPS = (0.10, 0.25)
+SWEEP_FRONT_M = (0.08, 0.15)
 
 
 def draw(family: str, rng: np.random.Generator, robot: Panda) -> Scenario:
     """One draw of ``family`` (not yet checked by :func:`rejection_reason`)."""
-    furniture = workcells.KINDS[family](rng)
+    furniture = workcells.KINDS[family.removesuffix("_sweep")](rng)
     spread = rng.uniform(-START_SPREAD_RAD, START_SPREAD_RAD, robot.nv)
     start_q = np.clip(robot.q_nominal + spread, robot.q_min + 0.05, robot.q_max - 0.05)
     target = furniture.objects[int(rng.integers(len(furniture.objects)))]
     goal, rotation = pre_grasp(target, furniture.parts, rng.uniform(*PRE_GRASP_M))
+    obstacles: list = list(furniture.obstacles)  # static: Scenario gives each no motion
+    if family.endswith("_sweep"):
+        obstacles.append(sweeping_ball(furniture, goal, rng))
     return Scenario(
         name=family,
         description=f"pre-grasp of an object in a {furniture.kind} "
         f"({len(furniture.parts)} parts, {len(furniture.objects)} objects)",
         start_q=start_q,
         goal=goal,
-        obstacles=tuple(furniture.obstacles),  # static: Scenario gives each no motion
+        obstacles=tuple(obstacles),
         margin_m=0.10,
         timeout_s=TIMEOUT_S,
         success_tol_m=0.02,
         goal_rotation=rotation,
     )
+
+
+def sweeping_ball(
+    furniture: workcells.Furniture, goal: np.ndarray, rng: np.random.Generator
+) -> tuple[Sphere, SinusoidalMotion]:
+    """A ball sweeping across the furniture's front at the goal's height, from beyond
+    one side to beyond the other and back (``shelf_sweep``): it crosses the way in."""
+    radius = rng.uniform(*SWEEP_RADIUS_M)
+    toward = np.array([np.cos(furniture.yaw), np.sin(furniture.yaw), 0.0])
+    lateral = np.array([-toward[1], toward[0], 0.0])
+    front = min(-float(p.support(-toward[None, :])[0]) for p in furniture.parts)
+    middle = (front - rng.uniform(*SWEEP_FRONT_M)) * toward + np.array([0.0, 0.0, goal[2]])
+    sides = np.array([lateral, -lateral])
+    half = max(float(p.support(sides).max()) for p in furniture.parts) + radius + 0.10
+    side = 1.0 if rng.random() < 0.5 else -1.0
+    start = middle - side * half * lateral
+    speed = rng.uniform(*SWEEP_SPEED_MPS)
+    # p(t) = start + A (1 - cos(w t)): from one end to the other, peak speed |A| w
+    motion = SinusoidalMotion(start, side * half * lateral, speed / (2.0 * np.pi * half),
+                              -0.5 * np.pi)  # fmt: skip
+    return Sphere(start, radius), motion
 
 
 def pre_grasp(target: object, parts: tuple, distance: float) -> tuple[np.ndarray, np.ndarray]:
@@ -119,9 +152,10 @@ def rejection_reason(scenario: Scenario, robot: Panda) -> str | None:
     goal = np.asarray(scenario.goal, dtype=float)[None, :]
     if min(float(o.signed_distance(goal)[0]) for o in real) < GOAL_CLEARANCE_M:
         return "goal_collision"
+    static = tuple(o for o, motion in scenario.obstacles if motion.is_static)
     poses = goal_configurations(
         robot, goal[0], scenario.goal_rotation, np.asarray(scenario.start_q, dtype=float),
-        Clearance(robot, tuple(real), SELF_CLEARANCE_M), np.random.default_rng(0),
+        Clearance(robot, static, SELF_CLEARANCE_M), np.random.default_rng(0),
         GOAL_POSE_CLEARANCE_M,
     )  # fmt: skip
     if not poses or poses[0][1] < GOAL_POSE_CLEARANCE_M:
