@@ -1,5 +1,5 @@
 """A global guide for the reactive controller: joint paths through the static obstacles,
-planned with OMPL in a worker process and followed by the tick (docs/design.md §7).
+planned with OMPL in a worker process and followed by the tick (docs/design.md §9).
 
 Turned on with ``ControllerConfig(guide="ompl")``; needs the extra ``swqp[guide]``.
 """

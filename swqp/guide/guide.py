@@ -1,5 +1,5 @@
 """The controller's side of the global guide: when to ask for a plan, and how the tick
-follows the path that comes back (docs/design.md §7).
+follows the path that comes back (docs/design.md §9).
 
 A plan is asked on a new goal, when the static part of the scene changes, and when the
 motion stagnates (at most once per ``stagnation_time_s``). It runs in the worker

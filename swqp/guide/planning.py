@@ -1,5 +1,5 @@
 """One plan of the global guide: a collision-free joint path to a goal pose among the
-static obstacles (docs/design.md §7).
+static obstacles (docs/design.md §9).
 
 :func:`plan` runs in the guide's worker process (:mod:`swqp.guide.worker`), never in a
 control tick. It

@@ -1,0 +1,125 @@
+"""The global guide (swqp.guide): plans, the worker, and a guided controller."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from swqp import ControllerConfig, InvalidInputError
+from swqp.campaign import Episode, run_episode
+from swqp.campaign.generators import generate
+from swqp.campaign.stats import format_guide
+from swqp.controller import Controller
+from swqp.metrics import capsule_clearance
+from swqp.qp.tasks import rotation_error
+from swqp.robots import Panda
+
+pytest.importorskip("ompl", reason="the global guide needs the extra swqp[guide] (OMPL)")
+
+from swqp.guide import FLAG_GUIDE_ASKED, FLAG_GUIDED, PlanRequest, plan  # noqa: E402
+from swqp.guide.worker import shared_worker  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def robot() -> Panda:
+    return Panda()
+
+
+def _request(scenario, clearance=0.03, time_s=1.0) -> PlanRequest:
+    return PlanRequest(
+        q_start=np.asarray(scenario.start_q, dtype=float),
+        goal=np.asarray(scenario.goal, dtype=float),
+        rotation=scenario.goal_rotation,
+        obstacles=tuple(o for o, _ in scenario.obstacles),
+        clearance_m=clearance,
+        self_clearance_m=0.01,
+        joint_margin_rad=0.05,
+        time_s=time_s,
+        seed=0,
+    )
+
+
+@pytest.mark.parametrize("family,seed", [("shelf", 0), ("cage", 1)])
+def test_plan_is_collision_free_and_ends_at_the_goal_pose(robot, family, seed):
+    scenario = generate(family, seed)
+    request = _request(scenario)
+    answer = plan(robot, request)
+    assert answer.found, answer.reason
+    path = answer.path
+    assert np.allclose(path[0], request.q_start)
+    assert np.abs(np.diff(path, axis=0)).max() <= 0.05 + 1e-9
+    assert (path >= robot.q_min + 0.05 - 1e-9).all() and (path <= robot.q_max - 0.05 + 1e-9).all()
+    obstacles = [o for o, _ in scenario.obstacles]
+    # every waypoint keeps the clearance the path was planned with (the metric of swqp.simulate)
+    for q in path:
+        robot.forward(q)
+        p0, p1 = robot.capsule_segments()
+        assert capsule_clearance(p0, p1, robot.capsule_radii, obstacles) >= answer.clearance_m - 1e-6
+    robot.forward(path[-1])
+    assert np.linalg.norm(robot.ee_position() - request.goal) < 3e-3
+    assert np.linalg.norm(rotation_error(request.rotation, robot.ee_rotation())) < 0.03
+    assert np.allclose(answer.tool[-1], robot.ee_position())
+
+
+def test_plan_reports_an_unreachable_goal(robot):
+    scenario = generate("table", 0)
+    request = _request(scenario)
+    far = PlanRequest(**{**request.__dict__, "goal": np.array([2.0, 0.0, 0.5])})
+    answer = plan(robot, far)
+    assert not answer.found and answer.reason == "no_goal_configuration"
+
+
+def test_guide_needs_the_extra(monkeypatch, robot):
+    monkeypatch.setitem(sys.modules, "ompl", None)  # import ompl raises ImportError
+    with pytest.raises(InvalidInputError, match=r"swqp\[guide\]"):
+        Controller(robot, config=ControllerConfig(guide="ompl"))
+
+
+def test_guide_name_is_checked():
+    with pytest.raises(InvalidInputError, match="guide"):
+        ControllerConfig(guide="rrt")
+
+
+def test_tick_does_not_wait_for_the_plan(robot):
+    scenario = generate("shelf", 0)
+    controller = Controller(robot, config=scenario.controller_config(guide="ompl"))
+    q = np.asarray(scenario.start_q, dtype=float)
+    obstacles = scenario.obstacles_at(0.0)
+    cmd = controller.step(q, scenario.goal, obstacles, 0.01, orientation=scenario.goal_rotation)
+    assert FLAG_GUIDE_ASKED in cmd.flags and controller.guide.pending
+    assert np.isfinite(cmd.qdot).all()
+    controller.guide.wait(timeout=30.0)
+    cmd = controller.step(q, scenario.goal, obstacles, 0.01, orientation=scenario.goal_rotation)
+    assert FLAG_GUIDED in cmd.flags and not controller.guide.pending
+    assert controller.guide.counters["found"] == 1
+
+
+def test_a_dead_worker_is_reported_and_replaced(robot):
+    scenario = generate("table", 1)
+    controller = Controller(robot, config=scenario.controller_config(guide="ompl"))
+    q = np.asarray(scenario.start_q, dtype=float)
+    obstacles = scenario.obstacles_at(0.0)
+    worker = shared_worker()
+    worker._process.kill()
+    worker._process.wait()
+    cmd = controller.step(q, scenario.goal, obstacles, 0.01)
+    assert np.isfinite(cmd.qdot).all()
+    cmd = controller.step(q, scenario.goal, obstacles, 0.01)
+    assert "worker_died" in controller.guide.failures
+    controller.reset()
+    controller.step(q, scenario.goal, obstacles, 0.01)  # a new goal: asked of a new worker
+    controller.guide.wait(timeout=30.0)
+    controller.step(q, scenario.goal, obstacles, 0.01)
+    assert controller.guide.counters["found"] >= 1
+
+
+def test_guided_episode_reaches_a_shelf_pose_without_collision():
+    row = run_episode(Episode("shelf", 0, "starworld+qp+guide"))
+    assert row["status"] == "ok", row.get("error")
+    assert row["success"] and not row["collision"]
+    assert row["final_orientation_error"] < 0.1
+    assert row["guide_counts"]["found"] >= 1
+    assert row["joint_limit_violation"] == 0.0
+    assert "plans asked" in format_guide([row])
