@@ -56,7 +56,8 @@ def test_plan_is_collision_free_and_ends_at_the_goal_pose(robot, family, seed):
     for q in path:
         robot.forward(q)
         p0, p1 = robot.capsule_segments()
-        assert capsule_clearance(p0, p1, robot.capsule_radii, obstacles) >= answer.clearance_m - 1e-6
+        gap = capsule_clearance(p0, p1, robot.capsule_radii, obstacles)
+        assert gap >= answer.clearance_m - 1e-6
     robot.forward(path[-1])
     assert np.linalg.norm(robot.ee_position() - request.goal) < 3e-3
     assert np.linalg.norm(rotation_error(request.rotation, robot.ee_rotation())) < 0.03
