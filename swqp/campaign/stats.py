@@ -232,7 +232,7 @@ TABLE_NOTES = (
 def format_table(summaries: Sequence[GroupSummary]) -> str:
     """The campaign table: one line per group, fixed-width columns."""
     header = (
-        f"{'family':<10} {'method':<14} {'n':>4} {'err':>3} {'success [95% CI]':>20} "
+        f"{'family':<11} {'method':<18} {'n':>4} {'err':>3} {'success [95% CI]':>20} "
         f"{'coll.':>6} {'jl':>3} {'ratio med/p90':>13} {'t goal':>7} "
         f"{'step med/p99 ms':>16} {'wall s':>7}"
     )
@@ -246,7 +246,7 @@ def format_table(summaries: Sequence[GroupSummary]) -> str:
         ratio = f"{_fmt(s.path_ratio_median, '.2f')}/{_fmt(s.path_ratio_p90, '.2f')}"
         step = f"{_fmt(s.step_median_s, '.2f', 1e3)}/{_fmt(s.step_p99_s, '.2f', 1e3)}"
         lines.append(
-            f"{s.family:<10} {s.method:<14} {s.episodes:>4} {s.errors:>3} {success:>20} "
+            f"{s.family:<11} {s.method:<18} {s.episodes:>4} {s.errors:>3} {success:>20} "
             f"{_fmt(s.collision_rate, '5.1%'):>6} {s.joint_limit_violations:>3} {ratio:>13} "
             f"{_fmt(s.time_to_goal_median_s, '6.2f'):>7} {step:>16} "
             f"{_fmt(s.wall_time_mean_s, '7.1f'):>7}"
@@ -293,7 +293,7 @@ def format_failures(rows: Iterable[Mapping[str, Any]]) -> str:
                 parts.append(f"{cls} {len(seeds)} (e.g. seed {seeds[0]})")
         errors = [r.get("final_error") for _, r in failed if r.get("final_error") is not None]
         far = f"; median final error {100 * float(np.median(errors)):.1f} cm" if errors else ""
-        lines.append(f"{family:<11} {method:<14} {len(failed):>3} failed: {', '.join(parts)}{far}")
+        lines.append(f"{family:<11} {method:<18} {len(failed):>3} failed: {', '.join(parts)}{far}")
     return "\n".join(lines) if lines else "no failures"
 
 
@@ -321,7 +321,7 @@ def format_orientations(rows: Iterable[Mapping[str, Any]]) -> str:
             else ""
         )
         lines.append(
-            f"{family:<11} {method:<14} position and orientation reached {posed}/{len(group)}"
+            f"{family:<11} {method:<18} position and orientation reached {posed}/{len(group)}"
             f"{spread}"
         )
     return "\n".join(lines) if lines else "no pose goals"
@@ -345,7 +345,7 @@ def format_guide(rows: Iterable[Mapping[str, Any]]) -> str:
             times.extend(r.get("guide_plan_s") or [])
         why = f" ({', '.join(f'{k} {v}' for k, v in sorted(reasons.items()))})" if reasons else ""
         lines.append(
-            f"{family:<11} {method:<20} plans asked {counts['asked']}, found {counts['found']}, "
+            f"{family:<11} {method:<18} plans asked {counts['asked']}, found {counts['found']}, "
             f"failed {counts['failed']}{why}; plan time median {_quantile(times, 0.5):.2f} s, "
             f"p95 {_quantile(times, 0.95):.2f} s"
         )
@@ -360,7 +360,7 @@ def format_rejections(counts: Mapping[str, Mapping[str, int]]) -> str:
             f"{k} {v}" for k, v in sorted(c.items()) if k not in ("instances", "rejected")
         )
         lines.append(
-            f"{family:<10} {c.get('instances', 0):>4} instances, "
+            f"{family:<11} {c.get('instances', 0):>4} instances, "
             f"{c.get('rejected', 0):>4} rejected draws" + (f" ({reasons})" if reasons else "")
         )
     return "\n".join(lines)

@@ -1,8 +1,11 @@
 """The controller's side of the global guide: when to ask for a plan, and how the tick
 follows the path that comes back (docs/design.md §9).
 
-A plan is asked on a new goal, when the static part of the scene changes, and when the
-motion stagnates (at most once per ``stagnation_time_s``). It runs in the worker
+A plan is asked on a new goal, when obstacles are added or removed, and when the motion
+stagnates (at most once per ``stagnation_time_s``). The plan is made among the static
+obstacles: those that have neither had a velocity nor changed place on any tick since
+the last change of the obstacle list (one that has moved is left to the reactive
+layer), less a grasp target. It runs in the worker
 process (:mod:`swqp.guide.worker`); until it arrives the controller acts reactively as
 without a guide. While a path is tracked, each tick's :class:`Steering` moves
 
@@ -98,7 +101,9 @@ class Guide:
         self.plan: Plan | None = None
         self._pending: tuple[int, np.ndarray] | None = None  # (request id, its goal)
         self._goal: np.ndarray | None = None
-        self._static: tuple = ()
+        self._kinds: tuple = ()  # the obstacles' types, in order
+        self._centers = np.zeros((0, 3))  # their centres on the last tick
+        self._moved = np.zeros(0, dtype=bool)  # whether each has moved
         self._since_ask = math.inf
         self._index = 0
         self._arc = np.zeros(0)
@@ -125,11 +130,12 @@ class Guide:
         guide). Asks for a plan when the module docstring says so (never waits)."""
         self._since_ask += dt
         self._collect(flags)
-        static = tuple(o for i, o in enumerate(obstacles) if i != target and not o.is_moving)
+        scene_changed = self._watch(obstacles)
+        static = tuple(o for i, o in enumerate(obstacles) if i != target and not self._moved[i])
         new_goal = self._goal is None or (
             float(np.linalg.norm(goal - self._goal)) > self.config.goal_tolerance_m
         )
-        scene_changed = not new_goal and not _same(static, self._static)
+        scene_changed = scene_changed and not new_goal
         if new_goal:
             self.plan = None
         stalled = stalled and self._since_ask >= self.config.stagnation_time_s
@@ -143,6 +149,20 @@ class Guide:
         keeps ticking). Its path is taken up on the next :meth:`steer`."""
         if self._pending is not None:
             self._worker.wait(self._pending[0], timeout)
+
+    def _watch(self, obstacles: tuple) -> bool:
+        """Mark the obstacles that move (a velocity, or a new place); whether the list
+        of obstacles changed since the last tick (its movers are then forgotten)."""
+        kinds = tuple(type(o) for o in obstacles)
+        centers = np.array([o.center for o in obstacles], dtype=float).reshape(-1, 3)
+        changed = kinds != self._kinds
+        if changed:
+            self._kinds, self._moved = kinds, np.zeros(len(obstacles), dtype=bool)
+        else:
+            self._moved |= (centers != self._centers).any(axis=1)
+        self._moved |= np.array([o.is_moving for o in obstacles], dtype=bool)
+        self._centers = centers
+        return changed
 
     # ------------------------------------------------------------------ plans
     def _ask(self, q: np.ndarray, goal: np.ndarray, rotation: np.ndarray | None,
@@ -160,7 +180,7 @@ class Guide:
         rid = self._worker.submit(self._token, self._robot_bytes, request)
         self._robot_bytes = None  # the worker keeps the robot
         self._pending = (rid, goal.copy())
-        self._goal, self._static = goal.copy(), static
+        self._goal = goal.copy()
         self._since_ask = 0.0
         self.counters["asked"] += 1
         flags.add(FLAG_GUIDE_ASKED)
@@ -230,18 +250,3 @@ class Guide:
         )
         return Steering(plan.tool[j], plan.path[j], cfg.guide_posture_weight, plan.rotations[j],
                         to_go)  # fmt: skip
-
-
-def _same(a: tuple, b: tuple) -> bool:
-    """Whether two tuples of static obstacles are the same shapes at the same places."""
-    if len(a) != len(b):
-        return False
-    for u, v in zip(a, b, strict=True):
-        if u is v:
-            continue
-        if type(u) is not type(v) or not np.array_equal(u.center, v.center):
-            return False
-        if not (np.array_equal(u._row.size, v._row.size)
-                and np.array_equal(u._row.rotation, v._row.rotation)):  # fmt: skip
-            return False
-    return True
