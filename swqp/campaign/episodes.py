@@ -17,8 +17,10 @@ from swqp.campaign.stats import step_histogram
 from swqp.campaign.store import EpisodeKey
 from swqp.errors import InvalidInputError
 
-#: every method: controller mode x execution layer
-METHODS = ("raw+qp", "raw+apf", "starworld+qp", "starworld+apf")
+#: every method: controller mode x execution layer, and the peer NEO (:mod:`swqp.peers.neo`)
+METHODS = ("raw+qp", "raw+apf", "starworld+qp", "starworld+apf", "neo")
+#: peer methods: a controller of their own, no mode or execution layer of swqp's
+PEERS = ("neo",)
 
 
 class Episode(NamedTuple):
@@ -35,13 +37,15 @@ class Episode(NamedTuple):
 
 
 def parse_method(method: str) -> tuple[str, str]:
-    """``"starworld+qp"`` -> ``("starworld", "qp")``.
+    """``"starworld+qp"`` -> ``("starworld", "qp")``; a peer: ``"neo"`` -> ``("neo", "neo")``.
 
     Raises:
         InvalidInputError: not one of :data:`METHODS`.
     """
     if method not in METHODS:
         raise InvalidInputError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
+    if method in PEERS:
+        return method, method
     mode, ik = method.split("+")
     return mode, ik
 
@@ -126,7 +130,13 @@ def run_episode(episode: Episode, timeout_s: float | None = None) -> dict[str, A
         )
         # the configuration swqp.simulate builds for a scenario
         config = scenario.controller_config()
-        timer = _StepTimer(Controller(robot, mode=mode, config=config, ik=ik))
+        if mode == "neo":
+            from swqp.peers import NeoController  # noqa: PLC0415
+
+            controller = NeoController(robot, config=config)
+        else:
+            controller = Controller(robot, mode=mode, config=config, ik=ik)
+        timer = _StepTimer(controller)
         result = simulate(scenario, controller=timer, config=config, robot=robot, record=False)
         metrics = result.to_dict()
         metrics.pop("mode", None)

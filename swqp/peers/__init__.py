@@ -5,12 +5,12 @@ a campaign can run them on the same seeds as swqp (docs/campaigns.md).
   dampers, manipulability and slack on the end-effector velocity.
 """
 
+from swqp.peers.manipulability import manipulability_jacobian
 from swqp.peers.neo import (
     NeoController,
     NeoParams,
     NeoProblem,
     NeoStep,
-    manipulability_jacobian,
     neo_problem,
     solve_neo,
 )

@@ -29,7 +29,7 @@ rotation :math:`R_g` for a pose goal):
    * :math:`c = [-k_m J_m;\ 0]`, :math:`J_m` the manipulability Jacobian,
      :math:`\partial m/\partial q_i = m\,\mathrm{tr}((J J^T)^{-1} J H_i^T)` of Yoshikawa's
      :math:`m = \sqrt{\det J J^T}`, with :math:`H_i = \partial J/\partial q_i` the kinematic
-     Hessian (:func:`manipulability_jacobian`): the QP maximises manipulability.
+     Hessian (:mod:`swqp.peers.manipulability`): the QP maximises manipulability.
    * **Velocity dampers** (Faverjon & Tournassoud, as in the paper), one per (link
      capsule, obstacle) pair at its closest points with distance :math:`d < d_i`:
      :math:`-n^T (J_p(w)\,\dot q - v_o) \le \xi\,(d - d_s)/(d_i - d_s)`, with n the unit
@@ -79,6 +79,7 @@ from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
 from swqp.link_sets import TickScene, scene_of
+from swqp.peers.manipulability import manipulability_jacobian
 from swqp.qp import DistanceRows, JointBox, Pairs, distance_rows, joint_box, pair_distances
 from swqp.qp.tasks import rotation_error
 from swqp.robots.base import RobotModel, reach_radius
@@ -213,39 +214,6 @@ class NeoStep:
 
 
 # ------------------------------------------------------------------ pieces
-def manipulability_jacobian(jacobian: np.ndarray) -> tuple[float, np.ndarray]:
-    r"""Yoshikawa's manipulability :math:`m = \sqrt{\det J J^T}` and its gradient
-    :math:`J_m` (n,) for a serial chain of revolute joints (every swqp robot).
-
-    The kinematic Hessian comes from J's own columns, :math:`J = [v_j; z_j]` (linear
-    velocity of the tool point, joint axis): column j of :math:`H_i = \partial J/\partial
-    q_i` has the angular part :math:`z_i \times z_j` for i < j (0 otherwise), and the linear
-    part :math:`z_i \times v_j` for i <= j and :math:`z_j \times v_i` for i > j. Then
-    :math:`\partial m/\partial q_i = m\,\mathrm{tr}((J J^T)^{-1} J H_i^T)`.
-
-    Args:
-        jacobian: (6, n) world-frame Jacobian of the tool, rows linear then angular.
-
-    Returns:
-        (m, J_m); at a singularity (det <= 0) m = 0 and J_m = 0.
-    """
-    n = jacobian.shape[1]
-    linear, axes = jacobian[:3].T, jacobian[3:].T  # (n, 3) each
-    gram = jacobian @ jacobian.T
-    det = float(np.linalg.det(gram))
-    if not det > 0.0:
-        return 0.0, np.zeros(n)
-    m = math.sqrt(det)
-    i, j = np.indices((n, n))
-    z_v = np.cross(axes[:, None, :], linear[None, :, :])  # [i, j] = z_i x v_j
-    z_z = np.cross(axes[:, None, :], axes[None, :, :])  # [i, j] = z_i x z_j
-    hess_linear = np.where((i <= j)[..., None], z_v, z_v.transpose(1, 0, 2))
-    hess_angular = np.where((i < j)[..., None], z_z, 0.0)
-    hessian = np.concatenate([hess_linear, hess_angular], axis=2)  # [i, j, :] = column j of H_i
-    weighted = np.linalg.solve(gram, jacobian)  # (J J^T)^-1 J, (6, n)
-    return m, m * np.einsum("ijr,rj->i", hessian, weighted)
-
-
 def servo_velocity(
     x: np.ndarray,
     rotation: np.ndarray,
@@ -590,8 +558,8 @@ class NeoController:
         else the brake (flag ``"solver_failure"``)."""
         if solution is not None:
             qdot = np.clip(solution[: problem.nv], box.lower, box.upper)
-            rows = problem.A_in[:, : problem.nv] @ qdot - problem.b_in
-            if np.isfinite(qdot).all() and rows.max(initial=0.0) <= self.config.constraint_tolerance:
+            violation = (problem.A_in[:, : problem.nv] @ qdot - problem.b_in).max(initial=0.0)
+            if np.isfinite(qdot).all() and violation <= self.config.constraint_tolerance:
                 return qdot, status
             status = "rejected"
         flags.add(STATUS_FALLBACK)
