@@ -232,7 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=None,
         metavar="METHOD",
-        help=f"methods mode+ik, space- or comma-separated (default: all of {methods})",
+        help=f"methods mode+ik or a peer, space- or comma-separated (default: all of {methods})",
     )
     camp.add_argument(
         "--out",
