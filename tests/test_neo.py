@@ -12,7 +12,7 @@ import swqp
 from swqp.campaign import Episode, parse_method, plan_episodes, run_episode
 from swqp.errors import InvalidInputError
 from swqp.peers import NeoController, NeoParams, manipulability_jacobian, solve_neo
-from swqp.peers import neo as neo_module
+from swqp.peers.neo import controller as neo_module
 from swqp.qp import joint_box
 
 DT = 0.01
@@ -140,7 +140,7 @@ def test_qp_optimum_matches_an_independent_osqp_solve(panda, neo):
            orientation=panda.ee_rotation())  # fmt: skip
     problem = neo.last_problem
     assert problem.b_eq.shape == (6,) and problem.A_in.shape[0] > 0
-    ours, status = solve_neo(problem)
+    ours, _, status = solve_neo(problem)
     assert status == "optimal"
     theirs = qpsolvers.solve_qp(
         sp.csc_matrix(problem.Q), problem.c, sp.csc_matrix(problem.A_in), problem.b_in,
@@ -162,7 +162,7 @@ def test_a_failed_solve_brakes_within_the_box(panda, monkeypatch):
         previous = ctrl.step(q, goal, [], DT).qdot
         q = q + previous * DT
     assert np.abs(previous).max() > 0.05
-    monkeypatch.setattr(neo_module, "solve_neo", lambda problem: (None, "failed: test"))
+    monkeypatch.setattr(neo_module, "solve_neo", lambda p: (None, np.zeros(0), "failed: test"))
     for _ in range(40):
         cmd = ctrl.step(q, goal, [], DT)
         assert cmd.flags[0] == "solver_failure"
