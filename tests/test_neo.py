@@ -153,6 +153,28 @@ def test_qp_optimum_matches_an_independent_osqp_solve(panda, neo):
     assert max(problem.residuals(ours)) < 1e-9
 
 
+def test_an_obstacle_faster_than_the_arm_relaxes_the_dampers_instead_of_braking(panda, neo):
+    """A ball thrown at the elbow faster than the joint box lets it yield: the rows that
+    braking misses take slack (swqp's relaxation), the arm keeps moving away, no brake."""
+    q = panda.q_nominal.copy()
+    panda.forward(q)
+    p0, p1 = panda.capsule_segments()
+    elbow = 0.5 * (p0[4] + p1[4])
+    velocity = np.array([0.0, -1.5, 0.0])
+    start = elbow - 0.45 * velocity / np.linalg.norm(velocity)
+    goal = panda.ee_position()
+    neo.reset()
+    flags = set()
+    for k in range(40):
+        ball = swqp.Sphere(start + velocity * k * DT, 0.06, velocity=velocity)
+        cmd = neo.step(q, goal, [ball], DT)
+        flags.update(cmd.flags)
+        assert "solver_failure" not in cmd.flags
+        q = q + cmd.qdot * DT
+    assert "distance_slack" in flags
+    assert neo.last_step.status in ("optimal", "held", "relaxed")
+
+
 def test_a_failed_solve_brakes_within_the_box(panda, monkeypatch):
     ctrl = NeoController(panda)
     q = panda.q_nominal.copy()
