@@ -17,10 +17,13 @@ from swqp.campaign.stats import step_histogram
 from swqp.campaign.store import EpisodeKey
 from swqp.errors import InvalidInputError
 
-#: every method: controller mode x execution layer
-METHODS = ("raw+qp", "raw+apf", "starworld+qp", "starworld+apf", "starworld+qp+guide")
+#: every method: controller mode x execution layer (+ the global guide), and the peer NEO
+#: (:mod:`swqp.peers.neo`)
+METHODS = ("raw+qp", "raw+apf", "starworld+qp", "starworld+apf", "starworld+qp+guide", "neo")
 #: a method ending so runs with the global guide (``ControllerConfig(guide="ompl")``)
 GUIDED = "+guide"
+#: peer methods: a controller of their own, no mode or execution layer of swqp's
+PEERS = ("neo",)
 
 
 class Episode(NamedTuple):
@@ -38,13 +41,16 @@ class Episode(NamedTuple):
 
 def parse_method(method: str) -> tuple[str, str]:
     """``"starworld+qp"`` -> ``("starworld", "qp")`` (the guide of
-    ``"starworld+qp+guide"`` is the method's :data:`GUIDED` suffix).
+    ``"starworld+qp+guide"`` is the method's :data:`GUIDED` suffix); a peer: ``"neo"`` ->
+    ``("neo", "neo")``.
 
     Raises:
         InvalidInputError: not one of :data:`METHODS`.
     """
     if method not in METHODS:
         raise InvalidInputError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
+    if method in PEERS:
+        return method, method
     mode, ik = method.removesuffix(GUIDED).split("+")
     return mode, ik
 
@@ -131,7 +137,13 @@ def run_episode(episode: Episode, timeout_s: float | None = None) -> dict[str, A
         # the configuration swqp.simulate builds for a scenario
         guided = episode.method.endswith(GUIDED)
         config = scenario.controller_config(**({"guide": "ompl"} if guided else {}))
-        timer = _StepTimer(Controller(robot, mode=mode, config=config, ik=ik))
+        if mode == "neo":
+            from swqp.peers import NeoController  # noqa: PLC0415
+
+            controller = NeoController(robot, config=config)
+        else:
+            controller = Controller(robot, mode=mode, config=config, ik=ik)
+        timer = _StepTimer(controller)
         result = simulate(scenario, controller=timer, config=config, robot=robot, record=False)
         metrics = result.to_dict()
         metrics.pop("mode", None)
