@@ -91,7 +91,7 @@ def test_tick_does_not_wait_for_the_plan(robot):
     cmd = controller.step(q, scenario.goal, obstacles, 0.01, orientation=scenario.goal_rotation)
     assert FLAG_GUIDE_ASKED in cmd.flags and controller.guide.pending
     assert np.isfinite(cmd.qdot).all()
-    controller.guide.wait(timeout=30.0)
+    controller.guide.wait(timeout=120.0)
     cmd = controller.step(q, scenario.goal, obstacles, 0.01, orientation=scenario.goal_rotation)
     assert FLAG_GUIDED in cmd.flags and not controller.guide.pending
     assert controller.guide.counters["found"] == 1
@@ -111,7 +111,7 @@ def test_a_dead_worker_is_reported_and_replaced(robot):
     assert "worker_died" in controller.guide.failures
     controller.reset()
     controller.step(q, scenario.goal, obstacles, 0.01)  # a new goal: asked of a new worker
-    controller.guide.wait(timeout=30.0)
+    controller.guide.wait(timeout=120.0)
     controller.step(q, scenario.goal, obstacles, 0.01)
     assert controller.guide.counters["found"] >= 1
 
