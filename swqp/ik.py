@@ -67,9 +67,10 @@ def goal_configurations(
     rng: np.random.Generator,
     wanted_m: float,
     joint_margin_rad: float = 0.05,
+    keep: int = IK_KEEP,
 ) -> list[tuple[np.ndarray, float]]:
     """IK solutions of the goal pose with their clearance (module docstring), at most
-    :data:`IK_KEEP` of those at least :data:`MIN_CLEARANCE_M` clear: the ones clear by
+    ``keep`` of those at least :data:`MIN_CLEARANCE_M` clear: the ones clear by
     the planning clearance first, each group nearest the start first."""
     low = robot.q_min + joint_margin_rad
     high = robot.q_max - joint_margin_rad
@@ -82,7 +83,7 @@ def goal_configurations(
         if gap < MIN_CLEARANCE_M:
             continue
         found.append((q, gap))
-        if sum(g >= wanted_m for _, g in found) >= IK_KEEP:
+        if sum(g >= wanted_m for _, g in found) >= keep:
             break
     return sorted(
         found,

@@ -4,10 +4,9 @@
 furniture of :mod:`swqp.campaign.workcells` (boards 2 cm thick, table tops 3-4 cm,
 cans, boxes and balls on them; sizes and placement random within the ranges there).
 Every obstacle is static, except in **shelf_sweep**: a shelf with a ball sweeping across
-its front at the goal's height, to and fro (:func:`sweeping_ball`), across the way in.
-(A start under a table top is not drawn: random and IK
-samples of the Panda under a top 0.15-0.45 m above its base, 3 cm clear of it, were
-found for almost no table.)
+its front at the goal's height, to and fro (:func:`sweeping_ball`), across the way in;
+and **table_under**: a table whose top is 0.40-0.55 m above the base, the arm starting
+with its tool under the top (:func:`under_start`) and picking from above it.
 
 * goal: a pre-grasp pose of one of the objects, chosen at random
   (:func:`pre_grasp`): the tool centre point 6-10 cm off the object with the hand
@@ -16,12 +15,14 @@ found for almost no table.)
   shelves often within a board's: the controller's goal-aware inflation
   (docs/design.md §3.1) must make room for it; the rotation is a pose goal
   (``Scenario.goal_rotation``), the success the position's;
-* start: the ready pose (``robot.q_nominal``), every joint ± 0.15 rad.
+* start: the ready pose (``robot.q_nominal``), every joint ± 0.15 rad (``table_under``:
+  :func:`under_start`).
 
 Rejections (drawn again from the same stream): ``start_collision`` when a link capsule
 of the start is closer than :data:`START_CLEARANCE_M` to a real obstacle (in a work
 cell a start near the furniture is normal; inside the 2 cm link clearance it is not);
-``goal_collision`` when the goal is closer than :data:`GOAL_CLEARANCE_M` to a real
+``start_not_under`` (``table_under``) when no start with the tool under the top was
+found; ``goal_collision`` when the goal is closer than :data:`GOAL_CLEARANCE_M` to a real
 obstacle (no room for the hand); ``goal_pose_in_collision`` when no configuration of the
 arm takes the goal pose with every link :data:`GOAL_POSE_CLEARANCE_M` clear of the
 furniture and the objects (:func:`swqp.ik.goal_configurations`, seeded); ``goal_unreachable``
@@ -34,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from swqp.campaign import workcells
-from swqp.campaign.validity import MAX_REACH_M, goal_reach
+from swqp.campaign.validity import MAX_REACH_M, SHOULDER_M, goal_reach
 from swqp.config import SELF_CLEARANCE_M
 from swqp.geometry import Sphere
 from swqp.ik import Clearance, goal_configurations
@@ -44,7 +45,7 @@ from swqp.robots import Panda
 from swqp.scenario import Scenario
 
 #: the work-cell families, in the order of the tables
-WORKCELL_FAMILIES = ("table", "shelf", "cage", "cell", "shelf_sweep")
+WORKCELL_FAMILIES = ("table", "shelf", "cage", "cell", "shelf_sweep", "table_under")
 #: trial length of a work-cell instance, s
 TIMEOUT_S = 40.0
 #: a start's link capsules keep this far from every real obstacle, m
@@ -65,15 +66,22 @@ START_SPREAD_RAD = 0.15
 SWEEP_RADIUS_M = (0.05, 0.08)
 SWEEP_SPEED_MPS = (0.10, 0.25)
 SWEEP_FRONT_M = (0.08, 0.15)
+#: ``table_under``: height of the table top above the base, m
+UNDER_TOP_M = (0.40, 0.55)
 
 
 def draw(family: str, rng: np.random.Generator, robot: Panda) -> Scenario:
     """One draw of ``family`` (not yet checked by :func:`rejection_reason`)."""
-    furniture = workcells.KINDS[family.removesuffix("_sweep")](rng)
+    under = family == "table_under"
+    furniture = workcells.table(rng, height=UNDER_TOP_M) if under else (
+        workcells.KINDS[family.removesuffix("_sweep")](rng)
+    )  # fmt: skip
     spread = rng.uniform(-START_SPREAD_RAD, START_SPREAD_RAD, robot.nv)
     start_q = np.clip(robot.q_nominal + spread, robot.q_min + 0.05, robot.q_max - 0.05)
     target = furniture.objects[int(rng.integers(len(furniture.objects)))]
     goal, rotation = pre_grasp(target, furniture.parts, rng.uniform(*PRE_GRASP_M))
+    if under and np.linalg.norm(goal - SHOULDER_M) <= MAX_REACH_M:  # else rejected anyway
+        start_q = under_start(furniture, rng, robot)
     obstacles: list = list(furniture.obstacles)  # static: Scenario gives each no motion
     if family.endswith("_sweep"):
         obstacles.append(sweeping_ball(furniture, goal, rng))
@@ -89,6 +97,28 @@ def draw(family: str, rng: np.random.Generator, robot: Panda) -> Scenario:
         success_tol_m=0.02,
         goal_rotation=rotation,
     )
+
+
+def under_start(
+    furniture: workcells.Furniture, rng: np.random.Generator, robot: Panda
+) -> np.ndarray:
+    """``table_under``'s start: the tool under the table top, 0-15 cm in from its near
+    edge and 8-18 cm below it, the arm :data:`START_CLEARANCE_M` clear of everything
+    (seeded collision-free IK of the position, up to three points tried); the ready pose
+    when none is found (then rejected: ``start_not_under``)."""
+    toward = np.array([np.cos(furniture.yaw), np.sin(furniture.yaw), 0.0])
+    top = furniture.parts[0]
+    bottom = -float(top.support(np.array([[0.0, 0.0, -1.0]]))[0])
+    near = -float(top.support(-toward[None, :])[0])
+    clearance = Clearance(robot, tuple(furniture.obstacles), SELF_CLEARANCE_M)
+    for _ in range(3):
+        tool = (near + rng.uniform(0.0, 0.15)) * toward
+        tool[2] = bottom - rng.uniform(0.08, 0.18)
+        found = goal_configurations(robot, tool, None, robot.q_nominal, clearance, rng,
+                                    START_CLEARANCE_M, keep=1)  # fmt: skip
+        if found and found[0][1] >= START_CLEARANCE_M:
+            return found[0][0]
+    return robot.q_nominal.copy()
 
 
 def sweeping_ball(
@@ -120,10 +150,7 @@ def pre_grasp(target: object, parts: tuple, distance: float) -> tuple[np.ndarray
     side, horizontally, at the object's mid-height."""
     center = np.asarray(target.center, dtype=float)
     top = float(target.support(np.array([[0.0, 0.0, 1.0]]))[0])
-    heights = top + np.linspace(0.02, OVERHEAD_M, 8)
-    column = np.column_stack([np.full(8, center[0]), np.full(8, center[1]), heights])
-    covered = any(bool(part.contains(column).any()) for part in parts)
-    if not covered:
+    if not _covered(np.array([center[0], center[1], top]), list(parts)):
         approach = np.array([0.0, 0.0, -1.0])
         side = np.array([center[0], center[1], 0.0])
         side = side / max(float(np.linalg.norm(side)), 1e-9)
@@ -140,6 +167,13 @@ def pre_grasp(target: object, parts: tuple, distance: float) -> tuple[np.ndarray
     return goal, rotation
 
 
+def _covered(point: np.ndarray, obstacles: list) -> bool:
+    """Whether an obstacle is within :data:`OVERHEAD_M` straight above ``point``."""
+    heights = point[2] + np.linspace(0.02, OVERHEAD_M, 20)
+    column = np.column_stack([np.full(20, point[0]), np.full(20, point[1]), heights])
+    return any(bool(o.contains(column).any()) for o in obstacles)
+
+
 def rejection_reason(scenario: Scenario, robot: Panda) -> str | None:
     """The first rule (module docstring) the instance breaks, or ``None``."""
     if goal_reach(scenario) > MAX_REACH_M:
@@ -149,6 +183,8 @@ def rejection_reason(scenario: Scenario, robot: Panda) -> str | None:
     p0, p1 = robot.capsule_segments()
     if capsule_clearance(p0, p1, robot.capsule_radii, real) < START_CLEARANCE_M:
         return "start_collision"
+    if scenario.name == "table_under" and not _covered(robot.ee_position(), real):
+        return "start_not_under"
     goal = np.asarray(scenario.goal, dtype=float)[None, :]
     if min(float(o.signed_distance(goal)[0]) for o in real) < GOAL_CLEARANCE_M:
         return "goal_collision"
@@ -156,7 +192,7 @@ def rejection_reason(scenario: Scenario, robot: Panda) -> str | None:
     poses = goal_configurations(
         robot, goal[0], scenario.goal_rotation, np.asarray(scenario.start_q, dtype=float),
         Clearance(robot, static, SELF_CLEARANCE_M), np.random.default_rng(0),
-        GOAL_POSE_CLEARANCE_M,
+        GOAL_POSE_CLEARANCE_M, keep=1,
     )  # fmt: skip
     if not poses or poses[0][1] < GOAL_POSE_CLEARANCE_M:
         return "goal_pose_in_collision"

@@ -2,12 +2,13 @@
 follows the path that comes back (docs/design.md §9).
 
 A plan is asked on a new goal, when obstacles are added or removed, and when the motion
-stagnates (at most once per ``stagnation_time_s``). The plan is made among the static
-obstacles: those that have neither had a velocity nor changed place on any tick since
-the last change of the obstacle list (one that has moved is left to the reactive
-layer), less a grasp target. It runs in the worker
-process (:mod:`swqp.guide.worker`); until it arrives the controller acts reactively as
-without a guide. While a path is tracked, each tick's :class:`Steering` moves
+stagnates (at most once per ``stagnation_time_s``); one that found no path is asked
+again at once, with the next seed, up to :data:`_RETRIES` times per goal. The plan is
+made among the static obstacles: those that have neither had a velocity nor changed
+place on any tick since the last change of the obstacle list (one that has moved is
+left to the reactive layer), less a grasp target. It runs in the worker process
+(:mod:`swqp.guide.worker`); until it arrives the controller acts reactively as without
+a guide. While a path is tracked, each tick's :class:`Steering` moves
 
 * the end effector's attractor to the path's tool position ``guide_lookahead_rad``
   (joint-space arc length) ahead of the arm's nearest waypoint,
@@ -40,6 +41,8 @@ from swqp.guide.worker import shared_worker
 GUIDES = ("ompl",)
 #: the nearest waypoint is searched this many waypoints ahead of the last
 _WINDOW = 40
+#: a plan that found no path is asked again, with the next seed, this often per goal
+_RETRIES = 2
 
 
 def check_available(guide: str) -> None:
@@ -105,6 +108,8 @@ class Guide:
         self._centers = np.zeros((0, 3))  # their centres on the last tick
         self._moved = np.zeros(0, dtype=bool)  # whether each has moved
         self._since_ask = math.inf
+        self._retries_left = _RETRIES  # plans asked again for this goal after ``no_path``
+        self._retry = False
         self._index = 0
         self._arc = np.zeros(0)
         self._tool_arc = np.zeros(0)
@@ -140,7 +145,10 @@ class Guide:
             self.plan = None
         stalled = stalled and self._since_ask >= self.config.stagnation_time_s
         # a stalled arm waits for the plan in flight; a new goal or scene replaces it
-        if new_goal or scene_changed or (stalled and self._pending is None):
+        if new_goal:
+            self._retries_left = _RETRIES
+        retry = self._retry and self._pending is None
+        if new_goal or scene_changed or retry or (stalled and self._pending is None):
             self._ask(q, goal, rotation, static, flags)
         return None if self.plan is None else self._follow(q, x, goal, flags)
 
@@ -182,6 +190,7 @@ class Guide:
         self._pending = (rid, goal.copy())
         self._goal = goal.copy()
         self._since_ask = 0.0
+        self._retry = False
         self.counters["asked"] += 1
         flags.add(FLAG_GUIDE_ASKED)
 
@@ -205,6 +214,10 @@ class Guide:
         self.plan_times.append(answer.ik_s + answer.plan_s)
         if not answer.found:
             self._fail(answer.reason, flags)
+            # a sampling planner may find a path the next time, with another seed
+            if answer.reason == "no_path" and self._retries_left > 0:
+                self._retries_left -= 1
+                self._retry = True
             return
         if self._goal is None or np.linalg.norm(goal - self._goal) > self.config.goal_tolerance_m:
             self.counters["stale"] += 1
