@@ -144,6 +144,42 @@ def test_work_cell_instances_are_deterministic_and_keep_their_rules(panda, famil
         assert abs(rot[2, 1]) < 1e-9  # the fingers close horizontally
 
 
+@pytest.mark.parametrize("family", ["shelf", "table_under"])
+def test_work_cell_goal_poses_have_a_collision_free_arm_pose(panda, family):
+    from swqp.ik import solve_ik  # noqa: PLC0415
+
+    sc = generate_instance(family, 1, panda).scenario
+    static = [o for o, m in sc.obstacles if m.is_static]
+    rng = np.random.default_rng(5)
+    low, high = panda.q_min + 0.05, panda.q_max - 0.05
+    best = -np.inf  # an IK search of its own, seeded differently from the generator's
+    for k in range(60):
+        q = solve_ik(panda, panda.q_nominal if k == 0 else rng.uniform(low, high), sc.goal,
+                     sc.goal_rotation, low, high)  # fmt: skip
+        if q is not None:
+            panda.forward(q)
+            p0, p1 = panda.capsule_segments()
+            best = max(best, capsule_clearance(p0, p1, panda.capsule_radii, static))
+    assert best >= 0.0  # some arm pose takes the goal pose without touching the furniture
+
+
+def test_table_under_starts_under_the_top_and_shelf_sweep_crosses_the_front(panda):
+    sc = generate_instance("table_under", 0, panda).scenario
+    top = sc.obstacles[0][0]
+    panda.forward(sc.start_q)
+    x = panda.ee_position()
+    assert x[2] < top.center[2] - top.half_extents[2]  # below the top's underside
+    assert top.contains(np.array([[x[0], x[1], top.center[2]]]))[0]  # within its footprint
+    sweep = generate_instance("shelf_sweep", 0, panda).scenario
+    ball, motion = sweep.obstacles[-1]
+    assert not motion.is_static
+    ends = np.array([motion.position(t) for t in np.linspace(0.0, 1.0 / motion.frequency_hz, 50)])
+    shelf = [o for o, m in sweep.obstacles if m.is_static]
+    lateral = motion.amplitude / np.linalg.norm(motion.amplitude)
+    span = [max(float(o.support(lateral[None] * s)[0]) for o in shelf) for s in (1.0, -1.0)]
+    assert (ends @ lateral).max() > span[0] and -(ends @ lateral).min() > span[1]
+
+
 def test_a_scenario_takes_a_goal_rotation_from_a_file(tmp_path):
     path = tmp_path / "pose.toml"
     path.write_text(
