@@ -41,6 +41,9 @@ from swqp.guide.worker import shared_worker
 GUIDES = ("ompl",)
 #: the nearest waypoint is searched this many waypoints ahead of the last
 _WINDOW = 40
+#: paths keep this much more than ``joint_margin_rad`` from the joint limits, rad: the
+#: joint box brakes a joint near its margin band, so a path along the band's edge is slow
+_LIMIT_ROOM_RAD = 0.05
 #: a plan that found no path is asked again, with the next seed, this often per goal
 _RETRIES = 2
 
@@ -180,7 +183,8 @@ class Guide:
             q_start=q.copy(), goal=goal.copy(),
             rotation=None if rotation is None else np.array(rotation, dtype=float),
             obstacles=static, clearance_m=cfg.guide_clearance_m,
-            self_clearance_m=cfg.self_clearance_m, joint_margin_rad=cfg.joint_margin_rad,
+            self_clearance_m=cfg.self_clearance_m,
+            joint_margin_rad=cfg.joint_margin_rad + _LIMIT_ROOM_RAD,
             time_s=cfg.guide_time_s, seed=self.counters["asked"],
         )  # fmt: skip
         if self._pending is not None:
