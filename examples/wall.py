@@ -73,11 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.timeout is not None:
             scenario = scenario.with_(timeout_s=args.timeout)
         rate_hz = args.rate if args.rate is not None else scenario.control_rate_hz or 100.0
-        config = swqp.ControllerConfig(
-            margin_m=scenario.margin_m,
-            goal_tolerance_m=scenario.success_tol_m,
-            control_rate_hz=rate_hz,
-        )
+        config = scenario.controller_config(control_rate_hz=rate_hz)
         # checked before the trial, so that a bad path is not found after it
         json_path = output_file(args.json, "metrics file") if args.json is not None else None
         result = simulate(scenario, mode=args.mode, viewer=args.viewer, config=config)

@@ -136,7 +136,6 @@ def _check_names(kind: str, given: list[str], valid: Sequence[str]) -> None:
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from swqp.campaign.runner import load_rows, run_campaign  # noqa: PLC0415
     from swqp.campaign.stats import (  # noqa: PLC0415
-        POSE_TOLERANCE_RAD,
         format_failures,
         format_orientations,
         format_rejections,
@@ -219,7 +218,8 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     sections = [
         ("failures (local_minimum: stagnation reported; timeout: still moving)",
          format_failures(rows)),
-        (f"pose goals (orientation within {POSE_TOLERANCE_RAD} rad)", format_orientations(rows)),
+        ("pose goals (success: position and orientation within the scenario's tolerances)",
+         format_orientations(rows)),
         ("generator rejections (once per family and seed)",
          format_rejections(rejection_counts(rows))),
     ]  # fmt: skip

@@ -49,8 +49,18 @@ class ControllerConfig:
             the speed cap.
         workspace_radius_m: radius of the reachable-workspace ball about the
             robot's shoulder (``robot.workspace_center``) that enters the DS as an
-            enclosing boundary in ``"starworld"`` mode, m; ``None`` disables it.
-        goal_tolerance_m: distance at which the goal counts as reached, m.
+            enclosing boundary in ``"starworld"`` mode, m; ``None`` (default): the
+            arm's reach from its kinematics (:attr:`swqp.Controller.reach_m`, the
+            largest distance of the tool point from the shoulder over the joint
+            ranges, plus 2 cm), so that every goal the arm reaches is inside it.
+        workspace_boundary: whether that boundary enters the DS at all (``False``:
+            the field has no enclosing boundary).
+        goal_tolerance_m: the controller's goal tolerance, m: within this distance
+            of the goal a tick reports ``"goal_reached"`` and stagnation is not
+            watched for, and the goal must move by more than this to start a new
+            motion. It does not stop the arm: the attractor keeps closing the
+            distance inside it. (A trial's success is the scenario's,
+            :attr:`swqp.Scenario.success_tol_m`.)
         goal_room_m: goal-aware inflation, m: an obstacle whose inflation would come
             closer than this to the goal (a pre-grasp above an object, a goal between
             two shelf boards) is grown less, so that the goal lies this far outside
@@ -155,7 +165,8 @@ class ControllerConfig:
     tool_length_m: float = 0.2
     max_ee_speed_mps: float = 0.25
     attractor_gain: float = 2.0
-    workspace_radius_m: float | None = 0.9
+    workspace_radius_m: float | None = None
+    workspace_boundary: bool = True
     goal_tolerance_m: float = 0.02
     goal_room_m: float | None = 0.02
     link_clearance_m: float = 0.02
@@ -238,7 +249,7 @@ class ControllerConfig:
                 raise InvalidInputError(f"ControllerConfig.{name} must be > 0 or None")
         if not isinstance(self.solver, str):
             raise InvalidInputError(f"ControllerConfig.solver must be a name, got {self.solver!r}")
-        for name in ("stagnation_recovery",):
+        for name in ("stagnation_recovery", "workspace_boundary"):
             if not isinstance(getattr(self, name), bool):
                 raise InvalidInputError(f"ControllerConfig.{name} must be True or False")
         if self.link_constraints not in ("obstacles", "proxies"):

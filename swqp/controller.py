@@ -101,9 +101,10 @@ class Controller:
             around each inflated obstacle, the paper's baseline).
         config: tunables; :class:`ControllerConfig` defaults if ``None``.
         boundary: reachable-workspace boundary for the DS; by default, in
-            ``"starworld"`` mode, a ball of ``config.workspace_radius_m`` about
-            ``robot.workspace_center`` (the shoulder), so that the field does not
-            push the end-effector where the arm cannot go.
+            ``"starworld"`` mode, a ball about ``robot.workspace_center`` (the
+            shoulder) of the arm's reach (:attr:`reach_m`) or of
+            ``config.workspace_radius_m`` when that is set, so that the field does
+            not push the end-effector where the arm cannot go.
         ik: ``"qp"`` (the whole-body QP with hard constraints, default) or
             ``"apf"`` (the seed paper's damped least-squares IK with null-space
             APF, :class:`swqp.ik_apf.ApfIk`, kept as the baseline that separates
@@ -143,9 +144,10 @@ class Controller:
             else np.asarray(robot.capsule_segments()[0][0], dtype=float)
         )
         self._reach_m = reach_radius(robot, self._reach_center) + _REACH_ALLOWANCE_M
-        default_boundary = mode == "starworld" and cfg.workspace_radius_m and center is not None
+        default_boundary = mode == "starworld" and cfg.workspace_boundary and center is not None
         if boundary is None and default_boundary:
-            boundary = WorkspaceBoundary(center, radius=cfg.workspace_radius_m)
+            # the arm's reach: a goal outside it is the one flagged unreachable
+            boundary = WorkspaceBoundary(center, radius=cfg.workspace_radius_m or self._reach_m)
         self._boundary = boundary
         self._updater = None
         self._movable = np.flatnonzero(robot.capsule_movable)
@@ -191,6 +193,11 @@ class Controller:
     def last_problem(self) -> QpProblem | None:
         """The QP of the last :meth:`step`, for inspection (``None`` before the first)."""
         return self._last_problem
+
+    @property
+    def boundary(self) -> WorkspaceBoundary | None:
+        """The workspace boundary of the end effector's field (``None``: none)."""
+        return self._boundary
 
     @property
     def reach_m(self) -> float:
@@ -453,7 +460,8 @@ class Controller:
         tasks = (
             EndEffectorVelocity(v_des, cfg.tracking_weight),
             OrientationHold(target, orientation_weight, factor * cfg.orientation_gain),
-            NullSpacePosture(robot.q_nominal, cfg.posture_weight, factor * cfg.posture_gain),
+            NullSpacePosture(robot.q_nominal, cfg.posture_weight, factor * cfg.posture_gain,
+                             pose=self._orientation_goal is not None),  # fmt: skip
             JointRecovery(box, cfg.joint_recovery_weight, cfg.joint_recovery_gain),
             Damping(cfg.damping_weight),
             BodyRepulsion(rows, factor * repulsion, safety, cfg.influence_distance_m),

@@ -3,7 +3,8 @@
 The definitions follow the seed paper's Evaluation Metrics, with the additions of
 docs/design.md §8.2 (clearance of the whole arm, joint limits, per-stage timings):
 
-* success: ``||x(T) - x_g|| < success_tol_m`` at the end of the trial;
+* success: ``||x(T) - x_g|| < success_tol_m`` at the end of the trial and, for a
+  pose goal, the angle of ``R_g^T R(T)`` below ``success_tol_rad``;
 * path length: :math:`L = \\sum_t \\|x_{t+1} - x_t\\|` of the end-effector, summed
   at the control ticks; path ratio :math:`L / \\|x_g - x_0\\|`;
 * minimum clearance: the smallest signed distance between any link collision
@@ -149,17 +150,21 @@ class SimResult:
     Attributes:
         scenario: scenario name.
         mode: controller mode (``"raw"``, ``"starworld"``, or the controller's).
-        success: end-effector within ``success_tol_m`` of the goal at the end.
+        success: the tool within the scenario's success tolerances at the end
+            (:meth:`swqp.Scenario.reached`): the position within ``success_tol_m``
+            and, for a pose goal, the rotation within ``success_tol_rad``.
         stop_reason: ``"goal_reached"`` (within tolerance and settled),
             ``"timeout"`` or ``"viewer_closed"``.
         final_error: ``||x(T) - x_g||`` at the end, m.
         final_orientation_error: for a pose goal (``Scenario.goal_rotation``), the
             angle between the tool's rotation at the end and the goal's, rad; else
-            ``None``. Success is the position's alone.
+            ``None``.
+        success_tol_m: the scenario's position tolerance of ``success``, m.
+        success_tol_rad: its orientation tolerance, rad, for a pose goal; else ``None``.
         path_length: end-effector path length summed at control ticks, m.
         straight_distance: ``||x_g - x_0||``, m.
         path_ratio: path_length / straight_distance.
-        time_to_goal: first time the end-effector was within tolerance, s;
+        time_to_goal: first time the tool was within the success tolerances, s;
             ``None`` if never.
         sim_time: simulated duration, s.
         wall_time: real duration of the loop, s.
@@ -202,6 +207,8 @@ class SimResult:
     physics_rate_hz: float
     num_ticks: int
     final_orientation_error: float | None = None
+    success_tol_m: float | None = None
+    success_tol_rad: float | None = None
     t: np.ndarray | None = field(default=None, repr=False)
     q: np.ndarray | None = field(default=None, repr=False)
     ee: np.ndarray | None = field(default=None, repr=False)
@@ -226,6 +233,8 @@ class SimResult:
             "stop_reason": self.stop_reason,
             "final_error": _finite(self.final_error),
             "final_orientation_error": _finite(self.final_orientation_error),
+            "success_tol_m": _finite(self.success_tol_m),
+            "success_tol_rad": _finite(self.success_tol_rad),
             "path_length": _finite(self.path_length),
             "straight_distance": _finite(self.straight_distance),
             "path_ratio": _finite(self.path_ratio),

@@ -13,7 +13,8 @@ TOML schema (every length in m, time in s)::
     goal = [0.45, 0.3, 0.4]            # (3,) end-effector goal, m
     margin_m = 0.10                    # optional, safety inflation
     timeout_s = 60.0                   # optional
-    success_tol_m = 0.02               # optional
+    success_tol_m = 0.02               # optional: success within this distance, m
+    success_tol_rad = 0.1              # optional: and, for a pose goal, this angle, rad
     control_rate_hz = 100.0            # optional, else the controller config's
     goal_rotation = [1, 0, 0, 0]       # optional: the tool's goal rotation, a 3x3
                                        # matrix or a quaternion (w, x, y, z)
@@ -89,12 +90,16 @@ class Scenario:
             *uninflated* shapes; ``motion.position(0)`` must equal their centre.
         margin_m: safety inflation used by the controller, m.
         timeout_s: trial length, s.
-        success_tol_m: the goal counts as reached within this distance, m.
+        success_tol_m: the trial succeeds when the tool centre point ends within
+            this distance of the goal, m (:meth:`reached`). The trial's criterion
+            only: the controller's own ``goal_tolerance_m`` is its config's.
         control_rate_hz: controller rate, Hz; ``None`` = the controller config's.
         notes: free text (design rationale, provenance).
         goal_rotation: (3, 3) goal rotation of the tool frame (a pose goal: the
             controller is given it as ``orientation``), or ``None`` (position only);
-            a quaternion (w, x, y, z) is taken too. Success is the position's.
+            a quaternion (w, x, y, z) is taken too.
+        success_tol_rad: for a pose goal, the trial also needs the tool's rotation to
+            end within this angle of ``goal_rotation``, rad; unused without one.
     """
 
     name: str
@@ -108,6 +113,7 @@ class Scenario:
     control_rate_hz: float | None = None
     notes: str = ""
     goal_rotation: np.ndarray | None = None
+    success_tol_rad: float = 0.1
 
     def __post_init__(self) -> None:
         q = as_vector(self.start_q, "Scenario start_q").copy()
@@ -120,6 +126,8 @@ class Scenario:
         object.__setattr__(self, "margin_m", as_positive(self.margin_m, "margin_m", True))
         object.__setattr__(self, "timeout_s", as_positive(self.timeout_s, "timeout_s"))
         object.__setattr__(self, "success_tol_m", as_positive(self.success_tol_m, "success_tol_m"))
+        tol_rad = as_positive(self.success_tol_rad, "success_tol_rad", bound=math.pi)
+        object.__setattr__(self, "success_tol_rad", tol_rad)
         if self.control_rate_hz is not None:
             rate = as_positive(self.control_rate_hz, "control_rate_hz")
             object.__setattr__(self, "control_rate_hz", rate)
@@ -150,13 +158,24 @@ class Scenario:
         """A copy with some fields changed (e.g. ``timeout_s=10``)."""
         return replace(self, **changes)
 
+    def reached(self, position_error_m: float, orientation_error_rad: float | None) -> bool:
+        """Whether a tool pose this far from the goal counts as success: the position
+        within :attr:`success_tol_m` and, for a pose goal, the rotation's angle within
+        :attr:`success_tol_rad` (``orientation_error_rad`` is then required)."""
+        if not position_error_m < self.success_tol_m:
+            return False
+        if self.goal_rotation is None:
+            return True
+        if orientation_error_rad is None:
+            raise InvalidInputError("a pose goal's success needs the orientation error")
+        return orientation_error_rad < self.success_tol_rad
+
     def controller_config(self, **changes: Any) -> ControllerConfig:
-        """The :class:`ControllerConfig` defaults with this scenario's margin, goal
-        tolerance and (if set) control rate, plus ``changes``."""
-        overrides: dict[str, Any] = {
-            "margin_m": self.margin_m,
-            "goal_tolerance_m": self.success_tol_m,
-        }
+        """The :class:`ControllerConfig` defaults with this scenario's margin and (if
+        set) control rate, plus ``changes``. The success tolerances are the trial's,
+        not the controller's: its ``goal_tolerance_m`` is the config's own (pass it in
+        ``changes`` to set it)."""
+        overrides: dict[str, Any] = {"margin_m": self.margin_m}
         if self.control_rate_hz is not None:
             overrides["control_rate_hz"] = self.control_rate_hz
         overrides.update(changes)
@@ -281,6 +300,7 @@ _TOP_KEYS = {
     "margin_m",
     "timeout_s",
     "success_tol_m",
+    "success_tol_rad",
     "control_rate_hz",
     "goal_rotation",
     "obstacles",
@@ -316,7 +336,7 @@ def scenario_from_dict(
         "goal": _vector(data["goal"], f"{source}: goal", 3),
         "obstacles": obstacles,
     }
-    for key in ("margin_m", "timeout_s", "success_tol_m", "control_rate_hz"):
+    for key in ("margin_m", "timeout_s", "success_tol_m", "success_tol_rad", "control_rate_hz"):
         if key in data:
             kwargs[key] = _number(data[key], f"{source}: {key}")
     if "goal_rotation" in data:

@@ -37,8 +37,11 @@ position at every tick; the metrics use the motion models, not the mocaps.
 Joint-limit violation is measured at every physics step (running extremes of
 ``qpos``), the tracking error ``|q_ref - q|`` at every tick.
 
-The trial stops when the end-effector is within the scenario's tolerance of the
-goal and has settled (speed below :data:`SETTLE_SPEED_MPS`), or at the timeout.
+The trial stops when the tool is within the scenario's success tolerances of the goal
+(:meth:`swqp.Scenario.reached`: the position's and, for a pose goal, the rotation's)
+and has settled (speed below :data:`SETTLE_SPEED_MPS`), or at the timeout; it succeeds
+when it ends within them. These tolerances are the trial's: the controller's
+``goal_tolerance_m`` is its config's and does not stop it.
 """
 
 from __future__ import annotations
@@ -121,8 +124,8 @@ def simulate(
             real time; needs a display) or ``"video"`` (an MP4 rendered offscreen,
             :mod:`swqp.video`; needs the extra ``swqp[video]``, no display).
         config: controller tunables. ``None``: :class:`ControllerConfig` defaults
-            with the scenario's ``margin_m``, ``success_tol_m`` and (if set)
-            ``control_rate_hz``. An explicit config is used as given.
+            with the scenario's ``margin_m`` and (if set) ``control_rate_hz``
+            (:meth:`swqp.Scenario.controller_config`). An explicit config is used as given.
         controller: an object with ``step(q, goal, obstacles, dt)`` returning a
             command with ``qdot`` (and optionally ``status``, ``timings``); when
             given, ``mode`` and ``config`` only label the result / set the rate
@@ -257,7 +260,7 @@ def simulate(
     # a pose goal's rotation goes to the controller (a controller without pose goals
     # is called as before)
     pose = {} if scenario.goal_rotation is None else {"orientation": scenario.goal_rotation}
-    tol = scenario.success_tol_m
+    rotation_goal = scenario.goal_rotation
     ts: list[float] = []
     qs: list[np.ndarray] = []
     ees: list[np.ndarray] = []
@@ -319,9 +322,11 @@ def simulate(
                 recorder.on_tick(t, data, ee, getattr(cmd, "world", None))
 
             error = float(np.linalg.norm(ee - goal))
-            if error < tol and time_to_goal is None:
+            turn = None if rotation_goal is None else _angle(rotation_goal, data.site_xmat[tcp])
+            reached = scenario.reached(error, turn)
+            if reached and time_to_goal is None:
                 time_to_goal = t
-            if error < tol and speed < SETTLE_SPEED_MPS:
+            if reached and speed < SETTLE_SPEED_MPS:
                 stop_reason = "goal_reached"
                 break
             if tick >= num_ticks_max:
@@ -382,16 +387,12 @@ def simulate(
     worst_limit = max(0.0, float(np.max(q_min - q_low)), float(np.max(q_high - q_max)))
 
     final_error = float(np.linalg.norm(data.site_xpos[tcp] - goal))
-    turn = None
-    if scenario.goal_rotation is not None:  # the angle of R_goal^T R
-        rotation = data.site_xmat[tcp].reshape(3, 3)
-        cos = 0.5 * (float(np.trace(scenario.goal_rotation.T @ rotation)) - 1.0)
-        turn = float(np.arccos(np.clip(cos, -1.0, 1.0)))
+    turn = None if rotation_goal is None else _angle(rotation_goal, data.site_xmat[tcp])
     straight = float(np.linalg.norm(goal - x0))
     return SimResult(
         scenario=scenario.name,
         mode=mode,
-        success=final_error < tol,
+        success=scenario.reached(final_error, turn),
         stop_reason=stop_reason,
         final_error=final_error,
         path_length=length,
@@ -410,6 +411,8 @@ def simulate(
         physics_rate_hz=physics_rate,
         num_ticks=ticks,
         final_orientation_error=turn,
+        success_tol_m=scenario.success_tol_m,
+        success_tol_rad=None if rotation_goal is None else scenario.success_tol_rad,
         t=np.asarray(ts) if record else None,
         q=np.asarray(qs) if record else None,
         ee=np.asarray(ees) if record else None,
@@ -418,3 +421,9 @@ def simulate(
         if record
         else None,
     )
+
+
+def _angle(rotation_goal: np.ndarray, xmat: np.ndarray) -> float:
+    """The angle of ``R_goal^T R``, rad, with ``R`` a site's row-major ``xmat`` (9,)."""
+    cos = 0.5 * (float(np.trace(rotation_goal.T @ xmat.reshape(3, 3))) - 1.0)
+    return float(np.arccos(np.clip(cos, -1.0, 1.0)))

@@ -322,6 +322,7 @@ def _draw_cluttered(rng: np.random.Generator, robot: Panda, r: ClutterRanges) ->
         margin_m=template.margin_m,
         timeout_s=template.timeout_s,
         success_tol_m=template.success_tol_m,
+        success_tol_rad=template.success_tol_rad,
     )
 
 

@@ -3,7 +3,10 @@
 Definitions used by :func:`summarize` (one group = one family and one method):
 
 * success rate: successes / episodes, where an episode that raised counts as a
-  failure; with its Wilson score interval (:func:`wilson_interval`);
+  failure; with its Wilson score interval (:func:`wilson_interval`). A success is
+  the episode's own (:func:`succeeded`): the position within the scenario's
+  ``success_tol_m`` and, for a pose goal, the orientation within its
+  ``success_tol_rad``;
 * collision rate: episodes with ``min_clearance < 0`` (link capsules vs the
   uninflated obstacles) over the episodes that ran;
 * joint-limit violations: episodes whose worst joint excursion exceeds
@@ -143,10 +146,37 @@ def _quantile(values: Sequence[float], q: float) -> float:
     return float(np.quantile(values, q)) if len(values) else math.nan
 
 
+#: the orientation tolerance of a pose goal's success in rows written before episodes
+#: recorded their own (``success_tol_rad``; their ``success`` was the position's), rad
+POSE_TOLERANCE_RAD = 0.1
+
+
+def succeeded(row: Mapping[str, Any]) -> bool:
+    """Whether an episode succeeded: its ``success`` (the position within the scenario's
+    ``success_tol_m`` and, for a pose goal, the orientation within ``success_tol_rad``).
+    A pose-goal row written before episodes recorded ``success_tol_rad`` counted the
+    position alone; it needs the orientation within :data:`POSE_TOLERANCE_RAD` too."""
+    if not row.get("success"):
+        return False
+    turn = row.get("final_orientation_error")
+    if turn is not None and "success_tol_rad" not in row:
+        return float(turn) < POSE_TOLERANCE_RAD
+    return True
+
+
+def position_reached(row: Mapping[str, Any]) -> bool:
+    """Whether an episode ended with the position within its ``success_tol_m`` (for a
+    row that does not record it, its ``success``, which was then the position's)."""
+    tol, error = row.get("success_tol_m"), row.get("final_error")
+    if tol is None or error is None:
+        return bool(row.get("success"))
+    return float(error) < float(tol)
+
+
 def summarize_group(family: str, method: str, rows: Sequence[Mapping[str, Any]]) -> GroupSummary:
     """The :class:`GroupSummary` of campaign rows (all of one family and method)."""
     ran = [r for r in rows if r.get("status") == "ok"]
-    ok = [r for r in ran if r.get("success")]
+    ok = [r for r in ran if succeeded(r)]
     collisions = sum(1 for r in ran if r.get("collision"))
     violations = sum(
         1 for r in ran if (r.get("joint_limit_violation") or 0.0) > JOINT_LIMIT_TOL_RAD
@@ -265,7 +295,7 @@ def failure_class(row: Mapping[str, Any]) -> str | None:
     ``"timeout"`` (still making progress when the trial ended)."""
     if row.get("status") != "ok":
         return "error"
-    if row.get("success"):
+    if succeeded(row):
         return None
     flags = "+".join((row.get("statuses") or {}).keys())
     if "unreachable" in flags:
@@ -297,32 +327,29 @@ def format_failures(rows: Iterable[Mapping[str, Any]]) -> str:
     return "\n".join(lines) if lines else "no failures"
 
 
-#: the orientation tolerance of a pose goal's success in :func:`format_orientations`, rad
-POSE_TOLERANCE_RAD = 0.1
-
-
 def format_orientations(rows: Iterable[Mapping[str, Any]]) -> str:
-    """One line per (family, method) with pose goals: how many episodes reached the
-    position and came within :data:`POSE_TOLERANCE_RAD` of the goal's rotation, and
-    the median / p90 orientation error at the end of the successful ones, rad."""
+    """One line per (family, method) with pose goals: the successes (position and
+    orientation within the scenario's tolerances, :func:`succeeded`, as in the table),
+    the episodes that reached the position but not the orientation, and the median /
+    p90 orientation error at the end of the episodes that reached the position, rad."""
     groups: dict[tuple[str, str], list[Mapping[str, Any]]] = defaultdict(list)
     for row in rows:
         if row.get("final_orientation_error") is not None:
             groups[(row["family"], row["method"])].append(row)
     lines = []
     for (family, method), group in groups.items():
-        reached = [r for r in group if r.get("success")]
-        turns = [float(r["final_orientation_error"]) for r in reached]
-        posed = sum(1 for t in turns if t <= POSE_TOLERANCE_RAD)
+        placed = [r for r in group if position_reached(r)]
+        posed = sum(1 for r in group if succeeded(r))
+        turns = [float(r["final_orientation_error"]) for r in placed]
         spread = (
-            f"; orientation error of the successes median {_quantile(turns, 0.5):.3f}, "
-            f"p90 {_quantile(turns, 0.9):.3f} rad"
+            f"; orientation error where the position was reached median "
+            f"{_quantile(turns, 0.5):.3f}, p90 {_quantile(turns, 0.9):.3f} rad"
             if turns
             else ""
         )
         lines.append(
-            f"{family:<11} {method:<14} position and orientation reached {posed}/{len(group)}"
-            f"{spread}"
+            f"{family:<11} {method:<14} position and orientation reached {posed}/{len(group)}, "
+            f"position alone {len(placed) - posed}{spread}"
         )
     return "\n".join(lines) if lines else "no pose goals"
 

@@ -13,7 +13,9 @@ found for almost no table.)
   object (shelves). The goal lies within the object's 0.10 m inflation, and in
   shelves often within a board's: the controller's goal-aware inflation
   (docs/design.md §3.1) must make room for it; the rotation is a pose goal
-  (``Scenario.goal_rotation``), the success the position's;
+  (``Scenario.goal_rotation``). Success is the issue's target: the tool centre
+  point within :data:`SUCCESS_TOL_M` of the goal and the tool's rotation within
+  :data:`SUCCESS_TOL_RAD` of the goal's;
 * start: the ready pose (``robot.q_nominal``), every joint ± 0.15 rad.
 
 Rejections (drawn again from the same stream): ``start_collision`` when a link capsule
@@ -21,7 +23,7 @@ of the start is closer than :data:`START_CLEARANCE_M` to a real obstacle (in a w
 cell a start near the furniture is normal; inside the 2 cm link clearance it is not);
 ``goal_collision`` when the goal is closer than :data:`GOAL_CLEARANCE_M` to a real
 obstacle (no room for the hand); ``goal_unreachable`` as for every family. Margin
-0.10 m, tolerance 0.02 m, timeout :data:`TIMEOUT_S`.
+0.10 m, timeout :data:`TIMEOUT_S`.
 """
 
 from __future__ import annotations
@@ -38,6 +40,10 @@ from swqp.scenario import Scenario
 WORKCELL_FAMILIES = ("table", "shelf", "cage", "cell")
 #: trial length of a work-cell instance, s
 TIMEOUT_S = 40.0
+#: a work-cell trial succeeds with the tool centre point this close to the goal, m
+SUCCESS_TOL_M = 0.01
+#: and the tool's rotation within this angle of the goal's, rad
+SUCCESS_TOL_RAD = 0.1
 #: a start's link capsules keep this far from every real obstacle, m
 START_CLEARANCE_M = 0.03
 #: a goal keeps this far from every real obstacle, m (room for the hand)
@@ -66,7 +72,8 @@ def draw(family: str, rng: np.random.Generator, robot: Panda) -> Scenario:
         obstacles=tuple(furniture.obstacles),  # static: Scenario gives each no motion
         margin_m=0.10,
         timeout_s=TIMEOUT_S,
-        success_tol_m=0.02,
+        success_tol_m=SUCCESS_TOL_M,
+        success_tol_rad=SUCCESS_TOL_RAD,
         goal_rotation=rotation,
     )
 

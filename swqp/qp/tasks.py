@@ -8,8 +8,8 @@ Each task is a small value with one method, ``objective(kin)``, that returns its
 * :class:`OrientationHold`: hold (or reach) a tool orientation, :math:`\omega = k_o
   \log(R_t R^T)`.
 * :class:`NullSpacePosture`: a posture toward :math:`q_{nom}` in the null space
-  :math:`N` of the end-effector's linear velocity, so it never pulls the tool off
-  its target.
+  :math:`N` of the end-effector's linear velocity (of its whole twist for a pose
+  goal), so it never pulls the tool off its target.
 * :class:`JointRecovery`: pulls a joint inside its margin band back to the band's
   edge (the joint box only forbids it to go deeper).
 * :class:`Damping`: Tikhonov damping of :math:`\dot q`.
@@ -57,6 +57,13 @@ class Kinematics:
 def null_space_projector(jv: np.ndarray) -> np.ndarray:
     """Damped projector ``N = I - J^T (J J^T + eps I)^-1 J`` onto the null space of ``jv``."""
     return _kernels.null_space_projector(plain(jv), _PROJECTOR_DAMPING)
+
+
+def twist_null_space_projector(jacobian: np.ndarray) -> np.ndarray:
+    """Damped projector ``N = I - J^T (J J^T + eps I)^-1 J`` onto the null space of the
+    whole (6, nv) end-effector Jacobian (linear and angular rows)."""
+    gram = jacobian @ jacobian.T + _PROJECTOR_DAMPING * np.eye(jacobian.shape[0])
+    return np.eye(jacobian.shape[1]) - jacobian.T @ np.linalg.solve(gram, jacobian)
 
 
 def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
@@ -135,15 +142,22 @@ class OrientationHold:
 
 @dataclass(frozen=True)
 class NullSpacePosture:
-    """``weight * |N (qdot - gain (q_nominal - q))|^2``: the posture, in the null space."""
+    """``weight * |N (qdot - gain (q_nominal - q))|^2``: the posture, in the null space
+    ``N`` of the end effector's linear velocity (``kin.null``) or, with ``pose`` (a pose
+    goal), of its whole twist (:func:`twist_null_space_projector`). In the position's
+    null space alone the posture competes with the goal rotation, which lives there
+    too, and the two settle at a lasting orientation error; with ``pose`` the posture
+    takes only what the pose leaves."""
 
     q_nominal: np.ndarray
     weight: float
     gain: float
+    pose: bool = False
 
     def objective(self, kin: Kinematics) -> Objective:
-        target = kin.null @ (self.gain * (self.q_nominal - kin.q))
-        return _least_squares(self.weight, kin.null, target)
+        null = twist_null_space_projector(kin.jacobian) if self.pose else kin.null
+        target = null @ (self.gain * (self.q_nominal - kin.q))
+        return _least_squares(self.weight, null, target)
 
 
 @dataclass(frozen=True)
