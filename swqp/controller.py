@@ -453,15 +453,17 @@ class Controller:
             if self._progress.links_on_members
             else cfg.body_repulsion_weight
         )
-        if self._orientation_goal is not None:  # a pose goal
+        pose_goal = self._orientation_goal is not None
+        if pose_goal:
             target, orientation_weight = self._orientation_goal, cfg.goal_orientation_weight
         else:
             target, orientation_weight = self._orientation_target, cfg.orientation_weight
         tasks = (
             EndEffectorVelocity(v_des, cfg.tracking_weight),
             OrientationHold(target, orientation_weight, factor * cfg.orientation_gain),
-            NullSpacePosture(robot.q_nominal, cfg.posture_weight, factor * cfg.posture_gain,
-                             pose=self._orientation_goal is not None),  # fmt: skip
+            NullSpacePosture(
+                robot.q_nominal, cfg.posture_weight, factor * cfg.posture_gain, pose_goal
+            ),
             JointRecovery(box, cfg.joint_recovery_weight, cfg.joint_recovery_gain),
             Damping(cfg.damping_weight),
             BodyRepulsion(rows, factor * repulsion, safety, cfg.influence_distance_m),

@@ -62,10 +62,30 @@ def test_the_position_is_reached_exactly_and_the_orientation_approaches_its_goal
     before = np.linalg.norm(rotation_error(target, start_rot))
     after = np.linalg.norm(rotation_error(target, panda.ee_rotation()))
     assert np.linalg.norm(panda.ee_position() - goal) < 0.005  # the primary task
-    assert after < 0.15 * before
+    # the rotation arrives: the posture keeps to the twist's null space, not the position's
+    assert after < 0.02 * before
     panda.forward(q_free)
     assert np.linalg.norm(rotation_error(target, panda.ee_rotation())) > 0.5 * before
     assert all(np.all(np.isfinite(c.qdot)) for c in cmds)
+
+
+def test_with_a_pose_goal_the_posture_moves_neither_the_tool_nor_its_rotation(panda):
+    from swqp.qp import Kinematics, NullSpacePosture
+    from swqp.qp.tasks import twist_null_space_projector
+
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        q = rng.uniform(panda.q_min + 0.3, panda.q_max - 0.3)
+        panda.forward(q)
+        kin = Kinematics.of(q, panda.ee_jacobian(), panda.ee_rotation())
+        null = twist_null_space_projector(kin.jacobian)
+        # J N = eps (J J^T + eps I)^-1 J: the damping eps = 1e-6 leaks at most eps / sigma_min
+        leak = 1e-6 / np.linalg.svd(kin.jacobian, compute_uv=False).min()
+        assert np.linalg.norm(kin.jacobian @ null, 2) <= 1.01 * leak
+        posture = NullSpacePosture(panda.q_nominal, 1.0, 1.0, pose=True).objective(kin)
+        # its gradient H qdot + c has no component that turns or moves the tool (H = 2 N^T N)
+        assert np.linalg.norm(kin.jacobian @ posture.H, 2) <= 2.02 * leak
+        assert np.linalg.norm(kin.jacobian @ posture.c) <= 2.02 * leak * 10.0
 
 
 def test_a_4x4_goal_is_the_position_and_the_orientation(panda):
@@ -238,6 +258,7 @@ def test_a_pose_goals_orientation_error_is_measured_and_reported(panda):
         {"family": "shelf", "method": "raw+qp", "success": True, "final_orientation_error": e}
         for e in (0.05, 0.08, 0.3)
     ] + [{"family": "shelf", "method": "raw+qp", "success": False, "final_orientation_error": 1.0}]
-    text = format_orientations(rows)
-    assert "position and orientation reached 2/4" in text and "median 0.080" in text
+    text = format_orientations(rows)  # rows without their tolerances: success was the position's
+    assert "position and orientation reached 2/4, position alone 1" in text
+    assert "median 0.080" in text
     assert format_orientations([{"family": "wall", "method": "raw+qp"}]) == "no pose goals"
