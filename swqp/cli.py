@@ -137,6 +137,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     from swqp.campaign.runner import load_rows, run_campaign  # noqa: PLC0415
     from swqp.campaign.stats import (  # noqa: PLC0415
         format_failures,
+        format_guide,
         format_orientations,
         format_rejections,
         format_table,
@@ -220,10 +221,12 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
          format_failures(rows)),
         ("pose goals (success: position and orientation within the scenario's tolerances)",
          format_orientations(rows)),
+        ("global guide (plan time: IK, planning and smoothing)", format_guide(rows)),
         ("generator rejections (once per family and seed)",
          format_rejections(rejection_counts(rows))),
     ]  # fmt: skip
-    sections = [(heading, text) for heading, text in sections if text != "no pose goals"]
+    sections = [(heading, text) for heading, text in sections
+                if text not in ("no pose goals", "no guided episodes")]  # fmt: skip
     body = "\n\n".join([table, *(f"{heading}\n{text}" for heading, text in sections)])
     print(body[len(table) :])
     if args.markdown is not None:
