@@ -126,7 +126,8 @@ def test_campaign_command_prints_the_summary_and_resumes(tmp_path, capsys) -> No
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert "1 episodes (1 run now, 0 already in the file)" in text
-    assert "test       raw+qp" in text and "[" in text
+    assert any(line.split()[:2] == ["test", "raw+qp"] for line in text.splitlines())
+    assert "[" in text
     assert main(argv) == 0
     assert "(0 run now, 1 already in the file)" in capsys.readouterr().out
     assert main([*argv, "--report"]) == 0
