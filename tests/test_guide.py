@@ -124,3 +124,27 @@ def test_guided_episode_reaches_a_shelf_pose_without_collision():
     assert row["guide_counts"]["found"] >= 1
     assert row["joint_limit_violation"] == 0.0
     assert "plans asked" in format_guide([row])
+
+
+def test_a_new_obstacle_or_one_come_to_rest_asks_for_a_new_plan(robot):
+    from swqp import Sphere  # noqa: PLC0415
+
+    scenario = generate("table", 2)
+    controller = Controller(robot, config=scenario.controller_config(guide="ompl"))
+    q = np.asarray(scenario.start_q, dtype=float)
+    obstacles = scenario.obstacles_at(0.0)
+    goal = scenario.goal
+    controller.step(q, goal, obstacles, 0.01)
+    controller.guide.wait(timeout=120.0)
+    assert FLAG_GUIDED in controller.step(q, goal, obstacles, 0.01).flags
+    ball = Sphere(goal + np.array([0.0, 0.0, 0.3]), 0.05)
+    cmd = controller.step(q, goal, [*obstacles, ball], 0.01)  # an obstacle more
+    assert FLAG_GUIDE_ASKED in cmd.flags
+    controller.guide.wait(timeout=120.0)
+    asked = controller.guide.counters["asked"]
+    for _ in range(5):  # the ball moves, then stays where it stopped
+        ball = ball.moved_to(ball.center + np.array([0.01, 0.0, 0.0]))
+        assert FLAG_GUIDE_ASKED not in controller.step(q, goal, [*obstacles, ball], 0.01).flags
+    flags = [controller.step(q, goal, [*obstacles, ball], 0.01).flags for _ in range(110)]
+    assert sum(FLAG_GUIDE_ASKED in f for f in flags) == 1  # once, when it has kept still 1 s
+    assert controller.guide.counters["asked"] == asked + 1

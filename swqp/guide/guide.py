@@ -1,14 +1,15 @@
 """The controller's side of the global guide: when to ask for a plan, and how the tick
 follows the path that comes back (docs/design.md §9).
 
-A plan is asked on a new goal, when obstacles are added or removed, and when the motion
-stagnates (at most once per ``stagnation_time_s``); one that found no path is asked
-again at once, with the next seed, up to :data:`_RETRIES` times per goal. The plan is
-made among the static obstacles: those that have neither had a velocity nor changed
-place on any tick since the last change of the obstacle list (one that has moved is
-left to the reactive layer), less a grasp target. It runs in the worker process
-(:mod:`swqp.guide.worker`); until it arrives the controller acts reactively as without
-a guide. While a path is tracked, each tick's :class:`Steering` moves
+A plan is asked on a new goal, when obstacles are added or removed or one that moved
+comes to rest, and when the motion stagnates (at most once per ``stagnation_time_s``);
+one that found no path is asked again at once, with the next seed, up to
+:data:`_RETRIES` times per goal. The plan is made among the static obstacles: those that
+have had no velocity and kept their centre for :data:`_SETTLED_S` (or since the
+obstacle list last changed; one that moves is left to the reactive layer), less a grasp
+target. It runs in the worker process (:mod:`swqp.guide.worker`); until it arrives the
+controller acts reactively as without a guide. While a path is tracked, each tick's
+:class:`Steering` moves
 
 * the end effector's attractor to the path's tool position ``guide_lookahead_rad``
   (joint-space arc length) ahead of the arm's nearest waypoint,
@@ -44,6 +45,8 @@ _WINDOW = 40
 #: paths keep this much more than ``joint_margin_rad`` from the joint limits, rad: the
 #: joint box brakes a joint near its margin band, so a path along the band's edge is slow
 _LIMIT_ROOM_RAD = 0.05
+#: an obstacle that moved counts as static again once it has kept still this long, s
+_SETTLED_S = 1.0
 #: a plan that found no path is asked again, with the next seed, this often per goal
 _RETRIES = 2
 
@@ -109,7 +112,7 @@ class Guide:
         self._goal: np.ndarray | None = None
         self._kinds: tuple = ()  # the obstacles' types, in order
         self._centers = np.zeros((0, 3))  # their centres on the last tick
-        self._moved = np.zeros(0, dtype=bool)  # whether each has moved
+        self._still = np.zeros(0)  # how long each has not moved, s (inf: never seen moving)
         self._since_ask = math.inf
         self._retries_left = _RETRIES  # plans asked again for this goal after ``no_path``
         self._retry = False
@@ -138,8 +141,9 @@ class Guide:
         guide). Asks for a plan when the module docstring says so (never waits)."""
         self._since_ask += dt
         self._collect(flags)
-        scene_changed = self._watch(obstacles)
-        static = tuple(o for i, o in enumerate(obstacles) if i != target and not self._moved[i])
+        scene_changed = self._watch(obstacles, dt)
+        settled = self._still >= _SETTLED_S
+        static = tuple(o for i, o in enumerate(obstacles) if i != target and settled[i])
         new_goal = self._goal is None or (
             float(np.linalg.norm(goal - self._goal)) > self.config.goal_tolerance_m
         )
@@ -161,19 +165,23 @@ class Guide:
         if self._pending is not None:
             self._worker.wait(self._pending[0], timeout)
 
-    def _watch(self, obstacles: tuple) -> bool:
-        """Mark the obstacles that move (a velocity, or a new place); whether the list
-        of obstacles changed since the last tick (its movers are then forgotten)."""
+    def _watch(self, obstacles: tuple, dt: float) -> bool:
+        """Time how long each obstacle has kept still (no velocity, the same centre);
+        whether the list of obstacles changed since the last tick, or one came to rest
+        for :data:`_SETTLED_S` (something new that a path may have to go around)."""
         kinds = tuple(type(o) for o in obstacles)
         centers = np.array([o.center for o in obstacles], dtype=float).reshape(-1, 3)
         changed = kinds != self._kinds
-        if changed:
-            self._kinds, self._moved = kinds, np.zeros(len(obstacles), dtype=bool)
+        if changed:  # a new list: every obstacle static until it is seen moving
+            self._kinds, self._still = kinds, np.full(len(obstacles), np.inf)
+            moving = np.zeros(len(obstacles), dtype=bool)
         else:
-            self._moved |= (centers != self._centers).any(axis=1)
-        self._moved |= np.array([o.is_moving for o in obstacles], dtype=bool)
+            moving = (centers != self._centers).any(axis=1)
+        moving |= np.array([o.is_moving for o in obstacles], dtype=bool)
+        was = self._still < _SETTLED_S
+        self._still = np.where(moving, 0.0, self._still + dt)
         self._centers = centers
-        return changed
+        return changed or bool((was & (self._still >= _SETTLED_S)).any())
 
     # ------------------------------------------------------------------ plans
     def _ask(self, q: np.ndarray, goal: np.ndarray, rotation: np.ndarray | None,
