@@ -4,7 +4,8 @@ follows the path that comes back (docs/design.md §9).
 A plan is asked on a new goal, when obstacles are added or removed or one that moved
 comes to rest, and when the motion stagnates (at most once per ``stagnation_time_s``);
 one that found no path is asked again at once, with the next seed, up to
-:data:`_RETRIES` times per goal. The plan is made among the static obstacles: those that
+:data:`_RETRIES` times per goal; every failed plan doubles the next one's time budget
+(up to four times ``guide_time_s``). The plan is made among the static obstacles: those that
 have had no velocity and kept their centre for :data:`_SETTLED_S` (or since the
 obstacle list last changed; one that moves is left to the reactive layer), less a grasp
 target. It runs in the worker process (:mod:`swqp.guide.worker`); until it arrives the
@@ -42,9 +43,6 @@ from swqp.guide.worker import shared_worker
 GUIDES = ("ompl",)
 #: the nearest waypoint is searched this many waypoints ahead of the last
 _WINDOW = 40
-#: paths keep this much more than ``joint_margin_rad`` from the joint limits, rad: the
-#: joint box brakes a joint near its margin band, so a path along the band's edge is slow
-_LIMIT_ROOM_RAD = 0.05
 #: an obstacle that moved counts as static again once it has kept still this long, s
 _SETTLED_S = 1.0
 #: a plan that found no path is asked again, with the next seed, this often per goal
@@ -116,6 +114,7 @@ class Guide:
         self._since_ask = math.inf
         self._retries_left = _RETRIES  # plans asked again for this goal after ``no_path``
         self._retry = False
+        self._failed_here = 0  # plans failed for this goal: each doubles the next budget
         self._index = 0
         self._arc = np.zeros(0)
         self._tool_arc = np.zeros(0)
@@ -153,7 +152,7 @@ class Guide:
         stalled = stalled and self._since_ask >= self.config.stagnation_time_s
         # a stalled arm waits for the plan in flight; a new goal or scene replaces it
         if new_goal:
-            self._retries_left = _RETRIES
+            self._retries_left, self._failed_here = _RETRIES, 0
         retry = self._retry and self._pending is None
         if new_goal or scene_changed or retry or (stalled and self._pending is None):
             self._ask(q, goal, rotation, static, flags)
@@ -192,8 +191,9 @@ class Guide:
             rotation=None if rotation is None else np.array(rotation, dtype=float),
             obstacles=static, clearance_m=cfg.guide_clearance_m,
             self_clearance_m=cfg.self_clearance_m,
-            joint_margin_rad=cfg.joint_margin_rad + _LIMIT_ROOM_RAD,
-            time_s=cfg.guide_time_s, seed=self.counters["asked"],
+            joint_margin_rad=cfg.joint_margin_rad,
+            time_s=cfg.guide_time_s * 2.0 ** min(self._failed_here, 2),
+            seed=self.counters["asked"],
         )  # fmt: skip
         if self._pending is not None:
             self._worker.forget(self._pending[0])
@@ -241,6 +241,7 @@ class Guide:
         self._install(answer)
 
     def _fail(self, reason: str, flags: set) -> None:
+        self._failed_here += 1
         self.counters["failed"] += 1
         self.failures.append(reason)
         flags.add(FLAG_GUIDE_FAILED)

@@ -30,6 +30,10 @@ WAYPOINT_SPACING_RAD = 0.05
 #: OMPL checks motions every this fraction of the joint space's extent (about 0.03 rad
 #: for a 7-joint arm)
 CHECK_RESOLUTION = 0.004
+#: goal configurations are sought this much further inside the joint limits than the
+#: joint margin first, rad: the joint box brakes a joint near its margin band, so a goal
+#: at the band's edge is slow to reach
+LIMIT_ROOM_RAD = 0.05
 #: within this of the start or the goal configuration (max-norm, rad) a state may be as
 #: near the obstacles as that end is (less 1 mm), when it is nearer than the clearance
 END_BALL_RAD = 0.3
@@ -105,10 +109,14 @@ def plan(robot: object, request: PlanRequest) -> Plan:
     if start_clear < 0.0:
         return Plan.failed("start_in_collision", nv)
     rng = np.random.default_rng(request.seed)
-    goals = goal_configurations(
-        robot, request.goal, request.rotation, request.q_start, clearance, rng,
-        request.clearance_m, request.joint_margin_rad,
-    )  # fmt: skip
+    goals: list = []
+    for margin in (request.joint_margin_rad + LIMIT_ROOM_RAD, request.joint_margin_rad):
+        goals = sorted(goals + goal_configurations(
+            robot, request.goal, request.rotation, request.q_start, clearance, rng,
+            request.clearance_m, margin,
+        ), key=lambda g: g[1] < request.clearance_m)  # fmt: skip
+        if goals and goals[0][1] >= request.clearance_m:
+            break
     ik_s = time.perf_counter() - t0
     if not goals:
         return Plan.failed("no_goal_configuration", nv, ik_s)
@@ -119,9 +127,10 @@ def plan(robot: object, request: PlanRequest) -> Plan:
     ou.RNG.setSeed(int(request.seed) % (2**31 - 1) + 1)
     space = ob.RealVectorStateSpace(nv)
     bounds = ob.RealVectorBounds(nv)
-    for i in range(nv):
-        bounds.setLow(i, float(robot.q_min[i] + request.joint_margin_rad))
-        bounds.setHigh(i, float(robot.q_max[i] - request.joint_margin_rad))
+    low, high = _box(robot, request)
+    for i in range(nv):  # the box holds the start and the goal
+        bounds.setLow(i, float(min(low[i], request.q_start[i], q_goal[i])))
+        bounds.setHigh(i, float(max(high[i], request.q_start[i], q_goal[i])))
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)
     setup.setStateValidityChecker(lambda s: valid(np.array([s[i] for i in range(nv)])))
@@ -156,19 +165,29 @@ def _validity(
     clearance: Clearance, request: PlanRequest, q_goal: np.ndarray, start_clear: float,
     goal_clear: float,
 ):  # fmt: skip
-    """The planner's state check: ``clearance_m`` clear, or, within
-    :data:`END_BALL_RAD` of an end that is nearer, as clear as that end (less 1 mm)."""
+    """The planner's state check: inside the joint box of :func:`_box` and
+    ``clearance_m`` clear; within :data:`END_BALL_RAD` of an end that is nearer an
+    obstacle or a joint limit, as clear as that end (less 1 mm) and anywhere inside the
+    joint limits."""
     need = request.clearance_m
-    ends = [(e, c - 1e-3) for e, c in ((request.q_start, start_clear), (q_goal, goal_clear))
-            if c < need]  # fmt: skip
+    low, high = _box(clearance.robot, request)
+    ends = [(e, min(c - 1e-3, need)) for e, c in ((request.q_start, start_clear),
+                                                   (q_goal, goal_clear))]  # fmt: skip
 
     def valid(q: np.ndarray) -> bool:
+        near = [lo for e, lo in ends if float(np.abs(q - e).max()) < END_BALL_RAD]
+        inside = bool((q >= low).all() and (q <= high).all())
+        if not inside and not near:
+            return False
         gap = clearance(q)
-        if gap >= need:
-            return True
-        return any(gap >= low and float(np.abs(q - e).max()) < END_BALL_RAD for e, low in ends)
+        return (inside and gap >= need) or any(gap >= lo for lo in near)
 
     return valid
+
+
+def _box(robot: object, request: PlanRequest) -> tuple[np.ndarray, np.ndarray]:
+    """The joints' box away from the ends: the limits less the joint margin."""
+    return robot.q_min + request.joint_margin_rad, robot.q_max - request.joint_margin_rad
 
 
 def _resampled(states: np.ndarray, spacing: float) -> np.ndarray:
