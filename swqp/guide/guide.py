@@ -141,20 +141,18 @@ class Guide:
         self._since_ask += dt
         self._collect(flags)
         scene_changed = self._watch(obstacles, dt)
-        settled = self._still >= _SETTLED_S
-        static = tuple(o for i, o in enumerate(obstacles) if i != target and settled[i])
         new_goal = self._goal is None or (
             float(np.linalg.norm(goal - self._goal)) > self.config.goal_tolerance_m
         )
-        scene_changed = scene_changed and not new_goal
         if new_goal:
             self.plan = None
-        stalled = stalled and self._since_ask >= self.config.stagnation_time_s
-        # a stalled arm waits for the plan in flight; a new goal or scene replaces it
-        if new_goal:
             self._retries_left, self._failed_here = _RETRIES, 0
-        retry = self._retry and self._pending is None
-        if new_goal or scene_changed or retry or (stalled and self._pending is None):
+        # a stalled arm waits for the plan in flight; a new goal or scene replaces it
+        idle = self._pending is None
+        stalled = stalled and idle and self._since_ask >= self.config.stagnation_time_s
+        if new_goal or scene_changed or stalled or (self._retry and idle):
+            settled = self._still >= _SETTLED_S
+            static = tuple(o for i, o in enumerate(obstacles) if i != target and settled[i])
             self._ask(q, goal, rotation, static, flags)
         return None if self.plan is None else self._follow(q, x, goal, flags)
 
