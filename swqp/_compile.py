@@ -46,7 +46,7 @@ def kernel_modules() -> list:
 def _dispatchers() -> list:
     """The kernels called from Python (the others are compiled into their callers)."""
     from swqp import _modulation_kernels as mk  # noqa: PLC0415
-    from swqp.geometry import _distance, _ray, _support  # noqa: PLC0415
+    from swqp.geometry import _distance, _support  # noqa: PLC0415
     from swqp.geometry import _table_kernels as tk  # noqa: PLC0415
     from swqp.qp import _kernels as qk  # noqa: PLC0415
     from swqp.qp import self_collision  # noqa: PLC0415
@@ -56,7 +56,7 @@ def _dispatchers() -> list:
 
     return [
         tk.table_support, tk.table_support_each, tk.table_point_distance, tk.table_segment_distance,
-        tk.table_ray_exit, tk.table_capsule_pairs, _ray.gamma_normal, tk.table_inside,
+        tk.table_ray_exit, tk.table_capsule_pairs, tk.table_inside,
         sk.shadow_certificates, sk.outside_pieces, sk.pair_separations,
         hd.polytope_segment_distance, hd.hull_capsule_pairs, hg.hull_gamma_normal,
         hg.pack_gamma_normal, mk.modulate_sets, qk.joint_box, qk.damper_matrix,
@@ -134,25 +134,15 @@ def _run_kernels() -> None:
     table.segment_distance(rows[:2], points, points + 0.1)
     table.ray_exit(rows[:2], table.center[:2].copy(), dirs[:2].copy())
     table.capsule_pairs(points, points + 0.1, np.array([0.05, 0.05]), 1.0, True)
-    from swqp.geometry._ray import gamma_normal  # noqa: PLC0415
-
-    row = shapes[1]._row
-    gamma_normal(
-        row.kind, row.center, row.rotation, row.size, row.verts, row.faces, 0.05, 1.0, points[0]
-    )
     sk.shadow_certificates(
-        table.kind, table.center, table.rotation, table.size, table.vert_start, table.verts,
-        table.margin, rows[:2], points, -n[:2], d[:2] > 0.0, points.copy(), True, 0.0, 0.0,
-    )  # fmt: skip
+        table.arrays, rows[:2], points, -n[:2], d[:2] > 0.0, points.copy(), True, 0.0, 0.0
+    )
     A = np.concatenate([dirs, -dirs])[None, :, :]
     b = np.full((1, 6), 0.1)
     sk.outside_pieces(A, b, np.zeros((1, 3)), np.ones(1), points, np.ones(2, dtype=np.bool_), 1e-12)
     support = table.support(rows, np.concatenate([dirs, -dirs]))
     opposite = np.array([3, 4, 5, 0, 1, 2])
-    sk.pair_separations(
-        table.kind, table.center, table.rotation, table.size, table.vert_start, table.verts,
-        support, opposite, rows[:1], rows[1:2], False,
-    )  # fmt: skip
+    sk.pair_separations(table.arrays, support, opposite, rows[:1], rows[1:2], False)
     hd.polytope_segment_distance(A, b, points, points + 0.1, 1e-10, 40)
     flat_a = np.ascontiguousarray(A[0])
     starts = np.array([0, 6], dtype=np.int64)

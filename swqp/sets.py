@@ -115,22 +115,11 @@ class SetPack:
         A set whose bounding ball puts x beyond ``cutoff`` (Γ >= cutoff surely) gets
         Γ = inf and a zero normal.
         """
-        t = self.table
+        table = (self.table if self.table is not None else _NO_TABLE).arrays
         return pack_gamma_normal(
-            x, cutoff, self.ref, self.bound, self.exact,
-            *(_table_arrays(t) if t is not None else _NO_TABLE),
-            self.hulls, self.faces, self.slack, self.starts, self.pieces, NORMAL_SMOOTHING,
+            x, cutoff, self.ref, self.bound, self.exact, table, self.hulls, self.faces,
+            self.slack, self.starts, self.pieces, NORMAL_SMOOTHING,
         )  # fmt: skip
 
 
-def _table_arrays(t: ShapeTable) -> tuple[np.ndarray, ...]:
-    return (
-        t.kind, t.center, t.rotation, t.size, t.vert_start, t.verts, t.face_start, t.faces,
-        t.margin, t.bound,
-    )  # fmt: skip
-
-
-_NO_TABLE = (
-    _NO_INT, np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros(1, dtype=np.int64),
-    np.zeros((0, 3)), np.zeros(1, dtype=np.int64), np.zeros((0, 4)), np.zeros(0), np.zeros(0),
-)  # fmt: skip
+_NO_TABLE = ShapeTable([])

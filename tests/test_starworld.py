@@ -37,8 +37,7 @@ def _shadows(obstacle, margin, x, cand, want=True, floor=0.0, enough=0.0):
     xs = embed_point(x)
     d, n = table.point_distance(np.zeros(1, dtype=np.int64), xs)
     return shadow_certificates(
-        table.kind, table.center, table.rotation, table.size, table.vert_start, table.verts,
-        table.margin, np.zeros(1, dtype=np.int64), xs, -n, d > 0.0, embed_point(cand), want,
+        table.arrays, np.zeros(1, dtype=np.int64), xs, -n, d > 0.0, embed_point(cand), want,
         floor, enough,
     )  # fmt: skip
 

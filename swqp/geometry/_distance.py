@@ -8,7 +8,8 @@ r"""Signed distances to a (grown) shape, compiled, and closest points of segment
   its witness t and the normal there;
 * :func:`segment_pairs_closest`: closest parameters of pairs of segments (link capsules).
 
-Shapes are rows of the shape table (:mod:`swqp.geometry._kinds`).
+A shape is the tuple ``(kind, c, R, s, verts, faces, margin)`` of
+:mod:`swqp.geometry._kinds`.
 """
 
 from __future__ import annotations
@@ -244,23 +245,14 @@ def _min_norm_simplex(simplex: np.ndarray, count: int, v: np.ndarray) -> int:
 
 
 @njit(cache=True, nogil=True)
-def point_distance(
-    kind: int,
-    c: np.ndarray,
-    R: np.ndarray,
-    s: np.ndarray,
-    verts: np.ndarray,
-    faces: np.ndarray,
-    margin: float,
-    p: np.ndarray,
-) -> tuple[float, np.ndarray]:
-    """Signed distance (m, negative inside) of the (grown) shape at ``p`` and the
-    outward unit normal there. ``faces``: (F, 4) unit facet normals and offsets of a
-    polytope in its body frame (unused for other kinds).
+def point_distance(shape: tuple, p: np.ndarray) -> tuple[float, np.ndarray]:
+    """Signed distance (m, negative inside) of the (grown) shape at ``p`` (3,) and the
+    outward unit normal (3,) there.
 
     The body-frame point and normal are scalars (the ellipsoid's and polytope's
     iterations excepted): the primitive every query calls, kept free of temporaries.
     """
+    kind, c, R, s, verts, faces, margin = shape
     d0, d1, d2 = p[0] - c[0], p[1] - c[1], p[2] - c[2]
     z0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
     z1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
@@ -332,18 +324,9 @@ def point_distance(
 
 
 @njit(cache=True, nogil=True)
-def segment_distance(
-    kind: int,
-    c: np.ndarray,
-    R: np.ndarray,
-    s: np.ndarray,
-    verts: np.ndarray,
-    faces: np.ndarray,
-    margin: float,
-    a: np.ndarray,
-    e: np.ndarray,
-) -> tuple[float, float, np.ndarray]:
-    """(min over t in [0, 1] of d(a + t e), the minimiser t, the normal there).
+def segment_distance(shape: tuple, a: np.ndarray, e: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """(min over t in [0, 1] of d(a + t e), m, the minimiser t, the normal (3,) there), for
+    the segment from ``a`` (3,) along ``e`` (3,).
 
     d is convex along the segment and d'(t) = n . e, so: the ends decide when the
     derivative does not change sign; otherwise a bracket [lo, hi] with d'(lo) < 0 <=
@@ -351,12 +334,12 @@ def segment_distance(
     and the search stops when the better end is within 1e-12 m of the lower bound
     where the two tangents cross (convexity).
     """
-    f_lo, n_lo = point_distance(kind, c, R, s, verts, faces, margin, a)
+    f_lo, n_lo = point_distance(shape, a)
     g_lo = n_lo[0] * e[0] + n_lo[1] * e[1] + n_lo[2] * e[2]
     if g_lo >= 0.0:
         return f_lo, 0.0, n_lo
     b = a + e
-    f_hi, n_hi = point_distance(kind, c, R, s, verts, faces, margin, b)
+    f_hi, n_hi = point_distance(shape, b)
     g_hi = n_hi[0] * e[0] + n_hi[1] * e[1] + n_hi[2] * e[2]
     if g_hi <= 0.0:
         return f_hi, 1.0, n_hi
@@ -376,7 +359,7 @@ def segment_distance(
         else:
             t = lo + 0.5 * width
         t = min(max(t, lo), hi)
-        f, n = point_distance(kind, c, R, s, verts, faces, margin, a + t * e)
+        f, n = point_distance(shape, a + t * e)
         g = n[0] * e[0] + n[1] * e[1] + n[2] * e[2]
         if g >= 0.0:
             hi, f_hi, g_hi, n_hi = t, f, g, n

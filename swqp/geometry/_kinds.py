@@ -1,9 +1,11 @@
 r"""Kind codes of the shape table's rows and the 3-vector helpers every compiled query uses.
 
-A shape is a row of a :class:`swqp.geometry.table.ShapeTable`: its ``kind``, centre
-``c``, rotation ``R`` (body axes as columns), sizes ``s`` and, for a polytope, its
-vertices in the body frame. Every query also takes a ``margin`` m >= 0 and answers for
-the shape grown by the ball of radius m (the exact Minkowski sum, rounded edges and
+A shape is a row of a :class:`swqp.geometry.table.ShapeTable`, which the compiled
+queries take as one tuple ``shape = (kind, c, R, s, verts, faces, margin)``
+(:func:`swqp.geometry._table_kernels.row` makes it): its ``kind``, centre ``c`` (3,),
+rotation ``R`` (3, 3) (body axes as columns), sizes ``s`` (3,) and, for a polytope, its
+vertices (V, 3) and facets (F, 4) (``a . z <= b``) in the body frame, m. The ``margin``
+m >= 0 grows it by the ball of radius m (the exact Minkowski sum, rounded edges and
 all): its support is :math:`h(u) + m\|u\|` and its signed distance :math:`d - m`.
 
 Kinds: sphere (radius), box (half extents), cylinder (radius, half height; axis z),

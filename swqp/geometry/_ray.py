@@ -78,19 +78,9 @@ def _outer_exit(
 
 
 @njit(cache=True, nogil=True)
-def ray_exit(
-    kind: int,
-    c: np.ndarray,
-    R: np.ndarray,
-    s: np.ndarray,
-    verts: np.ndarray,
-    faces: np.ndarray,
-    margin: float,
-    bound: float,
-    origin: np.ndarray,
-    u: np.ndarray,
-) -> float:
-    """t > 0 where ``origin + t u`` (origin inside, u unit) leaves the (grown) shape, m.
+def ray_exit(shape: tuple, bound: float, origin: np.ndarray, u: np.ndarray) -> float:
+    """t > 0 where ``origin + t u`` (origin (3,) inside, u (3,) unit) leaves the (grown)
+    shape, m.
 
     In closed form where the grown shape has one (:func:`_outer_exit`); otherwise
     g(t) = d(origin + t u) is convex with g(0) < 0, so Newton's method from a t beyond
@@ -98,17 +88,16 @@ def ray_exit(
     length at least the distance to the far boundary), the support bound h(u) - u.origin
     and the exit of a closed-form shape holding the grown one.
     """
+    kind, c, R, s, _, faces, margin = shape
     z = to_body(R, origin - c)
     w = to_body(R, u)
     outer, exact = _outer_exit(kind, s, faces, margin, z, w)
     if exact:
         return max(outer, 0.0)
-    h = support_value(kind, c, R, s, verts, margin, u) - (
-        u[0] * origin[0] + u[1] * origin[1] + u[2] * origin[2]
-    )
+    h = support_value(shape, u) - (u[0] * origin[0] + u[1] * origin[1] + u[2] * origin[2])
     t = min(bound, h, outer)
     for _ in range(_RAY_STEPS):
-        f, n = point_distance(kind, c, R, s, verts, faces, margin, origin + t * u)
+        f, n = point_distance(shape, origin + t * u)
         slope = n[0] * u[0] + n[1] * u[1] + n[2] * u[2]
         if f <= 1e-13 or slope <= 0.0:
             break
@@ -117,24 +106,16 @@ def ray_exit(
 
 
 @njit(cache=True, nogil=True)
-def gamma_normal(
-    kind: int,
-    c: np.ndarray,
-    R: np.ndarray,
-    s: np.ndarray,
-    verts: np.ndarray,
-    faces: np.ndarray,
-    margin: float,
-    bound: float,
-    x: np.ndarray,
-) -> tuple[float, np.ndarray]:
+def gamma_normal(shape: tuple, bound: float, x: np.ndarray) -> tuple[float, np.ndarray]:
     """Huber's Γ = |x - c| / ρ(u) of the (grown) shape seen from its centre c (ρ the radial
-    function along u = (x - c)/|x - c|), and the outward normal at x."""
+    function along u = (x - c)/|x - c|), and the outward normal (3,) at x (3,); ``bound``
+    as for :func:`ray_exit`."""
+    c = shape[1]
     rel = x - c
     norm = norm3(rel)
-    _, n = point_distance(kind, c, R, s, verts, faces, margin, x)
+    _, n = point_distance(shape, x)
     if norm <= 0.0:
         return 0.0, n
     u = rel / norm
-    rho = ray_exit(kind, c, R, s, verts, faces, margin, bound, c, u)
+    rho = ray_exit(shape, bound, c, u)
     return norm / rho, n

@@ -1,7 +1,8 @@
 r"""The support function of a (grown) shape, compiled: :math:`h(u) = \max_{y \in O} u \cdot y`
 (:func:`support_value`, closed form per kind) and a point attaining it (:func:`support_point`).
 
-Shapes are rows of the shape table (:mod:`swqp.geometry._kinds`).
+A shape is the tuple ``(kind, c, R, s, verts, faces, margin)`` of
+:mod:`swqp.geometry._kinds`.
 """
 
 from __future__ import annotations
@@ -25,16 +26,9 @@ from swqp.geometry._kinds import (
 
 
 @njit(cache=True, nogil=True)
-def support_point(
-    kind: int,
-    c: np.ndarray,
-    R: np.ndarray,
-    s: np.ndarray,
-    verts: np.ndarray,
-    margin: float,
-    u: np.ndarray,
-) -> np.ndarray:
-    """(3,) a point of the (grown) shape attaining its support in direction ``u``."""
+def support_point(shape: tuple, u: np.ndarray) -> np.ndarray:
+    """(3,) a point of the (grown) shape attaining its support in direction ``u`` (3,)."""
+    kind, c, R, s, verts, _, margin = shape
     w = to_body(R, u)
     p = np.zeros(3)
     if kind == SPHERE:
@@ -81,19 +75,12 @@ def support_point(
 
 
 @njit(cache=True, nogil=True, inline="always")
-def support_value(
-    kind: int,
-    c: np.ndarray,
-    R: np.ndarray,
-    s: np.ndarray,
-    verts: np.ndarray,
-    margin: float,
-    u: np.ndarray,
-) -> float:
-    """The support function h(u) of the (grown) shape, m (u of any length).
+def support_value(shape: tuple, u: np.ndarray) -> float:
+    """The support function h(u) of the (grown) shape, m (u (3,) of any length).
 
     In closed form per kind in the body frame (w = R^T u), without the support point.
     """
+    kind, c, R, s, verts, _, margin = shape
     w0 = R[0, 0] * u[0] + R[1, 0] * u[1] + R[2, 0] * u[2]
     w1 = R[0, 1] * u[0] + R[1, 1] * u[1] + R[2, 1] * u[2]
     w2 = R[0, 2] * u[0] + R[1, 2] * u[1] + R[2, 2] * u[2]

@@ -165,16 +165,10 @@ class Obstacle(abc.ABC):
     def support_point(self, directions: np.ndarray) -> np.ndarray:
         """(m, n) a point of the set attaining :meth:`support`."""
         u = self._points(directions, "directions")
-        row = self._row
         from swqp.geometry._support import support_point  # noqa: PLC0415
 
-        out = np.array(
-            [
-                support_point(row.kind, row.center, row.rotation, row.size, row.verts, 0.0, d)
-                for d in u
-            ]
-        ).reshape(-1, 3)
-        return out[:, : self.dim]
+        shape = self._row.shape()
+        return np.array([support_point(shape, d) for d in u]).reshape(-1, 3)[:, : self.dim]
 
     def segment_distance(self, p0: np.ndarray, p1: np.ndarray) -> SegmentDistance:
         """Signed distance from each of m segments [p0, p1] (m, n) to the set."""

@@ -44,12 +44,11 @@ class ShapeTable:
             corner, m (from the support on the axes).
         velocity: (N, 3) m/s.
         dim: 2 or 3, the dimension of the obstacles the table was made of.
+        arrays: the table as the compiled queries take it, one tuple of the arrays
+            above in the order of :class:`~swqp.geometry._table_kernels.TableArrays`.
     """
 
-    __slots__ = (
-        "kind", "center", "rotation", "size", "vert_start", "verts", "face_start", "faces",
-        "margin", "bound", "box", "velocity", "dim",
-    )  # fmt: skip
+    __slots__ = (*k.TableArrays._fields, "velocity", "dim", "arrays")
 
     def __init__(self, obstacles: Sequence, margin: float | np.ndarray = 0.0) -> None:
         n = len(obstacles)
@@ -75,9 +74,11 @@ class ShapeTable:
         else:
             self.vert_start = self.face_start = np.zeros(n + 1, dtype=np.int64)
             self.verts, self.faces = _NO_VERTS, _NO_FACES
-        axes = np.concatenate([-np.eye(3), np.eye(3)])
-        h = self.support(np.arange(n), axes) if n else np.zeros((0, 6))
-        self.box = np.stack([-h[:, :3], h[:, 3:]], axis=1)
+        self.box = np.zeros((n, 2, 3))
+        self.arrays = tuple(getattr(self, name) for name in k.TableArrays._fields)
+        if n:  # the box from the support on the axes, into the array the tuple holds
+            h = self.support(np.arange(n), np.concatenate([-np.eye(3), np.eye(3)]))
+            self.box[:, 0], self.box[:, 1] = -h[:, :3], h[:, 3:]
 
     def __len__(self) -> int:
         return int(self.kind.shape[0])
@@ -91,46 +92,32 @@ class ShapeTable:
         out.bound = self.bound - self.margin + out.margin
         grow = (out.margin - self.margin)[:, None]
         out.box = np.stack([self.box[:, 0] - grow, self.box[:, 1] + grow], axis=1)
+        out.arrays = tuple(getattr(out, name) for name in k.TableArrays._fields)
         return out
 
     # ----------------------------------------------------------------- queries
     def support(self, rows: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """(len(rows), m) support values on (m, 3) directions, m."""
-        return k.table_support(
-            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
-            self.margin, rows, directions,
-        )  # fmt: skip
+        return k.table_support(self.arrays, rows, directions)
 
     def support_each(self, rows: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """(len(rows), m) support values of each row on its own (len(rows), m, 3)
         directions, m."""
-        return k.table_support_each(
-            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
-            self.margin, rows, directions,
-        )  # fmt: skip
+        return k.table_support_each(self.arrays, rows, directions)
 
     def point_distance(self, rows: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(len(rows), p) signed distances and (len(rows), p, 3) normals at (p, 3) points."""
-        return k.table_point_distance(
-            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
-            self.face_start, self.faces, self.margin, rows, points,
-        )  # fmt: skip
+        return k.table_point_distance(self.arrays, rows, points)
 
     def inside(self, rows: np.ndarray, points: np.ndarray) -> np.ndarray:
         """(len(rows), p) whether each of the (p, 3) points is in each (grown) shape."""
-        return k.table_inside(
-            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
-            self.face_start, self.faces, self.margin, self.box, rows, points,
-        )  # fmt: skip
+        return k.table_inside(self.arrays, rows, points)
 
     def segment_distance(
         self, rows: np.ndarray, p0: np.ndarray, p1: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(k,) distances, witness t and (k, 3) normals of segment j to shape ``rows[j]``."""
-        return k.table_segment_distance(
-            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
-            self.face_start, self.faces, self.margin, rows, p0, p1,
-        )  # fmt: skip
+        return k.table_segment_distance(self.arrays, rows, p0, p1)
 
     def capsule_pairs(
         self,
@@ -144,18 +131,12 @@ class ShapeTable:
         [p0[c], p1[c]] (c, 3) grown by radii[c] (with ``ends``, also the ends of the axes
         within reach that are not the witness): (k,) capsule and row indices, (k,)
         surface distances, m, (k,) witness t on the capsule axis, (k, 3) normals."""
-        return k.table_capsule_pairs(
-            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
-            self.face_start, self.faces, self.margin, self.box, p0, p1, radii, reach_m, ends,
-        )  # fmt: skip
+        return k.table_capsule_pairs(self.arrays, p0, p1, radii, reach_m, ends)
 
     def ray_exit(self, rows: np.ndarray, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """(k,) where the rays from ``origins[j]`` (inside shape ``rows[j]``) along unit
         ``directions[j]`` leave it, m."""
-        return k.table_ray_exit(
-            self.kind, self.center, self.rotation, self.size, self.vert_start, self.verts,
-            self.face_start, self.faces, self.margin, self.bound, rows, origins, directions,
-        )  # fmt: skip
+        return k.table_ray_exit(self.arrays, rows, origins, directions)
 
 
 class Row:
@@ -178,6 +159,11 @@ class Row:
         self.size = size
         self.verts = verts
         self.faces = faces
+
+    def shape(self, margin_m: float = 0.0) -> tuple:
+        """The row grown by ``margin_m`` as the per-shape kernels take it,
+        ``(kind, c, R, s, verts, faces, margin)`` (:mod:`swqp.geometry._kinds`)."""
+        return (self.kind, self.center, self.rotation, self.size, self.verts, self.faces, margin_m)
 
 
 def embed_point(p: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from swqp.geometry._ray import gamma_normal as row_gamma_normal
+from swqp.geometry._table_kernels import TableArrays, row
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -179,16 +180,7 @@ def pack_gamma_normal(
     ref: np.ndarray,
     bound: np.ndarray,
     exact: np.ndarray,
-    kind: np.ndarray,
-    center: np.ndarray,
-    rotation: np.ndarray,
-    size: np.ndarray,
-    vert_start: np.ndarray,
-    verts: np.ndarray,
-    face_start: np.ndarray,
-    shape_faces: np.ndarray,
-    margin: np.ndarray,
-    shape_bound: np.ndarray,
+    table: tuple,
     hulls: np.ndarray,
     faces: np.ndarray,
     slack: np.ndarray,
@@ -197,9 +189,10 @@ def pack_gamma_normal(
     smoothing: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Γ (S,) and outward normals (S, 3) at x of the sets of a :class:`swqp.sets.SetPack`:
-    exact sets (rows of the shape table, :func:`swqp.geometry._ray.gamma_normal`) and
-    hulls (:func:`_hull_ray`). A set whose ball (``ref``, ``bound``) is farther than
+    exact sets (set ``exact[e]`` is row e of ``table``, :func:`swqp.geometry._ray.gamma_normal`)
+    and hulls (:func:`_hull_ray`). A set whose ball (``ref``, ``bound``) is farther than
     ``cutoff`` times its radius gets Γ = inf (it is beyond its cut-off)."""
+    shape_bound = TableArrays(*table).bound
     S = ref.shape[0]
     gamma = np.full(S, np.inf)
     normal = np.zeros((S, 3))
@@ -208,11 +201,7 @@ def pack_gamma_normal(
         d = x - ref[j]
         if math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) >= cutoff * bound[j]:
             continue
-        v = verts[vert_start[e] : vert_start[e + 1]]
-        f = shape_faces[face_start[e] : face_start[e + 1]]
-        gamma[j], normal[j] = row_gamma_normal(
-            kind[e], center[e], rotation[e], size[e], v, f, margin[e], shape_bound[e], x
-        )
+        gamma[j], normal[j] = row_gamma_normal(row(table, e), shape_bound[e], x)
     for h in range(hulls.shape[0]):
         j = hulls[h]
         d = x - ref[j]

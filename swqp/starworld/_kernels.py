@@ -33,6 +33,7 @@ from numba import njit
 from swqp.geometry._distance import point_distance
 from swqp.geometry._ray import ray_exit
 from swqp.geometry._support import support_value
+from swqp.geometry._table_kernels import TableArrays, row
 
 #: a certificate needs g(u) <= -POLAR_TOL, m (strict separation, above rounding)
 POLAR_TOL = 1e-9
@@ -41,13 +42,11 @@ ARC_STEPS = 16
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _g(kind, c, R, s, verts, margin, x, u, minus) -> float:  # noqa: ANN001 - compiled
+def _g(shape: tuple, x: np.ndarray, u: np.ndarray, minus: np.ndarray) -> float:
     """u . x + h_O(-u) (``minus`` is scratch space)."""
     for i in range(3):
         minus[i] = -u[i]
-    return (
-        u[0] * x[0] + u[1] * x[1] + u[2] * x[2] + support_value(kind, c, R, s, verts, margin, minus)
-    )
+    return u[0] * x[0] + u[1] * x[1] + u[2] * x[2] + support_value(shape, minus)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -63,15 +62,12 @@ def _arc(u0: np.ndarray, z: np.ndarray, t: float, out: np.ndarray) -> None:
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _pair_clearance(
-    kind, center, rotation, size, vert_start, verts, margin, i, x, u0, k, floor, enough, scratch
-) -> float:  # noqa: ANN001 - compiled
-    """The certified clearance of centre ``k`` from the shadow of member row ``i`` seen
-    from ``x`` (module docstring); the certificate's direction is left in scratch[2].
-    The bisection stops once the clearance is surely below ``floor`` or at least
-    ``enough``."""
+def _pair_clearance(shape, x, u0, k, floor, enough, scratch) -> float:  # noqa: ANN001 - compiled
+    """The certified clearance of centre ``k`` from the shadow of the member ``shape``
+    seen from ``x`` (module docstring); the certificate's direction is left in
+    scratch[2]. The bisection stops once the clearance is surely below ``floor`` or at
+    least ``enough``."""
     minus, z, trial = scratch[0], scratch[1], scratch[2]
-    v = verts[vert_start[i] : vert_start[i + 1]]
     r0, r1, r2 = k[0] - x[0], k[1] - x[1], k[2] - x[2]
     value = u0[0] * r0 + u0[1] * r1 + u0[2] * r2  # the bound of u0 itself
     if value >= enough:
@@ -82,15 +78,14 @@ def _pair_clearance(
         z[0], z[1], z[2] = r0 / dist, r1 / dist, r2 / dist
     else:
         z[0], z[1], z[2] = 1.0, 0.0, 0.0
-    ki, ci, Ri, si, mi = kind[i], center[i], rotation[i], size[i], margin[i]
-    if dist > 0.0 and _g(ki, ci, Ri, si, v, mi, x, z, minus) <= -POLAR_TOL:
+    if dist > 0.0 and _g(shape, x, z, minus) <= -POLAR_TOL:
         trial[0], trial[1], trial[2] = z[0], z[1], z[2]
         return dist
     lo, hi = 0.0, 1.0
     for _ in range(ARC_STEPS):
         mid = 0.5 * (lo + hi)
         _arc(u0, z, mid, trial)
-        if _g(ki, ci, Ri, si, v, mi, x, trial, minus) <= -POLAR_TOL:
+        if _g(shape, x, trial, minus) <= -POLAR_TOL:
             lo = mid
             if trial[0] * r0 + trial[1] * r1 + trial[2] * r2 >= enough:
                 break
@@ -105,13 +100,7 @@ def _pair_clearance(
 
 @njit(cache=True, nogil=True)
 def shadow_certificates(
-    kind: np.ndarray,
-    center: np.ndarray,
-    rotation: np.ndarray,
-    size: np.ndarray,
-    vert_start: np.ndarray,
-    verts: np.ndarray,
-    margin: np.ndarray,
+    table: tuple,
     members: np.ndarray,
     points: np.ndarray,
     toward: np.ndarray,
@@ -124,7 +113,7 @@ def shadow_certificates(
     """Certified clearances of candidate kernel centres from every shadow.
 
     Args:
-        kind ... margin: the scene's :class:`~swqp.geometry.table.ShapeTable` arrays.
+        table: the scene's (grown) shapes, :attr:`swqp.geometry.table.ShapeTable.arrays`.
         members: (P,) rows of the cluster's members.
         points: (q, 3) excluded points.
         toward: (P, q, 3) unit u0 per (member, point): toward the member's closest point.
@@ -156,8 +145,8 @@ def shadow_certificates(
         worst = np.inf
         if last_a >= 0:
             worst = _pair_clearance(
-                kind, center, rotation, size, vert_start, verts, margin, members[last_a],
-                points[last_b], toward[last_a, last_b], k, floor_, enough_, scratch,
+                row(table, members[last_a]), points[last_b], toward[last_a, last_b], k, floor_,
+                enough_, scratch,
             )  # fmt: skip
         if worst >= floor_:
             for bb in range(q):
@@ -166,8 +155,8 @@ def shadow_certificates(
                     if not valid[a, b] or (a == last_a and b == last_b):
                         continue
                     value = _pair_clearance(
-                        kind, center, rotation, size, vert_start, verts, margin, members[a],
-                        points[b], toward[a, b], k, floor_, enough_, scratch,
+                        row(table, members[a]), points[b], toward[a, b], k, floor_, enough_,
+                        scratch,
                     )  # fmt: skip
                     if want_directions:
                         directions[a, b, j] = scratch[2]
@@ -223,26 +212,23 @@ def outside_pieces(
 
 @njit(cache=True, nogil=True)
 def pair_separations(
-    kind: np.ndarray,
-    center: np.ndarray,
-    rotation: np.ndarray,
-    size: np.ndarray,
-    vert_start: np.ndarray,
-    verts: np.ndarray,
+    table: tuple,
     support: np.ndarray,
     opposite: np.ndarray,
     first: np.ndarray,
     second: np.ndarray,
     planar: bool,
 ) -> np.ndarray:
-    """(k,) a lower bound of the distance between the (ungrown) shapes of each pair.
+    """(k,) a lower bound of the distance between the table's shapes of each pair, m
+    (``table``: :attr:`~swqp.geometry.table.ShapeTable.arrays`, the uninflated shapes).
 
-    The separating-axis bound :math:`\\max_a -(h_i(a) + h_j(-a))` over the shared
-    directions (``support`` (N, D) their values, ``opposite`` the index of -a) and the
-    body axes of both shapes (which makes it exact for two boxes face to face).
-    Negative when the bound cannot separate them (they may intersect). ``planar``: a
-    2-D scene (in the plane z = 0), whose out-of-plane axes separate nothing.
+        The separating-axis bound :math:`\\max_a -(h_i(a) + h_j(-a))` over the shared
+        directions (``support`` (N, D) their values, ``opposite`` the index of -a) and the
+        body axes of both shapes (which makes it exact for two boxes face to face).
+        Negative when the bound cannot separate them (they may intersect). ``planar``: a
+        2-D scene (in the plane z = 0), whose out-of-plane axes separate nothing.
     """
+    rotation = TableArrays(*table).rotation
     out = np.empty(first.shape[0])
     a = np.empty(3)
     for k in range(first.shape[0]):
@@ -252,8 +238,7 @@ def pair_separations(
             value = -(support[i, d] + support[j, opposite[d]])
             if value > best:
                 best = value
-        vi = verts[vert_start[i] : vert_start[i + 1]]
-        vj = verts[vert_start[j] : vert_start[j + 1]]
+        shape_i, shape_j = row(table, i), row(table, j)
         for owner in (i, j):
             for col in range(3):
                 for sign in (-1.0, 1.0):
@@ -261,8 +246,8 @@ def pair_separations(
                         a[r] = sign * rotation[owner, r, col]
                     if planar and abs(a[2]) > 0.5:
                         continue
-                    hi = support_value(kind[i], center[i], rotation[i], size[i], vi, 0.0, a)
-                    hj = support_value(kind[j], center[j], rotation[j], size[j], vj, 0.0, -a)
+                    hi = support_value(shape_i, a)
+                    hj = support_value(shape_j, -a)
                     if -(hi + hj) > best:
                         best = -(hi + hj)
         out[k] = best
@@ -317,32 +302,18 @@ def unseparated_pieces(
 
 @njit(cache=True, nogil=True)
 def deepest_point(
-    kind: np.ndarray,
-    center: np.ndarray,
-    rotation: np.ndarray,
-    size: np.ndarray,
-    vert_start: np.ndarray,
-    verts: np.ndarray,
-    face_start: np.ndarray,
-    faces: np.ndarray,
-    margin: np.ndarray,
-    members: np.ndarray,
-    y: np.ndarray,
-    depth: float,
-    steps: int,
+    table: tuple, members: np.ndarray, y: np.ndarray, depth: float, steps: int
 ) -> np.ndarray:
-    """Averaged projections of ``y`` onto the members eroded by ``depth``: a point deep in
-    all of them when they share one (``steps`` of the averaged-projection method)."""
+    """Averaged projections of ``y`` (3,) onto the members (rows of ``table``) eroded by
+    ``depth``, m: a point deep in all of them when they share one (``steps`` of the
+    averaged-projection method)."""
     y = y.copy()
     step = np.empty(3)
     for _ in range(steps):
         count = 0
         step[:] = 0.0
         for a in range(members.shape[0]):
-            i = members[a]
-            v = verts[vert_start[i] : vert_start[i + 1]]
-            f = faces[face_start[i] : face_start[i + 1]]
-            d, n = point_distance(kind[i], center[i], rotation[i], size[i], v, f, margin[i], y)
+            d, n = point_distance(row(table, members[a]), y)
             if d + depth > 0.0:
                 for c in range(3):
                     step[c] += (d + depth) * n[c]
@@ -356,28 +327,18 @@ def deepest_point(
 
 @njit(cache=True, nogil=True)
 def _lens_and_common(
-    kind,
-    center,
-    rotation,
-    size,
-    vert_start,
-    verts,
-    face_start,
-    faces,
-    margin,
-    members,
-    depth,
-    steps,
-) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001 - compiled
+    table: tuple, members: np.ndarray, depth: float, steps: int
+) -> tuple[np.ndarray, np.ndarray]:
     """(k, 3) the middle of each pairwise overlap of members along their centre line, and
     the deepest common point found from their mean (:func:`deepest_point`)."""
+    center = TableArrays(*table).center
     P = members.shape[0]
     lens = np.empty((P * (P - 1) // 2, 3))
     k = 0
     e = np.empty(3)
     for a in range(P):
         i = members[a]
-        vi = verts[vert_start[i] : vert_start[i + 1]]
+        shape_i = row(table, i)
         for b in range(a + 1, P):
             j = members[b]
             nd = 0.0
@@ -391,11 +352,10 @@ def _lens_and_common(
                 continue
             for c in range(3):
                 e[c] /= nd
-            far_i = support_value(kind[i], center[i], rotation[i], size[i], vi, margin[i], e)
-            vj = verts[vert_start[j] : vert_start[j + 1]]
+            far_i = support_value(shape_i, e)
             for c in range(3):
                 e[c] = -e[c]
-            near_j = -support_value(kind[j], center[j], rotation[j], size[j], vj, margin[j], e)
+            near_j = -support_value(row(table, j), e)
             for c in range(3):
                 e[c] = -e[c]
             if near_j <= far_i:
@@ -415,25 +375,13 @@ def _lens_and_common(
         start /= P
     if P == 1:
         return lens, start
-    common = deepest_point(
-        kind, center, rotation, size, vert_start, verts, face_start, faces, margin, members,
-        start, depth, steps,
-    )  # fmt: skip
+    common = deepest_point(table, members, start, depth, steps)
     return lens, common
 
 
 @njit(cache=True, nogil=True)
 def search_kernel(
-    kind: np.ndarray,
-    center: np.ndarray,
-    rotation: np.ndarray,
-    size: np.ndarray,
-    vert_start: np.ndarray,
-    verts: np.ndarray,
-    face_start: np.ndarray,
-    faces: np.ndarray,
-    margin: np.ndarray,
-    bound: np.ndarray,
+    table: tuple,
     members: np.ndarray,
     points: np.ndarray,
     toward: np.ndarray,
@@ -451,7 +399,7 @@ def search_kernel(
     and their score; the best candidate and its radius (``False`` if none holds a ball).
 
     Args:
-        kind ... bound: the grown shape table's arrays.
+        table: the grown shapes, :attr:`swqp.geometry.table.ShapeTable.arrays`.
         members, points, toward, valid: as for :func:`shadow_certificates`.
         side: (3,) unit side, or zeros for none (then ``perps``, ``origin``, ``axis``
             and ``length`` are not used).
@@ -465,6 +413,8 @@ def search_kernel(
         settings[0], settings[1], settings[2], settings[3], settings[4],
     )  # fmt: skip
     has_side = settings[5] > 0.0
+    t = TableArrays(*table)
+    center, bound = t.center, t.bound
     P = members.shape[0]
     centroid = np.zeros(3)
     for a in range(P):
@@ -475,10 +425,7 @@ def search_kernel(
         i = members[a]
         d = math.sqrt(((center[i] - centroid) ** 2).sum()) + bound[i]
         radius_c = max(radius_c, d)
-    lens, common = _lens_and_common(
-        kind, center, rotation, size, vert_start, verts, face_start, faces, margin, members,
-        cap, steps,
-    )  # fmt: skip
+    lens, common = _lens_and_common(table, members, cap, steps)
     # the candidates, in the order of the module docstring
     extra = (1 + perps.shape[0] + pushes.shape[0] + P) if has_side else 0
     cand = np.empty((1 + lens.shape[0] + P + extra, 3))
@@ -494,10 +441,7 @@ def search_kernel(
     if has_side:
         depth_c = -np.inf
         for a in range(P):
-            i = members[a]
-            v = verts[vert_start[i] : vert_start[i + 1]]
-            f = faces[face_start[i] : face_start[i + 1]]
-            d, _ = point_distance(kind[i], center[i], rotation[i], size[i], v, f, margin[i], common)
+            d, _ = point_distance(row(table, members[a]), common)
             depth_c = max(depth_c, d)
         if depth_c < -min_r:
             # inside every member: toward the side and around the axis, as deep in the
@@ -507,15 +451,12 @@ def search_kernel(
                 reach = np.inf
                 for a in range(P):
                     i = members[a]
-                    v = verts[vert_start[i] : vert_start[i + 1]]
-                    f = faces[face_start[i] : face_start[i + 1]]
-                    eroded = max(margin[i] - cap, 0.0)
-                    far = bound[i] - margin[i] + eroded
-                    far += math.sqrt(((common - center[i]) ** 2).sum())
-                    t = ray_exit(
-                        kind[i], center[i], rotation[i], size[i], v, f, eroded, far, common, u
-                    )
-                    reach = min(reach, t)
+                    kind, c, R, s, v, f, margin = row(table, i)
+                    eroded = max(margin - cap, 0.0)
+                    far = bound[i] - margin + eroded
+                    far += math.sqrt(((common - c) ** 2).sum())
+                    exit_t = ray_exit((kind, c, R, s, v, f, eroded), far, common, u)
+                    reach = min(reach, exit_t)
                 cand[n] = common + 0.85 * reach * u
                 n += 1
         for r in range(pushes.shape[0]):
@@ -527,9 +468,8 @@ def search_kernel(
             n += 1
     cand = cand[:n]
     clearance, _ = shadow_certificates(
-        kind, center, rotation, size, vert_start, verts, margin, members, points, toward,
-        valid, cand, False, 2.0 * min_r, 2.0 * cap,
-    )  # fmt: skip
+        table, members, points, toward, valid, cand, False, 2.0 * min_r, 2.0 * cap
+    )
     best = np.inf
     best_j = -1
     best_rho = 0.0
@@ -542,10 +482,7 @@ def search_kernel(
         growth = 0.0
         depths = np.empty(P)
         for a in range(P):
-            i = members[a]
-            v = verts[vert_start[i] : vert_start[i + 1]]
-            f = faces[face_start[i] : face_start[i + 1]]
-            d, _ = point_distance(kind[i], center[i], rotation[i], size[i], v, f, margin[i], k)
+            d, _ = point_distance(row(table, members[a]), k)
             depths[a] = d
             worst = max(worst, d)
         if worst < 0.0:

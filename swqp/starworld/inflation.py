@@ -90,10 +90,7 @@ def candidate_gaps(
     close = np.einsum("kn,kn->k", raw.center[a] - raw.center[b], raw.center[a] - raw.center[b])
     keep = close <= reach * reach
     a, b = a[keep], b[keep]
-    gap = pair_separations(
-        raw.kind, raw.center, raw.rotation, raw.size, raw.vert_start, raw.verts, support,
-        opposite, a, b, raw.dim == 2,
-    )  # fmt: skip
+    gap = pair_separations(raw.arrays, support, opposite, a, b, raw.dim == 2)
     return Gaps(a, b, gap)
 
 

@@ -173,11 +173,10 @@ def certify(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(c,) certified clearances of candidate centres, the certificates (P, q, c, 3) and
     the (P, q) pairs that are constrained."""
-    t = s.table
     valid = s.distance[members] > 0.0
     clearance, directions = shadow_certificates(
-        t.kind, t.center, t.rotation, t.size, t.vert_start, t.verts, t.margin, members,
-        s.excluded, -s.normal[members], valid, np.ascontiguousarray(candidates), True, 0.0, 0.0,
+        s.table.arrays, members, s.excluded, -s.normal[members], valid,
+        np.ascontiguousarray(candidates), True, 0.0, 0.0,
     )  # fmt: skip
     return clearance, directions, valid
 
@@ -216,15 +215,13 @@ def select_kernel(
         if rho[0] >= p.min_kernel_radius_m:
             return _kernel(prev[0], float(rho[0]), directions[:, :, 0], valid, side_vec)
 
-    t = s.table
     has_side = side is not None
     settings = np.array([
         cap, p.min_kernel_radius_m, p.axis_clearance, p.axis_weight, p.side_weight,
         1.0 if has_side else 0.0,
     ])  # fmt: skip
     found, center, rho = search_kernel(
-        t.kind, t.center, t.rotation, t.size, t.vert_start, t.verts, t.face_start, t.faces,
-        t.margin, t.bound, members, s.excluded, -s.normal[members], s.distance[members] > 0.0,
+        s.table.arrays, members, s.excluded, -s.normal[members], s.distance[members] > 0.0,
         side_vec, s.perps if has_side else _NO_PERPS,
         s.origin if has_side else _ZERO3, s.axis if has_side else _ZERO3, float(s.length),
         settings, PUSHES, DEEPEST_STEPS,
