@@ -19,14 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from swqp.geometry._kinds import (
-    BOX,
-    CAPSULE,
-    CYLINDER,
-    ELLIPSOID,
-    SPHERE,
-    sign,
-)
+from swqp.geometry._kinds import BOX, CAPSULE, CYLINDER, ELLIPSOID, SPHERE, sign
 
 #: Newton steps of the ellipsoid's closest-point solve (quadratic convergence)
 _ELLIPSOID_STEPS = 60

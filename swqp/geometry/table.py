@@ -17,6 +17,7 @@ components are then zero.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from operator import attrgetter
 
 import numpy as np
 
@@ -24,6 +25,8 @@ from swqp.geometry import _table_kernels as k
 
 _NO_VERTS = np.zeros((0, 3))
 _NO_FACES = np.zeros((0, 4))
+#: the tuple ``ShapeTable.arrays`` of a table's attributes
+_ARRAYS = attrgetter(*k.TableArrays._fields)
 
 
 class ShapeTable:
@@ -75,7 +78,7 @@ class ShapeTable:
             self.vert_start = self.face_start = np.zeros(n + 1, dtype=np.int64)
             self.verts, self.faces = _NO_VERTS, _NO_FACES
         self.box = np.zeros((n, 2, 3))
-        self.arrays = tuple(getattr(self, name) for name in k.TableArrays._fields)
+        self.arrays = _ARRAYS(self)
         if n:  # the box from the support on the axes, into the array the tuple holds
             h = self.support(np.arange(n), np.concatenate([-np.eye(3), np.eye(3)]))
             self.box[:, 0], self.box[:, 1] = -h[:, :3], h[:, 3:]
@@ -92,7 +95,7 @@ class ShapeTable:
         out.bound = self.bound - self.margin + out.margin
         grow = (out.margin - self.margin)[:, None]
         out.box = np.stack([self.box[:, 0] - grow, self.box[:, 1] + grow], axis=1)
-        out.arrays = tuple(getattr(out, name) for name in k.TableArrays._fields)
+        out.arrays = _ARRAYS(out)
         return out
 
     # ----------------------------------------------------------------- queries
