@@ -56,7 +56,7 @@ def _dispatchers() -> list:
 
     return [
         tk.table_support, tk.table_support_each, tk.table_point_distance, tk.table_segment_distance,
-        tk.table_ray_exit, tk.table_capsule_pairs, tk.table_inside,
+        tk.table_ray_exit, tk.table_capsule_pairs, tk.table_inside, tk.table_gamma_normal,
         sk.shadow_certificates, sk.outside_pieces, sk.pair_separations,
         hd.polytope_segment_distance, hd.hull_capsule_pairs, hg.hull_gamma_normal,
         hg.pack_gamma_normal, mk.modulate_sets, qk.joint_box, qk.damper_matrix,
@@ -131,6 +131,7 @@ def _run_kernels() -> None:
     table.support(rows, dirs)
     d, n = table.point_distance(rows, points)
     table.inside(rows, points)
+    table.gamma_normal(rows, points)
     table.segment_distance(rows[:2], points, points + 0.1)
     table.ray_exit(rows[:2], table.center[:2].copy(), dirs[:2].copy())
     table.capsule_pairs(points, points + 0.1, np.array([0.05, 0.05]), 1.0, True)

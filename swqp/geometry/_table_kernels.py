@@ -16,7 +16,7 @@ from numba import njit
 
 from swqp.geometry._distance import point_distance, segment_distance
 from swqp.geometry._kinds import norm3
-from swqp.geometry._ray import ray_exit
+from swqp.geometry._ray import gamma_normal, ray_exit
 from swqp.geometry._support import support_value
 
 
@@ -116,6 +116,23 @@ def table_ray_exit(
         far = t.bound[i] + norm3(origins[j] - t.center[i])
         out[j] = ray_exit(row(table, i), far, origins[j], directions[j])
     return out
+
+
+@njit(cache=True, nogil=True)
+def table_gamma_normal(
+    table: tuple, rows: np.ndarray, points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(len(rows), p) Huber's Γ of each (grown) shape seen from its centre at the (p, 3)
+    ``points`` and (len(rows), p, 3) the outward normals there
+    (:func:`swqp.geometry._ray.gamma_normal`)."""
+    bound = TableArrays(*table).bound
+    gamma = np.empty((rows.shape[0], points.shape[0]))
+    nrm = np.empty((rows.shape[0], points.shape[0], 3))
+    for r in range(rows.shape[0]):
+        shape = row(table, rows[r])
+        for k in range(points.shape[0]):
+            gamma[r, k], nrm[r, k] = gamma_normal(shape, bound[rows[r]], points[k])
+    return gamma, nrm
 
 
 @njit(cache=True, nogil=True)

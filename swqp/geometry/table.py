@@ -122,6 +122,11 @@ class ShapeTable:
         """(k,) distances, witness t and (k, 3) normals of segment j to shape ``rows[j]``."""
         return k.table_segment_distance(self.arrays, rows, p0, p1)
 
+    def gamma_normal(self, rows: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(len(rows), p) Huber's Γ of each shape seen from its centre (0 there) at (p, 3)
+        points, and (len(rows), p, 3) outward normals."""
+        return k.table_gamma_normal(self.arrays, rows, points)
+
     def capsule_pairs(
         self,
         p0: np.ndarray,

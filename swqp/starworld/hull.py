@@ -216,15 +216,8 @@ class Proxy:
         normal at x for an exact proxy (Γ seen from the obstacle's centre)."""
         p = self._points(points)
         if self.obstacle is not None:
-            table = self.table
-            rel = p - table.center[0]
-            norm = np.linalg.norm(rel, axis=1)
-            u = rel / np.where(norm > 0.0, norm, 1.0)[:, None]
-            u[norm <= 0.0] = (1.0, 0.0, 0.0)
-            rows = np.zeros(p.shape[0], dtype=np.int64)
-            rho = table.ray_exit(rows, np.broadcast_to(table.center[0], u.shape).copy(), u)
-            gam = np.where(norm > 0.0, norm / rho, 0.0)
-            nrm = table.point_distance(_ZERO, p)[1][0]
+            gam, nrm = self.table.gamma_normal(_ZERO, p)
+            gam, nrm = gam[0], nrm[0]
         else:
             ref = embed_point(self.reference_point)
             gam, nrm = hull_gamma_normals(self._A, self._slack, p - ref, NORMAL_SMOOTHING)
