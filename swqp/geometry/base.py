@@ -206,7 +206,15 @@ class Obstacle(abc.ABC):
         Γ = 1 on the boundary, < 1 inside, > 1 outside; ρ is the radial function from
         the centre. A point at the centre gives Γ = 0.
         """
-        return self._table.gamma_normal(_ONE, self._points(points))[0][0]
+        p = self._points(points)
+        rel = p - embed_point(self.center)
+        norm = np.linalg.norm(rel, axis=1)
+        safe = np.where(norm > 0.0, norm, 1.0)
+        u = rel / safe[:, None]
+        u[norm <= 0.0] = (1.0, 0.0, 0.0)
+        origins = np.broadcast_to(embed_point(self.center), u.shape).copy()
+        rho = self._table.ray_exit(np.zeros(u.shape[0], dtype=np.int64), origins, u)
+        return np.where(norm > 0.0, norm / rho, 0.0)
 
 
 # ----------------------------------------------------------------- helpers

@@ -219,14 +219,14 @@ def pair_separations(
     second: np.ndarray,
     planar: bool,
 ) -> np.ndarray:
-    """(k,) a lower bound of the distance between the table's shapes of each pair, m
-    (``table``: :attr:`~swqp.geometry.table.ShapeTable.arrays`, the uninflated shapes).
+    """(k,) a lower bound of the distance between the shapes of each pair, m (``table``:
+    :attr:`~swqp.geometry.table.ShapeTable.arrays`, here the uninflated shapes).
 
-        The separating-axis bound :math:`\\max_a -(h_i(a) + h_j(-a))` over the shared
-        directions (``support`` (N, D) their values, ``opposite`` the index of -a) and the
-        body axes of both shapes (which makes it exact for two boxes face to face).
-        Negative when the bound cannot separate them (they may intersect). ``planar``: a
-        2-D scene (in the plane z = 0), whose out-of-plane axes separate nothing.
+    The separating-axis bound :math:`\\max_a -(h_i(a) + h_j(-a))` over the shared
+    directions (``support`` (N, D) their values, ``opposite`` the index of -a) and the
+    body axes of both shapes (which makes it exact for two boxes face to face).
+    Negative when the bound cannot separate them (they may intersect). ``planar``: a
+    2-D scene (in the plane z = 0), whose out-of-plane axes separate nothing.
     """
     rotation = TableArrays(*table).rotation
     out = np.empty(first.shape[0])
