@@ -23,6 +23,9 @@ FLAG_GUIDE_FAILED = "guide_failed"
 FLAG_GUIDE_ASKED = "guide_asked"
 FLAG_GUIDE_FOUND = "guide_found"
 FLAG_GUIDED = "guided"
+#: a link is reported in breach (``clearance_breach``) when it is this much inside the
+#: link clearance, m
+BREACH_TOLERANCE_M = 1e-4
 #: every flag, most severe first
 SEVERITY = (
     FLAG_INTERNAL_ERROR,

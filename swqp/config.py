@@ -283,6 +283,12 @@ class ControllerConfig:
                 f"got {self.link_constraints!r}"
             )
 
+    def jerk_per_joint(self, nv: int) -> np.ndarray | None:
+        """(nv,) ``jerk_max`` for each joint, rad/s^3, or ``None`` without a jerk limit."""
+        if self.jerk_max is None:
+            return None
+        return np.broadcast_to(np.asarray(self.jerk_max, dtype=float), (nv,)).copy()
+
     def with_(self, **changes: object) -> ControllerConfig:
         """A copy with some fields changed."""
         return replace(self, **changes)  # type: ignore[arg-type]

@@ -35,11 +35,9 @@ import numpy as np
 
 from swqp._validation import plain
 from swqp.command import (
+    BREACH_TOLERANCE_M,
     FLAG_CLEARANCE_BREACH,
-    FLAG_INTERNAL_ERROR,
     FLAG_SIDES_TURNED,
-    STATUS_FALLBACK,
-    STATUS_JOINT_RECOVERY,
     STATUS_OK,
     Command,
     by_severity,
@@ -69,14 +67,13 @@ from swqp.qp import (
     OrientationHold,
     QpProblem,
     distance_rows,
-    joint_box,
     link_pairs,
     make_backend,
     total_objective,
 )
 from swqp.qp.self_collision import robot_self_pairs, self_collision_rows
-from swqp.robots.base import RobotModel, reach_radius
-from swqp.safety_filter import checked_solution, emergency_brake
+from swqp.robots.base import RobotModel, reach_ball
+from swqp.safety_filter import braking_command, checked_solution, tick_box
 from swqp.sets import SetPack
 from swqp.stagnation import GoalProgress
 from swqp.tick_input import TickInput, validate_tick
@@ -88,12 +85,6 @@ if TYPE_CHECKING:
 MODES = ("raw", "starworld")
 #: execution layers: our whole-body QP, or the paper's IK + null-space APF
 IK_LAYERS = ("qp", "apf")
-
-#: a goal farther than the arm's reach by more than this is unreachable, m (the reach
-#: is found by a local search, see :func:`swqp.robots.base.reach_radius`)
-_REACH_ALLOWANCE_M = 0.02
-#: a link is reported in breach when it is this much inside the link clearance, m
-_BREACH_TOLERANCE_M = 1e-4
 
 
 class Controller:
@@ -136,18 +127,9 @@ class Controller:
         cfg = self.config
         self._backend = make_backend(cfg.solver)
         self._params = ModulationParams.from_config(cfg)
-        self._jerk = (
-            None
-            if cfg.jerk_max is None
-            else np.broadcast_to(np.asarray(cfg.jerk_max, dtype=float), (robot.nv,)).copy()
-        )
+        self._jerk = cfg.jerk_per_joint(robot.nv)
         center = getattr(robot, "workspace_center", None)
-        self._reach_center = (
-            np.asarray(center, dtype=float)
-            if center is not None
-            else np.asarray(robot.capsule_segments()[0][0], dtype=float)
-        )
-        self._reach_m = reach_radius(robot, self._reach_center) + _REACH_ALLOWANCE_M
+        self._reach_center, self._reach_m = reach_ball(robot)
         default_boundary = mode == "starworld" and cfg.workspace_boundary and center is not None
         if boundary is None and default_boundary:
             # the arm's reach: a goal outside it is the one flagged unreachable
@@ -304,7 +286,8 @@ class Controller:
         t_world = time.perf_counter()
         v_des = self._velocity_target(x, attractor, sets, tick.ee_velocity, factor)
         t_mod = time.perf_counter()
-        box = self._joint_box(tick, flags)
+        box = tick_box(robot, tick, self.config.joint_margin_rad, self._jerk, self._accel_prev,
+                       flags)  # fmt: skip
         if self._apf is not None:
             rows = DistanceRows.empty(robot.nv)
             clearance = link_clearance(robot, self._movable, segments, field, self.config)
@@ -323,7 +306,7 @@ class Controller:
                 problem, self._backend, self._qdot_prev, self.config.constraint_tolerance, flags
             )
         t_solve = time.perf_counter()
-        if clearance < self.config.link_clearance_m - _BREACH_TOLERANCE_M:
+        if clearance < self.config.link_clearance_m - BREACH_TOLERANCE_M:
             flags.add(FLAG_CLEARANCE_BREACH)
         to_go = None if steer is None else steer.remaining_m
         self._progress.update(flags, goal, x, dt, scene.obstacles, self._updater, to_go)
@@ -368,16 +351,6 @@ class Controller:
             self._modulated = SetPack.of(sets, self._modulated)
             given = modulate(x, goal, self._modulated, self._params, self._boundary).velocity
         return factor * given
-
-    def _joint_box(self, tick: TickInput, flags: set) -> JointBox:
-        robot, cfg = self.robot, self.config
-        box = joint_box(
-            tick.q, tick.qdot_prev, tick.dt, robot.q_min, robot.q_max, robot.v_max,
-            robot.a_max, cfg.joint_margin_rad, self._jerk, self._accel_prev,
-        )  # fmt: skip
-        if box.pinned.any() or box.recovering.any():
-            flags.add(STATUS_JOINT_RECOVERY)
-        return box
 
     def _rows(
         self,
@@ -556,22 +529,7 @@ class Controller:
 
     def _braking_command(self, tick: TickInput, t_start: float) -> Command:
         """The answer to an unexpected error: brake within the joint limits."""
-        qdot = emergency_brake(
-            self.robot, tick.q, tick.qdot_prev, tick.dt, self.config.joint_margin_rad
-        )
-        self._accel_prev = (qdot - tick.qdot_prev) / tick.dt
-        self._qdot_prev = qdot
-        flags = (FLAG_INTERNAL_ERROR, STATUS_FALLBACK)
-        return Command(
-            qdot=qdot,
-            ee_velocity=np.zeros(3),
-            world=None,
-            obstacles=(),
-            status="+".join(flags),
-            flags=flags,
-            timings={"total": time.perf_counter() - t_start},
-            min_distance=math.inf,
-            clearance=math.inf,
-            slack=0.0,
-            active_pairs=0,
-        )
+        cmd = braking_command(self.robot, tick, self.config.joint_margin_rad, t_start)
+        self._accel_prev = (cmd.qdot - tick.qdot_prev) / tick.dt
+        self._qdot_prev = cmd.qdot
+        return cmd

@@ -3,11 +3,40 @@ command that brakes within the joint limits."""
 
 from __future__ import annotations
 
+import math
+import time
+
 import numpy as np
 
-from swqp.command import STATUS_FALLBACK, STATUS_SLACK
+from swqp.command import (
+    FLAG_INTERNAL_ERROR,
+    STATUS_FALLBACK,
+    STATUS_JOINT_RECOVERY,
+    STATUS_SLACK,
+    Command,
+)
 from swqp.qp import JointBox, QpProblem, joint_box, solve
 from swqp.robots.base import RobotModel
+from swqp.tick_input import TickInput
+
+
+def tick_box(
+    robot: RobotModel,
+    tick: TickInput,
+    joint_margin_rad: float,
+    jerk: np.ndarray | None,
+    accel_prev: np.ndarray,
+    flags: set,
+) -> JointBox:
+    """The tick's rate-limited joint box (:func:`swqp.qp.joint_box`); a joint in its
+    margin band, or pinned, flags ``"joint_limit_recovery"``."""
+    box = joint_box(
+        tick.q, tick.qdot_prev, tick.dt, robot.q_min, robot.q_max, robot.v_max,
+        robot.a_max, joint_margin_rad, jerk, accel_prev,
+    )  # fmt: skip
+    if box.pinned.any() or box.recovering.any():
+        flags.add(STATUS_JOINT_RECOVERY)
+    return box
 
 
 def checked_solution(
@@ -59,3 +88,25 @@ def emergency_brake(
     if not np.isfinite(qdot).all():
         qdot = np.zeros(robot.nv)
     return qdot
+
+
+def braking_command(
+    robot: RobotModel, tick: TickInput, joint_margin_rad: float, t_start: float
+) -> Command:
+    """The :class:`Command` answering an unexpected error in a tick: the
+    :func:`emergency_brake`, flags ``"internal_error"`` and ``"solver_failure"``."""
+    qdot = emergency_brake(robot, tick.q, tick.qdot_prev, tick.dt, joint_margin_rad)
+    flags = (FLAG_INTERNAL_ERROR, STATUS_FALLBACK)
+    return Command(
+        qdot=qdot,
+        ee_velocity=np.zeros(3),
+        world=None,
+        obstacles=(),
+        status="+".join(flags),
+        flags=flags,
+        timings={"total": time.perf_counter() - t_start},
+        min_distance=math.inf,
+        clearance=math.inf,
+        slack=0.0,
+        active_pairs=0,
+    )

@@ -133,6 +133,24 @@ def reach_radius(robot: RobotModel, center: np.ndarray, samples: int = 256, seed
     return best
 
 
+#: a goal farther than the arm's reach by more than this is unreachable, m (the reach is
+#: found by a local search, :func:`reach_radius`)
+REACH_ALLOWANCE_M = 0.02
+
+
+def reach_ball(robot: RobotModel) -> tuple[np.ndarray, float]:
+    """(centre (3,), radius, m) of the ball the tool point stays in: about
+    ``robot.workspace_center`` (the shoulder; the first capsule's end for a robot
+    without one), :func:`reach_radius` plus :data:`REACH_ALLOWANCE_M`."""
+    center = getattr(robot, "workspace_center", None)
+    c = (
+        np.asarray(center, dtype=float)
+        if center is not None
+        else np.asarray(robot.capsule_segments()[0][0], dtype=float)
+    )
+    return c, reach_radius(robot, c) + REACH_ALLOWANCE_M
+
+
 #: words in a link name that mark the hand or gripper (:func:`grasp_capsules`)
 GRASP_LINK_WORDS = ("hand", "finger", "gripper", "ee_link", "tool")
 

@@ -11,10 +11,9 @@ import numpy as np
 
 from swqp._validation import plain
 from swqp.command import (
+    BREACH_TOLERANCE_M,
     FLAG_CLEARANCE_BREACH,
-    FLAG_INTERNAL_ERROR,
     STATUS_FALLBACK,
-    STATUS_JOINT_RECOVERY,
     STATUS_OK,
     STATUS_SLACK,
     STATUS_UNREACHABLE,
@@ -27,18 +26,13 @@ from swqp.link_sets import TickScene, scene_of
 from swqp.peers.manipulability import manipulability_jacobian
 from swqp.peers.neo.params import NeoParams
 from swqp.peers.neo.qp import NeoProblem, joint_dampers, neo_problem, solve_neo
-from swqp.qp import DistanceRows, JointBox, Pairs, distance_rows, joint_box, pair_distances
+from swqp.qp import DistanceRows, JointBox, Pairs, distance_rows, pair_distances
 from swqp.qp.tasks import rotation_error
-from swqp.robots.base import RobotModel, reach_radius
-from swqp.safety_filter import brake, emergency_brake
+from swqp.robots.base import RobotModel, reach_ball
+from swqp.safety_filter import brake, braking_command, tick_box
 from swqp.sets import SetPack
 from swqp.stagnation import GoalProgress
 from swqp.tick_input import TickInput, validate_tick
-
-#: a goal farther than the arm's reach by more than this is unreachable, m (as swqp's)
-_REACH_ALLOWANCE_M = 0.02
-#: a link is reported in breach when it is this much inside the link clearance, m
-_BREACH_TOLERANCE_M = 1e-4
 
 
 @dataclass(frozen=True)
@@ -126,18 +120,8 @@ class NeoController:
         self.robot = robot
         self.config = config or ControllerConfig()
         self.params = params or NeoParams()
-        self._jerk = (
-            None
-            if self.config.jerk_max is None
-            else np.broadcast_to(np.asarray(self.config.jerk_max, float), (robot.nv,)).copy()
-        )
-        center = getattr(robot, "workspace_center", None)
-        self._reach_center = (
-            np.asarray(center, dtype=float)
-            if center is not None
-            else np.asarray(robot.capsule_segments()[0][0], dtype=float)
-        )
-        self._reach_m = reach_radius(robot, self._reach_center) + _REACH_ALLOWANCE_M
+        self._jerk = self.config.jerk_per_joint(robot.nv)
+        self._reach_center, self._reach_m = reach_ball(robot)
         self.last_error: BaseException | None = None
         from swqp._compile import warm_up  # noqa: PLC0415
 
@@ -209,7 +193,7 @@ class NeoController:
         nu, error = servo_velocity(x, robot.ee_rotation(), goal, tick.orientation, params)
         if tick.ee_velocity is not None:
             nu[:3] = tick.ee_velocity
-        box = self._joint_box(tick, flags)
+        box = tick_box(robot, tick, cfg.joint_margin_rad, self._jerk, self._accel_prev, flags)
         dampers, clearance = self._dampers(scene, segments, tick.target, dt)
         joint_rows = joint_dampers(
             q, robot.q_min, robot.q_max, cfg.joint_margin_rad, params.joint_influence_rad,
@@ -224,7 +208,7 @@ class NeoController:
                                      tick.qdot_prev, flags)  # fmt: skip
         t_solve = time.perf_counter()
 
-        if clearance < cfg.link_clearance_m - _BREACH_TOLERANCE_M:
+        if clearance < cfg.link_clearance_m - BREACH_TOLERANCE_M:
             flags.add(FLAG_CLEARANCE_BREACH)
         self._progress.update(flags, goal, x, dt, scene.obstacles, None)
         n = robot.nv
@@ -260,16 +244,6 @@ class NeoController:
             return True
         rows = np.arange(len(scene.raw))
         return bool(rows.size and scene.raw.inside(rows, goal[None, :]).any())
-
-    def _joint_box(self, tick: TickInput, flags: set) -> JointBox:
-        robot, cfg = self.robot, self.config
-        box = joint_box(
-            tick.q, tick.qdot_prev, tick.dt, robot.q_min, robot.q_max, robot.v_max,
-            robot.a_max, cfg.joint_margin_rad, self._jerk, self._accel_prev,
-        )  # fmt: skip
-        if box.pinned.any() or box.recovering.any():
-            flags.add(STATUS_JOINT_RECOVERY)
-        return box
 
     def _dampers(
         self,
@@ -331,22 +305,7 @@ class NeoController:
 
     def _braking_command(self, tick: TickInput, t_start: float) -> Command:
         """The answer to an unexpected error: brake within the joint limits."""
-        qdot = emergency_brake(
-            self.robot, tick.q, tick.qdot_prev, tick.dt, self.config.joint_margin_rad
-        )
-        self._accel_prev = (qdot - tick.qdot_prev) / tick.dt
-        self._qdot_prev = qdot
-        flags = (FLAG_INTERNAL_ERROR, STATUS_FALLBACK)
-        return Command(
-            qdot=qdot,
-            ee_velocity=np.zeros(3),
-            world=None,
-            obstacles=(),
-            status="+".join(flags),
-            flags=flags,
-            timings={"total": time.perf_counter() - t_start},
-            min_distance=math.inf,
-            clearance=math.inf,
-            slack=0.0,
-            active_pairs=0,
-        )
+        cmd = braking_command(self.robot, tick, self.config.joint_margin_rad, t_start)
+        self._accel_prev = (cmd.qdot - tick.qdot_prev) / tick.dt
+        self._qdot_prev = cmd.qdot
+        return cmd
