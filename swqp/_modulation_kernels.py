@@ -18,6 +18,8 @@ from numba import njit
 _MIN_NORMAL_DOT_REFERENCE = 0.05
 _CONTACT_EPS = 1e-12
 _TINY_SPEED = 1e-12
+#: an offset from a moving set's line of travel shorter than this has no direction, m
+_SIDESTEP_EPS_M = 1e-6
 
 
 @njit(cache=True, nogil=True)
@@ -68,6 +70,53 @@ def _rescale_keeping_inward(u: np.ndarray, target: float, normal: np.ndarray) ->
 
 
 @njit(cache=True, nogil=True)
+def _add_sidestep(
+    v_rel: np.ndarray, normal: np.ndarray, v: np.ndarray, rel: np.ndarray, gain: float
+) -> None:
+    """Add to ``v_rel`` (in place) the sidestep of :func:`swqp.modulation.modulate`:
+    ``gain`` times the set's approach speed ``n.v`` (nothing if it is not approaching),
+    along the tangent of ``normal`` that points away from the set's line of travel
+    through its reference point (``rel`` = x - x_r); straight on that line, along the
+    tangent projection of the last axis (the first if the normal is that axis)."""
+    dim = v.shape[0]
+    approach = 0.0
+    speed2 = 0.0
+    for d in range(dim):
+        approach += normal[d] * v[d]
+        speed2 += v[d] * v[d]
+    if approach <= 0.0:
+        return
+    speed = math.sqrt(speed2)
+    along = 0.0
+    for d in range(dim):
+        along += rel[d] * v[d] / speed
+    side = np.empty(dim)
+    for d in range(dim):
+        side[d] = rel[d] - along * v[d] / speed
+    length = _tangent_part(side, normal)
+    if length <= _SIDESTEP_EPS_M:
+        for axis in (dim - 1, 0):
+            for d in range(dim):
+                side[d] = 1.0 if d == axis else 0.0
+            length = _tangent_part(side, normal)
+            if length > 0.1:
+                break
+    for d in range(dim):
+        v_rel[d] += gain * approach * side[d] / length
+
+
+@njit(cache=True, nogil=True)
+def _tangent_part(u: np.ndarray, normal: np.ndarray) -> float:
+    """Remove from ``u`` (in place) its component along the unit ``normal``; its norm."""
+    un = 0.0
+    for d in range(u.shape[0]):
+        un += u[d] * normal[d]
+    for d in range(u.shape[0]):
+        u[d] -= un * normal[d]
+    return _norm(u)
+
+
+@njit(cache=True, nogil=True)
 def modulate_sets(
     f: np.ndarray,
     rel: np.ndarray,
@@ -87,13 +136,15 @@ def modulate_sets(
     weight_power: float,
     max_speed: float,
     matrix: bool,
+    sidestep: float,
 ) -> tuple[np.ndarray, np.ndarray, float, float, bool]:
     r"""The modulated velocity at x from every set's Γ, reference point, velocity, normal.
 
     The maths of :func:`swqp.modulation.modulate` once x is known to lie outside every
     set and inside the boundary (Huber 2019, Sec. III-V): the rows are the sets with
     :math:`\Gamma < \Gamma_c` in order, then the boundary when
-    ``b_gamma < b_cutoff``; per row :math:`u = M (f - v)` with
+    ``b_gamma < b_cutoff``; per row :math:`u = M (f - v + s)` (s the sidestep of an
+    approaching moving set, :func:`_add_sidestep`) with
     :math:`M v = \lambda_e v + (\lambda_r - \lambda_e) (n.v / n.r) r`, the weights of
     :func:`~swqp.modulation._raw_weights`, and the directional (tangent-space mean)
     or matrix combination.
@@ -111,7 +162,7 @@ def modulate_sets(
         b_direction, b_normal: (n,) the boundary's centre minus x, m, and its inward
             normal at x.
         b_gamma, b_cutoff: its Γ_b at x (inf without a boundary) and its Γ_c.
-        reactivity ... matrix: the fields of
+        reactivity ... sidestep: the fields of
             :class:`~swqp.modulation.ModulationParams` (``matrix``: combination is
             ``"matrix"``).
 
@@ -181,6 +232,8 @@ def modulate_sets(
         for d in range(dim):
             v_rel[j, d] = f[d] - v[j, d]
             nv += n[j, d] * v_rel[j, d]
+        if sidestep > 0.0 and j < a and nv < 0.0:
+            _add_sidestep(v_rel[j], n[j], v[j], rel[rows[j]], sidestep)
         lam_r = 1.0 - h
         h_e = h
         if not tail_effect and nv >= 0.0:
@@ -340,5 +393,5 @@ def warm_up() -> None:
     f = np.array([-0.1, 0.0, 0.0])
     modulate_sets(
         f, rel, normal, own_normal, gamma, velocity, 5.0,
-        -x, f, 1.2, 1.5, 1.0, 0.5, False, 0.2, 2.0, 0.25, False,
+        -x, f, 1.2, 1.5, 1.0, 0.5, False, 0.2, 2.0, 0.25, False, 1.0,
     )  # fmt: skip

@@ -102,6 +102,13 @@ class ControllerConfig:
         body_repulsion_weight: weight of the soft term rewarding links for
             moving away from obstacles they approach (secondary to tracking;
             0 disables it), per m/s of distance rate.
+        sidestep_gain: sidestep around an approaching moving obstacle, as a fraction
+            of its approach speed (docs/design.md §5.3): the end effector's field
+            (``ModulationParams.sidestep``) and every link within the influence
+            distance of it are asked to move across its line of travel, away from
+            it, at this times the speed it comes closer; 0 disables both.
+        sidestep_weight: weight of the links' sidestep in the objective, (s/m)^2,
+            reached at the safety distance (from 0 at the influence distance).
         joint_margin_rad: joint limits are kept this far inside, rad: a joint
             brakes (at ``robot.a_max``) so as to stop this far from its limit, and a
             joint that starts inside this band may not move deeper.
@@ -188,6 +195,8 @@ class ControllerConfig:
     self_influence_distance_m: float = 0.10
     damper_gain: float = 0.5
     body_repulsion_weight: float = 0.05
+    sidestep_gain: float = 1.0
+    sidestep_weight: float = 5.0
     joint_margin_rad: float = 0.05
     joint_recovery_weight: float = 1.0
     joint_recovery_gain: float = 2.0
@@ -243,6 +252,8 @@ class ControllerConfig:
             "posture_weight": self.posture_weight,
             "damping_weight": self.damping_weight,
             "body_repulsion_weight": self.body_repulsion_weight,
+            "sidestep_gain": self.sidestep_gain,
+            "sidestep_weight": self.sidestep_weight,
             "stagnation_body_repulsion_weight": self.stagnation_body_repulsion_weight,
             "joint_recovery_weight": self.joint_recovery_weight,
             "joint_recovery_gain": self.joint_recovery_gain,

@@ -63,6 +63,7 @@ from swqp.qp import (
     JointBox,
     JointRecovery,
     Kinematics,
+    LinkSidestep,
     NullSpacePosture,
     OrientationHold,
     QpProblem,
@@ -469,6 +470,8 @@ class Controller:
             JointRecovery(box, cfg.joint_recovery_weight, cfg.joint_recovery_gain),
             Damping(cfg.damping_weight),
             BodyRepulsion(rows, factor * repulsion, safety, cfg.influence_distance_m),
+            LinkSidestep(rows.sidestep, cfg.sidestep_weight, cfg.sidestep_gain, safety,
+                         cfg.influence_distance_m),  # fmt: skip
         )
         kin = Kinematics.of(q, robot.ee_jacobian(), rotation)
         self_rows = self_collision_rows(

@@ -38,7 +38,16 @@ What this module adds to, or fixes in, the reference implementation (docs/design
   C1 blend; a far obstacle never disables the others;
 * the tail effect is removed (Huber 2019, Sec. III-D) with a C1 fade to identity;
 * moving obstacles are avoided in their own frame (Huber 2019, Sec. V):
-  :math:`\dot x_i = M_i (f - v_i) + v_i`;
+  :math:`\dot x_i = M_i (f - v_i + s_i) + v_i`, with a **sidestep** :math:`s_i`.
+  Without it, an obstacle coming straight at x (or at a goal x holds) is a saddle
+  of the relative flow: :math:`f - v_i` points at its centre, M removes the normal
+  part and nothing is left, so x is pushed ahead of the obstacle at its speed (a
+  snowplough) until the arm runs out of room or into a joint limit. The sidestep
+  is the part of the approach the obstacle makes toward x, :math:`\sigma\,
+  \max(n^\top v_i, 0)` (``ModulationParams.sidestep`` = σ), turned along the
+  tangent pointing away from the obstacle's line of travel: the way out of its path
+  that is shortest. It is added only while :math:`f - v_i` points into the
+  obstacle, and it is tangent, so the impenetrability below is unchanged;
 * several obstacles are combined either as Huber does (weighted mean of the
   modulated directions in the tangent space of the sphere at the nominal
   direction, Huber 2019, Sec. IV) or as the seed paper does (a weighted sum of
@@ -102,6 +111,8 @@ class ModulationParams:
         weight_power: exponent p of the raw weights
             :math:`\tilde w = (1/(\Gamma - 1) - 1/(\Gamma_c - 1))^p`, >= 1 (p > 1
             makes the weights C1 at the cut-off).
+        sidestep: gain of the sidestep around an approaching moving obstacle, >= 0
+            (:func:`modulate`); 0 is Huber's moving-obstacle modulation unchanged.
     """
 
     max_speed_mps: float = 0.25
@@ -113,6 +124,7 @@ class ModulationParams:
     tail_effect: bool = False
     tail_blend: float = 0.2
     weight_power: float = 2.0
+    sidestep: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("max_speed_mps", "attractor_gain", "reactivity"):
@@ -130,6 +142,8 @@ class ModulationParams:
             raise InvalidInputError(
                 f"ModulationParams.weight_power must be >= 1, got {self.weight_power!r}"
             )
+        if not (np.isfinite(self.sidestep) and self.sidestep >= 0.0):
+            raise InvalidInputError(f"ModulationParams.sidestep must be >= 0, got {self.sidestep!r}")
         if self.combination not in ("directional", "matrix"):
             raise InvalidInputError(
                 "ModulationParams.combination must be 'directional' or 'matrix', "
@@ -138,10 +152,12 @@ class ModulationParams:
 
     @classmethod
     def from_config(cls, config: object, **changes: object) -> ModulationParams:
-        """Speed cap and gain from a :class:`swqp.config.ControllerConfig`, plus ``changes``."""
+        """Speed cap, gain and sidestep from a :class:`swqp.config.ControllerConfig`, plus
+        ``changes``."""
         base = {
             "max_speed_mps": float(config.max_ee_speed_mps),  # type: ignore[attr-defined]
             "attractor_gain": float(config.attractor_gain),  # type: ignore[attr-defined]
+            "sidestep": float(config.sidestep_gain),  # type: ignore[attr-defined]
         }
         base.update(changes)
         return cls(**base)  # type: ignore[arg-type]
@@ -354,7 +370,7 @@ def _escape(*candidates: np.ndarray) -> np.ndarray:
 
 def _kernel_params(
     params: ModulationParams,
-) -> tuple[float, float, bool, float, float, float, bool]:
+) -> tuple[float, float, bool, float, float, float, bool, float]:
     """The fields of ``params`` as the trailing arguments of the compiled kernels."""
     return (
         params.reactivity,
@@ -364,6 +380,7 @@ def _kernel_params(
         params.weight_power,
         params.max_speed_mps,
         params.combination == "matrix",
+        params.sidestep,
     )
 
 

@@ -25,6 +25,14 @@ and a command that meets every row can leave the real distance where it is, tick
 after tick (seen: a forearm 1.8 cm under a table edge, its planned rate +7 mm/s, its
 real rate 0). :func:`link_pairs` therefore also gives a row at each end of the
 capsule's axis that is within reach and is not the witness itself.
+
+A set moving toward a link also gives the row's way out of its path
+(:class:`~swqp.qp.problem.Sidestep`, the objective's
+:class:`~swqp.qp.tasks.LinkSidestep`): the damper asks only for motion along n, and
+for a link straight ahead of the set n is its direction of travel, so the cheapest
+command that meets the row pushes the link ahead of the set at its speed until the
+arm runs out of room (seen: a ball sweeping past a shelf pushed the hand 35 cm
+sideways into a joint limit, then hit it).
 """
 
 from __future__ import annotations
@@ -36,12 +44,14 @@ import numpy as np
 
 from swqp._validation import plain
 from swqp.qp._kernels import damper_matrix
-from swqp.qp.problem import DistanceRows
+from swqp.qp.problem import DistanceRows, Sidestep
 from swqp.robots.base import RobotModel
 from swqp.sets import SetPack
 from swqp.starworld._hull_distance import hull_capsule_pairs
 from swqp.starworld.hull import MAX_CUTS, SEGMENT_GAP_M, Proxy
 
+#: a witness closer than this to a moving set's line of travel has no side, m
+SIDESTEP_EPS_M = 1e-6
 
 @dataclass(frozen=True)
 class Pairs:
@@ -178,8 +188,10 @@ def distance_rows(
     if isinstance(sets, SetPack):
         sets = sets.sets
     used = set(pairs.obstacle.tolist())
+    sidestep = None
     if any(sets[j].is_moving for j in used):  # + n^T v_obs
         velocities = np.zeros((k, 3))
+        centers = np.zeros((k, 3))
         for j in used:
             s = sets[j]
             if not s.is_moving:
@@ -189,5 +201,52 @@ def distance_rows(
                 velocities[rows, : s.dim] = s.velocity_at(witness[rows, : s.dim])
             else:
                 velocities[rows, : s.dim] = s.velocity
-        rhs = rhs + np.einsum("kd,kd->k", n, velocities)
-    return DistanceRows(matrix, rhs, pairs.distance, slack_cap, cap, pairs.obstacle)
+            centers[rows, : s.dim] = s.reference_point
+        approach = np.einsum("kd,kd->k", n, velocities)
+        rhs = rhs + approach
+        sidestep = _sidestep(robot, cap, witness, n, velocities, centers, approach, pairs.distance)
+    return DistanceRows(matrix, rhs, pairs.distance, slack_cap, cap, pairs.obstacle, sidestep)
+
+
+def _sidestep(
+    robot: RobotModel,
+    cap: np.ndarray,
+    witness: np.ndarray,
+    normal: np.ndarray,
+    velocity: np.ndarray,
+    center: np.ndarray,
+    approach: np.ndarray,
+    distance: np.ndarray,
+) -> Sidestep | None:
+    r"""The way out of the path of each approaching set (``approach`` = :math:`n^T v > 0`):
+    t, the tangent of the normal n that points away from the set's line of travel
+    through its reference point (straight on that line: the tangent part of the
+    vertical, or of x if n is vertical), and the rows :math:`t^T J_p(w)`. The damper
+    alone asks a link only to move along n, so a link straight ahead of a moving set is
+    pushed ahead of it (docs/design.md §5.3)."""
+    sel = (approach > 0.0).nonzero()[0]
+    if sel.size == 0:
+        return None
+    n, v, w = normal[sel], velocity[sel], witness[sel]
+    v_hat = v / np.linalg.norm(v, axis=1, keepdims=True)
+    off = w - center[sel]
+    side = off - np.einsum("kd,kd->k", off, v_hat)[:, None] * v_hat
+    side -= np.einsum("kd,kd->k", side, n)[:, None] * n
+    length = np.linalg.norm(side, axis=1)
+    flat = length <= SIDESTEP_EPS_M
+    if flat.any():
+        up = np.where(np.abs(n[flat, 2:3]) < 0.99, np.array([[0.0, 0.0, 1.0]]),
+                      np.array([[1.0, 0.0, 0.0]]))  # fmt: skip
+        side[flat] = up - np.einsum("kd,kd->k", up, n[flat])[:, None] * n[flat]
+        length[flat] = np.linalg.norm(side[flat], axis=1)
+    side /= length[:, None]
+    cs = cap[sel]
+    batched = getattr(robot, "capsule_jacobians", None)
+    if callable(batched):
+        origins, jv, jw = batched(cs)
+        matrix = damper_matrix(w, side, plain(origins), plain(jv), plain(jw))
+    else:
+        matrix = np.empty((sel.size, robot.nv))
+        for row in range(sel.size):
+            matrix[row] = side[row] @ robot.point_jacobian(int(cs[row]), w[row])
+    return Sidestep(matrix, approach[sel], distance[sel])

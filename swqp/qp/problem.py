@@ -66,6 +66,34 @@ class JointBox:
 
 
 @dataclass(frozen=True)
+class Sidestep:
+    r"""How the links near moving sets would leave their paths (:mod:`swqp.qp.distance`).
+
+    Attributes:
+        matrix: (m, nv) rows :math:`t^T J_p(w)`: the rate, per unit joint velocity, at
+            which each pair's witness moves along t, the tangent of the pair's normal
+            pointing away from the set's line of travel.
+        speed: (m,) the set's approach speed :math:`n^T v_{obs} > 0`, m/s.
+        distance: (m,) the pair's distance, m.
+    """
+
+    matrix: np.ndarray
+    speed: np.ndarray
+    distance: np.ndarray
+
+    @staticmethod
+    def join(first: Sidestep | None, second: Sidestep | None) -> Sidestep | None:
+        """The rows of both (either may be ``None``)."""
+        if first is None or second is None:
+            return second if first is None else first
+        return Sidestep(
+            np.vstack([first.matrix, second.matrix]),
+            np.concatenate([first.speed, second.speed]),
+            np.concatenate([first.distance, second.distance]),
+        )
+
+
+@dataclass(frozen=True)
 class DistanceRows:
     r"""Velocity-damper rows ``D qdot >= r`` of (capsule, set) pairs.
 
@@ -81,6 +109,8 @@ class DistanceRows:
         capsule: (k,) capsule index of each row.
         obstacle: (k,) index of each row's set; ``-1 - b`` for a self-collision row
             against capsule b (:mod:`swqp.qp.self_collision`).
+        sidestep: of the rows whose set approaches, the way out of its path;
+            ``None`` when no set in the rows moves toward a link.
     """
 
     matrix: np.ndarray
@@ -89,6 +119,7 @@ class DistanceRows:
     slack_cap: np.ndarray
     capsule: np.ndarray
     obstacle: np.ndarray
+    sidestep: Sidestep | None = None
 
     @property
     def count(self) -> int:
@@ -107,6 +138,7 @@ class DistanceRows:
             np.concatenate([self.slack_cap, other.slack_cap]),
             np.concatenate([self.capsule, other.capsule]),
             np.concatenate([self.obstacle, other.obstacle]),
+            Sidestep.join(self.sidestep, other.sidestep),
         )
 
     @staticmethod

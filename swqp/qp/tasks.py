@@ -15,6 +15,8 @@ Each task is a small value with one method, ``objective(kin)``, that returns its
 * :class:`Damping`: Tikhonov damping of :math:`\dot q`.
 * :class:`BodyRepulsion`: the paper's null-space potential field inside the QP: a
   linear reward for links moving away from obstacles they approach.
+* :class:`LinkSidestep`: links near an approaching moving obstacle move across its
+  line of travel, out of its way, instead of being pushed ahead of it.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import numpy as np
 
 from swqp._validation import plain
 from swqp.qp import _kernels
-from swqp.qp.problem import DistanceRows, JointBox, Objective
+from swqp.qp.problem import DistanceRows, JointBox, Objective, Sidestep
 
 #: damping of the null-space projector's inverse, m^2
 _PROJECTOR_DAMPING = 1e-6
@@ -214,6 +216,35 @@ class BodyRepulsion:
             return _zero(nv)
         phi = np.clip(1.0 - (self.rows.distance - self.safety_m) / self.influence_m, 0.0, 1.0)
         return Objective(np.zeros((nv, nv)), -self.weight * (kin.null.T @ (phi @ self.rows.matrix)))
+
+
+@dataclass(frozen=True)
+class LinkSidestep:
+    r"""Links leave the path of an approaching moving set (:class:`~swqp.qp.problem.Sidestep`).
+
+    .. math:: \sum_k w\,\phi_k \left(t_k^T J_k \dot q - \sigma\, n_k^T v_k\right)^2,
+              \quad \phi_k = \mathrm{clip}(1 - (d_k - d_s)/d_i, 0, 1)
+
+    in the whole joint space: a link about to be hit matters more than the tool's
+    path. Weight ``w`` in (s/m)^2, ``gain`` σ the lateral speed per m/s of approach.
+    """
+
+    sidestep: Sidestep | None
+    weight: float
+    gain: float
+    safety_m: float
+    influence_m: float
+
+    def objective(self, kin: Kinematics) -> Objective:
+        nv = kin.q.shape[0]
+        side = self.sidestep
+        if side is None or self.weight <= 0.0 or self.gain <= 0.0:
+            return _zero(nv)
+        phi = np.clip(1.0 - (side.distance - self.safety_m) / self.influence_m, 0.0, 1.0)
+        if not phi.any():
+            return _zero(nv)
+        weighted = (2.0 * self.weight * phi)[:, None] * side.matrix
+        return Objective(weighted.T @ side.matrix, -(weighted.T @ (self.gain * side.speed)))
 
 
 def total_objective(kin: Kinematics, tasks: tuple) -> Objective:

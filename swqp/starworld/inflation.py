@@ -129,11 +129,16 @@ def goal_reduced_inflation(
     max(d - room, 0) instead of the margin; the others keep it. The link rows keep
     their clearance from the real shapes: only the end effector's field and the star
     world see the reduction.
+
+    A moving obstacle keeps its margin: it is in the goal's way only while it passes,
+    and the arm is to wait out of its way (shrunk, it let the field lead the tool into
+    the path of a ball sweeping past the goal, and the ball pushed the hand ahead of it).
     """
     if len(raw) == 0:
         return np.zeros(0)
     d = raw.point_distance(np.arange(len(raw)), embed_point(goal)[None, :])[0][:, 0]
-    return np.clip(margin + room - d, 0.0, margin)
+    moving = np.any(raw.velocity != 0.0, axis=1)
+    return np.where(moving, 0.0, np.clip(margin + room - d, 0.0, margin))
 
 
 def reduce_pair(
