@@ -449,6 +449,7 @@ class Controller:
         self-collision rows (the tasks see only the obstacle rows); a guide's ``steer``
         sets the posture and rotation targets."""
         cfg, robot = self.config, self.robot
+        influence = cfg.influence_distance_m
         repulsion = (
             cfg.stagnation_body_repulsion_weight
             if self._progress.links_on_members
@@ -469,9 +470,8 @@ class Controller:
             NullSpacePosture(posture, posture_weight, factor * cfg.posture_gain, pose_goal),
             JointRecovery(box, cfg.joint_recovery_weight, cfg.joint_recovery_gain),
             Damping(cfg.damping_weight),
-            BodyRepulsion(rows, factor * repulsion, safety, cfg.influence_distance_m),
-            LinkSidestep(rows.sidestep, cfg.sidestep_weight, cfg.sidestep_gain, safety,
-                         cfg.influence_distance_m),  # fmt: skip
+            BodyRepulsion(rows, factor * repulsion, safety, influence),
+            LinkSidestep(rows.sidestep, cfg.sidestep_weight, cfg.sidestep_gain, safety, influence),
         )
         kin = Kinematics.of(q, robot.ee_jacobian(), rotation)
         self_rows = self_collision_rows(

@@ -143,7 +143,9 @@ class ModulationParams:
                 f"ModulationParams.weight_power must be >= 1, got {self.weight_power!r}"
             )
         if not (np.isfinite(self.sidestep) and self.sidestep >= 0.0):
-            raise InvalidInputError(f"ModulationParams.sidestep must be >= 0, got {self.sidestep!r}")
+            raise InvalidInputError(
+                f"ModulationParams.sidestep must be >= 0, got {self.sidestep!r}"
+            )
         if self.combination not in ("directional", "matrix"):
             raise InvalidInputError(
                 "ModulationParams.combination must be 'directional' or 'matrix', "

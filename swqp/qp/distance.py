@@ -53,6 +53,7 @@ from swqp.starworld.hull import MAX_CUTS, SEGMENT_GAP_M, Proxy
 #: a witness closer than this to a moving set's line of travel has no side, m
 SIDESTEP_EPS_M = 1e-6
 
+
 @dataclass(frozen=True)
 class Pairs:
     """(capsule, set) pairs within reach, as parallel arrays of length k.
