@@ -68,6 +68,12 @@ class ControllerConfig:
             (:attr:`swqp.StarWorld.goal_reduced`); the link rows keep
             ``link_clearance_m`` from the real shape. ``None``: every obstacle grows
             by the margin, and a goal inside an inflation cannot be reached.
+        goal_clear_m: the largest clear goal ball, m (docs/design.md §4.5): the end
+            effector's field becomes the plain attractor inside the ball about the goal
+            that holds no set (its radius the distance from the goal to the nearest
+            set, a moving set counted closer by the way it travels in 1 s, at most
+            this), so that a goal next to an obstacle is reached at the attractor's
+            rate, not at the crawl the modulation keeps there; 0 disables it.
         link_clearance_m: hard minimum distance between any link capsule and
             any *uninflated* obstacle, m. Enforced as
             ``dist(capsule, inflated obstacle or proxy) >= link_clearance_m - margin_m``,
@@ -188,6 +194,7 @@ class ControllerConfig:
     workspace_boundary: bool = True
     goal_tolerance_m: float = 0.02
     goal_room_m: float | None = 0.02
+    goal_clear_m: float = 0.05
     link_clearance_m: float = 0.02
     link_constraints: str = "proxies"
     influence_distance_m: float = 0.15
@@ -245,6 +252,7 @@ class ControllerConfig:
                 raise InvalidInputError(f"ControllerConfig.{name} must be > 0, got {value!r}")
         non_negative = {
             "margin_m": self.margin_m,
+            "goal_clear_m": self.goal_clear_m,
             "tool_length_m": self.tool_length_m,
             "joint_margin_rad": self.joint_margin_rad,
             "orientation_weight": self.orientation_weight,

@@ -54,7 +54,7 @@ from swqp.link_sets import (
     link_sets,
     scene_of,
 )
-from swqp.modulation import ModulationParams, modulate
+from swqp.modulation import ModulationParams, clear_goal_radius, modulate
 from swqp.qp import (
     BodyRepulsion,
     Damping,
@@ -81,6 +81,7 @@ from swqp.tick_input import TickInput, validate_tick
 from swqp.workspace import WorkspaceBoundary
 
 if TYPE_CHECKING:
+    from swqp.geometry.table import ShapeTable
     from swqp.guide import Guide, Steering
 
 MODES = ("raw", "starworld")
@@ -285,7 +286,7 @@ class Controller:
 
         world, sets, stale = self._reshape(x, rotation, segments, field, attractor, dt)
         t_world = time.perf_counter()
-        v_des = self._velocity_target(x, attractor, sets, tick.ee_velocity, factor)
+        v_des = self._velocity_target(x, attractor, sets, field.raw, tick.ee_velocity, factor)
         t_mod = time.perf_counter()
         box = tick_box(robot, tick, self.config.joint_margin_rad, self._jerk, self._accel_prev,
                        flags)  # fmt: skip
@@ -343,14 +344,20 @@ class Controller:
         x: np.ndarray,
         goal: np.ndarray,
         sets: tuple,
+        raw: ShapeTable,
         given: np.ndarray | None,
         factor: float,
     ) -> np.ndarray:
         """The end-effector velocity target: the modulated attractor (or the caller's),
-        faded by the settling factor, m/s."""
+        faded by the settling factor, m/s. With the QP (whose rows keep the links'
+        clearance) the field is the attractor's in the clear goal ball about the goal,
+        free of the ``raw`` obstacles (:func:`~swqp.modulation.clear_goal_radius`)."""
         if given is None:
-            self._modulated = SetPack.of(sets, self._modulated)
-            given = modulate(x, goal, self._modulated, self._params, self._boundary).velocity
+            cfg = self.config
+            pack = self._modulated = SetPack.of(sets, self._modulated)
+            cap = cfg.goal_clear_m if self._apf is None else 0.0
+            clear = clear_goal_radius(goal, raw, cfg.link_clearance_m, cap)
+            given = modulate(x, goal, pack, self._params, self._boundary, clear).velocity
         return factor * given
 
     def _rows(

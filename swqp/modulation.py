@@ -73,7 +73,7 @@ from swqp._modulation_kernels import modulate_sets
 from swqp._validation import as_positive, as_vector, plain
 from swqp.errors import InvalidInputError
 from swqp.geometry.base import Obstacle
-from swqp.geometry.table import embed_point
+from swqp.geometry.table import ShapeTable, embed_point
 from swqp.sets import SetPack
 from swqp.starworld.hull import Proxy
 from swqp.workspace import WorkspaceBoundary
@@ -370,6 +370,26 @@ def _escape(*candidates: np.ndarray) -> np.ndarray:
     return out
 
 
+#: a moving obstacle counts as closer by the way it travels in this time, s
+CLEAR_LOOKAHEAD_S = 1.0
+
+
+def clear_goal_radius(goal: np.ndarray, raw: ShapeTable, clearance_m: float, cap_m: float) -> float:
+    """Radius of the clear goal ball of :func:`modulate`, m: the distance from ``goal``
+    (3,) to the nearest of the real obstacles ``raw`` less ``clearance_m`` (a moving
+    one's also less the way it travels in :data:`CLEAR_LOOKAHEAD_S`), in [0, ``cap_m``].
+
+    The ball is free of the real obstacles, not of their inflation: inside it the end
+    effector may enter an obstacle's margin layer on its way to a goal next to it, as
+    the links may (their distance rows keep ``clearance_m`` from the real shapes).
+    """
+    if cap_m <= 0.0 or len(raw) == 0:
+        return max(cap_m, 0.0)
+    d = raw.point_distance(np.arange(len(raw)), embed_point(goal)[None, :])[0][:, 0]
+    speed = np.sqrt(np.einsum("nd,nd->n", raw.velocity, raw.velocity))
+    return float(np.clip((d - CLEAR_LOOKAHEAD_S * speed).min() - clearance_m, 0.0, cap_m))
+
+
 def _kernel_params(
     params: ModulationParams,
 ) -> tuple[float, float, bool, float, float, float, bool, float]:
@@ -392,6 +412,7 @@ def modulate(
     obstacles: Sequence[StarShaped] | SetPack,
     params: ModulationParams = DEFAULT_PARAMS,
     boundary: WorkspaceBoundary | None = None,
+    goal_clear_m: float = 0.0,
 ) -> Modulation:
     r"""Velocity target at ``x``: the nominal attractor modulated around ``obstacles``.
 
@@ -421,6 +442,17 @@ def modulate(
 
     The workspace ``boundary`` takes part as one more (inverted) obstacle.
 
+    **Clear goal ball.** Near a goal close to a set the modulation keeps the flow safe
+    but slow: Γ is near 1 there, and the part of f toward the set is scaled by
+    :math:`1 - 1/\Gamma`, so the last centimetres take many seconds. Inside a ball of
+    radius :math:`\rho` = ``goal_clear_m`` about the goal that the caller knows to be
+    free (:func:`clear_goal_radius`), the field is blended into f:
+    :math:`\dot x = (1 - \beta)\,\dot x_{mod} + \beta f` with
+    :math:`\beta = \mathrm{smoothstep}(2 - 2\|x - x_g\|/\rho)` (f alone within
+    :math:`\rho/2`, the field alone from :math:`\rho` on). Outside the ball the
+    field is untouched; inside it x moves toward the goal and cannot leave the free
+    ball that way.
+
     Edge cases, chosen to be safe and never NaN:
 
     * no obstacle within its cut-off: the nominal velocity, exactly;
@@ -444,6 +476,8 @@ def modulate(
             ``velocity`` (m/s).
         params: see :class:`ModulationParams`.
         boundary: optional enclosing workspace region.
+        goal_clear_m: radius of a free ball about the goal, m (the clear goal ball
+            above); 0: none.
 
     Returns:
         :class:`Modulation`.
@@ -497,4 +531,10 @@ def modulate(
     velocity, weights, w0, wb, finite = modulate_sets(*sets, *_kernel_params(params))
     if not finite:
         raise InvalidInputError("an obstacle returned a non-finite normal")
+    if goal_clear_m > 0.0:
+        d = goal - x
+        t = min(max(2.0 - 2.0 * math.sqrt(float(d @ d)) / goal_clear_m, 0.0), 1.0)
+        beta = t * t * (3.0 - 2.0 * t)
+        if beta > 0.0:
+            velocity = (1.0 - beta) * velocity + beta * f
     return result(velocity, weights, w0, -1, wb)
