@@ -356,6 +356,9 @@ class Controller:
             cfg = self.config
             pack = self._modulated = SetPack.of(sets, self._modulated)
             cap = cfg.goal_clear_m if self._apf is None else 0.0
+            d = goal - x
+            if d @ d >= cap * cap:  # the ball cannot hold x: no need to know its radius
+                cap = 0.0
             clear = clear_goal_radius(goal, raw, cfg.link_clearance_m, cap)
             given = modulate(x, goal, pack, self._params, self._boundary, clear).velocity
         return factor * given

@@ -386,8 +386,9 @@ def clear_goal_radius(goal: np.ndarray, raw: ShapeTable, clearance_m: float, cap
     if cap_m <= 0.0 or len(raw) == 0:
         return max(cap_m, 0.0)
     d = raw.point_distance(np.arange(len(raw)), embed_point(goal)[None, :])[0][:, 0]
-    speed = np.sqrt(np.einsum("nd,nd->n", raw.velocity, raw.velocity))
-    return float(np.clip((d - CLEAR_LOOKAHEAD_S * speed).min() - clearance_m, 0.0, cap_m))
+    if raw.velocity.any():
+        d = d - CLEAR_LOOKAHEAD_S * np.sqrt(np.einsum("nd,nd->n", raw.velocity, raw.velocity))
+    return min(max(float(d.min()) - clearance_m, 0.0), cap_m)
 
 
 def _kernel_params(
