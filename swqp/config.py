@@ -68,11 +68,12 @@ class ControllerConfig:
             (:attr:`swqp.StarWorld.goal_reduced`); the link rows keep
             ``link_clearance_m`` from the real shape. ``None``: every obstacle grows
             by the margin, and a goal inside an inflation cannot be reached.
-        goal_clear_m: the largest clear goal ball, m (docs/design.md §4.5): the end
-            effector's field becomes the plain attractor inside the ball about the goal
-            that holds no set (its radius the distance from the goal to the nearest
-            set, a moving set counted closer by the way it travels in 1 s, at most
-            this), so that a goal next to an obstacle is reached at the attractor's
+        goal_clear_m: the largest clear goal ball, m (docs/design.md §4.5): with the QP,
+            the end effector's field becomes the plain attractor inside the ball about
+            the goal that holds no real obstacle (its radius the distance from the goal
+            to the nearest obstacle less ``link_clearance_m``, a moving one counted
+            closer by the way it travels in 1 s; at most this, and inside the workspace
+            boundary), so that a goal next to an obstacle is reached at the attractor's
             rate, not at the crawl the modulation keeps there; 0 disables it.
         link_clearance_m: hard minimum distance between any link capsule and
             any *uninflated* obstacle, m. Enforced as

@@ -351,7 +351,8 @@ class Controller:
         """The end-effector velocity target: the modulated attractor (or the caller's),
         faded by the settling factor, m/s. With the QP (whose rows keep the links'
         clearance) the field is the attractor's in the clear goal ball about the goal,
-        free of the ``raw`` obstacles (:func:`~swqp.modulation.clear_goal_radius`)."""
+        free of the ``raw`` obstacles (:func:`~swqp.modulation.clear_goal_radius`) and
+        inside the workspace boundary."""
         if given is None:
             cfg = self.config
             pack = self._modulated = SetPack.of(sets, self._modulated)
@@ -359,6 +360,8 @@ class Controller:
             d = goal - x
             if d @ d >= cap * cap:  # the ball cannot hold x: no need to know its radius
                 cap = 0.0
+            elif self._boundary is not None:  # and it stays inside the workspace
+                cap = min(cap, max(float(self._boundary.distance(goal[None, :])[0]), 0.0))
             clear = clear_goal_radius(goal, raw, cfg.link_clearance_m, cap)
             given = modulate(x, goal, pack, self._params, self._boundary, clear).velocity
         return factor * given
