@@ -193,6 +193,11 @@ class Damping:
         return _damping(self.weight, kin.q.shape[0])
 
 
+def _proximity(distance: np.ndarray, safety_m: float, influence_m: float) -> np.ndarray:
+    """phi = clip(1 - (d - d_s)/d_i, 0, 1): 0 at the influence distance, 1 at d_s."""
+    return np.clip(1.0 - (distance - safety_m) / influence_m, 0.0, 1.0)
+
+
 @dataclass(frozen=True)
 class BodyRepulsion:
     r"""A linear reward for links moving away from the obstacles of nearby rows.
@@ -214,7 +219,7 @@ class BodyRepulsion:
         nv = kin.q.shape[0]
         if self.weight <= 0.0 or self.rows.count == 0:
             return _zero(nv)
-        phi = np.clip(1.0 - (self.rows.distance - self.safety_m) / self.influence_m, 0.0, 1.0)
+        phi = _proximity(self.rows.distance, self.safety_m, self.influence_m)
         return Objective(np.zeros((nv, nv)), -self.weight * (kin.null.T @ (phi @ self.rows.matrix)))
 
 
@@ -240,7 +245,7 @@ class LinkSidestep:
         side = self.sidestep
         if side is None or self.weight <= 0.0 or self.gain <= 0.0:
             return _zero(nv)
-        phi = np.clip(1.0 - (side.distance - self.safety_m) / self.influence_m, 0.0, 1.0)
+        phi = _proximity(side.distance, self.safety_m, self.influence_m)
         if not phi.any():
             return _zero(nv)
         weighted = (2.0 * self.weight * phi)[:, None] * side.matrix
