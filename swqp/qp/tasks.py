@@ -193,6 +193,10 @@ class Damping:
         return _damping(self.weight, kin.q.shape[0])
 
 
+#: approach speed at which the links' sidestep has its full weight, m/s (LinkSidestep)
+SIDESTEP_FULL_SPEED_MPS = 0.1
+
+
 def _proximity(distance: np.ndarray, safety_m: float, influence_m: float) -> np.ndarray:
     """phi = clip(1 - (d - d_s)/d_i, 0, 1): 0 at the influence distance, 1 at d_s."""
     return np.clip(1.0 - (distance - safety_m) / influence_m, 0.0, 1.0)
@@ -227,11 +231,18 @@ class BodyRepulsion:
 class LinkSidestep:
     r"""Links leave the path of an approaching moving set (:class:`~swqp.qp.problem.Sidestep`).
 
-    .. math:: \sum_k w\,\phi_k \left(t_k^T J_k \dot q - \sigma\, n_k^T v_k\right)^2,
-              \quad \phi_k = \mathrm{clip}(1 - (d_k - d_s)/d_i, 0, 1)
+    .. math:: \sum_k w\,\phi_k s_k \left(t_k^T J_k \dot q - \sigma a_k\right)^2,
+              \quad \phi_k = \mathrm{clip}(1 - (d_k - d_s)/d_i, 0, 1),
+              \quad s_k = \min(a_k / a_{full}, 1)^2
 
     in the whole joint space: a link about to be hit matters more than the tool's
-    path. Weight ``w`` in (s/m)^2, ``gain`` σ the lateral speed per m/s of approach.
+    path. a_k = n_k^T v_k is the approach speed, a_full
+    :data:`SIDESTEP_FULL_SPEED_MPS`. A least-squares term also brakes every other
+    lateral motion of the link, so a slow approach gets a weak term: at full weight
+    for slowly drifting sets it held the links still among the paper's oscillating
+    spheres (the way to the goal took twice as long, and an arm so delayed was caught
+    between two spheres). Weight ``w`` in (s/m)^2, ``gain`` σ the lateral speed per
+    m/s of approach.
     """
 
     sidestep: Sidestep | None
@@ -246,6 +257,7 @@ class LinkSidestep:
         if side is None or self.weight <= 0.0 or self.gain <= 0.0:
             return _zero(nv)
         phi = _proximity(side.distance, self.safety_m, self.influence_m)
+        phi *= np.minimum(side.speed / SIDESTEP_FULL_SPEED_MPS, 1.0) ** 2
         if not phi.any():
             return _zero(nv)
         weighted = (2.0 * self.weight * phi)[:, None] * side.matrix
