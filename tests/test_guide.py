@@ -116,8 +116,11 @@ def test_a_dead_worker_is_reported_and_replaced(robot):
     assert controller.guide.counters["found"] >= 1
 
 
-def test_guided_episode_reaches_a_shelf_pose_without_collision():
-    row = run_episode(Episode("shelf", 0, "starworld+qp+guide"))
+@pytest.mark.parametrize("family", ["shelf", "shelf_sweep"])
+def test_guided_episode_reaches_a_shelf_pose_without_collision(family):
+    """A shelf pick, and one with a ball sweeping across the shelf's front (the plan
+    does not know the ball: the reactive layer steps out of its way)."""
+    row = run_episode(Episode(family, 0, "starworld+qp+guide"))
     assert row["status"] == "ok", row.get("error")
     assert row["success"] and not row["collision"]
     assert row["final_orientation_error"] < 0.1
