@@ -38,19 +38,27 @@ class TickScene:
 
 
 def scene_of(last: TickScene | None, obstacles: list[Obstacle], margin_m: float) -> TickScene:
-    """The tick's :class:`TickScene`: ``last`` if the obstacles are the same objects."""
-    if (
-        last is not None
-        and len(last.obstacles) == len(obstacles)
-        and all(a is b for a, b in zip(last.obstacles, obstacles, strict=True))
-    ):
+    """The tick's :class:`TickScene`: ``last`` if the obstacles are the same objects; the
+    rows and sets of ``last`` that still hold when they are the same bodies, some moved
+    (:meth:`ShapeTable.moved`: a moving obstacle handed anew every tick)."""
+    moved = None if last is None else last.raw.moved(last.obstacles, obstacles)
+    if moved is None:
+        raw = ShapeTable(obstacles)
+        sets = tuple(_exact_set(i, o, margin_m) for i, o in enumerate(obstacles))
+        return TickScene(tuple(obstacles), raw, raw.with_margin(margin_m), sets)
+    raw, changed = moved
+    if raw is last.raw:
         return last
-    raw = ShapeTable(obstacles)
-    sets = tuple(
-        Proxy.exact(i, o, margin_m, 0.0, o.center + 1e-9 * SIMPLEX[o.dim][:, : o.dim])
-        for i, o in enumerate(obstacles)
-    )
-    return TickScene(tuple(obstacles), raw, raw.with_margin(margin_m), sets)
+    sets = list(last.sets)
+    for i in changed.tolist():
+        sets[i] = _exact_set(i, obstacles[i], margin_m)
+    return TickScene(tuple(obstacles), raw, raw.with_margin(margin_m), tuple(sets))
+
+
+def _exact_set(i: int, obstacle: Obstacle, margin_m: float) -> Proxy:
+    """Obstacle ``i`` grown by the margin, as an exact proxy."""
+    kernel = obstacle.center + 1e-9 * SIMPLEX[obstacle.dim][:, : obstacle.dim]
+    return Proxy.exact(i, obstacle, margin_m, 0.0, kernel)
 
 
 def goal_sets(last: tuple, scene: TickScene, goal: np.ndarray, config: ControllerConfig) -> tuple:

@@ -320,9 +320,12 @@ def _cluster_scene() -> tuple[list[swqp.Obstacle], np.ndarray]:
 
 
 def test_updater_reuses_certified_proxies_and_rebuilds_moved_ones() -> None:
-    """The same obstacles: the world stands while the robot stays outside its hulls; equal
-    values in new objects: the cached proxy is reused; a member moved by 1 mm: rebuilt."""
-    obstacles, goal = _cluster_scene()
+    """The same obstacles, or equal values in new objects: the world stands while the
+    robot stays outside its hulls; another obstacle moved: the world is rebuilt and the
+    cluster's cached proxy reused; a member moved by 1 mm: rebuilt."""
+    cluster, goal = _cluster_scene()
+    far = swqp.Sphere([-0.6, 0.6, 0.4], 0.05)
+    obstacles = [*cluster, far]
     updater = StarWorldUpdater(margin=M)
     robot = np.array([[-0.2, 0.0, 0.4], [-0.3, 0.05, 0.5]])
     first = updater.update(obstacles, robot=robot, goal=goal)
@@ -337,10 +340,14 @@ def test_updater_reuses_certified_proxies_and_rebuilds_moved_ones() -> None:
         swqp.Sphere(o.center.copy(), o.radius) if isinstance(o, swqp.Sphere) else o
         for o in obstacles
     ]
-    hits = updater.hits
     world = updater.update(fresh_values, robot=robot, goal=goal)
-    assert updater.hits > hits and any(p is merged[0] for p in world.proxies)
-    fresh = StarWorld.build(fresh_values, robot=robot, goal=goal, margin=M, memory=first.memory)
+    assert updater.world_reuses == 4 and any(p is merged[0] for p in world.proxies)
+    hits = updater.hits
+    far_moved = [*fresh_values[:-1], far.moved_to([-0.6, 0.5, 0.4])]
+    world = updater.update(far_moved, robot=robot, goal=goal)
+    assert updater.world_reuses == 4 and updater.hits > hits
+    assert any(p is merged[0] for p in world.proxies)
+    fresh = StarWorld.build(far_moved, robot=robot, goal=goal, margin=M, memory=first.memory)
     assert same_world(world, fresh)
     nudged = [obstacles[0].translated(np.array([1e-3, 0.0, 0.0])), *obstacles[1:]]
     world = updater.update(nudged, robot=robot, goal=goal)
@@ -426,3 +433,51 @@ def test_a_cluster_without_kernel_is_searched_again_alone_and_rebuilt_once_it_ha
     fresh = StarWorldUpdater(margin=M).update(obstacles, robot=moved, goal=outside)
     assert [p.members for p in rebuilt.proxies] == [p.members for p in fresh.proxies]
     check_invariants(rebuilt, obstacles, moved, outside, seed=0)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("seed", range(6))
+def test_a_scene_of_moved_bodies_is_the_scene_built_anew(dim: int, seed: int) -> None:
+    """Obstacles handed anew every tick, some moved (``moved_to``), some re-made with equal
+    values, some the same objects: the scene kept from the last one (tables, support,
+    pair gaps) equals the one built from scratch, value for value; a new body (another
+    size) makes it anew."""
+    from swqp.link_sets import scene_of  # noqa: PLC0415
+    from swqp.starworld.world import Scene, StarWorldParams  # noqa: PLC0415
+
+    rng = np.random.default_rng(seed)
+    obstacles = random_scene(seed, dim, 12)[0]
+    params = StarWorldParams(margin=M)
+    last = Scene.of(obstacles, dim, params)
+    last_tick = scene_of(None, obstacles, M) if dim == 3 else None
+    for tick in range(6):
+        step = []
+        for o in obstacles:
+            draw = rng.uniform()
+            if draw < 0.3:
+                o = o.moved_to(o.center + rng.normal(0.0, 0.05, dim), rng.normal(0.0, 0.1, dim))
+            elif draw < 0.5:
+                o = o.moved_to(o.center.copy())  # equal values, a new object
+            step.append(o)
+        scene = Scene.of(step, dim, params, last)
+        fresh = Scene.of(step, dim, params)
+        for name in ("center", "velocity", "box", "bound", "margin", "kind", "size"):
+            assert np.array_equal(getattr(scene.raw, name), getattr(fresh.raw, name)), name
+        assert np.array_equal(scene.support, fresh.support)
+        for name in ("first", "second", "gap"):
+            assert np.array_equal(getattr(scene.gaps, name), getattr(fresh.gaps, name)), name
+        assert scene.obstacles == tuple(step)
+        if dim == 3:  # the controller's tables of the tick (3-D obstacles only)
+            tick = scene_of(last_tick, step, M)
+            anew = scene_of(None, step, M)
+            for table, ref in ((tick.raw, anew.raw), (tick.grown, anew.grown)):
+                for name in ("center", "velocity", "box", "bound", "margin"):
+                    assert np.array_equal(getattr(table, name), getattr(ref, name)), name
+            for kept, made in zip(tick.sets, anew.sets, strict=True):
+                assert np.array_equal(kept.obstacle.center, made.obstacle.center)
+                assert np.array_equal(kept.obstacle.velocity, made.obstacle.velocity)
+            last_tick = tick
+        last, obstacles = scene, step
+    other = [obstacles[0].inflated(0.01), *obstacles[1:]]
+    assert Scene.of(other, dim, params, last).raw is not last.raw
+    assert obstacles[0]._table.moved([obstacles[0]], [other[0]]) is None

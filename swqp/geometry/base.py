@@ -283,10 +283,9 @@ def _moved(obstacle: Obstacle, center: object, velocity: object) -> Obstacle:
     fields = {name: getattr(obstacle, name) for name in type(obstacle).__slots__}
     fields["center"], fields["velocity"] = c, v
     out = _rebuilt(type(obstacle), **fields)
-    row = obstacle.__dict__.get("_row_cache")
-    if row is not None:  # the same body, another centre
-        moved = Row(row.kind, embed_point(c), row.rotation, row.size, row.verts, row.faces)
-        object.__setattr__(out, "_row_cache", moved)
+    row = obstacle._row  # the same body, another centre: the body's arrays are shared
+    moved = Row(row.kind, embed_point(c), row.rotation, row.size, row.verts, row.faces)
+    object.__setattr__(out, "_row_cache", moved)
     return out  # type: ignore[return-value]
 
 

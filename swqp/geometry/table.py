@@ -98,6 +98,52 @@ class ShapeTable:
         out.arrays = _ARRAYS(out)
         return out
 
+    def moved(self, before: Sequence, after: Sequence) -> tuple[ShapeTable, np.ndarray] | None:
+        """This table, made of ``before``, for ``after``: ``(table, changed rows)``.
+
+        Each obstacle of ``after`` must be the one of ``before`` or the same body,
+        perhaps at another centre or with another velocity (what
+        :meth:`~swqp.geometry.base.Obstacle.moved_to` makes): only the rows whose
+        centre, velocity or name changed are computed again, as a new table would
+        compute them. ``None`` when some body differs (a new table is then needed). The
+        table is returned itself when no row changed.
+        """
+        n = len(self)
+        if len(before) != n or len(after) != n:
+            return None
+        other = []  # other objects of the same bodies
+        for i, (a, b) in enumerate(zip(before, after, strict=True)):
+            if a is b:
+                continue
+            if not _same_body(a._row, b._row):
+                return None
+            other.append(i)
+        if not other:
+            return self, np.zeros(0, dtype=np.int64)
+        rows = np.array(other, dtype=np.int64)
+        center = np.array([after[i]._row.center for i in other])
+        velocity = np.array([after[i].velocity for i in other])
+        named = np.array([before[i].name != after[i].name for i in other])
+        differ = (
+            (center != self.center[rows]).any(axis=1)
+            | (velocity != self.velocity[rows, : self.dim]).any(axis=1)
+            | named
+        )
+        if not differ.any():
+            return self, np.zeros(0, dtype=np.int64)
+        rows = rows[differ]
+        out = object.__new__(ShapeTable)
+        for name in self.__slots__:
+            setattr(out, name, getattr(self, name))
+        out.center, out.velocity = self.center.copy(), self.velocity.copy()
+        out.box = self.box.copy()
+        out.center[rows] = center[differ]
+        out.velocity[rows, : self.dim] = velocity[differ]
+        out.arrays = _ARRAYS(out)
+        h = out.support(rows, np.concatenate([-np.eye(3), np.eye(3)]))
+        out.box[rows, 0], out.box[rows, 1] = -h[:, :3], h[:, 3:]
+        return out, rows
+
     # ----------------------------------------------------------------- queries
     def support(self, rows: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """(len(rows), m) support values on (m, 3) directions, m."""
@@ -172,6 +218,19 @@ class Row:
         """The row grown by ``margin_m`` as the per-shape kernels take it,
         ``(kind, c, R, s, verts, faces, margin)`` (:mod:`swqp.geometry._kinds`)."""
         return (self.kind, self.center, self.rotation, self.size, self.verts, self.faces, margin_m)
+
+
+def _same_body(a: Row, b: Row) -> bool:
+    """Whether two rows are the same body, perhaps at different centres."""
+    if a.kind != b.kind:
+        return False
+    if a.rotation is b.rotation and a.size is b.size and a.verts is b.verts and a.faces is b.faces:
+        return True  # a moved copy shares the body's arrays
+    return all(
+        x.shape == y.shape and np.array_equal(x, y)
+        for x, y in ((a.rotation, b.rotation), (a.size, b.size), (a.verts, b.verts),
+                     (a.faces, b.faces))
+    )  # fmt: skip
 
 
 def embed_point(p: np.ndarray) -> np.ndarray:

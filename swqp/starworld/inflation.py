@@ -16,6 +16,7 @@ true distance, so a passage is never reported wider than it is.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,8 +71,21 @@ class Gaps:
         return self._bound.get((i, j) if i < j else (j, i), np.inf)
 
 
+@functools.lru_cache(maxsize=16)
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs (i < j) of n shapes, read-only."""
+    a, b = np.triu_indices(n, 1)
+    a.setflags(write=False)
+    b.setflags(write=False)
+    return a, b
+
+
 def candidate_gaps(
-    raw: ShapeTable, support: np.ndarray, opposite: np.ndarray, margin: float
+    raw: ShapeTable,
+    support: np.ndarray,
+    opposite: np.ndarray,
+    margin: float,
+    known: tuple[Gaps, np.ndarray] | None = None,
 ) -> Gaps:
     """The gaps of the pairs whose bounding balls, grown by ``margin``, touch.
 
@@ -80,17 +94,29 @@ def candidate_gaps(
         support: (N, D) their support values on the shared directions.
         opposite: (D,) index of each direction's opposite.
         margin: the inflation, m.
+        known: the gaps of the same shapes before some moved, with the rows that
+            moved: the pairs of two unmoved shapes keep their gap.
     """
     n = len(raw)
     if n < 2:
         empty = np.zeros(0, dtype=np.int64)
         return Gaps(empty, empty, np.zeros(0))
-    a, b = np.triu_indices(n, 1)
+    a, b = _pairs(n)
     reach = raw.bound[a] + raw.bound[b] + 2.0 * margin + 1e-9
     close = np.einsum("kn,kn->k", raw.center[a] - raw.center[b], raw.center[a] - raw.center[b])
     keep = close <= reach * reach
     a, b = a[keep], b[keep]
-    gap = pair_separations(raw.arrays, support, opposite, a, b, raw.dim == 2)
+    planar = raw.dim == 2
+    if known is None:
+        return Gaps(a, b, pair_separations(raw.arrays, support, opposite, a, b, planar))
+    before, moved_rows = known
+    moved = np.zeros(n, dtype=bool)
+    moved[moved_rows] = True
+    fresh = moved[a] | moved[b]
+    table = np.full((n, n), np.nan)  # a pair of unmoved shapes was listed before
+    table[before.first, before.second] = before.gap
+    gap = table[a, b]
+    gap[fresh] = pair_separations(raw.arrays, support, opposite, a[fresh], b[fresh], planar)
     return Gaps(a, b, gap)
 
 

@@ -6,12 +6,13 @@ strictly outside the stored pieces, the pieces
 :math:`P_i \supseteq \mathrm{CH}(O_i \cup K)` keep every such point out of the exact
 pieces too, which *is* the admissibility of the kernel. So:
 
-* when the obstacles are the very objects of the last build and every hull of it
-  still excludes the new points, the last world stands (:attr:`world_reuses`), unless
-  the build had fallbacks (splits, forbidden merges), which depend on the points: it
-  then stands while no point moved more than :data:`FALLBACK_TOLERANCE_M`, and beyond
-  that, when its only fallbacks were clusters split for want of a kernel
-  (:attr:`StarWorld.retry`), while a search of those clusters alone still finds none;
+* when the obstacles have the values of the last build's (the same objects, or equal
+  ones handed anew) and every hull of it still excludes the new points, the last world
+  stands (:attr:`world_reuses`), unless the build had fallbacks (splits, forbidden
+  merges), which depend on the points: it then stands while no point moved more than
+  :data:`FALLBACK_TOLERANCE_M`, and beyond that, when its only fallbacks were clusters
+  split for want of a kernel (:attr:`StarWorld.retry`), while a search of those
+  clusters alone still finds none;
 * otherwise the world is built again, and a cluster whose members are the same values
   as in a build of the last :data:`KEEP_BUILDS` reuses that proxy if it still excludes
   the points (:attr:`hits`); a rebuilt cluster starts its kernel search from its last
@@ -154,20 +155,15 @@ class StarWorldUpdater:
     ) -> StarWorld:
         """The star world of this tick (:meth:`StarWorld.build`, with the reuse above)."""
         dim = scene_dim(obstacles, robot, goal)
-        scene = self._scene
-        same = (
-            scene is not None
-            and len(scene.obstacles) == len(obstacles)
-            and all(a is b for a, b in zip(scene.obstacles, obstacles, strict=True))
-        )
+        last = self._scene
+        scene = self._scene = Scene.of(obstacles, dim, self.params, last)
+        same = last is not None and scene.raw is last.raw  # the same values
         if same and self.world is not None:
             excluded = excluded_points(robot, goal, dim)[0]
             if self._world_holds(scene, self.world, excluded, (robot, goal, tool)):
                 self.world_reuses += 1
                 self.world = replace(self.world, excluded=excluded)
                 return self.world
-        if not same:
-            scene = self._scene = Scene.of(obstacles, dim, self.params)
         builder = Builder(scene, robot, goal, self.params, self._memory, tool, self._lookup)
         self._builder = builder
         world = builder.run()
@@ -233,9 +229,9 @@ class StarWorldUpdater:
         if not hulls:
             return True
         key = world.shrink.tobytes()
-        if self._grown is None or self._grown[0] is not scene or self._grown[1] != key:
+        if self._grown is None or self._grown[0] is not scene.raw or self._grown[1] != key:
             grown = scene.raw.with_margin(self.params.margin - world.shrink)
-            self._grown = (scene, key, grown)
+            self._grown = (scene.raw, key, grown)
         table = self._grown[2]
         for proxy in hulls:
             inside = table.inside(np.array(proxy.members), points)

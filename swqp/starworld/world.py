@@ -220,6 +220,7 @@ class Scene:
         support: (N, D) their support values on the shared directions.
         gaps: the pairs that may touch once grown, with their uninflated gaps.
         dirs: the shared direction set; directions: (D, 3) its rows in 3-D.
+        margin: the inflation the gaps were listed for, m.
         memo: the exact proxies builds made, by member and margin; it is bounded by
             :data:`MEMO_SIZE`.
     """
@@ -230,10 +231,20 @@ class Scene:
     gaps: inflation.Gaps
     dirs: DirectionSet
     directions: np.ndarray
+    margin: float
     memo: dict = field(default_factory=dict, compare=False)
 
     @classmethod
-    def of(cls, obstacles: Sequence[Obstacle], dim: int, params: StarWorldParams) -> Scene:
+    def of(
+        cls,
+        obstacles: Sequence[Obstacle],
+        dim: int,
+        params: StarWorldParams,
+        last: Scene | None = None,
+    ) -> Scene:
+        """The scene of ``obstacles``; from ``last`` (a scene of the same bodies, some
+        moved, at the same parameters) only the moved rows, their pairs and the exact
+        proxies of the others are kept."""
         if not all(isinstance(o, Obstacle) for o in obstacles):
             raise InvalidInputError("StarWorld.build expects swqp obstacles (Sphere, Box, ...)")
         dims = {o.dim for o in obstacles}
@@ -241,10 +252,26 @@ class Scene:
             raise InvalidInputError(f"obstacles mix dimensions {sorted(dims)}; use one of 2 or 3")
         dirs = direction_set(dim, params.direction_count)
         directions = embed_point(dirs.directions)
-        raw = ShapeTable(list(obstacles))
-        support = raw.support(np.arange(len(obstacles)), directions)
-        gaps = inflation.candidate_gaps(raw, support, dirs.opposite, params.margin)
-        return cls(tuple(obstacles), raw, support, gaps, dirs, directions)
+        moved = None
+        if last is not None and last.dirs is dirs and last.margin == params.margin:
+            moved = last.raw.moved(last.obstacles, obstacles)
+        if moved is None:
+            raw = ShapeTable(list(obstacles))
+            support = raw.support(np.arange(len(obstacles)), directions)
+            gaps = inflation.candidate_gaps(raw, support, dirs.opposite, params.margin)
+            return cls(tuple(obstacles), raw, support, gaps, dirs, directions, params.margin)
+        raw, rows = moved
+        if not rows.size:  # the same values (the same objects: the same scene)
+            same = all(a is b for a, b in zip(last.obstacles, obstacles, strict=True))
+            return last if same else replace(last, obstacles=tuple(obstacles))
+        support = last.support.copy()
+        support[rows] = raw.support(rows, directions)
+        gaps = inflation.candidate_gaps(
+            raw, support, dirs.opposite, params.margin, (last.gaps, rows)
+        )
+        kept = set(range(len(obstacles))) - set(rows.tolist())
+        memo = {k: v for k, v in last.memo.items() if k[0] == "exact" and k[1] in kept}
+        return cls(tuple(obstacles), raw, support, gaps, dirs, directions, params.margin, memo)
 
 
 def scene_dim(obstacles: Sequence[Obstacle], robot: object, goal: object) -> int:
