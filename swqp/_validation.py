@@ -149,9 +149,28 @@ def as_rotation(value: object, dim: int, name: str = "rotation") -> np.ndarray:
         raise InvalidInputError(
             f"{name} must be a finite {dim}x{dim} matrix, got shape {rot.shape}"
         )
-    if not np.allclose(rot.T @ rot, np.eye(dim), atol=1e-6) or np.linalg.det(rot) < 0:
+    gram = rot.T @ rot
+    gram.flat[:: dim + 1] -= 1.0  # R^T R - I
+    tolerance = _GRAM_TOLERANCE.get(dim)
+    if tolerance is None:
+        tolerance = 1e-6 + 1e-5 * np.eye(dim)
+    if (np.abs(gram) > tolerance).any() or _determinant(rot) < 0.0:
         raise InvalidInputError(f"{name} must be a proper rotation (R^T R = I, det R = +1)")
     return rot
+
+
+#: a rotation's R^T R is I within these (numpy.allclose's 1e-6 absolute, 1e-5 relative)
+_GRAM_TOLERANCE = {n: 1e-6 + 1e-5 * np.eye(n) for n in (2, 3)}
+
+
+def _determinant(rot: np.ndarray) -> float:
+    """The determinant of a square matrix (2x2 and 3x3 written out: faster)."""
+    if rot.shape[0] == 2:
+        return float(rot[0, 0] * rot[1, 1] - rot[0, 1] * rot[1, 0])
+    if rot.shape[0] != 3:
+        return float(np.linalg.det(rot))
+    (a, b, c), (d, e, f), (g, h, i) = rot.tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
 def plain(array: np.ndarray) -> np.ndarray:

@@ -38,7 +38,9 @@ class SetPack:
             the pieces.
     """
 
-    def __init__(self, sets: Sequence) -> None:
+    def __init__(self, sets: Sequence, last: SetPack | None = None) -> None:
+        """``last``: a pack whose exact sets may be the same bodies, some moved: their
+        table then follows them (:meth:`ShapeTable.moved`) instead of being made anew."""
         self.sets = tuple(sets)
         n = len(self.sets)
         self.ref = np.zeros((n, 3))
@@ -70,7 +72,8 @@ class SetPack:
             else:
                 raise TypeError(f"set {j} is a {type(s).__name__}, not a Proxy or an Obstacle")
         self.exact = np.array(exact, dtype=np.int64)
-        self.table = ShapeTable(shapes, np.array(margins)) if shapes else None
+        self.table = _exact_table(shapes, np.array(margins), last)
+        self._shapes = shapes
         self.hulls = np.array(hulls, dtype=np.int64)
         self._pack_hulls([self.sets[j] for j in hulls])
 
@@ -103,11 +106,12 @@ class SetPack:
 
     @classmethod
     def of(cls, sets: Sequence, last: SetPack | None) -> SetPack:
-        """``last`` if it packs the very same sets, else a new pack."""
+        """``last`` if it packs the very same sets, else a new pack (its table of exact
+        sets following ``last``'s where they are the same bodies)."""
         if last is not None and len(last.sets) == len(sets):
             if all(a is b for a, b in zip(last.sets, sets, strict=True)):
                 return last
-        return cls(sets)
+        return cls(sets, last)
 
     def gamma_normal(self, x: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
         """(S,) Huber's Γ of every set at x (3,), and (S, 3) its outward normal there.
@@ -120,6 +124,18 @@ class SetPack:
             x, cutoff, self.ref, self.bound, self.exact, table, self.hulls, self.faces,
             self.slack, self.starts, self.pieces, NORMAL_SMOOTHING,
         )  # fmt: skip
+
+
+def _exact_table(shapes: list, margins: np.ndarray, last: SetPack | None) -> ShapeTable | None:
+    """The table of the exact sets: ``last``'s moved (the same bodies and margins)."""
+    if not shapes:
+        return None
+    table = None if last is None else last.table
+    if table is not None and np.array_equal(table.margin, margins):
+        moved = table.moved(last._shapes, shapes)  # type: ignore[union-attr]
+        if moved is not None:
+            return moved[0]
+    return ShapeTable(shapes, margins)
 
 
 _NO_TABLE = ShapeTable([])

@@ -440,9 +440,10 @@ def test_a_cluster_without_kernel_is_searched_again_alone_and_rebuilt_once_it_ha
 def test_a_scene_of_moved_bodies_is_the_scene_built_anew(dim: int, seed: int) -> None:
     """Obstacles handed anew every tick, some moved (``moved_to``), some re-made with equal
     values, some the same objects: the scene kept from the last one (tables, support,
-    pair gaps) equals the one built from scratch, value for value; a new body (another
-    size) makes it anew."""
+    pair gaps), the controller's tables and its pack of exact sets equal those built from
+    scratch, value for value; a new body (another size) makes them anew."""
     from swqp.link_sets import scene_of  # noqa: PLC0415
+    from swqp.sets import SetPack  # noqa: PLC0415
     from swqp.starworld.world import Scene, StarWorldParams  # noqa: PLC0415
 
     rng = np.random.default_rng(seed)
@@ -450,6 +451,7 @@ def test_a_scene_of_moved_bodies_is_the_scene_built_anew(dim: int, seed: int) ->
     params = StarWorldParams(margin=M)
     last = Scene.of(obstacles, dim, params)
     last_tick = scene_of(None, obstacles, M) if dim == 3 else None
+    last_pack = SetPack(last_tick.sets) if dim == 3 else None
     for tick in range(6):
         step = []
         for o in obstacles:
@@ -476,7 +478,10 @@ def test_a_scene_of_moved_bodies_is_the_scene_built_anew(dim: int, seed: int) ->
             for kept, made in zip(tick.sets, anew.sets, strict=True):
                 assert np.array_equal(kept.obstacle.center, made.obstacle.center)
                 assert np.array_equal(kept.obstacle.velocity, made.obstacle.velocity)
-            last_tick = tick
+            pack, fresh_pack = SetPack(tick.sets, last_pack), SetPack(tick.sets)
+            for name in ("center", "velocity", "box", "bound", "margin", "kind", "size"):
+                assert np.array_equal(getattr(pack.table, name), getattr(fresh_pack.table, name))
+            last_tick, last_pack = tick, pack
         last, obstacles = scene, step
     other = [obstacles[0].inflated(0.01), *obstacles[1:]]
     assert Scene.of(other, dim, params, last).raw is not last.raw

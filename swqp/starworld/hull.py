@@ -322,7 +322,11 @@ def hull_offsets(
     D = base_support.shape[1]
     K = embed_point(kernel)
     b = np.empty((P, F))
-    k_support = (A @ K.T).max(axis=2) + 1e-12  # (P, F)
+    proj = A @ K.T  # (P, F, k); the short last axis reduced point by point (faster)
+    k_support = proj[..., 0].copy()
+    for j in range(1, proj.shape[2]):
+        np.maximum(k_support, proj[..., j], out=k_support)
+    k_support += 1e-12
     b[:, :D] = np.maximum(base_support, k_support[:, :D])
     extra = table.support_each(members, np.ascontiguousarray(A[:, D:]))
     b[:, D:] = np.maximum(extra, k_support[:, D:])
