@@ -17,6 +17,8 @@ true distance, so a passage is never reported wider than it is.
 from __future__ import annotations
 
 import functools
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,6 +71,22 @@ class Gaps:
     def of(self, i: int, j: int) -> float:
         """The pair's bound, or +inf for a pair too far apart to be listed."""
         return self._bound.get((i, j) if i < j else (j, i), np.inf)
+
+    def least(self, first: Sequence[int], second: Sequence[int]) -> float:
+        """The least bound over the pairs (i, j), i in ``first``, j in ``second``
+        (+inf when none is listed)."""
+        dense = self.__dict__.get("_dense")
+        if dense is None:  # both orders of every listed pair; +inf for the others
+            n = int(max(self.first.max(initial=-1), self.second.max(initial=-1))) + 1
+            dense = self._dense = np.full((n, n), np.inf)
+            dense[self.first, self.second] = self.gap
+            dense[self.second, self.first] = self.gap
+        n = dense.shape[0]
+        rows = [i for i in first if i < n]
+        cols = [j for j in second if j < n]
+        if not rows or not cols:
+            return math.inf
+        return float(dense[np.ix_(rows, cols)].min())
 
 
 @functools.lru_cache(maxsize=16)

@@ -109,6 +109,8 @@ class StarWorldUpdater:
         """Forget every earlier build."""
         self._memory: dict[frozenset[int], Memory] = {}
         self._cache: dict[tuple[frozenset[int], bool], _Entry] = {}
+        #: which pairs of proxies of the cache intersect (:class:`Builder`'s ``meets``)
+        self._meets: dict[tuple[Proxy, Proxy], bool] = {}
         self._builds = 0
         self._scene: Scene | None = None
         self._built_at: np.ndarray | None = None  # excluded points of the last full build
@@ -164,7 +166,9 @@ class StarWorldUpdater:
                 self.world_reuses += 1
                 self.world = replace(self.world, excluded=excluded)
                 return self.world
-        builder = Builder(scene, robot, goal, self.params, self._memory, tool, self._lookup)
+        builder = Builder(
+            scene, robot, goal, self.params, self._memory, tool, self._lookup, self._meets
+        )
         self._builder = builder
         world = builder.run()
         self._builds += 1
@@ -175,6 +179,11 @@ class StarWorldUpdater:
             entry = _Entry(members, proxy.shrink, proxy, kernel, self._builds)
             self._cache[(cluster, restricted)] = entry
         self._cache = {k: e for k, e in self._cache.items() if self._builds - e.used < KEEP_BUILDS}
+        live = {id(e.proxy) for e in self._cache.values()}
+        live.update(id(v[0]) for k, v in scene.memo.items() if k[0] == "exact")
+        self._meets = {
+            k: v for k, v in self._meets.items() if id(k[0]) in live and id(k[1]) in live
+        }
         self._memory = dict(world.memory)
         self._built_at = embed_point(world.excluded).copy()
         self.world = world

@@ -288,6 +288,8 @@ class Builder:
     ``lookup`` (optional): a cache of proxies of earlier builds; called with a cluster,
     whether its search is restricted, and its members' reductions, it returns a proxy
     of the same members that still holds for this build's excluded points, or ``None``.
+    ``meets`` (optional): which pairs of proxies intersect, from earlier builds (a
+    proxy's pieces never change, so the answer for the same two proxies stands).
     """
 
     def __init__(
@@ -299,6 +301,7 @@ class Builder:
         memory: dict[frozenset[int], Memory],
         tool: np.ndarray | None = None,
         lookup: ProxyLookup | None = None,
+        meets: dict[tuple[Proxy, Proxy], bool] | None = None,
     ) -> None:
         self.dim = scene_dim(scene.obstacles, robot, goal)
         self.obstacles = scene.obstacles
@@ -337,7 +340,8 @@ class Builder:
         #: every proxy made, with its kernel, by (cluster, restricted)
         self.made: dict[tuple[frozenset[int], bool], tuple[Proxy, Kernel]] = {}
         self._proxies: dict[tuple[frozenset[int], bool], Proxy | None] = {}
-        self._meets: dict[tuple[int, int], bool] = {}
+        #: which pairs of proxies intersect, by the proxies (a proxy's pieces are fixed)
+        self._meets: dict[tuple[Proxy, Proxy], bool] = {} if meets is None else meets
         self._set_inflation()
 
     # ------------------------------------------------------------------ state
@@ -354,7 +358,6 @@ class Builder:
             perps, self.tool, self.dim,
         )  # fmt: skip
         self._proxies.clear()
-        self._meets.clear()  # keyed by the proxies' ids: only while they live
         self.made.clear()
 
     # -------------------------------------------------------------------- run
@@ -447,8 +450,8 @@ class Builder:
         """Whether two of ``parts`` are separated by a passage wider than the robot."""
         for a in range(len(parts)):
             for b in range(a + 1, len(parts)):
-                gaps = [self.gaps.of(i, j) for i in parts[a] for j in parts[b]]
-                if gaps and min(gaps) >= self.params.robot_cross_section_m:
+                least = self.gaps.least(sorted(parts[a]), sorted(parts[b]))
+                if least >= self.params.robot_cross_section_m:
                     return True
         return False
 
@@ -506,7 +509,7 @@ class Builder:
             if forbidden and frozenset((clusters[a], clusters[b])) in forbidden:
                 continue
             pa, pb = made[u][1], made[v][1]
-            key = (id(pa), id(pb))
+            key = (pa, pb)
             hit = self._meets.get(key)
             if hit is None:
                 hit = self._meets[key] = proxies_intersect(
