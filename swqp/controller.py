@@ -379,7 +379,7 @@ class Controller:
         obstacles): rows at every pair within reach, and at the ends of the axes."""
         robot, cfg = self.robot, self.config
         safety, linked = link_sets(world, sets, scene, stale, cfg, self._progress.links_on_members)
-        self._linked = pack = SetPack.of(linked, self._linked)
+        self._linked = pack = SetPack.of(linked, self._linked, self._modulated)
         pairs = link_pairs(
             segments, robot.capsule_radii, robot.capsule_movable, pack,
             safety + cfg.influence_distance_m,

@@ -105,12 +105,14 @@ class SetPack:
         return len(self.sets)
 
     @classmethod
-    def of(cls, sets: Sequence, last: SetPack | None) -> SetPack:
-        """``last`` if it packs the very same sets, else a new pack (its table of exact
-        sets following ``last``'s where they are the same bodies)."""
-        if last is not None and len(last.sets) == len(sets):
-            if all(a is b for a, b in zip(last.sets, sets, strict=True)):
-                return last
+    def of(cls, sets: Sequence, last: SetPack | None, *others: SetPack | None) -> SetPack:
+        """``last`` (or one of ``others``: packs of the same tick) if it packs the very
+        same sets, else a new pack (its table of exact sets following ``last``'s where
+        they are the same bodies)."""
+        for pack in (last, *others):
+            if pack is not None and len(pack.sets) == len(sets):
+                if all(a is b for a, b in zip(pack.sets, sets, strict=True)):
+                    return pack
         return cls(sets, last)
 
     def gamma_normal(self, x: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray]:

@@ -24,6 +24,10 @@ import numpy as np
 from swqp.geometry import _table_kernels as k
 
 _NO_VERTS = np.zeros((0, 3))
+_NO_ROWS = np.zeros(0, dtype=np.int64)
+_NO_ROWS.setflags(write=False)
+#: the axes and their opposites, the directions of a row's bounding box
+_AXES = np.concatenate([-np.eye(3), np.eye(3)])
 _NO_FACES = np.zeros((0, 4))
 #: the tuple ``ShapeTable.arrays`` of a table's attributes
 _ARRAYS = attrgetter(*k.TableArrays._fields)
@@ -80,7 +84,7 @@ class ShapeTable:
         self.box = np.zeros((n, 2, 3))
         self.arrays = _ARRAYS(self)
         if n:  # the box from the support on the axes, into the array the tuple holds
-            h = self.support(np.arange(n), np.concatenate([-np.eye(3), np.eye(3)]))
+            h = self.support(np.arange(n), _AXES)
             self.box[:, 0], self.box[:, 1] = -h[:, :3], h[:, 3:]
 
     def __len__(self) -> int:
@@ -111,38 +115,35 @@ class ShapeTable:
         n = len(self)
         if len(before) != n or len(after) != n:
             return None
-        other = []  # other objects of the same bodies
-        for i, (a, b) in enumerate(zip(before, after, strict=True)):
+        rows: list[int] = []
+        for i in range(n):
+            a, b = before[i], after[i]
             if a is b:
                 continue
-            if not _same_body(a._row, b._row):
+            ra, rb = a._row, b._row
+            if not _same_body(ra, rb):
                 return None
-            other.append(i)
-        if not other:
-            return self, np.zeros(0, dtype=np.int64)
-        rows = np.array(other, dtype=np.int64)
-        center = np.array([after[i]._row.center for i in other])
-        velocity = np.array([after[i].velocity for i in other])
-        named = np.array([before[i].name != after[i].name for i in other])
-        differ = (
-            (center != self.center[rows]).any(axis=1)
-            | (velocity != self.velocity[rows, : self.dim]).any(axis=1)
-            | named
-        )
-        if not differ.any():
-            return self, np.zeros(0, dtype=np.int64)
-        rows = rows[differ]
+            if (
+                a.name != b.name
+                or ra.center.tolist() != rb.center.tolist()
+                or a.velocity.tolist() != b.velocity.tolist()
+            ):
+                rows.append(i)
+        if not rows:
+            return self, _NO_ROWS
         out = object.__new__(ShapeTable)
         for name in self.__slots__:
             setattr(out, name, getattr(self, name))
         out.center, out.velocity = self.center.copy(), self.velocity.copy()
         out.box = self.box.copy()
-        out.center[rows] = center[differ]
-        out.velocity[rows, : self.dim] = velocity[differ]
+        for i in rows:
+            out.center[i] = after[i]._row.center
+            out.velocity[i, : self.dim] = after[i].velocity
         out.arrays = _ARRAYS(out)
-        h = out.support(rows, np.concatenate([-np.eye(3), np.eye(3)]))
-        out.box[rows, 0], out.box[rows, 1] = -h[:, :3], h[:, 3:]
-        return out, rows
+        changed = np.array(rows, dtype=np.int64)
+        h = out.support(changed, _AXES)
+        out.box[changed, 0], out.box[changed, 1] = -h[:, :3], h[:, 3:]
+        return out, changed
 
     # ----------------------------------------------------------------- queries
     def support(self, rows: np.ndarray, directions: np.ndarray) -> np.ndarray:
