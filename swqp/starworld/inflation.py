@@ -90,7 +90,7 @@ class Gaps:
 
 
 @functools.lru_cache(maxsize=16)
-def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+def pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
     """The pairs (i < j) of n shapes, read-only."""
     a, b = np.triu_indices(n, 1)
     a.setflags(write=False)
@@ -119,7 +119,7 @@ def candidate_gaps(
     if n < 2:
         empty = np.zeros(0, dtype=np.int64)
         return Gaps(empty, empty, np.zeros(0))
-    a, b = _pairs(n)
+    a, b = pairs(n)
     reach = raw.bound[a] + raw.bound[b] + 2.0 * margin + 1e-9
     close = np.einsum("kn,kn->k", raw.center[a] - raw.center[b], raw.center[a] - raw.center[b])
     keep = close <= reach * reach

@@ -497,10 +497,11 @@ class Builder:
         if len(made) < 2:
             return []
         index = np.array([a for a, _ in made])
-        centers = np.array([embed_point(p.bounding_ball()[0]) for _, p in made])
-        radii = np.array([p.bounding_ball()[1] for _, p in made])
+        balls = [p.bounding_ball() for _, p in made]
+        centers = np.array([embed_point(np.asarray(c)) for c, _ in balls])
+        radii = np.array([r for _, r in balls])
         exact = np.array([p.is_exact for _, p in made])
-        i, j = np.triu_indices(len(made), 1)
+        i, j = inflation.pairs(len(made))
         gap = np.linalg.norm(centers[i] - centers[j], axis=1) - radii[i] - radii[j]
         near = (gap <= 0.0) & ~(exact[i] & exact[j])  # two isolated obstacles never meet
         edges = []
