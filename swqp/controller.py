@@ -56,28 +56,19 @@ from swqp.link_sets import (
 )
 from swqp.modulation import ModulationParams, clear_goal_radius, modulate
 from swqp.qp import (
-    BodyRepulsion,
-    Damping,
     DistanceRows,
-    EndEffectorVelocity,
-    JointBox,
-    JointRecovery,
-    Kinematics,
-    LinkSidestep,
-    NullSpacePosture,
-    OrientationHold,
     QpProblem,
     distance_rows,
     link_pairs,
     make_backend,
-    total_objective,
 )
-from swqp.qp.self_collision import robot_self_pairs, self_collision_rows
+from swqp.qp.self_collision import robot_self_pairs
 from swqp.robots.base import RobotModel, reach_ball
 from swqp.safety_filter import braking_command, checked_solution, tick_box
 from swqp.sets import SetPack
 from swqp.stagnation import GoalProgress
 from swqp.tick_input import TickInput, validate_tick
+from swqp.tick_problem import PostureTargets, target_rows, tick_problem
 from swqp.workspace import WorkspaceBoundary
 
 if TYPE_CHECKING:
@@ -299,10 +290,14 @@ class Controller:
         else:
             rows, safety, clearance = self._rows(world, sets, field, stale, segments, dt)
             if tick.target is not None:
-                rows, clearance = self._target_rows(scene.sets[tick.target], rows, clearance,
-                                                    segments, dt)  # fmt: skip
-            problem = self._problem(q, rotation, v_des, box, rows, safety, factor, segments,
-                                    steer, dt)  # fmt: skip
+                pack = SetPack.of((scene.sets[tick.target],), self._target_pack)
+                self._target_pack = pack
+                rows, clearance = target_rows(robot, self.config, pack, rows, clearance,
+                                              segments, dt)  # fmt: skip
+            problem = self._last_problem = tick_problem(
+                robot, self.config, q, rotation, v_des, box, rows, safety, factor, segments,
+                self._self_pairs, self._targets(steer), dt,
+            )  # fmt: skip
             t_build = time.perf_counter()
             qdot, slack = checked_solution(
                 problem, self._backend, self._qdot_prev, self.config.constraint_tolerance, flags
@@ -407,95 +402,27 @@ class Controller:
         self._field_cache = (scene, target, field)
         return field
 
-    def _target_rows(
-        self,
-        target: object,
-        rows: DistanceRows,
-        clearance: float,
-        segments: tuple[np.ndarray, np.ndarray],
-        dt: float,
-    ) -> tuple[DistanceRows, float]:
-        """The rows against a grasp target (its exact set grown by the margin): the
-        grasp capsules keep its real shape (distance >= 0), the other links the link
-        clearance; the clearance of those other links joins ``clearance``."""
-        robot, cfg = self.robot, self.config
-        pack = SetPack.of((target,), self._target_pack)
-        self._target_pack = pack
-        grasp = getattr(robot, "grasp_capsules", np.zeros(len(robot.capsule_radii), bool))
-        for holding, safety in (
-            (False, cfg.link_clearance_m - cfg.margin_m),
-            (True, -cfg.margin_m),
-        ):
-            mask = robot.capsule_movable & (grasp if holding else ~grasp)
-            reach = safety + cfg.influence_distance_m
-            pairs = link_pairs(segments, robot.capsule_radii, mask, pack, reach)
-            rows = rows.stacked(
-                distance_rows(
-                    robot,
-                    segments,
-                    pairs,
-                    pack,
-                    safety,
-                    cfg.influence_distance_m,
-                    cfg.damper_gain,
-                    dt,
-                )  # fmt: skip
-            )
-            if not holding and pairs.distance.size:  # the grasp may be nearer than clearance
-                clearance = min(clearance, float(pairs.distance.min()) + cfg.margin_m)
-        return rows, clearance
-
-    def _problem(
-        self,
-        q: np.ndarray,
-        rotation: np.ndarray,
-        v_des: np.ndarray,
-        box: JointBox,
-        rows: DistanceRows,
-        safety: float,
-        factor: float,
-        segments: tuple[np.ndarray, np.ndarray],
-        steer: Steering | None,
-        dt: float,
-    ) -> QpProblem:
-        """The tick's QP: the tasks' objective, the joint box, the obstacle rows and the
-        self-collision rows (the tasks see only the obstacle rows); a guide's ``steer``
-        sets the posture and rotation targets."""
+    def _targets(self, steer: Steering | None) -> PostureTargets:
+        """The posture and rotation targets: a guide's path (``steer``), else the pose
+        goal's rotation, else the rotation held since the start."""
         cfg, robot = self.config, self.robot
-        influence = cfg.influence_distance_m
         repulsion = (
             cfg.stagnation_body_repulsion_weight
             if self._progress.links_on_members
             else cfg.body_repulsion_weight
         )
-        posture, posture_weight = robot.q_nominal, cfg.posture_weight
-        pose_goal = steer is None and self._orientation_goal is not None
-        if steer is not None:  # a guide's path
-            posture, posture_weight = steer.posture, steer.posture_weight
-            target, orientation_weight = steer.rotation, steer.posture_weight
-        elif pose_goal:
-            target, orientation_weight = self._orientation_goal, cfg.goal_orientation_weight
-        else:
-            target, orientation_weight = self._orientation_target, cfg.orientation_weight
-        tasks = (
-            EndEffectorVelocity(v_des, cfg.tracking_weight),
-            OrientationHold(target, orientation_weight, factor * cfg.orientation_gain),
-            NullSpacePosture(posture, posture_weight, factor * cfg.posture_gain, pose_goal),
-            JointRecovery(box, cfg.joint_recovery_weight, cfg.joint_recovery_gain),
-            Damping(cfg.damping_weight),
-            BodyRepulsion(rows, factor * repulsion, safety, influence),
-            LinkSidestep(rows.sidestep, cfg.sidestep_weight, cfg.sidestep_gain, safety, influence),
+        if steer is not None:
+            w = steer.posture_weight
+            return PostureTargets(steer.posture, w, steer.rotation, w, False, repulsion)
+        pose_goal = self._orientation_goal is not None
+        rotation, weight = (
+            (self._orientation_goal, cfg.goal_orientation_weight)
+            if pose_goal
+            else (self._orientation_target, cfg.orientation_weight)
         )
-        kin = Kinematics.of(q, robot.ee_jacobian(), rotation)
-        self_rows = self_collision_rows(
-            robot, segments, self._self_pairs, cfg.self_clearance_m,
-            cfg.self_influence_distance_m, cfg.damper_gain / cfg.influence_distance_m, dt,
-        )  # fmt: skip
-        problem = QpProblem(
-            total_objective(kin, tasks), box, rows.stacked(self_rows), cfg.slack_weight
+        return PostureTargets(
+            robot.q_nominal, cfg.posture_weight, rotation, weight, pose_goal, repulsion
         )
-        self._last_problem = problem
-        return problem
 
     # ---------------------------------------------------------------- stages
     def _settle(self, goal: np.ndarray, obstacles: list[Obstacle], dt: float, flags: set) -> float:
