@@ -110,6 +110,8 @@ class Guide:
         self._goal: np.ndarray | None = None
         self._kinds: tuple = ()  # the obstacles' types, in order
         self._centers = np.zeros((0, 3))  # their centres on the last tick
+        self._seen: tuple | None = None  # the last tick's obstacles, and which of them move
+        self._moving: np.ndarray | None = None
         self._still = np.zeros(0)  # how long each has not moved, s (inf: never seen moving)
         self._since_ask = math.inf
         self._retries_left = _RETRIES  # plans asked again for this goal after ``no_path``
@@ -166,15 +168,23 @@ class Guide:
         """Time how long each obstacle has kept still (no velocity, the same centre);
         whether the list of obstacles changed since the last tick, or one came to rest
         for :data:`_SETTLED_S` (something new that a path may have to go around)."""
+        if obstacles is self._seen and self._moving is not None:  # the same objects
+            was = self._still < _SETTLED_S
+            self._still = np.where(self._moving, 0.0, self._still + dt)
+            return bool((was & (self._still >= _SETTLED_S)).any())
         kinds = tuple(type(o) for o in obstacles)
-        centers = np.array([o.center for o in obstacles], dtype=float).reshape(-1, 3)
+        n = len(obstacles)
+        centers = np.array([o.center for o in obstacles], dtype=float).reshape(n, 3)
+        velocities = np.array([o.velocity for o in obstacles], dtype=float).reshape(n, 3)
         changed = kinds != self._kinds
         if changed:  # a new list: every obstacle static until it is seen moving
-            self._kinds, self._still = kinds, np.full(len(obstacles), np.inf)
-            moving = np.zeros(len(obstacles), dtype=bool)
+            self._kinds, self._still = kinds, np.full(n, np.inf)
+            moving = np.zeros(n, dtype=bool)
         else:
             moving = (centers != self._centers).any(axis=1)
-        moving |= np.array([o.is_moving for o in obstacles], dtype=bool)
+        moving |= (velocities != 0.0).any(axis=1)
+        self._seen = obstacles
+        self._moving = (velocities != 0.0).any(axis=1)  # what the same objects do next tick
         was = self._still < _SETTLED_S
         self._still = np.where(moving, 0.0, self._still + dt)
         self._centers = centers

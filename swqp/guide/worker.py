@@ -10,7 +10,9 @@ controller is made; it ends when its parent does (its input pipe closes).
 
 Messages are pickles on the worker's pipes: ``(id, token, robot_bytes | None,
 PlanRequest)`` in, ``(id, Plan | str)`` out (a string: the error that stopped the plan);
-a robot model is sent once per controller (its ``token``). A thread of the caller reads
+a robot model is sent once per controller (its ``token``). Two threads of the caller do
+the pipe work, so that a tick never waits on the pipe: one pickles and writes the
+requests (a full pipe, or a worker still starting, blocks it, not the tick), one reads
 the answers, blocked in the pipe (without the GIL) until one comes.
 """
 
@@ -69,22 +71,21 @@ class PlannerWorker:
         self._forgotten: set[int] = set()
         self._reader = threading.Thread(target=self._read, name="swqp-guide-reader", daemon=True)
         self._reader.start()
+        self._outbox: queue.Queue = queue.Queue()
+        self._writer = threading.Thread(target=self._write, name="swqp-guide-writer", daemon=True)
+        self._writer.start()
 
     @property
     def alive(self) -> bool:
-        return self._process.poll() is None and self._reader.is_alive()
+        return self._process.poll() is None and self._reader.is_alive() and self._writer.is_alive()
 
     def submit(self, token: str, robot_bytes: bytes | None, request: object) -> int:
-        """Send a plan request; its id. Writes to the pipe (the request is small; the
-        robot model, sent once, is a few hundred kB)."""
+        """Queue a plan request for the writer thread; its id (the request must not be
+        changed after: it is pickled later)."""
         with self._lock:
             self._next_id += 1
             rid = self._next_id
-            try:
-                pickle.dump((rid, token, robot_bytes, request), self._process.stdin)
-                self._process.stdin.flush()
-            except (BrokenPipeError, OSError):
-                pass  # a dead worker: ``alive`` says so, the guide restarts it
+        self._outbox.put((rid, token, robot_bytes, request))
         return rid
 
     def take(self, rid: int) -> tuple[bool, Any]:
@@ -112,12 +113,26 @@ class PlannerWorker:
             self._forgotten.add(rid)
 
     def close(self) -> None:
+        self._outbox.put(None)
+        self._writer.join(timeout=2.0)
         if self._process.poll() is None:
             try:
                 self._process.stdin.close()
                 self._process.wait(timeout=2.0)
             except (OSError, subprocess.TimeoutExpired):
                 self._process.kill()
+
+    def _write(self) -> None:
+        """The writer thread: requests from the queue to the pipe, until it breaks."""
+        while True:
+            message = self._outbox.get()
+            if message is None:
+                return
+            try:
+                pickle.dump(message, self._process.stdin)
+                self._process.stdin.flush()
+            except (BrokenPipeError, OSError, ValueError):
+                return  # a dead or closed worker: ``alive`` says so, the guide restarts it
 
     def _read(self) -> None:
         """The reader thread: answers from the pipe to the queue, until it closes."""
