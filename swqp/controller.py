@@ -68,7 +68,7 @@ from swqp.safety_filter import braking_command, checked_solution, tick_box
 from swqp.sets import SetPack
 from swqp.stagnation import GoalProgress
 from swqp.tick_input import TickInput, validate_tick
-from swqp.tick_problem import PostureTargets, target_rows, tick_problem
+from swqp.tick_problem import TickTargets, target_rows, tick_problem
 from swqp.workspace import WorkspaceBoundary
 
 if TYPE_CHECKING:
@@ -402,7 +402,7 @@ class Controller:
         self._field_cache = (scene, target, field)
         return field
 
-    def _targets(self, steer: Steering | None) -> PostureTargets:
+    def _targets(self, steer: Steering | None) -> TickTargets:
         """The posture and rotation targets: a guide's path (``steer``), else the pose
         goal's rotation, else the rotation held since the start."""
         cfg, robot = self.config, self.robot
@@ -413,14 +413,14 @@ class Controller:
         )
         if steer is not None:
             w = steer.posture_weight
-            return PostureTargets(steer.posture, w, steer.rotation, w, False, repulsion)
+            return TickTargets(steer.posture, w, steer.rotation, w, False, repulsion)
         pose_goal = self._orientation_goal is not None
         rotation, weight = (
             (self._orientation_goal, cfg.goal_orientation_weight)
             if pose_goal
             else (self._orientation_target, cfg.orientation_weight)
         )
-        return PostureTargets(
+        return TickTargets(
             robot.q_nominal, cfg.posture_weight, rotation, weight, pose_goal, repulsion
         )
 

@@ -31,8 +31,9 @@ from swqp.sets import SetPack
 
 
 @dataclass(frozen=True)
-class PostureTargets:
-    """What the posture and rotation tasks pull toward this tick, and how hard.
+class TickTargets:
+    """What the controller chose for this tick's tasks: the posture and rotation targets
+    and weights, and the links' repulsion weight.
 
     Attributes:
         posture: (nv,) the posture target, rad; posture_weight its weight.
@@ -62,7 +63,7 @@ def tick_problem(
     factor: float,
     segments: tuple[np.ndarray, np.ndarray],
     self_pairs: np.ndarray,
-    targets: PostureTargets,
+    targets: TickTargets,
     dt: float,
 ) -> QpProblem:
     """The tick's QP (module docstring); the tasks see only the obstacle rows, and every

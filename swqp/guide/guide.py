@@ -182,9 +182,9 @@ class Guide:
             moving = np.zeros(n, dtype=bool)
         else:
             moving = (centers != self._centers).any(axis=1)
-        moving |= (velocities != 0.0).any(axis=1)
         self._seen = obstacles
         self._moving = (velocities != 0.0).any(axis=1)  # what the same objects do next tick
+        moving |= self._moving
         was = self._still < _SETTLED_S
         self._still = np.where(moving, 0.0, self._still + dt)
         self._centers = centers

@@ -17,7 +17,6 @@ true distance, so a passage is never reported wider than it is.
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -58,35 +57,27 @@ class Gaps:
     Attributes:
         first, second: (k,) the pairs, first < second.
         gap: (k,) the bounds, m (negative: the shapes may intersect).
+        count: the number of shapes.
     """
 
     first: np.ndarray
     second: np.ndarray
     gap: np.ndarray
+    count: int
 
-    def __post_init__(self) -> None:
-        pairs = zip(self.first.tolist(), self.second.tolist(), strict=True)
-        self._bound = dict(zip(pairs, self.gap.tolist(), strict=True))
-
-    def of(self, i: int, j: int) -> float:
-        """The pair's bound, or +inf for a pair too far apart to be listed."""
-        return self._bound.get((i, j) if i < j else (j, i), np.inf)
+    @functools.cached_property
+    def dense(self) -> np.ndarray:
+        """(count, count) every listed pair's bound, in both orders; +inf for the pairs
+        too far apart to be listed."""
+        out = np.full((self.count, self.count), np.inf)
+        out[self.first, self.second] = self.gap
+        out[self.second, self.first] = self.gap
+        return out
 
     def least(self, first: Sequence[int], second: Sequence[int]) -> float:
-        """The least bound over the pairs (i, j), i in ``first``, j in ``second``
-        (+inf when none is listed)."""
-        dense = self.__dict__.get("_dense")
-        if dense is None:  # both orders of every listed pair; +inf for the others
-            n = int(max(self.first.max(initial=-1), self.second.max(initial=-1))) + 1
-            dense = self._dense = np.full((n, n), np.inf)
-            dense[self.first, self.second] = self.gap
-            dense[self.second, self.first] = self.gap
-        n = dense.shape[0]
-        rows = [i for i in first if i < n]
-        cols = [j for j in second if j < n]
-        if not rows or not cols:
-            return math.inf
-        return float(dense[np.ix_(rows, cols)].min())
+        """The least bound over the pairs (i, j), i in ``first``, j in ``second`` (both
+        non-empty)."""
+        return float(self.dense[np.ix_(first, second)].min())
 
 
 @functools.lru_cache(maxsize=16)
@@ -118,7 +109,7 @@ def candidate_gaps(
     n = len(raw)
     if n < 2:
         empty = np.zeros(0, dtype=np.int64)
-        return Gaps(empty, empty, np.zeros(0))
+        return Gaps(empty, empty, np.zeros(0), n)
     a, b = pairs(n)
     reach = raw.bound[a] + raw.bound[b] + 2.0 * margin + 1e-9
     close = np.einsum("kn,kn->k", raw.center[a] - raw.center[b], raw.center[a] - raw.center[b])
@@ -126,16 +117,14 @@ def candidate_gaps(
     a, b = a[keep], b[keep]
     planar = raw.dim == 2
     if known is None:
-        return Gaps(a, b, pair_separations(raw.arrays, support, opposite, a, b, planar))
+        return Gaps(a, b, pair_separations(raw.arrays, support, opposite, a, b, planar), n)
     before, moved_rows = known
     moved = np.zeros(n, dtype=bool)
     moved[moved_rows] = True
     fresh = moved[a] | moved[b]
-    table = np.full((n, n), np.nan)  # a pair of unmoved shapes was listed before
-    table[before.first, before.second] = before.gap
-    gap = table[a, b]
+    gap = before.dense[a, b]  # a pair of unmoved shapes was listed before, with this gap
     gap[fresh] = pair_separations(raw.arrays, support, opposite, a[fresh], b[fresh], planar)
-    return Gaps(a, b, gap)
+    return Gaps(a, b, gap, n)
 
 
 def reduced_inflation(
