@@ -4,7 +4,8 @@ A measurement, not a test: run ``python benchmarks/bench_guide.py`` (``--help`` 
 flags); it needs the extra ``swqp[guide]``. Everything runs in one process: per scene of
 the work-cell families (:mod:`swqp.campaign.workcell_families`), two star-world
 controllers, ``ControllerConfig(guide="ompl")`` and the default, step at the same state
-at every tick, in an order that rotates, so machine noise hits both alike. The rollout
+at every tick, in an order that rotates, so machine noise hits both alike, each with its
+own obstacle objects (generated twice from the seed). The rollout
 follows the guided command (``q <- q + qdot dt`` at 100 Hz) and never waits for a plan:
 the planner works in its process while the ticks are timed, as on a robot.
 
@@ -39,17 +40,21 @@ def rollout(family: str, seed: int, ticks: int, robot: Panda) -> dict[str, list[
         "guide off": Controller(robot, config=config),
         "guide on": Controller(robot, config=config.with_(guide="ompl")),
     }
+    # each its own obstacle objects, as on a robot (what one computes of an obstacle and
+    # keeps on it is not there for free for the other)
+    scenes = {name: generate(family, seed) for name in controllers}
     guided = controllers["guide on"]
     q = np.asarray(scenario.start_q, dtype=float)
     times: dict[str, list[float]] = {name: [] for name in (*controllers, "in flight")}
-    order = list(controllers)
+    first = (FAMILIES.index(family) + seed) % 2  # who goes first alternates by scene
+    order = list(controllers)[:: 1 - 2 * first]
     pose = {"orientation": scenario.goal_rotation}
     for k in range(ticks):
-        obstacles = scenario.obstacles_at(k * DT_S)
         order = order[1:] + order[:1]
         qdot = None
         for name in order:
             controller = controllers[name]
+            obstacles = scenes[name].obstacles_at(k * DT_S)
             pending = controller.guide is not None and controller.guide.pending
             start = time.perf_counter()
             cmd = controller.step(q, scenario.goal, obstacles, DT_S, **pose)

@@ -271,7 +271,7 @@ class Controller:
         steer = None
         if self._guide is not None:
             stalled = self._progress.settling.stagnant_s > 0.0
-            steer = self._guide.steer(q, x, goal, tick.orientation, scene.obstacles,
+            steer = self._guide.steer(q, x, goal, tick.orientation, scene,
                                       tick.target, stalled, dt, flags)  # fmt: skip
         attractor = goal if steer is None else steer.attractor
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 import numpy as np
@@ -19,7 +20,7 @@ from swqp.robots import Panda
 pytest.importorskip("ompl", reason="the global guide needs the extra swqp[guide] (OMPL)")
 
 from swqp.guide import FLAG_GUIDE_ASKED, FLAG_GUIDED, PlanRequest, plan  # noqa: E402
-from swqp.guide.worker import shared_worker  # noqa: E402
+from swqp.guide.worker import WORKER_NICENESS, shared_worker  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -95,6 +96,24 @@ def test_tick_does_not_wait_for_the_plan(robot):
     cmd = controller.step(q, scenario.goal, obstacles, 0.01, orientation=scenario.goal_rotation)
     assert FLAG_GUIDED in cmd.flags and not controller.guide.pending
     assert controller.guide.counters["found"] == 1
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_the_worker_leaves_the_cpu_to_the_control_loop(robot):
+    """The planner runs niced, its math libraries on one thread: on a 2-core machine a
+    BLAS pool or a planner at the loop's priority took the loop's core for a 4 ms slice."""
+    scenario = generate("table", 0)
+    controller = Controller(robot, config=scenario.controller_config(guide="ompl"))
+    q = np.asarray(scenario.start_q, dtype=float)
+    controller.step(q, scenario.goal, scenario.obstacles_at(0.0), 0.01)
+    controller.guide.wait(timeout=120.0)  # answered: the worker is past its start
+    pid = shared_worker()._process.pid
+    expected = min(os.getpriority(os.PRIO_PROCESS, 0) + WORKER_NICENESS, 19)
+    assert os.getpriority(os.PRIO_PROCESS, pid) == expected
+    with open(f"/proc/{pid}/environ", "rb") as f:
+        env = dict(e.split(b"=", 1) for e in f.read().split(b"\0") if b"=" in e)
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        assert env[name.encode()] == os.environ.get(name, "1").encode()
 
 
 def test_a_dead_worker_is_reported_and_replaced(robot):

@@ -30,6 +30,7 @@ import pickle
 import uuid
 from collections import Counter
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -39,6 +40,10 @@ from swqp.errors import InvalidInputError
 from swqp.guide.planning import Plan, PlanRequest
 from swqp.guide.worker import shared_worker
 
+if TYPE_CHECKING:
+    from swqp.geometry.table import ShapeTable
+    from swqp.link_sets import TickScene
+
 #: the guides there are (``ControllerConfig.guide``)
 GUIDES = ("ompl",)
 #: the nearest waypoint is searched this many waypoints ahead of the last
@@ -47,6 +52,12 @@ _WINDOW = 40
 _SETTLED_S = 1.0
 #: a plan that found no path is asked again, with the next seed, this often per goal
 _RETRIES = 2
+
+
+def _farther(a: np.ndarray, b: np.ndarray, distance: float) -> bool:
+    """Whether the points ``a`` and ``b`` are farther apart than ``distance``."""
+    d = a - b
+    return float(d @ d) > distance * distance
 
 
 def check_available(guide: str) -> None:
@@ -108,10 +119,8 @@ class Guide:
         self.plan: Plan | None = None
         self._pending: tuple[int, np.ndarray] | None = None  # (request id, its goal)
         self._goal: np.ndarray | None = None
-        self._kinds: tuple = ()  # the obstacles' types, in order
-        self._centers = np.zeros((0, 3))  # their centres on the last tick
-        self._seen: tuple | None = None  # the last tick's obstacles, and which of them move
-        self._moving: np.ndarray | None = None
+        self._seen: ShapeTable | None = None  # the last tick's shapes, and which move
+        self._moving = np.zeros(0, dtype=bool)
         self._still = np.zeros(0)  # how long each has not moved, s (inf: never seen moving)
         self._since_ask = math.inf
         self._retries_left = _RETRIES  # plans asked again for this goal after ``no_path``
@@ -132,7 +141,7 @@ class Guide:
         x: np.ndarray,
         goal: np.ndarray,
         rotation: np.ndarray | None,
-        obstacles: tuple,
+        scene: TickScene,
         target: int | None,
         stalled: bool,
         dt: float,
@@ -142,10 +151,8 @@ class Guide:
         guide). Asks for a plan when the module docstring says so (never waits)."""
         self._since_ask += dt
         self._collect(flags)
-        scene_changed = self._watch(obstacles, dt)
-        new_goal = self._goal is None or (
-            float(np.linalg.norm(goal - self._goal)) > self.config.goal_tolerance_m
-        )
+        scene_changed = self._watch(scene.raw, dt)
+        new_goal = self._goal is None or _farther(goal, self._goal, self.config.goal_tolerance_m)
         if new_goal:
             self.plan = None
             self._retries_left, self._failed_here = _RETRIES, 0
@@ -154,7 +161,7 @@ class Guide:
         stalled = stalled and idle and self._since_ask >= self.config.stagnation_time_s
         if new_goal or scene_changed or stalled or (self._retry and idle):
             settled = self._still >= _SETTLED_S
-            static = tuple(o for i, o in enumerate(obstacles) if i != target and settled[i])
+            static = tuple(o for i, o in enumerate(scene.obstacles) if i != target and settled[i])
             self._ask(q, goal, rotation, static, flags)
         return None if self.plan is None else self._follow(q, x, goal, flags)
 
@@ -164,30 +171,26 @@ class Guide:
         if self._pending is not None:
             self._worker.wait(self._pending[0], timeout)
 
-    def _watch(self, obstacles: tuple, dt: float) -> bool:
-        """Time how long each obstacle has kept still (no velocity, the same centre);
-        whether the list of obstacles changed since the last tick, or one came to rest
-        for :data:`_SETTLED_S` (something new that a path may have to go around)."""
-        if obstacles is self._seen and self._moving is not None:  # the same objects
-            was = self._still < _SETTLED_S
-            self._still = np.where(self._moving, 0.0, self._still + dt)
-            return bool((was & (self._still >= _SETTLED_S)).any())
-        kinds = tuple(type(o) for o in obstacles)
-        n = len(obstacles)
-        centers = np.array([o.center for o in obstacles], dtype=float).reshape(n, 3)
-        velocities = np.array([o.velocity for o in obstacles], dtype=float).reshape(n, 3)
-        changed = kinds != self._kinds
-        if changed:  # a new list: every obstacle static until it is seen moving
-            self._kinds, self._still = kinds, np.full(n, np.inf)
-            moving = np.zeros(n, dtype=bool)
-        else:
-            moving = (centers != self._centers).any(axis=1)
-        self._seen = obstacles
-        self._moving = (velocities != 0.0).any(axis=1)  # what the same objects do next tick
-        moving |= self._moving
+    def _watch(self, table: ShapeTable, dt: float) -> bool:
+        """Time how long each obstacle of the tick's shape ``table`` has kept still (no
+        velocity, the same centre); whether the list of obstacles changed since the last
+        tick (another number or kind), or one came to rest for :data:`_SETTLED_S`
+        (something new that a path may have to go around)."""
+        changed, moving = False, self._moving
+        if table is not self._seen:  # bodies moved (the same table: where they were)
+            last = self._seen
+            changed = last is None or not np.array_equal(table.kind, last.kind)
+            # what the bodies of this table do until the next
+            self._moving = (table.velocity != 0.0).any(axis=1)
+            if changed:  # a new list: every obstacle static until it is seen moving
+                self._still = np.full(len(table.kind), np.inf)
+                moving = self._moving
+            else:
+                moving = self._moving | (table.center != last.center).any(axis=1)
+            self._seen = table
         was = self._still < _SETTLED_S
-        self._still = np.where(moving, 0.0, self._still + dt)
-        self._centers = centers
+        self._still += dt
+        self._still[moving] = 0.0
         return changed or bool((was & (self._still >= _SETTLED_S)).any())
 
     # ------------------------------------------------------------------ plans
@@ -221,7 +224,7 @@ class Guide:
         rid, goal = self._pending
         done, answer = self._worker.take(rid)
         if not done:
-            if not self._worker.alive:  # a crashed worker: restart on the next ask
+            if not self._worker.answering:  # a crashed worker: restart on the next ask
                 self._worker = shared_worker()
                 self._robot_bytes = pickle.dumps(self.robot)
                 self._pending = None
@@ -239,7 +242,7 @@ class Guide:
                 self._retries_left -= 1
                 self._retry = True
             return
-        if self._goal is None or np.linalg.norm(goal - self._goal) > self.config.goal_tolerance_m:
+        if self._goal is None or _farther(goal, self._goal, self.config.goal_tolerance_m):
             self.counters["stale"] += 1
             return
         self.counters["found"] += 1
@@ -271,16 +274,14 @@ class Guide:
         else:
             low, high = self._index, min(last + 1, self._index + _WINDOW)
         gaps = plan.path[low:high] - q
-        self._index = low + int(np.argmin(np.einsum("ij,ij->i", gaps, gaps)))
-        i = self._index
-        ahead = np.searchsorted(self._arc, self._arc[i] + cfg.guide_lookahead_rad)
-        j = min(int(ahead), last)
+        gaps *= gaps
+        i = self._index = low + int(gaps.sum(axis=1).argmin())
+        j = min(int(self._arc.searchsorted(self._arc[i] + cfg.guide_lookahead_rad)), last)
         flags.add(FLAG_GUIDED)
         if j == last:
             return Steering(goal, plan.path[last], cfg.guide_posture_weight, plan.rotations[last],
                             None)  # fmt: skip
-        to_go = float(self._tool_arc[last] - self._tool_arc[i]) + float(
-            np.linalg.norm(x - plan.tool[i])
-        )
+        d = x - plan.tool[i]
+        to_go = float(self._tool_arc[last] - self._tool_arc[i]) + math.sqrt(float(d @ d))
         return Steering(plan.tool[j], plan.path[j], cfg.guide_posture_weight, plan.rotations[j],
                         to_go)  # fmt: skip

@@ -30,6 +30,11 @@ from typing import Any
 
 #: robot models a worker keeps (one per guided controller)
 _ROBOTS_KEPT = 8
+#: the worker's math libraries on one thread each (unless the caller's environment says
+#: otherwise): their pools would take the cores the control loop runs on
+_ONE_THREAD = {name: "1" for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+#: the worker's niceness: the scheduler gives a core to the control loop first
+WORKER_NICENESS = 10
 
 
 def serve(requests: Any, answers: Any) -> None:
@@ -63,6 +68,7 @@ class PlannerWorker:
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
+            env={**_ONE_THREAD, **os.environ},
         )
         self._lock = threading.Lock()
         self._next_id = 0
@@ -78,6 +84,12 @@ class PlannerWorker:
     @property
     def alive(self) -> bool:
         return self._process.poll() is None and self._reader.is_alive() and self._writer.is_alive()
+
+    @property
+    def answering(self) -> bool:
+        """Whether answers can still come (cheap enough for every tick): the reader
+        thread ends once the worker's output closes, as it does when the worker dies."""
+        return self._reader.is_alive()
 
     def submit(self, token: str, robot_bytes: bytes | None, request: object) -> int:
         """Queue a plan request for the writer thread; its id (the request must not be
@@ -177,9 +189,12 @@ def shared_worker() -> PlannerWorker:
 
 def _main() -> None:
     """``python -m swqp.guide.worker``: answers go to a private copy of stdout, and
-    whatever a library prints to stdout goes to stderr instead."""
+    whatever a library prints to stdout goes to stderr instead; the worker runs at
+    :data:`WORKER_NICENESS` (planning yields the CPU to the control loop)."""
     answers = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
+    if hasattr(os, "nice"):
+        os.nice(WORKER_NICENESS)
     serve(sys.stdin.buffer, answers)
 
 

@@ -5,7 +5,8 @@ r"""Compiled distances to star hulls (unions of polytope pieces ``{y : A_p y <= 
   piece, by cutting planes on the convex piecewise-linear function of t, with the
   normal of the bound's gradient (at a kink, the combination of the two faces whose
   slopes cancel);
-* :func:`hull_distances`: the pieces' signed distance (a lower bound outside) of points.
+* :func:`hull_distances`: the pieces' signed distance (a lower bound outside) of points,
+  and the piece of each.
 """
 
 from __future__ import annotations
@@ -347,10 +348,14 @@ def _near_ball(
 
 
 @njit(cache=True, nogil=True)
-def hull_distances(A: np.ndarray, b: np.ndarray, points: np.ndarray) -> np.ndarray:
+def hull_distances(
+    A: np.ndarray, b: np.ndarray, points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(m,) min over pieces of max over faces of a.y - b: the signed distance inside a
-    piece, a lower bound outside (a piece's scan stops once it cannot be the least)."""
+    piece, a lower bound outside (a piece's scan stops once it cannot be the least);
+    (m,) the piece of that least value (the first of equals)."""
     out = np.empty(points.shape[0])
+    piece = np.zeros(points.shape[0], dtype=np.int64)
     for k in range(points.shape[0]):
         y = points[k]
         best = np.inf
@@ -362,6 +367,8 @@ def hull_distances(A: np.ndarray, b: np.ndarray, points: np.ndarray) -> np.ndarr
                     top = e
                     if top >= best:
                         break
-            best = min(best, top)
+            if top < best:
+                best = top
+                piece[k] = p
         out[k] = best
-    return out
+    return out, piece

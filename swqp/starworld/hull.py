@@ -202,7 +202,7 @@ class Proxy:
         p = self._points(points)
         if self.obstacle is not None:
             return self.table.point_distance(_ZERO, p)[0][0]
-        return hull_distances(self._A, self._b, p)
+        return hull_distances(self._A, self._b, p)[0]
 
     signed_distance = distance
 
@@ -249,8 +249,7 @@ class Proxy:
         p = self._points(points)
         if self._A is None or len(self.members) == 1:
             return np.broadcast_to(self._member_velocities[0], (p.shape[0], self._dim)).copy()
-        nearest = np.argmin((self._A @ p.T - self._b[:, :, None]).max(axis=1), axis=0)
-        return self._member_velocities[nearest]
+        return self._member_velocities[hull_distances(self._A, self._b, p)[1]]
 
     def segment_distance(self, p0: np.ndarray, p1: np.ndarray) -> SegmentDistance:
         """Signed distance (a certified lower bound for a hull) from m segments [p0, p1]."""
