@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -126,7 +127,12 @@ def test_a_dead_worker_is_reported_and_replaced(robot):
     worker._process.wait()
     cmd = controller.step(q, scenario.goal, obstacles, 0.01)
     assert np.isfinite(cmd.qdot).all()
-    cmd = controller.step(q, scenario.goal, obstacles, 0.01)
+    for _ in range(200):  # seen once the reader thread has met the closed pipe
+        cmd = controller.step(q, scenario.goal, obstacles, 0.01)
+        assert np.isfinite(cmd.qdot).all()
+        if "worker_died" in controller.guide.failures:
+            break
+        time.sleep(0.01)
     assert "worker_died" in controller.guide.failures
     controller.reset()
     controller.step(q, scenario.goal, obstacles, 0.01)  # a new goal: asked of a new worker

@@ -38,7 +38,7 @@ from swqp.command import FLAG_GUIDE_ASKED, FLAG_GUIDE_FAILED, FLAG_GUIDE_FOUND, 
 from swqp.config import ControllerConfig
 from swqp.errors import InvalidInputError
 from swqp.guide.planning import Plan, PlanRequest
-from swqp.guide.worker import shared_worker
+from swqp.guide.worker import UNKNOWN_ROBOT, shared_worker
 
 if TYPE_CHECKING:
     from swqp.geometry.table import ShapeTable
@@ -108,7 +108,10 @@ class Guide:
         self.config = config
         self._worker = shared_worker()
         self._token = uuid.uuid4().hex
-        self._robot_bytes: bytes | None = pickle.dumps(robot)
+        # the model goes to the worker now, not with the first plan: its few hundred kB,
+        # written while a tick runs, cost that tick up to a millisecond of the GIL
+        self._robot_bytes = pickle.dumps(robot)
+        self._worker.send_robot(self._token, self._robot_bytes)
         self.counters: Counter[str] = Counter()
         self.plan_times: list[float] = []
         self.failures: list[str] = []
@@ -208,8 +211,7 @@ class Guide:
         )  # fmt: skip
         if self._pending is not None:
             self._worker.forget(self._pending[0])
-        rid = self._worker.submit(self._token, self._robot_bytes, request)
-        self._robot_bytes = None  # the worker keeps the robot
+        rid = self._worker.submit(self._token, request)
         self._pending = (rid, goal.copy())
         self._goal = goal.copy()
         self._since_ask = 0.0
@@ -226,13 +228,16 @@ class Guide:
         if not done:
             if not self._worker.answering:  # a crashed worker: restart on the next ask
                 self._worker = shared_worker()
-                self._robot_bytes = pickle.dumps(self.robot)
+                self._worker.send_robot(self._token, self._robot_bytes)
                 self._pending = None
                 self._fail("worker_died", flags)
             return
         self._pending = None
         if isinstance(answer, str):
             self._fail(answer, flags)
+            if answer == UNKNOWN_ROBOT:  # the worker let it go: send it again, ask again
+                self._worker.send_robot(self._token, self._robot_bytes)
+                self._retry = True
             return
         self.plan_times.append(answer.ik_s + answer.plan_s)
         if not answer.found:

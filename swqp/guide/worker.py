@@ -8,10 +8,10 @@ interval (5 ms). One worker serves every guided controller of a process
 which does not import the caller's main script), started when the first guided
 controller is made; it ends when its parent does (its input pipe closes).
 
-Messages are pickles on the worker's pipes: ``(id, token, robot_bytes | None,
-PlanRequest)`` in, ``(id, Plan | str)`` out (a string: the error that stopped the plan);
-a robot model is sent once per controller (its ``token``). Two threads of the caller do
-the pipe work, so that a tick never waits on the pipe: one pickles and writes the
+Messages are pickles on the worker's pipes: ``(id, token, PlanRequest)`` in, ``(id, Plan
+| str)`` out (a string: the error that stopped the plan); a robot model is sent once per
+controller, when it is made, as ``(0, token, robot_bytes)`` (no answer). Two threads of the
+caller do the pipe work, so that a tick never waits on the pipe: one pickles and writes the
 requests (a full pipe, or a worker still starting, blocks it, not the tick), one reads
 the answers, blocked in the pipe (without the GIL) until one comes.
 """
@@ -30,6 +30,8 @@ from typing import Any
 
 #: robot models a worker keeps (one per guided controller)
 _ROBOTS_KEPT = 8
+#: the answer to a request whose robot model the worker does not keep (any more)
+UNKNOWN_ROBOT = "unknown_robot"
 #: the worker's math libraries on one thread each (unless the caller's environment says
 #: otherwise): their pools would take the cores the control loop runs on
 _ONE_THREAD = {name: "1" for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
@@ -44,15 +46,19 @@ def serve(requests: Any, answers: Any) -> None:
     robots: dict[str, Any] = {}
     while True:
         try:
-            rid, token, robot_bytes, request = pickle.load(requests)
+            rid, token, body = pickle.load(requests)
         except EOFError:
             return
+        if isinstance(body, bytes):  # a robot model, kept for the token's requests
+            try:
+                robots[token] = pickle.loads(body)
+            except Exception:  # noqa: BLE001, S112 - its requests are answered UNKNOWN_ROBOT
+                continue
+            while len(robots) > _ROBOTS_KEPT:
+                robots.pop(next(iter(robots)))
+            continue
         try:
-            if robot_bytes is not None:
-                robots[token] = pickle.loads(robot_bytes)
-                while len(robots) > _ROBOTS_KEPT:
-                    robots.pop(next(iter(robots)))
-            answer: Any = plan(robots[token], request)
+            answer: Any = plan(robots[token], body) if token in robots else UNKNOWN_ROBOT
         except Exception as exc:  # noqa: BLE001 - the controller reports it as a failed plan
             answer = f"{type(exc).__name__}: {exc}"
         pickle.dump((rid, answer), answers)
@@ -91,13 +97,17 @@ class PlannerWorker:
         thread ends once the worker's output closes, as it does when the worker dies."""
         return self._reader.is_alive()
 
-    def submit(self, token: str, robot_bytes: bytes | None, request: object) -> int:
+    def send_robot(self, token: str, robot_bytes: bytes) -> None:
+        """Queue the robot model (pickled) that the requests of ``token`` plan for."""
+        self._outbox.put((0, token, robot_bytes))
+
+    def submit(self, token: str, request: object) -> int:
         """Queue a plan request for the writer thread; its id (the request must not be
         changed after: it is pickled later)."""
         with self._lock:
             self._next_id += 1
             rid = self._next_id
-        self._outbox.put((rid, token, robot_bytes, request))
+        self._outbox.put((rid, token, request))
         return rid
 
     def take(self, rid: int) -> tuple[bool, Any]:
