@@ -10,8 +10,9 @@ follows the guided command (``q <- q + qdot dt`` at 100 Hz) and never waits for 
 the planner works in its process while the ticks are timed, as on a robot.
 
 Printed: per method the tick's median and p99 in µs and their ratio to the tick without
-the guide, the ticks timed while a plan was in flight, the plans and their wall time;
-then the issue's target line (p99 within 10 %).
+the guide (all runs pooled), the ticks timed while a plan was in flight, the plans and
+their wall time, each run's p99 ratio; then the issue's target line (p99 within 10 %, over
+the pooled ticks).
 """
 
 from __future__ import annotations
@@ -72,14 +73,25 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=3, help="seeds per family (default 3)")
     parser.add_argument("--ticks", type=int, default=400, help="ticks per scene (default 400)")
+    parser.add_argument(
+        "--repeats", type=int, default=1,
+        help="run every scene this many times (default 1): the table pools them, each run's "
+        "p99 ratio is listed (a guided rollout differs from run to run with the plans' timing)",
+    )  # fmt: skip
     parser.add_argument("--markdown", help="also write the table as Markdown to this file")
     args = parser.parse_args()
     robot = Panda()
     merged: dict[str, list[float]] = {}
-    for family in FAMILIES:
-        for seed in range(args.scenes):
-            for name, values in rollout(family, seed, args.ticks, robot).items():
-                merged.setdefault(name, []).extend(values)
+    run_ratios = []
+    for _ in range(args.repeats):
+        run: dict[str, list[float]] = {}
+        for family in FAMILIES:
+            for seed in range(args.scenes):
+                for name, values in rollout(family, seed, args.ticks, robot).items():
+                    run.setdefault(name, []).extend(values)
+        run_ratios.append(np.percentile(run["guide on"], 99) / np.percentile(run["guide off"], 99))
+        for name, values in run.items():
+            merged.setdefault(name, []).extend(values)
     base = np.array(merged["guide off"]) * 1e6
     rows = []
     for name in ("guide off", "guide on"):
@@ -95,7 +107,8 @@ def main() -> None:
         np.array(merged["guide off"]), 99
     )
     lines = [
-        f"{len(FAMILIES)} families x {args.scenes} scenes x {args.ticks} ticks, star world",
+        f"{len(FAMILIES)} families x {args.scenes} scenes x {args.ticks} ticks x "
+        f"{args.repeats} runs, star world",
         "",
         "| method | median µs | p99 µs | median ratio | p99 ratio |",
         "|---|---|---|---|---|",
@@ -109,6 +122,8 @@ def main() -> None:
         f"p95 {np.percentile(plans, 95):.2f} s"
         if plans.size
         else "no plan answered",
+        f"p99 ratio of each run: {', '.join(f'{r:.2f}' for r in run_ratios)} "
+        f"(median {np.median(run_ratios):.2f})",
         f"target: p99 with the guide <= {TARGET_P99_RATIO:.2f} x without: "
         f"{'met' if ratio <= TARGET_P99_RATIO else 'NOT met'} ({ratio:.2f})",
     ]
