@@ -155,6 +155,24 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_hull_distance_names_the_piece_of_the_least_value(seed: int) -> None:
+    """Per point, the least over pieces of the largest face value and that piece (the
+    first of equals, what ``Proxy.velocity_at`` takes the velocity of), against the same
+    numbers computed in full with numpy."""
+    from swqp.starworld._hull_distance import hull_distances  # noqa: PLC0415
+
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(6, 40, 3))
+    A /= np.linalg.norm(A, axis=2, keepdims=True)
+    b = rng.uniform(0.1, 1.0, size=(6, 40)) + rng.uniform(-0.5, 0.5, size=(6, 1))
+    points = rng.normal(size=(200, 3))
+    values, pieces = hull_distances(A, b, points)
+    per_piece = (np.einsum("pfk,mk->mpf", A, points) - b).max(axis=2)
+    np.testing.assert_allclose(values, per_piece.min(axis=1), rtol=0.0, atol=1e-12)
+    assert np.array_equal(pieces, per_piece.argmin(axis=1))
+
+
 def test_capsule_jacobians_match_point_jacobians_and_are_new_arrays() -> None:
     robot = swqp.Panda()
     rng = np.random.default_rng(7)
