@@ -116,6 +116,8 @@ class StarWorldUpdater:
         self._built_at: np.ndarray | None = None  # excluded points of the last full build
         #: the members grown as in the last world: (scene, its reductions, table)
         self._grown: tuple[Scene, bytes, ShapeTable] | None = None
+        #: the goal's room of the last check: (shape table, goal bytes, room)
+        self._room: tuple[ShapeTable, bytes, np.ndarray] | None = None
         self.world: StarWorld | None = None
 
     def turn_sides(self, axis: np.ndarray, angle_rad: float = np.pi) -> int:
@@ -211,13 +213,20 @@ class StarWorldUpdater:
         entry.used = self._builds + 1
         return entry.proxy, entry.kernel
 
+    def _goal_room(self, raw: ShapeTable, goal: np.ndarray | None) -> np.ndarray:
+        """:func:`goal_room`, kept while the table and the goal are the same."""
+        key = b"" if goal is None else np.asarray(goal, dtype=float).tobytes()
+        last = self._room
+        if last is None or last[0] is not raw or last[1] != key:
+            last = self._room = (raw, key, goal_room(raw, goal, self.params))
+        return last[2]
+
     def _world_holds(
         self, scene: Scene, world: StarWorld, excluded: np.ndarray, inputs: tuple
     ) -> bool:
         """Whether the last world stands for these excluded points (module docstring)."""
         points = embed_point(excluded)
-        goal = inputs[1]
-        room = goal_room(scene.raw, None if goal is None else excluded[-1], self.params)
+        room = self._goal_room(scene.raw, None if inputs[1] is None else excluded[-1])
         if not np.array_equal(room, world.goal_room):
             return False  # the goal moved: its room in the inflation is another
         if world.notes:
