@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from swqp import ControllerConfig, InvalidInputError
-from swqp.campaign import Episode, run_episode
+from swqp.campaign import run_campaign
 from swqp.campaign.generators import generate
 from swqp.campaign.stats import format_guide
+from swqp.campaign.workcell_families import WORKCELL_FAMILIES
 from swqp.controller import Controller
 from swqp.metrics import capsule_clearance
 from swqp.qp.tasks import rotation_error
@@ -141,17 +142,24 @@ def test_a_dead_worker_is_reported_and_replaced(robot):
     assert controller.guide.counters["found"] >= 1
 
 
-@pytest.mark.parametrize("family", ["shelf", "shelf_sweep"])
-def test_guided_episode_reaches_a_shelf_pose_without_collision(family):
-    """A shelf pick, and one with a ball sweeping across the shelf's front (the plan
-    does not know the ball: the reactive layer steps out of its way)."""
-    row = run_episode(Episode(family, 0, "starworld+qp+guide"))
-    assert row["status"] == "ok", row.get("error")
-    assert row["success"] and not row["collision"]
-    assert row["final_orientation_error"] < 0.1
-    assert row["guide_counts"]["found"] >= 1
-    assert row["joint_limit_violation"] == 0.0
-    assert "plans asked" in format_guide([row])
+def test_small_guided_campaign_of_every_work_cell_family(tmp_path):
+    """The issue's CI campaign: seed 0 of every work-cell family, guided, run to the end
+    on a process pool: the shelf, the table, the cage, the cell, the pick from under the
+    table and the shelf with a ball sweeping across its front (the plan does not know the
+    ball: the reactive layer steps out of its way). Each reaches its pose goal without a
+    collision or a joint-limit violation, on a path the guide found."""
+    result = run_campaign(
+        tmp_path / "guided.jsonl", list(WORKCELL_FAMILIES), 1, ["starworld+qp+guide"],
+        workers=2, progress=False,
+    )  # fmt: skip
+    assert sorted(r["family"] for r in result.rows) == sorted(WORKCELL_FAMILIES)
+    for row in result.rows:
+        assert row["status"] == "ok", (row["family"], row.get("error"))
+        assert row["success"] and not row["collision"], row["family"]
+        assert row["final_orientation_error"] < 0.1, row["family"]
+        assert row["guide_counts"]["found"] >= 1, row["family"]
+        assert row["joint_limit_violation"] == 0.0, row["family"]
+    assert "plans asked" in format_guide(result.rows)
 
 
 def test_a_new_obstacle_or_one_come_to_rest_asks_for_a_new_plan(robot):
