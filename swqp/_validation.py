@@ -12,6 +12,7 @@ that no later product or square can overflow inside a control tick.
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 
@@ -151,16 +152,16 @@ def as_rotation(value: object, dim: int, name: str = "rotation") -> np.ndarray:
         )
     gram = rot.T @ rot
     gram.flat[:: dim + 1] -= 1.0  # R^T R - I
-    tolerance = _GRAM_TOLERANCE.get(dim)
-    if tolerance is None:
-        tolerance = 1e-6 + 1e-5 * np.eye(dim)
-    if (np.abs(gram) > tolerance).any() or _determinant(rot) < 0.0:
+    if (np.abs(gram) > _gram_tolerance(dim)).any() or _determinant(rot) < 0.0:
         raise InvalidInputError(f"{name} must be a proper rotation (R^T R = I, det R = +1)")
     return rot
 
 
-#: a rotation's R^T R is I within these (numpy.allclose's 1e-6 absolute, 1e-5 relative)
-_GRAM_TOLERANCE = {n: 1e-6 + 1e-5 * np.eye(n) for n in (2, 3)}
+@functools.cache
+def _gram_tolerance(dim: int) -> np.ndarray:
+    """How far a rotation's R^T R may be from I, entry by entry (numpy.allclose's 1e-6
+    absolute and 1e-5 relative tolerances)."""
+    return 1e-6 + 1e-5 * np.eye(dim)
 
 
 def _determinant(rot: np.ndarray) -> float:
