@@ -131,7 +131,16 @@ class ControllerConfig:
             ``step`` is given no orientation (0 = free).
         goal_orientation_weight: weight of the orientation goal of a pose goal
             (``step(..., orientation=...)`` or a 4x4 ``goal``), secondary to the
-            position (``tracking_weight``).
+            position (``tracking_weight``), in full within ``goal_orientation_near_m``
+            of the goal position (tool centre point to goal).
+        goal_orientation_near_m: within this distance of the goal position, m, a pose
+            goal's rotation is tracked in full; farther, its weight fades (a smoothstep)
+            and the posture task takes its share of the null space
+            (:meth:`goal_rotation_share`).
+        goal_orientation_far_m: beyond this distance, m, the rotation is free and the
+            arm keeps near its nominal posture, as for a position goal (a wrist turned to
+            the goal's rotation from the start runs into its joint limits on long
+            approaches); ``None``: the rotation in full everywhere.
         orientation_gain: gain of the orientation hold, 1/s.
         posture_weight: weight of the posture task toward ``q_nominal``.
         posture_gain: gain of the posture task, 1/s.
@@ -212,6 +221,8 @@ class ControllerConfig:
     tracking_weight: float = 1.0
     orientation_weight: float = 0.0
     goal_orientation_weight: float = 1.0
+    goal_orientation_near_m: float = 0.1
+    goal_orientation_far_m: float | None = 0.3
     orientation_gain: float = 2.0
     posture_weight: float = 0.1
     posture_gain: float = 1.0
@@ -258,6 +269,7 @@ class ControllerConfig:
             "joint_margin_rad": self.joint_margin_rad,
             "orientation_weight": self.orientation_weight,
             "goal_orientation_weight": self.goal_orientation_weight,
+            "goal_orientation_near_m": self.goal_orientation_near_m,
             "posture_weight": self.posture_weight,
             "damping_weight": self.damping_weight,
             "body_repulsion_weight": self.body_repulsion_weight,
@@ -283,6 +295,11 @@ class ControllerConfig:
                 )
         optional = {"settle_after_s": self.settle_after_s, "reshape_rate_hz": self.reshape_rate_hz,
                     "workspace_radius_m": self.workspace_radius_m}  # fmt: skip
+        far, near = self.goal_orientation_far_m, self.goal_orientation_near_m
+        if far is not None and not as_real(far, "goal_orientation_far_m") > near:
+            raise InvalidInputError(
+                "ControllerConfig.goal_orientation_far_m must be None or > goal_orientation_near_m"
+            )
         if self.goal_room_m is not None and as_real(self.goal_room_m, "goal_room_m") < 0:
             raise InvalidInputError("ControllerConfig.goal_room_m must be >= 0 or None")
         for name, value in optional.items():
@@ -302,6 +319,16 @@ class ControllerConfig:
                 "ControllerConfig.link_constraints must be 'obstacles' or 'proxies', "
                 f"got {self.link_constraints!r}"
             )
+
+    def goal_rotation_share(self, distance: float) -> float:
+        """The share in [0, 1] of a pose goal's rotation weight with the tool centre point
+        ``distance`` (m) from the goal position: 1 within ``goal_orientation_near_m``, a
+        smoothstep down to 0 at ``goal_orientation_far_m``."""
+        far, near = self.goal_orientation_far_m, self.goal_orientation_near_m
+        if far is None or distance <= near:
+            return 1.0
+        s = min((far - distance) / (far - near), 1.0) if distance < far else 0.0
+        return s * s * (3.0 - 2.0 * s)
 
     def jerk_per_joint(self, nv: int) -> np.ndarray | None:
         """(nv,) ``jerk_max`` for each joint, rad/s^3, or ``None`` without a jerk limit."""

@@ -296,7 +296,7 @@ class Controller:
                                               segments, dt)  # fmt: skip
             problem = self._last_problem = tick_problem(
                 robot, self.config, q, rotation, v_des, box, rows, safety, factor, segments,
-                self._self_pairs, self._targets(steer), dt,
+                self._self_pairs, self._targets(steer, float(np.linalg.norm(x - goal))), dt,
             )  # fmt: skip
             t_build = time.perf_counter()
             qdot, slack = checked_solution(
@@ -402,9 +402,10 @@ class Controller:
         self._field_cache = (scene, target, field)
         return field
 
-    def _targets(self, steer: Steering | None) -> TickTargets:
+    def _targets(self, steer: Steering | None, distance: float) -> TickTargets:
         """The posture and rotation targets: a guide's path (``steer``), else the pose
-        goal's rotation, else the rotation held since the start."""
+        goal's rotation (faded with the tool's ``distance`` from the goal, m:
+        :meth:`ControllerConfig.goal_rotation_share`), else the rotation held since the start."""
         cfg, robot = self.config, self.robot
         repulsion = (
             cfg.stagnation_body_repulsion_weight
@@ -413,16 +414,13 @@ class Controller:
         )
         if steer is not None:
             w = steer.posture_weight
-            return TickTargets(steer.posture, w, steer.rotation, w, False, repulsion)
-        pose_goal = self._orientation_goal is not None
-        rotation, weight = (
-            (self._orientation_goal, cfg.goal_orientation_weight)
-            if pose_goal
-            else (self._orientation_target, cfg.orientation_weight)
-        )
-        return TickTargets(
-            robot.q_nominal, cfg.posture_weight, rotation, weight, pose_goal, repulsion
-        )
+            return TickTargets(steer.posture, w, steer.rotation, w, 0.0, repulsion)
+        if self._orientation_goal is None:
+            rotation, weight, share = self._orientation_target, cfg.orientation_weight, 0.0
+        else:
+            share = cfg.goal_rotation_share(distance)
+            rotation, weight = self._orientation_goal, share * cfg.goal_orientation_weight
+        return TickTargets(robot.q_nominal, cfg.posture_weight, rotation, weight, share, repulsion)
 
     # ---------------------------------------------------------------- stages
     def _settle(self, goal: np.ndarray, obstacles: list[Obstacle], dt: float, flags: set) -> float:

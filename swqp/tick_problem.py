@@ -38,8 +38,9 @@ class TickTargets:
     Attributes:
         posture: (nv,) the posture target, rad; posture_weight its weight.
         rotation: (3, 3) the tool's rotation target; rotation_weight its weight.
-        pose_goal: the rotation is a goal's (the posture then takes only what the pose
-            leaves, :class:`~swqp.qp.NullSpacePosture`).
+        pose_share: in [0, 1], the share of the posture in the null space of the tool's
+            twist (:class:`~swqp.qp.NullSpacePosture`): 1 where a pose goal's rotation is
+            tracked in full, 0 without one.
         repulsion_weight: the links' repulsion from the obstacles.
     """
 
@@ -47,7 +48,7 @@ class TickTargets:
     posture_weight: float
     rotation: np.ndarray
     rotation_weight: float
-    pose_goal: bool
+    pose_share: float
     repulsion_weight: float
 
 
@@ -73,7 +74,7 @@ def tick_problem(
     tasks = (
         EndEffectorVelocity(v_des, cfg.tracking_weight),
         OrientationHold(t.rotation, t.rotation_weight, factor * cfg.orientation_gain),
-        NullSpacePosture(t.posture, t.posture_weight, factor * cfg.posture_gain, t.pose_goal),
+        NullSpacePosture(t.posture, t.posture_weight, factor * cfg.posture_gain, t.pose_share),
         JointRecovery(box, cfg.joint_recovery_weight, cfg.joint_recovery_gain),
         Damping(cfg.damping_weight),
         BodyRepulsion(rows, factor * t.repulsion_weight, safety, influence),

@@ -88,6 +88,62 @@ def test_with_a_pose_goal_the_posture_moves_neither_the_tool_nor_its_rotation(pa
         assert np.linalg.norm(kin.jacobian @ posture.c) <= 2.02 * leak * 10.0
 
 
+def test_the_goal_rotation_share_is_full_near_the_goal_and_fades_smoothly_to_zero():
+    cfg = swqp.ControllerConfig(goal_orientation_near_m=0.1, goal_orientation_far_m=0.3)
+    d = np.linspace(0.0, 0.5, 501)
+    share = np.array([cfg.goal_rotation_share(x) for x in d])
+    assert np.all(share[d <= 0.1] == 1.0) and np.all(share[d >= 0.3] == 0.0)
+    assert np.all(np.diff(share) <= 0.0)  # monotone
+    assert np.abs(np.diff(share)).max() < 0.01  # continuous (15 / (2 * 200) per step)
+    assert cfg.goal_rotation_share(0.2) == pytest.approx(0.5)
+    always = swqp.ControllerConfig(goal_orientation_far_m=None)
+    assert always.goal_rotation_share(5.0) == 1.0
+    with pytest.raises(swqp.InvalidInputError, match="goal_orientation_far_m"):
+        swqp.ControllerConfig(goal_orientation_near_m=0.2, goal_orientation_far_m=0.2)
+    with pytest.raises(swqp.InvalidInputError, match="goal_orientation_near_m"):
+        swqp.ControllerConfig(goal_orientation_near_m=-0.1)
+
+
+def test_far_from_its_goal_a_pose_goal_steers_as_a_position_goal_and_near_it_turns_the_tool(
+    panda,
+):
+    panda.forward(panda.q_nominal)
+    x0, start_rot = panda.ee_position(), panda.ee_rotation()
+    target = Rotation.from_rotvec([0.0, 0.0, 1.5]).as_matrix() @ start_rot
+    for offset, far in ((0.4, True), (0.05, False)):
+        goal = x0 + np.array([offset, 0.0, 0.0])
+        posed, plain_goal = swqp.Controller(panda), swqp.Controller(panda)
+        a = posed.step(panda.q_nominal, goal, [], 0.01, orientation=target).qdot
+        b = plain_goal.step(panda.q_nominal, goal, [], 0.01).qdot
+        if far:  # the rotation is free on the way: the same command as without it
+            np.testing.assert_allclose(a, b, atol=1e-12)
+        else:  # the tool turns toward the goal rotation
+            panda.forward(panda.q_nominal)
+            omega = panda.ee_jacobian()[3:] @ a
+            assert omega @ rotation_error(target, start_rot) > 0.0
+            assert np.linalg.norm(a - b) > 1e-3
+    tracked = swqp.Controller(panda, config=swqp.ControllerConfig(goal_orientation_far_m=None))
+    goal = x0 + np.array([0.4, 0.0, 0.0])
+    a = tracked.step(panda.q_nominal, goal, [], 0.01, orientation=target).qdot
+    b = swqp.Controller(panda).step(panda.q_nominal, goal, [], 0.01).qdot
+    assert np.linalg.norm(a - b) > 1e-3  # with far = None the rotation is tracked everywhere
+
+
+def test_from_under_a_table_the_arm_comes_out_and_reaches_the_pick_pose_unguided(tmp_path):
+    """``table_under`` seeds 0-7 run to the end on a process pool, reactive only: the
+    rotation free on the way out (it pinned the wrist at its joint limits when tracked
+    from the start), every goal pose reached, no collision, no joint-limit violation."""
+    from swqp.campaign.runner import run_campaign  # noqa: PLC0415
+
+    result = run_campaign(tmp_path / "under.jsonl", ["table_under"], 8, ["starworld+qp"],
+                          workers=2, progress=False)  # fmt: skip
+    assert len(result.rows) == 8
+    for row in result.rows:
+        assert row["status"] == "ok", row.get("error")
+        assert row["success"], (row["seed"], row["final_error"], row["final_orientation_error"])
+        assert not row["collision"] and row["joint_limit_violation"] <= 1e-6
+
+
 def test_a_4x4_goal_is_the_position_and_the_orientation(panda):
     target = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
     pose = np.eye(4)

@@ -145,21 +145,28 @@ class OrientationHold:
 @dataclass(frozen=True)
 class NullSpacePosture:
     """``weight * |N (qdot - gain (q_nominal - q))|^2``: the posture, in the null space
-    ``N`` of the end effector's linear velocity (``kin.null``) or, with ``pose`` (a pose
-    goal), of its whole twist (:func:`twist_null_space_projector`). In the position's
-    null space alone the posture competes with the goal rotation, which lives there
-    too, and the two settle at a lasting orientation error; with ``pose`` the posture
-    takes only what the pose leaves."""
+    ``N`` of the end effector's linear velocity (``kin.null``) or, for a pose goal, of its
+    whole twist (:func:`twist_null_space_projector`). In the position's null space alone
+    the posture competes with the goal rotation, which lives there too, and the two
+    settle at a lasting orientation error; in the twist's the posture takes only what
+    the pose leaves. ``pose`` in [0, 1] is the twist's share of the weight (a pose goal
+    tracked in full: 1; its rotation faded far from the goal: less, and the posture
+    takes the position's null space for the rest)."""
 
     q_nominal: np.ndarray
     weight: float
     gain: float
-    pose: bool = False
+    pose: float = 0.0
 
     def objective(self, kin: Kinematics) -> Objective:
-        null = twist_null_space_projector(kin.jacobian) if self.pose else kin.null
-        target = null @ (self.gain * (self.q_nominal - kin.q))
-        return _least_squares(self.weight, null, target)
+        pull = self.gain * (self.q_nominal - kin.q)
+        parts = []
+        if self.pose < 1.0:
+            parts.append(_least_squares((1.0 - self.pose) * self.weight, kin.null, kin.null @ pull))
+        if self.pose > 0.0:
+            null = twist_null_space_projector(kin.jacobian)
+            parts.append(_least_squares(self.pose * self.weight, null, null @ pull))
+        return sum(parts[1:], parts[0])
 
 
 @dataclass(frozen=True)
