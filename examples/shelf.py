@@ -3,7 +3,8 @@
 Usage::
 
     python examples/shelf.py --viewer none             # every object in turn, star world
-    python examples/shelf.py --object object_2 --mode raw
+    python examples/shelf.py --object object_3 --mode raw
+    python examples/shelf.py --guide                   # with the global guide (swqp[guide])
     python examples/shelf.py --viewer video --out out/ # an MP4 per pick
 
 The scene (``scenarios/shelf_scene.yaml``, a ``moveit_msgs/PlanningScene``) is read
@@ -11,8 +12,11 @@ with :func:`swqp.load_moveit_scene`. For each object the goal is its pre-grasp p
 (:func:`swqp.campaign.workcell_families.pre_grasp`: the tool 8 cm off the object,
 pointing at it, from the robot's side under a board, else from above), given to the
 controller as a pose goal; goal-aware inflation makes room for it next to the boards.
-The Panda starts at its ready pose and is simulated in MuJoCo. Objects whose pre-grasp
-is out of reach or has no room for the hand are reported and skipped.
+The Panda starts at its ready pose and is simulated in MuJoCo. An object is skipped,
+with the reason, when its pick breaks a rule of the campaign's work-cell families
+(:func:`swqp.campaign.workcell_families.rejection_reason`): its pre-grasp out of reach,
+closer than 5 cm to the furniture (no room for the hand), or taken by no arm pose with
+every link 2 cm clear of the furniture. The last line counts the picks.
 
 Exit status 0 when the runs completed, whatever their outcome; 1 on an swqp error.
 """
@@ -24,11 +28,24 @@ import sys
 from pathlib import Path
 
 import swqp
-from swqp.campaign.validity import MAX_REACH_M, goal_reach
-from swqp.campaign.workcell_families import GOAL_CLEARANCE_M, pre_grasp
+from swqp.campaign.workcell_families import (
+    GOAL_CLEARANCE_M,
+    GOAL_POSE_CLEARANCE_M,
+    pre_grasp,
+    rejection_reason,
+)
 from swqp.metrics import format_summary
 
 SCENE = Path(__file__).resolve().parents[1] / "scenarios" / "shelf_scene.yaml"
+#: why a pick is skipped, by the work-cell families' rejection reasons
+SKIPPED = {
+    "goal_unreachable": "its pre-grasp is out of the arm's reach",
+    "goal_collision": f"its pre-grasp is closer than {GOAL_CLEARANCE_M * 100:.0f} cm to the "
+    "furniture: no room for the hand",
+    "goal_pose_in_collision": "no arm pose takes its pre-grasp with every link "
+    f"{GOAL_POSE_CLEARANCE_M * 100:.0f} cm clear",
+    "start_collision": "the ready pose is too close to the furniture",
+}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--viewer", choices=("none", "passive", "video"), default="none")
     parser.add_argument("--out", type=Path, default=Path("out"), help="folder of the videos")
     parser.add_argument("--timeout", type=float, default=30.0, help="trial length, s")
+    parser.add_argument("--guide", action="store_true", help="plan with the global guide (OMPL)")
     args = parser.parse_args(argv)
     try:
         obstacles = swqp.load_moveit_scene(args.scene)
@@ -49,6 +67,7 @@ def main(argv: list[str] | None = None) -> int:
             names = ", ".join(o.name for o in objects)
             raise swqp.ScenarioError(f"no object {args.object!r} in {args.scene}; objects: {names}")
         robot = swqp.Panda()
+        picked, tried = 0, 0
         for target in chosen:
             goal, rotation = pre_grasp(target, tuple(parts), 0.08)
             scenario = swqp.Scenario(
@@ -60,25 +79,24 @@ def main(argv: list[str] | None = None) -> int:
                 timeout_s=args.timeout,
                 goal_rotation=rotation,
             )
-            room = min(float(o.signed_distance(goal[None])[0]) for o in obstacles)
-            if goal_reach(scenario) > MAX_REACH_M:
-                print(f"{target.name}: skipped, its pre-grasp is out of the arm's reach\n")
-                continue
-            if room < GOAL_CLEARANCE_M:
-                print(f"{target.name}: skipped, its pre-grasp is {room * 100:.1f} cm from the "
-                      "furniture: no room for the hand\n")  # fmt: skip
+            reason = rejection_reason(scenario, robot)
+            if reason is not None:
+                print(f"{target.name}: skipped, {SKIPPED.get(reason, reason)}\n")
                 continue
             video = None
             if args.viewer == "video":
                 video = args.out / f"{scenario.name}_{args.mode}.mp4"
-            result = swqp.simulate(
-                scenario, mode=args.mode, viewer=args.viewer, robot=robot, video_path=video
-            )
+            config = scenario.controller_config(**({"guide": "ompl"} if args.guide else {}))
+            result = swqp.simulate(scenario, mode=args.mode, viewer=args.viewer, config=config,
+                                   robot=robot, video_path=video)  # fmt: skip
+            tried += 1
+            picked += result.success
             print(f"{target.name}:")
             print(format_summary(result))
             if video is not None:
                 print(f"{'video':<16}{video}")
             print()
+        print(f"picked {picked} of {tried} objects ({len(chosen) - tried} skipped)")
     except swqp.SwqpError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

@@ -278,6 +278,11 @@ def test_the_shelf_example_reads_its_scene_and_runs_a_pick(capsys):
     out = capsys.readouterr().out
     assert "object_3:" in out and "scenario        shelf-object_3 (starworld)" in out
     assert example["main"](["--object", "nothing"]) == 1
+    # a pick no arm pose takes with the links clear is skipped with the campaign's reason
+    assert example["main"](["--object", "object_0", "--timeout", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "object_0: skipped, no arm pose takes its pre-grasp with every link 2 cm clear" in out
+    assert "picked 0 of 0 objects (1 skipped)" in out
 
 
 def _can_on_a_table() -> tuple[list, np.ndarray]:
