@@ -88,8 +88,14 @@ def all_dispatchers() -> list:
     ]
 
 
-def warm_up() -> None:
-    """Load (or compile) every kernel of the control step; announce a compilation."""
+def warm_up(jobs: int = 1) -> None:
+    """Load (or compile) every kernel of the control step; announce a compilation.
+
+    Args:
+        jobs: with 2 or more, and kernels to compile, the star world's kernels compile in
+            a second process (spawned) while this one compiles the others; then this one
+            loads them from the cache. ``swqp compile`` uses it; a controller does not.
+    """
     global _DONE
     if _DONE:
         return
@@ -102,19 +108,30 @@ def warm_up() -> None:
             file=sys.stderr,
             flush=True,
         )
+    if missing and jobs > 1:
+        import multiprocessing  # noqa: PLC0415
+
+        child = multiprocessing.get_context("spawn").Process(target=_run_star_world_kernels)
+        child.start()
+        _run_geometry_kernels()
+        child.join()
+        if child.exitcode != 0:
+            print(
+                f"swqp: the second compile process failed (exit code {child.exitcode}); "
+                "compiling its kernels here",
+                file=sys.stderr,
+                flush=True,
+            )
     _run_kernels()
     if missing:
         print(f"swqp: compiled in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
     _DONE = True
 
 
-def _run_kernels() -> None:
-    from swqp import _modulation_kernels  # noqa: PLC0415
+def _samples() -> tuple:
+    """A shape of every kind, their table and a few points: the kernels' sample arguments."""
     from swqp.geometry import Box, Capsule, Cylinder, Ellipsoid, Polytope, Sphere  # noqa: PLC0415
     from swqp.geometry.table import ShapeTable  # noqa: PLC0415
-    from swqp.starworld import _hull_distance as hd  # noqa: PLC0415
-    from swqp.starworld import _hull_gamma as hg  # noqa: PLC0415
-    from swqp.starworld import _kernels as sk  # noqa: PLC0415
 
     shapes = [
         Sphere([0.0, 0.0, 0.0], 0.1),
@@ -127,14 +144,67 @@ def _run_kernels() -> None:
     table = ShapeTable(shapes, 0.05)
     rows = np.arange(len(shapes), dtype=np.int64)
     points = np.array([[0.0, 0.5, 0.0], [0.3, 0.5, 0.2]])
+    return shapes, table, rows, points
+
+
+def _run_kernels() -> None:
+    _run_geometry_kernels()
+    _run_star_world_kernels()
+
+
+def _run_geometry_kernels() -> None:
+    """The shape table's, the modulation's, the QP's and the shapes' own kernels."""
+    from swqp import _modulation_kernels  # noqa: PLC0415
+    from swqp.sets import SetPack  # noqa: PLC0415
+
+    shapes, table, rows, points = _samples()
     dirs = np.eye(3)
     table.support(rows, dirs)
-    d, n = table.point_distance(rows, points)
+    table.point_distance(rows, points)
     table.inside(rows, points)
     table.gamma_normal(rows, points)
     table.segment_distance(rows[:2], points, points + 0.1)
     table.ray_exit(rows[:2], table.center[:2].copy(), dirs[:2].copy())
     table.capsule_pairs(points, points + 0.1, np.array([0.05, 0.05]), 1.0, True)
+    SetPack(shapes).gamma_normal(points[0].copy(), 5.0)
+    _modulation_kernels.warm_up()
+    from swqp.qp import _kernels as qk  # noqa: PLC0415
+
+    seven = np.ones(7)
+    qk.joint_box(seven, seven, 0.01, -seven, seven, seven, seven, 0.05, seven, seven, True)
+    qk.joint_box(
+        seven, seven, 0.01, -seven, seven, seven, seven, 0.05, np.zeros(0), np.zeros(0), False
+    )
+    jac = np.ones((2, 3, 7))
+    qk.damper_matrix(points, points, points, jac, jac)
+    qk.add_least_squares(np.zeros((7, 7)), seven.copy(), 1.0, np.ones((3, 7)), np.ones(3))
+    qk.add_least_squares(np.zeros((7, 7)), seven.copy(), 1.0, np.eye(7), seven)
+    qk.null_space_projector(np.eye(3, 7), 1e-6)
+    from swqp.geometry._distance import segment_pairs_closest  # noqa: PLC0415
+    from swqp.qp.self_collision import robot_self_pairs  # noqa: PLC0415
+
+    three = np.array([[0.0, 0.6, 0.0], [0.2, -0.5, 0.1], [0.4, 0.4, -0.3]])
+    segment_pairs_closest(three, three[::-1].copy(), three + 0.1, three[::-1] - 0.1)
+    robot_self_pairs(object())  # loads the self-collision rows' broad phase
+    for shape in shapes:
+        shape.support_point(np.eye(3))
+        shape.segment_distance(three, three + 0.1)
+        shape.signed_distance(three)
+        shape.gamma(three)
+
+
+def _run_star_world_kernels() -> None:
+    """The star world's kernels (certificates, kernel search, hulls), then its own path on a
+    small scene of every shape kind: overlapping members (kernel search, merging, hulls)
+    and the proxies' queries, as a tick makes them."""
+    from swqp.starworld import StarWorld  # noqa: PLC0415
+    from swqp.starworld import _hull_distance as hd  # noqa: PLC0415
+    from swqp.starworld import _hull_gamma as hg  # noqa: PLC0415
+    from swqp.starworld import _kernels as sk  # noqa: PLC0415
+
+    shapes, table, rows, points = _samples()
+    dirs = np.eye(3)
+    d, n = table.point_distance(rows, points)
     sk.shadow_certificates(
         table.arrays, rows[:2], points, -n[:2], d[:2] > 0.0, points.copy(), True, 0.0, 0.0
     )
@@ -153,48 +223,12 @@ def _run_kernels() -> None:
         owner, np.zeros((1, 3)), np.ones(1), 1.0, 1e-10, 40, True,
     )  # fmt: skip
     hg.hull_gamma_normal(A, b, points[0].copy(), 0.03)
-    from swqp.sets import SetPack  # noqa: PLC0415
-
-    SetPack(shapes).gamma_normal(points[0].copy(), 5.0)
-    _modulation_kernels.warm_up()
-    from swqp.qp import _kernels as qk  # noqa: PLC0415
-
-    seven = np.ones(7)
-    qk.joint_box(seven, seven, 0.01, -seven, seven, seven, seven, 0.05, seven, seven, True)
-    qk.joint_box(
-        seven, seven, 0.01, -seven, seven, seven, seven, 0.05, np.zeros(0), np.zeros(0), False
-    )
-    jac = np.ones((2, 3, 7))
-    qk.damper_matrix(points, points, points, jac, jac)
-    qk.add_least_squares(np.zeros((7, 7)), seven.copy(), 1.0, np.ones((3, 7)), np.ones(3))
-    qk.add_least_squares(np.zeros((7, 7)), seven.copy(), 1.0, np.eye(7), seven)
-    qk.null_space_projector(np.eye(3, 7), 1e-6)
-    _run_workload(shapes)
-
-
-def _run_workload(shapes: list) -> None:
-    """The star world's and the obstacles' own paths on a small scene of every shape
-    kind: overlapping members (kernel search, merging, hulls), the proxies' queries and
-    the obstacles' public methods, as a tick and a user make them."""
-    from swqp.starworld import StarWorld  # noqa: PLC0415
-
     ring = [s.translated(np.array([-0.15 * k, 0.0, 0.0]) * 0.55) for k, s in enumerate(shapes)]
-    points = np.array([[0.0, 0.6, 0.0], [0.2, -0.5, 0.1], [0.4, 0.4, -0.3]])
+    three = np.array([[0.0, 0.6, 0.0], [0.2, -0.5, 0.1], [0.4, 0.4, -0.3]])
     goal = np.array([0.1, 0.0, 0.32])
-    for robot in (points, points[:1]):
+    for robot in (three, three[:1]):
         world = StarWorld.build(ring, robot=robot, goal=goal, tool=np.array([0.0, 0.0, 0.2]))
         for proxy in world.proxies:
-            proxy.gamma_normal(points)
-            proxy.distance(points)
-            proxy.segment_distance(points, points + 0.1)
-    from swqp.geometry._distance import segment_pairs_closest  # noqa: PLC0415
-
-    segment_pairs_closest(points, points[::-1].copy(), points + 0.1, points[::-1] - 0.1)
-    from swqp.qp.self_collision import robot_self_pairs  # noqa: PLC0415
-
-    robot_self_pairs(object())  # loads the self-collision rows' broad phase
-    for shape in shapes:
-        shape.support_point(np.eye(3))
-        shape.segment_distance(points, points + 0.1)
-        shape.signed_distance(points)
-        shape.gamma(points)
+            proxy.gamma_normal(three)
+            proxy.distance(three)
+            proxy.segment_distance(three, three + 0.1)

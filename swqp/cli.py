@@ -281,7 +281,7 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     from swqp._compile import warm_up  # noqa: PLC0415
 
     start = time.perf_counter()
-    warm_up()
+    warm_up(args.jobs or min(2, os.cpu_count() or 1))
     print(f"swqp: kernels ready ({time.perf_counter() - start:.1f} s)")
     return 0
 

@@ -308,13 +308,20 @@ def build_parser() -> argparse.ArgumentParser:
         "(its folder must exist), e.g. docs/results/campaign.md",
     )
 
-    sub.add_parser(
+    comp = sub.add_parser(
         "compile",
         help="compile (or load) the numba kernels now, ahead of the first controller",
         description="Compile the compiled inner loops of the control step for this machine "
         "and cache them next to the modules (once per machine and swqp version; later runs "
         "load them in about a second). A Controller does the same when it is made; run this "
         "after installing so that no first run waits for the compiler.",
+    )
+    comp.add_argument(
+        "--jobs",
+        type=positive_int,
+        default=None,
+        help="processes that compile (default: 2, or 1 on a 1-core machine): with 2, the star "
+        "world's kernels compile in a second process",
     )
 
     bench = sub.add_parser(

@@ -459,3 +459,10 @@ def test_an_os_error_no_check_foresaw_is_one_error_line(monkeypatch, capsys) -> 
 
     monkeypatch.setattr("swqp.simulation.simulate", simulate)
     assert _error_line(["run", "test"], capsys) == "error: [Errno 5] Input/output error"
+
+
+def test_compile_takes_a_positive_number_of_jobs(capsys) -> None:
+    assert main(["compile", "--jobs", "1"]) == 0
+    assert "kernels ready" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["compile", "--jobs", "0"])

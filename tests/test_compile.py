@@ -49,3 +49,23 @@ def test_ticks_after_the_warm_up_compile_nothing():
     )
     line = [ln for ln in out.stdout.splitlines() if ln.startswith("GROWN")][-1]
     assert line == "GROWN []", out.stdout + out.stderr
+
+
+_TWO_PROCESSES = textwrap.dedent(
+    """
+    import swqp._compile as c
+
+    c._cached = lambda dispatcher: False  # as on a new machine: every kernel to compile
+    c.warm_up(jobs=2)  # the star world's kernels in a spawned process (loaded from the cache)
+    print("READY", all(len(d.signatures) > 0 for d in c._dispatchers()))
+    """
+)
+
+
+def test_compiling_in_two_processes_ends_with_every_kernel_loaded():
+    out = subprocess.run(
+        [sys.executable, "-c", _TWO_PROCESSES], capture_output=True, text=True, timeout=900,
+        check=True,
+    )  # fmt: skip
+    assert "READY True" in out.stdout, out.stdout + out.stderr
+    assert "compiled in" in out.stderr and "failed" not in out.stderr, out.stderr
