@@ -129,7 +129,8 @@ def warm_up(jobs: int = 1) -> None:
 
 
 def _samples() -> tuple:
-    """A shape of every kind, their table and a few points: the kernels' sample arguments."""
+    """A shape of every kind, their table, its rows, two points and three points: the
+    kernels' sample arguments."""
     from swqp.geometry import Box, Capsule, Cylinder, Ellipsoid, Polytope, Sphere  # noqa: PLC0415
     from swqp.geometry.table import ShapeTable  # noqa: PLC0415
 
@@ -144,7 +145,8 @@ def _samples() -> tuple:
     table = ShapeTable(shapes, 0.05)
     rows = np.arange(len(shapes), dtype=np.int64)
     points = np.array([[0.0, 0.5, 0.0], [0.3, 0.5, 0.2]])
-    return shapes, table, rows, points
+    three = np.array([[0.0, 0.6, 0.0], [0.2, -0.5, 0.1], [0.4, 0.4, -0.3]])
+    return shapes, table, rows, points, three
 
 
 def _run_kernels() -> None:
@@ -157,7 +159,7 @@ def _run_geometry_kernels() -> None:
     from swqp import _modulation_kernels  # noqa: PLC0415
     from swqp.sets import SetPack  # noqa: PLC0415
 
-    shapes, table, rows, points = _samples()
+    shapes, table, rows, points, three = _samples()
     dirs = np.eye(3)
     table.support(rows, dirs)
     table.point_distance(rows, points)
@@ -183,7 +185,6 @@ def _run_geometry_kernels() -> None:
     from swqp.geometry._distance import segment_pairs_closest  # noqa: PLC0415
     from swqp.qp.self_collision import robot_self_pairs  # noqa: PLC0415
 
-    three = np.array([[0.0, 0.6, 0.0], [0.2, -0.5, 0.1], [0.4, 0.4, -0.3]])
     segment_pairs_closest(three, three[::-1].copy(), three + 0.1, three[::-1] - 0.1)
     robot_self_pairs(object())  # loads the self-collision rows' broad phase
     for shape in shapes:
@@ -202,7 +203,7 @@ def _run_star_world_kernels() -> None:
     from swqp.starworld import _hull_gamma as hg  # noqa: PLC0415
     from swqp.starworld import _kernels as sk  # noqa: PLC0415
 
-    shapes, table, rows, points = _samples()
+    shapes, table, rows, points, three = _samples()
     dirs = np.eye(3)
     d, n = table.point_distance(rows, points)
     sk.shadow_certificates(
@@ -224,7 +225,6 @@ def _run_star_world_kernels() -> None:
     )  # fmt: skip
     hg.hull_gamma_normal(A, b, points[0].copy(), 0.03)
     ring = [s.translated(np.array([-0.15 * k, 0.0, 0.0]) * 0.55) for k, s in enumerate(shapes)]
-    three = np.array([[0.0, 0.6, 0.0], [0.2, -0.5, 0.1], [0.4, 0.4, -0.3]])
     goal = np.array([0.1, 0.0, 0.32])
     for robot in (three, three[:1]):
         world = StarWorld.build(ring, robot=robot, goal=goal, tool=np.array([0.0, 0.0, 0.2]))

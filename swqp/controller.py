@@ -296,7 +296,7 @@ class Controller:
                                               segments, dt)  # fmt: skip
             problem = self._last_problem = tick_problem(
                 robot, self.config, q, rotation, v_des, box, rows, safety, factor, segments,
-                self._self_pairs, self._targets(steer, float(np.linalg.norm(x - goal))), dt,
+                self._self_pairs, self._targets(steer, x, goal), dt,
             )  # fmt: skip
             t_build = time.perf_counter()
             qdot, slack = checked_solution(
@@ -402,9 +402,9 @@ class Controller:
         self._field_cache = (scene, target, field)
         return field
 
-    def _targets(self, steer: Steering | None, distance: float) -> TickTargets:
+    def _targets(self, steer: Steering | None, x: np.ndarray, goal: np.ndarray) -> TickTargets:
         """The posture and rotation targets: a guide's path (``steer``), else the pose
-        goal's rotation (faded with the tool's ``distance`` from the goal, m:
+        goal's rotation (faded with the tool's distance from the goal:
         :meth:`ControllerConfig.goal_rotation_share`), else the rotation held since the start."""
         cfg, robot = self.config, self.robot
         repulsion = (
@@ -418,7 +418,7 @@ class Controller:
         if self._orientation_goal is None:
             rotation, weight, share = self._orientation_target, cfg.orientation_weight, 0.0
         else:
-            share = cfg.goal_rotation_share(distance)
+            share = cfg.goal_rotation_share(float(np.linalg.norm(x - goal)))
             rotation, weight = self._orientation_goal, share * cfg.goal_orientation_weight
         return TickTargets(robot.q_nominal, cfg.posture_weight, rotation, weight, share, repulsion)
 
