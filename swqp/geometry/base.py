@@ -285,6 +285,7 @@ def _moved(obstacle: Obstacle, center: object, velocity: object) -> Obstacle:
     out = _rebuilt(type(obstacle), **fields)
     row = obstacle._row  # the same body, another centre: the body's arrays are shared
     moved = Row(row.kind, embed_point(c), row.rotation, row.size, row.verts, row.faces)
+    moved._body = row._body
     object.__setattr__(out, "_row_cache", moved)
     return out  # type: ignore[return-value]
 

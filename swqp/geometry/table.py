@@ -115,32 +115,29 @@ class ShapeTable:
         n = len(self)
         if len(before) != n or len(after) != n:
             return None
-        rows: list[int] = []
-        for i in range(n):
-            a, b = before[i], after[i]
-            if a is b:
-                continue
-            ra, rb = a._row, b._row
-            if not _same_body(ra, rb):
-                return None
-            if (
-                a.name != b.name
-                or ra.center.tolist() != rb.center.tolist()
-                or a.velocity.tolist() != b.velocity.tolist()
-            ):
-                rows.append(i)
-        if not rows:
+        renamed = []
+        for i, (a, b) in enumerate(zip(before, after, strict=True)):
+            if a is not b:
+                if a._row.body() != b._row.body():
+                    return None
+                if a.name != b.name:
+                    renamed.append(i)
+        centers = np.array([o._row.center for o in after]).reshape(n, 3)
+        velocities = np.array([o.velocity for o in after]).reshape(n, self.dim)
+        changed = (centers != self.center).any(axis=1)
+        changed |= (velocities != self.velocity[:, : self.dim]).any(axis=1)
+        changed[renamed] = True
+        if not changed.any():
             return self, _NO_ROWS
         out = object.__new__(ShapeTable)
         for name in self.__slots__:
             setattr(out, name, getattr(self, name))
-        out.center, out.velocity = self.center.copy(), self.velocity.copy()
+        out.center = centers
+        out.velocity = self.velocity.copy()
+        out.velocity[:, : self.dim] = velocities
         out.box = self.box.copy()
-        for i in rows:
-            out.center[i] = after[i]._row.center
-            out.velocity[i, : self.dim] = after[i].velocity
         out.arrays = _ARRAYS(out)
-        changed = np.array(rows, dtype=np.int64)
+        changed = np.flatnonzero(changed)
         h = out.support(changed, _AXES)
         out.box[changed, 0], out.box[changed, 1] = -h[:, :3], h[:, 3:]
         return out, changed
@@ -197,7 +194,7 @@ class ShapeTable:
 class Row:
     """What a shape contributes to a :class:`ShapeTable` (in 3-D, z = 0 for 2-D shapes)."""
 
-    __slots__ = ("kind", "center", "rotation", "size", "verts", "faces")
+    __slots__ = ("kind", "center", "rotation", "size", "verts", "faces", "_body")
 
     def __init__(
         self,
@@ -214,24 +211,21 @@ class Row:
         self.size = size
         self.verts = verts
         self.faces = faces
+        self._body: bytes | None = None
+
+    def body(self) -> bytes:
+        """The shape without its centre, as bytes (made once): two rows are the same
+        body, perhaps at different centres, when these are equal."""
+        if self._body is None:
+            arrays = (self.rotation, self.size, self.verts, self.faces)
+            parts = [np.ascontiguousarray(a, dtype=float).tobytes() for a in arrays]
+            self._body = b"".join([bytes([self.kind]), *parts])
+        return self._body
 
     def shape(self, margin_m: float = 0.0) -> tuple:
         """The row grown by ``margin_m`` as the per-shape kernels take it,
         ``(kind, c, R, s, verts, faces, margin)`` (:mod:`swqp.geometry._kinds`)."""
         return (self.kind, self.center, self.rotation, self.size, self.verts, self.faces, margin_m)
-
-
-def _same_body(a: Row, b: Row) -> bool:
-    """Whether two rows are the same body, perhaps at different centres."""
-    if a.kind != b.kind:
-        return False
-    if a.rotation is b.rotation and a.size is b.size and a.verts is b.verts and a.faces is b.faces:
-        return True  # a moved copy shares the body's arrays
-    return all(
-        x.shape == y.shape and np.array_equal(x, y)
-        for x, y in ((a.rotation, b.rotation), (a.size, b.size), (a.verts, b.verts),
-                     (a.faces, b.faces))
-    )  # fmt: skip
 
 
 def embed_point(p: np.ndarray) -> np.ndarray:
