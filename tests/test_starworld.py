@@ -486,3 +486,25 @@ def test_a_scene_of_moved_bodies_is_the_scene_built_anew(dim: int, seed: int) ->
     other = [obstacles[0].inflated(0.01), *obstacles[1:]]
     assert Scene.of(other, dim, params, last).raw is not last.raw
     assert obstacles[0]._table.moved([obstacles[0]], [other[0]]) is None
+
+
+def test_obstacles_made_anew_each_tick_keep_the_rows_of_their_bodies() -> None:
+    """A perception stack hands new objects every tick, made by the constructors: the
+    table keeps the rows of the same bodies and computes only the moved ones again; a
+    body turned or resized is another body (a new table)."""
+    rot = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    before = [swqp.Sphere([0.5, 0.0, 0.3], 0.1), swqp.Box([0.0, 0.5, 0.3], [0.1, 0.2, 0.05], rot)]
+    table = ShapeTable(before)
+    same = [swqp.Sphere([0.5, 0.0, 0.3], 0.1), swqp.Box([0.0, 0.5, 0.3], [0.1, 0.2, 0.05], rot)]
+    kept, changed = table.moved(before, same)
+    assert kept is table and changed.size == 0
+    moved = [swqp.Sphere([0.5, 0.0, 0.3], 0.1), swqp.Box([0.0, 0.6, 0.3], [0.1, 0.2, 0.05], rot)]
+    out, changed = table.moved(before, moved)
+    assert changed.tolist() == [1]
+    fresh = ShapeTable(moved)
+    for name in ("center", "velocity", "box", "bound", "margin", "kind", "size", "rotation"):
+        assert np.array_equal(getattr(out, name), getattr(fresh, name)), name
+    turned = [before[0], swqp.Box([0.0, 0.5, 0.3], [0.1, 0.2, 0.05])]
+    resized = [swqp.Sphere([0.5, 0.0, 0.3], 0.12), before[1]]
+    assert table.moved(before, turned) is None
+    assert table.moved(before, resized) is None
