@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from swqp.campaign.stats import wilson_interval
 from swqp.errors import InvalidInputError, PathError, ViewerError
 from swqp.metrics import SimResult
 from swqp.output_paths import output_file
@@ -28,7 +29,6 @@ INFLATED_COLOR = "#f0962e"
 PROXY_COLOR = "#3371f2"
 GOAL_COLOR = "#1a9c3a"
 #: the campaign figure's two-sided confidence level (Wilson score interval)
-WILSON_Z_95 = 1.959963984540054
 
 
 def _figure(width_in: float, height_in: float) -> Any:
@@ -393,22 +393,6 @@ def plot_capsules(
 
 
 # -------------------------------------------------------------------- campaign
-def wilson_interval(successes: int, n: int, z: float = WILSON_Z_95) -> tuple[float, float]:
-    r"""Wilson score interval of a success rate, (lo, hi) in [0, 1].
-
-    .. math::
-
-        \frac{\hat p + z^2/2n \pm z\sqrt{\hat p(1-\hat p)/n + z^2/4n^2}}{1 + z^2/n}
-    """
-    if n <= 0:
-        return 0.0, 1.0
-    p = successes / n
-    denom = 1.0 + z * z / n
-    center = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, center - half), min(1.0, center + half)
-
-
 def plot_campaign(
     summary_rows: Sequence[Mapping[str, Any]],
     path: str | Path,

@@ -48,6 +48,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import trimesh
 
 from swqp.errors import InvalidInputError, ViewerError
 
@@ -213,41 +214,6 @@ def auto_camera(
 
 
 # ------------------------------------------------------------------- geometry
-def icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
-    """Unit icosphere: (V, 3) unit vertices and (T, 3) outward-wound triangles."""
-    phi = (1.0 + math.sqrt(5.0)) / 2.0
-    verts = [
-        (-1, phi, 0), (1, phi, 0), (-1, -phi, 0), (1, -phi, 0),
-        (0, -1, phi), (0, 1, phi), (0, -1, -phi), (0, 1, -phi),
-        (phi, 0, -1), (phi, 0, 1), (-phi, 0, -1), (-phi, 0, 1),
-    ]  # fmt: skip
-    faces = [
-        (0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11),
-        (1, 5, 9), (5, 11, 4), (11, 10, 2), (10, 7, 6), (7, 1, 8),
-        (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8), (3, 8, 9),
-        (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1),
-    ]  # fmt: skip
-    v = [np.asarray(p, dtype=float) / np.linalg.norm(p) for p in verts]
-    for _ in range(subdivisions):
-        cache: dict[tuple[int, int], int] = {}
-        new_faces = []
-        for a, b, c in faces:
-            ab, bc, ca = (_midpoint(v, cache, i, j) for i, j in ((a, b), (b, c), (c, a)))
-            new_faces += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
-        faces = new_faces
-    return np.array(v), np.array(faces, dtype=int)
-
-
-def _midpoint(v: list[np.ndarray], cache: dict[tuple[int, int], int], i: int, j: int) -> int:
-    """Index of the unit midpoint of edge (i, j), appended to ``v`` on first use."""
-    key = (min(i, j), max(i, j))
-    if key not in cache:
-        m = v[i] + v[j]
-        v.append(m / np.linalg.norm(m))
-        cache[key] = len(v) - 1
-    return cache[key]
-
-
 def proxy_surface(proxy: Any, directions: np.ndarray) -> np.ndarray:
     r"""(V, 3) boundary points :math:`x_r + \rho(u)\,u` of a star-shaped proxy, m.
 
@@ -427,7 +393,8 @@ class VideoRecorder:
         self.camera = camera
         self.label = label
         imageio = _imageio()
-        directions, faces = icosphere(opts.proxy_subdivisions)
+        sphere = trimesh.creation.icosphere(subdivisions=opts.proxy_subdivisions)
+        directions, faces = np.asarray(sphere.vertices), np.asarray(sphere.faces)
         self._directions, self._faces = directions, faces
         max_geom = model.ngeom + 16 * len(faces) + 4000
         # the OpenGL context first: no file is written when it cannot be created

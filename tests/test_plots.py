@@ -16,7 +16,6 @@ from swqp.plots import (
     plot_campaign,
     plot_capsules,
     plot_run,
-    wilson_interval,
 )
 from swqp.scenario import load_scenario
 from swqp.simulation import simulate
@@ -98,22 +97,6 @@ def test_plot_campaign_writes_bars_with_intervals(tmp_path):
         plot_campaign([{"family": "a", "method": "b", "successes": 4, "n": 3}], tmp_path / "x.png")
     with pytest.raises(InvalidInputError, match="at least one"):
         plot_campaign([], tmp_path / "x.png")
-
-
-def test_wilson_interval():
-    z2 = 1.959963984540054**2
-    lo, hi = wilson_interval(0, 20)
-    assert lo == 0.0 and hi == pytest.approx(z2 / (20 + z2))
-    lo, hi = wilson_interval(20, 20)
-    assert hi == 1.0 and lo == pytest.approx(20 / (20 + z2))
-    for k in range(21):
-        lo, hi = wilson_interval(k, 20)
-        assert 0.0 <= lo <= k / 20 <= hi <= 1.0
-        mirror = wilson_interval(20 - k, 20)
-        assert (lo, hi) == pytest.approx((1.0 - mirror[1], 1.0 - mirror[0]))
-    assert wilson_interval(500, 1000)[1] - wilson_interval(500, 1000)[0] == pytest.approx(
-        2 * 1.959963984540054 * np.sqrt(0.25 / 1000), rel=5e-3
-    )
 
 
 def test_missing_extra_raises_viewer_error(monkeypatch, tmp_path, run):

@@ -8,13 +8,14 @@ import sys
 import mujoco
 import numpy as np
 import pytest
+import trimesh
 
 import swqp
 from swqp.errors import InvalidInputError, ViewerError
 from swqp.scenario import load_scenario
 from swqp.sim_world import build_world
 from swqp.simulation import simulate
-from swqp.video import VideoOptions, VideoRecorder, gl_backend, icosphere, proxy_surface
+from swqp.video import VideoOptions, VideoRecorder, gl_backend, proxy_surface
 
 iio = pytest.importorskip("imageio.v2", reason="needs the extra swqp[video]")
 pytest.importorskip("imageio_ffmpeg", reason="needs the extra swqp[video]")
@@ -195,22 +196,11 @@ def test_proxy_surface_lies_on_the_proxy_boundary(world_state):
         robot=np.array([0.0, 0.0, 0.4]),
         goal=np.array([0.8, 0.0, 0.4]),
     )
-    directions, faces = icosphere(2)
+    directions = trimesh.creation.icosphere(subdivisions=2).vertices
     assert world.proxies and not world.proxies[0].is_exact
     for proxy in world.proxies:
         surface = proxy_surface(proxy, directions)
         np.testing.assert_allclose(proxy.gamma(surface), 1.0, atol=1e-9)
-
-
-def test_icosphere_is_a_closed_outward_mesh():
-    for level in range(3):
-        v, f = icosphere(level)
-        np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0)
-        edges = {tuple(sorted(e)) for tri in f for e in ((tri[0], tri[1]), (tri[1], tri[2]))}
-        edges |= {tuple(sorted((tri[2], tri[0]))) for tri in f}
-        assert len(v) - len(edges) + len(f) == 2  # Euler characteristic of a sphere
-        normals = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-        assert np.all(np.einsum("ij,ij->i", normals, v[f].mean(axis=1)) > 0)
 
 
 # ------------------------------------------------------------------- failures
