@@ -373,7 +373,9 @@ class Controller:
         """(the distance rows, their safety distance d_s, the links' clearance to the real
         obstacles): rows at every pair within reach, and at the ends of the axes."""
         robot, cfg = self.robot, self.config
-        safety, linked = link_sets(world, sets, scene, stale, cfg, self._progress.links_on_members)
+        safety, linked, on_obstacles = link_sets(
+            world, sets, scene, stale, cfg, self._progress.links_on_members
+        )
         self._linked = pack = SetPack.of(linked, self._linked, self._modulated)
         pairs = link_pairs(
             segments, robot.capsule_radii, robot.capsule_movable, pack,
@@ -382,7 +384,7 @@ class Controller:
         rows = distance_rows(
             robot, segments, pairs, pack, safety, cfg.influence_distance_m, cfg.damper_gain, dt
         )
-        if linked is scene.sets:  # the obstacles grown by the margin: the same reach
+        if on_obstacles:  # the obstacles grown by the margin: the same reach
             near = pairs.distance
             clearance = float(near.min()) + cfg.margin_m if near.size else math.inf
         else:

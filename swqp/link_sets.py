@@ -4,8 +4,9 @@ the points the star world must keep outside its proxies."""
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,14 +28,29 @@ class TickScene:
         obstacles: the (uninflated) obstacles.
         raw: their shape table (margins 0): clearance, the goal's containment.
         grown: the same grown by the margin (exactly: rounded edges and corners).
+        margin_m: the margin, m.
         sets: one exact proxy per obstacle grown by the margin: raw mode's sets, and the
-            link rows' sets when they are on the obstacles.
+            link rows' sets when they are on the obstacles (made at the first use: the
+            star world's link rows go to its proxies; the last tick's sets of the
+            unmoved obstacles are kept).
     """
 
     obstacles: tuple[Obstacle, ...]
     raw: ShapeTable
     grown: ShapeTable
-    sets: tuple[Proxy, ...]
+    margin_m: float
+    #: (the last tick's sets, the rows that changed since), or None: all made anew
+    reuse: tuple[tuple[Proxy, ...], np.ndarray] | None = field(default=None, repr=False)
+
+    @functools.cached_property
+    def sets(self) -> tuple[Proxy, ...]:
+        if self.reuse is None:
+            return tuple(_exact_set(i, o, self.margin_m) for i, o in enumerate(self.obstacles))
+        sets = list(self.reuse[0])
+        for i in self.reuse[1].tolist():
+            sets[i] = _exact_set(i, self.obstacles[i], self.margin_m)
+        object.__setattr__(self, "reuse", None)  # the last tick's sets are not held on
+        return tuple(sets)
 
 
 def scene_of(last: TickScene | None, obstacles: list[Obstacle], margin_m: float) -> TickScene:
@@ -44,15 +60,13 @@ def scene_of(last: TickScene | None, obstacles: list[Obstacle], margin_m: float)
     moved = None if last is None else last.raw.moved(last.obstacles, obstacles)
     if moved is None:
         raw = ShapeTable(obstacles)
-        sets = tuple(_exact_set(i, o, margin_m) for i, o in enumerate(obstacles))
-        return TickScene(tuple(obstacles), raw, raw.with_margin(margin_m), sets)
+        return TickScene(tuple(obstacles), raw, raw.with_margin(margin_m), margin_m)
     raw, changed = moved
     if raw is last.raw:
         return last
-    sets = list(last.sets)
-    for i in changed.tolist():
-        sets[i] = _exact_set(i, obstacles[i], margin_m)
-    return TickScene(tuple(obstacles), raw, raw.with_margin(margin_m), tuple(sets))
+    made = last.__dict__.get("sets")  # only sets already made are kept: no chain of ticks
+    reuse = None if made is None else (made, changed)
+    return TickScene(tuple(obstacles), raw, raw.with_margin(margin_m), margin_m, reuse)
 
 
 def _exact_set(i: int, obstacle: Obstacle, margin_m: float) -> Proxy:
@@ -90,8 +104,9 @@ def link_sets(
     stale: bool,
     config: ControllerConfig,
     links_on_members: bool,
-) -> tuple[float, tuple]:
-    """(safety distance d_s, the sets of the link rows).
+) -> tuple[float, tuple, bool]:
+    """(safety distance d_s, the sets of the link rows, whether those are the obstacles
+    grown by the margin: ``scene.sets``).
 
     The rows go to the star world's proxies (``link_constraints == "proxies"``) unless
     the recovery moved them to the obstacles (``links_on_members``), the proxies are
@@ -111,11 +126,11 @@ def link_sets(
         and not world.goal_reduced  # type: ignore[attr-defined]
     )
     if not on_proxies:
-        return safety, scene.sets
+        return safety, scene.sets, True
     # gap-aware proxies hold their members with the inflation reduced by up to
     # world.shrink: the links must stay that much farther out
     shrink = world.shrink  # type: ignore[attr-defined]
-    return safety + (float(shrink.max()) if shrink.size else 0.0), sets
+    return safety + (float(shrink.max()) if shrink.size else 0.0), sets, False
 
 
 def link_clearance(
