@@ -61,6 +61,9 @@ class ControllerConfig:
             motion. It does not stop the arm: the attractor keeps closing the
             distance inside it. (A trial's success is the scenario's,
             :attr:`swqp.Scenario.success_tol_m`.)
+        goal_tolerance_rad: for a pose goal, ``"goal_reached"`` also needs the tool's
+            rotation within this angle of the goal's, rad (inside ``goal_tolerance_m``
+            with the rotation still off a tick reports neither that nor stagnation).
         goal_room_m: goal-aware inflation, m: an obstacle whose inflation would come
             closer than this to the goal (a pre-grasp above an object, a goal between
             two shelf boards) is grown less, so that the goal lies this far outside
@@ -203,6 +206,7 @@ class ControllerConfig:
     workspace_radius_m: float | None = None
     workspace_boundary: bool = True
     goal_tolerance_m: float = 0.02
+    goal_tolerance_rad: float = 0.1
     goal_room_m: float | None = 0.02
     goal_clear_m: float = 0.05
     link_clearance_m: float = 0.02
@@ -248,6 +252,7 @@ class ControllerConfig:
             "max_ee_speed_mps": self.max_ee_speed_mps,
             "attractor_gain": self.attractor_gain,
             "goal_tolerance_m": self.goal_tolerance_m,
+            "goal_tolerance_rad": self.goal_tolerance_rad,
             "influence_distance_m": self.influence_distance_m,
             "self_influence_distance_m": self.self_influence_distance_m,
             "damper_gain": self.damper_gain,

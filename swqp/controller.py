@@ -63,6 +63,7 @@ from swqp.qp import (
     make_backend,
 )
 from swqp.qp.self_collision import robot_self_pairs
+from swqp.qp.tasks import long_way_round, rotation_error
 from swqp.robots.base import RobotModel, reach_ball
 from swqp.safety_filter import braking_command, checked_solution, tick_box
 from swqp.sets import SetPack
@@ -157,6 +158,8 @@ class Controller:
         self._accel_prev = np.zeros(nv)
         self._orientation_target: np.ndarray | None = None
         self._orientation_goal: np.ndarray | None = None
+        #: the way round to the pose goal's rotation: (the goal, long way, last error)
+        self._turn: tuple[bytes, bool, np.ndarray] | None = None
         self._progress = GoalProgress(self.config)
         self._world = None
         self._last_problem: QpProblem | None = None
@@ -296,7 +299,7 @@ class Controller:
                                               segments, dt)  # fmt: skip
             problem = self._last_problem = tick_problem(
                 robot, self.config, q, rotation, v_des, box, rows, safety, factor, segments,
-                self._self_pairs, self._targets(steer, x, goal), dt,
+                self._self_pairs, self._targets(steer, q, x, rotation, goal), dt,
             )  # fmt: skip
             t_build = time.perf_counter()
             qdot, slack = checked_solution(
@@ -306,7 +309,10 @@ class Controller:
         if clearance < self.config.link_clearance_m - BREACH_TOLERANCE_M:
             flags.add(FLAG_CLEARANCE_BREACH)
         to_go = None if steer is None else steer.remaining_m
-        self._progress.update(flags, goal, x, dt, scene.obstacles, self._updater, to_go)
+        turn = None  # the pose goal's rotation still to turn, rad
+        if self._orientation_goal is not None:
+            turn = float(np.linalg.norm(rotation_error(self._orientation_goal, rotation)))
+        self._progress.update(flags, goal, x, dt, scene.obstacles, self._updater, to_go, turn)
         if FLAG_SIDES_TURNED in flags:
             self._since_reshape = np.inf  # rebuild on the next tick
 
@@ -404,10 +410,18 @@ class Controller:
         self._field_cache = (scene, target, field)
         return field
 
-    def _targets(self, steer: Steering | None, x: np.ndarray, goal: np.ndarray) -> TickTargets:
+    def _targets(
+        self,
+        steer: Steering | None,
+        q: np.ndarray,
+        x: np.ndarray,
+        rotation: np.ndarray,
+        goal: np.ndarray,
+    ) -> TickTargets:
         """The posture and rotation targets: a guide's path (``steer``), else the pose
         goal's rotation (faded with the tool's distance from the goal:
-        :meth:`ControllerConfig.goal_rotation_share`), else the rotation held since the start."""
+        :meth:`ControllerConfig.goal_rotation_share`; the way round: :meth:`_long_way`),
+        else the rotation held since the start."""
         cfg, robot = self.config, self.robot
         repulsion = (
             cfg.stagnation_body_repulsion_weight
@@ -419,10 +433,31 @@ class Controller:
             return TickTargets(steer.posture, w, steer.rotation, w, 0.0, repulsion)
         if self._orientation_goal is None:
             rotation, weight, share = self._orientation_target, cfg.orientation_weight, 0.0
+            return TickTargets(robot.q_nominal, cfg.posture_weight, rotation, weight, share,
+                               repulsion)  # fmt: skip
+        share = cfg.goal_rotation_share(float(np.linalg.norm(x - goal)))
+        weight = share * cfg.goal_orientation_weight
+        long_way = weight > 0.0 and self._long_way(q, rotation, self._orientation_goal)
+        return TickTargets(robot.q_nominal, cfg.posture_weight, self._orientation_goal, weight,
+                           share, repulsion, long_way)  # fmt: skip
+
+    def _long_way(self, q: np.ndarray, rotation: np.ndarray, goal_rotation: np.ndarray) -> bool:
+        """Whether to turn to ``goal_rotation`` the long way round: decided on the first
+        tick that turns toward it (:func:`~swqp.qp.tasks.long_way_round`), kept until the
+        turn has passed half a turn (the short way's axis then flips: it is the way the
+        tool is turning)."""
+        error = rotation_error(goal_rotation, rotation)
+        key = goal_rotation.tobytes()
+        turn = self._turn
+        if turn is None or turn[0] != key:
+            robot, margin = self.robot, self.config.joint_margin_rad
+            long_way = long_way_round(
+                robot.ee_jacobian(), q, error, robot.q_min + margin, robot.q_max - margin
+            )
         else:
-            share = cfg.goal_rotation_share(float(np.linalg.norm(x - goal)))
-            rotation, weight = self._orientation_goal, share * cfg.goal_orientation_weight
-        return TickTargets(robot.q_nominal, cfg.posture_weight, rotation, weight, share, repulsion)
+            long_way = turn[1] and float(error @ turn[2]) >= 0.0
+        self._turn = (key, long_way, error)
+        return long_way
 
     # ---------------------------------------------------------------- stages
     def _settle(self, goal: np.ndarray, obstacles: list[Obstacle], dt: float, flags: set) -> float:

@@ -149,18 +149,21 @@ class GoalProgress:
         obstacles: tuple[Obstacle, ...],
         updater: object | None,
         to_go_m: float | None = None,
+        turn_rad: float | None = None,
     ) -> None:
         """Goal reached, stagnation (with its recovery through the star world's
         ``updater``, ``None`` in raw mode, and, when it lasts, settling). The watch
         measures ``to_go_m`` when given (a guide's path: the distance along it), else
-        the straight distance to the goal."""
+        the straight distance to the goal. ``turn_rad``: for a pose goal, the angle
+        between the tool's rotation and the goal's (``goal_tolerance_rad``)."""
         cfg = self.config
         d = goal - x
         distance_to_goal = math.sqrt(float(d @ d))
         settling = self.settling
         self.since_turn += dt
         if distance_to_goal <= cfg.goal_tolerance_m:
-            flags.add(STATUS_GOAL)
+            if turn_rad is None or turn_rad <= cfg.goal_tolerance_rad:
+                flags.add(STATUS_GOAL)
             settling.stagnant_s = 0.0
             return
         watched = distance_to_goal if to_go_m is None else to_go_m

@@ -42,6 +42,7 @@ class TickTargets:
             twist (:class:`~swqp.qp.NullSpacePosture`): 1 where a pose goal's rotation is
             tracked in full, 0 without one.
         repulsion_weight: the links' repulsion from the obstacles.
+        long_way: turn to ``rotation`` the long way round (:func:`swqp.qp.tasks.long_way_round`).
     """
 
     posture: np.ndarray
@@ -50,6 +51,7 @@ class TickTargets:
     rotation_weight: float
     pose_share: float
     repulsion_weight: float
+    long_way: bool = False
 
 
 def tick_problem(
@@ -73,7 +75,7 @@ def tick_problem(
     t = targets
     tasks = (
         EndEffectorVelocity(v_des, cfg.tracking_weight),
-        OrientationHold(t.rotation, t.rotation_weight, factor * cfg.orientation_gain),
+        OrientationHold(t.rotation, t.rotation_weight, factor * cfg.orientation_gain, t.long_way),
         NullSpacePosture(t.posture, t.posture_weight, factor * cfg.posture_gain, t.pose_share),
         JointRecovery(box, cfg.joint_recovery_weight, cfg.joint_recovery_gain),
         Damping(cfg.damping_weight),

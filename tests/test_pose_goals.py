@@ -88,6 +88,55 @@ def test_with_a_pose_goal_the_posture_moves_neither_the_tool_nor_its_rotation(pa
         assert np.linalg.norm(kin.jacobian @ posture.c) <= 2.02 * leak * 10.0
 
 
+def test_a_turn_the_wrist_cannot_make_the_short_way_is_taken_the_long_way(panda):
+    from swqp.qp.tasks import long_way_round
+
+    margin = 0.05
+    lo, hi = panda.q_min + margin, panda.q_max - margin
+    for wrist, long_way in ((2.0, True), (-1.0, False)):
+        q = panda.q_nominal.copy()
+        q[6] = wrist
+        turned = q.copy()
+        turned[6] += 2.5  # the flange 2.5 rad on: past the limit from 2.0, not from -1.0
+        panda.forward(turned)
+        goal = panda.ee_rotation()
+        panda.forward(q)
+        error = rotation_error(goal, panda.ee_rotation())
+        assert np.linalg.norm(error) == pytest.approx(2.5, abs=1e-6)
+        assert long_way_round(panda.ee_jacobian(), q, error, lo, hi) is long_way
+    # a turn below two thirds of a half turn is always taken the short way
+    assert not long_way_round(panda.ee_jacobian(), q, 0.3 * error, lo, hi)
+
+
+def test_a_pose_goal_behind_the_wrists_limit_is_reached_the_long_way_round(panda):
+    # free space; the goal pose from a configuration inside the limits, whose rotation
+    # the short way would run joint 7 into its upper limit (the tool then stalls 11 cm
+    # and 0.53 rad off, both joints 2 and 7 at their limits)
+    q_goal = np.array([0.93, -0.8, 1.47, -1.48, -0.81, 1.66, -1.91])
+    panda.forward(q_goal)
+    goal, target = panda.ee_position().copy(), panda.ee_rotation().copy()
+    ctrl = swqp.Controller(panda)
+    q, cmds, _ = _rollout(ctrl, panda, panda.q_nominal.copy(), goal, [], 1200, orientation=target)
+    panda.forward(q)
+    assert np.linalg.norm(panda.ee_position() - goal) < 0.01
+    assert np.linalg.norm(rotation_error(target, panda.ee_rotation())) < 0.1
+    assert np.all(q >= panda.q_min) and np.all(q <= panda.q_max)
+    assert cmds[-1].status == "goal_reached"
+
+
+def test_a_pose_goal_is_reached_only_with_its_rotation(panda):
+    panda.forward(panda.q_nominal)
+    goal, start = panda.ee_position().copy(), panda.ee_rotation()
+    off = Rotation.from_rotvec([0.0, 0.0, 0.5]).as_matrix() @ start
+    frozen = swqp.ControllerConfig(goal_orientation_weight=0.0)  # the tool does not turn
+    for orientation, reached in ((None, True), (start, True), (off, False)):
+        ctrl = swqp.Controller(panda, config=frozen)
+        kw = {} if orientation is None else {"orientation": orientation}
+        _, cmds, _ = _rollout(ctrl, panda, panda.q_nominal.copy(), goal, [], 300, **kw)
+        assert all(("goal_reached" in c.flags) is reached for c in cmds)
+        assert "stagnation" not in cmds[-1].flags  # at the position, the rotation off
+
+
 def test_the_goal_rotation_share_is_full_near_the_goal_and_fades_smoothly_to_zero():
     cfg = swqp.ControllerConfig(goal_orientation_near_m=0.1, goal_orientation_far_m=0.3)
     d = np.linspace(0.0, 0.5, 501)

@@ -6,7 +6,8 @@ Each task is a small value with one method, ``objective(kin)``, that returns its
 
 * :class:`EndEffectorVelocity`: track the modulated end-effector velocity (primary).
 * :class:`OrientationHold`: hold (or reach) a tool orientation, :math:`\omega = k_o
-  \log(R_t R^T)`.
+  \log(R_t R^T)`, the short way round or, where the joints' range asks for it
+  (:func:`long_way_round`), the long way.
 * :class:`NullSpacePosture`: a posture toward :math:`q_{nom}` in the null space
   :math:`N` of the end-effector's linear velocity (of its whole twist for a pose
   goal), so it never pulls the tool off its target.
@@ -33,6 +34,9 @@ from swqp.qp.problem import DistanceRows, JointBox, Objective, Sidestep
 
 #: damping of the null-space projector's inverse, m^2
 _PROJECTOR_DAMPING = 1e-6
+#: a goal rotation at least this far may be turned the long way round, rad (the long way
+#: is then at most twice the short one)
+LONG_WAY_MIN_RAD = 2.0 * math.pi / 3.0
 
 
 @dataclass(frozen=True)
@@ -126,20 +130,58 @@ class EndEffectorVelocity:
 
 @dataclass(frozen=True)
 class OrientationHold:
-    """Turn the tool toward ``target`` (3, 3) at ``gain`` (1/s) of the error, in the null
+    r"""Turn the tool toward ``target`` (3, 3) at ``gain`` (1/s) of the error, in the null
     space of the end effector's position: ``weight * |J_w N qdot - omega|^2``, so the
     position stays the primary task (it is met first; the orientation takes what the
-    arm has left). ``weight >= 0``; 0 leaves the orientation free."""
+    arm has left). ``weight >= 0``; 0 leaves the orientation free. With ``long_way`` the
+    error is taken the long way round, :math:`-(2\pi - \theta) u` for the rotation
+    :math:`\theta u` of :func:`rotation_error`."""
 
     target: np.ndarray
     weight: float
     gain: float
+    long_way: bool = False
 
     def objective(self, kin: Kinematics) -> Objective:
         if self.weight == 0.0:
             return _zero(kin.q.shape[0])
-        omega = self.gain * rotation_error(self.target, kin.rotation)
-        return _least_squares(self.weight, kin.jacobian[3:] @ kin.null, omega)
+        error = rotation_error(self.target, kin.rotation)
+        if self.long_way:
+            angle = float(np.linalg.norm(error))
+            if angle > 1e-9:
+                error = error * (1.0 - 2.0 * math.pi / angle)
+        return _least_squares(self.weight, kin.jacobian[3:] @ kin.null, self.gain * error)
+
+
+def long_way_round(
+    jacobian: np.ndarray,
+    q: np.ndarray,
+    error: np.ndarray,
+    q_lower: np.ndarray,
+    q_upper: np.ndarray,
+) -> bool:
+    r"""Whether to turn the tool the long way round to a goal rotation ``error`` (3,)
+    (:func:`rotation_error`, rad) away, at joints ``q`` with the (6, nv) ``jacobian``.
+
+    A wrist joint that reaches its limit part way through the turn stops the tool with
+    its rotation off, and turning the other way round would have stayed in range. To
+    first order the turn :math:`\omega` with the tool's position held moves the joints
+    by :math:`J^+ [0; \omega]`: the long way is taken when the short way's displacement
+    leaves the range (``q_lower``, ``q_upper``, rad) and the long way's leaves more room,
+    for rotations of at least :data:`LONG_WAY_MIN_RAD`.
+    """
+    angle = float(np.linalg.norm(error))
+    if angle < LONG_WAY_MIN_RAD:
+        return False
+    gram = jacobian @ jacobian.T + _PROJECTOR_DAMPING * np.eye(6)
+
+    def room(turn: np.ndarray) -> float:
+        dq = jacobian.T @ np.linalg.solve(gram, np.concatenate([np.zeros(3), turn]))
+        moved = q + dq
+        return float(np.minimum(q_upper - moved, moved - q_lower).min())
+
+    short = room(error)
+    return short < 0.0 and room(error * (1.0 - 2.0 * math.pi / angle)) > short
 
 
 @dataclass(frozen=True)

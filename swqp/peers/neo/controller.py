@@ -210,7 +210,12 @@ class NeoController:
 
         if clearance < cfg.link_clearance_m - BREACH_TOLERANCE_M:
             flags.add(FLAG_CLEARANCE_BREACH)
-        self._progress.update(flags, goal, x, dt, scene.obstacles, None)
+        turn = (
+            None
+            if tick.orientation is None
+            else float(np.linalg.norm(rotation_error(tick.orientation, robot.ee_rotation())))
+        )
+        self._progress.update(flags, goal, x, dt, scene.obstacles, None, None, turn)
         n = robot.nv
         slack = np.zeros(nu.shape[0]) if solution is None else solution[n:].copy()
         self.last_step = NeoStep(problem, status, solution, slack, row_slack, error,
