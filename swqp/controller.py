@@ -49,6 +49,7 @@ from swqp.ik_apf import ApfIk
 from swqp.link_sets import (
     TickScene,
     excluded_points,
+    field_scene,
     goal_sets,
     link_clearance,
     link_sets,
@@ -63,7 +64,7 @@ from swqp.qp import (
     make_backend,
 )
 from swqp.qp.self_collision import robot_self_pairs
-from swqp.qp.tasks import long_way_round, rotation_error
+from swqp.qp.tasks import TurnWay, rotation_error
 from swqp.robots.base import RobotModel, reach_ball
 from swqp.safety_filter import braking_command, checked_solution, tick_box
 from swqp.sets import SetPack
@@ -158,8 +159,7 @@ class Controller:
         self._accel_prev = np.zeros(nv)
         self._orientation_target: np.ndarray | None = None
         self._orientation_goal: np.ndarray | None = None
-        #: the way round to the pose goal's rotation: (the goal, long way, last error)
-        self._turn: tuple[bytes, bool, np.ndarray] | None = None
+        self._turn = TurnWay()  # the way round to the pose goal's rotation
         self._progress = GoalProgress(self.config)
         self._world = None
         self._last_problem: QpProblem | None = None
@@ -269,7 +269,8 @@ class Controller:
         segments = (plain(p0), plain(p1))
         flags: set[str] = set()
         scene = self._scene = scene_of(self._scene, tick.obstacles, self.config.margin_m)
-        field = self._field = self._field_scene(scene, tick.target)  # without a grasp target
+        self._field_cache = field_scene(self._field_cache, scene, tick.target, self.config.margin_m)
+        field = self._field = self._field_cache[2]  # without a grasp target
         factor = self._settle(goal, tick.obstacles, dt, flags)
         steer = None
         if self._guide is not None:
@@ -397,19 +398,6 @@ class Controller:
             clearance = link_clearance(robot, self._movable, segments, scene, cfg)
         return rows, safety, clearance
 
-    def _field_scene(self, scene: TickScene, target: int | None) -> TickScene:
-        """The obstacles the end effector's field and the star world avoid: all but a
-        grasp ``target`` (kept while the scene and the target are the same)."""
-        if target is None:
-            return scene
-        last = self._field_cache
-        if last is not None and last[0] is scene and last[1] == target:
-            return last[2]
-        rest = [o for i, o in enumerate(scene.obstacles) if i != target]
-        field = scene_of(None, rest, self.config.margin_m)
-        self._field_cache = (scene, target, field)
-        return field
-
     def _targets(
         self,
         steer: Steering | None,
@@ -420,44 +408,24 @@ class Controller:
     ) -> TickTargets:
         """The posture and rotation targets: a guide's path (``steer``), else the pose
         goal's rotation (faded with the tool's distance from the goal:
-        :meth:`ControllerConfig.goal_rotation_share`; the way round: :meth:`_long_way`),
+        :meth:`ControllerConfig.goal_rotation_share`; the way round: :class:`TurnWay`),
         else the rotation held since the start."""
         cfg, robot = self.config, self.robot
-        repulsion = (
-            cfg.stagnation_body_repulsion_weight
-            if self._progress.links_on_members
-            else cfg.body_repulsion_weight
-        )
+        pinned = self._progress.links_on_members
+        repulsion = cfg.stagnation_body_repulsion_weight if pinned else cfg.body_repulsion_weight
         if steer is not None:
             w = steer.posture_weight
             return TickTargets(steer.posture, w, steer.rotation, w, 0.0, repulsion)
-        if self._orientation_goal is None:
-            rotation, weight, share = self._orientation_target, cfg.orientation_weight, 0.0
-            return TickTargets(robot.q_nominal, cfg.posture_weight, rotation, weight, share,
-                               repulsion)  # fmt: skip
+        goal_rotation, posture = self._orientation_goal, (robot.q_nominal, cfg.posture_weight)
+        if goal_rotation is None:
+            hold = self._orientation_target
+            return TickTargets(*posture, hold, cfg.orientation_weight, 0.0, repulsion)
         share = cfg.goal_rotation_share(float(np.linalg.norm(x - goal)))
         weight = share * cfg.goal_orientation_weight
-        long_way = weight > 0.0 and self._long_way(q, rotation, self._orientation_goal)
-        return TickTargets(robot.q_nominal, cfg.posture_weight, self._orientation_goal, weight,
-                           share, repulsion, long_way)  # fmt: skip
-
-    def _long_way(self, q: np.ndarray, rotation: np.ndarray, goal_rotation: np.ndarray) -> bool:
-        """Whether to turn to ``goal_rotation`` the long way round: decided on the first
-        tick that turns toward it (:func:`~swqp.qp.tasks.long_way_round`), kept until the
-        turn has passed half a turn (the short way's axis then flips: it is the way the
-        tool is turning)."""
-        error = rotation_error(goal_rotation, rotation)
-        key = goal_rotation.tobytes()
-        turn = self._turn
-        if turn is None or turn[0] != key:
-            robot, margin = self.robot, self.config.joint_margin_rad
-            long_way = long_way_round(
-                robot.ee_jacobian(), q, error, robot.q_min + margin, robot.q_max - margin
-            )
-        else:
-            long_way = turn[1] and float(error @ turn[2]) >= 0.0
-        self._turn = (key, long_way, error)
-        return long_way
+        long_way = weight > 0.0 and self._turn.long_way(
+            robot, q, rotation, goal_rotation, cfg.joint_margin_rad
+        )
+        return TickTargets(*posture, goal_rotation, weight, share, repulsion, long_way)
 
     # ---------------------------------------------------------------- stages
     def _settle(self, goal: np.ndarray, obstacles: list[Obstacle], dt: float, flags: set) -> float:

@@ -69,6 +69,20 @@ def scene_of(last: TickScene | None, obstacles: list[Obstacle], margin_m: float)
     return TickScene(tuple(obstacles), raw, raw.with_margin(margin_m), margin_m, reuse)
 
 
+def field_scene(
+    last: tuple | None, scene: TickScene, target: int | None, margin_m: float
+) -> tuple[TickScene, int | None, TickScene]:
+    """``(scene, target, the obstacles the end effector's field and the star world
+    avoid)``: all but a grasp ``target``; ``last`` while the scene and the target are the
+    same."""
+    if target is None:
+        return scene, None, scene
+    if last is not None and last[0] is scene and last[1] == target:
+        return last
+    rest = [o for i, o in enumerate(scene.obstacles) if i != target]
+    return scene, target, scene_of(None, rest, margin_m)
+
+
 def _exact_set(i: int, obstacle: Obstacle, margin_m: float) -> Proxy:
     """Obstacle ``i`` grown by the margin, as an exact proxy."""
     kernel = obstacle.center + 1e-9 * SIMPLEX[obstacle.dim][:, : obstacle.dim]

@@ -184,6 +184,40 @@ def long_way_round(
     return short < 0.0 and room(error * (1.0 - 2.0 * math.pi / angle)) > short
 
 
+@dataclass
+class TurnWay:
+    """Which way round the tool turns to a pose goal's rotation: decided on the first
+    tick that turns toward a rotation (:func:`long_way_round`), kept until the turn has
+    passed half a turn (the short way's axis then flips: it is the way the tool turns)."""
+
+    goal: bytes = b""
+    long: bool = False
+    last: np.ndarray | None = None
+
+    def long_way(
+        self,
+        robot: object,
+        q: np.ndarray,
+        rotation: np.ndarray,
+        goal_rotation: np.ndarray,
+        margin_rad: float,
+    ) -> bool:
+        """Whether to turn from ``rotation`` to ``goal_rotation`` the long way round, for
+        ``robot`` (a :class:`~swqp.robots.base.RobotModel` at ``q``) with its joint
+        limits ``margin_rad`` inside."""
+        error = rotation_error(goal_rotation, rotation)
+        key = goal_rotation.tobytes()
+        if key != self.goal or self.last is None:
+            lower = robot.q_min + margin_rad  # type: ignore[attr-defined]
+            upper = robot.q_max - margin_rad  # type: ignore[attr-defined]
+            jacobian = robot.ee_jacobian()  # type: ignore[attr-defined]
+            self.goal, self.long = key, long_way_round(jacobian, q, error, lower, upper)
+        else:
+            self.long = self.long and float(error @ self.last) >= 0.0
+        self.last = error
+        return self.long
+
+
 @dataclass(frozen=True)
 class NullSpacePosture:
     """``weight * |N (qdot - gain (q_nominal - q))|^2``: the posture, in the null space
