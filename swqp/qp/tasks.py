@@ -164,11 +164,11 @@ def long_way_round(
     (:func:`rotation_error`, rad) away, at joints ``q`` with the (6, nv) ``jacobian``.
 
     A wrist joint that reaches its limit part way through the turn stops the tool with
-    its rotation off, and turning the other way round would have stayed in range. To
+    its rotation off, where turning the other way round would have stayed in range. To
     first order the turn :math:`\omega` with the tool's position held moves the joints
-    by :math:`J^+ [0; \omega]`: the long way is taken when the short way's displacement
-    leaves the range (``q_lower``, ``q_upper``, rad) and the long way's leaves more room,
-    for rotations of at least :data:`LONG_WAY_MIN_RAD`.
+    by :math:`J^+ [0; \omega]`: the way round whose displacement leaves the joints more
+    room to their range (``q_lower``, ``q_upper``, rad) is taken, for rotations of at
+    least :data:`LONG_WAY_MIN_RAD` (below, the short way).
     """
     angle = float(np.linalg.norm(error))
     if angle < LONG_WAY_MIN_RAD:
@@ -180,8 +180,7 @@ def long_way_round(
         moved = q + dq
         return float(np.minimum(q_upper - moved, moved - q_lower).min())
 
-    short = room(error)
-    return short < 0.0 and room(error * (1.0 - 2.0 * math.pi / angle)) > short
+    return room(error * (1.0 - 2.0 * math.pi / angle)) > room(error)
 
 
 @dataclass
