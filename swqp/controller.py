@@ -164,7 +164,6 @@ class Controller:
         self._world = None
         self._last_problem: QpProblem | None = None
         self._scene: TickScene | None = None
-        self._field: TickScene | None = None
         self._field_cache: tuple | None = None
         self._target_pack = None
         self._goal_sets: tuple = (None, b"", ())
@@ -270,8 +269,10 @@ class Controller:
         flags: set[str] = set()
         scene = self._scene = scene_of(self._scene, tick.obstacles, self.config.margin_m)
         self._field_cache = field_scene(self._field_cache, scene, tick.target, self.config.margin_m)
-        field = self._field = self._field_cache[2]  # without a grasp target
+        field = self._field_cache[2]  # without a grasp target
         factor = self._settle(goal, tick.obstacles, dt, flags)
+        # the pose goal's rotation still to turn (rotation vector, rad), or None
+        turn = None if tick.orientation is None else rotation_error(tick.orientation, rotation)
         steer = None
         if self._guide is not None:
             stalled = self._progress.settling.stagnant_s > 0.0
@@ -300,7 +301,7 @@ class Controller:
                                               segments, dt)  # fmt: skip
             problem = self._last_problem = tick_problem(
                 robot, self.config, q, rotation, v_des, box, rows, safety, factor, segments,
-                self._self_pairs, self._targets(steer, q, x, rotation, goal), dt,
+                self._self_pairs, self._targets(steer, q, x, turn, goal), dt,
             )  # fmt: skip
             t_build = time.perf_counter()
             qdot, slack = checked_solution(
@@ -310,10 +311,8 @@ class Controller:
         if clearance < self.config.link_clearance_m - BREACH_TOLERANCE_M:
             flags.add(FLAG_CLEARANCE_BREACH)
         to_go = None if steer is None else steer.remaining_m
-        turn = None  # the pose goal's rotation still to turn, rad
-        if self._orientation_goal is not None:
-            turn = float(np.linalg.norm(rotation_error(self._orientation_goal, rotation)))
-        self._progress.update(flags, goal, x, dt, scene.obstacles, self._updater, to_go, turn)
+        angle = None if turn is None else float(np.linalg.norm(turn))
+        self._progress.update(flags, goal, x, dt, scene.obstacles, self._updater, to_go, angle)
         if FLAG_SIDES_TURNED in flags:
             self._since_reshape = np.inf  # rebuild on the next tick
 
@@ -403,7 +402,7 @@ class Controller:
         steer: Steering | None,
         q: np.ndarray,
         x: np.ndarray,
-        rotation: np.ndarray,
+        turn: np.ndarray | None,
         goal: np.ndarray,
     ) -> TickTargets:
         """The posture and rotation targets: a guide's path (``steer``), else the pose
@@ -423,7 +422,7 @@ class Controller:
         share = cfg.goal_rotation_share(float(np.linalg.norm(x - goal)))
         weight = share * cfg.goal_orientation_weight
         long_way = weight > 0.0 and self._turn.long_way(
-            robot, q, rotation, goal_rotation, cfg.joint_margin_rad
+            robot, q, turn, goal_rotation.tobytes(), cfg.joint_margin_rad
         )
         return TickTargets(*posture, goal_rotation, weight, share, repulsion, long_way)
 
@@ -438,7 +437,7 @@ class Controller:
         """Beyond the arm's reach, or inside an (uninflated) obstacle."""
         if np.linalg.norm(goal - self._reach_center) > self._reach_m:
             return True
-        raw = self._field.raw  # type: ignore[union-attr]  (a grasp target may hold it)
+        raw = self._field_cache[2].raw  # type: ignore[index]  (without a grasp target)
         rows = np.arange(len(raw))
         return bool(raw.inside(rows, goal[None, :]).any())
 

@@ -28,7 +28,6 @@ OBSTACLE_COLOR = "#d9412e"
 INFLATED_COLOR = "#f0962e"
 PROXY_COLOR = "#3371f2"
 GOAL_COLOR = "#1a9c3a"
-#: the campaign figure's two-sided confidence level (Wilson score interval)
 
 
 def _figure(width_in: float, height_in: float) -> Any:

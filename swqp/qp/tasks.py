@@ -25,12 +25,16 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from swqp._validation import plain
 from swqp.qp import _kernels
 from swqp.qp.problem import DistanceRows, JointBox, Objective, Sidestep
+
+if TYPE_CHECKING:
+    from swqp.robots.base import RobotModel
 
 #: damping of the null-space projector's inverse, m^2
 _PROJECTOR_DAMPING = 1e-6
@@ -194,23 +198,15 @@ class TurnWay:
     last: np.ndarray | None = None
 
     def long_way(
-        self,
-        robot: object,
-        q: np.ndarray,
-        rotation: np.ndarray,
-        goal_rotation: np.ndarray,
-        margin_rad: float,
+        self, robot: RobotModel, q: np.ndarray, error: np.ndarray, goal: bytes, margin_rad: float
     ) -> bool:
-        """Whether to turn from ``rotation`` to ``goal_rotation`` the long way round, for
-        ``robot`` (a :class:`~swqp.robots.base.RobotModel` at ``q``) with its joint
+        """Whether to turn the long way round to the goal rotation ``goal`` (its bytes),
+        ``error`` (:func:`rotation_error`) away, for ``robot`` at ``q`` with its joint
         limits ``margin_rad`` inside."""
-        error = rotation_error(goal_rotation, rotation)
-        key = goal_rotation.tobytes()
-        if key != self.goal or self.last is None:
-            lower = robot.q_min + margin_rad  # type: ignore[attr-defined]
-            upper = robot.q_max - margin_rad  # type: ignore[attr-defined]
-            jacobian = robot.ee_jacobian()  # type: ignore[attr-defined]
-            self.goal, self.long = key, long_way_round(jacobian, q, error, lower, upper)
+        if goal != self.goal or self.last is None:
+            lower, upper = robot.q_min + margin_rad, robot.q_max - margin_rad
+            self.goal = goal
+            self.long = long_way_round(robot.ee_jacobian(), q, error, lower, upper)
         else:
             self.long = self.long and float(error @ self.last) >= 0.0
         self.last = error
